@@ -1,0 +1,176 @@
+"""The ``hfvlab`` command line: parse, build the library's own objects, call one function.
+
+Every user error (bad parameter file, unknown name, out-of-range value, infeasible trim) is printed
+as one line ``hfvlab: error: ...`` on standard error with exit status 2, never as a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from . import __version__
+from .errors import USER_ERRORS
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose usage errors follow the package's one-line format (exit status 2)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.print_usage(sys.stderr)
+        self.exit(2, f"hfvlab: error: {message}\n")
+
+
+def _add(sub: Any, name: str, help_text: str, example: str) -> argparse.ArgumentParser:
+    p: argparse.ArgumentParser = sub.add_parser(
+        name,
+        help=help_text,
+        description=help_text,
+        epilog=f"example:\n  {example}",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    return p
+
+
+# ---------------------------------------------------------------------------------------------
+# params / trim
+# ---------------------------------------------------------------------------------------------
+
+
+def _cmd_params_list(args: argparse.Namespace) -> int:
+    from .plant import builtin_set_names, load_parameters
+
+    for name in builtin_set_names():
+        p = load_parameters(name)
+        print(f"{name:10s} {p.n_modes} modes  {p.description}")
+    return 0
+
+
+def _cmd_params_show(args: argparse.Namespace) -> int:
+    import tomli_w
+
+    from .plant import load_parameters
+
+    p = load_parameters(args.set)
+    print(f"# parameter set {p.name!r} from {p.origin}")
+    print(tomli_w.dumps({p.name: p.to_toml_dict()}), end="")
+    return 0
+
+
+def _cmd_params_check(args: argparse.Namespace) -> int:
+    from .plant import load_parameters, trim
+
+    p = load_parameters(args.set)
+    print(f"{p.name}: valid ({p.n_modes} modes, canard: {'yes' if p.has_canard else 'no'}) from {p.origin}")
+    r = trim(p, args.V, args.h)
+    print(_trim_text(r))
+    return 0
+
+
+def _trim_text(r: Any) -> str:
+    eta = ", ".join(f"{e:.6g}" for e in r.eta) or "none"
+    return (
+        f"trim at V = {r.V_ft_s:g} ft/s, h = {r.h_ft:g} ft, gamma = 0:\n"
+        f"  alpha = {r.alpha_deg:.6f} deg\n  de    = {r.de_deg:.6f} deg\n  Phi   = {r.Phi:.6f}\n"
+        f"  eta   = [{eta}]\n  residual max|x'| = {r.residual:.3g}"
+    )
+
+
+def _cmd_trim(args: argparse.Namespace) -> int:
+    from .plant import load_parameters, trim
+
+    r = trim(load_parameters(args.params), args.V, args.h)
+    if args.json:
+        print(json.dumps(r.as_dict(), indent=2))
+    else:
+        print(_trim_text(r))
+    return 0
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The complete ``hfvlab`` argument parser."""
+    parser = _Parser(
+        prog="hfvlab",
+        description="Hypersonic flight vehicle simulation and tracking-controller laboratory.",
+        epilog="example:\n  hfvlab trim --params flexible --V 7700 --h 88000",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"hfvlab {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    pp = _add(sub, "params", "list, show or check plant parameter sets", "hfvlab params show flexible")
+    psub = pp.add_subparsers(dest="params_command", metavar="ACTION", parser_class=_Parser)
+    pl = _add(psub, "list", "list the built-in parameter sets", "hfvlab params list")
+    pl.set_defaults(func=_cmd_params_list)
+    ps = _add(psub, "show", "print a parameter set as TOML", "hfvlab params show rigid > my_vehicle.toml")
+    ps.add_argument("set", metavar="NAME|FILE", help="built-in set name, TOML path, or PATH:NAME")
+    ps.set_defaults(func=_cmd_params_show)
+    pc = _add(
+        psub, "check", "validate a parameter file and report its trim", "hfvlab params check my_vehicle.toml --V 7700"
+    )
+    pc.add_argument("set", metavar="NAME|FILE")
+    pc.add_argument("--V", type=_finite, default=7700.0, help="trim speed [ft/s] (default 7700)")
+    pc.add_argument("--h", type=_finite, default=88000.0, help="trim altitude [ft] (default 88000)")
+    pc.set_defaults(func=_cmd_params_check)
+    pp.set_defaults(func=lambda a: (pp.print_help(), 2)[1])
+
+    pt = _add(
+        sub,
+        "trim",
+        "trim the full model at (V, h) with gamma = 0",
+        "hfvlab trim --params rigid --V 7700 --h 88000 --json",
+    )
+    pt.add_argument("--params", required=True, metavar="NAME|FILE", help="parameter set name or TOML path")
+    pt.add_argument("--V", type=_finite, required=True, help="speed [ft/s]")
+    pt.add_argument("--h", type=_finite, required=True, help="altitude [ft]")
+    pt.add_argument("--json", action="store_true", help="print JSON (alpha_deg, de_deg, Phi, eta, residual)")
+    pt.set_defaults(func=_cmd_trim)
+
+    for register in _EXTRA_COMMANDS:
+        register(sub)
+    return parser
+
+
+# Other modules add their sub-commands here (kept as a list so that the parser is built in one place).
+_EXTRA_COMMANDS: list[Callable[[Any], None]] = []
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``hfvlab`` command; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version and usage errors
+        return int(exc.code or 0)
+    func: Handler | None = getattr(args, "func", None)
+    if func is None:
+        parser.print_help()
+        return 2
+    try:
+        return int(func(args))
+    except USER_ERRORS as exc:
+        print(f"hfvlab: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("hfvlab: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

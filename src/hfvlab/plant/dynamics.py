@@ -1,0 +1,304 @@
+"""The longitudinal HFV model: state derivative and its analytic Jacobian (paper eqs. 1-12, D4).
+
+State ``x = [V, h, gamma, alpha, Q, eta_1, eta_1', ..., eta_n, eta_n']`` (ft/s, ft, rad, rad, rad/s,
+modal displacements and rates), applied inputs ``u = [Phi, de]`` (fuel equivalence ratio, elevator
+in rad), flat parameter vector ``p`` (:mod:`hfvlab.plant.flat`).
+
+Full model (``p[P_MODEL] == MODEL_FULL``)::
+
+    V'     = (T cos(alpha) - D)/m - g sin(gamma)                      (1)
+    h'     = V sin(gamma)                                             (2)
+    gamma' = (L + T sin(alpha))/(m V) - g cos(gamma)/V                (3)
+    alpha' = Q - gamma'                                               (4)
+    Q'     = M / Iyy                                                  (5)
+    eta_i''= -2 zeta_i w_i eta_i' - w_i^2 eta_i + N_i                 (6)
+
+plus the additive disturbances of D13 on V' and h'. The design model (``MODEL_DESIGN``) is the
+decomposition (13)-(14) flown as a plant, with the sign multipliers ``p[P_S1..P_S4]`` imposed on its
+gain terms (D15); see :mod:`hfvlab.plant.design_model`.
+
+All functions are compiled with Numba; ``derivatives.py_func`` and friends are the same code run
+by the interpreter.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .aero import coefficients, forces, modal_force, thrust_coefficients
+from .atmosphere import dynamic_pressure
+from .flat import (
+    MODE_CDETA,
+    MODE_CLETA,
+    MODE_CMETA,
+    MODE_CTETA,
+    MODE_NA,
+    MODE_NA2,
+    MODE_NDC,
+    MODE_NDE,
+    MODE_OMEGA,
+    MODE_VECTORS,
+    MODE_ZETA,
+    MODEL_DESIGN,
+    P_CBAR,
+    P_CDA,
+    P_CDA2,
+    P_CDDC,
+    P_CDDC2,
+    P_CDDE,
+    P_CDDE2,
+    P_CLA,
+    P_CLDC,
+    P_CLDE,
+    P_CMA,
+    P_CMA2,
+    P_CMDC,
+    P_CMDE,
+    P_DIST_AH,
+    P_DIST_AV,
+    P_DIST_ON,
+    P_DIST_T0,
+    P_DIST_W,
+    P_G,
+    P_HS,
+    P_IYY,
+    P_KEC,
+    P_MASS,
+    P_MODEL,
+    P_MODES,
+    P_NMODES,
+    P_S,
+    P_S1,
+    P_S2,
+    P_S3,
+    P_S4,
+    P_TA1,
+    P_TA2,
+    P_TA3,
+    P_TPA1,
+    P_TPA2,
+    P_TPA3,
+    P_ZT,
+    X_ALPHA,
+    X_ETA0,
+    X_GAMMA,
+    X_H,
+    X_Q,
+    X_V,
+)
+
+
+@njit(cache=True)
+def disturbance(t: float, p: np.ndarray) -> tuple[float, float]:
+    """External disturbances (d_V [ft/s^2], d_h [ft/s]) of D13: a sin(w t) for t > t0, else 0."""
+    if p[P_DIST_ON] == 0.0 or t <= p[P_DIST_T0]:
+        return 0.0, 0.0
+    s = math.sin(p[P_DIST_W] * t)
+    return p[P_DIST_AV] * s, p[P_DIST_AH] * s
+
+
+@njit(cache=True)
+def _modes_into(x: np.ndarray, de: float, qbar: float, p: np.ndarray, xdot: np.ndarray) -> None:
+    n = int(p[P_NMODES])
+    for i in range(n):
+        zeta = p[P_MODES + MODE_ZETA * n + i]
+        w = p[P_MODES + MODE_OMEGA * n + i]
+        eta = x[X_ETA0 + 2 * i]
+        eta_d = x[X_ETA0 + 2 * i + 1]
+        xdot[X_ETA0 + 2 * i] = eta_d
+        xdot[X_ETA0 + 2 * i + 1] = -2.0 * zeta * w * eta_d - w * w * eta + modal_force(i, x, de, qbar, p)
+
+
+@njit(cache=True)
+def rhs_into(t: float, x: np.ndarray, Phi: float, de: float, p: np.ndarray, xdot: np.ndarray) -> None:
+    """Write the state derivative at (t, x, u) into ``xdot`` (no allocation; the kernel's form)."""
+    m = p[P_MASS]
+    g = p[P_G]
+    V = x[X_V]
+    gam = x[X_GAMMA]
+    a = x[X_ALPHA]
+    dV, dh = disturbance(t, p)
+    if p[P_MODEL] == MODEL_DESIGN:
+        _design_into(x, Phi, de, p, xdot)
+        xdot[X_V] += dV
+        xdot[X_H] += dh
+        return
+    T, L, D, M, qbar = forces(x, Phi, de, p)
+    gamma_dot = (L + T * math.sin(a)) / (m * V) - g * math.cos(gam) / V
+    xdot[X_V] = (T * math.cos(a) - D) / m - g * math.sin(gam) + dV
+    xdot[X_H] = V * math.sin(gam) + dh
+    xdot[X_GAMMA] = gamma_dot
+    xdot[X_ALPHA] = x[X_Q] - gamma_dot
+    xdot[X_Q] = M / p[P_IYY]
+    _modes_into(x, de, qbar, p, xdot)
+
+
+@njit(cache=True)
+def _design_into(x: np.ndarray, Phi: float, de: float, p: np.ndarray, xdot: np.ndarray) -> None:
+    """The decomposition (13)-(14) as a plant, with the imposed signs s_1..s_4 (D15).
+
+    Each line keeps every term the full model has, except the two the paper neglects
+    (sin(gamma) ~ gamma in h', T sin(alpha) in gamma'); the gain term of each line is multiplied by
+    its imposed sign::
+
+        V'     = (qS/m)[(s1 C_T,Phi Phi + C_T + C_T^eta eta) cos(alpha) - C_D] - g sin(gamma)
+        h'     = V gamma
+        gamma' = (qS/(mV))[s2 CL_alpha alpha + CL_0 + CL_de de + CL_dc dc + CL_eta eta] - g cos(gamma)/V
+        alpha' = s3 Q - (qS/(mV))[CL_alpha alpha + CL_0 + CL_de de + CL_dc dc + CL_eta eta] + g cos(gamma)/V
+        Q'     = (qS/Iyy)[cbar s4 (CM_de + k_ec CM_dc) de + z_T C_T + cbar (C_M - (CM_de + k_ec CM_dc) de)]
+    """
+    m = p[P_MASS]
+    g = p[P_G]
+    V = x[X_V]
+    gam = x[X_GAMMA]
+    a = x[X_ALPHA]
+    qbar = dynamic_pressure(V, x[X_H], p)
+    qs = qbar * p[P_S]
+    ct, cl, cd, cm = coefficients(x, Phi, de, p)
+    cphi, _c0 = thrust_coefficients(a, p)
+    ct_signed = ct + (p[P_S1] - 1.0) * cphi * Phi
+    xdot[X_V] = qs * (ct_signed * math.cos(a) - cd) / m - g * math.sin(gam)
+    xdot[X_H] = V * gam
+    lift_part = qs * cl / (m * V)
+    xdot[X_GAMMA] = lift_part + (p[P_S2] - 1.0) * qs * p[P_CLA] * a / (m * V) - g * math.cos(gam) / V
+    xdot[X_ALPHA] = p[P_S3] * x[X_Q] - lift_part + g * math.cos(gam) / V
+    cm_de = p[P_CMDE] + p[P_KEC] * p[P_CMDC]
+    cm_signed = cm + (p[P_S4] - 1.0) * cm_de * de
+    xdot[X_Q] = qs * (p[P_ZT] * ct + p[P_CBAR] * cm_signed) / p[P_IYY]
+    _modes_into(x, de, qbar, p, xdot)
+
+
+@njit(cache=True)
+def derivatives(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """State derivative f(t, x, u) of the plant (eqs. 1-6), as a new array.
+
+    Parameters
+    ----------
+    t : float
+        Time [s] (only the disturbances of D13 depend on it).
+    x : ndarray, shape (5 + 2 n,)
+        Plant state.
+    u : ndarray, shape (2,)
+        Applied inputs [Phi, de (rad)] (after any fault and saturation).
+    p : ndarray
+        Flat plant vector from :func:`hfvlab.plant.flat.pack_parameters`.
+    """
+    xdot = np.empty_like(x)
+    rhs_into(t, x, u[0], u[1], p, xdot)
+    return xdot
+
+
+@njit(cache=True)
+def jacobian(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Analytic Jacobians A = df/dx and B = df/du of the full model (eqs. 1-12), disturbances excluded.
+
+    Returns
+    -------
+    A : ndarray, shape (nx, nx)
+    B : ndarray, shape (nx, 2)
+    """
+    nx = x.shape[0]
+    n = int(p[P_NMODES])
+    A = np.zeros((nx, nx))
+    B = np.zeros((nx, 2))
+    m = p[P_MASS]
+    g = p[P_G]
+    S = p[P_S]
+    cbar = p[P_CBAR]
+    zT = p[P_ZT]
+    Iyy = p[P_IYY]
+    V = x[X_V]
+    gam = x[X_GAMMA]
+    a = x[X_ALPHA]
+    Phi = u[0]
+    de = u[1]
+    k = p[P_KEC]
+    dc = k * de
+    qbar = dynamic_pressure(V, x[X_H], p)
+    q_V = 2.0 * qbar / V
+    q_h = -qbar / p[P_HS]
+    ct, cl, cd, cm = coefficients(x, Phi, de, p)
+    cphi, _c0 = thrust_coefficients(a, p)
+    # coefficient partials
+    ct_a = (3.0 * p[P_TPA3] * a + 2.0 * p[P_TPA2]) * a + p[P_TPA1]
+    ct_a = ct_a * Phi + (3.0 * p[P_TA3] * a + 2.0 * p[P_TA2]) * a + p[P_TA1]
+    cl_a = p[P_CLA]
+    cd_a = 2.0 * p[P_CDA2] * a + p[P_CDA]
+    cm_a = 2.0 * p[P_CMA2] * a + p[P_CMA]
+    cl_de = p[P_CLDE] + k * p[P_CLDC]
+    cd_de = 2.0 * p[P_CDDE2] * de + p[P_CDDE] + k * (2.0 * p[P_CDDC2] * dc + p[P_CDDC])
+    cm_de = p[P_CMDE] + k * p[P_CMDC]
+    qs = qbar * S
+    T = qs * ct
+    L = qs * cl
+    ca = math.cos(a)
+    sa = math.sin(a)
+    mV = m * V
+    # partials of T, L, D, M with respect to V, h, alpha, Phi, de
+    T_V, T_h, T_a, T_P = q_V * S * ct, q_h * S * ct, qs * ct_a, qs * cphi
+    L_V, L_h, L_a, L_de = q_V * S * cl, q_h * S * cl, qs * cl_a, qs * cl_de
+    D_V, D_h, D_a, D_de = q_V * S * cd, q_h * S * cd, qs * cd_a, qs * cd_de
+    M_V = zT * T_V + q_V * S * cbar * cm
+    M_h = zT * T_h + q_h * S * cbar * cm
+    M_a = zT * T_a + qs * cbar * cm_a
+    M_P = zT * T_P
+    M_de = qs * cbar * cm_de
+    # (1) V'
+    A[X_V, X_V] = (T_V * ca - D_V) / m
+    A[X_V, X_H] = (T_h * ca - D_h) / m
+    A[X_V, X_GAMMA] = -g * math.cos(gam)
+    A[X_V, X_ALPHA] = (T_a * ca - T * sa - D_a) / m
+    B[X_V, 0] = T_P * ca / m
+    B[X_V, 1] = -D_de / m
+    # (2) h'
+    A[X_H, X_V] = math.sin(gam)
+    A[X_H, X_GAMMA] = V * math.cos(gam)
+    # (3) gamma'
+    num = L + T * sa
+    A[X_GAMMA, X_V] = (L_V + T_V * sa) / mV - num / (mV * V) + g * math.cos(gam) / (V * V)
+    A[X_GAMMA, X_H] = (L_h + T_h * sa) / mV
+    A[X_GAMMA, X_GAMMA] = g * math.sin(gam) / V
+    A[X_GAMMA, X_ALPHA] = (L_a + T_a * sa + T * ca) / mV
+    B[X_GAMMA, 0] = T_P * sa / mV
+    B[X_GAMMA, 1] = L_de / mV
+    # (5) Q'
+    A[X_Q, X_V] = M_V / Iyy
+    A[X_Q, X_H] = M_h / Iyy
+    A[X_Q, X_ALPHA] = M_a / Iyy
+    B[X_Q, 0] = M_P / Iyy
+    B[X_Q, 1] = M_de / Iyy
+    # modal couplings into the rigid equations and the modal equations (6)
+    for j in range(n):
+        col = X_ETA0 + 2 * j
+        T_e = qs * p[P_MODES + MODE_CTETA * n + j]
+        L_e = qs * p[P_MODES + MODE_CLETA * n + j]
+        D_e = qs * p[P_MODES + MODE_CDETA * n + j]
+        M_e = zT * T_e + qs * cbar * p[P_MODES + MODE_CMETA * n + j]
+        A[X_V, col] = (T_e * ca - D_e) / m
+        A[X_GAMMA, col] = (L_e + T_e * sa) / mV
+        A[X_Q, col] = M_e / Iyy
+    for i in range(n):
+        row = X_ETA0 + 2 * i + 1
+        zeta = p[P_MODES + MODE_ZETA * n + i]
+        w = p[P_MODES + MODE_OMEGA * n + i]
+        A[row - 1, row] = 1.0
+        A[row, row] = -2.0 * zeta * w
+        A[row, row - 1] = -w * w
+        Ni = modal_force(i, x, de, qbar, p)
+        A[row, X_V] = Ni * q_V / qbar
+        A[row, X_H] = Ni * q_h / qbar
+        A[row, X_ALPHA] = qs * (2.0 * p[P_MODES + MODE_NA2 * n + i] * a + p[P_MODES + MODE_NA * n + i])
+        B[row, 1] = qs * (p[P_MODES + MODE_NDE * n + i] + k * p[P_MODES + MODE_NDC * n + i])
+        base = P_MODES + MODE_VECTORS * n + i * n
+        for j in range(n):
+            A[row, X_ETA0 + 2 * j] += qs * p[base + j]
+    # (4) alpha' = Q - gamma'
+    for c in range(nx):
+        A[X_ALPHA, c] = -A[X_GAMMA, c]
+    A[X_ALPHA, X_Q] += 1.0
+    B[X_ALPHA, 0] = -B[X_GAMMA, 0]
+    B[X_ALPHA, 1] = -B[X_GAMMA, 1]
+    return A, B

@@ -1,0 +1,632 @@
+"""Plant parameter sets: frozen, typed, unit-suffixed and validated.
+
+A parameter set holds every number of the longitudinal model (paper eqs. 1-12): vehicle geometry
+and inertia, the exponential atmosphere, the curve-fit lift, drag, moment and thrust coefficients,
+optional canard coefficients and optional flexible modes. Sets are loaded from TOML files of the
+schema documented in ``docs/parameters.md``; the package ships the sets ``rigid`` and ``flexible``
+(DECISIONS D1) in ``hfvlab/data/hfv_parameters.toml``, each citing its sources.
+
+Units are US customary per foot of depth of the 2-D vehicle: forces lbf/ft, moments ft*lbf/ft,
+mass slug/ft, inertia slug*ft^2/ft, area ft^2/ft, density slug/ft^3; angles in rad. Dimensional
+fields carry their unit in the attribute name (``mass_slug_per_ft``). Aerodynamic and thrust
+coefficients keep the names of the paper (``CL_alpha``, ``CD_alpha2`` ...): they are dimensionless
+per rad^k, where k is the power of the angle in the name.
+
+References
+----------
+Lv, De Schutter, Wang, Shen, "Fuzzy adaptive zero-error-constrained tracking control for HFVs in the
+presence of multiple unknown control directions", eqs. (1)-(12).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, fields, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from ..errors import InputError
+
+__all__ = [
+    "ParameterError",
+    "Vehicle",
+    "Atmosphere",
+    "Lift",
+    "Drag",
+    "Moment",
+    "Thrust",
+    "Modes",
+    "ReferenceTrim",
+    "PlantParameters",
+    "builtin_set_names",
+    "load_parameters",
+    "parameters_from_mapping",
+]
+
+
+class ParameterError(InputError):
+    """A parameter set is missing a value, holds a non-finite or non-physical one, or is unknown."""
+
+
+INF = math.inf
+
+
+@dataclass(frozen=True)
+class _Spec:
+    """How one TOML key maps onto a dataclass field, with its unit and accepted range."""
+
+    key: str
+    attr: str
+    unit: str
+    lo: float = -INF
+    hi: float = INF
+    lo_open: bool = True
+    hi_open: bool = True
+    required: bool = True
+    nonzero: bool = False
+
+    def range_text(self) -> str:
+        left = "(" if self.lo_open else "["
+        right = ")" if self.hi_open else "]"
+        lo = "-inf" if self.lo == -INF else f"{self.lo:g}"
+        hi = "inf" if self.hi == INF else f"{self.hi:g}"
+        text = f"{left}{lo}, {hi}{right}"
+        if self.nonzero:
+            text += ", nonzero"
+        return text + (f" {self.unit}" if self.unit else "")
+
+
+def _check_number(where: str, spec: _Spec, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ParameterError(f"{where}.{spec.key}: expected a number in {spec.range_text()}, got {value!r}")
+    v = float(value)
+    ok = math.isfinite(v)
+    if ok:
+        ok = (v > spec.lo if spec.lo_open else v >= spec.lo) and (v < spec.hi if spec.hi_open else v <= spec.hi)
+    if ok and spec.nonzero:
+        ok = v != 0.0
+    if not ok:
+        raise ParameterError(f"{where}.{spec.key} = {v!r} is out of range: accepted {spec.range_text()}")
+    return v
+
+
+# ---------------------------------------------------------------------------------------------
+# Sections
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Mass properties and geometry (per ft of depth)."""
+
+    mass_slug_per_ft: float
+    Iyy_slug_ft2_per_ft: float
+    S_ft2_per_ft: float
+    cbar_ft: float
+    z_T_ft: float
+    g_ft_s2: float
+
+
+@dataclass(frozen=True)
+class Atmosphere:
+    """Exponential atmosphere rho = rho0 exp(-(h - h0)/hs)."""
+
+    rho0_slug_ft3: float
+    h0_ft: float
+    hs_ft: float
+
+
+@dataclass(frozen=True)
+class Lift:
+    """C_L = CL_alpha a + CL_de de + CL_dc dc + CL_0 + CL_eta . eta (paper eq. 12)."""
+
+    CL_alpha: float
+    CL_de: float
+    CL_0: float
+    CL_dc: float | None = None
+
+
+@dataclass(frozen=True)
+class Drag:
+    """C_D = CD_alpha2 a^2 + CD_alpha a + CD_de2 de^2 + CD_de de + CD_dc2 dc^2 + CD_dc dc + CD_0 + CD_eta . eta."""
+
+    CD_alpha2: float
+    CD_alpha: float
+    CD_de2: float
+    CD_de: float
+    CD_0: float
+    CD_dc2: float | None = None
+    CD_dc: float | None = None
+
+
+@dataclass(frozen=True)
+class Moment:
+    """C_M = CM_alpha2 a^2 + CM_alpha a + CM_de de + CM_dc dc + CM_0 + CM_eta . eta."""
+
+    CM_alpha2: float
+    CM_alpha: float
+    CM_de: float
+    CM_0: float
+    CM_dc: float | None = None
+
+
+@dataclass(frozen=True)
+class Thrust:
+    """T = qbar S [C_T,Phi(a) Phi + C_T(a) + CT_eta . eta] with cubic C_T,Phi and C_T (eq. 10, D3)."""
+
+    CTphi_alpha3: float
+    CTphi_alpha2: float
+    CTphi_alpha: float
+    CTphi_0: float
+    CT_alpha3: float
+    CT_alpha2: float
+    CT_alpha: float
+    CT_0: float
+
+
+@dataclass(frozen=True)
+class Modes:
+    """Flexible modes, eq. (6) and (11): eta_i'' = -2 zeta_i w_i eta_i' - w_i^2 eta_i + N_i.
+
+    Every field is a tuple of length ``n`` (``N_eta`` is n x n). ``N_dc`` is present only when the set
+    has canard coefficients.
+    """
+
+    zeta: tuple[float, ...]
+    omega_rad_s: tuple[float, ...]
+    N_alpha2: tuple[float, ...]
+    N_alpha: tuple[float, ...]
+    N_de: tuple[float, ...]
+    N_0: tuple[float, ...]
+    N_eta: tuple[tuple[float, ...], ...]
+    CL_eta: tuple[float, ...]
+    CD_eta: tuple[float, ...]
+    CM_eta: tuple[float, ...]
+    CT_eta: tuple[float, ...]
+    N_dc: tuple[float, ...] | None = None
+
+    @property
+    def n(self) -> int:
+        return len(self.omega_rad_s)
+
+
+@dataclass(frozen=True)
+class ReferenceTrim:
+    """A trim quoted by the set's source, for comparison only (never used by the model)."""
+
+    V_ft_s: float
+    h_ft: float
+    alpha_deg: float
+    de_deg: float
+    Phi: float
+
+
+_SECTIONS: dict[str, tuple[type, tuple[_Spec, ...]]] = {
+    "vehicle": (
+        Vehicle,
+        (
+            _Spec("mass", "mass_slug_per_ft", "slug/ft", lo=0.0),
+            _Spec("Iyy", "Iyy_slug_ft2_per_ft", "slug ft^2/ft", lo=0.0),
+            _Spec("S", "S_ft2_per_ft", "ft^2/ft", lo=0.0),
+            _Spec("cbar", "cbar_ft", "ft", lo=0.0),
+            _Spec("z_T", "z_T_ft", "ft"),
+            _Spec("g", "g_ft_s2", "ft/s^2", lo=0.0),
+        ),
+    ),
+    "atmosphere": (
+        Atmosphere,
+        (
+            _Spec("rho0", "rho0_slug_ft3", "slug/ft^3", lo=0.0),
+            _Spec("h0", "h0_ft", "ft"),
+            _Spec("hs", "hs_ft", "ft", lo=0.0),
+        ),
+    ),
+    "lift": (
+        Lift,
+        (
+            _Spec("CL_alpha", "CL_alpha", "1/rad"),
+            _Spec("CL_de", "CL_de", "1/rad"),
+            _Spec("CL_0", "CL_0", ""),
+            _Spec("CL_dc", "CL_dc", "1/rad", required=False, nonzero=True),
+        ),
+    ),
+    "drag": (
+        Drag,
+        (
+            _Spec("CD_alpha2", "CD_alpha2", "1/rad^2"),
+            _Spec("CD_alpha", "CD_alpha", "1/rad"),
+            _Spec("CD_de2", "CD_de2", "1/rad^2"),
+            _Spec("CD_de", "CD_de", "1/rad"),
+            _Spec("CD_0", "CD_0", ""),
+            _Spec("CD_dc2", "CD_dc2", "1/rad^2", required=False),
+            _Spec("CD_dc", "CD_dc", "1/rad", required=False),
+        ),
+    ),
+    "moment": (
+        Moment,
+        (
+            _Spec("CM_alpha2", "CM_alpha2", "1/rad^2"),
+            _Spec("CM_alpha", "CM_alpha", "1/rad"),
+            _Spec("CM_de", "CM_de", "1/rad"),
+            _Spec("CM_0", "CM_0", ""),
+            _Spec("CM_dc", "CM_dc", "1/rad", required=False),
+        ),
+    ),
+    "thrust": (
+        Thrust,
+        tuple(
+            _Spec(k, k, u)
+            for k, u in (
+                ("CTphi_alpha3", "1/rad^3"),
+                ("CTphi_alpha2", "1/rad^2"),
+                ("CTphi_alpha", "1/rad"),
+                ("CTphi_0", ""),
+                ("CT_alpha3", "1/rad^3"),
+                ("CT_alpha2", "1/rad^2"),
+                ("CT_alpha", "1/rad"),
+                ("CT_0", ""),
+            )
+        ),
+    ),
+}
+
+_CANARD_KEYS = (("lift", "CL_dc"), ("drag", "CD_dc2"), ("drag", "CD_dc"), ("moment", "CM_dc"))
+
+_MODE_VECTORS: tuple[_Spec, ...] = (
+    _Spec("zeta", "zeta", "", lo=0.0, lo_open=False),
+    _Spec("omega", "omega_rad_s", "rad/s", lo=0.0),
+    _Spec("N_alpha2", "N_alpha2", "1/rad^2"),
+    _Spec("N_alpha", "N_alpha", "1/rad"),
+    _Spec("N_de", "N_de", "1/rad"),
+    _Spec("N_0", "N_0", ""),
+    _Spec("CL_eta", "CL_eta", "per unit eta"),
+    _Spec("CD_eta", "CD_eta", "per unit eta"),
+    _Spec("CM_eta", "CM_eta", "per unit eta"),
+    _Spec("CT_eta", "CT_eta", "per unit eta"),
+    _Spec("N_dc", "N_dc", "1/rad", required=False),
+)
+
+_TRIM_SPECS: tuple[_Spec, ...] = (
+    _Spec("V", "V_ft_s", "ft/s", lo=0.0),
+    _Spec("h", "h_ft", "ft"),
+    _Spec("alpha_deg", "alpha_deg", "deg", lo=-90.0, hi=90.0),
+    _Spec("de_deg", "de_deg", "deg", lo=-90.0, hi=90.0),
+    _Spec("Phi", "Phi", "", lo=0.0, lo_open=False),
+)
+
+_TOP_KEYS = {"description", "source", "base", "reference_trim", "modes", *_SECTIONS}
+
+
+def _parse_section(where: str, cls: type, specs: tuple[_Spec, ...], table: Any) -> Any:
+    if not isinstance(table, Mapping):
+        raise ParameterError(f"{where}: expected a table of numbers, got {type(table).__name__}")
+    known = {s.key for s in specs}
+    unknown = sorted(set(table) - known)
+    if unknown:
+        raise ParameterError(
+            f"{where}: unknown field(s) {', '.join(unknown)}; known fields: {', '.join(sorted(known))}"
+        )
+    values: dict[str, float | None] = {}
+    for s in specs:
+        if s.key not in table:
+            if s.required:
+                raise ParameterError(f"{where}.{s.key}: missing required value (accepted {s.range_text()})")
+            values[s.attr] = None
+            continue
+        values[s.attr] = _check_number(where, s, table[s.key])
+    return cls(**values)
+
+
+def _parse_vector(where: str, spec: _Spec, value: Any, n: int | None) -> tuple[float, ...]:
+    if not isinstance(value, list | tuple) or len(value) == 0:
+        raise ParameterError(f"{where}.{spec.key}: expected a non-empty list of numbers, got {value!r}")
+    if n is not None and len(value) != n:
+        raise ParameterError(f"{where}.{spec.key}: expected {n} values (one per mode, as in 'omega'), got {len(value)}")
+    return tuple(_check_number(where, replace(spec, key=f"{spec.key}[{i}]"), v) for i, v in enumerate(value))
+
+
+def _parse_modes(where: str, table: Any, canard: bool) -> Modes:
+    if not isinstance(table, Mapping):
+        raise ParameterError(f"{where}: expected a table, got {type(table).__name__}")
+    known = {s.key for s in _MODE_VECTORS} | {"N_eta"}
+    unknown = sorted(set(table) - known)
+    if unknown:
+        raise ParameterError(
+            f"{where}: unknown field(s) {', '.join(unknown)}; known fields: {', '.join(sorted(known))}"
+        )
+    if "omega" not in table:
+        raise ParameterError(f"{where}.omega: missing required value (one frequency per mode, > 0 rad/s)")
+    omega_spec = next(s for s in _MODE_VECTORS if s.key == "omega")
+    n = len(_parse_vector(where, omega_spec, table["omega"], None))
+    values: dict[str, Any] = {}
+    for s in _MODE_VECTORS:
+        required = s.required or (s.key == "N_dc" and canard)
+        if s.key not in table:
+            if required:
+                why = " (the set has canard coefficients)" if s.key == "N_dc" else ""
+                raise ParameterError(f"{where}.{s.key}: missing required value{why}: list of {n} numbers")
+            values[s.attr] = None
+            continue
+        values[s.attr] = _parse_vector(where, s, table[s.key], n)
+    if "N_eta" not in table:
+        raise ParameterError(f"{where}.N_eta: missing required value: {n} x {n} matrix (list of lists)")
+    rows = table["N_eta"]
+    if not isinstance(rows, list | tuple) or len(rows) != n:
+        raise ParameterError(f"{where}.N_eta: expected {n} rows of {n} numbers, got {rows!r}")
+    spec = _Spec("N_eta", "N_eta", "per unit eta")
+    values["N_eta"] = tuple(
+        _parse_vector(where, replace(spec, key=f"N_eta[{i}]"), row, n) for i, row in enumerate(rows)
+    )
+    return Modes(**values)
+
+
+@dataclass(frozen=True)
+class PlantParameters:
+    """A complete, validated parameter set of the longitudinal HFV model.
+
+    Construct with :func:`load_parameters` (by set name or TOML path) or
+    :func:`parameters_from_mapping`. Instances are immutable; :meth:`perturbed` returns a new set.
+
+    Attributes
+    ----------
+    name : str
+        Set identifier (``"rigid"``, ``"flexible"`` or a user's name).
+    vehicle, atmosphere, lift, drag, moment, thrust
+        The model sections (see their classes for units).
+    modes : Modes or None
+        Flexible modes; None for a rigid set.
+    reference_trim : ReferenceTrim or None
+        A trim quoted by the set's source, for comparison only.
+    uncertainty : tuple of (str, float)
+        Relative scalings already applied by :meth:`perturbed` (empty for a nominal set).
+    """
+
+    name: str
+    description: str
+    source: str
+    vehicle: Vehicle
+    atmosphere: Atmosphere
+    lift: Lift
+    drag: Drag
+    moment: Moment
+    thrust: Thrust
+    modes: Modes | None = None
+    reference_trim: ReferenceTrim | None = None
+    origin: str = "builtin"
+    uncertainty: tuple[tuple[str, float], ...] = ()
+
+    # ---- derived values ---------------------------------------------------------------------
+    @property
+    def n_modes(self) -> int:
+        """Number of flexible modes (0 for a rigid set)."""
+        return 0 if self.modes is None else self.modes.n
+
+    @property
+    def has_canard(self) -> bool:
+        """True when the set provides canard coefficients (D2)."""
+        return self.lift.CL_dc is not None
+
+    @property
+    def k_ec(self) -> float:
+        """Canard ganging ratio k_ec = -CL_de / CL_dc, so that dc = k_ec de (D2); 0 without a canard."""
+        if self.lift.CL_dc is None:
+            return 0.0
+        return -self.lift.CL_de / self.lift.CL_dc
+
+    # ---- uncertainty (D12) --------------------------------------------------------------------
+    def uncertain_coefficients(self) -> tuple[str, ...]:
+        """Names ``section.field`` of the aerodynamic and thrust coefficients scaled by (1 + Delta_i).
+
+        The order is the documented draw order of D12: lift, drag, moment, thrust, each in the order
+        of its dataclass fields; canard coefficients take part only when present. Flexible-mode
+        couplings and generalized forces are not perturbed.
+        """
+        names: list[str] = []
+        for section in ("lift", "drag", "moment", "thrust"):
+            obj = getattr(self, section)
+            for f in fields(obj):
+                if getattr(obj, f.name) is not None:
+                    names.append(f"{section}.{f.name}")
+        return tuple(names)
+
+    def perturbed(self, delta: Mapping[str, float]) -> PlantParameters:
+        """Return a new set with each named coefficient C scaled to C (1 + delta[name]).
+
+        Parameters
+        ----------
+        delta : mapping of str to float
+            Keys from :meth:`uncertain_coefficients`; values finite and > -1.
+
+        Raises
+        ------
+        ParameterError
+            An unknown coefficient name or a value outside (-1, inf).
+        """
+        known = set(self.uncertain_coefficients())
+        sections: dict[str, dict[str, float]] = {}
+        for key, d in delta.items():
+            if key not in known:
+                raise ParameterError(f"uncertainty: unknown coefficient {key!r}; known: {', '.join(sorted(known))}")
+            d = float(d)
+            if not math.isfinite(d) or d <= -1.0:
+                raise ParameterError(f"uncertainty.{key} = {d!r} is out of range: accepted (-1, inf)")
+            section, attr = key.split(".")
+            sections.setdefault(section, {})[attr] = getattr(getattr(self, section), attr) * (1.0 + d)
+        changes: dict[str, Any] = {s: replace(getattr(self, s), **v) for s, v in sections.items()}
+        merged = dict(self.uncertainty)
+        for key, d in delta.items():
+            merged[key] = (1.0 + merged.get(key, 0.0)) * (1.0 + float(d)) - 1.0
+        changes["uncertainty"] = tuple((k, merged[k]) for k in self.uncertain_coefficients() if k in merged)
+        return replace(self, **changes)
+
+    # ---- serialisation ------------------------------------------------------------------------
+    def to_toml_dict(self) -> dict[str, Any]:
+        """The set as a TOML-ready mapping of the shipped schema (round-trips through the loader)."""
+        out: dict[str, Any] = {"description": self.description, "source": self.source}
+        for section, (_cls, specs) in _SECTIONS.items():
+            obj = getattr(self, section)
+            out[section] = {s.key: getattr(obj, s.attr) for s in specs if getattr(obj, s.attr) is not None}
+        if self.modes is not None:
+            m = self.modes
+            modes: dict[str, Any] = {}
+            for s in _MODE_VECTORS:
+                v = getattr(m, s.attr)
+                if v is not None:
+                    modes[s.key] = list(v)
+            modes["N_eta"] = [list(r) for r in m.N_eta]
+            out["modes"] = modes
+        if self.reference_trim is not None:
+            rt = self.reference_trim
+            out["reference_trim"] = {s.key: getattr(rt, s.attr) for s in _TRIM_SPECS}
+        return out
+
+
+# ---------------------------------------------------------------------------------------------
+# Loading
+# ---------------------------------------------------------------------------------------------
+
+_BUILTIN_FILE = "hfv_parameters.toml"
+
+
+def _builtin_tables() -> dict[str, Any]:
+    text = resources.files("hfvlab.data").joinpath(_BUILTIN_FILE).read_text(encoding="utf-8")
+    return tomllib.loads(text)
+
+
+def builtin_set_names() -> tuple[str, ...]:
+    """Names of the parameter sets shipped with the package."""
+    return tuple(sorted(_builtin_tables()))
+
+
+def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in base.items()}
+    for k, v in over.items():
+        if k == "base":
+            continue
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) and k != "modes":
+            out[k] = {**out[k], **v}
+        else:
+            out[k] = v
+    out.pop("base", None)
+    if "reference_trim" not in over:
+        # A trim quoted for the base model does not describe the derived one.
+        out.pop("reference_trim", None)
+    return out
+
+
+def _resolve(name: str, tables: Mapping[str, Any], seen: tuple[str, ...] = ()) -> dict[str, Any]:
+    if name in seen:
+        raise ParameterError(f"parameter set {name!r}: circular 'base' chain {' -> '.join((*seen, name))}")
+    table = tables.get(name)
+    if table is None:
+        builtin = _builtin_tables()
+        if name in builtin and tables is not builtin:
+            return _resolve(name, builtin, seen)
+        raise ParameterError(
+            f"unknown parameter set {name!r}; known sets: {', '.join(sorted(tables) or builtin_set_names())}"
+        )
+    if not isinstance(table, Mapping):
+        raise ParameterError(f"parameter set {name!r}: expected a table")
+    base = table.get("base")
+    if base is None:
+        return dict(table)
+    if not isinstance(base, str):
+        raise ParameterError(f"{name}.base: expected the name of another set, got {base!r}")
+    return _merge(_resolve(base, tables, (*seen, name)), table)
+
+
+def parameters_from_mapping(name: str, table: Mapping[str, Any], origin: str = "mapping") -> PlantParameters:
+    """Validate one parameter set given as a mapping of the TOML schema (no ``base`` resolution)."""
+    unknown = sorted(set(table) - _TOP_KEYS)
+    if unknown:
+        raise ParameterError(f"{name}: unknown section(s) {', '.join(unknown)}; known: {', '.join(sorted(_TOP_KEYS))}")
+    parsed: dict[str, Any] = {}
+    for section, (cls, specs) in _SECTIONS.items():
+        if section not in table:
+            raise ParameterError(f"{name}.{section}: missing required section")
+        parsed[section] = _parse_section(f"{name}.{section}", cls, specs, table[section])
+    present = [f"{s}.{k}" for s, k in _CANARD_KEYS if getattr(parsed[s], k) is not None]
+    if present and len(present) != len(_CANARD_KEYS):
+        missing = [f"{s}.{k}" for s, k in _CANARD_KEYS if f"{s}.{k}" not in present]
+        raise ParameterError(
+            f"{name}: canard coefficients are all-or-nothing; given {', '.join(present)} "
+            f"but missing {', '.join(missing)}"
+        )
+    canard = bool(present)
+    modes = _parse_modes(f"{name}.modes", table["modes"], canard) if "modes" in table else None
+    if modes is not None and not canard and modes.N_dc is not None:
+        raise ParameterError(f"{name}.modes.N_dc: given, but the set has no canard coefficients")
+    rt = None
+    if "reference_trim" in table:
+        rt = _parse_section(f"{name}.reference_trim", ReferenceTrim, _TRIM_SPECS, table["reference_trim"])
+    desc = table.get("description", "")
+    src = table.get("source", "")
+    if not isinstance(desc, str) or not isinstance(src, str):
+        raise ParameterError(f"{name}: 'description' and 'source' must be strings")
+    return PlantParameters(
+        name=name,
+        description=desc,
+        source=src,
+        modes=modes,
+        reference_trim=rt,
+        origin=origin,
+        **parsed,
+    )
+
+
+def _looks_like_set(table: Any) -> bool:
+    return isinstance(table, Mapping) and ("vehicle" in table or "base" in table)
+
+
+def load_parameters(spec: str | Path) -> PlantParameters:
+    """Load a parameter set by built-in name, or from a TOML file of the same schema.
+
+    Parameters
+    ----------
+    spec : str or Path
+        ``"rigid"`` / ``"flexible"`` (see :func:`builtin_set_names`), a path to a TOML file holding
+        one set (at top level, or as the file's only table), or ``"PATH.toml:NAME"`` for one set of a
+        file that holds several. A file's set may name a ``base`` set, in the same file or built in.
+
+    Raises
+    ------
+    ParameterError
+        Unknown name (the message lists the known sets), unreadable file, or invalid contents
+        (the message names the field and the accepted range).
+    """
+    text = str(spec)
+    builtin = _builtin_tables()
+    if text in builtin:
+        return parameters_from_mapping(text, _resolve(text, builtin), origin=f"builtin:{_BUILTIN_FILE}")
+    path_text, _, set_name = text.partition(":") if not Path(text).exists() else (text, "", "")
+    path = Path(path_text)
+    if not path.exists():
+        raise ParameterError(
+            f"unknown parameter set {text!r}; known sets: {', '.join(builtin_set_names())} "
+            "(or give the path of a TOML file)"
+        )
+    try:
+        tables = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"{path}: cannot read parameter file: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
+    if _looks_like_set(tables):
+        name = set_name or path.stem
+        table = _merge(_resolve(tables["base"], {}), tables) if "base" in tables else tables
+        return parameters_from_mapping(name, table, origin=str(path))
+    sets = {k: v for k, v in tables.items() if _looks_like_set(v)}
+    if set_name:
+        if set_name not in sets:
+            raise ParameterError(f"{path}: no parameter set {set_name!r}; sets in file: {', '.join(sets)}")
+        name = set_name
+    elif len(sets) == 1:
+        name = next(iter(sets))
+    elif not sets:
+        raise ParameterError(f"{path}: no parameter set found (a set is a table with a [vehicle] section)")
+    else:
+        raise ParameterError(f"{path}: holds several sets ({', '.join(sets)}); choose one with '{path}:NAME'")
+    return parameters_from_mapping(name, _resolve(name, tables), origin=str(path))
