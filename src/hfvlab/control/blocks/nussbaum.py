@@ -1,0 +1,80 @@
+"""Nussbaum functions: the proposed family (15)-(16) and the conventional w^2 cos(w).
+
+The proposed functions of Lv et al. are
+
+    N_i(w) = (mu(w) sin(2^i w) + 2^i w cos(2^i w)) exp(w^2),  mu(w) = 2 w^2 + 1,   i = 1..4   (15)
+
+with the closed-form integral
+
+    int_0^w N_i(t) dt = sin(2^i w) w exp(w^2).                                             (16)
+
+Lemma 1 (property 4) and Lemma 2 concern Theta_i(w) = s_i sin(2^i w); :func:`theta` and
+:func:`lemma2_interval` expose them for testing. exp(w^2) overflows near |w| = 26.6 (D20); the
+simulator stops a run whose argument leaves a safe range.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+NUSSBAUM_PROPOSED = 0
+NUSSBAUM_CONVENTIONAL = 1
+NUSSBAUM_NONE = 2
+NUSSBAUM_KINDS = {"proposed": NUSSBAUM_PROPOSED, "conventional": NUSSBAUM_CONVENTIONAL, "none": NUSSBAUM_NONE}
+
+
+@njit(cache=True)
+def proposed(i: int, w: float) -> float:
+    """N_i(w) of eq. (15), i in 1..4."""
+    k = 2.0**i
+    return ((2.0 * w * w + 1.0) * math.sin(k * w) + k * w * math.cos(k * w)) * math.exp(w * w)
+
+
+@njit(cache=True)
+def proposed_integral(i: int, w: float) -> float:
+    """int_0^w N_i(t) dt = sin(2^i w) w exp(w^2), eq. (16)."""
+    return math.sin(2.0**i * w) * w * math.exp(w * w)
+
+
+@njit(cache=True)
+def conventional(w: float) -> float:
+    """The conventional Nussbaum function N(w) = w^2 cos(w) used by the CCB baseline (D14)."""
+    return w * w * math.cos(w)
+
+
+@njit(cache=True)
+def conventional_integral(w: float) -> float:
+    """int_0^w t^2 cos(t) dt = w^2 sin(w) + 2 w cos(w) - 2 sin(w)."""
+    return w * w * math.sin(w) + 2.0 * w * math.cos(w) - 2.0 * math.sin(w)
+
+
+@njit(cache=True)
+def nussbaum(kind: int, i: int, w: float, nominal_sign: float) -> float:
+    """The gain N(w) a channel applies: proposed N_i, conventional, or a known sign (``none``)."""
+    if kind == NUSSBAUM_PROPOSED:
+        return proposed(i, w)
+    if kind == NUSSBAUM_CONVENTIONAL:
+        return conventional(w)
+    return nominal_sign
+
+
+def theta(i: int, s: float, w: float) -> float:
+    """Theta_i(w) = s_i sin(2^i w) of Lemma 1."""
+    return s * math.sin(2.0**i * w)
+
+
+def lemma2_offset(signs: tuple[int, int, int, int]) -> float:
+    """vartheta = sum_{i=1}^{4} 2^{-1-i} (s_i + 1) pi of Lemma 2."""
+    return sum(2.0 ** (-1 - i) * (s + 1) * math.pi for i, s in enumerate(signs, start=1))
+
+
+def lemma2_interval(signs: tuple[int, int, int, int], n: int) -> tuple[float, float, float]:
+    """Lemma 2's interval [n pi + vartheta, n pi + vartheta + 2 bar_vartheta] and its midpoint.
+
+    On this interval every Theta_i(w) = s_i sin(2^i w) is <= 0, and at the midpoint each is <= -1/8.
+    """
+    bar = 2.0**-5 * math.pi
+    lo = n * math.pi + lemma2_offset(signs)
+    return lo, lo + 2.0 * bar, lo + bar

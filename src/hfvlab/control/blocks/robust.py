@@ -1,0 +1,59 @@
+"""Smooth robust terms, leakage sigma(t) and the dynamic-surface filters (25), (31)-(33), Lemma 4.
+
+- The robust term of the control laws (25), (36), (41), (45), (49)::
+
+      r(z, P, sigma) = z P^2 / sqrt(z^2 P^2 + sigma^2),   z = beta x~,  P = Psi^
+
+  so that z r = q^2/sqrt(q^2 + sigma^2) with q = z P, and Lemma 4 gives
+  0 <= |q| - q^2/sqrt(q^2 + sigma^2) <= sigma.
+- The first-order DSC filters (31)-(33)::
+
+      tau x_c' = -y - tau y U^2 / sqrt(y^2 U^2 + sigma^2),   y = x_c - x_cmd,   U = Upsilon^
+
+- The leakage / smoothing function sigma(t): integrable c/(a + t^2) as printed, a constant (CCB, CUB),
+  or the integrable form with a floor (D24).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+LEAKAGE_INTEGRABLE = 0
+LEAKAGE_CONSTANT = 1
+LEAKAGE_FLOOR = 2
+LEAKAGE_KINDS = {"integrable": LEAKAGE_INTEGRABLE, "constant": LEAKAGE_CONSTANT, "integrable_floor": LEAKAGE_FLOOR}
+
+
+@njit(cache=True)
+def robust_term(z: float, P: float, sigma: float) -> float:
+    """z P^2 / sqrt(z^2 P^2 + sigma^2); 0 when both z P and sigma vanish."""
+    q2 = z * z * P * P
+    d = math.sqrt(q2 + sigma * sigma)
+    if d == 0.0:
+        return 0.0
+    return z * P * P / d
+
+
+def lemma4_gap(q: float, v: float) -> float:
+    """|q| - q^2/sqrt(q^2 + v^2), which Lemma 4 bounds by [0, v]."""
+    return abs(q) - q * q / math.sqrt(q * q + v * v)
+
+
+@njit(cache=True)
+def leakage(t: float, kind: int, a: float, c: float, constant: float, floor: float) -> float:
+    """sigma(t): c/(a + t^2) (integrable), a constant, or max(c/(a + t^2), floor)."""
+    if kind == LEAKAGE_CONSTANT:
+        return constant
+    s = c / (a + t * t)
+    if kind == LEAKAGE_FLOOR and s < floor:
+        return floor
+    return s
+
+
+@njit(cache=True)
+def dsc_rate(x_c: float, x_cmd: float, tau: float, U: float, sigma: float) -> float:
+    """x_c' of the dynamic-surface filters (31)-(33): -y/tau - y U^2/sqrt(y^2 U^2 + sigma^2)."""
+    y = x_c - x_cmd
+    return -y / tau - robust_term(y, U, sigma)

@@ -1,0 +1,259 @@
+"""Controller configuration: every gain and option of the controller family, validated, TOML round trip.
+
+The defaults are the proposed controller (PCA) exactly as printed in Section V (D14, D16-D18, D23).
+A configuration file holds the top-level options and the tables ``[gains]`` and ``[fuzzy]``; any
+field may be omitted (it takes the default) and unknown fields are errors::
+
+    name = "my-pca"
+    nussbaum = "proposed"        # proposed | conventional | none
+    barrier = "iblf"             # iblf | none
+    integral = true
+    leakage = "integrable"       # integrable | constant | integrable_floor
+    start = "as_printed"         # as_printed | bumpless
+    omega0 = [0.05, 0.05, 0.05, 0.05]
+    [gains]
+    kappa_Q = 50.0
+    [fuzzy]
+    rules = 7
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from .. import validation as v
+from ..errors import InputError
+from .blocks.fuzzy import RULE_LAYOUTS
+
+__all__ = ["Gains", "FuzzyConfig", "ControllerConfig", "load_controller_config"]
+
+NUSSBAUM_OPTIONS = ("proposed", "conventional", "none")
+BARRIER_OPTIONS = ("iblf", "none")
+LEAKAGE_OPTIONS = ("integrable", "constant", "integrable_floor")
+START_OPTIONS = ("as_printed", "bumpless")
+CHANNELS = ("V", "h", "gamma", "alpha", "Q")
+FILTERED = ("gamma", "alpha", "Q")
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Design gains of Section III, in hfvlab's internal units (ft, s, rad; D5). Defaults: Section V (D16).
+
+    ``kappa_*``/``l_*``: proportional and integral gains of (25), (36), (41), (45), (49);
+    ``Gamma_*``: fuzzy adaptation gains (Gamma_x = Gamma I); ``rho_*``: Psi^ adaptation gains;
+    ``upsilon_*``: Upsilon^ adaptation gains of the filters; ``tau_*``: filter time constants [s].
+    """
+
+    kappa_V: float = 2.5
+    l_V: float = 3.0
+    kappa_h: float = 1.5
+    l_h: float = 2.0
+    kappa_gamma: float = 2.0
+    l_gamma: float = 2.0
+    kappa_alpha: float = 2.0
+    l_alpha: float = 2.0
+    kappa_Q: float = 50.0
+    l_Q: float = 2.0
+    Gamma_V: float = 5.0
+    Gamma_h: float = 5.0
+    Gamma_gamma: float = 5.0
+    Gamma_alpha: float = 5.0
+    Gamma_Q: float = 5.0
+    rho_V: float = 0.5
+    rho_h: float = 0.5
+    rho_gamma: float = 0.5
+    rho_alpha: float = 0.5
+    rho_Q: float = 0.5
+    upsilon_gamma: float = 0.5
+    upsilon_alpha: float = 0.5
+    upsilon_Q: float = 0.5
+    tau_gamma: float = 0.5
+    tau_alpha: float = 0.5
+    tau_Q: float = 0.5
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            val = getattr(self, f.name)
+            if f.name.startswith("tau_"):
+                v.positive(f"gains.{f.name}", val, "s")
+            else:
+                v.nonnegative(f"gains.{f.name}", val)
+
+    def kappa(self, ch: str) -> float:
+        return float(getattr(self, f"kappa_{ch}"))
+
+    def l_gain(self, ch: str) -> float:
+        return float(getattr(self, f"l_{ch}"))
+
+
+@dataclass(frozen=True)
+class FuzzyConfig:
+    """Rule bases of the five fuzzy approximators (D17).
+
+    Attributes
+    ----------
+    rules : int
+        Rules per approximator (D17: about 5-9).
+    width : float
+        Gaussian width in normalised input units (each input's operating range maps to [-1, 1]).
+    layout : {"halton", "diagonal"}
+        Placement of the rule centres (see :mod:`hfvlab.control.blocks.fuzzy`).
+    rate_scale_s : float
+        Operating range of the filter-output rates gamma_c', alpha_c', Q_c': +-(box width)/rate_scale_s.
+    """
+
+    rules: int = 7
+    width: float = 0.8
+    layout: str = "halton"
+    rate_scale_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        v.integer("fuzzy.rules", self.rules, 1, 64)
+        v.positive("fuzzy.width", self.width)
+        v.choice("fuzzy.layout", self.layout, RULE_LAYOUTS)
+        v.positive("fuzzy.rate_scale_s", self.rate_scale_s, "s")
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """One member of the controller family (D14): every option and gain.
+
+    Attributes
+    ----------
+    name, description : str
+    nussbaum : {"proposed", "conventional", "none"}
+        Proposed N_i (15) per channel; conventional w^2 cos w (same for all channels); or none, i.e.
+        the nominal signs of the unfaulted model are assumed known (CUB).
+    barrier : {"iblf", "none"}
+        Asymmetric IBLFs (20), (28), (39), (44), (48), or quadratic errors (beta = 1).
+    integral : bool
+        The integral terms l_x int x~ of the laws.
+    leakage : {"integrable", "constant", "integrable_floor"}
+        sigma(t) = leakage_c/(leakage_a + t^2) (as printed), leakage_constant, or the integrable form
+        bounded below by leakage_floor.
+    start : {"as_printed", "bumpless"}
+        Initial DSC filter and integral states (D23).
+    omega0 : 4 floats
+        Initial Nussbaum arguments omega_1..omega_4 (D18; a scenario may override them).
+    nussbaum_gain : 4 floats
+        gamma_i of omega_i' = gamma_i beta x~ u_d (1 as printed; D24 option).
+    omega_max : float
+        A run whose |omega_i| exceeds this ends with NUSSBAUM_OVERFLOW (D20).
+    nominal_signs : "auto" or 4 ints
+        Signs assumed by ``nussbaum = "none"``; "auto" takes s_1..s_4 of the unfaulted nominal model
+        at the initial trim.
+    gains : Gains
+    fuzzy : FuzzyConfig
+    """
+
+    name: str = "pca"
+    description: str = "Proposed controller (PCA), as printed in Section V"
+    nussbaum: str = "proposed"
+    barrier: str = "iblf"
+    integral: bool = True
+    leakage: str = "integrable"
+    leakage_a: float = 0.1
+    leakage_c: float = 1.0
+    leakage_constant: float = 0.1
+    leakage_floor: float = 0.0
+    start: str = "as_printed"
+    omega0: tuple[float, float, float, float] = (0.05, 0.05, 0.05, 0.05)
+    nussbaum_gain: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    omega_max: float = 25.0
+    nominal_signs: str | tuple[int, int, int, int] = "auto"
+    gains: Gains = field(default_factory=Gains)
+    fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)
+
+    def __post_init__(self) -> None:
+        v.string("controller.name", self.name)
+        v.choice("controller.nussbaum", self.nussbaum, NUSSBAUM_OPTIONS)
+        v.choice("controller.barrier", self.barrier, BARRIER_OPTIONS)
+        v.boolean("controller.integral", self.integral)
+        v.choice("controller.leakage", self.leakage, LEAKAGE_OPTIONS)
+        v.positive("controller.leakage_a", self.leakage_a, "s^2")
+        v.positive("controller.leakage_c", self.leakage_c)
+        v.positive("controller.leakage_constant", self.leakage_constant)
+        v.nonnegative("controller.leakage_floor", self.leakage_floor)
+        v.choice("controller.start", self.start, START_OPTIONS)
+        object.__setattr__(self, "omega0", v.vector("controller.omega0", list(self.omega0), 4, v.number))
+        object.__setattr__(
+            self, "nussbaum_gain", v.vector("controller.nussbaum_gain", list(self.nussbaum_gain), 4, v.positive)
+        )
+        v.number("controller.omega_max", self.omega_max, 0.0, 26.0, lo_open=True)
+        if any(abs(w) >= self.omega_max for w in self.omega0):
+            raise InputError(f"controller.omega0 = {list(self.omega0)}: each |omega_i(0)| must be below omega_max")
+        if self.nominal_signs != "auto":
+            signs = v.vector(
+                "controller.nominal_signs",
+                list(self.nominal_signs) if not isinstance(self.nominal_signs, str) else self.nominal_signs,
+                4,
+                lambda f, s: v.choice(f, s, (1, -1)),  # type: ignore[arg-type]
+            )
+            object.__setattr__(self, "nominal_signs", tuple(int(s) for s in signs))
+        if not isinstance(self.gains, Gains):
+            raise InputError("controller.gains: expected a Gains table")
+        if not isinstance(self.fuzzy, FuzzyConfig):
+            raise InputError("controller.fuzzy: expected a FuzzyConfig table")
+
+    # ---- convenience ---------------------------------------------------------------------------------
+    def with_gains(self, **changes: float) -> ControllerConfig:
+        """A copy with some gains changed."""
+        return replace(self, gains=replace(self.gains, **changes))
+
+    def with_options(self, **changes: Any) -> ControllerConfig:
+        """A copy with some top-level options changed (``fuzzy=FuzzyConfig(...)`` also works)."""
+        return replace(self, **changes)
+
+    # ---- TOML ------------------------------------------------------------------------------------
+    def to_mapping(self) -> dict[str, Any]:
+        """TOML-ready mapping (round-trips through :meth:`from_mapping`)."""
+        out: dict[str, Any] = {}
+        for f in fields(self):
+            val = getattr(self, f.name)
+            if f.name in ("gains", "fuzzy"):
+                out[f.name] = asdict(val)
+            elif isinstance(val, tuple):
+                out[f.name] = list(val)
+            else:
+                out[f.name] = val
+        return out
+
+    @classmethod
+    def from_mapping(cls, table: Any, where: str = "controller") -> ControllerConfig:
+        """Validate a mapping of the configuration schema (missing fields take the PCA defaults)."""
+        t = dict(v.table(where, table))
+        top = {f.name for f in fields(cls)}
+        v.no_unknown(where, t, top)
+        gains_t = dict(v.table(f"{where}.gains", t.pop("gains", {})))
+        fuzzy_t = dict(v.table(f"{where}.fuzzy", t.pop("fuzzy", {})))
+        v.no_unknown(f"{where}.gains", gains_t, {f.name for f in fields(Gains)})
+        v.no_unknown(f"{where}.fuzzy", fuzzy_t, {f.name for f in fields(FuzzyConfig)})
+        for key in ("omega0", "nussbaum_gain"):
+            if key in t and isinstance(t[key], list):
+                t[key] = tuple(t[key])
+        if isinstance(t.get("nominal_signs"), list):
+            t["nominal_signs"] = tuple(t["nominal_signs"])
+        try:
+            return cls(gains=Gains(**gains_t), fuzzy=FuzzyConfig(**fuzzy_t), **t)
+        except TypeError as exc:  # pragma: no cover - guarded by no_unknown
+            raise InputError(f"{where}: {exc}") from None
+
+
+def load_controller_config(path: str | Path) -> ControllerConfig:
+    """Load a controller configuration TOML file (top level, or under a ``[controller]`` table)."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"{p}: cannot read controller file: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{p}: not valid TOML: {exc}") from None
+    if "controller" in data and isinstance(data["controller"], dict) and len(data) == 1:
+        data = data["controller"]
+    cfg = ControllerConfig.from_mapping(data, where=p.name)
+    if "name" not in data:
+        cfg = replace(cfg, name=p.stem)
+    return cfg

@@ -1,0 +1,352 @@
+"""Scenarios: everything about a flight except the controller, as validated data (D6-D13).
+
+A scenario names the parameter set, the plant model, coefficient uncertainty, reverse faults,
+actuator limits, disturbances, the initial condition, the reference commands, the constraint box,
+a divergence envelope and the integration settings. It round-trips through TOML
+(``hfvlab scenario show paper-v1 > s.toml``; edit; ``hfvlab simulate s.toml``). Angles are in
+degrees in the file and converted to radians internally (D5).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import validation as v
+from ..errors import InputError
+from ..plant.perturbations import Disturbance
+from ..reference import ReferenceFilter
+
+__all__ = [
+    "StateBox",
+    "InitialCondition",
+    "Uncertainty",
+    "Faults",
+    "ActuatorLimits",
+    "References",
+    "SimulationSettings",
+    "Scenario",
+    "load_scenario_file",
+]
+
+BOX_FIELDS = ("V_ft_s", "h_ft", "gamma_deg", "alpha_deg", "Q_deg_s")
+_TO_INTERNAL = (1.0, 1.0, math.pi / 180, math.pi / 180, math.pi / 180)
+
+
+@dataclass(frozen=True)
+class StateBox:
+    """Open intervals (lo, hi) for V [ft/s], h [ft], gamma, alpha [deg], Q [deg/s]."""
+
+    V_ft_s: tuple[float, float]
+    h_ft: tuple[float, float]
+    gamma_deg: tuple[float, float]
+    alpha_deg: tuple[float, float]
+    Q_deg_s: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        for name in BOX_FIELDS:
+            object.__setattr__(self, name, v.interval(f"box.{name}", list(getattr(self, name))))
+
+    def internal(self) -> np.ndarray:
+        """(5, 2) array of (lo, hi) in ft/s, ft, rad, rad, rad/s."""
+        return np.array(
+            [[getattr(self, n)[0] * k, getattr(self, n)[1] * k] for n, k in zip(BOX_FIELDS, _TO_INTERNAL, strict=True)]
+        )
+
+    def contains_internal(self, x5: np.ndarray) -> list[str]:
+        """Names of the states of x5 = [V, h, gamma, alpha, Q] (internal units) outside the box."""
+        b = self.internal()
+        return [BOX_FIELDS[i] for i in range(5) if not b[i, 0] < x5[i] < b[i, 1]]
+
+
+@dataclass(frozen=True)
+class InitialCondition:
+    """Initial state (D6): V, h, gamma, Q as given; alpha and the modes at the trim of the unperturbed set.
+
+    ``omega`` optionally overrides the controller's initial Nussbaum arguments (Fig. 7's cases).
+    """
+
+    V_ft_s: float = 7699.0
+    h_ft: float = 87999.0
+    gamma_deg: float = 0.0
+    Q_deg_s: float = 0.0
+    trim_V_ft_s: float = 7700.0
+    trim_h_ft: float = 88000.0
+    omega: tuple[float, float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        v.positive("initial.V_ft_s", self.V_ft_s, "ft/s")
+        v.number("initial.h_ft", self.h_ft, unit="ft")
+        v.number("initial.gamma_deg", self.gamma_deg, -90, 90, lo_open=True, hi_open=True, unit="deg")
+        v.number("initial.Q_deg_s", self.Q_deg_s, unit="deg/s")
+        v.positive("initial.trim_V_ft_s", self.trim_V_ft_s, "ft/s")
+        v.number("initial.trim_h_ft", self.trim_h_ft, unit="ft")
+        if self.omega is not None:
+            object.__setattr__(self, "omega", v.vector("initial.omega", list(self.omega), 4, v.number))
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """Coefficient uncertainty Delta_i ~ U[-bound, bound] from one seed (D12)."""
+
+    enabled: bool = True
+    seed: int = 0
+    bound: float = 0.2
+
+    def __post_init__(self) -> None:
+        v.boolean("uncertainty.enabled", self.enabled)
+        v.integer("uncertainty.seed", self.seed, 0)
+        v.number("uncertainty.bound", self.bound, 0.0, 1.0, hi_open=True)
+
+
+@dataclass(frozen=True)
+class Faults:
+    """Reverse faults on Phi and de from ``t_s`` on (D11)."""
+
+    Phi_reversed: bool = True
+    de_reversed: bool = True
+    t_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        v.boolean("faults.Phi_reversed", self.Phi_reversed)
+        v.boolean("faults.de_reversed", self.de_reversed)
+        v.nonnegative("faults.t_s", self.t_s, "s")
+
+
+@dataclass(frozen=True)
+class ActuatorLimits:
+    """Saturation limits (D10), applied after the faults."""
+
+    Phi: tuple[float, float] = (0.05, 1.2)
+    de_deg: tuple[float, float] = (-20.0, 20.0)
+    saturate: bool = True
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "Phi", v.interval("actuators.Phi", list(self.Phi)))
+        object.__setattr__(self, "de_deg", v.interval("actuators.de_deg", list(self.de_deg), "deg"))
+        v.boolean("actuators.saturate", self.saturate)
+
+
+@dataclass(frozen=True)
+class References:
+    """Velocity and altitude commands (D7)."""
+
+    V: ReferenceFilter = ReferenceFilter(7700.0, 8700.0)
+    h: ReferenceFilter = ReferenceFilter(88000.0, 91000.0)
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """Horizon and fixed-step RK4 settings (D8).
+
+    ``stop_on_violation``: "auto" stops at the first constraint violation when the controller uses the
+    barrier (whose laws are undefined outside the box) and records it and flies on otherwise.
+    """
+
+    horizon_s: float = 400.0
+    dt_s: float = 1e-3
+    record_every: int = 10
+    stop_on_violation: str = "auto"
+
+    def __post_init__(self) -> None:
+        v.positive("simulation.horizon_s", self.horizon_s, "s")
+        v.number("simulation.dt_s", self.dt_s, 0.0, 0.1, lo_open=True, unit="s")
+        v.integer("simulation.record_every", self.record_every, 1)
+        v.choice("simulation.stop_on_violation", self.stop_on_violation, ("auto", "always", "never"))
+        if self.dt_s > self.horizon_s:
+            raise InputError(f"simulation.dt_s = {self.dt_s} must not exceed horizon_s = {self.horizon_s}")
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.horizon_s / self.dt_s))
+
+
+def _default_envelope() -> StateBox:
+    return StateBox((3000.0, 15000.0), (50000.0, 150000.0), (-30.0, 30.0), (-30.0, 30.0), (-100.0, 100.0))
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A complete flight scenario (everything but the controller).
+
+    Attributes
+    ----------
+    id : str
+        Registry identifier with version suffix, e.g. ``paper-v1``.
+    params : str
+        Parameter set name or TOML path (D1).
+    model : {"full", "design"}
+        Fly the full model (1)-(12), or the design model (13)-(14) with ``design_signs`` imposed (D15).
+    constraints : StateBox
+        The paper's constraint box (D9); leaving it is CONSTRAINT_VIOLATED.
+    envelope : StateBox
+        A wide box whose exit means the run has DIVERGED.
+    """
+
+    id: str = "custom-v1"
+    description: str = ""
+    params: str = "flexible"
+    model: str = "full"
+    design_signs: tuple[int, int, int, int] = (1, 1, 1, 1)
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
+    faults: Faults = field(default_factory=Faults)
+    actuators: ActuatorLimits = field(default_factory=ActuatorLimits)
+    disturbance: Disturbance = field(default_factory=Disturbance.paper)
+    initial: InitialCondition = field(default_factory=InitialCondition)
+    references: References = field(default_factory=References)
+    constraints: StateBox = field(
+        default_factory=lambda: StateBox((7600.0, 8800.0), (84500.0, 91500.0), (-0.05, 0.3), (1.0, 2.2), (-1.5, 2.0))
+    )
+    envelope: StateBox = field(default_factory=_default_envelope)
+    simulation: SimulationSettings = field(default_factory=SimulationSettings)
+
+    def __post_init__(self) -> None:
+        v.string("scenario.id", self.id)
+        v.string("scenario.params", self.params)
+        v.choice("scenario.model", self.model, ("full", "design"))
+        signs = v.vector("scenario.design_signs", list(self.design_signs), 4, lambda f, s: v.choice(f, s, (1, -1)))  # type: ignore[arg-type]
+        object.__setattr__(self, "design_signs", tuple(int(s) for s in signs))
+        if self.model == "full" and self.design_signs != (1, 1, 1, 1):
+            raise InputError("scenario.design_signs: signs can only be imposed with model = 'design'")
+        ic = self.initial
+        x5 = np.array([ic.V_ft_s, ic.h_ft, math.radians(ic.gamma_deg), math.nan, math.radians(ic.Q_deg_s)])
+        for name in self.constraints.contains_internal(x5):
+            if name == "alpha_deg":
+                continue  # alpha comes from the trim; checked when the scenario is built
+            field_name = {"V_ft_s": "V_ft_s", "h_ft": "h_ft", "gamma_deg": "gamma_deg", "Q_deg_s": "Q_deg_s"}[name]
+            lo, hi = getattr(self.constraints, name)
+            raise InputError(
+                f"initial.{field_name} = {getattr(ic, field_name):g} is outside the constraint box: "
+                f"accepted ({lo:g}, {hi:g})"
+            )
+
+    # ---- derived --------------------------------------------------------------------------------
+    def replace(self, **changes: Any) -> Scenario:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    def with_simulation(self, **changes: Any) -> Scenario:
+        """A copy with some simulation settings changed (e.g. ``horizon_s``, ``dt_s``)."""
+        return replace(self, simulation=replace(self.simulation, **changes))
+
+    # ---- TOML -------------------------------------------------------------------------------------
+    def to_mapping(self) -> dict[str, Any]:
+        """TOML-ready mapping (round-trips through :meth:`from_mapping`)."""
+
+        def plain(obj: Any) -> Any:
+            out = {}
+            for f in fields(obj):
+                val = getattr(obj, f.name)
+                if val is None:
+                    continue
+                out[f.name] = list(val) if isinstance(val, tuple) else val
+            return out
+
+        return {
+            "id": self.id,
+            "description": self.description,
+            "params": self.params,
+            "model": self.model,
+            "design_signs": list(self.design_signs),
+            "uncertainty": plain(self.uncertainty),
+            "faults": plain(self.faults),
+            "actuators": plain(self.actuators),
+            "disturbance": plain(self.disturbance),
+            "initial": plain(self.initial),
+            "reference": {"V": plain(self.references.V), "h": plain(self.references.h)},
+            "constraints": plain(self.constraints),
+            "envelope": plain(self.envelope),
+            "simulation": plain(self.simulation),
+        }
+
+    @classmethod
+    def from_mapping(cls, t: Any, where: str = "scenario") -> Scenario:
+        """Validate a mapping of the scenario schema; missing tables take the paper-v1 values."""
+        t = v.table(where, t)
+        known = {
+            "id",
+            "description",
+            "params",
+            "model",
+            "design_signs",
+            "uncertainty",
+            "faults",
+            "actuators",
+            "disturbance",
+            "initial",
+            "reference",
+            "constraints",
+            "envelope",
+            "simulation",
+        }
+        v.no_unknown(where, t, known)
+        base = cls()
+
+        def sub(name: str, klass: type, default: Any) -> Any:
+            if name not in t:
+                return default
+            tab = dict(v.table(f"{name}", t[name]))
+            v.no_unknown(name, tab, {f.name for f in fields(klass)})
+            merged = {f.name: getattr(default, f.name) for f in fields(klass)}
+            for key, val in tab.items():
+                merged[key] = tuple(val) if isinstance(val, list) else val
+            try:
+                return klass(**merged)
+            except TypeError as exc:  # pragma: no cover
+                raise InputError(f"{name}: {exc}") from None
+
+        refs = base.references
+        if "reference" in t:
+            rt = v.table("reference", t["reference"])
+            v.no_unknown("reference", rt, {"V", "h"})
+            vals = {}
+            for ch in ("V", "h"):
+                default = getattr(refs, ch)
+                if ch in rt:
+                    tab = dict(v.table(f"reference.{ch}", rt[ch]))
+                    v.no_unknown(f"reference.{ch}", tab, {f.name for f in fields(ReferenceFilter)})
+                    merged = {f.name: getattr(default, f.name) for f in fields(ReferenceFilter)} | tab
+                    try:
+                        vals[ch] = ReferenceFilter(**merged)
+                    except InputError as exc:
+                        raise InputError(str(exc).replace("reference.", f"reference.{ch}.", 1)) from None
+                else:
+                    vals[ch] = default
+            refs = References(**vals)
+        scalars = {k: t[k] for k in ("id", "description", "params", "model") if k in t}
+        if "design_signs" in t:
+            scalars["design_signs"] = (
+                tuple(t["design_signs"]) if isinstance(t["design_signs"], list) else t["design_signs"]
+            )
+        for key in ("description",):
+            if key in scalars:
+                v.string(f"scenario.{key}", scalars[key])
+        return cls(
+            uncertainty=sub("uncertainty", Uncertainty, base.uncertainty),
+            faults=sub("faults", Faults, base.faults),
+            actuators=sub("actuators", ActuatorLimits, base.actuators),
+            disturbance=sub("disturbance", Disturbance, base.disturbance),
+            initial=sub("initial", InitialCondition, base.initial),
+            references=refs,
+            constraints=sub("constraints", StateBox, base.constraints),
+            envelope=sub("envelope", StateBox, base.envelope),
+            simulation=sub("simulation", SimulationSettings, base.simulation),
+            **scalars,
+        )
+
+
+def load_scenario_file(path: str | Path) -> Scenario:
+    """Load a scenario TOML file."""
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"{p}: cannot read scenario file: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{p}: not valid TOML: {exc}") from None
+    return Scenario.from_mapping(data, where=p.name)

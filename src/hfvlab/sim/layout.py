@@ -1,0 +1,147 @@
+"""Named layout of the closed-loop state: plant, reference filters, controller.
+
+No code outside the compiled kernel indexes the closed-loop state by number; everything goes
+through a :class:`StateLayout` (``layout.slice("ctrl.omega")``, ``layout.get(x, "plant.alpha")``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from ..control.config import CHANNELS, FILTERED
+from ..control.flat import S_FILT, S_INT, S_OMEGA, S_PSI, S_UPS, S_W, controller_state_size
+from ..plant.flat import n_states, state_names, state_units
+
+__all__ = ["StateLayout", "AUX_NAMES", "AUX_UNITS", "AUX"]
+
+# Algebraic signals the kernel writes at every evaluation (the order is the kernel's).
+AUX_NAMES = (
+    "Phi_cmd", "de_cmd", "Phi", "de",
+    "gamma_cmd", "alpha_cmd", "Q_cmd", "gamma_c_dot", "alpha_c_dot", "Q_c_dot",
+    "N1", "N2", "N3", "N4", "sigma",
+    "beta_V", "beta_h", "beta_gamma", "beta_alpha", "beta_Q",
+    "e_V", "e_h", "e_gamma", "e_alpha", "e_Q",
+    "phi_d", "alpha_d", "Q_d", "delta_d",
+    "V_r", "V_r_dot", "V_r_ddot", "h_r", "h_r_dot", "h_r_ddot",
+    "box_exit",
+)  # fmt: skip
+AUX_UNITS = (
+    "-", "rad", "-", "rad",
+    "rad", "rad", "rad/s", "rad/s", "rad/s", "rad/s^2",
+    "-", "-", "-", "-", "-",
+    "-", "-", "-", "-", "-",
+    "ft/s", "ft", "rad", "rad", "rad/s",
+    "-", "-", "-", "-",
+    "ft/s", "ft/s^2", "ft/s^3", "ft", "ft/s", "ft/s^2",
+    "-",
+)  # fmt: skip
+AUX = {name: i for i, name in enumerate(AUX_NAMES)}
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Slices of the closed-loop state x = [plant | reference V | reference h | controller].
+
+    Parameters
+    ----------
+    n_modes : int
+        Flexible modes of the plant.
+    ref_V_order, ref_h_order : int
+        Orders (2 or 3) of the reference filters.
+    n_rules : int
+        Rules per fuzzy approximator.
+    """
+
+    n_modes: int
+    ref_V_order: int
+    ref_h_order: int
+    n_rules: int
+
+    @property
+    def n_plant(self) -> int:
+        return n_states(self.n_modes)
+
+    @property
+    def ref_V(self) -> slice:
+        return slice(self.n_plant, self.n_plant + self.ref_V_order)
+
+    @property
+    def ref_h(self) -> slice:
+        s = self.ref_V.stop
+        return slice(s, s + self.ref_h_order)
+
+    @property
+    def ctrl_offset(self) -> int:
+        return self.ref_h.stop
+
+    @property
+    def size(self) -> int:
+        return self.ctrl_offset + controller_state_size(self.n_rules)
+
+    @cached_property
+    def slices(self) -> dict[str, slice]:
+        """Every named block: ``plant``, ``plant.<state>``, ``ref.V``, ``ref.h``, ``ctrl``, ``ctrl.<group>``."""
+        out: dict[str, slice] = {"plant": slice(0, self.n_plant)}
+        for i, name in enumerate(state_names(self.n_modes)):
+            out[f"plant.{name}"] = slice(i, i + 1)
+        out["ref.V"] = self.ref_V
+        out["ref.h"] = self.ref_h
+        c = self.ctrl_offset
+        p = self.n_rules
+        out["ctrl"] = slice(c, self.size)
+        out["ctrl.omega"] = slice(c + S_OMEGA, c + S_OMEGA + 4)
+        out["ctrl.integral"] = slice(c + S_INT, c + S_INT + 5)
+        out["ctrl.Psi"] = slice(c + S_PSI, c + S_PSI + 5)
+        out["ctrl.Ups"] = slice(c + S_UPS, c + S_UPS + 3)
+        out["ctrl.filt"] = slice(c + S_FILT, c + S_FILT + 3)
+        out["ctrl.W"] = slice(c + S_W, c + S_W + 5 * p)
+        for k, ch in enumerate(CHANNELS):
+            out[f"ctrl.W_{ch}"] = slice(c + S_W + k * p, c + S_W + (k + 1) * p)
+        return out
+
+    @cached_property
+    def names(self) -> tuple[str, ...]:
+        """One label per element of x (column names of recorded states)."""
+        names = list(state_names(self.n_modes))
+        for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
+            names += [f"{ch}_r", f"{ch}_r_dot", f"{ch}_r_ddot"][:order]
+        names = [n if i < self.n_plant else f"ref_state.{n}" for i, n in enumerate(names)]
+        names += [f"omega{i}" for i in range(1, 5)]
+        names += [f"int_{ch}" for ch in CHANNELS]
+        names += [f"Psi_{ch}" for ch in CHANNELS]
+        names += [f"Ups_{z}" for z in FILTERED]
+        names += [f"{z}_c" for z in FILTERED]
+        names += [f"W_{ch}[{l}]" for ch in CHANNELS for l in range(self.n_rules)]
+        return tuple(names)
+
+    @cached_property
+    def units(self) -> tuple[str, ...]:
+        units = list(state_units(self.n_modes))
+        for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
+            base = "ft" if ch == "h" else "ft/s"
+            units += [base, f"{base}/s", f"{base}/s^2"][:order]
+        units += ["-"] * 4 + ["ft s", "ft s", "rad s", "rad s", "rad"] + ["-"] * 5 + ["-"] * 3
+        units += ["rad", "rad", "rad/s"] + ["-"] * (5 * self.n_rules)
+        return tuple(units)
+
+    def slice(self, name: str) -> slice:
+        """The slice of a named block (KeyError lists the names)."""
+        try:
+            return self.slices[name]
+        except KeyError:
+            raise KeyError(f"no block {name!r}; known: {', '.join(self.slices)}") from None
+
+    def get(self, x: np.ndarray, name: str) -> np.ndarray:
+        """The named block of x (a view; works on (n,) states and (T, n) recordings)."""
+        return x[..., self.slice(name)]
+
+    def kernel_vector(self) -> np.ndarray:
+        """[n_plant, ref_V offset, ref_V order, ref_h offset, ref_h order, controller offset, size]."""
+        return np.array(
+            [self.n_plant, self.ref_V.start, self.ref_V_order, self.ref_h.start, self.ref_h_order, self.ctrl_offset,
+             self.size],
+            dtype=np.int64,
+        )  # fmt: skip

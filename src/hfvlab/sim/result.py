@@ -1,0 +1,178 @@
+"""Simulation results: labelled signals, a status with time, channel and message, metrics, metadata."""
+
+from __future__ import annotations
+
+import enum
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .layout import AUX_NAMES, AUX_UNITS, StateLayout
+
+__all__ = ["Status", "Failure", "SimulationResult", "CHANNEL_NAMES", "channel_name"]
+
+
+class Status(enum.IntEnum):
+    """How a run ended.
+
+    OK: the horizon was flown inside every box. CONSTRAINT_VIOLATED: a state left the scenario's
+    constraint box (the run stops there when the controller uses the barrier; otherwise the first
+    violation is recorded and the run flies on). DIVERGED: a state left the wide divergence envelope.
+    NONFINITE: a state became NaN or infinite. NUSSBAUM_OVERFLOW: |omega_i| exceeded omega_max (D20).
+    """
+
+    OK = 0
+    CONSTRAINT_VIOLATED = 1
+    DIVERGED = 2
+    NONFINITE = 3
+    NUSSBAUM_OVERFLOW = 4
+
+
+CHANNEL_NAMES = ("V", "h", "gamma", "alpha", "Q")
+
+
+def channel_name(code: int, layout: StateLayout) -> str:
+    """Human name of a kernel channel code."""
+    if code < 0:
+        return ""
+    if code < 5:
+        return CHANNEL_NAMES[code]
+    if 10 <= code < 14:
+        return f"omega{code - 9}"
+    if code >= 100:
+        return layout.names[code - 100]
+    return f"channel{code}"
+
+
+@dataclass(frozen=True)
+class Failure:
+    """Where and when a run failed."""
+
+    time_s: float
+    channel: str
+    message: str
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"time_s": self.time_s, "channel": self.channel, "message": self.message}
+
+
+@dataclass
+class SimulationResult:
+    """A recorded closed-loop run.
+
+    Attributes
+    ----------
+    t : ndarray (T,)
+        Recording times [s].
+    states : ndarray (T, n)
+        Closed-loop states, labelled by ``layout.names``.
+    signals : ndarray (T, len(AUX_NAMES))
+        Algebraic signals (commands, applied inputs, N_i, beta, errors, references ...).
+    status : Status
+    failure : Failure or None
+        Time, channel and message of the failure (or of the first constraint violation when the
+        run flew on past it).
+    metrics : dict
+        Tracking and effort indices (D22) over the flown time, see :mod:`hfvlab.metrics`.
+    margins : dict
+        Closest approach to every lower and upper bound, per state, in display units.
+    meta : dict
+        Scenario id and contents, parameter set, controller configuration, package version, dt,
+        wall time.
+    """
+
+    t: np.ndarray
+    states: np.ndarray
+    signals: np.ndarray
+    layout: StateLayout
+    status: Status
+    failure: Failure | None
+    metrics: dict[str, float]
+    margins: dict[str, dict[str, float]]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    # ---- access by name ---------------------------------------------------------------------------
+    @property
+    def ok(self) -> bool:
+        return self.status == Status.OK
+
+    @property
+    def t_end_s(self) -> float:
+        return float(self.t[-1]) if self.t.size else 0.0
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """A state element (``"alpha"``, ``"omega1"``, ``"W_V[0]"``), a state block (``"ctrl.W_Q"``)
+        or a signal (``"Phi"``, ``"N4"``)."""
+        if name in self.layout.names:
+            return self.states[:, self.layout.names.index(name)]
+        if name in AUX_NAMES:
+            return self.signals[:, AUX_NAMES.index(name)]
+        if name in self.layout.slices:
+            return self.states[:, self.layout.slices[name]]
+        raise KeyError(f"no signal {name!r}; see result.names()")
+
+    def names(self) -> tuple[str, ...]:
+        return tuple(self.layout.names) + AUX_NAMES
+
+    def W_norm(self, channel: str) -> np.ndarray:
+        """||W^_x|| over time for channel V, h, gamma, alpha or Q."""
+        return np.linalg.norm(self[f"ctrl.W_{channel}"], axis=1)
+
+    def to_pandas(self) -> Any:
+        """All recorded signals as a DataFrame indexed by time, with units in ``df.attrs['units']``."""
+        import pandas as pd
+
+        cols = {"t": self.t}
+        units = {"t": "s"}
+        for i, n in enumerate(self.layout.names):
+            cols[n] = self.states[:, i]
+            units[n] = self.layout.units[i]
+        for i, n in enumerate(AUX_NAMES):
+            if n in cols:
+                n = f"sig.{n}"
+            cols[n] = self.signals[:, i]
+            units[n] = AUX_UNITS[i]
+        for ch in CHANNEL_NAMES:
+            cols[f"W_norm_{ch}"] = self.W_norm(ch)
+            units[f"W_norm_{ch}"] = "-"
+        df = pd.DataFrame(cols)
+        df.attrs["units"] = units
+        return df
+
+    # ---- files ------------------------------------------------------------------------------------------
+    def summary(self) -> dict[str, Any]:
+        """The content of ``metrics.json``."""
+        return {
+            "status": self.status.name,
+            "t_end_s": self.t_end_s,
+            "failure": self.failure.as_dict() if self.failure else None,
+            "metrics": self.metrics,
+            "margins": self.margins,
+            **self.meta,
+        }
+
+    def write(self, out_dir: str | Path) -> Path:
+        """Write ``timeseries.parquet`` and ``metrics.json`` into ``out_dir``; returns the folder."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        df = self.to_pandas()
+        df.attrs = {}
+        df.to_parquet(out / "timeseries.parquet", index=False)
+        (out / "metrics.json").write_text(json.dumps(_jsonable(self.summary()), indent=2) + "\n")
+        return out
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj

@@ -1,0 +1,176 @@
+"""Build a closed loop from a scenario and a controller configuration.
+
+:func:`build` resolves everything once: the parameter set and its perturbations, the initial trim
+(D6), the reference filters, the controller's context (boxes, reference rates, nominal signs), the
+initial controller state (D18, D23), the state layout and the flat arrays of the compiled kernel.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..control.config import ControllerConfig
+from ..control.family import (
+    ControllerContext,
+    ResolvedController,
+    initial_controller_state,
+    resolve,
+)
+from ..control.flat import pack_controller
+from ..control.presets import resolve_controller
+from ..errors import InputError
+from ..plant import Actuators, Plant, TrimResult, control_signs, load_parameters, trim
+from ..plant.parameters import PlantParameters
+from ..plant.perturbations import draw_uncertainty
+from ..reference import ReferenceFilter, step_response
+from ..scenarios.registry import resolve_scenario
+from ..scenarios.scenario import Scenario
+from .layout import StateLayout
+
+__all__ = ["ClosedLoop", "build", "plant_for", "nominal_trim"]
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """A scenario and a controller, resolved into everything a simulation needs."""
+
+    scenario: Scenario
+    config: ControllerConfig
+    params_nominal: PlantParameters
+    plant: Plant
+    trim: TrimResult
+    controller: ResolvedController
+    layout: StateLayout
+    x0: np.ndarray
+    stop_on_violation: bool
+    # flat arrays for the kernel
+    P: np.ndarray
+    A: np.ndarray
+    RV: np.ndarray
+    RH: np.ndarray
+    CP: np.ndarray
+    CI: np.ndarray
+    RULES: np.ndarray
+    KL: np.ndarray
+    BOX: np.ndarray
+    ENV: np.ndarray
+
+    @property
+    def uncertainty(self) -> dict[str, float]:
+        return dict(self.plant.params.uncertainty)
+
+
+def _actuators(sc: Scenario) -> Actuators:
+    a = sc.actuators
+    f = sc.faults
+    return Actuators(
+        Phi_min=a.Phi[0],
+        Phi_max=a.Phi[1],
+        de_min_rad=math.radians(a.de_deg[0]),
+        de_max_rad=math.radians(a.de_deg[1]),
+        saturate=a.saturate,
+        Phi_reversed=f.Phi_reversed,
+        de_reversed=f.de_reversed,
+        fault_time_s=f.t_s,
+    )
+
+
+def plant_for(sc: Scenario, params: PlantParameters | None = None) -> Plant:
+    """The plant as flown in scenario ``sc``: perturbed coefficients, faults, saturation, disturbances."""
+    nominal = params if params is not None else load_parameters(sc.params)
+    flown = nominal
+    if sc.uncertainty.enabled:
+        flown = nominal.perturbed(draw_uncertainty(nominal, sc.uncertainty.seed, sc.uncertainty.bound))
+    plant = Plant(flown, actuators=_actuators(sc), disturbance=sc.disturbance)
+    if sc.model == "design":
+        plant = plant.as_design_model(sc.design_signs)
+    return plant
+
+
+def nominal_trim(sc: Scenario, params: PlantParameters) -> TrimResult:
+    """Trim of the unperturbed set at the scenario's trim point (D6), inside its actuator limits."""
+    return trim(params, sc.initial.trim_V_ft_s, sc.initial.trim_h_ft, actuators=_actuators(sc))
+
+
+def _rate_peak(ref: ReferenceFilter) -> float:
+    """Peak |r'| of a reference filter over its whole response (independent of the horizon flown)."""
+    t_settle = 30.0 / (min(ref.zeta, 1.0) * ref.omega_n_rad_s)
+    t = np.linspace(0.0, t_settle, 3001)
+    return float(np.max(np.abs(step_response(ref, t)[1])))
+
+
+def build(scenario: Scenario | str | Path, controller: ControllerConfig | str | Path) -> ClosedLoop:
+    """Resolve ``scenario`` and ``controller`` into a :class:`ClosedLoop`.
+
+    Raises
+    ------
+    InputError
+        Unknown names, invalid files, an initial state outside the constraint box, an infeasible trim.
+    """
+    sc = resolve_scenario(scenario)
+    cfg = resolve_controller(controller)
+    params = load_parameters(sc.params)
+    tr = nominal_trim(sc, params)
+    plant = plant_for(sc, params)
+    x_plant = tr.x.copy()
+    x_plant[0] = sc.initial.V_ft_s
+    x_plant[1] = sc.initial.h_ft
+    x_plant[2] = math.radians(sc.initial.gamma_deg)
+    x_plant[4] = math.radians(sc.initial.Q_deg_s)
+    outside = sc.constraints.contains_internal(x_plant[:5])
+    if outside:
+        lo, hi = getattr(sc.constraints, outside[0])
+        val = math.degrees(x_plant[3]) if outside[0] == "alpha_deg" else float("nan")
+        raise InputError(
+            f"initial state outside the constraint box: {outside[0]} = {val:.4g} (trim of '{sc.params}' at "
+            f"{sc.initial.trim_V_ft_s:g} ft/s, {sc.initial.trim_h_ft:g} ft) not in ({lo:g}, {hi:g})"
+        )
+    refs = sc.references
+    nominal_signs = tuple(int(s) for s in control_signs(Plant(params), tr.x))
+    ctx = ControllerContext(
+        bounds=sc.constraints.internal(),
+        V_rate_max=_rate_peak(refs.V),
+        h_rate_max=_rate_peak(refs.h),
+        nominal_signs=nominal_signs,  # type: ignore[arg-type]
+        omega0=sc.initial.omega,
+    )
+    rc = resolve(cfg, ctx)
+    layout = StateLayout(params.n_modes, refs.V.order, refs.h.order, rc.n_rules)
+    x0 = np.zeros(layout.size)
+    x0[layout.slice("plant")] = x_plant
+    x0[layout.ref_V] = refs.V.initial_state()
+    x0[layout.ref_h] = refs.h.initial_state()
+    ref0 = {"V_r": refs.V.start, "V_r_dot": 0.0, "h_r": refs.h.start, "h_r_dot": 0.0}
+    x0[layout.slice("ctrl")] = initial_controller_state(rc, x_plant, ref0).flat()
+    stop = {"always": True, "never": False, "auto": cfg.barrier == "iblf"}[sc.simulation.stop_on_violation]
+    if cfg.barrier == "iblf" and not stop:
+        raise InputError(
+            "simulation.stop_on_violation = 'never' is not possible with barrier = 'iblf' "
+            "(the barrier laws are undefined outside the box)"
+        )
+    cp, ci, rules = pack_controller(rc)
+    return ClosedLoop(
+        scenario=sc,
+        config=cfg,
+        params_nominal=params,
+        plant=plant,
+        trim=tr,
+        controller=rc,
+        layout=layout,
+        x0=x0,
+        stop_on_violation=stop,
+        P=plant.pack(),
+        A=plant.pack_actuators(),
+        RV=refs.V.pack(),
+        RH=refs.h.pack(),
+        CP=cp,
+        CI=ci,
+        RULES=rules,
+        KL=layout.kernel_vector(),
+        BOX=np.ascontiguousarray(sc.constraints.internal()),
+        ENV=np.ascontiguousarray(sc.envelope.internal()),
+    )

@@ -1,0 +1,155 @@
+"""Run a closed loop: :func:`simulate` takes a scenario and a controller and returns a result."""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import __version__
+from ..control.config import ControllerConfig
+from ..errors import InputError
+from ..metrics import indices_from_accumulators, margins_from_accumulators
+from ..scenarios.scenario import Scenario
+from . import kernel
+from .layout import AUX_NAMES
+from .result import Failure, SimulationResult, Status, channel_name
+from .setup import ClosedLoop, build
+
+__all__ = ["simulate", "simulate_closed_loop"]
+
+_UNITS = {"V": ("ft/s", 1.0), "h": ("ft", 1.0), "gamma": ("deg", 180 / math.pi), "alpha": ("deg", 180 / math.pi),
+          "Q": ("deg/s", 180 / math.pi)}  # fmt: skip
+_fresh = False
+
+
+def _kernel_ready() -> None:
+    global _fresh
+    if not _fresh:
+        kernel.ensure_fresh_cache()
+        _fresh = True
+
+
+def simulate(
+    scenario: Scenario | str | Path,
+    controller: ControllerConfig | str | Path,
+    *,
+    dt: float | None = None,
+    horizon: float | None = None,
+    record_every: int | None = None,
+) -> SimulationResult:
+    """Simulate ``controller`` on ``scenario`` with the compiled fixed-step RK4 kernel.
+
+    Parameters
+    ----------
+    scenario : Scenario, registered id or TOML path
+    controller : ControllerConfig, preset name or TOML path
+    dt, horizon, record_every : optional
+        Override the scenario's integration settings.
+
+    Returns
+    -------
+    SimulationResult
+        Always returned, also when the run fails (its ``status`` and ``failure`` say how).
+    """
+    from ..scenarios.registry import resolve_scenario
+
+    sc = resolve_scenario(scenario)
+    changes: dict[str, Any] = {}
+    if dt is not None:
+        changes["dt_s"] = dt
+    if horizon is not None:
+        changes["horizon_s"] = horizon
+    if record_every is not None:
+        changes["record_every"] = record_every
+    if changes:
+        sc = sc.with_simulation(**changes)
+    return simulate_closed_loop(build(sc, controller))
+
+
+def simulate_closed_loop(cl: ClosedLoop) -> SimulationResult:
+    """Simulate an already built :class:`~hfvlab.sim.setup.ClosedLoop`."""
+    _kernel_ready()
+    sim = cl.scenario.simulation
+    n_steps = sim.n_steps
+    if n_steps < 1:
+        raise InputError(f"simulation: horizon_s = {sim.horizon_s} is shorter than one step dt_s = {sim.dt_s}")
+    every = sim.record_every
+    n_rec = n_steps // every + 3
+    rec_t = np.empty(n_rec)
+    rec_x = np.empty((n_rec, cl.layout.size))
+    rec_aux = np.empty((n_rec, len(AUX_NAMES)))
+    acc = np.zeros(kernel.N_ACC)
+    events = np.zeros(6, dtype=np.int64)
+    wall = time.perf_counter()
+    kernel.integrate(
+        cl.x0, 0.0, sim.dt_s, n_steps, every, cl.stop_on_violation, cl.P, cl.A, cl.RV, cl.RH, cl.CP, cl.CI, cl.RULES,
+        cl.KL, cl.BOX, cl.ENV, rec_t, rec_x, rec_aux, acc, events,
+    )  # fmt: skip
+    wall = time.perf_counter() - wall
+    status = Status(int(events[0]))
+    nrec = int(events[5])
+    failure = None
+    if status != Status.OK:
+        step = int(events[1]) if events[1] >= 0 else int(events[3])
+        code = int(events[2]) if events[1] >= 0 else int(events[4])
+        x_last = None
+        if events[1] >= 0:
+            # the state reached at the failure; if it is not finite, the last finite record
+            finite = [i for i in range(nrec - 1, -1, -1) if np.all(np.isfinite(rec_x[i, :5]))]
+            x_last = (rec_t[finite[0]], rec_x[finite[0]]) if finite else None
+        failure = _describe(status, step * sim.dt_s, code, cl, x_last)
+    meta = {
+        "scenario_id": cl.scenario.id,
+        "scenario": cl.scenario.to_mapping(),
+        "parameter_set": cl.scenario.params,
+        "plant_model": cl.scenario.model,
+        "uncertainty": dict(cl.plant.params.uncertainty),
+        "controller": cl.config.to_mapping(),
+        "controller_name": cl.config.name,
+        "package_version": __version__,
+        "dt_s": sim.dt_s,
+        "horizon_s": sim.horizon_s,
+        "wall_time_s": wall,
+        "initial_trim": cl.trim.as_dict(),
+        "nominal_signs": cl.controller.signs.tolist(),
+    }
+    return SimulationResult(
+        t=rec_t[:nrec].copy(),
+        states=rec_x[:nrec].copy(),
+        signals=rec_aux[:nrec].copy(),
+        layout=cl.layout,
+        status=status,
+        failure=failure,
+        metrics=indices_from_accumulators(acc, 0.0),
+        margins=margins_from_accumulators(acc),
+        meta=meta,
+    )
+
+
+def _describe(
+    status: Status, t: float, code: int, cl: ClosedLoop, last: tuple[float, np.ndarray] | None
+) -> Failure:
+    name = channel_name(code, cl.layout)
+    x_last = last[1] if last is not None else None
+    at = f" at t = {last[0]:.4f} s" if last is not None and abs(last[0] - t) > 1e-12 else ""
+    if status == Status.CONSTRAINT_VIOLATED:
+        unit, k = _UNITS[name]
+        lo, hi = cl.BOX[code] * k
+        value = f" (value {x_last[code] * k:.5g} {unit}{at})" if x_last is not None else ""
+        verb = "left" if x_last is not None else "first left (the run flew on)"
+        msg = f"{name} {verb} its constraint box ({lo:.5g}, {hi:.5g}) {unit} at t = {t:.4f} s{value}"
+    elif status == Status.DIVERGED:
+        unit, k = _UNITS[name]
+        lo, hi = cl.ENV[code] * k
+        value = f" (value {x_last[code] * k:.5g} {unit}{at})" if x_last is not None else ""
+        msg = f"diverged: {name} left the envelope ({lo:.5g}, {hi:.5g}) {unit} at t = {t:.4f} s{value}"
+    elif status == Status.NUSSBAUM_OVERFLOW:
+        value = f" ({x_last[cl.layout.slice('ctrl.omega')][code - 10]:.4g})" if x_last is not None else ""
+        msg = f"Nussbaum argument {name}{value} left the safe range |omega| < {cl.config.omega_max:g} at t = {t:.4f} s"
+    else:
+        msg = f"state {name} became non-finite at t = {t:.4f} s"
+    return Failure(time_s=float(t), channel=name, message=msg)
