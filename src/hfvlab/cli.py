@@ -76,7 +76,7 @@ def _cmd_params_check(args: argparse.Namespace) -> int:
 def _trim_text(r: Any) -> str:
     eta = ", ".join(f"{e:.6g}" for e in r.eta) or "none"
     return (
-        f"trim at V = {r.V_ft_s:g} ft/s, h = {r.h_ft:g} ft, gamma = 0:\n"
+        f"trim at V = {r.V_ft_s:.10g} ft/s, h = {r.h_ft:.10g} ft, gamma = 0:\n"
         f"  alpha = {r.alpha_deg:.6f} deg\n  de    = {r.de_deg:.6f} deg\n  Phi   = {r.Phi:.6f}\n"
         f"  eta   = [{eta}]\n  residual max|x'| = {r.residual:.3g}"
     )
@@ -101,6 +101,138 @@ def _finite(text: str) -> float:
     if not math.isfinite(v):
         raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
     return v
+
+
+# ---------------------------------------------------------------------------------------------
+# scenarios, controllers, feasibility, simulate
+# ---------------------------------------------------------------------------------------------
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from .scenarios import SCENARIOS
+
+    for sid, make in SCENARIOS.items():
+        print(f"{sid:18s} {make().description}")
+    return 0
+
+
+def _cmd_scenario_show(args: argparse.Namespace) -> int:
+    import tomli_w
+
+    from .scenarios import resolve_scenario
+
+    sc = resolve_scenario(args.scenario)
+    print(f"# scenario {sc.id}: edit, then run `hfvlab simulate FILE.toml --controller pca`")
+    print(tomli_w.dumps(sc.to_mapping()), end="")
+    return 0
+
+
+def _cmd_controllers(args: argparse.Namespace) -> int:
+    from .control.presets import PRESETS
+
+    for name, make in PRESETS.items():
+        print(f"{name:12s} {make().description}")
+    return 0
+
+
+def _cmd_controller_show(args: argparse.Namespace) -> int:
+    import tomli_w
+
+    from .control.presets import resolve_controller
+
+    cfg = resolve_controller(args.controller)
+    print(f"# controller {cfg.name}: edit, then run `hfvlab simulate paper-v1 --controller FILE.toml`")
+    print(tomli_w.dumps(cfg.to_mapping()), end="")
+    return 0
+
+
+def _cmd_feasibility(args: argparse.Namespace) -> int:
+    from .feasibility import check_feasibility
+
+    rep = check_feasibility(args.scenario, grid_dt=args.grid_dt)
+    if args.json:
+        print(json.dumps(rep.as_dict(), indent=2))
+    else:
+        print(rep.text())
+    return 0
+
+
+def _summary_text(res: Any, out: Any) -> str:
+    m = res.metrics
+    lines = [
+        f"{res.meta['scenario_id']} / {res.meta['controller_name']} (set '{res.meta['parameter_set']}', "
+        f"dt = {res.meta['dt_s']:g} s): {res.status.name}, flown to t = {res.t_end_s:.3f} s "
+        f"in {res.meta['wall_time_s']:.2f} s wall",
+    ]
+    if res.failure is not None:
+        lines.append(f"  failure: {res.failure.message}")
+    if res.first_violation is not None and res.first_violation is not res.failure:
+        lines.append(f"  first violation: {res.first_violation.message}")
+    lines.append(
+        f"  IAE_V {m['IAE_V']:.4g}  ITAE_V {m['ITAE_V']:.4g}  RMSE_V {m['RMSE_V']:.4g}   "
+        f"IAE_h {m['IAE_h']:.4g}  ITAE_h {m['ITAE_h']:.4g}  RMSE_h {m['RMSE_h']:.4g}"
+    )
+    lines.append(
+        f"  MACA Phi {m['MACA_Phi']:.4g}  Phi' {m['MACA_Phi_rate']:.4g}  de {m['MACA_de_deg']:.4g} deg  "
+        f"de' {m['MACA_de_rate_deg']:.4g} deg/s"
+    )
+    marg = ", ".join(f"{k} {v['lower']:.3g}/{v['upper']:.3g} {v['unit']}" for k, v in res.margins.items())
+    lines.append(f"  closest approach to lower/upper bounds: {marg}")
+    if out is not None:
+        lines.append(f"  wrote {out}/timeseries.parquet and {out}/metrics.json")
+    return "\n".join(lines)
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .sim.simulate import simulate
+
+    res = simulate(args.scenario, args.controller, dt=args.dt, horizon=args.horizon, record_every=args.record_every)
+    out = (
+        Path(args.out)
+        if args.out
+        else Path("hfvlab-runs") / f"{res.meta['scenario_id']}__{res.meta['controller_name']}"
+    )
+    res.write(out)
+    print(_summary_text(res, out))
+    return 0
+
+
+def _register_sim(sub: Any) -> None:
+    sc = _add(sub, "scenarios", "list the registered scenarios", "hfvlab scenarios")
+    sc.set_defaults(func=_cmd_scenarios)
+    s1 = _add(
+        sub, "scenario", "show a scenario as TOML (to edit and simulate)", "hfvlab scenario show paper-v1 > s.toml"
+    )
+    ssub = s1.add_subparsers(dest="scenario_command", metavar="ACTION", parser_class=_Parser)
+    ss = _add(ssub, "show", "print a scenario as TOML", "hfvlab scenario show paper-nominal-v1 > s.toml")
+    ss.add_argument("scenario", metavar="ID|FILE")
+    ss.set_defaults(func=_cmd_scenario_show)
+    s1.set_defaults(func=lambda a: (s1.print_help(), 2)[1])
+    cc = _add(sub, "controllers", "list the controller presets", "hfvlab controllers")
+    cc.set_defaults(func=_cmd_controllers)
+    c1 = _add(sub, "controller", "show a controller configuration as TOML", "hfvlab controller show pca > my.toml")
+    csub = c1.add_subparsers(dest="controller_command", metavar="ACTION", parser_class=_Parser)
+    cs = _add(csub, "show", "print a controller configuration as TOML", "hfvlab controller show ccb > my.toml")
+    cs.add_argument("controller", metavar="NAME|FILE")
+    cs.set_defaults(func=_cmd_controller_show)
+    c1.set_defaults(func=lambda a: (c1.print_help(), 2)[1])
+    fe = _add(sub, "feasibility", "what a perfect tracker needs along a scenario, against its boxes",
+              "hfvlab feasibility paper-v1")  # fmt: skip
+    fe.add_argument("scenario", metavar="ID|FILE")
+    fe.add_argument("--grid-dt", type=_finite, default=0.1, help="time grid [s] (default 0.1)")
+    fe.add_argument("--json", action="store_true", help="print JSON")
+    fe.set_defaults(func=_cmd_feasibility)
+    si = _add(sub, "simulate", "simulate a controller on a scenario; write timeseries.parquet and metrics.json",
+              "hfvlab simulate paper-v1 --controller pca --out runs/pca")  # fmt: skip
+    si.add_argument("scenario", metavar="ID|FILE")
+    si.add_argument("--controller", required=True, metavar="NAME|FILE", help="pca, ccb, cub or a TOML file")
+    si.add_argument("--out", metavar="DIR", help="output folder (default hfvlab-runs/SCENARIO__CONTROLLER)")
+    si.add_argument("--dt", type=_finite, help="override the scenario's step [s]")
+    si.add_argument("--horizon", type=_finite, help="override the scenario's horizon [s]")
+    si.add_argument("--record-every", type=int, help="record every k-th step")
+    si.set_defaults(func=_cmd_simulate)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -148,7 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Other modules add their sub-commands here (kept as a list so that the parser is built in one place).
-_EXTRA_COMMANDS: list[Callable[[Any], None]] = []
+_EXTRA_COMMANDS: list[Callable[[Any], None]] = [_register_sim]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -170,6 +302,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("hfvlab: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into a command that stopped reading (e.g. head)
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

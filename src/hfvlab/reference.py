@@ -18,7 +18,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from numba.extending import register_jitable
 from scipy.linalg import expm
 
 from .errors import InputError
@@ -60,7 +60,7 @@ class ReferenceFilter:
             raise InputError(f"reference.omega_n_rad_s = {self.omega_n_rad_s}: accepted (0, inf) rad/s")
         if self.zeta <= 0:
             raise InputError(f"reference.zeta = {self.zeta}: accepted (0, inf)")
-        if self.order not in (2, 3):
+        if isinstance(self.order, bool) or not isinstance(self.order, int) or self.order not in (2, 3):
             raise InputError(f"reference.order = {self.order!r}: accepted 2 or 3")
         if self.pole_ratio <= 0:
             raise InputError(f"reference.pole_ratio = {self.pole_ratio}: accepted (0, inf)")
@@ -89,7 +89,7 @@ class ReferenceFilter:
         return A.astype(float), np.array([0.0, 0.0, wn * wn * p])
 
 
-@njit(cache=True, inline="always")
+@register_jitable(inline="always")
 def reference_rhs(x: np.ndarray, k: int, rp: np.ndarray, out: np.ndarray) -> float:
     """Write the derivative of the filter state ``x[k:k+order]`` into ``out[k:k+order]``; return r''."""
     order = int(rp[0])

@@ -9,7 +9,7 @@ without them ``p[P_KEC]`` is 0 and the canard terms vanish.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba.extending import register_jitable
 
 from .atmosphere import dynamic_pressure
 from .flat import (
@@ -60,7 +60,7 @@ from .flat import (
 )
 
 
-@njit(cache=True, inline="always")
+@register_jitable(inline="always")
 def thrust_coefficients(alpha: float, p: np.ndarray) -> tuple[float, float]:
     """C_T,Phi(alpha) and C_T(alpha), the cubic thrust fits of eq. (12)."""
     cphi = ((p[P_TPA3] * alpha + p[P_TPA2]) * alpha + p[P_TPA1]) * alpha + p[P_TPA0]
@@ -68,7 +68,7 @@ def thrust_coefficients(alpha: float, p: np.ndarray) -> tuple[float, float]:
     return cphi, c0
 
 
-@njit(cache=True, inline="always")
+@register_jitable(inline="always")
 def coefficients(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[float, float, float, float]:
     """Total coefficients (C_T, C_L, C_D, C_M) including canard ganging and modal couplings.
 
@@ -96,7 +96,7 @@ def coefficients(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[f
     return ct, cl, cd, cm
 
 
-@njit(cache=True, inline="always")
+@register_jitable(inline="always")
 def forces(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[float, float, float, float, float]:
     """Thrust T, lift L, drag D [lbf/ft], pitching moment M [ft lbf/ft] and qbar (eqs. 7-10).
 
@@ -111,7 +111,7 @@ def forces(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[float, 
     return T, qs * cl, qs * cd, p[P_ZT] * T + qs * p[P_CBAR] * cm, qbar
 
 
-@njit(cache=True, inline="always")
+@register_jitable(inline="always")
 def modal_force(i: int, x: np.ndarray, de: float, qbar: float, p: np.ndarray) -> float:
     """Generalized elastic force N_i of eq. (11)."""
     n = int(p[P_NMODES])

@@ -5,18 +5,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba.extending import register_jitable
 
 from .flat import P_H0, P_HS, P_RHO0
 
 
-@njit(cache=True, inline="always")
+@register_jitable(inline="always")
 def density(h: float, p: np.ndarray) -> float:
     """Air density rho = rho0 exp(-(h - h0)/hs) [slug/ft^3] at altitude ``h`` [ft]."""
     return p[P_RHO0] * math.exp(-(h - p[P_H0]) / p[P_HS])
 
 
-@njit(cache=True, inline="always")
+@register_jitable(inline="always")
 def dynamic_pressure(V: float, h: float, p: np.ndarray) -> float:
     """Dynamic pressure qbar = rho V^2 / 2 [lbf/ft^2] at speed ``V`` [ft/s] and altitude ``h`` [ft]."""
     return 0.5 * density(h, p) * V * V

@@ -12,8 +12,8 @@ With the coefficient vectors of Section II-B this gives
 
 - s_1 g_1 = qbar S C_T,Phi(alpha) cos(alpha) / m  (the printed zeta_V is garbled; we take the Phi term
   of eq. (1), which makes g_1 exact for the full model),
-- s_2 g_2 = qbar S CL_alpha / (m V)  (exact for the design model; the full model adds T cos(alpha)/(mV)
-  from the T sin(alpha) term the paper neglects),
+- s_2 g_2 = qbar S CL_alpha / (m V)  (exact for the design model; the full model adds
+  (T cos(alpha) + T_alpha sin(alpha))/(mV) from the T sin(alpha) term the paper neglects, about 1.5 %),
 - s_3 g_3 = 1  (exact),
 - s_4 g_4 = qbar S cbar (CM_de + k_ec CM_dc) / Iyy  (exact).
 

@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.extending import register_jitable
 
 from .aero import coefficients, forces, modal_force, thrust_coefficients
 from .atmosphere import dynamic_pressure
@@ -91,7 +92,7 @@ from .flat import (
 )
 
 
-@njit(cache=True, inline="always")
+@register_jitable(inline="always")
 def disturbance(t: float, p: np.ndarray) -> tuple[float, float]:
     """External disturbances (d_V [ft/s^2], d_h [ft/s]) of D13: a sin(w t) for t > t0, else 0."""
     if p[P_DIST_ON] == 0.0 or t <= p[P_DIST_T0]:
@@ -100,7 +101,7 @@ def disturbance(t: float, p: np.ndarray) -> tuple[float, float]:
     return p[P_DIST_AV] * s, p[P_DIST_AH] * s
 
 
-@njit(cache=True, inline="always")
+@register_jitable(inline="always")
 def _modes_into(x: np.ndarray, de: float, qbar: float, p: np.ndarray, xdot: np.ndarray) -> None:
     n = int(p[P_NMODES])
     for i in range(n):
@@ -112,7 +113,7 @@ def _modes_into(x: np.ndarray, de: float, qbar: float, p: np.ndarray, xdot: np.n
         xdot[X_ETA0 + 2 * i + 1] = -2.0 * zeta * w * eta_d - w * w * eta + modal_force(i, x, de, qbar, p)
 
 
-@njit(cache=True, inline="always")
+@register_jitable(inline="always")
 def rhs_into(t: float, x: np.ndarray, Phi: float, de: float, p: np.ndarray, xdot: np.ndarray) -> None:
     """Write the state derivative at (t, x, u) into ``xdot`` (no allocation; the kernel's form)."""
     m = p[P_MASS]
@@ -136,7 +137,7 @@ def rhs_into(t: float, x: np.ndarray, Phi: float, de: float, p: np.ndarray, xdot
     _modes_into(x, de, qbar, p, xdot)
 
 
-@njit(cache=True)
+@register_jitable
 def _design_into(x: np.ndarray, Phi: float, de: float, p: np.ndarray, xdot: np.ndarray) -> None:
     """The decomposition (13)-(14) as a plant, with the imposed signs s_1..s_4 (D15).
 

@@ -397,6 +397,7 @@ class PlantParameters:
     reference_trim: ReferenceTrim | None = None
     origin: str = "builtin"
     uncertainty: tuple[tuple[str, float], ...] = ()
+    gang_ratio: float | None = None
 
     # ---- derived values ---------------------------------------------------------------------
     @property
@@ -411,9 +412,16 @@ class PlantParameters:
 
     @property
     def k_ec(self) -> float:
-        """Canard ganging ratio k_ec = -CL_de / CL_dc, so that dc = k_ec de (D2); 0 without a canard."""
+        """Canard ganging ratio k_ec = -CL_de / CL_dc, so that dc = k_ec de (D2); 0 without a canard.
+
+        The flight computer gangs the canard with the *nominal* coefficients: a perturbed set keeps
+        the ratio of the set it was perturbed from (``gang_ratio``), so under uncertainty the canard
+        no longer cancels the elevator's lift exactly.
+        """
         if self.lift.CL_dc is None:
             return 0.0
+        if self.gang_ratio is not None:
+            return self.gang_ratio
         return -self.lift.CL_de / self.lift.CL_dc
 
     # ---- uncertainty (D12) --------------------------------------------------------------------
@@ -421,16 +429,18 @@ class PlantParameters:
         """Names ``section.field`` of the aerodynamic and thrust coefficients scaled by (1 + Delta_i).
 
         The order is the documented draw order of D12: lift, drag, moment, thrust, each in the order
-        of its dataclass fields; canard coefficients take part only when present. Flexible-mode
-        couplings and generalized forces are not perturbed.
+        of its dataclass fields, and then the canard coefficients when present (so that a set with a
+        canard draws the same Delta_i for every coefficient it shares with one without). Flexible-mode
+        couplings and generalized forces are not perturbed (docs/decisions.md).
         """
-        names: list[str] = []
+        rigid: list[str] = []
+        canard: list[str] = []
         for section in ("lift", "drag", "moment", "thrust"):
             obj = getattr(self, section)
             for f in fields(obj):
                 if getattr(obj, f.name) is not None:
-                    names.append(f"{section}.{f.name}")
-        return tuple(names)
+                    (canard if f.name.endswith(("_dc", "_dc2")) else rigid).append(f"{section}.{f.name}")
+        return tuple(rigid + canard)
 
     def perturbed(self, delta: Mapping[str, float]) -> PlantParameters:
         """Return a new set with each named coefficient C scaled to C (1 + delta[name]).
@@ -460,6 +470,8 @@ class PlantParameters:
         for key, d in delta.items():
             merged[key] = (1.0 + merged.get(key, 0.0)) * (1.0 + float(d)) - 1.0
         changes["uncertainty"] = tuple((k, merged[k]) for k in self.uncertain_coefficients() if k in merged)
+        if self.has_canard:
+            changes["gang_ratio"] = self.k_ec
         return replace(self, **changes)
 
     # ---- serialisation ------------------------------------------------------------------------
@@ -506,7 +518,7 @@ def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     for k, v in over.items():
         if k == "base":
             continue
-        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) and k != "modes":
+        if isinstance(v, Mapping) and isinstance(out.get(k), Mapping) and k not in ("modes", "reference_trim"):
             out[k] = {**out[k], **v}
         else:
             out[k] = v
@@ -615,8 +627,15 @@ def load_parameters(spec: str | Path) -> PlantParameters:
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: not valid TOML: {exc}") from None
     if _looks_like_set(tables):
-        name = set_name or path.stem
-        table = _merge(_resolve(tables["base"], {}), tables) if "base" in tables else tables
+        name = path.stem
+        if set_name and set_name != name:
+            raise ParameterError(
+                f"{path}: holds one set at top level (named {name!r} after the file), not {set_name!r}"
+            )
+        base = tables.get("base")
+        if base is not None and not isinstance(base, str):
+            raise ParameterError(f"{name}.base: expected the name of another set, got {base!r}")
+        table = _merge(_resolve(base, {}), tables) if base is not None else tables
         return parameters_from_mapping(name, table, origin=str(path))
     sets = {k: v for k, v in tables.items() if _looks_like_set(v)}
     if set_name:

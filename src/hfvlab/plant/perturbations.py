@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from numba import njit
+from numba.extending import register_jitable
 
 from .parameters import ParameterError, PlantParameters
 
@@ -145,7 +145,7 @@ class Actuators:
         return self.Phi_min <= Phi <= self.Phi_max and self.de_min_rad <= de_rad <= self.de_max_rad
 
 
-@njit(cache=True, inline="always")
+@register_jitable(inline="always")
 def actuate(t: float, Phi_cmd: float, de_cmd: float, a: np.ndarray) -> tuple[float, float]:
     """Applied inputs from commanded ones: reverse fault (from t_fault on), then saturation."""
     Phi = Phi_cmd

@@ -92,9 +92,10 @@ class TrimResult:
         }
 
 
-def _jac(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _jac(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, compiled: bool) -> tuple[np.ndarray, np.ndarray]:
+    f = derivatives if compiled else derivatives.py_func
     if p[P_MODEL] == MODEL_FULL:
-        return jacobian(x, u, p)
+        return jacobian(x, u, p) if compiled else jacobian.py_func(x, u, p)
     nx = x.shape[0]
     A = np.zeros((nx, nx))
     B = np.zeros((nx, 2))
@@ -103,13 +104,13 @@ def _jac(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> tuple[np.ndar
         xp, xm = x.copy(), x.copy()
         xp[j] += h
         xm[j] -= h
-        A[:, j] = (derivatives(t, xp, u, p) - derivatives(t, xm, u, p)) / (2 * h)
+        A[:, j] = (f(t, xp, u, p) - f(t, xm, u, p)) / (2 * h)
     for j in range(2):
         h = 1e-7
         up, um = u.copy(), u.copy()
         up[j] += h
         um[j] -= h
-        B[:, j] = (derivatives(t, x, up, p) - derivatives(t, x, um, p)) / (2 * h)
+        B[:, j] = (f(t, x, up, p) - f(t, x, um, p)) / (2 * h)
     return A, B
 
 
@@ -126,6 +127,7 @@ def solve_inputs(
     guess: tuple[float, float, float] | None = None,
     tol: float = 1e-12,
     max_iter: int = 60,
+    compiled: bool = True,
 ) -> TrimResult:
     """Solve for (alpha, de, Phi, eta) giving the prescribed V', gamma', Q' with static modes.
 
@@ -139,6 +141,9 @@ def solve_inputs(
         Prescribed derivatives [ft/s^2, rad/s, rad/s^2]; all zero for a trim.
     guess : (alpha_rad, de_rad, Phi), optional
         Newton start; default (2 deg, 10 deg, 0.3).
+    compiled : bool
+        Use the compiled model (fast for many solves) or the interpreted one (no compilation, for
+        a single trim).
 
     Raises
     ------
@@ -160,6 +165,7 @@ def solve_inputs(
         (0.0, math.radians(-5.0), 0.1),
     ]
     last = math.inf
+    deriv = derivatives if compiled else derivatives.py_func
     for start in starts:
         z = np.zeros(3 + n)
         z[0], z[1], z[2] = start
@@ -169,7 +175,7 @@ def solve_inputs(
             u[0], u[1] = z[2], z[1]
             for i in range(n):
                 x[X_ETA0 + 2 * i] = z[3 + i]
-            f = derivatives(0.0, x, u, p)
+            f = deriv(0.0, x, u, p)
             r = f[rows] - target
             err = float(np.max(np.abs(r / scale)))
             if err < tol:
@@ -185,7 +191,7 @@ def solve_inputs(
                     res,
                     it,
                 )
-            A, B = _jac(0.0, x, u, p)
+            A, B = _jac(0.0, x, u, p, compiled)
             J = np.empty((len(rows), 3 + n))
             J[:, 0] = A[rows, X_ALPHA]
             J[:, 1] = B[rows, 1]
@@ -204,7 +210,7 @@ def solve_inputs(
                 u[0], u[1] = zn[2], zn[1]
                 for i in range(n):
                     x[X_ETA0 + 2 * i] = zn[3 + i]
-                rn = derivatives(0.0, x, u, p)[rows] - target
+                rn = deriv(0.0, x, u, p)[rows] - target
                 if np.max(np.abs(rn / scale)) < err or lam < 1e-6:
                     break
                 lam *= 0.5
@@ -223,7 +229,7 @@ def trim_flat(p: np.ndarray, V_ft_s: float, h_ft: float, actuators: Actuators | 
     for name, v, lo in (("V", V_ft_s, 0.0), ("h", h_ft, -math.inf)):
         if not isinstance(v, int | float) or not math.isfinite(v) or v <= lo:
             raise ParameterError(f"trim.{name} = {v!r} is out of range: accepted ({lo:g}, inf)")
-    res = solve_inputs(p, float(V_ft_s), float(h_ft))
+    res = solve_inputs(p, float(V_ft_s), float(h_ft), compiled=False)
     act = actuators if actuators is not None else Actuators()
     problems = []
     if not act.Phi_min <= res.Phi <= act.Phi_max:
@@ -271,7 +277,7 @@ def trim(params: PlantParameters, V_ft_s: float, h_ft: float, actuators: Actuato
     """
     p = pack_parameters(params)
     res = trim_flat(p, V_ft_s, h_ft, actuators)
-    full = derivatives(0.0, res.x, res.u, p)
+    full = derivatives.py_func(0.0, res.x, res.u, p)
     return TrimResult(
         res.V_ft_s,
         res.h_ft,

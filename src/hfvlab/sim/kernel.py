@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import hashlib
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
 from numba import njit
+from numba.core.errors import NumbaIRAssumptionWarning
 
 from ..control.blocks.barrier import beta
 from ..control.blocks.fuzzy import basis_at
@@ -56,6 +58,11 @@ from ..control.flat import (
 from ..plant.dynamics import rhs_into
 from ..plant.perturbations import actuate
 from ..reference import reference_rhs
+
+# Inlining the fuzzy basis loops into the right-hand side trips one of Numba's internal "pedantic"
+# SSA checks (a variable reported out of scope); the generated code is correct (the kernel is tested
+# against the interpreted twin to ~1e-10), so the warning is silenced here rather than shown to users.
+warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
 
 # status codes (mirrored by hfvlab.sim.result.Status)
 ST_OK = 0

@@ -74,8 +74,10 @@ class SimulationResult:
         Algebraic signals (commands, applied inputs, N_i, beta, errors, references ...).
     status : Status
     failure : Failure or None
-        Time, channel and message of the failure (or of the first constraint violation when the
-        run flew on past it).
+        Time, channel and message of what ended the run (None for OK), or of the first constraint
+        violation when the run flew on past it to the horizon.
+    first_violation : Failure or None
+        The first time a state left the constraint box (also when the run flew on and ended otherwise).
     metrics : dict
         Tracking and effort indices (D22) over the flown time, see :mod:`hfvlab.metrics`.
     margins : dict
@@ -91,6 +93,7 @@ class SimulationResult:
     layout: StateLayout
     status: Status
     failure: Failure | None
+    first_violation: Failure | None
     metrics: dict[str, float]
     margins: dict[str, dict[str, float]]
     meta: dict[str, Any] = field(default_factory=dict)
@@ -150,6 +153,7 @@ class SimulationResult:
             "status": self.status.name,
             "t_end_s": self.t_end_s,
             "failure": self.failure.as_dict() if self.failure else None,
+            "first_violation": self.first_violation.as_dict() if self.first_violation else None,
             "metrics": self.metrics,
             "margins": self.margins,
             **self.meta,

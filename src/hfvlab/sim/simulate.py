@@ -93,15 +93,19 @@ def simulate_closed_loop(cl: ClosedLoop) -> SimulationResult:
     status = Status(int(events[0]))
     nrec = int(events[5])
     failure = None
-    if status != Status.OK:
-        step = int(events[1]) if events[1] >= 0 else int(events[3])
-        code = int(events[2]) if events[1] >= 0 else int(events[4])
-        x_last = None
-        if events[1] >= 0:
-            # the state reached at the failure; if it is not finite, the last finite record
-            finite = [i for i in range(nrec - 1, -1, -1) if np.all(np.isfinite(rec_x[i, :5]))]
-            x_last = (rec_t[finite[0]], rec_x[finite[0]]) if finite else None
-        failure = _describe(status, step * sim.dt_s, code, cl, x_last)
+    violation = None
+    dt = sim.dt_s
+    if events[3] >= 0:  # the run flew on past a constraint violation
+        violation = _describe(Status.CONSTRAINT_VIOLATED, int(events[3]) * dt, int(events[4]), cl, None)
+    if events[1] >= 0:
+        # the state reached at the failure; if it is not finite, the last finite record
+        finite = [i for i in range(nrec - 1, -1, -1) if np.all(np.isfinite(rec_x[i, :5]))]
+        last = (rec_t[finite[0]], rec_x[finite[0]]) if finite else None
+        failure = _describe(status, int(events[1]) * dt, int(events[2]), cl, last)
+        if status == Status.CONSTRAINT_VIOLATED:
+            violation = failure
+    elif status != Status.OK:
+        failure = violation
     meta = {
         "scenario_id": cl.scenario.id,
         "scenario": cl.scenario.to_mapping(),
@@ -124,15 +128,14 @@ def simulate_closed_loop(cl: ClosedLoop) -> SimulationResult:
         layout=cl.layout,
         status=status,
         failure=failure,
+        first_violation=violation,
         metrics=indices_from_accumulators(acc, 0.0),
         margins=margins_from_accumulators(acc),
         meta=meta,
     )
 
 
-def _describe(
-    status: Status, t: float, code: int, cl: ClosedLoop, last: tuple[float, np.ndarray] | None
-) -> Failure:
+def _describe(status: Status, t: float, code: int, cl: ClosedLoop, last: tuple[float, np.ndarray] | None) -> Failure:
     name = channel_name(code, cl.layout)
     x_last = last[1] if last is not None else None
     at = f" at t = {last[0]:.4f} s" if last is not None and abs(last[0] - t) > 1e-12 else ""

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..control.family import ControllerState, control_law
-from ..plant.dynamics import derivatives
+from ..plant.dynamics import rhs_into
 from ..plant.perturbations import actuate
 from .setup import ClosedLoop
 
@@ -46,7 +46,9 @@ class ReadableClosedLoop:
         s = ControllerState.from_flat(x[L.slice("ctrl")], self.cl.controller.n_rules)
         out = control_law(self.cl.controller, t, xp, ref, s)
         Phi, de = actuate(t, out.Phi_cmd, out.de_cmd, self.cl.A)
-        xdot[L.slice("plant")] = derivatives(t, xp, np.array([Phi, de]), self.cl.P)
+        xp_dot = np.empty_like(xp)
+        rhs_into(t, xp, Phi, de, self.cl.P, xp_dot)  # interpreted, like every block used here
+        xdot[L.slice("plant")] = xp_dot
         xdot[L.slice("ctrl")] = out.dstate.flat()
         return xdot, {**out.signals, **ref, "Phi": Phi, "de": de}
 

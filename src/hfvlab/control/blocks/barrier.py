@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from numba.extending import register_jitable
 
 
-@njit(cache=True)
+@register_jitable
 def _log1p_over(z: float) -> float:
     """log(1 + z)/z, continuous at z = 0."""
     if abs(z) < 1e-5:
@@ -31,7 +31,7 @@ def _log1p_over(z: float) -> float:
     return math.log1p(z) / z
 
 
-@njit(cache=True)
+@register_jitable
 def beta(x: float, lo: float, hi: float) -> float:
     """beta(x) = (hi - lo)^2 / ((hi - x)(x - lo)) of eq. (22); >= 4 inside the box, +inf at a bound."""
     d = (hi - x) * (x - lo)
@@ -41,7 +41,7 @@ def beta(x: float, lo: float, hi: float) -> float:
     return w * w / d
 
 
-@njit(cache=True)
+@register_jitable
 def xi(e: float, x_r: float, lo: float, hi: float) -> float:
     """xi(e, x_r) of eq. (22) in closed form (D19); tends to beta(x_r) as e -> 0."""
     a = hi - x_r
@@ -49,7 +49,7 @@ def xi(e: float, x_r: float, lo: float, hi: float) -> float:
     return (hi - lo) * (_log1p_over(e / b) / b + _log1p_over(-e / a) / a)
 
 
-@njit(cache=True)
+@register_jitable
 def iblf(e: float, x_r: float, lo: float, hi: float) -> float:
     """The IBLF value L(e, x_r) of eqs. (20)/(28)/(39)/(44)/(48) in closed form; +inf outside the box."""
     a = hi - x_r
@@ -62,7 +62,7 @@ def iblf(e: float, x_r: float, lo: float, hi: float) -> float:
     return (hi - lo) * (-a * _log1p_minus(u) - b * _log1p_minus(v))
 
 
-@njit(cache=True)
+@register_jitable
 def _log1p_minus(z: float) -> float:
     """log(1 + z) - z, accurate for small z (the linear terms of the IBLF cancel exactly)."""
     if abs(z) < 1e-3:

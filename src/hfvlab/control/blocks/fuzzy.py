@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba.extending import register_jitable
 
 RULE_LAYOUTS = ("halton", "diagonal")
 _PRIMES = (2, 3, 5, 7, 11, 13, 17, 19)
@@ -43,13 +43,19 @@ def rule_centers(layout: str, n_inputs: int, n_rules: int) -> np.ndarray:
         return np.repeat(c[:, None], n_inputs, axis=1)
     if layout == "halton":
         out = np.zeros((n_rules, n_inputs))
+        k = 0
         for l in range(1, n_rules):
-            out[l] = [2.0 * _radical_inverse(l, _PRIMES[j]) - 1.0 for j in range(n_inputs)]
+            while True:  # skip a Halton point that falls on the origin rule (only with one input)
+                k += 1
+                point = [2.0 * _radical_inverse(k, _PRIMES[j]) - 1.0 for j in range(n_inputs)]
+                if any(c != 0.0 for c in point):
+                    break
+            out[l] = point
         return out
     raise ValueError(f"unknown rule layout {layout!r}; accepted: {', '.join(RULE_LAYOUTS)}")
 
 
-@njit(cache=True, inline="always")
+@register_jitable(inline="always")
 def basis_at(
     x: np.ndarray, x0: int, m: int, scale: np.ndarray, c0: int, h0: int, rules: np.ndarray, width: float,
     out: np.ndarray,
@@ -79,7 +85,7 @@ def basis_at(
         out[l] *= inv
 
 
-@njit(cache=True)
+@register_jitable
 def basis_into(
     x: np.ndarray, center: np.ndarray, half_width: np.ndarray, rules: np.ndarray, width: float, out: np.ndarray
 ) -> None:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from numba.extending import register_jitable
 
 NUSSBAUM_PROPOSED = 0
 NUSSBAUM_CONVENTIONAL = 1
@@ -25,32 +25,32 @@ NUSSBAUM_NONE = 2
 NUSSBAUM_KINDS = {"proposed": NUSSBAUM_PROPOSED, "conventional": NUSSBAUM_CONVENTIONAL, "none": NUSSBAUM_NONE}
 
 
-@njit(cache=True)
+@register_jitable
 def proposed(i: int, w: float) -> float:
     """N_i(w) of eq. (15), i in 1..4."""
     k = 2.0**i
     return ((2.0 * w * w + 1.0) * math.sin(k * w) + k * w * math.cos(k * w)) * math.exp(w * w)
 
 
-@njit(cache=True)
+@register_jitable
 def proposed_integral(i: int, w: float) -> float:
     """int_0^w N_i(t) dt = sin(2^i w) w exp(w^2), eq. (16)."""
     return math.sin(2.0**i * w) * w * math.exp(w * w)
 
 
-@njit(cache=True)
+@register_jitable
 def conventional(w: float) -> float:
     """The conventional Nussbaum function N(w) = w^2 cos(w) used by the CCB baseline (D14)."""
     return w * w * math.cos(w)
 
 
-@njit(cache=True)
+@register_jitable
 def conventional_integral(w: float) -> float:
     """int_0^w t^2 cos(t) dt = w^2 sin(w) + 2 w cos(w) - 2 sin(w)."""
     return w * w * math.sin(w) + 2.0 * w * math.cos(w) - 2.0 * math.sin(w)
 
 
-@njit(cache=True)
+@register_jitable
 def nussbaum(kind: int, i: int, w: float, nominal_sign: float) -> float:
     """The gain N(w) a channel applies: proposed N_i, conventional, or a known sign (``none``)."""
     if kind == NUSSBAUM_PROPOSED:

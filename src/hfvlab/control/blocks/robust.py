@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from numba.extending import register_jitable
 
 LEAKAGE_INTEGRABLE = 0
 LEAKAGE_CONSTANT = 1
@@ -26,7 +26,7 @@ LEAKAGE_FLOOR = 2
 LEAKAGE_KINDS = {"integrable": LEAKAGE_INTEGRABLE, "constant": LEAKAGE_CONSTANT, "integrable_floor": LEAKAGE_FLOOR}
 
 
-@njit(cache=True)
+@register_jitable
 def robust_term(z: float, P: float, sigma: float) -> float:
     """z P^2 / sqrt(z^2 P^2 + sigma^2); 0 when both z P and sigma vanish."""
     q2 = z * z * P * P
@@ -41,7 +41,7 @@ def lemma4_gap(q: float, v: float) -> float:
     return abs(q) - q * q / math.sqrt(q * q + v * v)
 
 
-@njit(cache=True)
+@register_jitable
 def leakage(t: float, kind: int, a: float, c: float, constant: float, floor: float) -> float:
     """sigma(t): c/(a + t^2) (integrable), a constant, or max(c/(a + t^2), floor)."""
     if kind == LEAKAGE_CONSTANT:
@@ -52,7 +52,7 @@ def leakage(t: float, kind: int, a: float, c: float, constant: float, floor: flo
     return s
 
 
-@njit(cache=True)
+@register_jitable
 def dsc_rate(x_c: float, x_cmd: float, tau: float, U: float, sigma: float) -> float:
     """x_c' of the dynamic-surface filters (31)-(33): -y/tau - y U^2/sqrt(y^2 U^2 + sigma^2)."""
     y = x_c - x_cmd

@@ -1,0 +1,223 @@
+"""The compiled closed loop: agreement with its readable twin, RK4 order, statuses, metrics, dt."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import flying_config, seed1_scenario
+
+from hfvlab.control.presets import preset
+from hfvlab.errors import InputError
+from hfvlab.metrics import indices_from_samples, tail_rms
+from hfvlab.reference import ReferenceFilter, step_response
+from hfvlab.scenarios import Faults, References, Uncertainty, scenario
+from hfvlab.sim import kernel
+from hfvlab.sim.layout import AUX
+from hfvlab.sim.result import Status
+from hfvlab.sim.setup import build
+from hfvlab.sim.simulate import simulate, simulate_closed_loop
+from hfvlab.sim.twin import ReadableClosedLoop, rk4
+
+DEG = math.pi / 180
+
+
+@pytest.mark.parametrize(
+    ("case", "horizon"),
+    [("flying", 0.5), ("pca", 0.15), ("ccb", 0.5), ("cub", 0.3), ("design", 0.3), ("jerk", 0.3)],
+)
+def test_compiled_kernel_agrees_with_readable_twin(case, horizon):
+    sc, cfg = seed1_scenario(), flying_config()
+    if case in ("pca", "ccb", "cub"):
+        sc, cfg = scenario("paper-v1"), preset(case)
+    elif case == "design":
+        sc = sc.replace(model="design", design_signs=(1, -1, 1, 1))
+    elif case == "jerk":
+        refs = sc.references
+        sc = sc.replace(references=References(refs.V, ReferenceFilter(88000.0, 91000.0, order=3)))
+    cl = build(sc.with_simulation(horizon_s=horizon, record_every=1), cfg)
+    res = simulate_closed_loop(cl)
+    n = res.t.size if res.ok else res.t.size - 1  # the last row of a failed run is the failing state
+    X = rk4(ReadableClosedLoop(cl), cl.x0, cl.scenario.simulation.dt_s, n - 1)
+    scale = np.max(np.abs(res.states[:n]), axis=0) + 1e-300
+    assert np.max(np.abs(X - res.states[:n]) / scale) < 1e-10
+    # the recorded signals agree too
+    twin = ReadableClosedLoop(cl)
+    k = n // 2
+    _, sig = twin.signals(res.t[k], res.states[k])
+    for name in ("Phi_cmd", "de", "alpha_cmd", "N4", "beta_Q", "e_h"):
+        assert res[name][k] == pytest.approx(sig[name], rel=1e-12, abs=1e-15)
+
+
+def test_rk4_kernel_converges_with_order_four():
+    # The reference filters are linear with a closed-form solution; flown inside the closed loop their
+    # states show the order of the kernel's RK4 stages.
+    ref = ReferenceFilter(7700.0, 8700.0, omega_n_rad_s=4.0, zeta=0.7)
+    sc = scenario("paper-nominal-v1").replace(params="rigid", references=References(ref, References().h))
+    errs = []
+    for dt in (0.02, 0.01, 0.005):
+        res = simulate(sc, "cub", dt=dt, horizon=1.0, record_every=1)
+        assert res.t[-1] == pytest.approx(1.0)
+        exact = step_response(ref, res.t)
+        errs.append(np.max(np.abs(res["ref_state.V_r"] - exact[0])))
+    ratios = [errs[0] / errs[1], errs[1] / errs[2]]
+    assert all(14.0 < r < 18.0 for r in ratios), ratios
+
+
+def test_as_printed_pca_fails_as_found_before():
+    res = simulate("paper-v1", "pca")
+    assert res.status == Status.CONSTRAINT_VIOLATED
+    assert res.failure.channel == "Q" and 0.15 < res.failure.time_s < 0.2
+    # everything up to the failure is kept: records end at the failure, with the last good state before it
+    assert res.t[-1] == pytest.approx(res.failure.time_s)
+    assert np.all(np.isfinite(res.states[:-1])) and res.t[-2] == pytest.approx(res.failure.time_s - 1e-3)
+    assert res.margins["Q"]["upper"] > 0  # the last *good* state was still inside
+    assert res.first_violation is res.failure
+
+
+def test_ccb_overflows_and_cub_diverges_keeping_the_first_violation():
+    ccb = simulate("paper-v1", "ccb")
+    assert ccb.status == Status.NUSSBAUM_OVERFLOW and ccb.failure.channel == "omega1"
+    assert 1.0 < ccb.failure.time_s < 2.0 and abs(ccb["omega1"][-1]) > 25
+    assert ccb.first_violation is not None and ccb.first_violation.time_s < ccb.failure.time_s
+    cub = simulate("paper-v1", "cub")
+    assert cub.status == Status.DIVERGED and cub.failure.channel == "alpha"
+    assert abs(cub["alpha"][-1]) > 30 * DEG
+
+
+def test_nonfinite_states_are_detected():
+    cl = build("paper-v1", "pca")
+    x = cl.x0.copy()
+    x[7] = math.nan
+    st, ch = kernel._check(x, cl.CP, cl.CI, cl.BOX, cl.ENV)
+    assert st == kernel.ST_NONFINITE and ch == kernel.CH_STATE + 7
+
+
+def test_kernel_metrics_equal_indices_from_the_samples():
+    res = simulate(seed1_scenario(), flying_config(), horizon=20.0, record_every=1)
+    assert res.ok
+    again = indices_from_samples(res.t, res["e_V"], res["e_h"], res["Phi"], res["de"])
+    for k, v in res.metrics.items():
+        assert again[k] == pytest.approx(v, rel=1e-9), k
+
+
+def test_indices_on_signals_with_known_integrals():
+    t = np.linspace(0.0, 10.0, 200001)
+    e = np.sin(t)
+    m = indices_from_samples(t, e, 2 * np.ones_like(t), 0.5 + 0 * t, np.sin(t) * DEG)
+    assert m["IAE_V"] == pytest.approx(6 + (1 - math.cos(10 - 3 * math.pi)), rel=1e-6)  # int_0^10 |sin t| dt
+    assert m["RMSE_V"] == pytest.approx(math.sqrt((5 - math.sin(20) / 4) / 10), rel=1e-6)
+    assert m["ITAE_h"] == pytest.approx(2 * 50.0, rel=1e-9) and m["MACA_Phi"] == pytest.approx(0.5)
+    assert m["MACA_de_rate_deg"] == pytest.approx(np.sum(np.abs(np.diff(np.sin(t)))) / 10, rel=1e-12)
+    assert tail_rms(t, e, 0.0) == pytest.approx(m["RMSE_V"], rel=1e-9)
+    assert math.isnan(tail_rms(t, e, 5.0, 20.0))  # a window that was not flown
+
+
+def test_halving_dt_keeps_tracking_indices_within_one_percent():
+    base = simulate(seed1_scenario(), flying_config())
+    half = simulate(seed1_scenario(), flying_config(), dt=5e-4)
+    assert base.ok and half.ok and base.t_end_s == pytest.approx(400.0)
+    for k in ("IAE_V", "ITAE_V", "RMSE_V", "IAE_h", "ITAE_h", "RMSE_h", "MACA_Phi", "MACA_de_deg"):
+        assert half.metrics[k] == pytest.approx(base.metrics[k], rel=0.01), k
+
+
+def test_every_adaptive_state_moves_and_acts():
+    cl = build(seed1_scenario().with_simulation(horizon_s=5.0), flying_config())
+    res = simulate_closed_loop(cl)
+    assert res.ok
+    L = cl.layout
+    for group in ("ctrl.omega", "ctrl.Psi", "ctrl.Ups", "ctrl.W_V", "ctrl.W_h", "ctrl.W_gamma", "ctrl.W_alpha",
+                  "ctrl.W_Q", "ctrl.filt", "ctrl.integral"):  # fmt: skip
+        traj = res[group]
+        moved = np.max(np.abs(traj - traj[0]), axis=0)
+        assert np.all(moved > 0), (group, moved)
+    # and each estimate changes the commands: perturb it in a state reached mid-run and compare the signals
+    x_mid = res.states[res.t.size // 2]
+    aux0 = _signals_at_zero(cl, x_mid)
+    for group in ("ctrl.omega", "ctrl.Psi", "ctrl.Ups", "ctrl.W"):
+        for j in range(L.slice(group).start, L.slice(group).stop):
+            x = x_mid.copy()
+            x[j] += 0.01 if group != "ctrl.Ups" else 10.0
+            aux = _signals_at_zero(cl, x)
+            if group == "ctrl.Ups":  # Upsilon^ acts through the filter rates
+                changed = aux[AUX["gamma_c_dot"] : AUX["Q_c_dot"] + 1] != aux0[AUX["gamma_c_dot"] : AUX["Q_c_dot"] + 1]
+            else:
+                changed = aux[: AUX["Q_cmd"] + 1] != aux0[: AUX["Q_cmd"] + 1]
+            assert np.any(changed), (group, j)
+
+
+def _signals_at_zero(cl, x):
+    xd = np.empty_like(x)
+    aux = np.empty(kernel.N_AUX)
+    t = 1.0  # sigma(1) is small enough for the robust terms to respond
+    kernel.closed_loop_rhs(t, x, cl.P, cl.A, cl.RV, cl.RH, cl.CP, cl.CI, cl.RULES, cl.KL, xd, aux,
+                           np.empty(kernel.N_WORK), np.empty(cl.controller.n_rules))  # fmt: skip
+    return aux
+
+
+def test_bumpless_and_as_printed_starts():
+    cl = build("paper-v1", flying_config())
+    res = simulate_closed_loop(cl.__class__(**{**cl.__dict__}))
+    x0 = res.states[0]
+    for cmd, state in (("gamma_cmd", "gamma"), ("alpha_cmd", "alpha"), ("Q_cmd", "Q")):
+        assert res[cmd][0] == pytest.approx(x0[cl.layout.names.index(state)], abs=1e-15)
+    printed = simulate("paper-v1", "pca", horizon=0.01)
+    for cmd, filt in (("gamma_cmd", "gamma_c"), ("alpha_cmd", "alpha_c"), ("Q_cmd", "Q_c")):
+        assert printed[filt][0] == pytest.approx(printed[cmd][0], rel=1e-12, abs=1e-15)
+    # FINDINGS.md: starting the filters at the commands puts Q_c(0) outside the Q box
+    assert printed["Q_c"][0] > 2.0 * DEG or printed["Q_c"][0] < -1.5 * DEG
+
+
+def test_fig7_cases_set_the_initial_nussbaum_arguments():
+    for sid, w in (("paper-case1-v1", -0.05), ("paper-case2-v1", 0.05)):
+        res = simulate(sid, "pca", horizon=0.01)
+        assert np.all(res["ctrl.omega"][0] == w)
+
+
+def test_reverse_faults_and_saturation_reach_the_plant():
+    res = simulate("paper-v1", "cub", horizon=0.5, record_every=1)
+    # CUB commands the nominal directions; the reversed, saturated actuators apply -cmd clipped
+    Phi = np.clip(-res["Phi_cmd"], 0.05, 1.2)
+    de = np.clip(-res["de_cmd"], -20 * DEG, 20 * DEG)
+    np.testing.assert_allclose(res["Phi"], Phi)
+    np.testing.assert_allclose(res["de"], de)
+
+
+def test_nominal_signs_come_from_the_unfaulted_model():
+    cl = build("paper-v1", "cub")
+    assert cl.controller.signs.tolist() == [1.0, 1.0, 1.0, -1.0]
+
+
+# ---- bad input fails before simulating ------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("change", "pattern"),
+    [
+        (lambda s: s.with_simulation(dt_s=0.0), r"simulation\.dt_s = 0\.0 is out of range: accepted \(0, 0\.1\]"),
+        (lambda s: s.with_simulation(horizon_s=-1.0), r"simulation\.horizon_s = -1\.0 is out of range"),
+        (lambda s: s.replace(uncertainty=Uncertainty(seed=-2)), r"uncertainty\.seed = -2"),
+        (lambda s: s.replace(faults=Faults(t_s=-1.0)), r"faults\.t_s = -1\.0"),
+        (lambda s: s.replace(model="linear"), r"scenario\.model = 'linear'"),
+    ],
+)
+def test_bad_scenarios_are_rejected(change, pattern):
+    with pytest.raises(InputError, match=pattern):
+        change(scenario("paper-v1"))
+
+
+def test_initial_state_outside_the_box_is_rejected():
+    from hfvlab.scenarios import InitialCondition, StateBox
+
+    with pytest.raises(InputError, match=r"initial\.V_ft_s = 7500 is outside the constraint box"):
+        scenario("paper-v1").replace(initial=InitialCondition(V_ft_s=7500.0))
+    tight = StateBox((7600, 8800), (84500, 91500), (-0.05, 0.3), (2.0, 2.2), (-1.5, 2.0))
+    with pytest.raises(InputError, match=r"initial state outside the constraint box: alpha_deg = 1\.933"):
+        build(scenario("paper-v1").replace(constraints=tight), "pca")
+
+
+def test_bumpless_start_needs_a_nonzero_nussbaum_gain():
+    cfg = preset("pca").with_options(start="bumpless", omega0=(0.05, 0.0, 0.05, 0.05))
+    with pytest.raises(InputError, match="bumpless.*nonzero"):
+        build("paper-v1", cfg)
