@@ -50,11 +50,11 @@ def main() -> None:
     ap.add_argument("--json", type=Path, help="also write the numbers to this JSON file")
     args = ap.parse_args()
     sys.path.insert(0, str(HERE))
-    from _configs import flying
-
     from hfvlab.sim.setup import build
     from hfvlab.sim.simulate import simulate_closed_loop
     from hfvlab.sim.twin import ReadableClosedLoop
+
+    from _configs import flying
 
     results: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as cache:

@@ -52,7 +52,8 @@ def test_bad_input_exits_2_with_one_line(capsys, argv, message):
 def test_installed_entry_point_reports_errors_without_traceback():
     proc = subprocess.run(
         [sys.executable, "-m", "hfvlab.cli", "trim", "--params", "rigid", "--V", "7700", "--h", "1e9"],
-        capture_output=True, text=True,
+        capture_output=True,
+        text=True,
     )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and proc.stderr.startswith("hfvlab: error:")
 

@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tomli_w
-from conftest import canard_table
 
 from hfvlab.plant import (
     ParameterError,
@@ -23,6 +22,8 @@ from hfvlab.plant import (
     with_uncertainty,
 )
 from hfvlab.plant.flat import X_GAMMA
+
+from conftest import canard_table
 
 SHARED = Path(__file__).resolve().parents[1] / "src" / "hfvlab" / "data" / "hfv_parameters.toml"
 
@@ -105,7 +106,9 @@ def test_nan_value_names_the_field(tmp_path, rigid):
 def test_negative_mass_names_field_and_range(tmp_path, rigid):
     t = rigid.to_toml_dict()
     t["vehicle"]["mass"] = -300.0
-    with pytest.raises(ParameterError, match=r"bad\.vehicle\.mass = -300\.0 is out of range: accepted \(0, inf\) slug/ft"):
+    with pytest.raises(
+        ParameterError, match=r"bad\.vehicle\.mass = -300\.0 is out of range: accepted \(0, inf\) slug/ft"
+    ):
         load_parameters(_write(tmp_path, t))
 
 

@@ -7,7 +7,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import central_jacobian, random_state
 from scipy.integrate import solve_ivp
 from scipy.optimize import curve_fit
 
@@ -26,6 +25,8 @@ from hfvlab.plant import (
 )
 from hfvlab.plant.flat import X_ALPHA, X_GAMMA, X_H, X_Q, X_V
 from hfvlab.plant.perturbations import actuate
+
+from conftest import central_jacobian, random_state
 
 # Trims of an earlier, separate implementation (FINDINGS.md): (alpha deg, de deg, Phi).
 FINDINGS_TRIMS = {
@@ -131,8 +132,9 @@ def test_free_modal_response_shows_the_modal_frequency_and_damping(flexible):
         x0[5 + 2 * i] += kick[i]
     u = r.u
     t_end = 1.5
-    sol = solve_ivp(lambda t, x: derivatives(t, x, u, p), (0, t_end), x0, method="DOP853",
-                    rtol=1e-11, atol=1e-13, dense_output=True)
+    sol = solve_ivp(
+        lambda t, x: derivatives(t, x, u, p), (0, t_end), x0, method="DOP853", rtol=1e-11, atol=1e-13, dense_output=True
+    )
     t = np.linspace(0, t_end, 6001)
     X = sol.sol(t)
     for i, (w, z) in enumerate(zip(flexible.modes.omega_rad_s, flexible.modes.zeta, strict=True)):
@@ -177,15 +179,15 @@ def test_design_gains_against_finite_differences(flexible, canard):
         p = pack_parameters(params)
         r = trim(params, 7700.0, 88000.0)
         x, u = r.x, r.u
-        _, Bn = central_jacobian(lambda x, u: derivatives(0.0, x, u, p), x, u)
-        An, _ = central_jacobian(lambda x, u: derivatives(0.0, x, u, p), x, u)
+        _, Bn = central_jacobian(lambda x, u, p=p: derivatives(0.0, x, u, p), x, u)
+        An, _ = central_jacobian(lambda x, u, p=p: derivatives(0.0, x, u, p), x, u)
         sg = signed_gains(x, p)
         assert sg[0] == pytest.approx(Bn[X_V, 0], rel=1e-7)  # g_1 exact: dV'/dPhi
         assert sg[2] == pytest.approx(An[X_ALPHA, X_Q], rel=1e-9)  # g_3 exact: dalpha'/dQ = 1
         assert sg[3] == pytest.approx(Bn[X_Q, 1], rel=1e-7)  # g_4 exact: dQ'/dde
         # g_2 is exact for the design model; the full model adds the T sin(alpha) term (about 3 %)
         pd = Plant(params).as_design_model().pack()
-        Ad, _ = central_jacobian(lambda x, u: derivatives(0.0, x, u, pd), x, u)
+        Ad, _ = central_jacobian(lambda x, u, pd=pd: derivatives(0.0, x, u, pd), x, u)
         assert sg[1] == pytest.approx(Ad[X_GAMMA, X_ALPHA], rel=1e-6)
         assert sg[1] == pytest.approx(An[X_GAMMA, X_ALPHA], rel=0.06)
     g, s = design_gains(x, p)
@@ -198,7 +200,7 @@ def test_imposed_design_signs_flip_the_gains(flexible):
     for signs in [(-1, 1, 1, 1), (1, -1, 1, 1), (1, 1, -1, 1), (1, 1, 1, -1), (-1, -1, -1, -1)]:
         pd = base.as_design_model(signs).pack()
         np.testing.assert_allclose(signed_gains(r.x, pd), signed_gains(r.x, base.pack()) * np.array(signs))
-        A, B = central_jacobian(lambda x, u: derivatives(0.0, x, u, pd), r.x, r.u)
+        A, B = central_jacobian(lambda x, u, pd=pd: derivatives(0.0, x, u, pd), r.x, r.u)
         measured = [B[X_V, 0], A[X_GAMMA, X_ALPHA], A[X_ALPHA, X_Q], B[X_Q, 1]]
         np.testing.assert_allclose(measured, signed_gains(r.x, pd), rtol=1e-6)
 

@@ -14,7 +14,7 @@ from hfvlab.control.config import ControllerConfig, load_controller_config
 from hfvlab.control.presets import preset, preset_names
 from hfvlab.errors import InputError
 from hfvlab.feasibility import check_feasibility
-from hfvlab.plant import derivatives, solve_inputs
+from hfvlab.plant import derivatives
 from hfvlab.scenarios import Scenario, load_scenario_file, scenario, scenario_ids
 from hfvlab.sim.setup import plant_for
 

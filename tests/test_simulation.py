@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from conftest import flying_config, seed1_scenario
 
 from hfvlab.control.presets import preset
 from hfvlab.errors import InputError
@@ -19,6 +18,8 @@ from hfvlab.sim.result import Status
 from hfvlab.sim.setup import build
 from hfvlab.sim.simulate import simulate, simulate_closed_loop
 from hfvlab.sim.twin import ReadableClosedLoop, rk4
+
+from conftest import flying_config, seed1_scenario
 
 DEG = math.pi / 180
 

@@ -235,6 +235,161 @@ def _register_sim(sub: Any) -> None:
     si.set_defaults(func=_cmd_simulate)
 
 
+# ---------------------------------------------------------------------------------------------
+# campaigns and search
+# ---------------------------------------------------------------------------------------------
+
+
+def _cmd_campaign_list(args: argparse.Namespace) -> int:
+    from .campaigns.builtin import BUILTIN_PLANS
+
+    for pid, make in BUILTIN_PLANS.items():
+        t = make()
+        print(f"{pid:20s} {t.get('samples', 1):4d} samples  {t['description']}")
+    return 0
+
+
+def _cmd_campaign_show(args: argparse.Namespace) -> int:
+    import tomli_w
+
+    from .campaigns.builtin import BUILTIN_PLANS
+
+    if args.plan in BUILTIN_PLANS:
+        print(f"# campaign plan {args.plan}: edit, then run `hfvlab campaign run FILE.toml --out DIR`")
+        print(tomli_w.dumps(BUILTIN_PLANS[args.plan]()), end="")
+        return 0
+    from .campaigns.plan import load_plan
+
+    plan = load_plan(args.plan)
+    print(json.dumps(plan.resolved_mapping(), indent=2, default=str))
+    return 0
+
+
+def _load_plan_with(args: argparse.Namespace) -> Any:
+    from .campaigns.plan import load_plan
+
+    plan = load_plan(args.plan)
+    changes: dict[str, Any] = {}
+    if getattr(args, "samples", None) is not None:
+        if args.samples < 1:
+            from .errors import InputError
+
+            raise InputError(f"--samples = {args.samples} is out of range: accepted integers >= 1")
+        changes["samples"] = args.samples
+    if getattr(args, "horizon", None) is not None:
+        changes["horizon_s"] = args.horizon
+    if changes:
+        from .campaigns.plan import CampaignPlan
+
+        m = plan.resolved_mapping()
+        m.update({k: v for k, v in changes.items()})
+        plan = CampaignPlan.from_resolved(m)
+    return plan
+
+
+def _cmd_campaign_run(args: argparse.Namespace) -> int:
+    from .campaigns.run import run_campaign
+
+    plan = _load_plan_with(args)
+    out = args.out or f"hfvlab-campaigns/{plan.id}"
+    store = run_campaign(plan, out, serial=args.serial, scheduler=args.scheduler, n_workers=args.workers,
+                         progress=not args.no_progress)  # fmt: skip
+    df = store.load()
+    n_ok = int(df["ok"].sum()) if not df.empty else 0
+    print(f"{plan.id}: {df['sample'].nunique() if not df.empty else 0}/{plan.samples} samples, {len(df)} runs, "
+          f"{n_ok} flew the horizon; results in {store.root} (report: hfvlab campaign report {store.root})")  # fmt: skip
+    return 0
+
+
+def _cmd_campaign_report(args: argparse.Namespace) -> int:
+    from .campaigns.report import campaign_report
+
+    md, ht = campaign_report(args.dir)
+    print(f"wrote {md} and {ht}")
+    return 0
+
+
+def _cmd_campaign_replay(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    import tomli_w
+
+    from .campaigns.plan import CampaignPlan
+    from .campaigns.store import CampaignStore
+    from .sim.simulate import simulate
+
+    plan = CampaignPlan.from_resolved(CampaignStore(args.dir).manifest()["plan"])
+    sample = plan.sample(args.sample)
+    entry = plan.controller(args.controller)
+    out = Path(args.out) if args.out else Path(args.dir) / "replays" / f"sample{args.sample:05d}__{entry.name}"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "scenario.toml").write_text(tomli_w.dumps(sample.scenario.to_mapping()))
+    (out / "controller.toml").write_text(tomli_w.dumps(entry.config.to_mapping()))
+    res = simulate(sample.scenario, entry.config)
+    res.write(out)
+    print(f"sample {args.sample} ({sample.pattern}, uncertainty seed {sample.uncertainty_seed})")
+    print(_summary_text(res, out))
+    print(f"  the same run alone: hfvlab simulate {out}/scenario.toml --controller {out}/controller.toml")
+    return 0
+
+
+def _cmd_search(args: argparse.Namespace) -> int:
+    from .campaigns.search import run_search
+
+    plan = _load_plan_with(args)
+    out = args.out or f"hfvlab-search/{plan.id}"
+    ranked = run_search(plan, out, serial=args.serial, scheduler=args.scheduler, n_workers=args.workers,
+                        progress=not args.no_progress)  # fmt: skip
+    print(f"search {plan.id}: {len(ranked)} configurations evaluated; ranking in {out}/ranked.csv")
+    for k, c in enumerate(ranked[: plan.search.keep], start=1):
+        print(f"  {k:2d}. J = {c.J:10.5g}  flew {c.flown}/{c.runs}  worst margin {c.worst_margin:.4g}  "
+              f"-> {out}/configs/rank-{k:02d}.toml  {c.params}")  # fmt: skip
+    return 0
+
+
+def _executor_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--serial", action="store_true", help="run in this process (no Dask)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (default: a local cluster)")
+    p.add_argument("--workers", type=int, help="workers of the local cluster (default: one per CPU)")
+    p.add_argument("--samples", type=int, help="override the plan's number of samples")
+    p.add_argument("--horizon", type=_finite, help="override the horizon of every sample [s]")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _register_campaigns(sub: Any) -> None:
+    ca = _add(sub, "campaign", "run many closed loops: sign patterns, Monte Carlo, ablations",
+              "hfvlab campaign run signs-full-v1 --out runs/signs")  # fmt: skip
+    csub = ca.add_subparsers(dest="campaign_command", metavar="ACTION", parser_class=_Parser)
+    cl = _add(csub, "list", "list the built-in plans", "hfvlab campaign list")
+    cl.set_defaults(func=_cmd_campaign_list)
+    cs = _add(csub, "show", "print a plan (built-in plans as TOML)", "hfvlab campaign show mc-uncertainty-v1 > p.toml")
+    cs.add_argument("plan", metavar="PLAN|FILE")
+    cs.set_defaults(func=_cmd_campaign_show)
+    cr = _add(csub, "run", "run or resume a plan; one Parquet row per sample and controller",
+              "hfvlab campaign run mc-uncertainty-v1 --out runs/mc --samples 40")  # fmt: skip
+    cr.add_argument("plan", metavar="PLAN|FILE")
+    cr.add_argument("--out", metavar="DIR", help="result folder (default hfvlab-campaigns/PLAN)")
+    _executor_args(cr)
+    cr.set_defaults(func=_cmd_campaign_run)
+    rp = _add(csub, "report", "write report.md and report.html of a campaign folder", "hfvlab campaign report runs/mc")
+    rp.add_argument("dir", metavar="DIR")
+    rp.set_defaults(func=_cmd_campaign_report)
+    rl = _add(csub, "replay", "fly one sample of a campaign alone and write it out",
+              "hfvlab campaign replay runs/mc 17 --controller pca")  # fmt: skip
+    rl.add_argument("dir", metavar="DIR")
+    rl.add_argument("sample", type=int)
+    rl.add_argument("--controller", required=True, metavar="NAME")
+    rl.add_argument("--out", metavar="DIR")
+    rl.set_defaults(func=_cmd_campaign_replay)
+    ca.set_defaults(func=lambda a: (ca.print_help(), 2)[1])
+    se = _add(sub, "search", "search controller options and gains against a plan's objective",
+              "hfvlab search examples/search-repro.toml --out runs/search")  # fmt: skip
+    se.add_argument("plan", metavar="FILE")
+    se.add_argument("--out", metavar="DIR", help="result folder (default hfvlab-search/PLAN)")
+    _executor_args(se)
+    se.set_defaults(func=_cmd_search)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The complete ``hfvlab`` argument parser."""
     parser = _Parser(
@@ -280,7 +435,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Other modules add their sub-commands here (kept as a list so that the parser is built in one place).
-_EXTRA_COMMANDS: list[Callable[[Any], None]] = [_register_sim]
+_EXTRA_COMMANDS: list[Callable[[Any], None]] = [_register_sim, _register_campaigns]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

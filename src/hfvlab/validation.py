@@ -64,11 +64,12 @@ def boolean(field: str, value: Any) -> bool:
     return value
 
 
-def choice(field: str, value: Any, options: Iterable[str]) -> str:
+def choice(field: str, value: Any, options: Iterable[Any]) -> Any:
+    """One of ``options`` (returned unchanged); booleans never match numbers."""
     opts = tuple(options)
-    if value not in opts:
+    if isinstance(value, bool) or value not in opts or type(value) not in {type(o) for o in opts}:
         raise InputError(f"{field} = {value!r}: accepted {', '.join(repr(o) for o in opts)}")
-    return str(value)
+    return value
 
 
 def string(field: str, value: Any) -> str:

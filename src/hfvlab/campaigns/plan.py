@@ -1,0 +1,380 @@
+"""Campaign plans: many closed loops described as data (TOML).
+
+A plan names a base scenario, the controllers to compare, the sign patterns, the uncertainty
+distribution, the number of samples and a root seed. Sample ``i`` is a pure function of the plan
+and ``i``: its sign pattern is ``patterns[i % len(patterns)]`` and its uncertainty seed is drawn from
+``numpy.random.SeedSequence(root_seed, spawn_key=(i,))``. Every controller flies the same samples,
+so comparisons are paired. Example::
+
+    id = "my-mc"
+    scenario = "paper-v1"
+    samples = 40
+    root_seed = 7
+    controllers = ["pca", "ccb", "my_pca.toml", { name = "pca-bumpless", base = "pca", start = "bumpless" }]
+    [signs]
+    mode = "faults"            # scenario | faults (4 Phi/de reverse-fault patterns) | design (16 imposed)
+    [uncertainty]
+    distribution = "uniform"   # scenario | none | uniform
+    bound = 0.2
+
+Option grids expand into one controller per combination::
+
+    [[grid]]
+    name = "pca-grid"
+    base = "pca"
+    values = { start = ["as_printed", "bumpless"], "gains.kappa_Q" = [10.0, 50.0] }
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import validation as v
+from ..control.config import ControllerConfig
+from ..control.presets import resolve_controller
+from ..errors import InputError
+from ..scenarios.registry import resolve_scenario
+from ..scenarios.scenario import Faults, Scenario, Uncertainty
+
+__all__ = ["ControllerEntry", "SearchSpec", "CampaignPlan", "Sample", "load_plan", "FAULT_PATTERNS",
+           "DESIGN_PATTERNS"]  # fmt: skip
+
+# (Phi reversed, de reversed); and the 16 imposed design-model sign patterns s_1..s_4.
+FAULT_PATTERNS: tuple[tuple[int, int], ...] = ((0, 0), (1, 0), (0, 1), (1, 1))
+DESIGN_PATTERNS: tuple[tuple[int, int, int, int], ...] = tuple(
+    tuple(s)
+    for s in itertools.product((1, -1), repeat=4)  # type: ignore[misc]
+)
+
+
+@dataclass(frozen=True)
+class ControllerEntry:
+    """A named controller configuration of a plan."""
+
+    name: str
+    config: ControllerConfig
+    source: Any = None  # the plan's own description of the entry (for the TOML round trip)
+
+
+@dataclass(frozen=True)
+class SearchSpec:
+    """The configuration search of a plan (``[search]``).
+
+    ``parameters`` maps a configuration key (``"gains.kappa_Q"``, ``"start"``, ``"nussbaum_gain"``)
+    to ``{low, high, scale = "log"|"linear"}`` for numbers or ``{choices = [...]}``.
+    """
+
+    base: str = "pca"
+    parameters: dict[str, dict[str, Any]] = field(default_factory=dict)
+    initial: int = 32
+    refine: int = 40
+    keep: int = 5
+    seed: int = 0
+    tail_window_s: float = 50.0
+
+
+@dataclass(frozen=True)
+class Sample:
+    """One sample of a campaign: the scenario to fly and what was drawn for it."""
+
+    index: int
+    scenario: Scenario
+    pattern: str
+    uncertainty_seed: int | None
+
+
+def _entry_from(spec: Any, where: str, base_dir: Path | None) -> ControllerEntry:
+    if isinstance(spec, str):
+        path = Path(spec)
+        if base_dir is not None and not path.is_absolute() and (base_dir / path).exists():
+            spec = str(base_dir / path)
+        cfg = resolve_controller(spec)
+        return ControllerEntry(cfg.name, cfg, spec)
+    t = dict(v.table(where, spec))
+    name = v.string(f"{where}.name", t.pop("name", None) or "")
+    if not name:
+        raise InputError(f"{where}.name: an inline controller needs a name")
+    base = resolve_controller(t.pop("base", "pca"))
+    return ControllerEntry(name, _apply(base, t, where).with_options(name=name), spec)
+
+
+def _apply(cfg: ControllerConfig, changes: dict[str, Any], where: str) -> ControllerConfig:
+    """Apply ``{"start": ..., "gains.kappa_Q": ..., "gains": {...}}`` to a configuration (validated)."""
+    m = cfg.to_mapping()
+    for key, val in changes.items():
+        if "." in key:
+            section, sub = key.split(".", 1)
+            if section not in ("gains", "fuzzy"):
+                raise InputError(f"{where}: unknown key {key!r} (dotted keys go into 'gains.' or 'fuzzy.')")
+            m[section][sub] = val
+        elif key in ("gains", "fuzzy") and isinstance(val, dict):
+            m[key].update(val)
+        else:
+            m[key] = val
+    return ControllerConfig.from_mapping(m, where=where)
+
+
+@dataclass(frozen=True)
+class CampaignPlan:
+    """A campaign: base scenario x controllers x samples (sign patterns, uncertainty draws)."""
+
+    id: str
+    description: str
+    scenario: Scenario
+    controllers: tuple[ControllerEntry, ...]
+    samples: int
+    root_seed: int = 0
+    sign_mode: str = "scenario"
+    patterns: tuple[tuple[int, ...], ...] = ()
+    uncertainty: str = "scenario"
+    bound: float = 0.2
+    horizon_s: float | None = None
+    dt_s: float | None = None
+    chunk_size: int = 4
+    feasibility: bool = False
+    search: SearchSpec | None = None
+    source: dict[str, Any] = field(default_factory=dict)
+
+    # ---- samples ------------------------------------------------------------------------------
+    def sample(self, i: int) -> Sample:
+        """The scenario of sample ``i`` (a pure function of the plan and ``i``)."""
+        if not 0 <= i < self.samples:
+            raise InputError(f"sample {i} is out of range: the plan has samples 0..{self.samples - 1}")
+        sc = self.scenario
+        pattern = "scenario"
+        if self.sign_mode == "faults":
+            phi, de = self.patterns[i % len(self.patterns)]
+            sc = sc.replace(faults=Faults(Phi_reversed=bool(phi), de_reversed=bool(de), t_s=sc.faults.t_s))
+            pattern = f"Phi{'-' if phi else '+'} de{'-' if de else '+'}"
+        elif self.sign_mode == "design":
+            signs = self.patterns[i % len(self.patterns)]
+            sc = sc.replace(model="design", design_signs=tuple(signs), faults=Faults(False, False))
+            pattern = "s=" + "".join("+" if s > 0 else "-" for s in signs)
+        seed: int | None = sc.uncertainty.seed if sc.uncertainty.enabled else None
+        if self.uncertainty == "none":
+            sc = sc.replace(uncertainty=Uncertainty(enabled=False))
+            seed = None
+        elif self.uncertainty == "uniform":
+            ss = np.random.SeedSequence(self.root_seed, spawn_key=(i,))
+            seed = int(ss.generate_state(1, dtype=np.uint32)[0])
+            sc = sc.replace(uncertainty=Uncertainty(enabled=True, seed=seed, bound=self.bound))
+        changes: dict[str, Any] = {}
+        if self.horizon_s is not None:
+            changes["horizon_s"] = self.horizon_s
+        if self.dt_s is not None:
+            changes["dt_s"] = self.dt_s
+        if changes:
+            sc = sc.with_simulation(**changes)
+        sc = sc.replace(id=f"{self.scenario.id}@{self.id}#{i}")
+        return Sample(i, sc, pattern, seed)
+
+    def chunks(self) -> list[tuple[int, ...]]:
+        """Sample indices grouped into tasks of ``chunk_size`` (a function of the plan only)."""
+        idx = list(range(self.samples))
+        return [tuple(idx[k : k + self.chunk_size]) for k in range(0, self.samples, self.chunk_size)]
+
+    def controller(self, name: str) -> ControllerEntry:
+        for c in self.controllers:
+            if c.name == name:
+                return c
+        raise InputError(f"plan {self.id}: no controller {name!r}; controllers: {', '.join(self.names)}")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.controllers)
+
+    # ---- serialisation -----------------------------------------------------------------------------
+    def resolved_mapping(self) -> dict[str, Any]:
+        """Everything the plan runs, resolved (scenario and every configuration in full)."""
+        return {
+            "id": self.id,
+            "description": self.description,
+            "samples": self.samples,
+            "root_seed": self.root_seed,
+            "signs": {"mode": self.sign_mode, "patterns": [list(p) for p in self.patterns]},
+            "uncertainty": {"distribution": self.uncertainty, "bound": self.bound},
+            "horizon_s": self.horizon_s,
+            "dt_s": self.dt_s,
+            "chunk_size": self.chunk_size,
+            "feasibility": self.feasibility,
+            "scenario": self.scenario.to_mapping(),
+            "controllers": {c.name: c.config.to_mapping() for c in self.controllers},
+        }
+
+    def fingerprint(self) -> str:
+        """Hash of the resolved plan: an output folder belongs to exactly one plan."""
+        text = json.dumps(self.resolved_mapping(), sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    @classmethod
+    def from_mapping(cls, t: Any, where: str = "plan", base_dir: Path | None = None) -> CampaignPlan:
+        """Validate a plan mapping (see the module docstring for the schema)."""
+        t = dict(v.table(where, t))
+        known = {"id", "description", "scenario", "controllers", "grid", "samples", "root_seed", "signs",
+                 "uncertainty", "horizon_s", "dt_s", "chunk_size", "feasibility", "search"}  # fmt: skip
+        v.no_unknown(where, t, known)
+        pid = v.string(f"{where}.id", t.get("id", "campaign"))
+        scen = t.get("scenario", "paper-v1")
+        if isinstance(scen, dict):
+            sc = Scenario.from_mapping(scen, where=f"{where}.scenario")
+        else:
+            path = Path(str(scen))
+            if base_dir is not None and not path.is_absolute() and (base_dir / path).exists():
+                scen = str(base_dir / path)
+            sc = resolve_scenario(str(scen))
+        entries: list[ControllerEntry] = []
+        ctrl = t.get("controllers", [])
+        if not isinstance(ctrl, list):
+            raise InputError(f"{where}.controllers: expected a list of preset names, files or tables")
+        for k, spec in enumerate(ctrl):
+            entries.append(_entry_from(spec, f"{where}.controllers[{k}]", base_dir))
+        grids = t.get("grid", [])
+        if not isinstance(grids, list):
+            raise InputError(f"{where}.grid: expected an array of tables [[grid]]")
+        for k, g in enumerate(grids):
+            gw = f"{where}.grid[{k}]"
+            g = dict(v.table(gw, g))
+            v.no_unknown(gw, g, {"name", "base", "values"})
+            base = resolve_controller(g.get("base", "pca"))
+            values = dict(v.table(f"{gw}.values", g.get("values", {})))
+            if not values:
+                raise InputError(f"{gw}.values: give at least one key with a list of values")
+            keys = sorted(values)
+            for key in keys:
+                if not isinstance(values[key], list) or not values[key]:
+                    raise InputError(f"{gw}.values.{key}: expected a non-empty list")
+            for combo in itertools.product(*(values[k2] for k2 in keys)):
+                label = ",".join(f"{k2.split('.')[-1]}={val}" for k2, val in zip(keys, combo, strict=True))
+                name = f"{g.get('name', base.name)}[{label}]"
+                cfg = _apply(base, dict(zip(keys, combo, strict=True)), gw).with_options(name=name)
+                entries.append(ControllerEntry(name, cfg, {"grid": k, "values": dict(zip(keys, combo, strict=True))}))
+        names = [e.name for e in entries]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise InputError(f"{where}.controllers: names must be unique; repeated: {', '.join(dup)}")
+        search = None
+        if "search" in t:
+            s = dict(v.table(f"{where}.search", t["search"]))
+            v.no_unknown(f"{where}.search", s, {"base", "parameters", "initial", "refine", "keep", "seed",
+                                                "tail_window_s"})  # fmt: skip
+            params = dict(v.table(f"{where}.search.parameters", s.get("parameters", {})))
+            if not params:
+                raise InputError(f"{where}.search.parameters: give at least one parameter to search")
+            for key, rng in params.items():
+                pw = f"{where}.search.parameters.{key}"
+                rng = v.table(pw, rng)
+                if "choices" in rng:
+                    v.no_unknown(pw, rng, {"choices"})
+                    if not isinstance(rng["choices"], list) or not rng["choices"]:
+                        raise InputError(f"{pw}.choices: expected a non-empty list")
+                else:
+                    v.no_unknown(pw, rng, {"low", "high", "scale"})
+                    lo = v.number(f"{pw}.low", rng.get("low"))
+                    hi = v.number(f"{pw}.high", rng.get("high"))
+                    scale = v.choice(f"{pw}.scale", rng.get("scale", "log"), ("log", "linear"))
+                    if not lo < hi:
+                        raise InputError(f"{pw}: low = {lo:g} must be below high = {hi:g}")
+                    if scale == "log" and lo <= 0:
+                        raise InputError(f"{pw}.low = {lo:g}: a log-scaled range needs low > 0")
+                _apply(resolve_controller(s.get("base", "pca")), {key: rng["choices"][0] if "choices" in rng
+                                                                  else rng["low"]}, pw)  # fmt: skip
+            search = SearchSpec(
+                base=v.string(f"{where}.search.base", s.get("base", "pca")),
+                parameters=params,
+                initial=v.integer(f"{where}.search.initial", s.get("initial", 32), 1),
+                refine=v.integer(f"{where}.search.refine", s.get("refine", 40), 0),
+                keep=v.integer(f"{where}.search.keep", s.get("keep", 5), 1),
+                seed=v.integer(f"{where}.search.seed", s.get("seed", 0), 0),
+                tail_window_s=v.positive(f"{where}.search.tail_window_s", s.get("tail_window_s", 50.0), "s"),
+            )
+            resolve_controller(search.base)
+        if not entries and search is None:
+            raise InputError(f"{where}.controllers: the plan lists no controller")
+        signs = dict(v.table(f"{where}.signs", t.get("signs", {})))
+        v.no_unknown(f"{where}.signs", signs, {"mode", "patterns"})
+        mode = v.choice(f"{where}.signs.mode", signs.get("mode", "scenario"), ("scenario", "faults", "design"))
+        patterns: tuple[tuple[int, ...], ...] = ()
+        if mode == "faults":
+            raw = signs.get("patterns", [list(p) for p in FAULT_PATTERNS])
+            patterns = tuple(tuple(v.vector(f"{where}.signs.patterns[{k}]", p, 2, lambda f, x: v.choice(f, x, (0, 1))))
+                             for k, p in enumerate(raw))  # type: ignore[arg-type]  # fmt: skip
+        elif mode == "design":
+            raw = signs.get("patterns", [list(p) for p in DESIGN_PATTERNS])
+            patterns = tuple(tuple(v.vector(f"{where}.signs.patterns[{k}]", p, 4, lambda f, x: v.choice(f, x, (1, -1))))
+                             for k, p in enumerate(raw))  # type: ignore[arg-type]  # fmt: skip
+        if mode != "scenario" and not patterns:
+            raise InputError(f"{where}.signs.patterns: give at least one pattern")
+        unc = dict(v.table(f"{where}.uncertainty", t.get("uncertainty", {})))
+        v.no_unknown(f"{where}.uncertainty", unc, {"distribution", "bound"})
+        dist = v.choice(f"{where}.uncertainty.distribution", unc.get("distribution", "scenario"),
+                        ("scenario", "none", "uniform"))  # fmt: skip
+        bound = v.number(f"{where}.uncertainty.bound", unc.get("bound", 0.2), 0.0, 1.0, hi_open=True)
+        samples = v.integer(f"{where}.samples", t.get("samples", max(1, len(patterns))), 1)
+        horizon = t.get("horizon_s")
+        dt = t.get("dt_s")
+        plan = cls(
+            id=pid,
+            description=v.string(f"{where}.description", t.get("description", "")),
+            scenario=sc,
+            controllers=tuple(entries),
+            samples=samples,
+            root_seed=v.integer(f"{where}.root_seed", t.get("root_seed", 0), 0),
+            sign_mode=mode,
+            patterns=patterns,
+            uncertainty=dist,
+            bound=bound,
+            horizon_s=None if horizon is None else v.positive(f"{where}.horizon_s", horizon, "s"),
+            dt_s=None if dt is None else v.number(f"{where}.dt_s", dt, 0.0, 0.1, lo_open=True, unit="s"),
+            chunk_size=v.integer(f"{where}.chunk_size", t.get("chunk_size", 4), 1),
+            feasibility=v.boolean(f"{where}.feasibility", t.get("feasibility", False)),
+            search=search,
+            source=t,
+        )
+        plan.sample(0)  # validates the per-sample scenario (e.g. the horizon override)
+        return plan
+
+    @classmethod
+    def from_resolved(cls, r: dict[str, Any]) -> CampaignPlan:
+        """Rebuild a plan from :meth:`resolved_mapping` (e.g. from a campaign folder's ``plan.json``)."""
+        t: dict[str, Any] = {
+            k: r[k] for k in ("id", "description", "samples", "root_seed", "chunk_size", "feasibility") if k in r
+        }
+        for k in ("horizon_s", "dt_s"):
+            if r.get(k) is not None:
+                t[k] = r[k]
+        t["signs"] = {"mode": r["signs"]["mode"]}
+        if r["signs"]["mode"] != "scenario":
+            t["signs"]["patterns"] = r["signs"]["patterns"]
+        t["uncertainty"] = dict(r["uncertainty"])
+        t["scenario"] = r["scenario"]
+        t["controllers"] = [{**cfg, "name": name, "base": "pca"} for name, cfg in r["controllers"].items()]
+        return cls.from_mapping(t, where=f"{r.get('id', 'plan')} (resolved)")
+
+    def with_changes(self, **changes: Any) -> CampaignPlan:
+        """A copy with some fields changed (e.g. ``samples``, ``horizon_s``)."""
+        return replace(self, **changes)
+
+
+def load_plan(spec: str | Path) -> CampaignPlan:
+    """A built-in plan by id, or a plan TOML file."""
+    from .builtin import BUILTIN_PLANS
+
+    text = str(spec)
+    if text in BUILTIN_PLANS:
+        return CampaignPlan.from_mapping(BUILTIN_PLANS[text](), where=text)
+    path = Path(text)
+    if not path.exists():
+        raise InputError(f"unknown campaign plan {text!r}; built-in: {', '.join(BUILTIN_PLANS)} (or a TOML file)")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
+    return CampaignPlan.from_mapping(data, where=path.name, base_dir=path.parent)

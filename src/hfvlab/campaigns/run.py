@@ -1,0 +1,257 @@
+"""Run a campaign: serially in-process, on an embedded local Dask cluster, or on an existing one.
+
+Tasks are chunks of samples (every controller flies each sample of its chunk); the compiled kernel
+is loaded from Numba's disk cache once per worker. The client writes each finished chunk as one
+Parquet part (:mod:`hfvlab.campaigns.store`), so an interrupted campaign resumes where it stopped and
+a retried task (a lost worker) replaces its own part. Samples never raise: a sample that cannot be
+flown is a row with its status and message.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from ..errors import InputError
+from ..metrics import METRIC_KEYS, tail_rms
+from .plan import CampaignPlan
+from .store import CampaignStore
+
+__all__ = ["run_campaign", "run_chunk", "sample_rows"]
+
+_STATES = ("V", "h", "gamma", "alpha", "Q")
+
+
+def sample_rows(plan: CampaignPlan, i: int) -> list[dict[str, Any]]:
+    """Fly sample ``i`` of ``plan`` with every controller; one row per controller (never raises)."""
+    from ..feasibility import check_feasibility
+    from ..plant import load_parameters
+    from ..plant.perturbations import draw_uncertainty
+    from ..sim.simulate import simulate
+
+    s = plan.sample(i)
+    common: dict[str, Any] = {
+        "campaign": plan.id,
+        "sample": i,
+        "pattern": s.pattern,
+        "uncertainty_seed": -1 if s.uncertainty_seed is None else s.uncertainty_seed,
+        "scenario_id": s.scenario.id,
+        "package_version": __version__,
+    }
+    sc = s.scenario
+    if sc.uncertainty.enabled:
+        deltas = draw_uncertainty(load_parameters(sc.params), sc.uncertainty.seed, sc.uncertainty.bound)
+        common.update({f"delta.{k}": d for k, d in deltas.items()})
+    if plan.feasibility:
+        try:
+            rep = check_feasibility(sc, grid_dt=1.0)
+            common.update(
+                feasible=rep.feasible,
+                alpha_needed_max_deg=rep.peak("alpha_deg")[1],
+                alpha_trim_start_deg=rep.alpha_trim_start_deg,
+            )
+        except Exception as exc:  # noqa: BLE001 - a sample never raises
+            common.update(feasible=False, alpha_needed_max_deg=math.nan, alpha_trim_start_deg=math.nan,
+                          feasibility_error=str(exc))  # fmt: skip
+    rows = []
+    horizon = sc.simulation.horizon_s
+    for k, entry in enumerate(plan.controllers):
+        row: dict[str, Any] = {**common, "controller": entry.name, "controller_index": k,
+                               "config_json": json.dumps(entry.config.to_mapping(), sort_keys=True)}  # fmt: skip
+        try:
+            res = simulate(sc, entry.config)
+        except InputError as exc:
+            row.update(status="INVALID", ok=False, failure_message=str(exc))
+            rows.append(_fill(row))
+            continue
+        except Exception as exc:  # noqa: BLE001 - a sample never raises
+            row.update(status="ERROR", ok=False, failure_message=f"{type(exc).__name__}: {exc}",
+                       traceback=traceback.format_exc(limit=5))  # fmt: skip
+            rows.append(_fill(row))
+            continue
+        f, fv = res.failure, res.first_violation
+        row.update(
+            status=res.status.name,
+            ok=res.ok,
+            t_end_s=res.t_end_s,
+            flown_fraction=res.t_end_s / horizon,
+            failure_time_s=f.time_s if f else math.nan,
+            failure_channel=f.channel if f else "",
+            failure_message=f.message if f else "",
+            violation_time_s=fv.time_s if fv else math.nan,
+            violation_channel=fv.channel if fv else "",
+            wall_time_s=res.meta["wall_time_s"],
+        )
+        row.update({k2: res.metrics[k2] for k2 in METRIC_KEYS})
+        for st in _STATES:
+            row[f"margin_{st}_lower"] = res.margins[st]["lower"]
+            row[f"margin_{st}_upper"] = res.margins[st]["upper"]
+        window = min(50.0, horizon / 4)
+        row["tail_window_s"] = window
+        row["tail_rms_V"] = tail_rms(res.t, res["e_V"], horizon - window, horizon) if res.ok else math.nan
+        row["tail_rms_h"] = tail_rms(res.t, res["e_h"], horizon - window, horizon) if res.ok else math.nan
+        rows.append(_fill(row))
+    return rows
+
+
+def _fill(row: dict[str, Any]) -> dict[str, Any]:
+    """Give every row the same columns (so that parts concatenate into one table)."""
+    defaults: dict[str, Any] = {
+        "status": "", "ok": False, "t_end_s": math.nan, "flown_fraction": math.nan, "failure_time_s": math.nan,
+        "failure_channel": "", "failure_message": "", "violation_time_s": math.nan, "violation_channel": "",
+        "wall_time_s": math.nan, "tail_window_s": math.nan, "tail_rms_V": math.nan, "tail_rms_h": math.nan,
+    }  # fmt: skip
+    defaults.update({k: math.nan for k in METRIC_KEYS})
+    for st in _STATES:
+        defaults[f"margin_{st}_lower"] = math.nan
+        defaults[f"margin_{st}_upper"] = math.nan
+    return {**defaults, **row}
+
+
+def run_chunk(plan: CampaignPlan, chunk: int) -> list[dict[str, Any]]:
+    """Rows of every sample of chunk ``chunk`` (the unit of work of a Dask task)."""
+    rows: list[dict[str, Any]] = []
+    for i in plan.chunks()[chunk]:
+        rows.extend(sample_rows(plan, i))
+    return rows
+
+
+def _prewarm(plan: CampaignPlan) -> None:
+    """Compile (or load) the kernel once in this process, so workers find it in the disk cache."""
+    from ..sim.simulate import simulate
+
+    sc = plan.sample(0).scenario.with_simulation(horizon_s=0.002, dt_s=1e-3)
+    try:
+        simulate(sc, plan.controllers[0].config)
+    except InputError:
+        pass
+    if plan.feasibility:
+        from ..plant.trim import solve_inputs
+        from ..sim.setup import plant_for
+
+        try:
+            solve_inputs(plant_for(sc).pack(), 7700.0, 88000.0)
+        except InputError:
+            pass
+
+
+def run_campaign(
+    plan: CampaignPlan,
+    out_dir: str | Path,
+    *,
+    serial: bool = False,
+    scheduler: str | None = None,
+    n_workers: int | None = None,
+    progress: bool = True,
+    on_part: Callable[[int], None] | None = None,
+) -> CampaignStore:
+    """Run (or resume) ``plan`` into ``out_dir``.
+
+    Parameters
+    ----------
+    plan : CampaignPlan
+    out_dir : path
+        Result folder; it must be new, or hold the same plan (then only missing chunks run).
+    serial : bool
+        Run in this process (no Dask).
+    scheduler : str, optional
+        Address of an existing Dask scheduler; default: an embedded local cluster sized to the machine.
+    n_workers : int, optional
+        Workers of the embedded cluster (default: one per CPU).
+    progress : bool
+        Show a progress bar (samples done, failures, time left).
+    on_part : callable, optional
+        Called with the chunk index after each part is written.
+    """
+    store = CampaignStore(out_dir)
+    store.open_for(plan)
+    chunks = plan.chunks()
+    todo = [k for k in range(len(chunks)) if k not in store.done_chunks()]
+    bar = _Progress(plan, store, len(chunks) - len(todo), enabled=progress)
+    if not todo:
+        bar.close()
+        return store
+    _prewarm(plan)
+
+    def finished(k: int, rows: list[dict[str, Any]]) -> None:
+        store.write_part(k, rows)
+        bar.update(rows, len(chunks[k]))
+        if on_part is not None:
+            on_part(k)
+
+    try:
+        if serial:
+            for k in todo:
+                finished(k, run_chunk(plan, k))
+        else:
+            _run_dask(plan, todo, finished, scheduler, n_workers)
+    finally:
+        bar.close()
+    return store
+
+
+def _run_dask(
+    plan: CampaignPlan,
+    todo: list[int],
+    finished: Callable[[int, list[dict[str, Any]]], None],
+    scheduler: str | None,
+    n_workers: int | None,
+) -> None:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError as exc:  # pragma: no cover - dask is a dependency
+        raise InputError("running on Dask needs the 'distributed' package (pip install 'dask[distributed]')") from exc
+    for name in ("distributed", "distributed.worker", "distributed.scheduler", "distributed.nanny"):
+        logging.getLogger(name).setLevel(logging.ERROR)
+    cluster = None
+    if scheduler:
+        client = Client(scheduler, timeout="30s")
+    else:
+        workers = n_workers or os.cpu_count() or 1
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.ERROR)  # fmt: skip
+        client = Client(cluster)
+    try:
+        plan_f = client.scatter(plan, broadcast=True)
+        fp = plan.fingerprint()
+        futures = {client.submit(run_chunk, plan_f, k, key=f"{plan.id}-{fp}-chunk-{k}", retries=2): k for k in todo}
+        for fut in as_completed(list(futures)):
+            finished(futures[fut], fut.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+class _Progress:
+    """Samples done, failures and time left (tqdm on a terminal, nothing otherwise)."""
+
+    def __init__(self, plan: CampaignPlan, store: CampaignStore, done_chunks: int, enabled: bool) -> None:
+        self.total = plan.samples
+        chunks = plan.chunks()
+        done = sum(len(chunks[k]) for k in store.done_chunks() if k < len(chunks))
+        self.failures = 0
+        self.t0 = time.perf_counter()
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.total, initial=done, unit="sample", desc=plan.id, dynamic_ncols=True)
+
+    def update(self, rows: list[dict[str, Any]], n_samples: int) -> None:
+        self.failures += sum(1 for r in rows if not r.get("ok"))
+        if self.bar is not None:
+            self.bar.set_postfix(failed_runs=self.failures, refresh=False)
+            self.bar.update(n_samples)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()

@@ -1,0 +1,307 @@
+"""Configuration search: quasi-random sampling of controller options and gains, then local refinement.
+
+A plan with a ``[search]`` table names a base configuration and the parameters to vary::
+
+    [search]
+    base = "pca"
+    initial = 32          # scrambled Sobol points (scipy.stats.qmc), plus the base configuration itself
+    refine = 40           # Nelder-Mead evaluations from the best point (scipy.optimize.minimize)
+    keep = 5              # configurations written as TOML
+    [search.parameters]
+    "gains.kappa_gamma" = { low = 1.0, high = 100.0, scale = "log" }
+    start = { choices = ["as_printed", "bumpless"] }
+
+Every candidate flies every sample of the plan (its scenario, sign patterns and uncertainty draws).
+The objective, minimised, is lexicographic in intent and encoded as one number::
+
+    J = 10 * (runs not flown to the horizon) + sum over runs of (1 - fraction of the horizon flown)
+        - (worst closest approach to a bound over all runs, as a fraction of the box width)
+        + 1e-4 * (mean tail RMS of h~ over the last ``tail_window_s``, in ft)
+
+i.e. first fly everything, then keep away from the bounds, then track closely at the end. Each
+evaluation is cached in ``DIR/evals/`` (keyed by the configuration's hash), so an interrupted search
+rerun with the same command replays the cached evaluations and continues.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import tomli_w
+
+from ..control.config import ControllerConfig
+from ..control.presets import resolve_controller
+from ..errors import InputError
+from .plan import CampaignPlan, ControllerEntry, _apply
+from .run import sample_rows
+
+__all__ = ["Candidate", "run_search", "objective"]
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """An evaluated configuration."""
+
+    config: ControllerConfig
+    params: dict[str, Any]
+    J: float
+    runs: int
+    flown: int
+    worst_margin: float
+    tail_rms_h: float
+    phase: str
+
+
+def _config_hash(cfg: ControllerConfig) -> str:
+    m = cfg.to_mapping()
+    m.pop("name", None)
+    m.pop("description", None)
+    return hashlib.sha256(json.dumps(m, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def objective(rows: list[dict[str, Any]], plan: CampaignPlan) -> tuple[float, int, float, float]:
+    """(J, runs flown, worst margin fraction, mean tail RMS h~ [ft]) of one candidate's rows."""
+    widths = {n: hi - lo for n, (lo, hi) in zip(("V", "h", "gamma", "alpha", "Q"),
+                                                plan.scenario.constraints.internal(), strict=True)}  # fmt: skip
+    deg = {"gamma", "alpha", "Q"}
+    flown = 0
+    shortfall = 0.0
+    worst = math.inf
+    tails = []
+    for r in rows:
+        ok = bool(r.get("ok"))
+        flown += ok
+        frac = r.get("flown_fraction")
+        shortfall += 1.0 - (frac if isinstance(frac, float) and math.isfinite(frac) else 0.0)
+        if ok:
+            for n, w in widths.items():
+                k = math.pi / 180 if n in deg else 1.0  # margins are stored in display units
+                m = min(r[f"margin_{n}_lower"], r[f"margin_{n}_upper"]) * k / w
+                worst = min(worst, m)
+            if math.isfinite(r.get("tail_rms_h", math.nan)):
+                tails.append(r["tail_rms_h"])
+        else:
+            worst = min(worst, 0.0)
+    worst = 0.0 if not math.isfinite(worst) else worst
+    tail = float(np.mean(tails)) if tails else 0.0
+    J = 10.0 * (len(rows) - flown) + shortfall - worst + 1e-4 * tail
+    return J, flown, worst, tail
+
+
+class _Space:
+    """Maps the unit cube onto the searched parameters."""
+
+    def __init__(self, params: dict[str, dict[str, Any]]) -> None:
+        self.keys = list(params)
+        self.spec = params
+
+    @property
+    def dim(self) -> int:
+        return len(self.keys)
+
+    def decode(self, u: np.ndarray) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        for k, x in zip(self.keys, np.clip(u, 0.0, 1.0), strict=True):
+            s = self.spec[k]
+            if "choices" in s:
+                out[k] = s["choices"][min(int(x * len(s["choices"])), len(s["choices"]) - 1)]
+            elif s.get("scale", "log") == "log":
+                out[k] = float(math.exp(math.log(s["low"]) + x * (math.log(s["high"]) - math.log(s["low"]))))
+            else:
+                out[k] = float(s["low"] + x * (s["high"] - s["low"]))
+        return out
+
+    def encode(self, cfg: ControllerConfig) -> np.ndarray:
+        m = cfg.to_mapping()
+        u = []
+        for k in self.keys:
+            s = self.spec[k]
+            val = m[k.split(".")[0]][k.split(".")[1]] if "." in k else m[k]
+            if "choices" in s:
+                u.append((s["choices"].index(val) + 0.5) / len(s["choices"]) if val in s["choices"] else 0.5)
+            elif s.get("scale", "log") == "log":
+                u.append((math.log(max(val, 1e-300)) - math.log(s["low"])) / (math.log(s["high"]) - math.log(s["low"])))
+            else:
+                u.append((val - s["low"]) / (s["high"] - s["low"]))
+        return np.clip(np.array(u, dtype=float), 0.0, 1.0)
+
+
+def run_search(
+    plan: CampaignPlan,
+    out_dir: str | Path,
+    *,
+    serial: bool = False,
+    scheduler: str | None = None,
+    n_workers: int | None = None,
+    progress: bool = True,
+) -> list[Candidate]:
+    """Run the ``[search]`` of ``plan``; writes ``ranked.csv`` and ``configs/rank-NN.toml`` into ``out_dir``."""
+    from scipy.optimize import minimize
+    from scipy.stats import qmc
+
+    if plan.search is None:
+        raise InputError(f"plan {plan.id} has no [search] table")
+    spec = plan.search
+    out = Path(out_dir)
+    (out / "evals").mkdir(parents=True, exist_ok=True)
+    meta_path = out / "search.json"
+    fp = plan.fingerprint() + json.dumps(spec.__dict__, sort_keys=True, default=str)
+    fp = hashlib.sha256(fp.encode()).hexdigest()[:16]
+    if meta_path.exists() and json.loads(meta_path.read_text()).get("fingerprint") != fp:
+        raise InputError(f"output folder {out} holds a different search; choose another --out")
+    meta_path.write_text(json.dumps({"fingerprint": fp, "plan": plan.id, "search": spec.__dict__}, indent=2,
+                                    default=str) + "\n")  # fmt: skip
+    base = resolve_controller(spec.base)
+    space = _Space(spec.parameters)
+    evaluator = _Evaluator(plan, out, serial, scheduler, n_workers)
+    candidates: dict[str, Candidate] = {}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=spec.initial + 1 + spec.refine, unit="config", desc=f"search {plan.id}", dynamic_ncols=True)
+
+    def evaluate_many(us: list[np.ndarray], phase: str) -> list[Candidate]:
+        cfgs = []
+        for u in us:
+            params = space.decode(u)
+            cfg = _apply(base, params, "search").with_options(name=f"{spec.base}-search")
+            cfgs.append((cfg, params))
+        results = evaluator.evaluate([c for c, _ in cfgs])
+        cands = []
+        for (cfg, params), rows in zip(cfgs, results, strict=True):
+            J, flown, worst, tail = objective(rows, plan)
+            c = Candidate(cfg, params, J, len(rows), flown, worst, tail, phase)
+            h = _config_hash(cfg)
+            if h not in candidates or candidates[h].J > J:
+                candidates[h] = c
+            cands.append(c)
+            if bar is not None:
+                bar.update(1)
+                best = min(candidates.values(), key=lambda c: c.J)
+                bar.set_postfix(best_J=f"{best.J:.4g}", flown=f"{best.flown}/{best.runs}", refresh=False)
+        return cands
+
+    try:
+        sob = qmc.Sobol(d=space.dim, scramble=True, seed=spec.seed)
+        us = [space.encode(base)] + [np.asarray(u) for u in sob.random(spec.initial)]
+        evaluate_many(us, "initial")
+        if spec.refine > 0:
+            best = min(candidates.values(), key=lambda c: c.J)
+            u0 = space.encode(_apply(base, best.params, "search"))
+
+            def f(u: np.ndarray) -> float:
+                return evaluate_many([u], "refine")[0].J
+
+            minimize(f, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * space.dim,
+                     options={"maxfev": spec.refine, "initial_simplex": _simplex(u0), "xatol": 1e-3,
+                              "fatol": 1e-9})  # fmt: skip
+    finally:
+        if bar is not None:
+            bar.close()
+        evaluator.close()
+    ranked = sorted(candidates.values(), key=lambda c: c.J)
+    _write_ranked(ranked, spec.keep, out, plan)
+    return ranked
+
+
+def _simplex(u0: np.ndarray) -> np.ndarray:
+    d = u0.size
+    pts = [u0]
+    for k in range(d):
+        p = u0.copy()
+        p[k] = p[k] + 0.15 if p[k] + 0.15 <= 1.0 else p[k] - 0.15
+        pts.append(p)
+    return np.array(pts)
+
+
+def _write_ranked(ranked: list[Candidate], keep: int, out: Path, plan: CampaignPlan) -> None:
+    rows = []
+    (out / "configs").mkdir(exist_ok=True)
+    for k, c in enumerate(ranked, start=1):
+        rows.append({"rank": k, "J": c.J, "flown": c.flown, "runs": c.runs, "worst_margin_fraction": c.worst_margin,
+                     "tail_rms_h_ft": c.tail_rms_h, "phase": c.phase, **{f"param.{p}": v for p, v in c.params.items()}})  # fmt: skip
+        if k <= keep:
+            cfg = c.config.with_options(
+                name=f"search-{plan.id}-rank{k:02d}",
+                description=f"rank {k} of the search of plan {plan.id}: J = {c.J:.6g}, flew {c.flown}/{c.runs} runs, "
+                f"worst margin {c.worst_margin:.4g} of a box width",
+            )
+            (out / "configs" / f"rank-{k:02d}.toml").write_text(tomli_w.dumps(cfg.to_mapping()))
+    pd.DataFrame(rows).to_csv(out / "ranked.csv", index=False)
+
+
+class _Evaluator:
+    """Evaluates configurations on every sample of the plan, with an on-disk cache per configuration."""
+
+    def __init__(self, plan: CampaignPlan, out: Path, serial: bool, scheduler: str | None,
+                 n_workers: int | None) -> None:  # fmt: skip
+        self.plan = plan
+        self.cache = out / "evals"
+        self.client = None
+        self.cluster = None
+        if not serial:
+            import logging
+
+            from dask.distributed import Client, LocalCluster
+
+            for name in ("distributed", "distributed.worker", "distributed.scheduler", "distributed.nanny"):
+                logging.getLogger(name).setLevel(logging.ERROR)
+            if scheduler:
+                self.client = Client(scheduler, timeout="30s")
+            else:
+                self.cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
+                                            processes=True, dashboard_address=None, silence_logs=logging.ERROR)  # fmt: skip
+                self.client = Client(self.cluster)
+
+    def _path(self, cfg: ControllerConfig) -> Path:
+        return self.cache / f"{_config_hash(cfg)}.parquet"
+
+    def evaluate(self, cfgs: list[ControllerConfig]) -> list[list[dict[str, Any]]]:
+        results: list[list[dict[str, Any]] | None] = []
+        missing = []
+        for k, cfg in enumerate(cfgs):
+            p = self._path(cfg)
+            if p.exists():
+                results.append(pd.read_parquet(p).to_dict("records"))
+            else:
+                results.append(None)
+                missing.append(k)
+        if missing:
+            jobs = [(k, i) for k in missing for i in range(self.plan.samples)]
+            if self.client is None:
+                done = [_one(self.plan, cfgs[k], i) for k, i in jobs]
+            else:
+                plan_f = self.client.scatter(self.plan, broadcast=True)
+                futs = [self.client.submit(_one, plan_f, cfgs[k], i, pure=False, retries=2) for k, i in jobs]
+                done = self.client.gather(futs)
+            per: dict[int, list[dict[str, Any]]] = {k: [] for k in missing}
+            for (k, _i), rows in zip(jobs, done, strict=True):
+                per[k].extend(rows)
+            for k in missing:
+                p = self._path(cfgs[k])
+                tmp = p.with_suffix(f".tmp-{os.getpid()}")
+                pd.DataFrame(per[k]).to_parquet(tmp, index=False)
+                os.replace(tmp, p)
+                results[k] = per[k]
+        return [r for r in results if r is not None]
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def _one(plan: CampaignPlan, cfg: ControllerConfig, i: int) -> list[dict[str, Any]]:
+    """Rows of one configuration on sample ``i``."""
+    single = plan.with_changes(controllers=(ControllerEntry(cfg.name, cfg),), feasibility=False)
+    return sample_rows(single, i)

@@ -1,0 +1,112 @@
+"""Resumable campaign results: one Parquet part per task, written atomically, keyed by sample.
+
+Layout of a campaign folder::
+
+    DIR/plan.json        the resolved plan, its fingerprint and the package version (written first)
+    DIR/parts/chunk-00012.parquet   rows of one task (samples of chunk 12 x every controller)
+
+A part is written to a temporary name and renamed, so a killed process leaves either the whole part
+or nothing. The part name is a function of the plan (chunk index), so a retried or repeated task
+replaces its own part: a rerun never duplicates or loses a row.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from .. import __version__
+from ..errors import InputError
+from .plan import CampaignPlan
+
+__all__ = ["CampaignStore", "KEY"]
+
+KEY = ("campaign", "sample", "controller")
+
+
+class CampaignStore:
+    """The result folder of one campaign plan."""
+
+    def __init__(self, out_dir: str | Path) -> None:
+        self.root = Path(out_dir)
+        self.parts = self.root / "parts"
+
+    # ---- plan ---------------------------------------------------------------------------------------
+    @property
+    def plan_file(self) -> Path:
+        return self.root / "plan.json"
+
+    def open_for(self, plan: CampaignPlan) -> None:
+        """Create the folder for ``plan``, or check that an existing folder holds the same plan."""
+        fp = plan.fingerprint()
+        if self.plan_file.exists():
+            try:
+                meta = json.loads(self.plan_file.read_text())
+            except (OSError, json.JSONDecodeError) as exc:
+                raise InputError(f"{self.plan_file}: unreadable campaign manifest ({exc})") from None
+            if meta.get("fingerprint") != fp:
+                raise InputError(
+                    f"output folder {self.root} holds a different plan ({meta.get('plan', {}).get('id', '?')}, "
+                    f"fingerprint {meta.get('fingerprint')}) than {plan.id} (fingerprint {fp}); choose another --out"
+                )
+            return
+        if self.root.exists() and any(self.root.iterdir()):
+            raise InputError(f"output folder {self.root} is not empty and holds no campaign; choose another --out")
+        self.parts.mkdir(parents=True, exist_ok=True)
+        meta = {
+            "fingerprint": fp,
+            "package_version": __version__,
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "plan": plan.resolved_mapping(),
+        }
+        _atomic_write_text(self.plan_file, json.dumps(meta, indent=2, default=str) + "\n")
+
+    def manifest(self) -> dict[str, Any]:
+        if not self.plan_file.exists():
+            raise InputError(f"{self.root}: not a campaign folder (no plan.json)")
+        return dict(json.loads(self.plan_file.read_text()))
+
+    # ---- parts ----------------------------------------------------------------------------------------
+    def part_path(self, chunk: int) -> Path:
+        return self.parts / f"chunk-{chunk:05d}.parquet"
+
+    def done_chunks(self) -> set[int]:
+        """Chunks whose part exists (each part is complete by construction)."""
+        if not self.parts.exists():
+            return set()
+        out = set()
+        for p in self.parts.glob("chunk-*.parquet"):
+            try:
+                out.add(int(p.stem.split("-")[1]))
+            except ValueError:  # pragma: no cover - foreign file
+                continue
+        return out
+
+    def write_part(self, chunk: int, rows: list[dict[str, Any]]) -> Path:
+        """Write the rows of one chunk atomically (replacing an earlier copy of the same chunk)."""
+        self.parts.mkdir(parents=True, exist_ok=True)
+        path = self.part_path(chunk)
+        tmp = path.with_suffix(f".tmp-{os.getpid()}")
+        pd.DataFrame(rows).to_parquet(tmp, index=False)
+        os.replace(tmp, path)
+        return path
+
+    def load(self) -> pd.DataFrame:
+        """All rows, one per (campaign, sample, controller), sorted."""
+        files = sorted(self.parts.glob("chunk-*.parquet")) if self.parts.exists() else []
+        if not files:
+            return pd.DataFrame(columns=list(KEY))
+        df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+        df = df.drop_duplicates(subset=list(KEY), keep="last")
+        return df.sort_values(["sample", "controller_index"]).reset_index(drop=True)
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_suffix(f".tmp-{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)

@@ -1,0 +1,134 @@
+"""A minimal report builder: one content model written as Markdown and as self-contained HTML.
+
+Figures are saved as PNG files next to the Markdown and embedded as base64 in the HTML, which
+references no external resource (no scripts, styles or images from elsewhere).
+"""
+
+from __future__ import annotations
+
+import html
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = ["Document"]
+
+_CSS = """
+body{font-family:-apple-system,Segoe UI,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;
+color:#222;line-height:1.45}
+h1{font-size:1.6em}h2{font-size:1.3em;margin-top:1.6em;border-bottom:1px solid #ddd}h3{font-size:1.1em}
+table{border-collapse:collapse;margin:.6em 0;font-size:.9em}th,td{border:1px solid #ccc;padding:.25em .5em;
+text-align:right}th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}
+code{background:#f5f5f5;padding:0 .2em}pre{background:#f5f5f5;padding:.6em;overflow-x:auto}
+img{max-width:100%}.verdict-reproduced{color:#1a7f37;font-weight:bold}.verdict-partly{color:#9a6700;font-weight:bold}
+.verdict-not{color:#cf222e;font-weight:bold}
+"""
+
+
+def _inline_html(text: str) -> str:
+    out = html.escape(text)
+    out = re.sub(r"`([^`]+)`", r"<code>\1</code>", out)
+    out = re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", out)
+    return out
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, float):
+        if v != v:  # NaN
+            return "-"
+        if v == 0 or 1e-3 <= abs(v) < 1e5:
+            return f"{v:.4g}"
+        return f"{v:.3e}"
+    return str(v)
+
+
+@dataclass
+class Document:
+    """Collects headings, paragraphs, tables, code and figures; writes ``.md`` and ``.html``."""
+
+    title: str
+    blocks: list[tuple[str, Any]] = field(default_factory=list)
+
+    def heading(self, text: str, level: int = 2) -> None:
+        self.blocks.append(("h", (level, text)))
+
+    def para(self, text: str) -> None:
+        self.blocks.append(("p", text))
+
+    def bullets(self, items: list[str]) -> None:
+        self.blocks.append(("ul", items))
+
+    def code(self, text: str) -> None:
+        self.blocks.append(("pre", text))
+
+    def table(self, header: list[str], rows: list[list[Any]]) -> None:
+        self.blocks.append(("table", (header, rows)))
+
+    def dataframe(self, df: Any, index: bool = True) -> None:
+        header = ([df.index.name or ""] if index else []) + [str(c) for c in df.columns]
+        rows = [([idx] if index else []) + list(r) for idx, r in zip(df.index, df.itertuples(index=False), strict=True)]
+        self.table(header, rows)
+
+    def figure(self, fig: Any, name: str, caption: str = "") -> None:
+        """Add a matplotlib figure (written to ``name.png`` next to the Markdown)."""
+        from .plotting.style import png_base64
+
+        self.blocks.append(("fig", (fig, name, caption, png_base64(fig))))
+
+    def image(self, path: str, b64: str, caption: str = "") -> None:
+        """Add an already saved PNG (``path`` relative to the Markdown) with its base64 content."""
+        self.blocks.append(("img", (path, caption, b64)))
+
+    # ---- writers ---------------------------------------------------------------------------------
+    def write(self, out_dir: str | Path, stem: str = "report") -> tuple[Path, Path]:
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        md: list[str] = [f"# {self.title}", ""]
+        ht: list[str] = [f"<h1>{_inline_html(self.title)}</h1>"]
+        for kind, val in self.blocks:
+            if kind == "h":
+                level, text = val
+                md += ["#" * level + " " + text, ""]
+                ht.append(f"<h{level}>{_inline_html(text)}</h{level}>")
+            elif kind == "p":
+                md += [val, ""]
+                ht.append(f"<p>{_inline_html(val)}</p>")
+            elif kind == "ul":
+                md += [f"- {i}" for i in val] + [""]
+                ht.append("<ul>" + "".join(f"<li>{_inline_html(i)}</li>" for i in val) + "</ul>")
+            elif kind == "pre":
+                md += ["```", val, "```", ""]
+                ht.append(f"<pre>{html.escape(val)}</pre>")
+            elif kind == "table":
+                header, rows = val
+                md.append("| " + " | ".join(header) + " |")
+                md.append("|" + "|".join("---" for _ in header) + "|")
+                for r in rows:
+                    md.append("| " + " | ".join(_fmt(c).replace("|", "\\|") for c in r) + " |")
+                md.append("")
+                th = "".join(f"<th>{_inline_html(h)}</th>" for h in header)
+                trs = "".join("<tr>" + "".join(f"<td>{_inline_html(_fmt(c))}</td>" for c in r) + "</tr>" for r in rows)
+                ht.append(f"<table><thead><tr>{th}</tr></thead><tbody>{trs}</tbody></table>")
+            elif kind == "fig":
+                fig, name, caption, b64 = val
+                fig.savefig(out / f"{name}.png", bbox_inches="tight")
+                md += [f"![{caption or name}]({name}.png)", "", f"*{caption}*" if caption else "", ""]
+                ht.append(f'<figure><img alt="{html.escape(caption or name)}" src="data:image/png;base64,{b64}"/>'
+                          f"<figcaption>{_inline_html(caption)}</figcaption></figure>")  # fmt: skip
+            elif kind == "img":
+                path, caption, b64 = val
+                md += [f"![{caption}]({path})", "", f"*{caption}*" if caption else "", ""]
+                ht.append(f'<figure><img alt="{html.escape(caption)}" src="data:image/png;base64,{b64}"/>'
+                          f"<figcaption>{_inline_html(caption)}</figcaption></figure>")  # fmt: skip
+        md_path = out / f"{stem}.md"
+        html_path = out / f"{stem}.html"
+        md_path.write_text("\n".join(md).rstrip() + "\n", encoding="utf-8")
+        page = (
+            "<!DOCTYPE html><html><head><meta charset='utf-8'>"
+            f"<title>{html.escape(self.title)}</title><style>{_CSS}</style></head><body>"
+            + "\n".join(ht)
+            + "</body></html>\n"
+        )
+        html_path.write_text(page, encoding="utf-8")
+        return md_path, html_path

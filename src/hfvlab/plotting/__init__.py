@@ -1,0 +1,1 @@
+"""Figures as functions of results (one style module; never ``plt.show()``)."""

@@ -1,0 +1,91 @@
+"""The one plotting style of hfvlab: colours per controller, figure sizes, embedding helpers.
+
+Plotting needs matplotlib (a dependency); the non-interactive Agg backend is selected so that
+figures render without a display. Functions here never call ``plt.show()``.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg", force=False)
+
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+__all__ = ["COLORS", "color", "new_figure", "save", "png_base64", "apply_style", "DEG"]
+
+DEG = 180.0 / 3.141592653589793
+
+COLORS = {
+    "pca": "#1f77b4",
+    "ccb": "#d62728",
+    "cub": "#2ca02c",
+    "reference": "#555555",
+    "bound": "#999999",
+}
+_CYCLE = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf", "#bcbd22"]
+
+_RC: dict[str, Any] = {
+    "figure.dpi": 100,
+    "savefig.dpi": 150,
+    "font.size": 9,
+    "axes.titlesize": 9,
+    "axes.labelsize": 9,
+    "legend.fontsize": 8,
+    "xtick.labelsize": 8,
+    "ytick.labelsize": 8,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "lines.linewidth": 1.2,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+}
+
+
+def apply_style() -> None:
+    """Apply hfvlab's matplotlib settings."""
+    plt.rcParams.update(_RC)
+
+
+def color(name: str, k: int = 0) -> str:
+    """The colour of a controller (by its name's family: pca..., ccb..., cub...), else the k-th of the cycle."""
+    base = name.split("-")[0].split("+")[0].split("[")[0].lower()
+    return COLORS.get(base, _CYCLE[k % len(_CYCLE)])
+
+
+def new_figure(
+    nrows: int = 1, ncols: int = 1, width: float = 7.0, height: float = 2.2, **kw: Any
+) -> tuple[Figure, Any]:
+    """A figure with a grid of axes, sized ``width`` x ``height`` inches per row."""
+    apply_style()
+    fig, axes = plt.subplots(nrows, ncols, figsize=(width, height * nrows), squeeze=False, **kw)
+    return fig, axes
+
+
+def save(fig: Figure, path_stem: str | Path, formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:
+    """Save ``fig`` as ``stem.png`` and ``stem.pdf``; returns the paths."""
+    stem = Path(path_stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    out = []
+    for ext in formats:
+        p = stem.with_suffix(f".{ext}")
+        fig.savefig(p, bbox_inches="tight")
+        out.append(p)
+    return out
+
+
+def png_base64(fig: Figure) -> str:
+    """The figure as a base64 PNG (for self-contained HTML)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", bbox_inches="tight")
+    return base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def close(fig: Figure) -> None:
+    plt.close(fig)

@@ -1,0 +1,182 @@
+"""Campaigns: determinism, serial = Dask, resumption after interruption, worker loss, plan validation."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+import tomli_w
+from conftest import flying_config
+
+from hfvlab.campaigns.plan import CampaignPlan, load_plan
+from hfvlab.campaigns.report import campaign_report
+from hfvlab.campaigns.run import run_campaign
+from hfvlab.campaigns.store import KEY, CampaignStore
+from hfvlab.cli import main
+from hfvlab.errors import InputError
+
+VOLATILE = ("wall_time_s",)
+
+
+def _plan_table(tmp_path, samples=6, horizon=60.0, chunk=1):
+    cfg_path = tmp_path / "p1.toml"
+    cfg_path.write_text(tomli_w.dumps(flying_config().to_mapping()))
+    return {
+        "id": "reliability",
+        "scenario": "paper-v1",
+        "controllers": [str(cfg_path), "cub"],
+        "uncertainty": {"distribution": "uniform", "bound": 0.05},
+        "root_seed": 11,
+        "samples": samples,
+        "horizon_s": horizon,
+        "chunk_size": chunk,
+    }
+
+
+def _plan(tmp_path, **kw):
+    return CampaignPlan.from_mapping(_plan_table(tmp_path, **kw))
+
+
+def _table(store):
+    df = store.load()
+    return df.drop(columns=[c for c in VOLATILE if c in df.columns]).reset_index(drop=True)
+
+
+def test_samples_are_pure_functions_of_plan_and_index(tmp_path):
+    a, b = _plan(tmp_path), _plan(tmp_path)
+    assert a.fingerprint() == b.fingerprint()
+    seeds = [a.sample(i).uncertainty_seed for i in range(a.samples)]
+    assert seeds == [b.sample(i).uncertainty_seed for i in range(b.samples)] and len(set(seeds)) == len(seeds)
+    assert a.sample(3).scenario == b.sample(3).scenario
+    # every controller sees the same draw (paired comparisons): the scenario does not depend on the controller
+    mc = load_plan("mc-uncertainty-v1")
+    assert [mc.sample(i).pattern for i in range(4)] == ["Phi+ de+", "Phi- de+", "Phi+ de-", "Phi- de-"]
+    assert CampaignPlan.from_resolved(mc.resolved_mapping()).fingerprint() == mc.fingerprint()
+
+
+def test_serial_and_local_cluster_give_identical_tables(tmp_path):
+    plan = _plan(tmp_path, samples=4, horizon=10.0)
+    serial = run_campaign(plan, tmp_path / "serial", serial=True, progress=False)
+    dask = run_campaign(plan, tmp_path / "dask", n_workers=2, progress=False)
+    a, b = _table(serial), _table(dask)
+    assert len(a) == 8 and not a.duplicated(list(KEY)).any()
+    pd.testing.assert_frame_equal(a, b)
+    assert (tmp_path / "serial" / "plan.json").exists()
+
+
+def test_interrupted_campaign_resumes_to_the_same_table(tmp_path):
+    plan = _plan(tmp_path, samples=5, horizon=10.0)
+    full = _table(run_campaign(plan, tmp_path / "full", serial=True, progress=False))
+
+    def stop_after_two(k):
+        if len(CampaignStore(tmp_path / "cut").done_chunks()) >= 2:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_campaign(plan, tmp_path / "cut", serial=True, progress=False, on_part=stop_after_two)
+    assert len(CampaignStore(tmp_path / "cut").done_chunks()) == 2
+    resumed = _table(run_campaign(plan, tmp_path / "cut", serial=True, progress=False))
+    pd.testing.assert_frame_equal(resumed, full)
+
+
+def test_killed_process_loses_nothing_on_rerun(tmp_path):
+    plan_path = tmp_path / "plan.toml"
+    plan_path.write_text(tomli_w.dumps(_plan_table(tmp_path, samples=6, horizon=150.0)))
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "hfvlab.cli", "campaign", "run", str(plan_path), "--out", str(out), "--serial",
+           "--no-progress"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    t0 = time.time()
+    while len(CampaignStore(out).done_chunks()) < 2 and time.time() - t0 < 120 and proc.poll() is None:
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    n_before = len(CampaignStore(out).done_chunks())
+    assert 2 <= n_before < 6, "the process should have been killed part-way"
+    assert main(["campaign", "run", str(plan_path), "--out", str(out), "--serial", "--no-progress"]) == 0
+    plan = CampaignPlan.from_mapping(_plan_table(tmp_path, samples=6, horizon=150.0))
+    full = _table(run_campaign(plan, tmp_path / "full", serial=True, progress=False))
+    again = _table(CampaignStore(out))
+    assert len(again) == 12 and not again.duplicated(list(KEY)).any()
+    pd.testing.assert_frame_equal(again, full)
+
+
+def test_worker_killed_mid_run_loses_and_duplicates_nothing(tmp_path):
+    from dask.distributed import Client, LocalCluster
+
+    plan = _plan(tmp_path, samples=6, horizon=150.0)
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    killed = []
+    try:
+        with Client(cluster) as client:
+            pids = list(client.run(os.getpid).values())
+
+        def kill_a_worker(k):
+            # after the first part both workers are busy (six tasks, two workers): kill one mid-task
+            if not killed:
+                os.kill(pids[0], signal.SIGKILL)
+                killed.append(pids[0])
+
+        store = run_campaign(plan, tmp_path / "lost", scheduler=cluster.scheduler_address, progress=False,
+                             on_part=kill_a_worker)  # fmt: skip
+    finally:
+        cluster.close()
+    assert killed
+    full = _table(run_campaign(plan, tmp_path / "ref", serial=True, progress=False))
+    got = _table(store)
+    assert len(got) == 12 and not got.duplicated(list(KEY)).any()
+    pd.testing.assert_frame_equal(got, full)
+
+
+@pytest.mark.parametrize(
+    ("change", "pattern"),
+    [
+        ({"controllers": ["pca", "nonexistent"]}, r"unknown controller 'nonexistent'"),
+        ({"uncertainty": {"distribution": "uniform", "bound": 1.5}}, r"uncertainty\.bound = 1\.5 is out of range"),
+        ({"uncertainty": {"distribution": "gaussian"}}, r"uncertainty\.distribution = 'gaussian'"),
+        ({"samples": 0}, r"samples = 0 is out of range: accepted integers in \[1, inf\]"),
+        ({"controllers": []}, r"the plan lists no controller"),
+        ({"signs": {"mode": "faults", "patterns": [[0, 2]]}}, r"signs\.patterns\[0\]\[1\] = 2"),
+        ({"horizon_s": -5}, r"horizon_s = -5\.0 is out of range"),
+        ({"controlers": ["pca"]}, r"unknown field\(s\) controlers"),
+    ],
+)
+def test_malformed_plans_fail_before_running(tmp_path, change, pattern):
+    t = _plan_table(tmp_path)
+    t.update(change)
+    with pytest.raises(InputError, match=pattern):
+        CampaignPlan.from_mapping(t)
+
+
+def test_output_folder_holding_another_plan_is_refused(tmp_path):
+    out = tmp_path / "c"
+    run_campaign(_plan(tmp_path, samples=1, horizon=1.0), out, serial=True, progress=False)
+    with pytest.raises(InputError, match="holds a different plan"):
+        run_campaign(_plan(tmp_path, samples=2, horizon=1.0), out, serial=True, progress=False)
+    plan_path = tmp_path / "other.toml"
+    plan_path.write_text(tomli_w.dumps(_plan_table(tmp_path, samples=2, horizon=1.0)))
+    assert main(["campaign", "run", str(plan_path), "--out", str(out), "--serial", "--no-progress"]) == 2
+
+
+def test_report_and_replay(tmp_path, capsys):
+    out = tmp_path / "signs"
+    plan = load_plan("signs-full-v1")
+    run_campaign(plan, out, serial=True, progress=False)
+    md, html = campaign_report(out)
+    text = md.read_text()
+    assert "Success rate per configuration and sign pattern" in text and "hfvlab campaign replay" in text
+    page = html.read_text()
+    assert "data:image/png;base64," in page and "http" not in page.replace("http-equiv", "")
+    df = CampaignStore(out).load()
+    assert set(df["status"]) <= {"CONSTRAINT_VIOLATED", "DIVERGED", "NUSSBAUM_OVERFLOW"}  # nothing flies as printed
+    row = df[(df["sample"] == 3) & (df["controller"] == "pca")].iloc[0]
+    assert main(["campaign", "replay", str(out), "3", "--controller", "pca", "--out", str(tmp_path / "r")]) == 0
+    import json
+
+    m = json.loads((tmp_path / "r" / "metrics.json").read_text())
+    assert m["status"] == row["status"] and m["failure"]["time_s"] == pytest.approx(row["failure_time_s"])
