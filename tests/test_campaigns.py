@@ -11,7 +11,6 @@ import time
 import pandas as pd
 import pytest
 import tomli_w
-from conftest import flying_config
 
 from hfvlab.campaigns.plan import CampaignPlan, load_plan
 from hfvlab.campaigns.report import campaign_report
@@ -19,6 +18,8 @@ from hfvlab.campaigns.run import run_campaign
 from hfvlab.campaigns.store import KEY, CampaignStore
 from hfvlab.cli import main
 from hfvlab.errors import InputError
+
+from conftest import flying_config
 
 VOLATILE = ("wall_time_s",)
 
@@ -57,6 +58,10 @@ def test_samples_are_pure_functions_of_plan_and_index(tmp_path):
     mc = load_plan("mc-uncertainty-v1")
     assert [mc.sample(i).pattern for i in range(4)] == ["Phi+ de+", "Phi- de+", "Phi+ de-", "Phi- de-"]
     assert CampaignPlan.from_resolved(mc.resolved_mapping()).fingerprint() == mc.fingerprint()
+    # design-model patterns: s_1, s_4 through reverse faults, s_2, s_3 imposed on the model
+    sd = load_plan("signs-design-v1").sample(13)  # s = (-1, -1, +1, -1)
+    assert sd.pattern == "s=--+-" and sd.scenario.model == "design" and sd.scenario.design_signs == (1, -1, 1, 1)
+    assert sd.scenario.faults.Phi_reversed and sd.scenario.faults.de_reversed
 
 
 def test_serial_and_local_cluster_give_identical_tables(tmp_path):
@@ -180,3 +185,54 @@ def test_report_and_replay(tmp_path, capsys):
 
     m = json.loads((tmp_path / "r" / "metrics.json").read_text())
     assert m["status"] == row["status"] and m["failure"]["time_s"] == pytest.approx(row["failure_time_s"])
+
+
+def test_search_ranks_configurations_and_resumes_from_its_cache(tmp_path):
+    from hfvlab.campaigns.search import run_search
+    from hfvlab.control.config import load_controller_config
+
+    t = {
+        "id": "tiny-search",
+        "scenario": "paper-v1",
+        "signs": {"mode": "faults", "patterns": [[1, 1]]},
+        "samples": 1,
+        "horizon_s": 5.0,
+        "search": {
+            "base": "pca",
+            "initial": 6,
+            "refine": 4,
+            "keep": 2,
+            "parameters": {
+                "start": {"choices": ["as_printed", "bumpless"]},
+                "gains.kappa_gamma": {"low": 1.0, "high": 100.0, "scale": "log"},
+            },
+        },
+    }
+    plan = CampaignPlan.from_mapping(t)
+    ranked = run_search(plan, tmp_path / "s", serial=True, progress=False)
+    assert len(ranked) >= 5 and ranked[0].J <= min(c.J for c in ranked)
+    base = next(c for c in ranked if c.params["start"] == "as_printed" and c.params["gains.kappa_gamma"] == 2.0)
+    assert ranked[0].J <= base.J  # the search never ends worse than where it started
+    # the as-printed start fails at once; the best found lasts longer
+    assert ranked[0].params["start"] == "bumpless" and ranked[0].flown >= base.flown
+    cfg = load_controller_config(tmp_path / "s" / "configs" / "rank-01.toml")
+    assert cfg.start == "bumpless"
+    df = pd.read_csv(tmp_path / "s" / "ranked.csv")
+    assert list(df["rank"][:3]) == [1, 2, 3] and df["J"].is_monotonic_increasing
+    n_evals = len(list((tmp_path / "s" / "evals").glob("*.parquet")))
+    again = run_search(plan, tmp_path / "s", serial=True, progress=False)
+    assert len(list((tmp_path / "s" / "evals").glob("*.parquet"))) == n_evals  # replayed from the cache
+    assert again[0].J == ranked[0].J
+    t["search"]["initial"] = 3
+    with pytest.raises(InputError, match="holds a different search"):
+        run_search(CampaignPlan.from_mapping(t), tmp_path / "s", serial=True, progress=False)
+
+
+def test_malformed_search_tables(tmp_path):
+    t = _plan_table(tmp_path)
+    t["search"] = {"parameters": {"gains.kappa_Q": {"low": 0.0, "high": 10.0, "scale": "log"}}}
+    with pytest.raises(InputError, match=r"a log-scaled range needs low > 0"):
+        CampaignPlan.from_mapping(t)
+    t["search"] = {"parameters": {"gains.kapa_Q": {"low": 1.0, "high": 10.0}}}
+    with pytest.raises(InputError, match=r"unknown field\(s\) kapa_Q"):
+        CampaignPlan.from_mapping(t)

@@ -72,12 +72,6 @@ def test_every_option_combination_builds():
                                                 ("as_printed", "bumpless")):  # fmt: skip
         cfg = ControllerConfig(nussbaum=nus, barrier=bar, integral=integ, leakage=leak, start=start,
                                leakage_floor=0.01)  # fmt: skip
-        if start == "bumpless" and not integ:
-            with pytest.raises(InputError, match="bumpless"):
-                from hfvlab.sim.setup import build
-
-                build("paper-nominal-v1", cfg)
-            continue
         from hfvlab.sim.simulate import simulate
 
         res = simulate("paper-nominal-v1", cfg, horizon=0.02)

@@ -390,6 +390,28 @@ def _register_campaigns(sub: Any) -> None:
     se.set_defaults(func=_cmd_search)
 
 
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce
+
+    paths = reproduce(args.out, force=args.force, horizon=args.horizon, mc_samples=args.mc_samples,
+                      serial=args.serial, progress=not args.no_progress)  # fmt: skip
+    print(f"wrote {args.out}/: " + ", ".join(sorted(p.name for p in paths.values())))
+    print(f"open {paths['report.html']} (self-contained) or read {paths['report.md']}")
+    return 0
+
+
+def _register_reproduce(sub: Any) -> None:
+    rp = _add(sub, "reproduce", "reproduce Section V as printed and as reproducible: Figs. 4-7, Table I, report",
+              "hfvlab reproduce --out hfvlab-results")  # fmt: skip
+    rp.add_argument("--out", default="hfvlab-results", metavar="DIR", help="output folder (default hfvlab-results)")
+    rp.add_argument("--force", action="store_true", help="recompute instead of reusing cached runs and campaigns")
+    rp.add_argument("--horizon", type=_finite, help="shorten every flight to this horizon [s] (a quick look)")
+    rp.add_argument("--mc-samples", type=int, help="samples of the Monte Carlo campaigns (default 200)")
+    rp.add_argument("--serial", action="store_true", help="run campaigns in this process (no Dask)")
+    rp.add_argument("--no-progress", action="store_true", help="no progress bars")
+    rp.set_defaults(func=_cmd_reproduce)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The complete ``hfvlab`` argument parser."""
     parser = _Parser(
@@ -435,7 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Other modules add their sub-commands here (kept as a list so that the parser is built in one place).
-_EXTRA_COMMANDS: list[Callable[[Any], None]] = [_register_sim, _register_campaigns]
+_EXTRA_COMMANDS: list[Callable[[Any], None]] = [_register_reproduce, _register_sim, _register_campaigns]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -17,19 +17,22 @@ def _signs_full() -> dict[str, Any]:
         "signs": {"mode": "faults"},
         "samples": 4,
         "chunk_size": 1,
+        "feasibility": True,
     }
 
 
 def _signs_design() -> dict[str, Any]:
     return {
         "id": "signs-design-v1",
-        "description": "All 16 sign patterns s_1..s_4 imposed on the design model (13)-(14) used as the plant "
-        "(D15): the direct test of Remark 3 and Theorem 1; PCA, CCB, CUB",
+        "description": "All 16 sign patterns s_1..s_4 on the design model (13)-(14) used as the plant (D15): s_1, s_4 "
+        "as reverse faults on Phi, de, s_2, s_3 imposed on the model's gains; the direct test of Remark 3 and "
+        "Theorem 1; PCA, CCB, CUB",
         "scenario": "paper-v1",
         "controllers": ["pca", "ccb", "cub"],
         "signs": {"mode": "design"},
         "samples": 16,
         "chunk_size": 2,
+        "feasibility": True,
     }
 
 
@@ -69,9 +72,33 @@ def _ablation() -> dict[str, Any]:
     }  # fmt: skip
 
 
+def _repro(make: Callable[[], dict[str, Any]]) -> Callable[[], dict[str, Any]]:
+    """The same plan with the reproduction configuration (D24 b): scenario paper-repro-v1, *-repro presets."""
+
+    def variant() -> dict[str, Any]:
+        t = make()
+        t["id"] = t["id"].replace("-v1", "-repro-v1")
+        t["description"] = t["description"].replace("paper-v1", "paper-repro-v1") + "; reproduction configuration"
+        t["scenario"] = "paper-repro-v1"
+        ctrl = []
+        for c in t["controllers"]:
+            if isinstance(c, str):
+                ctrl.append(f"{c}-repro")
+            else:
+                ctrl.append({**c, "name": f"{c['name']}-repro", "base": f"{c['base']}-repro"})
+        t["controllers"] = ctrl
+        return t
+
+    return variant
+
+
 BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "signs-full-v1": _signs_full,
     "signs-design-v1": _signs_design,
     "mc-uncertainty-v1": _mc,
     "ablation-v1": _ablation,
+    "signs-full-repro-v1": _repro(_signs_full),
+    "signs-design-repro-v1": _repro(_signs_design),
+    "mc-uncertainty-repro-v1": _repro(_mc),
+    "ablation-repro-v1": _repro(_ablation),
 }

@@ -155,9 +155,13 @@ class CampaignPlan:
             sc = sc.replace(faults=Faults(Phi_reversed=bool(phi), de_reversed=bool(de), t_s=sc.faults.t_s))
             pattern = f"Phi{'-' if phi else '+'} de{'-' if de else '+'}"
         elif self.sign_mode == "design":
-            signs = self.patterns[i % len(self.patterns)]
-            sc = sc.replace(model="design", design_signs=tuple(signs), faults=Faults(False, False))
-            pattern = "s=" + "".join("+" if s > 0 else "-" for s in signs)
+            # s_1 and s_4 act through the actuators (a reverse fault before saturation: flipping the gain
+            # inside the equations would leave a saturated throttle no way to produce thrust); s_2 and s_3
+            # have no actuator and are imposed on the design model's gain terms (docs/decisions.md H16).
+            s1, s2, s3, s4 = self.patterns[i % len(self.patterns)]
+            sc = sc.replace(model="design", design_signs=(1, s2, s3, 1),
+                            faults=Faults(Phi_reversed=s1 < 0, de_reversed=s4 < 0, t_s=sc.faults.t_s))  # fmt: skip
+            pattern = "s=" + "".join("+" if v > 0 else "-" for v in (s1, s2, s3, s4))
         seed: int | None = sc.uncertainty.seed if sc.uncertainty.enabled else None
         if self.uncertainty == "none":
             sc = sc.replace(uncertainty=Uncertainty(enabled=False))

@@ -53,14 +53,18 @@ def sample_rows(plan: CampaignPlan, i: int) -> list[dict[str, Any]]:
     if plan.feasibility:
         try:
             rep = check_feasibility(sc, grid_dt=1.0)
+            d = rep.as_dict()["signals"]
             common.update(
                 feasible=rep.feasible,
+                infeasible_signals=",".join(n for n, sig in d.items() if sig["time_outside_s"] > 0),
+                alpha_needed_min_deg=rep.peak("alpha_deg")[0],
                 alpha_needed_max_deg=rep.peak("alpha_deg")[1],
                 alpha_trim_start_deg=rep.alpha_trim_start_deg,
             )
         except Exception as exc:  # noqa: BLE001 - a sample never raises
-            common.update(feasible=False, alpha_needed_max_deg=math.nan, alpha_trim_start_deg=math.nan,
-                          feasibility_error=str(exc))  # fmt: skip
+            common.update(feasible=False, infeasible_signals="inversion failed", alpha_needed_min_deg=math.nan,
+                          alpha_needed_max_deg=math.nan, alpha_trim_start_deg=math.nan)  # fmt: skip
+            common["feasibility_error"] = str(exc)
     rows = []
     horizon = sc.simulation.horizon_s
     for k, entry in enumerate(plan.controllers):

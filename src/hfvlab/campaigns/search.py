@@ -4,7 +4,7 @@ A plan with a ``[search]`` table names a base configuration and the parameters t
 
     [search]
     base = "pca"
-    initial = 32          # scrambled Sobol points (scipy.stats.qmc), plus the base configuration itself
+    initial = 32          # scrambled Sobol points (scipy.stats.qmc; rounded up to a power of two), plus the base
     refine = 40           # Nelder-Mead evaluations from the best point (scipy.optimize.minimize)
     keep = 5              # configurations written as TOML
     [search.parameters]
@@ -167,7 +167,12 @@ def run_search(
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=spec.initial + 1 + spec.refine, unit="config", desc=f"search {plan.id}", dynamic_ncols=True)
+        bar = tqdm(
+            total=2 ** max(0, math.ceil(math.log2(spec.initial))) + 1 + spec.refine,
+            unit="config",
+            desc=f"search {plan.id}",
+            dynamic_ncols=True,
+        )
 
     def evaluate_many(us: list[np.ndarray], phase: str) -> list[Candidate]:
         cfgs = []
@@ -192,7 +197,8 @@ def run_search(
 
     try:
         sob = qmc.Sobol(d=space.dim, scramble=True, seed=spec.seed)
-        us = [space.encode(base)] + [np.asarray(u) for u in sob.random(spec.initial)]
+        m = max(0, math.ceil(math.log2(spec.initial)))  # Sobol' points balance in powers of two
+        us = [space.encode(base)] + [np.asarray(u) for u in sob.random_base2(m)]
         evaluate_many(us, "initial")
         if spec.refine > 0:
             best = min(candidates.values(), key=lambda c: c.J)

@@ -256,4 +256,6 @@ def load_controller_config(path: str | Path) -> ControllerConfig:
     cfg = ControllerConfig.from_mapping(data, where=p.name)
     if "name" not in data:
         cfg = replace(cfg, name=p.stem)
+    if "description" not in data:
+        cfg = replace(cfg, description=f"from {p.name} (unset fields take the PCA defaults of Section V)")
     return cfg

@@ -352,9 +352,10 @@ def initial_controller_state(rc: ResolvedController, x: np.ndarray, ref: dict[st
 
     Adaptive estimates start at zero and omega at ``rc.omega0``. With ``start = "as_printed"`` each
     DSC filter output starts at its command, x_c(0) = x_cmd(0), and the integrals at zero. With
-    ``start = "bumpless"`` the filters start at the measured gamma, alpha, Q and the integrals of the
-    h, gamma and alpha channels are set so that gamma_cmd(0) = gamma(0), alpha_cmd(0) = alpha(0) and
-    Q_cmd(0) = Q(0); this uses only the controller's own N_i(omega_i(0)), no sign knowledge.
+    ``start = "bumpless"`` the filters start at the measured gamma, alpha, Q and, with integral terms,
+    the integrals of the h, gamma and alpha channels are set so that gamma_cmd(0) = gamma(0),
+    alpha_cmd(0) = alpha(0) and Q_cmd(0) = Q(0); this uses only the controller's own
+    N_i(omega_i(0)), no sign knowledge. Without integral terms only the filters start at the states.
     """
     s = ControllerState.zeros(rc.n_rules)
     s.omega[:] = rc.omega0
@@ -367,10 +368,14 @@ def initial_controller_state(rc: ResolvedController, x: np.ndarray, ref: dict[st
             out = control_law(rc, 0.0, x, ref, s)
             s.filt[k] = out.signals[("gamma_cmd", "alpha_cmd", "Q_cmd")[k]]
         return s
-    if not cfg.integral or min(g.l_h, g.l_gamma, g.l_alpha) <= 0.0:
+    s.filt[:] = (gamma, alpha, Q)
+    if not cfg.integral:
+        # without integral terms only the filters can start bumpless (CCB, CUB with the D24 changes)
+        return s
+    if min(g.l_h, g.l_gamma, g.l_alpha) <= 0.0:
         raise InputError(
-            "controller.start = 'bumpless' needs the integral terms (integral = true, l_h, l_gamma, "
-            "l_alpha > 0) to set the initial virtual commands"
+            "controller.start = 'bumpless' with integral terms needs l_h, l_gamma, l_alpha > 0 to set "
+            "the initial virtual commands"
         )
     law = _Laws(rc)
     N2, N3 = law.N(2, s.omega[1]), law.N(3, s.omega[2])
@@ -379,7 +384,6 @@ def initial_controller_state(rc: ResolvedController, x: np.ndarray, ref: dict[st
             "controller.start = 'bumpless' needs N_2(omega_2(0)) and N_3(omega_3(0)) nonzero; "
             "choose omega0 away from a zero of N"
         )
-    s.filt[:] = (gamma, alpha, Q)
     e_h = h - ref["h_r"]
     s.integral[1] = (-g.kappa_h * e_h - V * gamma) / g.l_h  # gamma_cmd(0) = gamma(0), W^ = Psi^ = 0
     s.integral[2] = -(alpha / N2) / g.l_gamma  # gamma~(0) = 0, alpha_cmd(0) = N_2 alpha_d = alpha(0)

@@ -9,7 +9,9 @@ hfvlab's faithful stand-ins built from the same family:
 | ``ccb`` | conventional w^2 cos w, all channels | none (beta = 1) | no | constant 0.1 |
 | ``cub`` | none: nominal signs assumed | none | no | constant 0.1 |
 
-All three use the printed gains of Section V and omega_i(0) = 0.05 (D18).
+All three use the printed gains of Section V and omega_i(0) = 0.05 (D18). ``pca-repro``, ``ccb-repro``
+and ``cub-repro`` add the deviations of the reproduction configuration (D24 b, docs/reproduction.md);
+the Nussbaum choice of each member is unchanged, so the comparison stays fair.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from pathlib import Path
 from ..errors import InputError
 from .config import ControllerConfig, load_controller_config
 
-__all__ = ["PRESETS", "preset", "preset_names", "resolve_controller"]
+__all__ = ["PRESETS", "REPRO_DEVIATIONS", "preset", "preset_names", "resolve_controller", "with_deviations"]
 
 
 def _pca() -> ControllerConfig:
@@ -51,7 +53,50 @@ def _cub() -> ControllerConfig:
     )
 
 
-PRESETS: dict[str, Callable[[], ControllerConfig]] = {"pca": _pca, "ccb": _ccb, "cub": _cub}
+# ---- the reproduction configuration (D24 b) -------------------------------------------------------------
+# Each deviation from Section V, with the paper's value; docs/reproduction.md gives the measurement that
+# justifies it and what the ablation shows without it.
+REPRO_DEVIATIONS: dict[str, dict[str, object]] = {
+    "start": {"start": "bumpless"},  # as printed: filters at their commands (Q_c(0) outside the Q box)
+    "kappa_gamma": {"gains.kappa_gamma": 40.0},  # 2
+    "kappa_h, l_h": {"gains.kappa_h": 0.3, "gains.l_h": 0.02},  # 1.5, 2
+    "tau": {"gains.tau_gamma": 0.05, "gains.tau_alpha": 0.05, "gains.tau_Q": 0.05},  # 0.5
+    "l_Q": {"gains.l_Q": 200.0},  # 2
+    "rho": {"gains.rho_V": 1e-3, "gains.rho_h": 1e-6, "gains.rho_gamma": 1e-4, "gains.rho_alpha": 1e-4,
+            "gains.rho_Q": 1e-3},  # 0.5 each
+    "Gamma": {"gains.Gamma_V": 1e-3, "gains.Gamma_h": 1e-3, "gains.Gamma_gamma": 1e-3, "gains.Gamma_alpha": 1e-3,
+              "gains.Gamma_Q": 1e-3},  # 5 I each
+}  # fmt: skip
+
+
+def with_deviations(cfg: ControllerConfig, names: tuple[str, ...] | None = None) -> ControllerConfig:
+    """``cfg`` with the named reproduction deviations (default: all) applied."""
+    for name in REPRO_DEVIATIONS if names is None else names:
+        for key, val in REPRO_DEVIATIONS[name].items():
+            if key.startswith("gains."):
+                cfg = cfg.with_gains(**{key[6:]: val})
+            else:
+                cfg = cfg.with_options(**{key: val})
+    return cfg
+
+
+def _repro(base: Callable[[], ControllerConfig], name: str, what: str) -> Callable[[], ControllerConfig]:
+    def make() -> ControllerConfig:
+        return with_deviations(base()).with_options(
+            name=name, description=f"{what} with the reproduction deviations of docs/reproduction.md"
+        )
+
+    return make
+
+
+PRESETS: dict[str, Callable[[], ControllerConfig]] = {
+    "pca": _pca,
+    "ccb": _ccb,
+    "cub": _cub,
+    "pca-repro": _repro(_pca, "pca-repro", "PCA"),
+    "ccb-repro": _repro(_ccb, "ccb-repro", "CCB"),
+    "cub-repro": _repro(_cub, "cub-repro", "CUB"),
+}
 
 
 def preset_names() -> tuple[str, ...]:

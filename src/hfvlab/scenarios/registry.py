@@ -5,6 +5,9 @@
   box with the altitude box widened to (84500, 91500) ft (D9), 400 s at dt = 1e-3 s.
 - ``paper-case1-v1`` / ``paper-case2-v1``: paper-v1 with omega_i(0) = -0.05 / +0.05 (Fig. 7).
 - ``paper-nominal-v1``: paper-v1 without faults, uncertainty or disturbances.
+- ``paper-repro-v1``: the reproduction scenario (D24 b): paper-v1 with uncertainty seed 1, the first
+  seed whose draw a perfect tracker can fly inside the alpha box; ``paper-repro-case1-v1`` /
+  ``paper-repro-case2-v1`` its Fig. 7 cases.
 """
 
 from __future__ import annotations
@@ -48,11 +51,34 @@ def _nominal() -> Scenario:
     )
 
 
+def _repro() -> Scenario:
+    return _paper().replace(
+        id="paper-repro-v1",
+        description="paper-v1 with the first uncertainty seed (1) whose draw a perfect tracker can fly inside the "
+        "alpha box (seed 0 needs alpha = 2.248 deg > 2.2 deg merely to trim); docs/reproduction.md",
+        uncertainty=Uncertainty(seed=1),
+    )
+
+
+def _repro_case(sign: float, n: int) -> Callable[[], Scenario]:
+    def make() -> Scenario:
+        return _repro().replace(
+            id=f"paper-repro-case{n}-v1",
+            description=f"paper-repro-v1 with omega_i(0) = {sign * 0.05:+.2f} (Fig. 7, Case {n})",
+            initial=InitialCondition(omega=(sign * 0.05,) * 4),
+        )
+
+    return make
+
+
 SCENARIOS: dict[str, Callable[[], Scenario]] = {
     "paper-v1": _paper,
     "paper-case1-v1": _case(-1.0, 1),
     "paper-case2-v1": _case(+1.0, 2),
     "paper-nominal-v1": _nominal,
+    "paper-repro-v1": _repro,
+    "paper-repro-case1-v1": _repro_case(-1.0, 1),
+    "paper-repro-case2-v1": _repro_case(+1.0, 2),
 }
 
 

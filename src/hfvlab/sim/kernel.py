@@ -161,7 +161,7 @@ def closed_loop_rhs(
     box = -1.0
     if bar != 0:
         for c in range(5):
-            if not (CP[C_LO + c] < x[c] < CP[C_HI + c]):
+            if x[c] <= CP[C_LO + c] or x[c] >= CP[C_HI + c]:  # (false for NaN: no channel to blame)
                 box = c
                 break
 

@@ -34,7 +34,7 @@ AUX_UNITS = (
     "-", "-", "-", "-", "-",
     "-", "-", "-", "-", "-",
     "ft/s", "ft", "rad", "rad", "rad/s",
-    "-", "-", "-", "-",
+    "-", "rad", "rad/s", "rad",
     "ft/s", "ft/s^2", "ft/s^3", "ft", "ft/s", "ft/s^2",
     "-",
 )  # fmt: skip
@@ -123,7 +123,7 @@ class StateLayout:
         for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
             base = "ft" if ch == "h" else "ft/s"
             units += [base, f"{base}/s", f"{base}/s^2"][:order]
-        units += ["-"] * 4 + ["ft s", "ft s", "rad s", "rad s", "rad"] + ["-"] * 5 + ["-"] * 3
+        units += ["-"] * 4 + ["ft", "ft s", "rad s", "rad s", "rad"] + ["-"] * 5 + ["-"] * 3
         units += ["rad", "rad", "rad/s"] + ["-"] * (5 * self.n_rules)
         return tuple(units)
 

@@ -126,7 +126,7 @@ class SimulationResult:
         return np.linalg.norm(self[f"ctrl.W_{channel}"], axis=1)
 
     def to_pandas(self) -> Any:
-        """All recorded signals as a DataFrame indexed by time, with units in ``df.attrs['units']``."""
+        """All recorded signals as a DataFrame (time in column ``t``), with units in ``df.attrs['units']``."""
         import pandas as pd
 
         cols = {"t": self.t}
@@ -168,6 +168,40 @@ class SimulationResult:
         df.to_parquet(out / "timeseries.parquet", index=False)
         (out / "metrics.json").write_text(json.dumps(_jsonable(self.summary()), indent=2) + "\n")
         return out
+
+    def save(self, out_dir: str | Path) -> Path:
+        """Write the result exactly (``result.npz`` + ``result.json``) for :meth:`load`; returns the folder."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(out / "result.npz", t=self.t, states=self.states, signals=self.signals)
+        L = self.layout
+        doc = {
+            "layout": [L.n_modes, L.ref_V_order, L.ref_h_order, L.n_rules],
+            "first_violation": self.first_violation.as_dict() if self.first_violation else None,
+            **self.summary(),
+        }
+        (out / "result.json").write_text(json.dumps(_jsonable(doc), indent=1) + "\n")
+        return out
+
+    @classmethod
+    def load(cls, out_dir: str | Path) -> SimulationResult:
+        """Read a result written by :meth:`save`."""
+        d = Path(out_dir)
+        doc = json.loads((d / "result.json").read_text())
+        arr = np.load(d / "result.npz")
+        n_modes, rv, rh, p = doc.pop("layout")
+        fail = doc.pop("failure")
+        viol = doc.pop("first_violation")
+        status = Status[doc.pop("status")]
+        doc.pop("t_end_s")
+        metrics = {k: (math.nan if v is None else v) for k, v in doc.pop("metrics").items()}
+        margins = doc.pop("margins")
+        failure = Failure(**fail) if fail else None
+        first = Failure(**viol) if viol else None
+        if failure is not None and first is not None and first == failure:
+            first = failure
+        return cls(arr["t"], arr["states"], arr["signals"], StateLayout(n_modes, rv, rh, p), status, failure, first,
+                   metrics, margins, doc)  # fmt: skip
 
 
 def _jsonable(obj: Any) -> Any:

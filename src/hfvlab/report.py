@@ -1,0 +1,294 @@
+"""Table I, the paper's claims and their verdicts, and the reproduction report.
+
+The verdict logic works on :class:`RunSummary` objects (plain numbers extracted from a run), so it
+can be tested on synthetic summaries with known answers. Each claim of Section V gets a verdict per
+configuration: ``reproduced``, ``partly`` or ``not reproduced``, with the measured evidence.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .metrics import METRIC_KEYS, tail_rms
+
+__all__ = [
+    "PAPER_TABLE_I",
+    "RunSummary",
+    "Verdict",
+    "summarize",
+    "verdict_zero_error",
+    "verdict_constraints",
+    "verdict_bounded",
+    "verdict_cub_fails",
+    "verdict_effort",
+    "verdict_fig7",
+    "verdict_signs",
+    "write_table1",
+    "REPRODUCED",
+    "PARTLY",
+    "NOT_REPRODUCED",
+]
+
+REPRODUCED = "reproduced"
+PARTLY = "partly"
+NOT_REPRODUCED = "not reproduced"
+
+# Table I of the paper (as printed; D21: internally inconsistent, e.g. CUB's velocity IAE is the lowest).
+PAPER_TABLE_I: dict[str, dict[str, float]] = {
+    "CCB": {"IAE_V": 0.9407, "ITAE_V": 54.8299, "RMSE_V": 0.0135, "IAE_h": 21.1771, "ITAE_h": 1864.4,
+            "RMSE_h": 0.1110, "MACA_Phi": 0.4323, "MACA_Phi_rate": 0.0136, "MACA_de_deg": 12.5516,
+            "MACA_de_rate_deg": 0.0998},
+    "CUB": {"IAE_V": 0.0986, "ITAE_V": 0.0149, "RMSE_V": 0.2265, "IAE_h": 1.0880, "ITAE_h": 0.2654,
+            "RMSE_h": 1.7929, "MACA_Phi": 0.0713, "MACA_Phi_rate": 4.4589, "MACA_de_deg": 0.9914,
+            "MACA_de_rate_deg": 64.8442},
+    "PCA": {"IAE_V": 0.1958, "ITAE_V": 12.5634, "RMSE_V": 0.0059, "IAE_h": 18.1901, "ITAE_h": 1220.0,
+            "RMSE_h": 0.1049, "MACA_Phi": 0.4311, "MACA_Phi_rate": 0.0065, "MACA_de_deg": 12.5501,
+            "MACA_de_rate_deg": 0.0951},
+}  # fmt: skip
+
+_ADAPTIVE_GROUPS = ("omega", "Psi", "W", "Ups")
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """The numbers of one run that the verdicts use.
+
+    ``tail_early``/``tail_late`` map ``"V"``/``"h"`` to the RMS tracking error [ft/s, ft] over the
+    windows [T/2 - T/8, T/2] and [T - T/8, T] (NaN when the window was not flown); ``settle`` maps an
+    adaptive group (omega, Psi, W, Ups) to its change over the last quarter as a fraction of its peak.
+    """
+
+    label: str
+    status: str
+    t_end_s: float
+    horizon_s: float
+    failure: str = ""
+    worst_margin: float = math.nan
+    tail_early: Mapping[str, float] = field(default_factory=dict)
+    tail_late: Mapping[str, float] = field(default_factory=dict)
+    settle: Mapping[str, float] = field(default_factory=dict)
+    peak_abs_omega: float = math.nan
+    metrics: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def flew(self) -> bool:
+        return self.status == "OK" and self.t_end_s >= self.horizon_s - 1e-9
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A claim's verdict for one configuration, with its evidence."""
+
+    level: str
+    evidence: str
+
+
+def summarize(label: str, res: Any) -> RunSummary:
+    """A :class:`RunSummary` of a :class:`~hfvlab.sim.result.SimulationResult`."""
+    T = float(res.meta["horizon_s"])
+    early = {ch: tail_rms(res.t, res[f"e_{ch}"], T / 2 - T / 8, T / 2) for ch in ("V", "h")}
+    late = {ch: tail_rms(res.t, res[f"e_{ch}"], T - T / 8, T) for ch in ("V", "h")}
+    settle: dict[str, float] = {}
+    finite = np.all(np.isfinite(res.states), axis=1)
+    t_f = res.t[finite]
+    if t_f.size > 4:
+        k34 = int(np.searchsorted(t_f, 0.75 * t_f[-1]))
+        for g in _ADAPTIVE_GROUPS:
+            block = res[f"ctrl.{g}"][finite]
+            block = np.linalg.norm(block, axis=1, keepdims=True) if g == "W" else block
+            peak = np.nanmax(np.abs(block), axis=0)
+            change = np.abs(block[-1] - block[k34])
+            with np.errstate(invalid="ignore", divide="ignore"):
+                frac = np.where(peak > 1e-12, change / np.where(peak > 0, peak, 1.0), 0.0)
+            settle[g] = float(np.nanmax(frac)) if frac.size else 0.0
+    m = res.margins
+    c = res.meta["scenario"]["constraints"]
+    keys = {"V": "V_ft_s", "h": "h_ft", "gamma": "gamma_deg", "alpha": "alpha_deg", "Q": "Q_deg_s"}
+    worst = math.inf
+    for name, key in keys.items():
+        lo, hi = c[key]
+        worst = min(worst, m[name]["lower"] / (hi - lo), m[name]["upper"] / (hi - lo))
+    return RunSummary(
+        label=label,
+        status=res.status.name,
+        t_end_s=res.t_end_s,
+        horizon_s=T,
+        failure=res.failure.message if res.failure else "",
+        worst_margin=worst,
+        tail_early=early,
+        tail_late=late,
+        settle=settle,
+        peak_abs_omega=float(np.max(np.abs(res["ctrl.omega"][finite]))) if finite.any() else math.nan,
+        metrics=dict(res.metrics),
+    )
+
+
+def _fmt(x: float, unit: str = "") -> str:
+    return "n/a" if not math.isfinite(x) else f"{x:.3g}{(' ' + unit) if unit else ''}"
+
+
+def verdict_zero_error(run: RunSummary, undisturbed: RunSummary | None = None) -> Verdict:
+    """Claim: V~ -> 0 and h~ -> 0 (Theorem 1 (1)).
+
+    reproduced: the run flew and both RMS errors shrank at least tenfold from the middle window to the
+    last one, ending below 0.05 ft/s and 1 ft. partly: flew and errors shrank but not to that level, or
+    only the undisturbed variant converges. not reproduced: the run did not fly, or errors did not shrink.
+    """
+    if not run.flew:
+        return Verdict(NOT_REPRODUCED, f"{run.label} did not fly the horizon ({run.status} at {run.t_end_s:.3g} s)")
+
+    def conv(r: RunSummary) -> tuple[bool, bool, str]:
+        ratios = {ch: r.tail_late[ch] / r.tail_early[ch] if r.tail_early[ch] > 0 else 0.0 for ch in ("V", "h")}
+        shrink = all(v <= 0.1 for v in ratios.values())
+        small = r.tail_late["V"] < 0.05 and r.tail_late["h"] < 1.0
+        txt = (f"RMS V~ {_fmt(r.tail_early['V'], 'ft/s')} -> {_fmt(r.tail_late['V'], 'ft/s')}, "
+               f"RMS h~ {_fmt(r.tail_early['h'], 'ft')} -> {_fmt(r.tail_late['h'], 'ft')}")  # fmt: skip
+        return shrink, small, txt
+
+    shrink, small, txt = conv(run)
+    if shrink and small:
+        return Verdict(REPRODUCED, f"{run.label}: {txt} (middle vs last eighth of the horizon)")
+    if undisturbed is not None and undisturbed.flew:
+        s2, m2, t2 = conv(undisturbed)
+        if s2 and m2:
+            return Verdict(PARTLY, f"with the disturbances: {txt}; without them ({undisturbed.label}): {t2}")
+    if run.tail_late["h"] < run.tail_early["h"] or run.tail_late["V"] < run.tail_early["V"]:
+        return Verdict(PARTLY, f"{run.label}: errors bounded and partly shrinking, not to zero: {txt}")
+    return Verdict(NOT_REPRODUCED, f"{run.label}: errors do not shrink: {txt}")
+
+
+def verdict_constraints(run: RunSummary) -> Verdict:
+    """Claim: the full-state constraints are never violated (Theorem 1 (3))."""
+    if run.status == "OK" and run.worst_margin > 0:
+        return Verdict(REPRODUCED, f"{run.label} stayed inside every box over {run.t_end_s:.4g} s; closest "
+                                   f"approach {run.worst_margin:.3g} of a box width")  # fmt: skip
+    return Verdict(NOT_REPRODUCED, f"{run.label}: {run.failure or run.status}")
+
+
+def verdict_bounded(run: RunSummary, settle_tol: float = 0.05) -> Verdict:
+    """Claim: all closed-loop signals remain bounded (Theorem 1 (2)).
+
+    reproduced: the run flew and every adaptive group (omega, Psi^, ||W^||, Upsilon^) changed by at most
+    ``settle_tol`` of its peak over the last quarter; partly: flew, but some group is still drifting.
+    """
+    if not run.flew:
+        return Verdict(NOT_REPRODUCED, f"{run.label}: {run.failure or run.status}")
+    drifting = {g: v for g, v in run.settle.items() if v > settle_tol}
+    peak = f"peak |omega_i| {run.peak_abs_omega:.3g}"
+    if not drifting:
+        return Verdict(REPRODUCED, f"{run.label}: {peak}; every adaptive estimate settled (last-quarter change "
+                                   f"<= {settle_tol:.0%} of its peak)")  # fmt: skip
+    what = ", ".join(f"{g} {v:.0%}" for g, v in drifting.items())
+    return Verdict(PARTLY, f"{run.label}: {peak}; still moving over the last quarter: {what} of their peaks")
+
+
+def verdict_cub_fails(cub: RunSummary, pca: RunSummary) -> Verdict:
+    """Claim: CUB diverges under the unknown (reversed) control directions while PCA does not."""
+    if cub.flew:
+        return Verdict(NOT_REPRODUCED, f"{cub.label} flew the horizon")
+    if pca.flew:
+        return Verdict(REPRODUCED, f"{cub.label}: {cub.failure or cub.status}; {pca.label} flew the horizon")
+    return Verdict(PARTLY, f"{cub.label} fails ({cub.failure or cub.status}), but so does {pca.label} "
+                           f"({pca.failure or pca.status}): the contrast is not shown")  # fmt: skip
+
+
+_EFFORT = ("MACA_Phi", "MACA_Phi_rate", "MACA_de_deg", "MACA_de_rate_deg")
+
+
+def verdict_effort(pca: RunSummary, ccb: RunSummary) -> Verdict:
+    """Claim: PCA needs less control effort than CCB (Fig. 6, Table I MACA indices), over the same flight."""
+    if not (pca.flew and ccb.flew):
+        who = ", ".join(f"{r.label} {r.status} at {r.t_end_s:.3g} s" for r in (pca, ccb) if not r.flew)
+        return Verdict(NOT_REPRODUCED, f"no common flight to compare ({who})")
+    less = [k for k in _EFFORT if pca.metrics[k] <= ccb.metrics[k]]
+    txt = "; ".join(f"{k} {pca.metrics[k]:.4g} vs {ccb.metrics[k]:.4g}" for k in _EFFORT)
+    if len(less) == len(_EFFORT):
+        return Verdict(REPRODUCED, txt)
+    if less:
+        return Verdict(PARTLY, f"lower on {len(less)} of 4: {txt}")
+    return Verdict(NOT_REPRODUCED, txt)
+
+
+def verdict_fig7(case1: RunSummary, case2: RunSummary) -> Verdict:
+    """Claim: omega_i and N_i stay bounded for omega_i(0) = -0.05 and +0.05 (Fig. 7)."""
+    flew = [r for r in (case1, case2) if r.flew]
+    txt = "; ".join(f"{r.label}: {r.status} at {r.t_end_s:.4g} s, peak |omega| {r.peak_abs_omega:.3g}"
+                    for r in (case1, case2))  # fmt: skip
+    if len(flew) == 2:
+        return Verdict(REPRODUCED, txt)
+    if flew:
+        return Verdict(PARTLY, txt)
+    return Verdict(NOT_REPRODUCED, txt)
+
+
+def verdict_signs(success: Mapping[str, Mapping[str, float]], pca: str, ccb: str,
+                  feasible: Mapping[str, bool] | None = None) -> Verdict:  # fmt: skip
+    """Claim (Theorem 1, Remark 3): PCA handles every pattern of the unknown directions; CCB does not.
+
+    ``success`` maps controller -> pattern -> success rate in [0, 100]; ``feasible`` maps pattern -> whether a
+    perfect tracker could fly it. Only feasible patterns count (none can be flown otherwise).
+    """
+    pats = [k for k in success.get(pca, {}) if feasible is None or feasible.get(k, True)]
+    skipped = len(success.get(pca, {})) - len(pats)
+    ok = sum(1 for k in pats if success[pca][k] >= 100.0)
+    okc = sum(1 for k in pats if success.get(ccb, {}).get(k, 0.0) >= 100.0)
+    txt = f"of the {len(pats)} patterns a perfect tracker can fly, {pca} flies {ok} and {ccb} {okc}"
+    if skipped:
+        txt += f" ({skipped} patterns are infeasible for any controller)"
+    if pats and ok == len(pats):
+        return Verdict(REPRODUCED, txt)
+    if ok:
+        return Verdict(PARTLY, txt)
+    return Verdict(NOT_REPRODUCED, txt)
+
+
+# ---- Table I ----------------------------------------------------------------------------------------
+
+
+def write_table1(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> tuple[Path, Path]:
+    """Write ``table1.csv`` and ``table1.md``: ours (each configuration) and the paper's, side by side.
+
+    ``rows``: mappings with keys ``configuration``, ``controller``, ``status``, ``t_end_s`` and the
+    :data:`METRIC_KEYS`. The paper's rows are appended with configuration ``paper (Table I)``.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cols = ["source", "configuration", "controller", "status", "t_end_s", *METRIC_KEYS]
+    table = [{"source": "hfvlab", **{k: r.get(k, "") for k in cols[1:]}} for r in rows]
+    for ctrl, vals in PAPER_TABLE_I.items():
+        table.append({"source": "paper", "configuration": "paper (Table I)", "controller": ctrl.lower(),
+                      "status": "", "t_end_s": "", **vals})  # fmt: skip
+    csv_path = out / "table1.csv"
+    with csv_path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        for r in table:
+            w.writerow({k: r.get(k, "") for k in cols})
+    head = ["source", "configuration", "controller", "status", "flown [s]", "IAE V~", "ITAE V~", "RMSE V~",
+            "IAE h~", "ITAE h~", "RMSE h~", "MACA Phi", "MACA Phi'", "MACA de [deg]", "MACA de' [deg/s]"]  # fmt: skip
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    for r in table:
+        vals = [r["source"], r["configuration"], r["controller"], r["status"], _cell(r["t_end_s"])]
+        vals += [_cell(r[k]) for k in METRIC_KEYS]
+        lines.append("| " + " | ".join(vals) + " |")
+    md_path = out / "table1.md"
+    md_path.write_text(
+        "Table I: IAE, ITAE, RMSE of V~ [ft/s] and h~ [ft], MACA of Phi, Phi', de, de' (D22), over the time each "
+        "run flew; the paper's values as printed (D21).\n\n" + "\n".join(lines) + "\n"
+    )
+    return csv_path, md_path
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, float):
+        if not math.isfinite(v):
+            return "-"
+        return f"{v:.4g}"
+    return str(v)

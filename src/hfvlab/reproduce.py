@@ -1,0 +1,189 @@
+"""``hfvlab reproduce``: the paper's Section V, as printed and as reproducible, with figures and a report.
+
+Runs (D24): the as-printed configuration (``paper-v1`` with ``pca``, ``ccb``, ``cub`` and Fig. 7's two
+cases) and the reproduction configuration (``paper-repro-v1`` with ``pca-repro``, ``ccb-repro``,
+``cub-repro`` and its two cases), the ablation of every reproduction deviation, a dt/2 check, an
+undisturbed variant, and the sign-pattern, Monte Carlo and ablation campaigns of both configurations.
+Writes Figs. 4-7 (and the as-printed failures), Table I (ours and the paper's), ``report.md`` and a
+self-contained ``report.html``. Every run is cached under ``DIR/runs`` by a content hash of its
+scenario, configuration and the package version; campaigns resume from ``DIR/campaigns``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import shutil
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .control.config import ControllerConfig
+from .control.presets import REPRO_DEVIATIONS, preset
+from .errors import InputError
+from .plant.perturbations import Disturbance
+from .scenarios.registry import scenario
+from .scenarios.scenario import Scenario
+from .sim.result import SimulationResult
+
+__all__ = ["RunSpec", "reproduction_runs", "reproduce", "PRINTED", "REPRO"]
+
+PRINTED = "as printed"
+REPRO = "reproduction"
+CAMPAIGNS = {
+    PRINTED: ("signs-full-v1", "signs-design-v1", "mc-uncertainty-v1", "ablation-v1"),
+    REPRO: ("signs-full-repro-v1", "signs-design-repro-v1", "mc-uncertainty-repro-v1", "ablation-repro-v1"),
+}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the reproduction: a key, its role, the scenario and the controller."""
+
+    key: str
+    configuration: str
+    role: str
+    scenario: Scenario
+    controller: ControllerConfig
+
+    def content_hash(self) -> str:
+        text = json.dumps([self.scenario.to_mapping(), self.controller.to_mapping(), __version__], sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def reproduction_runs(horizon: float | None = None) -> list[RunSpec]:
+    """Every individual run of the reproduction (the campaigns come on top)."""
+    from .control.presets import with_deviations
+
+    def sc(sid: str) -> Scenario:
+        s = scenario(sid)
+        return s.with_simulation(horizon_s=horizon) if horizon is not None else s
+
+    runs: list[RunSpec] = []
+    for name in ("pca", "ccb", "cub"):
+        runs.append(RunSpec(f"printed/{name}", PRINTED, "main", sc("paper-v1"), preset(name)))
+    runs.append(RunSpec("printed/case1", PRINTED, "case1", sc("paper-case1-v1"), preset("pca")))
+    runs.append(RunSpec("printed/case2", PRINTED, "case2", sc("paper-case2-v1"), preset("pca")))
+    for name in ("pca", "ccb", "cub"):
+        runs.append(RunSpec(f"repro/{name}", REPRO, "main", sc("paper-repro-v1"), preset(f"{name}-repro")))
+    runs.append(RunSpec("repro/case1", REPRO, "case1", sc("paper-repro-case1-v1"), preset("pca-repro")))
+    runs.append(RunSpec("repro/case2", REPRO, "case2", sc("paper-repro-case2-v1"), preset("pca-repro")))
+    undisturbed = sc("paper-repro-v1").replace(id="paper-repro-v1/undisturbed", disturbance=Disturbance(enabled=False))
+    runs.append(RunSpec("repro/pca-undisturbed", REPRO, "undisturbed", undisturbed, preset("pca-repro")))
+    half = sc("paper-repro-v1").with_simulation(dt_s=5e-4)
+    runs.append(RunSpec("repro/pca-dt-half", REPRO, "numerics", half, preset("pca-repro")))
+    for dev in REPRO_DEVIATIONS:
+        others = tuple(d for d in REPRO_DEVIATIONS if d != dev)
+        cfg = with_deviations(preset("pca"), others).with_options(name=f"pca-repro-without-{dev}")
+        runs.append(RunSpec(f"ablation/without {dev}", REPRO, "ablation", sc("paper-repro-v1"), cfg))
+    runs.append(RunSpec("ablation/without seed", REPRO, "ablation", sc("paper-v1"), preset("pca-repro")))
+    return runs
+
+
+def _run(spec: RunSpec, cache: Path, force: bool) -> tuple[SimulationResult, bool]:
+    from .sim.simulate import simulate
+
+    folder = cache / f"{spec.key.replace('/', '__').replace(' ', '_')}-{spec.content_hash()}"
+    if folder.exists() and not force:
+        try:
+            return SimulationResult.load(folder), True
+        except (OSError, KeyError, ValueError):
+            shutil.rmtree(folder, ignore_errors=True)
+    res = simulate(spec.scenario, spec.controller)
+    res.save(folder)
+    return res, False
+
+
+def _campaign(plan_id: str, out: Path, horizon: float | None, mc_samples: int | None, serial: bool,
+              progress: bool) -> Any:  # fmt: skip
+    from .campaigns.plan import CampaignPlan, load_plan
+    from .campaigns.run import run_campaign
+
+    plan = load_plan(plan_id)
+    if horizon is not None or (mc_samples is not None and plan_id.startswith("mc-")):
+        m = plan.resolved_mapping()
+        if horizon is not None:
+            m["horizon_s"] = horizon
+        if mc_samples is not None and plan_id.startswith("mc-"):
+            m["samples"] = mc_samples
+        plan = CampaignPlan.from_resolved(m)
+    tag = hashlib.sha256((plan.fingerprint() + __version__).encode()).hexdigest()[:12]
+    folder = out / f"{plan.id}-{tag}"
+    store = run_campaign(plan, folder, serial=serial or plan.samples <= 16, progress=progress)
+    return plan, store
+
+
+def reproduce(
+    out_dir: str | Path = "hfvlab-results",
+    *,
+    force: bool = False,
+    horizon: float | None = None,
+    mc_samples: int | None = None,
+    serial: bool = False,
+    progress: bool = True,
+) -> dict[str, Path]:
+    """Run the whole reproduction into ``out_dir`` and write its figures, Table I and report.
+
+    Parameters
+    ----------
+    out_dir : path
+        Output folder (default ``./hfvlab-results``).
+    force : bool
+        Recompute every run and campaign instead of reusing the cache.
+    horizon : float, optional
+        Shorten every run and campaign to this horizon [s] (for a quick look; the verdicts then speak of
+        the shortened flights).
+    mc_samples : int, optional
+        Samples of the Monte Carlo campaigns (default: the plans' 200).
+    serial : bool
+        Run the campaigns in this process instead of on the embedded local Dask cluster.
+    """
+    if horizon is not None and not (isinstance(horizon, int | float) and math.isfinite(horizon) and horizon > 0):
+        raise InputError(f"reproduce.horizon = {horizon!r} is out of range: accepted (0, inf) s")
+    if mc_samples is not None and mc_samples < 1:
+        raise InputError(f"reproduce.mc_samples = {mc_samples!r} is out of range: accepted integers >= 1")
+    out = Path(out_dir)
+    cache = out / "runs"
+    camp_dir = out / "campaigns"
+    if force:
+        shutil.rmtree(cache, ignore_errors=True)
+        shutil.rmtree(camp_dir, ignore_errors=True)
+    cache.mkdir(parents=True, exist_ok=True)
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    specs = reproduction_runs(horizon)
+    results: dict[str, SimulationResult] = {}
+    cached = 0
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(specs), unit="run", desc="reproduce: runs", dynamic_ncols=True)
+    for spec in specs:
+        res, hit = _run(spec, cache, force)
+        results[spec.key] = res
+        cached += hit
+        if bar is not None:
+            bar.set_postfix_str(f"{spec.key}: {res.status.name}", refresh=False)
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    timings["runs_s"] = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    campaigns: dict[str, Any] = {}
+    for conf, plan_ids in CAMPAIGNS.items():
+        for pid in plan_ids:
+            plan, store = _campaign(pid, camp_dir, horizon, mc_samples, serial, progress)
+            campaigns[pid] = (conf, plan, store)
+    timings["campaigns_s"] = time.perf_counter() - t1
+    t2 = time.perf_counter()
+    from .reproduction_report import write_reproduction
+
+    paths = write_reproduction(out, specs, results, campaigns, timings, cached, horizon)
+    timings["report_s"] = time.perf_counter() - t2
+    (out / "timings.json").write_text(json.dumps({**timings, "cached_runs": cached, "runs": len(specs),
+                                                  "package_version": __version__}, indent=2) + "\n")  # fmt: skip
+    return paths

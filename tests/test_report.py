@@ -1,0 +1,135 @@
+"""Verdict logic and Table I writer on synthetic results with known answers; the reproduce command."""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+
+import pytest
+
+from hfvlab.report import (
+    NOT_REPRODUCED,
+    PAPER_TABLE_I,
+    PARTLY,
+    REPRODUCED,
+    RunSummary,
+    verdict_bounded,
+    verdict_constraints,
+    verdict_cub_fails,
+    verdict_effort,
+    verdict_fig7,
+    verdict_signs,
+    verdict_zero_error,
+    write_table1,
+)
+
+EFFORT = {"MACA_Phi": 0.4, "MACA_Phi_rate": 0.01, "MACA_de_deg": 12.0, "MACA_de_rate_deg": 0.1}
+
+
+def run(label="pca", status="OK", t_end=400.0, early=(1.0, 10.0), late=(0.01, 0.5), settle=None, margin=0.1,
+        metrics=None):  # fmt: skip
+    return RunSummary(label=label, status=status, t_end_s=t_end, horizon_s=400.0,
+                      failure="" if status == "OK" else f"{label} failed", worst_margin=margin,
+                      tail_early={"V": early[0], "h": early[1]}, tail_late={"V": late[0], "h": late[1]},
+                      settle=settle if settle is not None else {"omega": 0.0, "Psi": 0.01, "W": 0.0, "Ups": 0.0},
+                      peak_abs_omega=0.7, metrics=metrics or dict(EFFORT))  # fmt: skip
+
+
+def test_zero_error_verdicts():
+    assert verdict_zero_error(run()).level == REPRODUCED
+    assert verdict_zero_error(run(status="CONSTRAINT_VIOLATED", t_end=0.2)).level == NOT_REPRODUCED
+    # shrinking tenfold but not below 1 ft: partly
+    assert verdict_zero_error(run(early=(1.0, 100.0), late=(0.01, 5.0))).level == PARTLY
+    # not shrinking at all
+    assert verdict_zero_error(run(early=(0.01, 1.0), late=(0.02, 2.0))).level == NOT_REPRODUCED
+    # converging only without the disturbances: partly, and the evidence says so
+    v = verdict_zero_error(run(early=(0.01, 1.0), late=(0.02, 2.0)), undisturbed=run(label="undisturbed"))
+    assert v.level == PARTLY and "without them" in v.evidence
+
+
+def test_constraint_and_boundedness_verdicts():
+    assert verdict_constraints(run()).level == REPRODUCED
+    assert verdict_constraints(run(status="CONSTRAINT_VIOLATED", t_end=3.0)).level == NOT_REPRODUCED
+    assert verdict_constraints(run(margin=-0.01)).level == NOT_REPRODUCED
+    assert verdict_bounded(run()).level == REPRODUCED
+    v = verdict_bounded(run(settle={"omega": 0.0, "Psi": 0.4, "W": 0.0, "Ups": 0.2}))
+    assert v.level == PARTLY and "Psi 40%" in v.evidence and "Ups 20%" in v.evidence
+    assert verdict_bounded(run(status="NUSSBAUM_OVERFLOW", t_end=5.0)).level == NOT_REPRODUCED
+
+
+def test_cub_effort_fig7_and_sign_verdicts():
+    cub_fail = run("cub", status="DIVERGED", t_end=1.0)
+    assert verdict_cub_fails(cub_fail, run()).level == REPRODUCED
+    assert verdict_cub_fails(cub_fail, run(status="CONSTRAINT_VIOLATED", t_end=0.2)).level == PARTLY
+    assert verdict_cub_fails(run("cub"), run()).level == NOT_REPRODUCED
+    less = {k: v * 0.5 for k, v in EFFORT.items()}
+    assert verdict_effort(run(metrics=less), run("ccb")).level == REPRODUCED
+    mixed = dict(less, MACA_Phi=1.0)
+    assert verdict_effort(run(metrics=mixed), run("ccb")).level == PARTLY
+    assert verdict_effort(run(), run("ccb", status="NUSSBAUM_OVERFLOW", t_end=1.5)).level == NOT_REPRODUCED
+    more = {k: v * 2 for k, v in EFFORT.items()}
+    assert verdict_effort(run(metrics=more), run("ccb")).level == NOT_REPRODUCED
+    fail = run("case1", status="CONSTRAINT_VIOLATED", t_end=0.04)
+    assert verdict_fig7(run("case1"), run("case2")).level == REPRODUCED
+    assert verdict_fig7(fail, run("case2")).level == PARTLY
+    assert verdict_fig7(fail, fail).level == NOT_REPRODUCED
+    all_ok = {"pca": {f"p{i}": 100.0 for i in range(16)}, "ccb": {f"p{i}": 0.0 for i in range(16)}}
+    assert verdict_signs(all_ok, "pca", "ccb").level == REPRODUCED
+    some = {"pca": {"a": 100.0, "b": 0.0}, "ccb": {"a": 0.0, "b": 0.0}}
+    assert verdict_signs(some, "pca", "ccb").level == PARTLY
+    assert verdict_signs({"pca": {"a": 50.0}}, "pca", "ccb").level == NOT_REPRODUCED
+    # infeasible patterns do not count against the controller
+    v = verdict_signs(some, "pca", "ccb", feasible={"a": True, "b": False})
+    assert v.level == REPRODUCED and "1 patterns are infeasible" in v.evidence
+
+
+def test_table1_writer(tmp_path):
+    rows = [{"configuration": "as printed", "controller": "pca", "status": "CONSTRAINT_VIOLATED", "t_end_s": 0.177,
+             **{k: 1.0 + i for i, k in enumerate(PAPER_TABLE_I["PCA"])}}]  # fmt: skip
+    csv_path, md_path = write_table1(rows, tmp_path)
+    with csv_path.open() as fh:
+        table = list(csv.DictReader(fh))
+    assert len(table) == 4 and {r["source"] for r in table} == {"hfvlab", "paper"}
+    paper_pca = next(r for r in table if r["source"] == "paper" and r["controller"] == "pca")
+    assert float(paper_pca["IAE_h"]) == 18.1901 and float(paper_pca["ITAE_h"]) == 1220.0
+    ours = table[0]
+    assert float(ours["IAE_V"]) == 1.0 and ours["status"] == "CONSTRAINT_VIOLATED"
+    md = md_path.read_text()
+    assert md.count("\n|") == 6 and "paper (Table I)" in md  # header, rule, ours, three paper rows
+
+
+@pytest.mark.slow
+def test_reproduce_writes_every_artefact(tmp_path):
+    from hfvlab.cli import main
+
+    out = tmp_path / "tmp"
+    assert main(["reproduce", "--horizon", "20", "--out", str(out), "--no-progress"]) == 0
+    for name in ("fig4", "fig5", "fig6", "fig7", "failures", "fig4_as_printed", "fig7_as_printed"):
+        assert (out / f"{name}.png").stat().st_size > 10_000 and (out / f"{name}.pdf").exists()
+    for name in ("table1.csv", "table1.md", "report.md", "report.html", "timings.json"):
+        assert (out / name).exists()
+    with (out / "table1.csv").open() as fh:
+        table = list(csv.DictReader(fh))
+    ours = [r for r in table if r["source"] == "hfvlab"]
+    assert {(r["configuration"], r["controller"]) for r in ours} == {
+        ("as printed", "pca"), ("as printed", "ccb"), ("as printed", "cub"),
+        ("reproduction", "pca-repro"), ("reproduction", "ccb-repro"), ("reproduction", "cub-repro")}  # fmt: skip
+    for r in ours:
+        for k in PAPER_TABLE_I["PCA"]:
+            assert math.isfinite(float(r[k])), (r["controller"], k)
+    page = (out / "report.html").read_text()
+    assert page.count("data:image/png;base64,") == 8
+    assert not re.search(r"""(src|href)\s*=\s*["'](?!data:)""", page)  # nothing external
+    assert "http://" not in page and "https://" not in page
+    md = (out / "report.md").read_text()
+    for claim in ("Zero-error tracking", "Constraints never violated", "bounded", "CUB fails", "less control effort",
+                  "omega_i(0)"):  # fmt: skip
+        assert claim in md
+    assert "Deviations of the reproduction configuration" in md
+    # a second call reuses the cached runs
+    assert main(["reproduce", "--horizon", "20", "--out", str(out), "--no-progress"]) == 0
+    import json
+
+    t = json.loads((out / "timings.json").read_text())
+    assert t["cached_runs"] == t["runs"]
