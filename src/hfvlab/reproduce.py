@@ -50,8 +50,25 @@ class RunSpec:
     controller: ControllerConfig
 
     def content_hash(self) -> str:
-        text = json.dumps([self.scenario.to_mapping(), self.controller.to_mapping(), __version__], sort_keys=True)
+        text = json.dumps([self.scenario.to_mapping(), self.controller.to_mapping(), __version__, code_fingerprint()],
+                          sort_keys=True)  # fmt: skip
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+_CODE_FP: list[str] = []
+
+
+def code_fingerprint() -> str:
+    """Hash of the package's Python sources and data: cached results are reused only by the same code."""
+    if not _CODE_FP:
+        root = Path(__file__).resolve().parent
+        h = hashlib.sha256()
+        for f in sorted(root.rglob("*")):
+            if f.suffix in (".py", ".toml") and "__pycache__" not in f.parts:
+                h.update(f.relative_to(root).as_posix().encode())
+                h.update(f.read_bytes())
+        _CODE_FP.append(h.hexdigest()[:16])
+    return _CODE_FP[0]
 
 
 def reproduction_runs(horizon: float | None = None) -> list[RunSpec]:
@@ -110,7 +127,7 @@ def _campaign(plan_id: str, out: Path, horizon: float | None, mc_samples: int | 
         if mc_samples is not None and plan_id.startswith("mc-"):
             m["samples"] = mc_samples
         plan = CampaignPlan.from_resolved(m)
-    tag = hashlib.sha256((plan.fingerprint() + __version__).encode()).hexdigest()[:12]
+    tag = hashlib.sha256((plan.fingerprint() + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
     folder = out / f"{plan.id}-{tag}"
     store = run_campaign(plan, folder, serial=serial or plan.samples <= 16, progress=progress)
     return plan, store

@@ -31,29 +31,70 @@ from .sim.result import SimulationResult
 
 __all__ = ["write_reproduction", "DEVIATION_TABLE"]
 
-# deviation -> (paper's value, ours, the measurement that justifies it)
-DEVIATION_TABLE: dict[str, tuple[str, str, str]] = {
-    "seed": ("seed 0 (D12; the paper prints none)", "seed 1 (`paper-repro-v1`)",
-             "seed 0's draw needs alpha = 2.248 deg > 2.2 deg merely to trim and 2.47 deg along the climb "
-             "(`hfvlab feasibility paper-v1`): no controller can keep alpha in its box; seed 1 is the first feasible "
-             "draw (peak alpha 2.12 deg)"),
-    "start": ("not printed; filters at their commands (D23)", "bumpless start",
-              "with the filters at their commands Q_c(0) lies outside the Q box, so Theorem 1's feasibility "
-              "condition fails at t = 0"),
-    "kappa_gamma": ("2", "40",
-                    "dgamma'/dalpha = g_2 = 0.060 1/s on this vehicle, so kappa_gamma = 2 makes the flight-path loop "
-                    "(~0.12 1/s) 12x slower than the altitude loop (1.5 1/s) that commands it"),
-    "kappa_h, l_h": ("1.5, 2", "0.3, 0.02",
-                     "the altitude loop must be slower than the flight-path loop it drives (kappa_gamma g_2 = 2.4 1/s)"),
-    "tau": ("0.5 s (on the proof's bound tau < 2/l^2)", "0.05 s",
-            "first-order filters of 2 1/s lag the alpha loop; alpha overshoots its box"),
-    "l_Q": ("2", "200",
-            "Nussbaum drift: omega_4' = beta_Q Q~ delta_d carries the trim part of delta_d, so omega_4 drifts into a "
-            "zero of N_4 (lobes 0.13-0.2 wide) and de flips sign; a strong Q integral takes over the trim"),
-    "rho": ("0.5 each", "1e-3 (V), 1e-6 (h), 1e-4 (gamma, alpha), 1e-3 (Q)",
-            "with rho = 0.5 the robust terms switch gamma_cmd by about +-0.3 deg, the width of the whole gamma box"),
-    "Gamma": ("5 I", "1e-3 I", "with Gamma = 5 the fuzzy weights drive alpha out of its box within 2 s"),
-}  # fmt: skip
+# deviation -> (the paper's value, ours)
+DEVIATION_TABLE: dict[str, tuple[str, str]] = {
+    "seed": ("seed 0 (D12; the paper prints none)", "seed 1 (`paper-repro-v1`)"),
+    "start": ("not printed; filters at their commands (D23)", "bumpless start"),
+    "kappa_gamma": ("2", "40"),
+    "kappa_h, l_h": ("1.5, 2", "0.3, 0.02"),
+    "tau": ("0.5 s (on the proof's bound tau < 2/l^2)", "0.05 s"),
+    "l_Q": ("2", "200"),
+    "rho": ("0.5 each", "1e-3 (V), 1e-6 (h), 1e-4 (gamma, alpha), 1e-3 (Q)"),
+    "Gamma": ("5 I", "1e-3 I"),
+}
+
+
+def _deviation_evidence(results: dict[str, SimulationResult]) -> dict[str, str]:
+    """The measurement behind each deviation, computed from the runs of the reproduction."""
+    from .feasibility import check_feasibility
+    from .plant import Plant, design_gains
+    from .scenarios.registry import scenario
+
+    deg = 180.0 / math.pi
+    ev: dict[str, str] = {}
+    printed = results["printed/pca"]
+    f0 = check_feasibility(scenario("paper-v1"), grid_dt=1.0)
+    f1 = check_feasibility(scenario("paper-repro-v1"), grid_dt=1.0)
+    ev["seed"] = (f"with seed 0 a perfect tracker needs alpha = {f0.alpha_trim_start_deg:.3f} deg merely to trim and "
+                  f"{f0.peak('alpha_deg')[1]:.3f} deg during the climb, above the 2.2 deg bound (`hfvlab feasibility "
+                  f"paper-v1`); seed 1 is the first seed whose draw is feasible (peak {f1.peak('alpha_deg')[1]:.3f} deg)")  # fmt: skip
+    Qc0 = printed["Q_c"][0] * deg
+    ev["start"] = (f"as printed, Q_c(0) = {Qc0:.3g} deg/s and alpha_c(0) = {printed['alpha_c'][0] * deg:.3g} deg, outside "
+                   "their boxes: Theorem 1's feasibility condition (|Q_c| inside the Q box) fails at t = 0")  # fmt: skip
+    from .plant import load_parameters, trim
+
+    params = load_parameters("flexible")
+    r = trim(params, 7700.0, 88000.0)
+    g2 = float(design_gains(r.x, Plant(params).pack())[0][1])
+    ev["kappa_gamma"] = (f"dgamma'/dalpha = g_2 = {g2:.4f} 1/s at the initial trim, so kappa_gamma = 2 gives a flight-path "
+                         f"loop of about {2 * g2:.3f} 1/s, {1.5 / (2 * g2):.0f}x slower than the altitude loop "
+                         f"(kappa_h = 1.5 1/s) that commands it; kappa_gamma = 40 gives {40 * g2:.2f} 1/s")  # fmt: skip
+    ev["kappa_h, l_h"] = (f"the altitude loop must be slower than the flight-path loop it drives ({40 * g2:.2f} 1/s with "
+                          "kappa_gamma = 40): kappa_h = 0.3 1/s, with a weak integral")  # fmt: skip
+    w = results.get("ablation/without tau")
+    if w is not None and w.t.size > 1:
+        lag = float(np.nanmax(np.abs(w["alpha_c"] - w["alpha_cmd"]))) * deg
+        ev["tau"] = f"with tau = 0.5 s the filter output alpha_c lags alpha_cmd by up to {lag:.3g} deg (ablation run)"
+    w = results.get("ablation/without l_Q")
+    if w is not None and w.t.size > 1:
+        n4 = w["N4"]
+        flips = np.nonzero(np.diff(np.sign(n4[np.isfinite(n4)])))[0]
+        when = f"N_4 first changes sign at t = {w.t[flips[0]]:.3g} s" if flips.size else "N_4 keeps its sign"
+        ev["l_Q"] = (f"Nussbaum drift: with l_Q = 2, omega_4 moves from {w['omega4'][0]:.3g} to {w['omega4'][-2]:.3g} while "
+                     f"delta_d carries the trim elevator; {when} (ablation run)")  # fmt: skip
+    for key, name, what in (("rho", "Psi_h", "Psi^_h"), ("Gamma", None, "||W^_h||")):
+        w = results.get(f"ablation/without {key}")
+        if w is None or w.t.size < 2:
+            continue
+        k = slice(0, -1)
+        est = float(np.nanmax(w[name][k] if name else w.W_norm("h")[k]))
+        gmax = float(np.nanmax(w["gamma_cmd"][k])) * deg
+        amax = float(np.nanmax(w["alpha_cmd"][k])) * deg
+        ev[key] = (f"with the printed value the altitude channel's {what} (driven by h~ in ft) grows to {est:.3g} within "
+                   f"{w.t_end_s:.2g} s; gamma_cmd reaches {gmax:.3g} deg and alpha_cmd {amax:.3g} deg, above the 2.2 deg "
+                   "bound (ablation run)")  # fmt: skip
+    return ev
+
 
 CLAIMS = (
     ("zero", "Zero-error tracking: V~, h~ -> 0 (Theorem 1 (1), Fig. 4)"),
@@ -201,7 +242,9 @@ def write_reproduction(
              "flies `pca-repro` on `paper-v1`). Options D24 allows but the reproduction does not need: a floor on "
              "sigma(t), a jerk-limited altitude command, Nussbaum adaptation gains gamma_i != 1.")  # fmt: skip
     dev_rows = []
-    for name, (paper, ours_v, why) in DEVIATION_TABLE.items():
+    evidence = _deviation_evidence(results)
+    for name, (paper, ours_v) in DEVIATION_TABLE.items():
+        why = evidence.get(name, "-")
         key = f"ablation/without {name}"
         r = results.get(key)
         without = "-" if r is None else (f"{r.status.name}: {r.failure.message}" if r.failure else

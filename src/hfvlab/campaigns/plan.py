@@ -57,10 +57,10 @@ DESIGN_PATTERNS: tuple[tuple[int, int, int, int], ...] = tuple(
 
 @dataclass(frozen=True)
 class ControllerEntry:
-    """A named controller configuration of a plan."""
+    """A named controller of a plan: a configuration of the family, or a plug-in."""
 
     name: str
-    config: ControllerConfig
+    config: Any  # ControllerConfig or ControllerPlugin
     source: Any = None  # the plan's own description of the entry (for the TOML round trip)
 
 
@@ -92,10 +92,16 @@ class Sample:
 
 
 def _entry_from(spec: Any, where: str, base_dir: Path | None) -> ControllerEntry:
+    from ..control.plugin import is_plugin_spec
+
     if isinstance(spec, str):
         path = Path(spec)
         if base_dir is not None and not path.is_absolute() and (base_dir / path).exists():
             spec = str(base_dir / path)
+        elif base_dir is not None and is_plugin_spec(spec):
+            mod, _, attr = spec.rpartition(":")
+            if mod.endswith(".py") and not Path(mod).is_absolute() and (base_dir / mod).exists():
+                spec = f"{base_dir / mod}:{attr}"
         cfg = resolve_controller(spec)
         return ControllerEntry(cfg.name, cfg, spec)
     t = dict(v.table(where, spec))
@@ -359,7 +365,8 @@ class CampaignPlan:
             t["signs"]["patterns"] = r["signs"]["patterns"]
         t["uncertainty"] = dict(r["uncertainty"])
         t["scenario"] = r["scenario"]
-        t["controllers"] = [{**cfg, "name": name, "base": "pca"} for name, cfg in r["controllers"].items()]
+        t["controllers"] = [cfg["plugin"] if "plugin" in cfg else {**cfg, "name": name, "base": "pca"}
+                            for name, cfg in r["controllers"].items()]  # fmt: skip
         return cls.from_mapping(t, where=f"{r.get('id', 'plan')} (resolved)")
 
     def with_changes(self, **changes: Any) -> CampaignPlan:

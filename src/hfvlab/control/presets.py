@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from ..errors import InputError
 from .config import ControllerConfig, load_controller_config
@@ -109,16 +110,23 @@ def preset(name: str) -> ControllerConfig:
     try:
         return PRESETS[name]()
     except KeyError:
-        raise InputError(f"unknown controller {name!r}; presets: {', '.join(PRESETS)} (or a TOML file)") from None
+        raise InputError(
+            f"unknown controller {name!r}; presets: {', '.join(PRESETS)} (or a TOML file, or a plug-in module:Class)"
+        ) from None
 
 
-def resolve_controller(spec: str | Path | ControllerConfig) -> ControllerConfig:
-    """A preset name, a configuration TOML path, or a configuration, as a configuration."""
-    if isinstance(spec, ControllerConfig):
+def resolve_controller(spec: Any) -> Any:
+    """A preset name, a configuration TOML path, a plug-in ``module:Class`` / ``file.py:Class``, a
+    :class:`ControllerConfig` or a :class:`~hfvlab.control.plugin.ControllerPlugin`, resolved."""
+    from .plugin import ControllerPlugin, is_plugin_spec, load_plugin
+
+    if isinstance(spec, ControllerConfig | ControllerPlugin):
         return spec
     text = str(spec)
     if text in PRESETS:
         return preset(text)
+    if is_plugin_spec(text) and not text.endswith(".toml"):
+        return load_plugin(text)
     if text.endswith(".toml") or Path(text).exists():
         return load_controller_config(text)
     return preset(text)

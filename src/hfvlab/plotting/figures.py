@@ -108,6 +108,14 @@ def plot_states(results: Mapping[str, SimulationResult], adaptive: str | None = 
         lo, hi = _box(first, name)
         for b in (lo, hi):
             ax.axhline(b, color=COLORS["bound"], ls=":", lw=1)
+        w = hi - lo
+        ax.set_ylim(lo - 0.6 * w, hi + 0.6 * w)  # diverging runs leave the view (their end is marked)
+    for ax, name in zip(axes[3:5], ("eta1", "eta2"), strict=True):
+        if name in first.layout.names:
+            y = first[name][np.isfinite(first[name])]
+            if y.size:
+                span = max(float(np.ptp(y)), 1e-6)
+                ax.set_ylim(float(y.min()) - span, float(y.max()) + span)
     axes[0].legend(fontsize=7, loc="best")
     ad = results[adaptive or labels[0]]
     for i in range(1, 5):

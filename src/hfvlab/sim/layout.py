@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -15,7 +16,7 @@ from ..control.config import CHANNELS, FILTERED
 from ..control.flat import S_FILT, S_INT, S_OMEGA, S_PSI, S_UPS, S_W, controller_state_size
 from ..plant.flat import n_states, state_names, state_units
 
-__all__ = ["StateLayout", "AUX_NAMES", "AUX_UNITS", "AUX"]
+__all__ = ["StateLayout", "PluginLayout", "layout_from_record", "AUX_NAMES", "AUX_UNITS", "AUX"]
 
 # Algebraic signals the kernel writes at every evaluation (the order is the kernel's).
 AUX_NAMES = (
@@ -138,6 +139,10 @@ class StateLayout:
         """The named block of x (a view; works on (n,) states and (T, n) recordings)."""
         return x[..., self.slice(name)]
 
+    def to_record(self) -> list[Any]:
+        """A JSON record from which :func:`layout_from_record` rebuilds the layout."""
+        return [self.n_modes, self.ref_V_order, self.ref_h_order, self.n_rules]
+
     def kernel_vector(self) -> np.ndarray:
         """[n_plant, ref_V offset, ref_V order, ref_h offset, ref_h order, controller offset, size]."""
         return np.array(
@@ -145,3 +150,80 @@ class StateLayout:
              self.size],
             dtype=np.int64,
         )  # fmt: skip
+
+
+@dataclass(frozen=True)
+class PluginLayout:
+    """Layout of a closed loop with a plug-in controller: [plant | reference V | reference h | controller]."""
+
+    n_modes: int
+    ref_V_order: int
+    ref_h_order: int
+    controller_states: tuple[str, ...]
+
+    @property
+    def n_plant(self) -> int:
+        return n_states(self.n_modes)
+
+    @property
+    def ref_V(self) -> slice:
+        return slice(self.n_plant, self.n_plant + self.ref_V_order)
+
+    @property
+    def ref_h(self) -> slice:
+        s = self.ref_V.stop
+        return slice(s, s + self.ref_h_order)
+
+    @property
+    def ctrl_offset(self) -> int:
+        return self.ref_h.stop
+
+    @property
+    def size(self) -> int:
+        return self.ctrl_offset + len(self.controller_states)
+
+    @cached_property
+    def slices(self) -> dict[str, slice]:
+        out: dict[str, slice] = {"plant": slice(0, self.n_plant)}
+        for i, name in enumerate(state_names(self.n_modes)):
+            out[f"plant.{name}"] = slice(i, i + 1)
+        out["ref.V"], out["ref.h"] = self.ref_V, self.ref_h
+        out["ctrl"] = slice(self.ctrl_offset, self.size)
+        for k, name in enumerate(self.controller_states):
+            out[f"ctrl.{name}"] = slice(self.ctrl_offset + k, self.ctrl_offset + k + 1)
+        return out
+
+    @cached_property
+    def names(self) -> tuple[str, ...]:
+        names = list(state_names(self.n_modes))
+        for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
+            names += [f"ref_state.{n}" for n in [f"{ch}_r", f"{ch}_r_dot", f"{ch}_r_ddot"][:order]]
+        return tuple(names) + tuple(f"ctrl.{n}" for n in self.controller_states)
+
+    @cached_property
+    def units(self) -> tuple[str, ...]:
+        units = list(state_units(self.n_modes))
+        for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
+            base = "ft" if ch == "h" else "ft/s"
+            units += [base, f"{base}/s", f"{base}/s^2"][:order]
+        return tuple(units) + ("-",) * len(self.controller_states)
+
+    def slice(self, name: str) -> slice:
+        try:
+            return self.slices[name]
+        except KeyError:
+            raise KeyError(f"no block {name!r}; known: {', '.join(self.slices)}") from None
+
+    def get(self, x: np.ndarray, name: str) -> np.ndarray:
+        return x[..., self.slice(name)]
+
+    def to_record(self) -> list[Any]:
+        return ["plugin", self.n_modes, self.ref_V_order, self.ref_h_order, list(self.controller_states)]
+
+
+def layout_from_record(rec: list[Any]) -> StateLayout | PluginLayout:
+    """Rebuild a layout from :meth:`StateLayout.to_record` / :meth:`PluginLayout.to_record`."""
+    if rec and rec[0] == "plugin":
+        return PluginLayout(int(rec[1]), int(rec[2]), int(rec[3]), tuple(rec[4]))
+    n_modes, rv, rh, p = rec
+    return StateLayout(int(n_modes), int(rv), int(rh), int(p))

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .layout import AUX_NAMES, AUX_UNITS, StateLayout
+from .layout import AUX_NAMES, AUX_UNITS, PluginLayout, StateLayout, layout_from_record
 
 __all__ = ["Status", "Failure", "SimulationResult", "CHANNEL_NAMES", "channel_name"]
 
@@ -35,7 +35,7 @@ class Status(enum.IntEnum):
 CHANNEL_NAMES = ("V", "h", "gamma", "alpha", "Q")
 
 
-def channel_name(code: int, layout: StateLayout) -> str:
+def channel_name(code: int, layout: StateLayout | PluginLayout) -> str:
     """Human name of a kernel channel code."""
     if code < 0:
         return ""
@@ -90,7 +90,7 @@ class SimulationResult:
     t: np.ndarray
     states: np.ndarray
     signals: np.ndarray
-    layout: StateLayout
+    layout: StateLayout | PluginLayout
     status: Status
     failure: Failure | None
     first_violation: Failure | None
@@ -139,9 +139,10 @@ class SimulationResult:
                 n = f"sig.{n}"
             cols[n] = self.signals[:, i]
             units[n] = AUX_UNITS[i]
-        for ch in CHANNEL_NAMES:
-            cols[f"W_norm_{ch}"] = self.W_norm(ch)
-            units[f"W_norm_{ch}"] = "-"
+        if isinstance(self.layout, StateLayout):
+            for ch in CHANNEL_NAMES:
+                cols[f"W_norm_{ch}"] = self.W_norm(ch)
+                units[f"W_norm_{ch}"] = "-"
         df = pd.DataFrame(cols)
         df.attrs["units"] = units
         return df
@@ -174,9 +175,8 @@ class SimulationResult:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(out / "result.npz", t=self.t, states=self.states, signals=self.signals)
-        L = self.layout
         doc = {
-            "layout": [L.n_modes, L.ref_V_order, L.ref_h_order, L.n_rules],
+            "layout": self.layout.to_record(),
             "first_violation": self.first_violation.as_dict() if self.first_violation else None,
             **self.summary(),
         }
@@ -189,7 +189,7 @@ class SimulationResult:
         d = Path(out_dir)
         doc = json.loads((d / "result.json").read_text())
         arr = np.load(d / "result.npz")
-        n_modes, rv, rh, p = doc.pop("layout")
+        layout = layout_from_record(doc.pop("layout"))
         fail = doc.pop("failure")
         viol = doc.pop("first_violation")
         status = Status[doc.pop("status")]
@@ -200,8 +200,7 @@ class SimulationResult:
         first = Failure(**viol) if viol else None
         if failure is not None and first is not None and first == failure:
             first = failure
-        return cls(arr["t"], arr["states"], arr["signals"], StateLayout(n_modes, rv, rh, p), status, failure, first,
-                   metrics, margins, doc)  # fmt: skip
+        return cls(arr["t"], arr["states"], arr["signals"], layout, status, failure, first, metrics, margins, doc)
 
 
 def _jsonable(obj: Any) -> Any:

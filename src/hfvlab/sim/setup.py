@@ -31,7 +31,7 @@ from ..scenarios.registry import resolve_scenario
 from ..scenarios.scenario import Scenario
 from .layout import StateLayout
 
-__all__ = ["ClosedLoop", "build", "plant_for", "nominal_trim"]
+__all__ = ["ClosedLoop", "ScenarioParts", "build", "plant_for", "nominal_trim", "scenario_parts"]
 
 
 @dataclass(frozen=True)
@@ -103,16 +103,22 @@ def _rate_peak(ref: ReferenceFilter) -> float:
     return float(np.max(np.abs(step_response(ref, t)[1])))
 
 
-def build(scenario: Scenario | str | Path, controller: ControllerConfig | str | Path) -> ClosedLoop:
-    """Resolve ``scenario`` and ``controller`` into a :class:`ClosedLoop`.
+@dataclass(frozen=True)
+class ScenarioParts:
+    """Everything of a scenario that does not depend on the controller."""
 
-    Raises
-    ------
-    InputError
-        Unknown names, invalid files, an initial state outside the constraint box, an infeasible trim.
-    """
+    scenario: Scenario
+    params: PlantParameters
+    trim: TrimResult
+    plant: Plant
+    x_plant0: np.ndarray
+    nominal_signs: tuple[int, int, int, int]
+    context: ControllerContext
+
+
+def scenario_parts(scenario: Scenario | str | Path) -> ScenarioParts:
+    """Resolve the controller-independent part of a closed loop (plant, trim, initial state, context)."""
     sc = resolve_scenario(scenario)
-    cfg = resolve_controller(controller)
     params = load_parameters(sc.params)
     tr = nominal_trim(sc, params)
     plant = plant_for(sc, params)
@@ -138,6 +144,30 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | str | 
         nominal_signs=nominal_signs,  # type: ignore[arg-type]
         omega0=sc.initial.omega,
     )
+    return ScenarioParts(sc, params, tr, plant, x_plant, nominal_signs, ctx)  # type: ignore[arg-type]
+
+
+def build(scenario: Scenario | str | Path, controller: ControllerConfig | str | Path) -> ClosedLoop:
+    """Resolve ``scenario`` and ``controller`` into a :class:`ClosedLoop`.
+
+    Raises
+    ------
+    InputError
+        Unknown names, invalid files, an initial state outside the constraint box, an infeasible trim.
+    """
+    parts = scenario_parts(scenario)
+    cfg = resolve_controller(controller)
+    if not isinstance(cfg, ControllerConfig):
+        raise InputError(f"controller {getattr(cfg, 'name', cfg)!r} is a plug-in; simulate it with hfvlab.sim.simulate")
+    sc, params, tr, plant, x_plant, ctx = (
+        parts.scenario,
+        parts.params,
+        parts.trim,
+        parts.plant,
+        parts.x_plant0,
+        parts.context,
+    )
+    refs = sc.references
     rc = resolve(cfg, ctx)
     layout = StateLayout(params.n_modes, refs.V.order, refs.h.order, rc.n_rules)
     x0 = np.zeros(layout.size)

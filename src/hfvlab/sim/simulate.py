@@ -46,7 +46,7 @@ def simulate(
     Parameters
     ----------
     scenario : Scenario, registered id or TOML path
-    controller : ControllerConfig, preset name or TOML path
+    controller : ControllerConfig, ControllerPlugin, preset name, TOML path, or ``module:Class``
     dt, horizon, record_every : optional
         Override the scenario's integration settings.
 
@@ -67,7 +67,15 @@ def simulate(
         changes["record_every"] = record_every
     if changes:
         sc = sc.with_simulation(**changes)
-    return simulate_closed_loop(build(sc, controller))
+    from ..control.plugin import ControllerPlugin
+    from ..control.presets import resolve_controller
+
+    ctrl = resolve_controller(controller)
+    if isinstance(ctrl, ControllerPlugin):
+        from .plugin_sim import simulate_plugin
+
+        return simulate_plugin(sc, ctrl)
+    return simulate_closed_loop(build(sc, ctrl))
 
 
 def simulate_closed_loop(cl: ClosedLoop) -> SimulationResult:

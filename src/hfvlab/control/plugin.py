@@ -1,0 +1,174 @@
+"""Plug-in controllers: a user's own control law, flown like the built-in presets.
+
+Subclass :class:`ControllerPlugin`, declare the controller's states, its initial state and one
+``step`` function that writes the state derivative and returns the commands::
+
+    import numpy as np
+    from hfvlab.control.plugin import ControllerPlugin
+
+    class HoldTrim(ControllerPlugin):
+        name = "hold-trim"
+        state_names = ("int_V",)
+
+        def parameters(self, setup):
+            return np.array([0.05, setup.trim_Phi])   # numbers the law needs, passed to step as p
+
+        def initial_state(self, setup):
+            return np.zeros(1)
+
+        @staticmethod
+        def step(t, xc, y, ref, p, xc_dot):
+            # y = plant state [V, h, gamma, alpha, Q, eta...], ref = [V_r, V_r', V_r'', h_r, h_r', h_r'']
+            xc_dot[0] = y[0] - ref[0]
+            return p[1] - p[0] * xc[0], 0.2   # (Phi_cmd, de_cmd in rad), before faults and saturation
+
+Run it by import path, ``hfvlab simulate paper-v1 --controller mypkg.mymodule:HoldTrim``, or from a
+file, ``--controller path/to/file.py:HoldTrim``, in campaign plans, or through
+:func:`hfvlab.sim.simulate.simulate`. When ``step`` is a Numba ``@njit`` function (set
+``compiled = True``), the whole closed loop is compiled; otherwise it runs in the interpreter.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["ControllerPlugin", "PluginSetup", "load_plugin", "is_plugin_spec"]
+
+
+@dataclass(frozen=True)
+class PluginSetup:
+    """What a plug-in may use to choose its initial state (everything a designer would know).
+
+    Attributes
+    ----------
+    x0 : ndarray
+        Initial plant state [V, h, gamma, alpha, Q, eta_1, eta_1', ...].
+    ref0 : ndarray
+        Initial references [V_r, V_r', V_r'', h_r, h_r', h_r''].
+    trim_alpha_rad, trim_de_rad, trim_Phi : float
+        Trim of the unperturbed nominal model at the scenario's trim point.
+    nominal_signs : 4 ints
+        s_1..s_4 of the unfaulted nominal model at that trim.
+    bounds : ndarray, shape (5, 2)
+        The constraint box (V, h, gamma, alpha, Q) in ft/s, ft, rad, rad, rad/s.
+    dt_s : float
+        Integration step.
+    """
+
+    x0: np.ndarray
+    ref0: np.ndarray
+    trim_alpha_rad: float
+    trim_de_rad: float
+    trim_Phi: float
+    nominal_signs: tuple[int, int, int, int]
+    bounds: np.ndarray
+    dt_s: float
+
+
+class ControllerPlugin:
+    """Base class of plug-in controllers (see the module docstring for an example)."""
+
+    name: ClassVar[str] = "plugin"
+    description: ClassVar[str] = ""
+    state_names: ClassVar[tuple[str, ...]] = ()
+    compiled: ClassVar[bool] = False
+    #: set by :func:`load_plugin`: the import path the plug-in was loaded from
+    source: str = ""
+
+    def options(self) -> dict[str, Any]:
+        """The plug-in's design constants (recorded in result files and campaign fingerprints)."""
+        return {}
+
+    def parameters(self, setup: PluginSetup) -> np.ndarray:
+        """Numeric parameters handed to :meth:`step` as ``p`` (float64 array), given the scenario's set-up."""
+        return np.zeros(0)
+
+    def initial_state(self, setup: PluginSetup) -> np.ndarray:
+        """Initial controller state (length ``len(state_names)``); zeros by default."""
+        return np.zeros(len(self.state_names))
+
+    @staticmethod
+    def step(t: float, xc: np.ndarray, y: np.ndarray, ref: np.ndarray, p: np.ndarray,
+             xc_dot: np.ndarray) -> tuple[float, float]:  # fmt: skip
+        """Write the controller state derivative into ``xc_dot``; return (Phi_cmd, de_cmd [rad])."""
+        raise NotImplementedError
+
+    def to_mapping(self) -> dict[str, Any]:
+        """A record of the plug-in (for result files and campaign fingerprints)."""
+        return {
+            "plugin": self.source or f"{type(self).__module__}:{type(self).__qualname__}",
+            "name": self.name,
+            "description": self.description,
+            "state_names": list(self.state_names),
+            "compiled": self.compiled,
+            "options": self.options(),
+        }
+
+    def __reduce__(self) -> Any:
+        """Plug-ins loaded from a spec travel (e.g. to Dask workers) as that spec and are loaded again there."""
+        if self.source:
+            return (load_plugin, (self.source,))
+        return super().__reduce__()
+
+    def with_options(self, **changes: Any) -> ControllerPlugin:
+        """A copy with class attributes (e.g. ``name``) overridden on the instance."""
+        import copy
+
+        new = copy.copy(self)
+        for k, v in changes.items():
+            object.__setattr__(new, k, v)
+        return new
+
+
+def is_plugin_spec(text: str) -> bool:
+    """True for ``package.module:Class`` or ``path/to/file.py:Class``."""
+    if ":" not in text:
+        return False
+    mod, _, attr = text.rpartition(":")
+    return bool(mod) and attr.isidentifier()
+
+
+def load_plugin(spec: str) -> ControllerPlugin:
+    """Instantiate a plug-in from ``package.module:Class`` or ``path/to/file.py:Class``."""
+    mod_name, _, attr = spec.rpartition(":")
+    try:
+        if mod_name.endswith(".py") or "/" in mod_name or Path(mod_name).exists():
+            path = Path(mod_name).resolve()
+            if not path.exists():
+                raise InputError(f"controller {spec!r}: no file {path}")
+            # a stable module name (Numba's cache of the user's compiled functions refers to it)
+            name = "hfvlab_plugin_" + hashlib.sha1(str(path).encode()).hexdigest()[:12]
+            module = sys.modules.get(name)
+            if module is None:
+                loader_spec = importlib.util.spec_from_file_location(name, path)
+                if loader_spec is None or loader_spec.loader is None:
+                    raise InputError(f"controller {spec!r}: cannot import {path}")
+                module = importlib.util.module_from_spec(loader_spec)
+                sys.modules[name] = module
+                loader_spec.loader.exec_module(module)
+        else:
+            module = importlib.import_module(mod_name)
+    except InputError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - any import failure is the user's input error
+        raise InputError(f"controller {spec!r}: cannot import {mod_name!r}: {type(exc).__name__}: {exc}") from None
+    cls = getattr(module, attr, None)
+    if cls is None:
+        raise InputError(f"controller {spec!r}: {mod_name!r} has no attribute {attr!r}")
+    obj = cls() if isinstance(cls, type) else cls
+    if not isinstance(obj, ControllerPlugin):
+        raise InputError(f"controller {spec!r}: {attr} is not a ControllerPlugin subclass")
+    if len(set(obj.state_names)) != len(obj.state_names):
+        raise InputError(f"controller {spec!r}: state_names must be unique")
+    obj.source = spec
+    return obj
