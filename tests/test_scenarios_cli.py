@@ -88,7 +88,7 @@ def test_scenario_file_errors_name_the_field(tmp_path):
     t = scenario("paper-v1").to_mapping()
     t["constraints"]["alpha_deg"] = [2.2, 1.0]
     path.write_text(tomli_w.dumps(t))
-    with pytest.raises(InputError, match=r"box\.alpha_deg = \[2\.2, 1\]: the lower bound must be below"):
+    with pytest.raises(InputError, match=r"constraints\.alpha_deg = \[2\.2, 1\]: the lower bound must be below"):
         load_scenario_file(path)
     t = scenario("paper-v1").to_mapping()
     t["reference"]["h"]["zeta"] = -1

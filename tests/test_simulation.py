@@ -214,7 +214,7 @@ def test_initial_state_outside_the_box_is_rejected():
     with pytest.raises(InputError, match=r"initial\.V_ft_s = 7500 is outside the constraint box"):
         scenario("paper-v1").replace(initial=InitialCondition(V_ft_s=7500.0))
     tight = StateBox((7600, 8800), (84500, 91500), (-0.05, 0.3), (2.0, 2.2), (-1.5, 2.0))
-    with pytest.raises(InputError, match=r"initial state outside the constraint box: alpha_deg = 1\.933"):
+    with pytest.raises(InputError, match=r"initial state outside the constraint box: alpha_deg = 1\.933.*trim_h_ft"):
         build(scenario("paper-v1").replace(constraints=tight), "pca")
 
 

@@ -93,6 +93,16 @@ def _cmd_trim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _help_of(parser: argparse.ArgumentParser) -> Handler:
+    """A handler that prints ``parser``'s help (a command given without its action) and exits 2."""
+
+    def show(args: argparse.Namespace) -> int:
+        parser.print_help()
+        return 2
+
+    return show
+
+
 def _finite(text: str) -> float:
     try:
         v = float(text)
@@ -209,7 +219,7 @@ def _register_sim(sub: Any) -> None:
     ss = _add(ssub, "show", "print a scenario as TOML", "hfvlab scenario show paper-nominal-v1 > s.toml")
     ss.add_argument("scenario", metavar="ID|FILE")
     ss.set_defaults(func=_cmd_scenario_show)
-    s1.set_defaults(func=lambda a: (s1.print_help(), 2)[1])
+    s1.set_defaults(func=_help_of(s1))
     cc = _add(sub, "controllers", "list the controller presets", "hfvlab controllers")
     cc.set_defaults(func=_cmd_controllers)
     c1 = _add(sub, "controller", "show a controller configuration as TOML", "hfvlab controller show pca > my.toml")
@@ -217,7 +227,7 @@ def _register_sim(sub: Any) -> None:
     cs = _add(csub, "show", "print a controller configuration as TOML", "hfvlab controller show ccb > my.toml")
     cs.add_argument("controller", metavar="NAME|FILE")
     cs.set_defaults(func=_cmd_controller_show)
-    c1.set_defaults(func=lambda a: (c1.print_help(), 2)[1])
+    c1.set_defaults(func=_help_of(c1))
     fe = _add(sub, "feasibility", "what a perfect tracker needs along a scenario, against its boxes",
               "hfvlab feasibility paper-v1")  # fmt: skip
     fe.add_argument("scenario", metavar="ID|FILE")
@@ -381,7 +391,7 @@ def _register_campaigns(sub: Any) -> None:
     rl.add_argument("--controller", required=True, metavar="NAME")
     rl.add_argument("--out", metavar="DIR")
     rl.set_defaults(func=_cmd_campaign_replay)
-    ca.set_defaults(func=lambda a: (ca.print_help(), 2)[1])
+    ca.set_defaults(func=_help_of(ca))
     se = _add(sub, "search", "search controller options and gains against a plan's objective",
               "hfvlab search examples/search-repro.toml --out runs/search")  # fmt: skip
     se.add_argument("plan", metavar="FILE")
@@ -437,7 +447,7 @@ def build_parser() -> argparse.ArgumentParser:
     pc.add_argument("--V", type=_finite, default=7700.0, help="trim speed [ft/s] (default 7700)")
     pc.add_argument("--h", type=_finite, default=88000.0, help="trim altitude [ft] (default 88000)")
     pc.set_defaults(func=_cmd_params_check)
-    pp.set_defaults(func=lambda a: (pp.print_help(), 2)[1])
+    pp.set_defaults(func=_help_of(pp))
 
     pt = _add(
         sub,

@@ -261,7 +261,7 @@ def write_table1(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> tupl
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     cols = ["source", "configuration", "controller", "status", "t_end_s", *METRIC_KEYS]
-    table = [{"source": "hfvlab", **{k: r.get(k, "") for k in cols[1:]}} for r in rows]
+    table: list[dict[str, Any]] = [{"source": "hfvlab", **{k: r.get(k, "") for k in cols[1:]}} for r in rows]
     for ctrl, vals in PAPER_TABLE_I.items():
         table.append({"source": "paper", "configuration": "paper (Table I)", "controller": ctrl.lower(),
                       "status": "", "t_end_s": "", **vals})  # fmt: skip
@@ -275,9 +275,10 @@ def write_table1(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> tupl
             "IAE h~", "ITAE h~", "RMSE h~", "MACA Phi", "MACA Phi'", "MACA de [deg]", "MACA de' [deg/s]"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     for r in table:
-        vals = [r["source"], r["configuration"], r["controller"], r["status"], _cell(r["t_end_s"])]
-        vals += [_cell(r[k]) for k in METRIC_KEYS]
-        lines.append("| " + " | ".join(vals) + " |")
+        cells: list[str] = [str(r["source"]), str(r["configuration"]), str(r["controller"]), str(r["status"]),
+                            _cell(r["t_end_s"])]  # fmt: skip
+        cells += [_cell(r[k]) for k in METRIC_KEYS]
+        lines.append("| " + " | ".join(cells) + " |")
     md_path = out / "table1.md"
     md_path.write_text(
         "Table I: IAE, ITAE, RMSE of V~ [ft/s] and h~ [ft], MACA of Phi, Phi', de, de' (D22), over the time each "

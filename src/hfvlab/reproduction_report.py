@@ -234,7 +234,7 @@ def write_reproduction(
     doc.table(["run", "scenario", "controller", "status", "flown [s]", "wall [s]", "failure"],
               [[s.key, s.scenario.id, s.controller.name, results[s.key].status.name, results[s.key].t_end_s,
                 results[s.key].meta.get("wall_time_s", math.nan),
-                (results[s.key].failure.message if results[s.key].failure else "")[:110]] for s in specs])  # fmt: skip
+                _msg(results[s.key])[:110]] for s in specs])  # fmt: skip
 
     doc.heading("Deviations of the reproduction configuration")
     doc.para("Each deviation from Section V, the measurement that justifies it, and what happens without it (the "
@@ -246,9 +246,9 @@ def write_reproduction(
     for name, (paper, ours_v) in DEVIATION_TABLE.items():
         why = evidence.get(name, "-")
         key = f"ablation/without {name}"
-        r = results.get(key)
-        without = "-" if r is None else (f"{r.status.name}: {r.failure.message}" if r.failure else
-                                          f"{r.status.name}: flies {r.t_end_s:.4g} s")  # fmt: skip
+        ab = results.get(key)
+        without = "-" if ab is None else (f"{ab.status.name}: {_msg(ab)}" if ab.failure else
+                                           f"{ab.status.name}: flies {ab.t_end_s:.4g} s")  # fmt: skip
         dev_rows.append([name, paper, ours_v, why, without[:140]])
     doc.table(["deviation", "paper", "ours", "why (measurement)", "without it"], dev_rows)
     assert set(DEVIATION_TABLE) - {"seed"} == set(REPRO_DEVIATIONS)
@@ -302,6 +302,10 @@ def write_reproduction(
     md, html = doc.write(out, "report")
     paths["report.md"], paths["report.html"] = md, html
     return paths
+
+
+def _msg(res: SimulationResult) -> str:
+    return res.failure.message if res.failure is not None else ""
 
 
 def _differences(results: dict[str, SimulationResult], S: dict[str, RunSummary]) -> list[str]:

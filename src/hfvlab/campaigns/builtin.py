@@ -80,7 +80,7 @@ def _repro(make: Callable[[], dict[str, Any]]) -> Callable[[], dict[str, Any]]:
         t["id"] = t["id"].replace("-v1", "-repro-v1")
         t["description"] = t["description"].replace("paper-v1", "paper-repro-v1") + "; reproduction configuration"
         t["scenario"] = "paper-repro-v1"
-        ctrl = []
+        ctrl: list[Any] = []
         for c in t["controllers"]:
             if isinstance(c, str):
                 ctrl.append(f"{c}-repro")

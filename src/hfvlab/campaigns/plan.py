@@ -49,10 +49,7 @@ __all__ = ["ControllerEntry", "SearchSpec", "CampaignPlan", "Sample", "load_plan
 
 # (Phi reversed, de reversed); and the 16 imposed design-model sign patterns s_1..s_4.
 FAULT_PATTERNS: tuple[tuple[int, int], ...] = ((0, 0), (1, 0), (0, 1), (1, 1))
-DESIGN_PATTERNS: tuple[tuple[int, int, int, int], ...] = tuple(
-    tuple(s)
-    for s in itertools.product((1, -1), repeat=4)  # type: ignore[misc]
-)
+DESIGN_PATTERNS: tuple[tuple[int, ...], ...] = tuple(itertools.product((1, -1), repeat=4))
 
 
 @dataclass(frozen=True)
@@ -315,11 +312,11 @@ class CampaignPlan:
         if mode == "faults":
             raw = signs.get("patterns", [list(p) for p in FAULT_PATTERNS])
             patterns = tuple(tuple(v.vector(f"{where}.signs.patterns[{k}]", p, 2, lambda f, x: v.choice(f, x, (0, 1))))
-                             for k, p in enumerate(raw))  # type: ignore[arg-type]  # fmt: skip
+                             for k, p in enumerate(raw))  # fmt: skip
         elif mode == "design":
             raw = signs.get("patterns", [list(p) for p in DESIGN_PATTERNS])
             patterns = tuple(tuple(v.vector(f"{where}.signs.patterns[{k}]", p, 4, lambda f, x: v.choice(f, x, (1, -1))))
-                             for k, p in enumerate(raw))  # type: ignore[arg-type]  # fmt: skip
+                             for k, p in enumerate(raw))  # fmt: skip
         if mode != "scenario" and not patterns:
             raise InputError(f"{where}.signs.patterns: give at least one pattern")
         unc = dict(v.table(f"{where}.uncertainty", t.get("uncertainty", {})))

@@ -125,13 +125,13 @@ def campaign_report(out_dir: str | Path) -> tuple[Path, Path]:
     if not ok.empty:
         doc.heading("Distributions of the indices (runs that flew the horizon)")
         fig, axes = new_figure(2, 3, width=9, height=2.4)
-        for ax, k in zip(axes.ravel(), _INDICES, strict=True):
-            data = [ok.loc[ok["controller"] == n, k].dropna().to_numpy() for n in order]
+        for ax, idx in zip(axes.ravel(), _INDICES, strict=True):
+            data = [ok.loc[ok["controller"] == n, idx].dropna().to_numpy() for n in order]
             names = [n for n, d in zip(order, data, strict=True) if len(d)]
             data = [d for d in data if len(d)]
             if data:
                 ax.boxplot(data, tick_labels=names, showfliers=True)
-            ax.set_title(k)
+            ax.set_title(idx)
             ax.tick_params(axis="x", rotation=30)
         doc.figure(fig, "campaign_indices", "Tracking and effort indices (D22) of the runs that flew")
         close(fig)

@@ -178,9 +178,9 @@ class ControllerConfig:
         v.positive("controller.leakage_constant", self.leakage_constant)
         v.nonnegative("controller.leakage_floor", self.leakage_floor)
         v.choice("controller.start", self.start, START_OPTIONS)
-        object.__setattr__(self, "omega0", v.vector("controller.omega0", list(self.omega0), 4, v.number))
+        object.__setattr__(self, "omega0", v.vector("controller.omega0", self.omega0, 4, v.number))
         object.__setattr__(
-            self, "nussbaum_gain", v.vector("controller.nussbaum_gain", list(self.nussbaum_gain), 4, v.positive)
+            self, "nussbaum_gain", v.vector("controller.nussbaum_gain", self.nussbaum_gain, 4, v.positive)
         )
         v.number("controller.omega_max", self.omega_max, 0.0, 26.0, lo_open=True)
         if any(abs(w) >= self.omega_max for w in self.omega0):
@@ -188,9 +188,9 @@ class ControllerConfig:
         if self.nominal_signs != "auto":
             signs = v.vector(
                 "controller.nominal_signs",
-                list(self.nominal_signs) if not isinstance(self.nominal_signs, str) else self.nominal_signs,
+                self.nominal_signs,
                 4,
-                lambda f, s: v.choice(f, s, (1, -1)),  # type: ignore[arg-type]
+                lambda f, s: v.choice(f, s, (1, -1)),
             )
             object.__setattr__(self, "nominal_signs", tuple(int(s) for s in signs))
         if not isinstance(self.gains, Gains):

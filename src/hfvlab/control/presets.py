@@ -75,7 +75,7 @@ def with_deviations(cfg: ControllerConfig, names: tuple[str, ...] | None = None)
     for name in REPRO_DEVIATIONS if names is None else names:
         for key, val in REPRO_DEVIATIONS[name].items():
             if key.startswith("gains."):
-                cfg = cfg.with_gains(**{key[6:]: val})
+                cfg = cfg.with_gains(**{key[6:]: float(val)})  # type: ignore[arg-type]
             else:
                 cfg = cfg.with_options(**{key: val})
     return cfg

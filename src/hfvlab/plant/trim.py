@@ -20,7 +20,12 @@ from .flat import MODEL_FULL, P_MODEL, P_NMODES, X_ALPHA, X_ETA0, X_GAMMA, X_H, 
 from .parameters import ParameterError, PlantParameters
 from .perturbations import Actuators
 
-__all__ = ["TrimError", "TrimResult", "trim", "trim_flat", "solve_inputs"]
+__all__ = ["TrimError", "TrimResult", "trim", "trim_flat", "solve_inputs", "V_MAX_FT_S", "H_MIN_FT", "H_MAX_FT"]
+
+# Flight conditions the longitudinal model and its exponential atmosphere are meant for.
+V_MAX_FT_S = 30000.0
+H_MIN_FT = -10000.0
+H_MAX_FT = 300000.0
 
 
 class TrimError(InputError):
@@ -226,9 +231,9 @@ def solve_inputs(
 
 def trim_flat(p: np.ndarray, V_ft_s: float, h_ft: float, actuators: Actuators | None = None) -> TrimResult:
     """Trim a flat plant vector at (V, h), gamma = 0, and check the actuator limits (D10)."""
-    for name, v, lo in (("V", V_ft_s, 0.0), ("h", h_ft, -math.inf)):
-        if not isinstance(v, int | float) or not math.isfinite(v) or v <= lo:
-            raise ParameterError(f"trim.{name} = {v!r} is out of range: accepted ({lo:g}, inf)")
+    for name, v, lo, hi, unit in (("V", V_ft_s, 0.0, V_MAX_FT_S, "ft/s"), ("h", h_ft, H_MIN_FT, H_MAX_FT, "ft")):
+        if not isinstance(v, int | float) or not math.isfinite(v) or not lo < v <= hi:
+            raise ParameterError(f"trim.{name} = {v!r} is out of range: accepted ({lo:g}, {hi:g}] {unit}")
     res = solve_inputs(p, float(V_ft_s), float(h_ft), compiled=False)
     act = actuators if actuators is not None else Actuators()
     problems = []

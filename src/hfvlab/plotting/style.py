@@ -50,7 +50,7 @@ _RC: dict[str, Any] = {
 
 def apply_style() -> None:
     """Apply hfvlab's matplotlib settings."""
-    plt.rcParams.update(_RC)
+    plt.rcParams.update(_RC)  # type: ignore[arg-type]
 
 
 def color(name: str, k: int = 0) -> str:

@@ -50,7 +50,7 @@ class StateBox:
 
     def __post_init__(self) -> None:
         for name in BOX_FIELDS:
-            object.__setattr__(self, name, v.interval(f"box.{name}", list(getattr(self, name))))
+            object.__setattr__(self, name, v.interval(f"box.{name}", getattr(self, name)))
 
     def internal(self) -> np.ndarray:
         """(5, 2) array of (lo, hi) in ft/s, ft, rad, rad, rad/s."""
@@ -80,14 +80,14 @@ class InitialCondition:
     omega: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
-        v.positive("initial.V_ft_s", self.V_ft_s, "ft/s")
-        v.number("initial.h_ft", self.h_ft, unit="ft")
+        v.number("initial.V_ft_s", self.V_ft_s, 0.0, 30000.0, lo_open=True, unit="ft/s")
+        v.number("initial.h_ft", self.h_ft, -10000.0, 300000.0, unit="ft")
         v.number("initial.gamma_deg", self.gamma_deg, -90, 90, lo_open=True, hi_open=True, unit="deg")
         v.number("initial.Q_deg_s", self.Q_deg_s, unit="deg/s")
-        v.positive("initial.trim_V_ft_s", self.trim_V_ft_s, "ft/s")
-        v.number("initial.trim_h_ft", self.trim_h_ft, unit="ft")
+        v.number("initial.trim_V_ft_s", self.trim_V_ft_s, 0.0, 30000.0, lo_open=True, unit="ft/s")
+        v.number("initial.trim_h_ft", self.trim_h_ft, -10000.0, 300000.0, unit="ft")
         if self.omega is not None:
-            object.__setattr__(self, "omega", v.vector("initial.omega", list(self.omega), 4, v.number))
+            object.__setattr__(self, "omega", v.vector("initial.omega", self.omega, 4, v.number))
 
 
 @dataclass(frozen=True)
@@ -127,8 +127,8 @@ class ActuatorLimits:
     saturate: bool = True
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "Phi", v.interval("actuators.Phi", list(self.Phi)))
-        object.__setattr__(self, "de_deg", v.interval("actuators.de_deg", list(self.de_deg), "deg"))
+        object.__setattr__(self, "Phi", v.interval("actuators.Phi", self.Phi))
+        object.__setattr__(self, "de_deg", v.interval("actuators.de_deg", self.de_deg, "deg"))
         v.boolean("actuators.saturate", self.saturate)
 
 
@@ -209,7 +209,7 @@ class Scenario:
         v.string("scenario.id", self.id)
         v.string("scenario.params", self.params)
         v.choice("scenario.model", self.model, ("full", "design"))
-        signs = v.vector("scenario.design_signs", list(self.design_signs), 4, lambda f, s: v.choice(f, s, (1, -1)))  # type: ignore[arg-type]
+        signs = v.vector("scenario.design_signs", self.design_signs, 4, lambda f, s: v.choice(f, s, (1, -1)))
         object.__setattr__(self, "design_signs", tuple(int(s) for s in signs))
         if self.model == "full" and self.design_signs != (1, 1, 1, 1):
             raise InputError("scenario.design_signs: signs can only be imposed with model = 'design'")
@@ -299,6 +299,10 @@ class Scenario:
                 return klass(**merged)
             except TypeError as exc:  # pragma: no cover
                 raise InputError(f"{name}: {exc}") from None
+            except InputError as exc:
+                if klass is StateBox:  # name the box (constraints or envelope), not the generic "box"
+                    raise InputError(str(exc).replace("box.", f"{name}.", 1)) from None
+                raise
 
         refs = base.references
         if "reference" in t:

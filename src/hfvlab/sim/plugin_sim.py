@@ -192,7 +192,7 @@ def simulate_plugin(scenario: Scenario | str, plugin: ControllerPlugin) -> Simul
             refs.h.pack(), KL, p, BOX, ENV, rec_t, rec_x, rec_aux, acc, events)  # fmt: skip
     try:
         if plugin.compiled:  # compile (or load) before timing
-            _integrate_jit(plugin.step, *_short(args), _plugin_rhs, _check, K._accumulate)
+            _integrate_jit(plugin.step, *_short(args), _plugin_rhs, _check, K._accumulate)  # type: ignore[call-arg]
         wall = time.perf_counter()
         if plugin.compiled:
             _integrate_jit(plugin.step, *args, _plugin_rhs, _check, K._accumulate)

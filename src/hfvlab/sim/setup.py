@@ -93,7 +93,12 @@ def plant_for(sc: Scenario, params: PlantParameters | None = None) -> Plant:
 
 def nominal_trim(sc: Scenario, params: PlantParameters) -> TrimResult:
     """Trim of the unperturbed set at the scenario's trim point (D6), inside its actuator limits."""
-    return trim(params, sc.initial.trim_V_ft_s, sc.initial.trim_h_ft, actuators=_actuators(sc))
+    from ..plant.trim import TrimError
+
+    try:
+        return trim(params, sc.initial.trim_V_ft_s, sc.initial.trim_h_ft, actuators=_actuators(sc))
+    except TrimError as exc:
+        raise InputError(f"initial.trim_V_ft_s / initial.trim_h_ft: {exc}") from None
 
 
 def _rate_peak(ref: ReferenceFilter) -> float:
@@ -119,7 +124,10 @@ class ScenarioParts:
 def scenario_parts(scenario: Scenario | str | Path) -> ScenarioParts:
     """Resolve the controller-independent part of a closed loop (plant, trim, initial state, context)."""
     sc = resolve_scenario(scenario)
-    params = load_parameters(sc.params)
+    try:
+        params = load_parameters(sc.params)
+    except InputError as exc:
+        raise InputError(f"scenario.params: {exc}") from None
     tr = nominal_trim(sc, params)
     plant = plant_for(sc, params)
     x_plant = tr.x.copy()
@@ -132,8 +140,9 @@ def scenario_parts(scenario: Scenario | str | Path) -> ScenarioParts:
         lo, hi = getattr(sc.constraints, outside[0])
         val = math.degrees(x_plant[3]) if outside[0] == "alpha_deg" else float("nan")
         raise InputError(
-            f"initial state outside the constraint box: {outside[0]} = {val:.4g} (trim of '{sc.params}' at "
-            f"{sc.initial.trim_V_ft_s:g} ft/s, {sc.initial.trim_h_ft:g} ft) not in ({lo:g}, {hi:g})"
+            f"initial state outside the constraint box: {outside[0]} = {val:.4g} not in ({lo:g}, {hi:g}); alpha is "
+            f"the trim of '{sc.params}' at initial.trim_V_ft_s = {sc.initial.trim_V_ft_s:g} ft/s, "
+            f"initial.trim_h_ft = {sc.initial.trim_h_ft:g} ft"
         )
     refs = sc.references
     nominal_signs = tuple(int(s) for s in control_signs(Plant(params), tr.x))

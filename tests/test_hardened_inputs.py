@@ -1,0 +1,122 @@
+"""Property-based tests: a malformed parameter, scenario or plan file gives a clear error naming the field.
+
+Each example takes a valid file, breaks one field (wrong type, NaN, infinity, negative, zero, absurd
+magnitude, or missing) and loads it. Either the file is still valid (then the objects built from it hold
+only finite numbers), or loading raises ``InputError`` whose message names the broken field; the command
+line then exits with status 2 and one line, never a traceback.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import tomli_w
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from hfvlab.campaigns.builtin import BUILTIN_PLANS
+from hfvlab.campaigns.plan import CampaignPlan
+from hfvlab.cli import main
+from hfvlab.errors import InputError
+from hfvlab.plant import load_parameters
+from hfvlab.scenarios import Scenario, scenario
+from hfvlab.sim.setup import build
+
+BAD = st.sampled_from([math.nan, math.inf, -math.inf, -1.0, 0.0, 1e12, -1e12, "text", True, [1, 2], {"a": 1}, "DELETE"])
+SETTINGS = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+def _leaves(t, prefix=()):
+    for k, v in t.items():
+        if isinstance(v, dict):
+            yield from _leaves(v, (*prefix, k))
+        else:
+            yield (*prefix, k)
+
+
+def _mutate(t, path, value):
+    import copy
+
+    t = copy.deepcopy(t)
+    node = t
+    for k in path[:-1]:
+        node = node[k]
+    if value == "DELETE":
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    return t
+
+
+def _assert_names_field(exc, path):
+    msg = str(exc)
+    assert path[-1] in msg or ".".join(path[-2:]) in msg, (path, msg)
+    assert "\n" not in msg.strip()
+
+
+PARAM_BASE = load_parameters("flexible").to_toml_dict()
+PARAM_LEAVES = [p for p in _leaves(PARAM_BASE) if p[0] not in ("description", "source")]
+
+
+@SETTINGS
+@given(path=st.sampled_from(PARAM_LEAVES), value=BAD)
+def test_malformed_parameter_files(tmp_path_factory, path, value):
+    t = _mutate(PARAM_BASE, path, value)
+    f = tmp_path_factory.mktemp("p") / "v.toml"
+    f.write_text(tomli_w.dumps({"v": t}))
+    try:
+        p = load_parameters(f)
+    except InputError as exc:
+        _assert_names_field(exc, path)
+        return
+    from hfvlab.plant import pack_parameters
+
+    assert np.all(np.isfinite(pack_parameters(p)))
+
+
+SCEN_BASE = scenario("paper-v1").to_mapping()
+SCEN_LEAVES = [p for p in _leaves(SCEN_BASE) if p[0] not in ("description",)]
+
+
+@SETTINGS
+@given(path=st.sampled_from(SCEN_LEAVES), value=BAD)
+def test_malformed_scenario_files(path, value):
+    t = _mutate(SCEN_BASE, path, value)
+    try:
+        sc = Scenario.from_mapping(t)
+        cl = build(sc.with_simulation(horizon_s=min(sc.simulation.horizon_s, 1.0)), "pca")
+    except InputError as exc:
+        _assert_names_field(exc, path)
+        return
+    assert np.all(np.isfinite(cl.x0)) and np.all(np.isfinite(cl.P))
+
+
+PLAN_BASE = {**BUILTIN_PLANS["mc-uncertainty-v1"](), "samples": 3}
+PLAN_LEAVES = [p for p in _leaves(PLAN_BASE) if p[0] not in ("description", "controllers")]
+
+
+@SETTINGS
+@given(path=st.sampled_from(PLAN_LEAVES), value=BAD)
+def test_malformed_campaign_plans(path, value):
+    t = _mutate(PLAN_BASE, path, value)
+    try:
+        plan = CampaignPlan.from_mapping(t)
+    except InputError as exc:
+        _assert_names_field(exc, path)
+        return
+    assert plan.samples >= 1 and len(plan.chunks()) >= 1
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(path=st.sampled_from(SCEN_LEAVES), value=BAD)
+def test_the_command_line_exits_2_with_one_line(tmp_path_factory, capsys, path, value):
+    t = _mutate(SCEN_BASE, path, value)
+    f = tmp_path_factory.mktemp("s") / "s.toml"
+    f.write_text(tomli_w.dumps(t))
+    out = tmp_path_factory.mktemp("o")
+    rc = main(["simulate", str(f), "--controller", "cub", "--horizon", "0.05", "--out", str(out)])
+    err = capsys.readouterr().err
+    assert rc in (0, 2)
+    if rc == 2:
+        assert err.startswith("hfvlab: error:") and "Traceback" not in err and err.count("\n") == 1

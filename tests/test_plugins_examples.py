@@ -1,0 +1,141 @@
+"""Plug-in controllers and every example of examples/ (on shortened horizons)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+import pickle
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hfvlab.campaigns.plan import CampaignPlan, load_plan
+from hfvlab.campaigns.run import run_campaign
+from hfvlab.cli import main
+from hfvlab.control.plugin import ControllerPlugin, PluginSetup, load_plugin
+from hfvlab.errors import InputError
+from hfvlab.plant import load_parameters, trim
+from hfvlab.sim.simulate import simulate
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+PI = f"{EXAMPLES / 'pi_baseline.py'}:PIBaseline"
+
+
+class HoldTrim(ControllerPlugin):
+    """Interpreted plug-in: constant trim commands plus an integral on V~ (for the tests)."""
+
+    name = "hold-trim"
+    state_names = ("int_V",)
+
+    def parameters(self, setup: PluginSetup) -> np.ndarray:
+        return np.array([setup.trim_Phi, setup.trim_de_rad, 0.002])
+
+    @staticmethod
+    def step(t, xc, y, ref, p, xc_dot):
+        xc_dot[0] = y[0] - ref[0]
+        return p[0] - p[2] * xc[0], p[1]
+
+
+def test_interpreted_and_compiled_plugins_agree():
+    # the same law, once interpreted (HoldTrim) and once compiled: identical flights
+    from numba import njit
+
+    class Compiled(HoldTrim):
+        compiled = True
+        step = staticmethod(njit(HoldTrim.step))
+
+    a = simulate("paper-nominal-v1", HoldTrim(), horizon=2.0)
+    b = simulate("paper-nominal-v1", Compiled(), horizon=2.0)
+    assert a.status == b.status and a.t.size == b.t.size
+    np.testing.assert_allclose(a.states, b.states, rtol=1e-12, atol=1e-12)
+    assert a["ctrl.int_V"][-1] != 0.0  # the plug-in's state moved
+
+
+def test_plugin_flight_obeys_the_actuator_chain_and_metrics():
+    res = simulate("paper-v1", HoldTrim(), horizon=0.5, record_every=1)
+    # both actuators reversed: the applied inputs are -cmd, saturated
+    np.testing.assert_allclose(res["Phi"], np.clip(-res["Phi_cmd"], 0.05, 1.2))
+    np.testing.assert_allclose(res["de"], np.clip(-res["de_cmd"], -math.radians(20), math.radians(20)))
+    assert set(res.metrics) >= {"IAE_V", "MACA_de_rate_deg"} and math.isnan(res["N1"][0])
+
+
+def test_pi_baseline_example_flies_nominal_and_fails_when_reversed():
+    pi = load_plugin(PI)
+    ok = simulate("paper-nominal-v1", pi, horizon=60.0)
+    assert ok.ok and ok.t_end_s == pytest.approx(60.0)
+    bad = simulate("paper-v1", pi, horizon=60.0)
+    assert bad.status.name == "DIVERGED" and bad.failure.time_s < 2.0  # known signs, reversed actuators
+    # plug-ins travel to Dask workers as their spec
+    again = pickle.loads(pickle.dumps(pi))
+    assert isinstance(again, ControllerPlugin) and again.source == PI
+
+
+def test_plugin_by_import_path_on_the_command_line(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["simulate", "paper-nominal-v1", "--controller", PI, "--horizon", "5", "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["status"] == "OK" and m["controller"]["plugin"] == PI and m["controller"]["compiled"]
+    assert main(["simulate", "paper-v1", "--controller", "nosuchmodule:Thing"]) == 2
+    assert "cannot import 'nosuchmodule'" in capsys.readouterr().err
+    assert main(["simulate", "paper-v1", "--controller", f"{EXAMPLES / 'pi_baseline.py'}:Nope"]) == 2
+    assert "has no attribute 'Nope'" in capsys.readouterr().err
+
+
+def test_a_failing_plugin_is_an_input_error_not_a_traceback():
+    class Broken(HoldTrim):
+        name = "broken"
+
+        @staticmethod
+        def step(t, xc, y, ref, p, xc_dot):
+            raise RuntimeError("bad law")
+
+    with pytest.raises(InputError, match="controller broken: its step function failed: RuntimeError: bad law"):
+        simulate("paper-v1", Broken(), horizon=0.1)
+
+    class WrongState(HoldTrim):
+        def initial_state(self, setup):
+            return np.zeros(3)
+
+    with pytest.raises(InputError, match="initial_state must return 1 finite values"):
+        simulate("paper-v1", WrongState(), horizon=0.1)
+
+
+def test_example_compare_with_pca(tmp_path):
+    spec = importlib.util.spec_from_file_location("compare_with_pca", EXAMPLES / "compare_with_pca.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    table = mod.main(["--horizon", "5", "--out", str(tmp_path)])
+    assert table["paper-nominal-v1/pi-baseline"]["status"] == "OK"
+    assert table["paper-v1/pca"]["status"] == "CONSTRAINT_VIOLATED"
+    assert (tmp_path / "tracking_paper-v1.png").exists() and (tmp_path / "tracking_paper-nominal-v1.pdf").exists()
+
+
+def test_example_campaign_with_a_plugin(tmp_path):
+    plan = load_plan(EXAMPLES / "campaign_pi.toml")
+    assert plan.names == ("pca-repro", "pi-baseline")
+    m = plan.resolved_mapping()
+    m["horizon_s"] = 3.0
+    short = CampaignPlan.from_resolved(m)
+    assert short.controllers[1].config.source.endswith("pi_baseline.py:PIBaseline")
+    df = run_campaign(short, tmp_path / "c", n_workers=2, progress=False).load()
+    assert len(df) == 8
+    got = dict(zip(zip(df["pattern"], df["controller"], strict=True), df["ok"], strict=True))
+    assert got[("Phi+ de+", "pi-baseline")] and got[("Phi- de-", "pca-repro")]
+    assert not got[("Phi- de-", "pi-baseline")]
+
+
+def test_example_vehicle_file_loads_and_trims(capsys):
+    p = load_parameters(EXAMPLES / "my_vehicle.toml")
+    assert p.has_canard and p.n_modes == 2
+    r = trim(p, 7700.0, 88000.0)
+    assert r.residual < 1e-9
+    assert main(["params", "check", str(EXAMPLES / "my_vehicle.toml"), "--V", "7700", "--h", "88000"]) == 0
+    assert "valid" in capsys.readouterr().out
+
+
+def test_every_example_is_covered():
+    covered = {"pi_baseline.py", "compare_with_pca.py", "campaign_pi.toml", "my_vehicle.toml"}
+    present = {p.name for p in EXAMPLES.iterdir() if p.is_file() and p.suffix in (".py", ".toml")}
+    assert present <= covered, f"examples without a test: {present - covered}"
