@@ -98,7 +98,11 @@ def nominal_trim(sc: Scenario, params: PlantParameters) -> TrimResult:
     try:
         return trim(params, sc.initial.trim_V_ft_s, sc.initial.trim_h_ft, actuators=_actuators(sc))
     except TrimError as exc:
-        raise InputError(f"initial.trim_V_ft_s / initial.trim_h_ft: {exc}") from None
+        a = sc.actuators
+        raise InputError(
+            f"no initial trim: {exc} (initial.trim_V_ft_s = {sc.initial.trim_V_ft_s:g}, initial.trim_h_ft = "
+            f"{sc.initial.trim_h_ft:g}, actuators.Phi = {list(a.Phi)}, actuators.de_deg = {list(a.de_deg)})"
+        ) from None
 
 
 def _rate_peak(ref: ReferenceFilter) -> float:
