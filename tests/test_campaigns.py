@@ -115,7 +115,7 @@ def test_worker_killed_mid_run_loses_and_duplicates_nothing(tmp_path):
     from dask.distributed import Client, LocalCluster
 
     plan = _plan(tmp_path, samples=6, horizon=150.0)
-    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
     killed = []
     try:
         with Client(cluster) as client:

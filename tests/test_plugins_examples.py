@@ -135,7 +135,22 @@ def test_example_vehicle_file_loads_and_trims(capsys):
     assert "valid" in capsys.readouterr().out
 
 
+def test_example_search_plan_runs_on_a_tiny_budget(tmp_path):
+    import tomllib
+
+    from hfvlab.campaigns.search import run_search
+
+    t = tomllib.loads((EXAMPLES / "search_elevator.toml").read_text())
+    full = CampaignPlan.from_mapping(t)
+    assert full.search.base == "pca-repro" and "nussbaum_gain[4]" in full.search.parameters
+    t.update(samples=2, horizon_s=0.5)
+    t["search"].update(initial=2, refine=2, keep=1)
+    ranked = run_search(CampaignPlan.from_mapping(t), tmp_path / "s", serial=True, progress=False)
+    assert len(ranked) >= 3 and (tmp_path / "s" / "configs" / "rank-01.toml").exists()
+    assert ranked[0].runs == 2
+
+
 def test_every_example_is_covered():
-    covered = {"pi_baseline.py", "compare_with_pca.py", "campaign_pi.toml", "my_vehicle.toml"}
+    covered = {"pi_baseline.py", "compare_with_pca.py", "campaign_pi.toml", "my_vehicle.toml", "search_elevator.toml"}
     present = {p.name for p in EXAMPLES.iterdir() if p.is_file() and p.suffix in (".py", ".toml")}
     assert present <= covered, f"examples without a test: {present - covered}"

@@ -239,6 +239,9 @@ def verdict_signs(success: Mapping[str, Mapping[str, float]], pca: str, ccb: str
     skipped = len(success.get(pca, {})) - len(pats)
     ok = sum(1 for k in pats if success[pca][k] >= 100.0)
     okc = sum(1 for k in pats if success.get(ccb, {}).get(k, 0.0) >= 100.0)
+    if not pats:
+        return Verdict(NOT_REPRODUCED, f"none of the {skipped} patterns can be flown even by a perfect tracker, so the "
+                                       "claim cannot be tested on this scenario")  # fmt: skip
     txt = f"of the {len(pats)} patterns a perfect tracker can fly, {pca} flies {ok} and {ccb} {okc}"
     if skipped:
         txt += f" ({skipped} patterns are infeasible for any controller)"

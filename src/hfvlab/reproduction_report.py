@@ -257,7 +257,13 @@ def write_reproduction(
     doc.para("Indices over the time each run flew (D22); a run that failed early is not comparable with the "
              "paper's 400 s values. The paper's Table I is itself inconsistent (D21: CUB, said to diverge, has the "
              "lowest velocity IAE).")  # fmt: skip
-    doc.code(md_path.read_text().split("\n\n", 1)[1].strip())
+    import csv as _csv
+
+    with csv_path.open() as fh:
+        t1 = list(_csv.DictReader(fh))
+    doc.table(["source", "configuration", "controller", "status", "flown [s]", *METRIC_KEYS],
+              [[r["source"], r["configuration"], r["controller"], r["status"], _num(r["t_end_s"]),
+                *[_num(r[k]) for k in METRIC_KEYS]] for r in t1])  # fmt: skip
 
     doc.heading("Figures")
     for name, (b64, caption) in figs.items():
@@ -302,6 +308,13 @@ def write_reproduction(
     md, html = doc.write(out, "report")
     paths["report.md"], paths["report.html"] = md, html
     return paths
+
+
+def _num(text: str) -> float | str:
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 def _msg(res: SimulationResult) -> str:

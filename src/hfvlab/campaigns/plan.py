@@ -30,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import re
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -110,9 +111,14 @@ def _entry_from(spec: Any, where: str, base_dir: Path | None) -> ControllerEntry
 
 
 def _apply(cfg: ControllerConfig, changes: dict[str, Any], where: str) -> ControllerConfig:
-    """Apply ``{"start": ..., "gains.kappa_Q": ..., "gains": {...}}`` to a configuration (validated)."""
+    """Apply ``{"start": ..., "gains.kappa_Q": ..., "gains": {...}, "nussbaum_gain[4]": ...}`` (validated)."""
     m = cfg.to_mapping()
     for key, val in changes.items():
+        vec = re.fullmatch(r"(omega0|nussbaum_gain)\[([1-4])\]", key)
+        if vec:  # one channel of a per-channel option, 1-based as in the paper (omega_1 .. omega_4)
+            m[vec.group(1)] = list(m[vec.group(1)])
+            m[vec.group(1)][int(vec.group(2)) - 1] = val
+            continue
         if "." in key:
             section, sub = key.split(".", 1)
             if section not in ("gains", "fuzzy"):

@@ -25,7 +25,7 @@ from ..metrics import METRIC_KEYS, tail_rms
 from .plan import CampaignPlan
 from .store import CampaignStore
 
-__all__ = ["run_campaign", "run_chunk", "sample_rows"]
+__all__ = ["DaskExecutor", "run_campaign", "run_chunk", "sample_rows"]
 
 _STATES = ("V", "h", "gamma", "alpha", "Q")
 
@@ -202,6 +202,41 @@ def run_campaign(
     return store
 
 
+class DaskExecutor:
+    """A Dask client: on an existing scheduler, or on an embedded local cluster sized to the machine.
+
+    Use as a context manager; closes the client (and the cluster it started) on exit.
+    """
+
+    def __init__(self, scheduler: str | None = None, n_workers: int | None = None) -> None:
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError as exc:  # pragma: no cover - dask is a dependency
+            raise InputError(
+                "running on Dask needs the 'distributed' package (pip install 'dask[distributed]')"
+            ) from exc
+        for name in ("distributed", "distributed.worker", "distributed.scheduler", "distributed.nanny"):
+            logging.getLogger(name).setLevel(logging.ERROR)
+        self.cluster = None
+        if scheduler:
+            self.client = Client(scheduler, timeout="30s")
+        else:
+            self.cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
+                                        processes=True, dashboard_address=":0", silence_logs=logging.ERROR)  # fmt: skip
+            self.client = Client(self.cluster)
+
+    def close(self) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+    def __enter__(self) -> DaskExecutor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
 def _run_dask(
     plan: CampaignPlan,
     todo: list[int],
@@ -209,30 +244,15 @@ def _run_dask(
     scheduler: str | None,
     n_workers: int | None,
 ) -> None:
-    try:
-        from dask.distributed import Client, LocalCluster, as_completed
-    except ImportError as exc:  # pragma: no cover - dask is a dependency
-        raise InputError("running on Dask needs the 'distributed' package (pip install 'dask[distributed]')") from exc
-    for name in ("distributed", "distributed.worker", "distributed.scheduler", "distributed.nanny"):
-        logging.getLogger(name).setLevel(logging.ERROR)
-    cluster = None
-    if scheduler:
-        client = Client(scheduler, timeout="30s")
-    else:
-        workers = n_workers or os.cpu_count() or 1
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR)  # fmt: skip
-        client = Client(cluster)
-    try:
-        plan_f = client.scatter(plan, broadcast=True)
+    from dask.distributed import as_completed
+
+    with DaskExecutor(scheduler, n_workers) as ex:
+        # The plan (a few kB) travels with each task rather than being scattered once: scattered data lives
+        # only on workers, and a lost worker would cancel every task depending on it.
         fp = plan.fingerprint()
-        futures = {client.submit(run_chunk, plan_f, k, key=f"{plan.id}-{fp}-chunk-{k}", retries=2): k for k in todo}
+        futures = {ex.client.submit(run_chunk, plan, k, key=f"{plan.id}-{fp}-chunk-{k}", retries=2): k for k in todo}
         for fut in as_completed(list(futures)):
             finished(futures[fut], fut.result())
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 class _Progress:

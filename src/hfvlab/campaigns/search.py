@@ -41,7 +41,7 @@ from ..control.config import ControllerConfig
 from ..control.presets import resolve_controller
 from ..errors import InputError
 from .plan import CampaignPlan, ControllerEntry, _apply
-from .run import sample_rows
+from .run import DaskExecutor, sample_rows
 
 __all__ = ["Candidate", "run_search", "objective"]
 
@@ -124,7 +124,11 @@ class _Space:
         u = []
         for k in self.keys:
             s = self.spec[k]
-            val = m[k.split(".")[0]][k.split(".")[1]] if "." in k else m[k]
+            if "[" in k:
+                name, idx = k.rstrip("]").split("[")
+                val = m[name][int(idx) - 1]
+            else:
+                val = m[k.split(".")[0]][k.split(".")[1]] if "." in k else m[k]
             if "choices" in s:
                 u.append((s["choices"].index(val) + 0.5) / len(s["choices"]) if val in s["choices"] else 0.5)
             elif s.get("scale", "log") == "log":
@@ -252,21 +256,7 @@ class _Evaluator:
                  n_workers: int | None) -> None:  # fmt: skip
         self.plan = plan
         self.cache = out / "evals"
-        self.client = None
-        self.cluster = None
-        if not serial:
-            import logging
-
-            from dask.distributed import Client, LocalCluster
-
-            for name in ("distributed", "distributed.worker", "distributed.scheduler", "distributed.nanny"):
-                logging.getLogger(name).setLevel(logging.ERROR)
-            if scheduler:
-                self.client = Client(scheduler, timeout="30s")
-            else:
-                self.cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
-                                            processes=True, dashboard_address=None, silence_logs=logging.ERROR)  # fmt: skip
-                self.client = Client(self.cluster)
+        self.executor = None if serial else DaskExecutor(scheduler, n_workers)
 
     def _path(self, cfg: ControllerConfig) -> Path:
         return self.cache / f"{_config_hash(cfg)}.parquet"
@@ -283,12 +273,12 @@ class _Evaluator:
                 missing.append(k)
         if missing:
             jobs = [(k, i) for k in missing for i in range(self.plan.samples)]
-            if self.client is None:
+            if self.executor is None:
                 done = [_one(self.plan, cfgs[k], i) for k, i in jobs]
             else:
-                plan_f = self.client.scatter(self.plan, broadcast=True)
-                futs = [self.client.submit(_one, plan_f, cfgs[k], i, pure=False, retries=2) for k, i in jobs]
-                done = self.client.gather(futs)
+                client = self.executor.client
+                done = client.gather([client.submit(_one, self.plan, cfgs[k], i, pure=False, retries=2)
+                                      for k, i in jobs])  # fmt: skip
             per: dict[int, list[dict[str, Any]]] = {k: [] for k in missing}
             for (k, _i), rows in zip(jobs, done, strict=True):
                 per[k].extend(rows)
@@ -301,10 +291,8 @@ class _Evaluator:
         return [r for r in results if r is not None]
 
     def close(self) -> None:
-        if self.client is not None:
-            self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        if self.executor is not None:
+            self.executor.close()
 
 
 def _one(plan: CampaignPlan, cfg: ControllerConfig, i: int) -> list[dict[str, Any]]:

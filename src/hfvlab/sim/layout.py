@@ -42,9 +42,89 @@ AUX_UNITS = (
 AUX = {name: i for i, name in enumerate(AUX_NAMES)}
 
 
+class _Layout:
+    """What every closed-loop layout shares: [plant | reference V | reference h | controller]."""
+
+    n_modes: int
+    ref_V_order: int
+    ref_h_order: int
+
+    @property
+    def n_plant(self) -> int:
+        return n_states(self.n_modes)
+
+    @property
+    def ref_V(self) -> slice:
+        return slice(self.n_plant, self.n_plant + self.ref_V_order)
+
+    @property
+    def ref_h(self) -> slice:
+        s = self.ref_V.stop
+        return slice(s, s + self.ref_h_order)
+
+    @property
+    def ctrl_offset(self) -> int:
+        return self.ref_h.stop
+
+    @property
+    def controller_size(self) -> int:
+        raise NotImplementedError
+
+    @property
+    def size(self) -> int:
+        return self.ctrl_offset + self.controller_size
+
+    def _controller_slices(self) -> dict[str, slice]:
+        raise NotImplementedError
+
+    def _controller_names(self) -> list[str]:
+        raise NotImplementedError
+
+    def _controller_units(self) -> list[str]:
+        raise NotImplementedError
+
+    @cached_property
+    def slices(self) -> dict[str, slice]:
+        """Every named block: ``plant``, ``plant.<state>``, ``ref.V``, ``ref.h``, ``ctrl``, ``ctrl.<group>``."""
+        out: dict[str, slice] = {"plant": slice(0, self.n_plant)}
+        for i, name in enumerate(state_names(self.n_modes)):
+            out[f"plant.{name}"] = slice(i, i + 1)
+        out["ref.V"], out["ref.h"] = self.ref_V, self.ref_h
+        out["ctrl"] = slice(self.ctrl_offset, self.size)
+        out.update(self._controller_slices())
+        return out
+
+    @cached_property
+    def names(self) -> tuple[str, ...]:
+        """One label per element of x (column names of recorded states)."""
+        names = list(state_names(self.n_modes))
+        for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
+            names += [f"ref_state.{n}" for n in [f"{ch}_r", f"{ch}_r_dot", f"{ch}_r_ddot"][:order]]
+        return tuple(names + self._controller_names())
+
+    @cached_property
+    def units(self) -> tuple[str, ...]:
+        units = list(state_units(self.n_modes))
+        for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
+            base = "ft" if ch == "h" else "ft/s"
+            units += [base, f"{base}/s", f"{base}/s^2"][:order]
+        return tuple(units + self._controller_units())
+
+    def slice(self, name: str) -> slice:
+        """The slice of a named block (KeyError lists the names)."""
+        try:
+            return self.slices[name]
+        except KeyError:
+            raise KeyError(f"no block {name!r}; known: {', '.join(self.slices)}") from None
+
+    def get(self, x: np.ndarray, name: str) -> np.ndarray:
+        """The named block of x (a view; works on (n,) states and (T, n) recordings)."""
+        return x[..., self.slice(name)]
+
+
 @dataclass(frozen=True)
-class StateLayout:
-    """Slices of the closed-loop state x = [plant | reference V | reference h | controller].
+class StateLayout(_Layout):
+    """Slices of the closed-loop state x = [plant | reference V | reference h | controller family].
 
     Parameters
     ----------
@@ -62,82 +142,35 @@ class StateLayout:
     n_rules: int
 
     @property
-    def n_plant(self) -> int:
-        return n_states(self.n_modes)
+    def controller_size(self) -> int:
+        return controller_state_size(self.n_rules)
 
-    @property
-    def ref_V(self) -> slice:
-        return slice(self.n_plant, self.n_plant + self.ref_V_order)
-
-    @property
-    def ref_h(self) -> slice:
-        s = self.ref_V.stop
-        return slice(s, s + self.ref_h_order)
-
-    @property
-    def ctrl_offset(self) -> int:
-        return self.ref_h.stop
-
-    @property
-    def size(self) -> int:
-        return self.ctrl_offset + controller_state_size(self.n_rules)
-
-    @cached_property
-    def slices(self) -> dict[str, slice]:
-        """Every named block: ``plant``, ``plant.<state>``, ``ref.V``, ``ref.h``, ``ctrl``, ``ctrl.<group>``."""
-        out: dict[str, slice] = {"plant": slice(0, self.n_plant)}
-        for i, name in enumerate(state_names(self.n_modes)):
-            out[f"plant.{name}"] = slice(i, i + 1)
-        out["ref.V"] = self.ref_V
-        out["ref.h"] = self.ref_h
+    def _controller_slices(self) -> dict[str, slice]:
         c = self.ctrl_offset
         p = self.n_rules
-        out["ctrl"] = slice(c, self.size)
-        out["ctrl.omega"] = slice(c + S_OMEGA, c + S_OMEGA + 4)
-        out["ctrl.integral"] = slice(c + S_INT, c + S_INT + 5)
-        out["ctrl.Psi"] = slice(c + S_PSI, c + S_PSI + 5)
-        out["ctrl.Ups"] = slice(c + S_UPS, c + S_UPS + 3)
-        out["ctrl.filt"] = slice(c + S_FILT, c + S_FILT + 3)
-        out["ctrl.W"] = slice(c + S_W, c + S_W + 5 * p)
+        out = {
+            "ctrl.omega": slice(c + S_OMEGA, c + S_OMEGA + 4),
+            "ctrl.integral": slice(c + S_INT, c + S_INT + 5),
+            "ctrl.Psi": slice(c + S_PSI, c + S_PSI + 5),
+            "ctrl.Ups": slice(c + S_UPS, c + S_UPS + 3),
+            "ctrl.filt": slice(c + S_FILT, c + S_FILT + 3),
+            "ctrl.W": slice(c + S_W, c + S_W + 5 * p),
+        }
         for k, ch in enumerate(CHANNELS):
             out[f"ctrl.W_{ch}"] = slice(c + S_W + k * p, c + S_W + (k + 1) * p)
         return out
 
-    @cached_property
-    def names(self) -> tuple[str, ...]:
-        """One label per element of x (column names of recorded states)."""
-        names = list(state_names(self.n_modes))
-        for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
-            names += [f"{ch}_r", f"{ch}_r_dot", f"{ch}_r_ddot"][:order]
-        names = [n if i < self.n_plant else f"ref_state.{n}" for i, n in enumerate(names)]
-        names += [f"omega{i}" for i in range(1, 5)]
+    def _controller_names(self) -> list[str]:
+        names = [f"omega{i}" for i in range(1, 5)]
         names += [f"int_{ch}" for ch in CHANNELS]
         names += [f"Psi_{ch}" for ch in CHANNELS]
         names += [f"Ups_{z}" for z in FILTERED]
         names += [f"{z}_c" for z in FILTERED]
-        names += [f"W_{ch}[{l}]" for ch in CHANNELS for l in range(self.n_rules)]
-        return tuple(names)
+        return names + [f"W_{ch}[{l}]" for ch in CHANNELS for l in range(self.n_rules)]
 
-    @cached_property
-    def units(self) -> tuple[str, ...]:
-        units = list(state_units(self.n_modes))
-        for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
-            base = "ft" if ch == "h" else "ft/s"
-            units += [base, f"{base}/s", f"{base}/s^2"][:order]
-        units += ["-"] * 4 + ["ft", "ft s", "rad s", "rad s", "rad"] + ["-"] * 5 + ["-"] * 3
-        units += ["rad", "rad", "rad/s"] + ["-"] * (5 * self.n_rules)
-        return tuple(units)
-
-    def slice(self, name: str) -> slice:
-        """The slice of a named block (KeyError lists the names)."""
-        try:
-            return self.slices[name]
-        except KeyError:
-            raise KeyError(f"no block {name!r}; known: {', '.join(self.slices)}") from None
-
-    def get(self, x: np.ndarray, name: str) -> np.ndarray:
-        """The named block of x (a view; works on (n,) states and (T, n) recordings)."""
-        return x[..., self.slice(name)]
+    def _controller_units(self) -> list[str]:
+        units = ["-"] * 4 + ["ft", "ft s", "rad s", "rad s", "rad"] + ["-"] * 5 + ["-"] * 3
+        return units + ["rad", "rad", "rad/s"] + ["-"] * (5 * self.n_rules)
 
     def to_record(self) -> list[Any]:
         """A JSON record from which :func:`layout_from_record` rebuilds the layout."""
@@ -153,7 +186,7 @@ class StateLayout:
 
 
 @dataclass(frozen=True)
-class PluginLayout:
+class PluginLayout(_Layout):
     """Layout of a closed loop with a plug-in controller: [plant | reference V | reference h | controller]."""
 
     n_modes: int
@@ -162,60 +195,18 @@ class PluginLayout:
     controller_states: tuple[str, ...]
 
     @property
-    def n_plant(self) -> int:
-        return n_states(self.n_modes)
+    def controller_size(self) -> int:
+        return len(self.controller_states)
 
-    @property
-    def ref_V(self) -> slice:
-        return slice(self.n_plant, self.n_plant + self.ref_V_order)
+    def _controller_slices(self) -> dict[str, slice]:
+        c = self.ctrl_offset
+        return {f"ctrl.{n}": slice(c + k, c + k + 1) for k, n in enumerate(self.controller_states)}
 
-    @property
-    def ref_h(self) -> slice:
-        s = self.ref_V.stop
-        return slice(s, s + self.ref_h_order)
+    def _controller_names(self) -> list[str]:
+        return [f"ctrl.{n}" for n in self.controller_states]
 
-    @property
-    def ctrl_offset(self) -> int:
-        return self.ref_h.stop
-
-    @property
-    def size(self) -> int:
-        return self.ctrl_offset + len(self.controller_states)
-
-    @cached_property
-    def slices(self) -> dict[str, slice]:
-        out: dict[str, slice] = {"plant": slice(0, self.n_plant)}
-        for i, name in enumerate(state_names(self.n_modes)):
-            out[f"plant.{name}"] = slice(i, i + 1)
-        out["ref.V"], out["ref.h"] = self.ref_V, self.ref_h
-        out["ctrl"] = slice(self.ctrl_offset, self.size)
-        for k, name in enumerate(self.controller_states):
-            out[f"ctrl.{name}"] = slice(self.ctrl_offset + k, self.ctrl_offset + k + 1)
-        return out
-
-    @cached_property
-    def names(self) -> tuple[str, ...]:
-        names = list(state_names(self.n_modes))
-        for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
-            names += [f"ref_state.{n}" for n in [f"{ch}_r", f"{ch}_r_dot", f"{ch}_r_ddot"][:order]]
-        return tuple(names) + tuple(f"ctrl.{n}" for n in self.controller_states)
-
-    @cached_property
-    def units(self) -> tuple[str, ...]:
-        units = list(state_units(self.n_modes))
-        for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
-            base = "ft" if ch == "h" else "ft/s"
-            units += [base, f"{base}/s", f"{base}/s^2"][:order]
-        return tuple(units) + ("-",) * len(self.controller_states)
-
-    def slice(self, name: str) -> slice:
-        try:
-            return self.slices[name]
-        except KeyError:
-            raise KeyError(f"no block {name!r}; known: {', '.join(self.slices)}") from None
-
-    def get(self, x: np.ndarray, name: str) -> np.ndarray:
-        return x[..., self.slice(name)]
+    def _controller_units(self) -> list[str]:
+        return ["-"] * len(self.controller_states)
 
     def to_record(self) -> list[Any]:
         return ["plugin", self.n_modes, self.ref_V_order, self.ref_h_order, list(self.controller_states)]
