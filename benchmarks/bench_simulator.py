@@ -46,7 +46,7 @@ def _child_startup(cache_dir: str) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--quick", action="store_true", help="shorter SciPy horizon (0.5 s instead of 2 s)")
+    ap.add_argument("--quick", action="store_true", help="shorter SciPy horizon (2 s instead of 20 s)")
     ap.add_argument("--json", type=Path, help="also write the numbers to this JSON file")
     args = ap.parse_args()
     sys.path.insert(0, str(HERE))
@@ -82,7 +82,7 @@ def main() -> None:
 
     from scipy.integrate import solve_ivp
 
-    horizon = 0.5 if args.quick else 2.0
+    horizon = 2.0 if args.quick else 20.0
     f = ReadableClosedLoop(cl)
     t0 = time.perf_counter()
     sol = solve_ivp(f, (0.0, horizon), cl.x0, method="RK45", max_step=1e-2, rtol=1e-6, atol=1e-9)

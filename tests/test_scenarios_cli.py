@@ -164,7 +164,10 @@ def test_simulate_cli_writes_parquet_and_metrics(tmp_path, capsys):
     import pandas as pd
 
     df = pd.read_parquet(out / "timeseries.parquet")
-    assert {"t", "V", "h", "alpha", "Phi", "de", "omega1", "N4", "W_norm_Q", "Psi_V", "Ups_Q", "beta_Q"} <= set(df)
+    assert {"t", "V", "h", "alpha", "Phi", "de", "omega1", "N4", "W_norm_Q", "Psi_V", "Ups_Q", "beta_Q",
+            "margin.Q.upper", "gamma_c", "alpha_cmd"} <= set(df)  # fmt: skip
+    # the margin of Q to its upper bound shrinks to the failure (last good row still inside)
+    assert df["margin.Q.upper"].iloc[-2] > 0 and df["margin.Q.upper"].iloc[-2] < df["margin.Q.upper"].iloc[0]
     assert df["t"].iloc[-1] == pytest.approx(m["failure"]["time_s"])
 
 

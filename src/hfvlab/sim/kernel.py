@@ -6,7 +6,9 @@ equations as the readable controller of :mod:`hfvlab.control.family` and the pla
 disk by Numba; :func:`ensure_fresh_cache` discards cached machine code when any source file it was
 compiled from has changed (Numba itself only watches this file).
 
-Status codes: see :class:`hfvlab.sim.result.Status`.
+Status codes: see :class:`hfvlab.sim.result.Status`. The kernel is compiled with IEEE division
+semantics (``error_model="numpy"``): a division by zero gives inf or NaN, which the checks after each
+step report as NONFINITE (or as a constraint violation when an RK stage left the box).
 """
 
 from __future__ import annotations
@@ -98,7 +100,7 @@ N_ACC = 26
 N_WORK = 8
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _fuzzy(c: int, m: int, work: np.ndarray, CP: np.ndarray, RULES: np.ndarray, x: np.ndarray, w0: int,
            phi: np.ndarray) -> float:  # fmt: skip
     """phi = phi_c(work[:m]) (18) into ``phi``; returns W^_c . phi."""
@@ -109,7 +111,7 @@ def _fuzzy(c: int, m: int, work: np.ndarray, CP: np.ndarray, RULES: np.ndarray, 
     return s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _adapt(c: int, z: float, sigma: float, CP: np.ndarray, x: np.ndarray, xdot: np.ndarray, co: int,
            p: int, phi: np.ndarray) -> None:  # fmt: skip
     """W^' = Gamma z phi - sigma Gamma W^ and Psi^' = rho |z| - sigma rho Psi^ (26, 37, 42, 46, 50)."""
@@ -121,14 +123,14 @@ def _adapt(c: int, z: float, sigma: float, CP: np.ndarray, x: np.ndarray, xdot: 
     xdot[co + S_PSI + c] = r * abs(z) - sigma * r * x[co + S_PSI + c]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _beta(on: int, c: int, xv: float, CP: np.ndarray) -> float:
     if on == 0:
         return 1.0
     return beta(xv, CP[C_LO + c], CP[C_HI + c])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def closed_loop_rhs(
     t: float, x: np.ndarray, P: np.ndarray, A: np.ndarray, RV: np.ndarray, RH: np.ndarray, CP: np.ndarray,
     CI: np.ndarray, RULES: np.ndarray, KL: np.ndarray, xdot: np.ndarray, aux: np.ndarray, work: np.ndarray,
@@ -299,7 +301,7 @@ def closed_loop_rhs(
     aux[X_BOX] = box
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _accumulate(first: bool, t: float, x: np.ndarray, aux: np.ndarray, BOX: np.ndarray, acc: np.ndarray) -> None:
     """Trapezoidal tracking and effort integrals, total variation of the applied inputs, box margins (D22)."""
     eV = abs(aux[X_E])
@@ -335,7 +337,7 @@ def _accumulate(first: bool, t: float, x: np.ndarray, aux: np.ndarray, BOX: np.n
     acc[M_T_LAST] = t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _check(x: np.ndarray, CP: np.ndarray, CI: np.ndarray, BOX: np.ndarray, ENV: np.ndarray) -> tuple[int, int]:
     """(status, channel) of a new state: non-finite, Nussbaum overflow, divergence, constraint violation."""
     for j in range(x.shape[0]):
@@ -355,7 +357,7 @@ def _check(x: np.ndarray, CP: np.ndarray, CI: np.ndarray, BOX: np.ndarray, ENV: 
     return ST_OK, -1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate(
     x0: np.ndarray, t0: float, dt: float, n_steps: int, every: int, stop_on_violation: bool,
     P: np.ndarray, A: np.ndarray, RV: np.ndarray, RH: np.ndarray, CP: np.ndarray, CI: np.ndarray,

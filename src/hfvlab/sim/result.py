@@ -125,6 +125,21 @@ class SimulationResult:
         """||W^_x|| over time for channel V, h, gamma, alpha or Q."""
         return np.linalg.norm(self[f"ctrl.W_{channel}"], axis=1)
 
+    def box_margins(self) -> dict[str, np.ndarray]:
+        """Distance of each constrained state to its lower and upper bound over time, as a fraction of the box
+        width (``"alpha.lower"``, ``"alpha.upper"``, ...; negative outside the box)."""
+        box = self.meta.get("scenario", {}).get("constraints")
+        if not box:
+            return {}
+        out = {}
+        for name, key in zip(CHANNEL_NAMES, ("V_ft_s", "h_ft", "gamma_deg", "alpha_deg", "Q_deg_s"), strict=True):
+            lo, hi = box[key]
+            k = 180.0 / math.pi if key.endswith(("deg", "deg_s")) else 1.0
+            x = self[name] * k
+            out[f"{name}.lower"] = (x - lo) / (hi - lo)
+            out[f"{name}.upper"] = (hi - x) / (hi - lo)
+        return out
+
     def to_pandas(self) -> Any:
         """All recorded signals as a DataFrame (time in column ``t``), with units in ``df.attrs['units']``."""
         import pandas as pd
@@ -139,6 +154,9 @@ class SimulationResult:
                 n = f"sig.{n}"
             cols[n] = self.signals[:, i]
             units[n] = AUX_UNITS[i]
+        for key, val in self.box_margins().items():
+            cols[f"margin.{key}"] = val
+            units[f"margin.{key}"] = "box width"
         if isinstance(self.layout, StateLayout):
             for ch in CHANNEL_NAMES:
                 cols[f"W_norm_{ch}"] = self.W_norm(ch)
