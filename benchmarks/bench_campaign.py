@@ -4,8 +4,8 @@
 
 Runs the first N samples of ``mc-uncertainty-v1`` (PCA and CCB as printed: most runs end within
 seconds of simulated time) and the same samples flown for the whole 400 s by a configuration that
-flies (the FINDINGS.md "P1" PCA, twice per sample: two controllers), serially and on the embedded
-local cluster, and prints samples per minute. The issue's target is 100 samples of 400 s per minute.
+flies (``pca-repro``, twice per sample: two controllers), serially and on the embedded local cluster,
+and prints samples per minute. The throughput aimed at is 100 samples of 400 s per minute.
 """
 
 from __future__ import annotations
@@ -37,13 +37,13 @@ def main() -> None:
     _, cfg = flying()
     flying_plan = printed.with_changes(
         id="mc-flying",
-        controllers=(ControllerEntry("pca-p1", cfg), ControllerEntry("pca-p1-copy", cfg.with_options(name="copy"))),
+        controllers=(ControllerEntry("pca-repro", cfg), ControllerEntry("pca-repro-copy", cfg.with_options(name="copy"))),
         uncertainty="none",
         feasibility=False,
     )
     tmp = Path(tempfile.mkdtemp())
     try:
-        for label, plan in (("as printed (PCA, CCB)", printed), ("flying 400 s (2 x P1)", flying_plan)):
+        for label, plan in (("as printed (PCA, CCB)", printed), ("flying 400 s (2 x pca-repro)", flying_plan)):
             for mode in ("serial", "local cluster"):
                 out = tmp / f"{plan.id}-{mode.replace(' ', '-')}"
                 t0 = time.perf_counter()

@@ -3,9 +3,12 @@
     python examples/compare_with_pca.py [--horizon 400] [--out compare-results]
 
 Flies the known-sign PI baseline of ``examples/pi_baseline.py``, the as-printed ``pca`` and the
-reproduction ``pca-repro`` on ``paper-nominal-v1`` (no faults, no uncertainty) and ``paper-v1``
-(both actuators reversed, +-20 % uncertainty, disturbances), prints status and indices, and writes
-the tracking figure of each scenario (Fig. 4 style).
+reproduction ``pca-repro`` on ``paper-nominal-v1`` (no faults, no uncertainty), ``paper-v1`` (both
+actuators reversed, +-20 % uncertainty, disturbances) and ``paper-repro-v1`` (the scenario the
+reproduction configuration was made for: paper-v1 with a feasible uncertainty draw), prints status
+and indices, and writes the tracking figure of each scenario (Fig. 4 style). Expect each controller
+to fail somewhere: the known-sign law cannot handle the reversed actuators, and pca-repro handles
+only the reversed elevator (docs/reproduction.md).
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, object]]:
     args = ap.parse_args(argv)
     pi = load_plugin(f"{HERE / 'pi_baseline.py'}:PIBaseline")
     table: dict[str, dict[str, object]] = {}
-    for sid in ("paper-nominal-v1", "paper-v1"):
+    for sid in ("paper-nominal-v1", "paper-v1", "paper-repro-v1"):
         results = {}
         for label, ctrl in (("pi-baseline", pi), ("pca", "pca"), ("pca-repro", "pca-repro")):
             res = simulate(sid, ctrl, horizon=args.horizon)

@@ -78,17 +78,13 @@ __all__ = ["canard_table", "central_jacobian", "random_state", "pack_parameters"
 
 
 def flying_config():
-    """A PCA configuration that flies paper-v1 with uncertainty seed 1 for 400 s (FINDINGS.md "P1")."""
+    """The reproduction configuration ``pca-repro``: flies paper-v1 with uncertainty seed 1 for 400 s."""
     from hfvlab.control.presets import preset
 
-    return preset("pca").with_options(name="pca-p1", start="bumpless").with_gains(
-        kappa_gamma=40, kappa_h=0.3, l_h=0.02, tau_gamma=0.05, tau_alpha=0.05, tau_Q=0.05, l_Q=200,
-        rho_V=1e-3, rho_h=1e-6, rho_gamma=1e-4, rho_alpha=1e-4, rho_Q=1e-3,
-        Gamma_V=1e-3, Gamma_h=1e-3, Gamma_gamma=1e-3, Gamma_alpha=1e-3, Gamma_Q=1e-3,
-    )  # fmt: skip
+    return preset("pca-repro")
 
 
 def seed1_scenario():
-    from hfvlab.scenarios import Uncertainty, scenario
+    from hfvlab.scenarios import scenario
 
-    return scenario("paper-v1").replace(id="paper-seed1", uncertainty=Uncertainty(seed=1))
+    return scenario("paper-repro-v1")

@@ -28,8 +28,8 @@ from hfvlab.plant.perturbations import actuate
 
 from conftest import central_jacobian, random_state
 
-# Trims of an earlier, separate implementation (FINDINGS.md): (alpha deg, de deg, Phi).
-FINDINGS_TRIMS = {
+# Trims of an earlier, independent implementation of the same model: (alpha deg, de deg, Phi).
+INDEPENDENT_TRIMS = {
     ("rigid", 7700.0, 88000.0): (2.016, 13.445, 0.2986),
     ("rigid", 7702.0808, 85000.0): (1.645, 12.540, 0.2681),
     ("rigid", 8700.0, 91000.0): (1.738, 12.764, 0.2754),
@@ -39,14 +39,14 @@ FINDINGS_TRIMS = {
 }
 
 
-@pytest.mark.parametrize(("name", "V", "h"), list(FINDINGS_TRIMS))
+@pytest.mark.parametrize(("name", "V", "h"), list(INDEPENDENT_TRIMS))
 def test_trim_residual_and_agreement_with_an_independent_implementation(request, name, V, h):
     params = request.getfixturevalue(name)
     r = trim(params, V, h)
     assert r.residual < 1e-9
     # all derivatives vanish, including h' and alpha'
     assert np.max(np.abs(derivatives(0.0, r.x, r.u, pack_parameters(params)))) < 1e-9
-    a, de, phi = FINDINGS_TRIMS[(name, V, h)]
+    a, de, phi = INDEPENDENT_TRIMS[(name, V, h)]
     assert r.alpha_deg == pytest.approx(a, abs=6e-4)
     assert r.de_deg == pytest.approx(de, abs=6e-4)
     assert r.Phi == pytest.approx(phi, abs=6e-5)

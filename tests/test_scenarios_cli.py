@@ -103,7 +103,7 @@ def test_scenario_file_errors_name_the_field(tmp_path):
         load_scenario_file(path)
 
 
-# ---- feasibility (FINDINGS.md numbers of an independent implementation) ------------------------
+# ---- feasibility (numbers of an earlier, independent implementation of the same model) ----------------
 
 
 def test_feasibility_of_the_paper_scenarios():

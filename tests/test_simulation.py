@@ -166,7 +166,7 @@ def test_bumpless_and_as_printed_starts():
     printed = simulate("paper-v1", "pca", horizon=0.01)
     for cmd, filt in (("gamma_cmd", "gamma_c"), ("alpha_cmd", "alpha_c"), ("Q_cmd", "Q_c")):
         assert printed[filt][0] == pytest.approx(printed[cmd][0], rel=1e-12, abs=1e-15)
-    # FINDINGS.md: starting the filters at the commands puts Q_c(0) outside the Q box
+    # starting the filters at their commands puts Q_c(0) outside the Q box (docs/reproduction.md)
     assert printed["Q_c"][0] > 2.0 * DEG or printed["Q_c"][0] < -1.5 * DEG
 
 

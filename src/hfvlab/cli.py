@@ -237,7 +237,9 @@ def _register_sim(sub: Any) -> None:
     si = _add(sub, "simulate", "simulate a controller on a scenario; write timeseries.parquet and metrics.json",
               "hfvlab simulate paper-v1 --controller pca --out runs/pca")  # fmt: skip
     si.add_argument("scenario", metavar="ID|FILE")
-    si.add_argument("--controller", required=True, metavar="NAME|FILE", help="pca, ccb, cub or a TOML file")
+    si.add_argument("--controller", required=True, metavar="NAME|FILE|SPEC",
+                    help="a preset (hfvlab controllers), a configuration TOML file, or a plug-in module:Class / "
+                    "file.py:Class")  # fmt: skip
     si.add_argument("--out", metavar="DIR", help="output folder (default hfvlab-runs/SCENARIO__CONTROLLER)")
     si.add_argument("--dt", type=_finite, help="override the scenario's step [s]")
     si.add_argument("--horizon", type=_finite, help="override the scenario's horizon [s]")
@@ -255,7 +257,7 @@ def _cmd_campaign_list(args: argparse.Namespace) -> int:
 
     for pid, make in BUILTIN_PLANS.items():
         t = make()
-        print(f"{pid:20s} {t.get('samples', 1):4d} samples  {t['description']}")
+        print(f"{pid:24s} {t.get('samples', 1):4d} samples  {t['description']}")
     return 0
 
 
@@ -288,12 +290,14 @@ def _load_plan_with(args: argparse.Namespace) -> Any:
         changes["samples"] = args.samples
     if getattr(args, "horizon", None) is not None:
         changes["horizon_s"] = args.horizon
-    if changes:
-        from .campaigns.plan import CampaignPlan
+    if getattr(args, "horizon", None) is not None and args.horizon <= 0:
+        from .errors import InputError
 
-        m = plan.resolved_mapping()
-        m.update({k: v for k, v in changes.items()})
-        plan = CampaignPlan.from_resolved(m)
+        raise InputError(f"--horizon = {args.horizon} is out of range: accepted (0, inf) s")
+    if changes:
+        plan = plan.with_changes(**changes)
+        plan.sample(0)  # the overridden plan is valid
+        plan = plan.with_changes(id=f"{plan.id}-{plan.fingerprint()[:8]}")
     return plan
 
 
@@ -333,13 +337,19 @@ def _cmd_campaign_replay(args: argparse.Namespace) -> int:
     entry = plan.controller(args.controller)
     out = Path(args.out) if args.out else Path(args.dir) / "replays" / f"sample{args.sample:05d}__{entry.name}"
     out.mkdir(parents=True, exist_ok=True)
+    from .control.plugin import ControllerPlugin
+
     (out / "scenario.toml").write_text(tomli_w.dumps(sample.scenario.to_mapping()))
-    (out / "controller.toml").write_text(tomli_w.dumps(entry.config.to_mapping()))
+    if isinstance(entry.config, ControllerPlugin):
+        ctrl_arg = f"'{entry.config.source}'"
+    else:
+        (out / "controller.toml").write_text(tomli_w.dumps(entry.config.to_mapping()))
+        ctrl_arg = f"{out}/controller.toml"
     res = simulate(sample.scenario, entry.config)
     res.write(out)
     print(f"sample {args.sample} ({sample.pattern}, uncertainty seed {sample.uncertainty_seed})")
     print(_summary_text(res, out))
-    print(f"  the same run alone: hfvlab simulate {out}/scenario.toml --controller {out}/controller.toml")
+    print(f"  the same run alone: hfvlab simulate {out}/scenario.toml --controller {ctrl_arg}")
     return 0
 
 
@@ -393,7 +403,7 @@ def _register_campaigns(sub: Any) -> None:
     rl.set_defaults(func=_cmd_campaign_replay)
     ca.set_defaults(func=_help_of(ca))
     se = _add(sub, "search", "search controller options and gains against a plan's objective",
-              "hfvlab search examples/search-repro.toml --out runs/search")  # fmt: skip
+              "hfvlab search examples/search_elevator.toml --out runs/search")  # fmt: skip
     se.add_argument("plan", metavar="FILE")
     se.add_argument("--out", metavar="DIR", help="result folder (default hfvlab-search/PLAN)")
     _executor_args(se)

@@ -76,7 +76,6 @@ class SearchSpec:
     refine: int = 40
     keep: int = 5
     seed: int = 0
-    tail_window_s: float = 50.0
 
 
 @dataclass(frozen=True)
@@ -106,7 +105,13 @@ def _entry_from(spec: Any, where: str, base_dir: Path | None) -> ControllerEntry
     name = v.string(f"{where}.name", t.pop("name", None) or "")
     if not name:
         raise InputError(f"{where}.name: an inline controller needs a name")
-    base = resolve_controller(t.pop("base", "pca"))
+    base_spec = str(t.pop("base", "pca"))
+    if base_dir is not None and not Path(base_spec).is_absolute() and (base_dir / base_spec).exists():
+        base_spec = str(base_dir / base_spec)
+    base = resolve_controller(base_spec)
+    if not isinstance(base, ControllerConfig):
+        raise InputError(f"{where}.base = {base_spec!r}: an inline table changes a configuration of the family (a "
+                         "preset or TOML file); list a plug-in by its spec instead")  # fmt: skip
     return ControllerEntry(name, _apply(base, t, where).with_options(name=name), spec)
 
 
@@ -276,8 +281,7 @@ class CampaignPlan:
         search = None
         if "search" in t:
             s = dict(v.table(f"{where}.search", t["search"]))
-            v.no_unknown(f"{where}.search", s, {"base", "parameters", "initial", "refine", "keep", "seed",
-                                                "tail_window_s"})  # fmt: skip
+            v.no_unknown(f"{where}.search", s, {"base", "parameters", "initial", "refine", "keep", "seed"})
             params = dict(v.table(f"{where}.search.parameters", s.get("parameters", {})))
             if not params:
                 raise InputError(f"{where}.search.parameters: give at least one parameter to search")
@@ -306,7 +310,6 @@ class CampaignPlan:
                 refine=v.integer(f"{where}.search.refine", s.get("refine", 40), 0),
                 keep=v.integer(f"{where}.search.keep", s.get("keep", 5), 1),
                 seed=v.integer(f"{where}.search.seed", s.get("seed", 0), 0),
-                tail_window_s=v.positive(f"{where}.search.tail_window_s", s.get("tail_window_s", 50.0), "s"),
             )
             resolve_controller(search.base)
         if not entries and search is None:

@@ -140,13 +140,15 @@ def campaign_report(out_dir: str | Path) -> tuple[Path, Path]:
         doc.dataframe(desc.reindex([c for c in order if c in desc.index]))
     if "paired" in tables:
         doc.heading("Paired differences (same samples)")
-        doc.para(f"Differences `{order[0]}` minus each other configuration, over the samples both flew.")
+        doc.para(f"Differences `{order[0]}` minus each other configuration: the flown time over all samples, the "
+                 "indices over the samples both flew.")  # fmt: skip
         doc.dataframe(tables["paired"])
     doc.heading("Worst samples")
     rows = []
     for name in order:
         sub = df[df["controller"] == name].copy()
-        sub["_key"] = np.where(sub["ok"].astype(bool), sub["IAE_h"].fillna(0), -1.0 / (1e-9 + sub["t_end_s"].fillna(0)))
+        # failed runs first, the shortest flights first; then the flown ones by their altitude IAE
+        sub["_key"] = np.where(sub["ok"].astype(bool), sub["IAE_h"].fillna(0), 1.0 / (1e-9 + sub["t_end_s"].fillna(0)))
         worst = sub.sort_values(["ok", "_key"], ascending=[True, False]).head(3)
         for _, r in worst.iterrows():
             why = r["failure_message"] or f"IAE_h = {r['IAE_h']:.4g}"

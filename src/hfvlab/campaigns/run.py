@@ -130,11 +130,14 @@ def run_chunk(plan: CampaignPlan, chunk: int) -> list[dict[str, Any]]:
 
 def _prewarm(plan: CampaignPlan) -> None:
     """Compile (or load) the kernel once in this process, so workers find it in the disk cache."""
+    from ..control.config import ControllerConfig
     from ..sim.simulate import simulate
 
     sc = plan.sample(0).scenario.with_simulation(horizon_s=0.002, dt_s=1e-3)
+    family = [c.config for c in plan.controllers if isinstance(c.config, ControllerConfig)]
     try:
-        simulate(sc, plan.controllers[0].config)
+        if family:  # plug-ins compile in each process anyway (their loop is specialised per step function)
+            simulate(sc, family[0])
     except InputError:
         pass
     if plan.feasibility:
@@ -175,6 +178,9 @@ def run_campaign(
     on_part : callable, optional
         Called with the chunk index after each part is written.
     """
+    if not plan.controllers:
+        raise InputError(f"plan {plan.id} lists no controller to fly (a plan with only a [search] table runs with "
+                         "`hfvlab search`)")  # fmt: skip
     store = CampaignStore(out_dir)
     store.open_for(plan)
     chunks = plan.chunks()

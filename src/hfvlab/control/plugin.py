@@ -115,9 +115,10 @@ class ControllerPlugin:
         }
 
     def __reduce__(self) -> Any:
-        """Plug-ins loaded from a spec travel (e.g. to Dask workers) as that spec and are loaded again there."""
+        """Plug-ins loaded from a spec travel (e.g. to Dask workers) as that spec, plus any attributes set with
+        :meth:`with_options`, and are loaded again there."""
         if self.source:
-            return (load_plugin, (self.source,))
+            return (_reload, (self.source, dict(getattr(self, "_overrides", {}))))
         return super().__reduce__()
 
     def with_options(self, **changes: Any) -> ControllerPlugin:
@@ -125,9 +126,17 @@ class ControllerPlugin:
         import copy
 
         new = copy.copy(self)
+        overrides = dict(getattr(self, "_overrides", {}))
         for k, v in changes.items():
             object.__setattr__(new, k, v)
+            overrides[k] = v
+        object.__setattr__(new, "_overrides", overrides)
         return new
+
+
+def _reload(spec: str, overrides: dict[str, Any]) -> ControllerPlugin:
+    plugin = load_plugin(spec)
+    return plugin.with_options(**overrides) if overrides else plugin
 
 
 def is_plugin_spec(text: str) -> bool:

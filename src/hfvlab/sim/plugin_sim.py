@@ -26,13 +26,14 @@ from ..reference import reference_rhs
 from ..scenarios.scenario import Scenario
 from . import kernel as K
 from .layout import AUX_NAMES, PluginLayout
-from .result import Failure, SimulationResult, Status, channel_name
+from .result import SimulationResult, Status
 from .setup import scenario_parts
+from .simulate import failures_from_events
 
 __all__ = ["simulate_plugin"]
 
 
-@njit(cache=True)
+@njit(cache=False)  # specialised on each user's step function: caching would tie the cache to their modules
 def _plugin_rhs(step: Any, t: float, x: np.ndarray, P: np.ndarray, A: np.ndarray, RV: np.ndarray, RH: np.ndarray,
                 KL: np.ndarray, p: np.ndarray, xdot: np.ndarray, aux: np.ndarray, ref: np.ndarray) -> None:  # fmt: skip
     rv, rvo, rh, rho, co, nx = KL[1], KL[2], KL[3], KL[4], KL[5], KL[6]
@@ -206,16 +207,7 @@ def simulate_plugin(scenario: Scenario | str, plugin: ControllerPlugin) -> Simul
                          f"{str(exc).splitlines()[0] if str(exc) else ''}") from None  # fmt: skip
     status = Status(int(events[0]))
     nrec = int(events[5])
-    failure = violation = None
-    if events[3] >= 0:
-        violation = _describe(status if events[1] < 0 else Status.CONSTRAINT_VIOLATED, int(events[3]) * sim.dt_s,
-                              int(events[4]), layout, sc, "first left (the run flew on)")  # fmt: skip
-    if events[1] >= 0:
-        failure = _describe(status, int(events[1]) * sim.dt_s, int(events[2]), layout, sc, "left")
-        if status == Status.CONSTRAINT_VIOLATED:
-            violation = failure
-    elif status != Status.OK:
-        failure = violation
+    failure, violation = failures_from_events(events, sim.dt_s, rec_t, rec_x, layout, BOX, ENV, math.inf)
     meta = {
         "scenario_id": sc.id, "scenario": sc.to_mapping(), "parameter_set": sc.params, "plant_model": sc.model,
         "uncertainty": dict(parts.plant.params.uncertainty), "controller": plugin.to_mapping(),
@@ -232,15 +224,3 @@ def _short(args: tuple[Any, ...]) -> tuple[Any, ...]:
     x0, dt, _n, every, stop, P, A, RV, RH, KL, p, BOX, ENV, rec_t, rec_x, rec_aux, acc, events = args
     return (x0, dt, 1, 1, stop, P, A, RV, RH, KL, p, BOX, ENV, np.empty(4), np.empty((4, rec_x.shape[1])),
             np.empty((4, rec_aux.shape[1])), np.zeros_like(acc), np.zeros_like(events))  # fmt: skip
-
-
-def _describe(status: Status, t: float, code: int, layout: PluginLayout, sc: Scenario, verb: str) -> Failure:
-    name = channel_name(code, layout)
-    if status in (Status.CONSTRAINT_VIOLATED, Status.DIVERGED) and code < 5:
-        box = sc.constraints if status == Status.CONSTRAINT_VIOLATED else sc.envelope
-        field = ("V_ft_s", "h_ft", "gamma_deg", "alpha_deg", "Q_deg_s")[code]
-        lo, hi = getattr(box, field)
-        what = "its constraint box" if status == Status.CONSTRAINT_VIOLATED else "the envelope"
-        pre = "" if status == Status.CONSTRAINT_VIOLATED else "diverged: "
-        return Failure(t, name, f"{pre}{name} {verb} {what} ({lo:g}, {hi:g}) at t = {t:.4f} s")
-    return Failure(t, name, f"state {name} became non-finite at t = {t:.4f} s")

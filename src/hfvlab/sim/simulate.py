@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import __version__
 from ..control.config import ControllerConfig
+from ..control.plugin import ControllerPlugin
 from ..errors import InputError
 from ..metrics import indices_from_accumulators, margins_from_accumulators
 from ..scenarios.scenario import Scenario
@@ -26,16 +27,25 @@ _UNITS = {"V": ("ft/s", 1.0), "h": ("ft", 1.0), "gamma": ("deg", 180 / math.pi),
 _fresh = False
 
 
-def _kernel_ready() -> None:
+def _kernel_ready(cl: ClosedLoop) -> None:
+    """Check the on-disk cache, then compile or load the kernel with a one-step flight into scratch buffers,
+    so that ``wall_time_s`` measures the flight alone."""
     global _fresh
-    if not _fresh:
-        kernel.ensure_fresh_cache()
-        _fresh = True
+    if _fresh:
+        return
+    kernel.ensure_fresh_cache()
+    nx = cl.layout.size
+    kernel.integrate(
+        cl.x0, 0.0, cl.scenario.simulation.dt_s, 1, 1, cl.stop_on_violation, cl.P, cl.A, cl.RV, cl.RH, cl.CP, cl.CI,
+        cl.RULES, cl.KL, cl.BOX, cl.ENV, np.empty(4), np.empty((4, nx)), np.empty((4, len(AUX_NAMES))),
+        np.zeros(kernel.N_ACC), np.zeros(6, dtype=np.int64),
+    )  # fmt: skip
+    _fresh = True
 
 
 def simulate(
     scenario: Scenario | str | Path,
-    controller: ControllerConfig | str | Path,
+    controller: ControllerConfig | ControllerPlugin | str | Path,
     *,
     dt: float | None = None,
     horizon: float | None = None,
@@ -67,7 +77,6 @@ def simulate(
         changes["record_every"] = record_every
     if changes:
         sc = sc.with_simulation(**changes)
-    from ..control.plugin import ControllerPlugin
     from ..control.presets import resolve_controller
 
     ctrl = resolve_controller(controller)
@@ -80,7 +89,7 @@ def simulate(
 
 def simulate_closed_loop(cl: ClosedLoop) -> SimulationResult:
     """Simulate an already built :class:`~hfvlab.sim.setup.ClosedLoop`."""
-    _kernel_ready()
+    _kernel_ready(cl)
     sim = cl.scenario.simulation
     n_steps = sim.n_steps
     if n_steps < 1:
@@ -100,20 +109,8 @@ def simulate_closed_loop(cl: ClosedLoop) -> SimulationResult:
     wall = time.perf_counter() - wall
     status = Status(int(events[0]))
     nrec = int(events[5])
-    failure = None
-    violation = None
-    dt = sim.dt_s
-    if events[3] >= 0:  # the run flew on past a constraint violation
-        violation = _describe(Status.CONSTRAINT_VIOLATED, int(events[3]) * dt, int(events[4]), cl, None)
-    if events[1] >= 0:
-        # the state reached at the failure; if it is not finite, the last finite record
-        finite = [i for i in range(nrec - 1, -1, -1) if np.all(np.isfinite(rec_x[i, :5]))]
-        last = (rec_t[finite[0]], rec_x[finite[0]]) if finite else None
-        failure = _describe(status, int(events[1]) * dt, int(events[2]), cl, last)
-        if status == Status.CONSTRAINT_VIOLATED:
-            violation = failure
-    elif status != Status.OK:
-        failure = violation
+    failure, violation = failures_from_events(events, sim.dt_s, rec_t, rec_x, cl.layout, cl.BOX, cl.ENV,
+                                              cl.config.omega_max)  # fmt: skip
     meta = {
         "scenario_id": cl.scenario.id,
         "scenario": cl.scenario.to_mapping(),
@@ -143,24 +140,47 @@ def simulate_closed_loop(cl: ClosedLoop) -> SimulationResult:
     )
 
 
-def _describe(status: Status, t: float, code: int, cl: ClosedLoop, last: tuple[float, np.ndarray] | None) -> Failure:
-    name = channel_name(code, cl.layout)
+def describe_failure(status: Status, t: float, code: int, layout: Any, BOX: np.ndarray, ENV: np.ndarray,
+                     omega_max: float, last: tuple[float, np.ndarray] | None) -> Failure:  # fmt: skip
+    """A :class:`Failure` with channel, time, bound and the value reached (last finite record)."""
+    name = channel_name(code, layout)
     x_last = last[1] if last is not None else None
     at = f" at t = {last[0]:.4f} s" if last is not None and abs(last[0] - t) > 1e-12 else ""
     if status == Status.CONSTRAINT_VIOLATED:
         unit, k = _UNITS[name]
-        lo, hi = cl.BOX[code] * k
+        lo, hi = BOX[code] * k
         value = f" (value {x_last[code] * k:.5g} {unit}{at})" if x_last is not None else ""
         verb = "left" if x_last is not None else "first left (the run flew on)"
         msg = f"{name} {verb} its constraint box ({lo:.5g}, {hi:.5g}) {unit} at t = {t:.4f} s{value}"
     elif status == Status.DIVERGED:
         unit, k = _UNITS[name]
-        lo, hi = cl.ENV[code] * k
+        lo, hi = ENV[code] * k
         value = f" (value {x_last[code] * k:.5g} {unit}{at})" if x_last is not None else ""
         msg = f"diverged: {name} left the envelope ({lo:.5g}, {hi:.5g}) {unit} at t = {t:.4f} s{value}"
     elif status == Status.NUSSBAUM_OVERFLOW:
-        value = f" ({x_last[cl.layout.slice('ctrl.omega')][code - 10]:.4g})" if x_last is not None else ""
-        msg = f"Nussbaum argument {name}{value} left the safe range |omega| < {cl.config.omega_max:g} at t = {t:.4f} s"
+        value = f" ({x_last[layout.slice('ctrl.omega')][code - 10]:.4g})" if x_last is not None else ""
+        msg = f"Nussbaum argument {name}{value} left the safe range |omega| < {omega_max:g} at t = {t:.4f} s"
     else:
         msg = f"state {name} became non-finite at t = {t:.4f} s"
     return Failure(time_s=float(t), channel=name, message=msg)
+
+
+def failures_from_events(events: np.ndarray, dt: float, rec_t: np.ndarray, rec_x: np.ndarray, layout: Any,
+                         BOX: np.ndarray, ENV: np.ndarray, omega_max: float) -> tuple[Failure | None, Failure | None]:  # fmt: skip
+    """(failure, first violation) from the kernel's event vector."""
+    status = Status(int(events[0]))
+    nrec = int(events[5])
+    failure = violation = None
+    if events[3] >= 0:  # the run flew on past a constraint violation
+        violation = describe_failure(Status.CONSTRAINT_VIOLATED, int(events[3]) * dt, int(events[4]), layout, BOX,
+                                     ENV, omega_max, None)  # fmt: skip
+    if events[1] >= 0:
+        # the state reached at the failure; if it is not finite, the last finite record
+        finite = [i for i in range(nrec - 1, -1, -1) if np.all(np.isfinite(rec_x[i, :5]))]
+        last = (float(rec_t[finite[0]]), rec_x[finite[0]]) if finite else None
+        failure = describe_failure(status, int(events[1]) * dt, int(events[2]), layout, BOX, ENV, omega_max, last)
+        if status == Status.CONSTRAINT_VIOLATED:
+            violation = failure
+    elif status != Status.OK:
+        failure = violation
+    return failure, violation
