@@ -433,7 +433,14 @@ def _register_reproduce(sub: Any) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The complete ``hfvlab`` argument parser."""
+    """The complete ``hfvlab`` argument parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        With the sub-commands ``params``, ``trim``, ``reproduce`` and those of the simulation and campaign
+        modules; usage errors exit with status 2 and a one-line message.
+    """
     parser = _Parser(
         prog="hfvlab",
         description="Hypersonic flight vehicle simulation and tracking-controller laboratory.",
@@ -481,7 +488,19 @@ _EXTRA_COMMANDS: list[Callable[[Any], None]] = [_register_reproduce, _register_s
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``hfvlab`` command; returns the exit status."""
+    """Entry point of the ``hfvlab`` command; returns the exit status.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 on success, 2 for a usage or input error (printed as ``hfvlab: error: ...``), 130 when
+        interrupted; a command's own status otherwise.
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

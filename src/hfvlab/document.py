@@ -45,43 +45,132 @@ def _fmt(v: Any) -> str:
 
 @dataclass
 class Document:
-    """Collects headings, paragraphs, tables, code and figures; writes ``.md`` and ``.html``."""
+    """Collects headings, paragraphs, tables, code and figures; writes ``.md`` and ``.html``.
+
+    Attributes
+    ----------
+    title : str
+        Document title (the top heading).
+    blocks : list of (str, Any)
+        The content, in order.
+    """
 
     title: str
     blocks: list[tuple[str, Any]] = field(default_factory=list)
 
     def heading(self, text: str, level: int = 2) -> None:
+        """Add a heading.
+
+        Parameters
+        ----------
+        text : str
+            Heading text (inline ``code`` and **bold** are rendered in HTML).
+        level : int
+            1..6 (``#`` count in Markdown, ``<hN>`` in HTML).
+        """
         self.blocks.append(("h", (level, text)))
 
     def para(self, text: str) -> None:
+        """Add a paragraph.
+
+        Parameters
+        ----------
+        text : str
+            Paragraph text (inline ``code`` and **bold** are rendered in HTML).
+        """
         self.blocks.append(("p", text))
 
     def bullets(self, items: list[str]) -> None:
+        """Add a bulleted list.
+
+        Parameters
+        ----------
+        items : list of str
+            One entry per bullet.
+        """
         self.blocks.append(("ul", items))
 
     def code(self, text: str) -> None:
+        """Add a preformatted block.
+
+        Parameters
+        ----------
+        text : str
+            Written verbatim (escaped in HTML).
+        """
         self.blocks.append(("pre", text))
 
     def table(self, header: list[str], rows: list[list[Any]]) -> None:
+        """Add a table.
+
+        Parameters
+        ----------
+        header : list of str
+            Column titles.
+        rows : list of list
+            One list per row, as long as ``header``; floats are written with 4 significant digits (NaN as ``-``).
+        """
         self.blocks.append(("table", (header, rows)))
 
     def dataframe(self, df: Any, index: bool = True) -> None:
+        """Add a pandas DataFrame as a table.
+
+        Parameters
+        ----------
+        df : pandas.DataFrame
+            The table.
+        index : bool
+            Include the index as the first column.
+        """
         header = ([df.index.name or ""] if index else []) + [str(c) for c in df.columns]
         rows = [([idx] if index else []) + list(r) for idx, r in zip(df.index, df.itertuples(index=False), strict=True)]
         self.table(header, rows)
 
     def figure(self, fig: Any, name: str, caption: str = "") -> None:
-        """Add a matplotlib figure (written to ``name.png`` next to the Markdown)."""
+        """Add a matplotlib figure (written to ``name.png`` next to the Markdown).
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure
+            The figure (rendered to PNG now, saved to file by :meth:`write`).
+        name : str
+            File stem of the PNG.
+        caption : str
+            Caption (and alternative text).
+        """
         from .plotting.style import png_base64
 
         self.blocks.append(("fig", (fig, name, caption, png_base64(fig))))
 
     def image(self, path: str, b64: str, caption: str = "") -> None:
-        """Add an already saved PNG (``path`` relative to the Markdown) with its base64 content."""
+        """Add an already saved PNG (``path`` relative to the Markdown) with its base64 content.
+
+        Parameters
+        ----------
+        path : str
+            Path of the PNG relative to the Markdown file.
+        b64 : str
+            Base64 PNG content, embedded in the HTML.
+        caption : str
+            Caption (and alternative text).
+        """
         self.blocks.append(("img", (path, caption, b64)))
 
     # ---- writers ---------------------------------------------------------------------------------
     def write(self, out_dir: str | Path, stem: str = "report") -> tuple[Path, Path]:
+        """Write ``stem.md`` (figures as PNG files beside it) and a self-contained ``stem.html``.
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            Folder (created if needed).
+        stem : str
+            File stem of both files.
+
+        Returns
+        -------
+        md_path, html_path : Path
+        """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         md: list[str] = [f"# {self.title}", ""]

@@ -43,16 +43,22 @@ class FeasibilityReport:
 
     Attributes
     ----------
-    t : ndarray
+    scenario_id, parameter_set : str
+        The scenario and its parameter set.
+    uncertainty : dict of str to float
+        The coefficient scalings Delta_i of the flown plant (empty without uncertainty).
+    t : ndarray, shape (T,)
         Time grid [s].
-    needed : dict of str to ndarray
-        ``alpha_deg``, ``gamma_deg``, ``Q_deg_s``, ``Phi``, ``de_deg`` along the grid.
+    needed : dict of str to ndarray, shape (T,)
+        ``alpha_deg``, ``gamma_deg``, ``Q_deg_s``, ``Phi``, ``de_deg`` along the grid (NaN where unsolved).
     limits : dict of str to (lo, hi)
         The constraint box (alpha, gamma, Q) and actuator limits (Phi, de).
     alpha_trim_start_deg : float
         Angle of attack the flown (perturbed) plant needs merely to trim at the start of the references.
     solved_until_s : float
         Last time at which the inversion converged (the horizon when it converged everywhere).
+    notes : list of str
+        Remarks (where the inversion stopped, static modes).
     """
 
     scenario_id: str
@@ -66,12 +72,34 @@ class FeasibilityReport:
     notes: list[str] = field(default_factory=list)
 
     def peak(self, name: str) -> tuple[float, float]:
-        """(min, max) of a needed signal."""
+        """(min, max) of a needed signal.
+
+        Parameters
+        ----------
+        name : {"alpha_deg", "gamma_deg", "Q_deg_s", "Phi", "de_deg"}
+            The signal.
+
+        Returns
+        -------
+        (float, float)
+            Smallest and largest value over the grid, ignoring unsolved (NaN) points, in the signal's unit.
+        """
         y = self.needed[name]
         return float(np.nanmin(y)), float(np.nanmax(y))
 
     def time_outside(self, name: str) -> float:
-        """Seconds the needed signal spends outside its box or limit (closed limits for actuators)."""
+        """Seconds the needed signal spends outside its box or limit (closed limits for actuators).
+
+        Parameters
+        ----------
+        name : {"alpha_deg", "gamma_deg", "Q_deg_s", "Phi", "de_deg"}
+            The signal.
+
+        Returns
+        -------
+        float
+            Time outside [s] (sum of the grid spacings of the points outside; NaN points count as inside).
+        """
         lo, hi = self.limits[name]
         y = self.needed[name]
         outside = (y <= lo) | (y >= hi) if name in ("alpha_deg", "gamma_deg", "Q_deg_s") else (y < lo) | (y > hi)
@@ -84,6 +112,15 @@ class FeasibilityReport:
         return self.solved_until_s >= self.t[-1] - 1e-9 and all(self.time_outside(n) == 0 for n in _SIGNALS)
 
     def as_dict(self) -> dict[str, Any]:
+        """JSON-ready summary.
+
+        Returns
+        -------
+        dict
+            ``scenario_id``, ``parameter_set``, ``uncertainty_applied``, ``feasible``,
+            ``alpha_trim_start_deg``, ``solved_until_s``, ``notes`` and per signal ``min``, ``max``,
+            ``limit``, ``time_outside_s``, ``t_of_max_s``.
+        """
         out: dict[str, Any] = {
             "scenario_id": self.scenario_id,
             "parameter_set": self.parameter_set,
@@ -106,6 +143,12 @@ class FeasibilityReport:
         return out
 
     def text(self) -> str:
+        """A plain-text table of the needed signals, their limits and the verdict.
+
+        Returns
+        -------
+        str
+        """
         lines = [
             f"feasibility of {self.scenario_id} (set '{self.parameter_set}', "
             f"{'with' if self.uncertainty else 'without'} coefficient uncertainty) for a perfect tracker:",
@@ -138,8 +181,19 @@ def check_feasibility(scenario: Scenario | str | Path, grid_dt: float = 0.1) -> 
     Parameters
     ----------
     scenario : Scenario, registered id or TOML path
+        The scenario (its uncertainty, disturbances, references, boxes, limits and horizon are used).
     grid_dt : float
         Time grid spacing [s] (0 < grid_dt <= 10).
+
+    Returns
+    -------
+    FeasibilityReport
+        The needed alpha, gamma, Q [deg, deg, deg/s], Phi and de [deg] on the grid 0..horizon.
+
+    Raises
+    ------
+    InputError
+        An invalid ``grid_dt`` or scenario, or a reference climbing faster than V.
     """
     if not (isinstance(grid_dt, int | float) and 0 < grid_dt <= 10):
         raise InputError(f"feasibility.grid_dt = {grid_dt!r} is out of range: accepted (0, 10] s")

@@ -30,7 +30,23 @@ _BOUND_NAMES = (("V", "ft/s", 1.0), ("h", "ft", 1.0), ("gamma", "deg", 180 / mat
 
 
 def indices_from_accumulators(acc: np.ndarray, t0: float) -> dict[str, float]:
-    """The D22 indices from the kernel's accumulators over [t0, t_last]."""
+    """The D22 indices from the kernel's accumulators over [t0, t_last].
+
+    Parameters
+    ----------
+    acc : ndarray, shape (N_ACC,)
+        Accumulators written by :func:`hfvlab.sim.kernel.integrate`.
+    t0 : float
+        Start time of the run [s]; T = t_last - t0 normalises the RMSE and MACA indices (the ITAE
+        weight is the absolute time t).
+
+    Returns
+    -------
+    dict of str to float
+        The :data:`METRIC_KEYS`: IAE_V [ft/s s], ITAE_V [ft/s s^2], RMSE_V [ft/s], IAE_h [ft s],
+        ITAE_h [ft s^2], RMSE_h [ft], MACA_Phi [-], MACA_Phi_rate [1/s], MACA_de_deg [deg],
+        MACA_de_rate_deg [deg/s]. All NaN when T <= 0.
+    """
     from .sim.kernel import (
         M_IAE_H,
         M_IAE_V,
@@ -65,7 +81,26 @@ def indices_from_accumulators(acc: np.ndarray, t0: float) -> dict[str, float]:
 
 def indices_from_samples(t: np.ndarray, e_V: np.ndarray, e_h: np.ndarray, Phi: np.ndarray, de_rad: np.ndarray
                          ) -> dict[str, float]:  # fmt: skip
-    """The D22 indices from sampled signals (trapezoidal rule; total variation for the rates)."""
+    """The D22 indices from sampled signals (trapezoidal rule; total variation for the rates).
+
+    Parameters
+    ----------
+    t : ndarray, shape (T,)
+        Sample times [s], increasing (T = t[-1] - t[0] normalises; ITAE weights by t itself).
+    e_V : ndarray, shape (T,)
+        Velocity error V - V_r [ft/s].
+    e_h : ndarray, shape (T,)
+        Altitude error h - h_r [ft].
+    Phi : ndarray, shape (T,)
+        Applied fuel equivalence ratio [-].
+    de_rad : ndarray, shape (T,)
+        Applied elevator deflection [rad].
+
+    Returns
+    -------
+    dict of str to float
+        The :data:`METRIC_KEYS`, in the units of :func:`indices_from_accumulators`.
+    """
     T = float(t[-1] - t[0])
     deg = 180.0 / math.pi
     trap = lambda y: float(np.trapezoid(y, t))
@@ -84,7 +119,19 @@ def indices_from_samples(t: np.ndarray, e_V: np.ndarray, e_h: np.ndarray, Phi: n
 
 
 def margins_from_accumulators(acc: np.ndarray) -> dict[str, dict[str, Any]]:
-    """Closest approach to each lower and upper bound per state (negative: the bound was crossed)."""
+    """Closest approach to each lower and upper bound per state (negative: the bound was crossed).
+
+    Parameters
+    ----------
+    acc : ndarray, shape (N_ACC,)
+        Accumulators written by :func:`hfvlab.sim.kernel.integrate`.
+
+    Returns
+    -------
+    dict
+        ``{"V": {"lower": ..., "upper": ..., "unit": "ft/s"}, "h": ..., "gamma": ..., "alpha": ..., "Q": ...}``;
+        min over the run of x - lo and hi - x in ft/s, ft, deg, deg, deg/s.
+    """
     from .sim.kernel import M_MIN_HI, M_MIN_LO
 
     return {
@@ -94,7 +141,25 @@ def margins_from_accumulators(acc: np.ndarray) -> dict[str, dict[str, Any]]:
 
 
 def tail_rms(t: np.ndarray, y: np.ndarray, t_start: float, t_end: float | None = None) -> float:
-    """RMS of y over [t_start, t_end] (trapezoidal on the samples); NaN when the window is not flown."""
+    """RMS of y over [t_start, t_end] (trapezoidal on the samples); NaN when the window is not flown.
+
+    Parameters
+    ----------
+    t : ndarray, shape (T,)
+        Sample times [s], increasing.
+    y : ndarray, shape (T,)
+        Signal (any unit).
+    t_start : float
+        Window start [s].
+    t_end : float, optional
+        Window end [s]; default the last sample.
+
+    Returns
+    -------
+    float
+        sqrt(int y^2 dt / window length) over the samples in the window, in the unit of ``y``; NaN
+        when fewer than two samples fall in it or the run ended before ``t_end``.
+    """
     t = np.asarray(t)
     hi = t[-1] if t_end is None else t_end
     m = (t >= t_start) & (t <= hi)

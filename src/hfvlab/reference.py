@@ -67,20 +67,41 @@ class ReferenceFilter:
 
     @property
     def n_states(self) -> int:
+        """Number of filter states (the order: 2 or 3)."""
         return self.order
 
     def initial_state(self) -> np.ndarray:
-        """[r, r'(, r'')] at t = 0: at rest at ``start``."""
+        """[r, r'(, r'')] at t = 0: at rest at ``start``.
+
+        Returns
+        -------
+        ndarray, shape (order,)
+            [start, 0(, 0)] in the command's unit (ft/s or ft) and its derivatives.
+        """
         x = np.zeros(self.order)
         x[0] = self.start
         return x
 
     def pack(self) -> np.ndarray:
-        """[order, target, wn, zeta, p] for :func:`reference_rhs`."""
+        """[order, target, wn, zeta, p] for :func:`reference_rhs`.
+
+        Returns
+        -------
+        ndarray, shape (5,)
+            Order, target (ft/s or ft), omega_n [rad/s], zeta [-], lag pole p = pole_ratio omega_n [rad/s].
+        """
         return np.array([self.order, self.target, self.omega_n_rad_s, self.zeta, self.pole_ratio * self.omega_n_rad_s])
 
     def state_matrices(self) -> tuple[np.ndarray, np.ndarray]:
-        """(A, b) with x' = A x + b target, x = [r, r'(, r'')]."""
+        """(A, b) with x' = A x + b target, x = [r, r'(, r'')].
+
+        Returns
+        -------
+        A : ndarray, shape (order, order)
+            State matrix (entries in powers of 1/s).
+        b : ndarray, shape (order,)
+            Input vector multiplying ``target``.
+        """
         wn, z = self.omega_n_rad_s, self.zeta
         if self.order == 2:
             return np.array([[0.0, 1.0], [-wn * wn, -2 * z * wn]]), np.array([0.0, wn * wn])
@@ -91,7 +112,24 @@ class ReferenceFilter:
 
 @register_jitable(inline="always")
 def reference_rhs(x: np.ndarray, k: int, rp: np.ndarray, out: np.ndarray) -> float:
-    """Write the derivative of the filter state ``x[k:k+order]`` into ``out[k:k+order]``; return r''."""
+    """Write the derivative of the filter state ``x[k:k+order]`` into ``out[k:k+order]``; return r''.
+
+    Parameters
+    ----------
+    x : ndarray
+        State vector holding the filter state [r, r'(, r'')] at ``x[k:k+order]``.
+    k : int
+        Offset of the filter state in ``x`` and ``out``.
+    rp : ndarray, shape (5,)
+        Packed filter of :meth:`ReferenceFilter.pack`.
+    out : ndarray
+        Receives the derivative at ``out[k:k+order]``.
+
+    Returns
+    -------
+    float
+        r'' [ft/s^3 for the velocity command, ft/s^2 for altitude].
+    """
     order = int(rp[0])
     target = rp[1]
     wn = rp[2]
@@ -115,6 +153,18 @@ def step_response(ref: ReferenceFilter, t: np.ndarray | float) -> np.ndarray:
 
     Order 2 uses the analytic under-, critically or over-damped solution; order 3 the matrix
     exponential of the filter's state matrix (exact for the linear filter).
+
+    Parameters
+    ----------
+    ref : ReferenceFilter
+        The command filter (at rest at ``start`` at t = 0).
+    t : float or ndarray, shape (T,)
+        Times [s] since the step.
+
+    Returns
+    -------
+    ndarray, shape (3, T)
+        Rows r, r', r'' (e.g. ft, ft/s, ft/s^2 for altitude); T = 1 for a scalar ``t``.
     """
     tt = np.atleast_1d(np.asarray(t, dtype=float))
     e0 = ref.start - ref.target

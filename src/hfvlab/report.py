@@ -63,6 +63,23 @@ class RunSummary:
     ``tail_early``/``tail_late`` map ``"V"``/``"h"`` to the RMS tracking error [ft/s, ft] over the
     windows [T/2 - T/8, T/2] and [T - T/8, T] (NaN when the window was not flown); ``settle`` maps an
     adaptive group (omega, Psi, W, Ups) to its change over the last quarter as a fraction of its peak.
+
+    Attributes
+    ----------
+    label, status : str
+        Name of the run and its status name (``"OK"``, ...).
+    t_end_s, horizon_s : float
+        Time flown and horizon [s].
+    failure : str
+        Failure message ("" when none).
+    worst_margin : float
+        Closest approach to any bound over the run, as a fraction of that box's width.
+    tail_early, tail_late, settle : mapping of str to float
+        See above.
+    peak_abs_omega : float
+        Largest |omega_i| over the run.
+    metrics : mapping of str to float
+        The D22 indices.
     """
 
     label: str
@@ -79,19 +96,42 @@ class RunSummary:
 
     @property
     def flew(self) -> bool:
+        """True when the run ended OK at the full horizon."""
         return self.status == "OK" and self.t_end_s >= self.horizon_s - 1e-9
 
 
 @dataclass(frozen=True)
 class Verdict:
-    """A claim's verdict for one configuration, with its evidence."""
+    """A claim's verdict for one configuration, with its evidence.
+
+    Attributes
+    ----------
+    level : str
+        ``REPRODUCED``, ``PARTLY`` or ``NOT_REPRODUCED``.
+    evidence : str
+        The measurements behind it.
+    """
 
     level: str
     evidence: str
 
 
 def summarize(label: str, res: Any) -> RunSummary:
-    """A :class:`RunSummary` of a :class:`~hfvlab.sim.result.SimulationResult`."""
+    """A :class:`RunSummary` of a :class:`~hfvlab.sim.result.SimulationResult`.
+
+    Parameters
+    ----------
+    label : str
+        Name of the run in verdicts.
+    res : SimulationResult
+        A run of the built-in family (it reads ``ctrl.omega``, ``ctrl.Psi``, ``ctrl.W``, ``ctrl.Ups``).
+
+    Returns
+    -------
+    RunSummary
+        Tail RMS errors [ft/s, ft], settling fractions, the worst box margin as a fraction of the box
+        width, the peak |omega_i| and the D22 metrics.
+    """
     T = float(res.meta["horizon_s"])
     early = {ch: tail_rms(res.t, res[f"e_{ch}"], T / 2 - T / 8, T / 2) for ch in ("V", "h")}
     late = {ch: tail_rms(res.t, res[f"e_{ch}"], T - T / 8, T) for ch in ("V", "h")}
@@ -140,6 +180,17 @@ def verdict_zero_error(run: RunSummary, undisturbed: RunSummary | None = None) -
     reproduced: the run flew and both RMS errors shrank at least tenfold from the middle window to the
     last one, ending below 0.05 ft/s and 1 ft. partly: flew and errors shrank but not to that level, or
     only the undisturbed variant converges. not reproduced: the run did not fly, or errors did not shrink.
+
+    Parameters
+    ----------
+    run : RunSummary
+        The run with the scenario's disturbances.
+    undisturbed : RunSummary, optional
+        The same configuration without disturbances.
+
+    Returns
+    -------
+    Verdict
     """
     if not run.flew:
         return Verdict(NOT_REPRODUCED, f"{run.label} did not fly the horizon ({run.status} at {run.t_end_s:.3g} s)")
@@ -165,7 +216,18 @@ def verdict_zero_error(run: RunSummary, undisturbed: RunSummary | None = None) -
 
 
 def verdict_constraints(run: RunSummary) -> Verdict:
-    """Claim: the full-state constraints are never violated (Theorem 1 (3))."""
+    """Claim: the full-state constraints are never violated (Theorem 1 (3)).
+
+    Parameters
+    ----------
+    run : RunSummary
+        The run.
+
+    Returns
+    -------
+    Verdict
+        reproduced when the status is OK and the worst box margin is positive.
+    """
     if run.status == "OK" and run.worst_margin > 0:
         return Verdict(REPRODUCED, f"{run.label} stayed inside every box over {run.t_end_s:.4g} s; closest "
                                    f"approach {run.worst_margin:.3g} of a box width")  # fmt: skip
@@ -177,6 +239,17 @@ def verdict_bounded(run: RunSummary, settle_tol: float = 0.05) -> Verdict:
 
     reproduced: the run flew and every adaptive group (omega, Psi^, ||W^||, Upsilon^) changed by at most
     ``settle_tol`` of its peak over the last quarter; partly: flew, but some group is still drifting.
+
+    Parameters
+    ----------
+    run : RunSummary
+        The run.
+    settle_tol : float
+        Largest last-quarter change, as a fraction of the peak, of a settled group.
+
+    Returns
+    -------
+    Verdict
     """
     if not run.flew:
         return Verdict(NOT_REPRODUCED, f"{run.label}: {run.failure or run.status}")
@@ -190,7 +263,18 @@ def verdict_bounded(run: RunSummary, settle_tol: float = 0.05) -> Verdict:
 
 
 def verdict_cub_fails(cub: RunSummary, pca: RunSummary) -> Verdict:
-    """Claim: CUB diverges under the unknown (reversed) control directions while PCA does not."""
+    """Claim: CUB diverges under the unknown (reversed) control directions while PCA does not.
+
+    Parameters
+    ----------
+    cub, pca : RunSummary
+        The two runs on the same scenario.
+
+    Returns
+    -------
+    Verdict
+        reproduced when CUB fails and PCA flies; partly when both fail.
+    """
     if cub.flew:
         return Verdict(NOT_REPRODUCED, f"{cub.label} flew the horizon")
     if pca.flew:
@@ -203,7 +287,18 @@ _EFFORT = ("MACA_Phi", "MACA_Phi_rate", "MACA_de_deg", "MACA_de_rate_deg")
 
 
 def verdict_effort(pca: RunSummary, ccb: RunSummary) -> Verdict:
-    """Claim: PCA needs less control effort than CCB (Fig. 6, Table I MACA indices), over the same flight."""
+    """Claim: PCA needs less control effort than CCB (Fig. 6, Table I MACA indices), over the same flight.
+
+    Parameters
+    ----------
+    pca, ccb : RunSummary
+        The two runs on the same scenario (both must fly the horizon).
+
+    Returns
+    -------
+    Verdict
+        reproduced when PCA's four MACA indices are all <= CCB's, partly when some are.
+    """
     if not (pca.flew and ccb.flew):
         who = ", ".join(f"{r.label} {r.status} at {r.t_end_s:.3g} s" for r in (pca, ccb) if not r.flew)
         return Verdict(NOT_REPRODUCED, f"no common flight to compare ({who})")
@@ -217,7 +312,18 @@ def verdict_effort(pca: RunSummary, ccb: RunSummary) -> Verdict:
 
 
 def verdict_fig7(case1: RunSummary, case2: RunSummary) -> Verdict:
-    """Claim: omega_i and N_i stay bounded for omega_i(0) = -0.05 and +0.05 (Fig. 7)."""
+    """Claim: omega_i and N_i stay bounded for omega_i(0) = -0.05 and +0.05 (Fig. 7).
+
+    Parameters
+    ----------
+    case1, case2 : RunSummary
+        The runs with omega_i(0) = -0.05 and +0.05.
+
+    Returns
+    -------
+    Verdict
+        reproduced when both fly the horizon, partly when one does.
+    """
     flew = [r for r in (case1, case2) if r.flew]
     txt = "; ".join(f"{r.label}: {r.status} at {r.t_end_s:.4g} s, peak |omega| {r.peak_abs_omega:.3g}"
                     for r in (case1, case2))  # fmt: skip
@@ -234,6 +340,20 @@ def verdict_signs(success: Mapping[str, Mapping[str, float]], pca: str, ccb: str
 
     ``success`` maps controller -> pattern -> success rate in [0, 100]; ``feasible`` maps pattern -> whether a
     perfect tracker could fly it. Only feasible patterns count (none can be flown otherwise).
+
+    Parameters
+    ----------
+    success : mapping
+        Controller name -> pattern -> success rate [%].
+    pca, ccb : str
+        Names of the proposed controller and of the conventional baseline in ``success``.
+    feasible : mapping, optional
+        Pattern -> feasible for a perfect tracker (default: every pattern counts).
+
+    Returns
+    -------
+    Verdict
+        reproduced when PCA flies every feasible pattern in every sample, partly when it flies some.
     """
     pats = [k for k in success.get(pca, {}) if feasible is None or feasible.get(k, True)]
     skipped = len(success.get(pca, {})) - len(pats)
@@ -260,6 +380,17 @@ def write_table1(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> tupl
 
     ``rows``: mappings with keys ``configuration``, ``controller``, ``status``, ``t_end_s`` and the
     :data:`METRIC_KEYS`. The paper's rows are appended with configuration ``paper (Table I)``.
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        Our rows (missing keys are written empty).
+    out_dir : str or Path
+        Folder (created if needed).
+
+    Returns
+    -------
+    csv_path, md_path : Path
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -41,7 +41,21 @@ CAMPAIGNS = {
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One run of the reproduction: a key, its role, the scenario and the controller."""
+    """One run of the reproduction: a key, its role, the scenario and the controller.
+
+    Attributes
+    ----------
+    key : str
+        Unique key, e.g. ``"repro/pca"``, ``"ablation/without l_Q"``.
+    configuration : str
+        ``PRINTED`` or ``REPRO``.
+    role : str
+        ``main``, ``case1``, ``case2``, ``undisturbed``, ``numerics`` or ``ablation``.
+    scenario : Scenario
+        The scenario flown.
+    controller : ControllerConfig
+        The configuration flown.
+    """
 
     key: str
     configuration: str
@@ -50,6 +64,13 @@ class RunSpec:
     controller: ControllerConfig
 
     def content_hash(self) -> str:
+        """Hash of the run's scenario, configuration, package version and code (the cache key).
+
+        Returns
+        -------
+        str
+            16 hex digits.
+        """
         text = json.dumps([self.scenario.to_mapping(), self.controller.to_mapping(), __version__, code_fingerprint()],
                           sort_keys=True)  # fmt: skip
         return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -59,7 +80,15 @@ _CODE_FP: list[str] = []
 
 
 def code_fingerprint() -> str:
-    """Hash of the package's Python sources and data: cached results are reused only by the same code."""
+    """Hash of the package's Python sources and data: cached results are reused only by the same code.
+
+    Computed once per process.
+
+    Returns
+    -------
+    str
+        16 hex digits of the SHA-256 over every ``.py`` and ``.toml`` file of the package.
+    """
     if not _CODE_FP:
         root = Path(__file__).resolve().parent
         h = hashlib.sha256()
@@ -72,7 +101,18 @@ def code_fingerprint() -> str:
 
 
 def reproduction_runs(horizon: float | None = None) -> list[RunSpec]:
-    """Every individual run of the reproduction (the campaigns come on top)."""
+    """Every individual run of the reproduction (the campaigns come on top).
+
+    Parameters
+    ----------
+    horizon : float, optional
+        Shorten every run to this horizon [s].
+
+    Returns
+    -------
+    list of RunSpec
+        The as-printed runs, the reproduction runs, the undisturbed and dt/2 variants and the ablations.
+    """
     from .control.presets import with_deviations
 
     def sc(sid: str) -> Scenario:
@@ -157,6 +197,18 @@ def reproduce(
         Samples of the Monte Carlo campaigns (default: the plans' 200).
     serial : bool
         Run the campaigns in this process instead of on the embedded local Dask cluster.
+    progress : bool
+        Show progress bars.
+
+    Returns
+    -------
+    dict of str to Path
+        The files written (figures, ``table1.csv``, ``table1.md``, ``report.md``, ``report.html``).
+
+    Raises
+    ------
+    InputError
+        A non-positive ``horizon`` or ``mc_samples``.
     """
     if horizon is not None and not (isinstance(horizon, int | float) and math.isfinite(horizon) and horizon > 0):
         raise InputError(f"reproduce.horizon = {horizon!r} is out of range: accepted (0, inf) s")

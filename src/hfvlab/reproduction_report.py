@@ -120,6 +120,30 @@ def write_reproduction(
     cached: int,
     horizon: float | None,
 ) -> dict[str, Path]:
+    """Write the figures, Table I and ``report.md``/``report.html`` of a reproduction into ``out``.
+
+    Parameters
+    ----------
+    out : Path
+        Output folder.
+    specs : list of RunSpec
+        The runs of :func:`hfvlab.reproduce.reproduction_runs`.
+    results : dict of str to SimulationResult
+        Result of every run, by ``RunSpec.key``.
+    campaigns : dict
+        Plan id -> (configuration, CampaignPlan, CampaignStore).
+    timings : dict of str to float
+        ``runs_s`` and ``campaigns_s`` [s] (quoted in the report).
+    cached : int
+        Number of runs taken from the cache.
+    horizon : float, optional
+        The shortened horizon [s], if any (the report says so).
+
+    Returns
+    -------
+    dict of str to Path
+        ``fig4`` ... ``failures`` (PNG paths), ``table1.csv``, ``table1.md``, ``report.md``, ``report.html``.
+    """
     from .plotting.figures import plot_failures, plot_indices, plot_nussbaum_cases, plot_states, plot_tracking
     from .plotting.style import close, png_base64, save
 

@@ -55,7 +55,17 @@ DESIGN_PATTERNS: tuple[tuple[int, ...], ...] = tuple(itertools.product((1, -1), 
 
 @dataclass(frozen=True)
 class ControllerEntry:
-    """A named controller of a plan: a configuration of the family, or a plug-in."""
+    """A named controller of a plan: a configuration of the family, or a plug-in.
+
+    Attributes
+    ----------
+    name : str
+        Unique name within the plan.
+    config : ControllerConfig or ControllerPlugin
+        What flies.
+    source : Any
+        The plan's own description of the entry (spec string, inline table or grid point).
+    """
 
     name: str
     config: Any  # ControllerConfig or ControllerPlugin
@@ -68,6 +78,21 @@ class SearchSpec:
 
     ``parameters`` maps a configuration key (``"gains.kappa_Q"``, ``"start"``, ``"nussbaum_gain"``)
     to ``{low, high, scale = "log"|"linear"}`` for numbers or ``{choices = [...]}``.
+
+    Attributes
+    ----------
+    base : str
+        Preset or configuration file the candidates start from.
+    parameters : dict
+        The searched keys and their ranges (see above).
+    initial : int
+        Sobol' points (rounded up to a power of two), besides the base.
+    refine : int
+        Nelder-Mead evaluations from the best point.
+    keep : int
+        Best configurations written as TOML.
+    seed : int
+        Seed of the scrambled Sobol' sequence.
     """
 
     base: str = "pca"
@@ -80,7 +105,19 @@ class SearchSpec:
 
 @dataclass(frozen=True)
 class Sample:
-    """One sample of a campaign: the scenario to fly and what was drawn for it."""
+    """One sample of a campaign: the scenario to fly and what was drawn for it.
+
+    Attributes
+    ----------
+    index : int
+        Sample index i.
+    scenario : Scenario
+        The scenario of the sample.
+    pattern : str
+        Sign-pattern label (``"scenario"``, ``"Phi- de+"``, ``"s=+-+-"``).
+    uncertainty_seed : int or None
+        Seed of the coefficient draw, None without uncertainty.
+    """
 
     index: int
     scenario: Scenario
@@ -138,7 +175,39 @@ def _apply(cfg: ControllerConfig, changes: dict[str, Any], where: str) -> Contro
 
 @dataclass(frozen=True)
 class CampaignPlan:
-    """A campaign: base scenario x controllers x samples (sign patterns, uncertainty draws)."""
+    """A campaign: base scenario x controllers x samples (sign patterns, uncertainty draws).
+
+    Attributes
+    ----------
+    id, description : str
+        Identifier and free text.
+    scenario : Scenario
+        Base scenario.
+    controllers : tuple of ControllerEntry
+        The controllers compared; each flies every sample.
+    samples : int
+        Number of samples.
+    root_seed : int
+        Root of the per-sample uncertainty seeds.
+    sign_mode : {"scenario", "faults", "design"}
+        Keep the scenario's signs, cycle reverse-fault patterns, or cycle design-model sign patterns.
+    patterns : tuple of tuple of int
+        (Phi reversed, de reversed) in {0, 1} for ``faults``; s_1..s_4 in {+1, -1} for ``design``.
+    uncertainty : {"scenario", "none", "uniform"}
+        Keep the scenario's uncertainty, none, or one seeded draw per sample.
+    bound : float
+        Half-width of the ``uniform`` draws, in [0, 1).
+    horizon_s, dt_s : float or None
+        Overrides of the scenario's horizon and step [s].
+    chunk_size : int
+        Samples per task.
+    feasibility : bool
+        Also check each sample's feasibility for a perfect tracker.
+    search : SearchSpec or None
+        The configuration search.
+    source : dict
+        The plan mapping as given.
+    """
 
     id: str
     description: str
@@ -159,7 +228,24 @@ class CampaignPlan:
 
     # ---- samples ------------------------------------------------------------------------------
     def sample(self, i: int) -> Sample:
-        """The scenario of sample ``i`` (a pure function of the plan and ``i``)."""
+        """The scenario of sample ``i`` (a pure function of the plan and ``i``).
+
+        Parameters
+        ----------
+        i : int
+            Sample index, 0 <= i < ``samples``.
+
+        Returns
+        -------
+        Sample
+            The scenario with the sample's sign pattern, uncertainty draw and simulation overrides, its
+            id ``<scenario>@<plan>#i``, the pattern label and the uncertainty seed (None without uncertainty).
+
+        Raises
+        ------
+        InputError
+            ``i`` out of range.
+        """
         if not 0 <= i < self.samples:
             raise InputError(f"sample {i} is out of range: the plan has samples 0..{self.samples - 1}")
         sc = self.scenario
@@ -195,11 +281,33 @@ class CampaignPlan:
         return Sample(i, sc, pattern, seed)
 
     def chunks(self) -> list[tuple[int, ...]]:
-        """Sample indices grouped into tasks of ``chunk_size`` (a function of the plan only)."""
+        """Sample indices grouped into tasks of ``chunk_size`` (a function of the plan only).
+
+        Returns
+        -------
+        list of tuple of int
+            Consecutive sample indices; the last chunk may be shorter.
+        """
         idx = list(range(self.samples))
         return [tuple(idx[k : k + self.chunk_size]) for k in range(0, self.samples, self.chunk_size)]
 
     def controller(self, name: str) -> ControllerEntry:
+        """The entry of a controller by name.
+
+        Parameters
+        ----------
+        name : str
+            One of :attr:`names`.
+
+        Returns
+        -------
+        ControllerEntry
+
+        Raises
+        ------
+        InputError
+            No controller of that name.
+        """
         for c in self.controllers:
             if c.name == name:
                 return c
@@ -207,11 +315,20 @@ class CampaignPlan:
 
     @property
     def names(self) -> tuple[str, ...]:
+        """Names of the plan's controllers, in order."""
         return tuple(c.name for c in self.controllers)
 
     # ---- serialisation -----------------------------------------------------------------------------
     def resolved_mapping(self) -> dict[str, Any]:
-        """Everything the plan runs, resolved (scenario and every configuration in full)."""
+        """Everything the plan runs, resolved (scenario and every configuration in full).
+
+        Returns
+        -------
+        dict
+            JSON-ready: id, description, samples, seeds, signs, uncertainty, overrides, chunk size,
+            feasibility, the scenario mapping and ``controllers`` (name -> mapping). The ``[search]``
+            table is not included.
+        """
         return {
             "id": self.id,
             "description": self.description,
@@ -228,13 +345,38 @@ class CampaignPlan:
         }
 
     def fingerprint(self) -> str:
-        """Hash of the resolved plan: an output folder belongs to exactly one plan."""
+        """Hash of the resolved plan: an output folder belongs to exactly one plan.
+
+        Returns
+        -------
+        str
+            16 hex digits of the SHA-256 of :meth:`resolved_mapping`.
+        """
         text = json.dumps(self.resolved_mapping(), sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     @classmethod
     def from_mapping(cls, t: Any, where: str = "plan", base_dir: Path | None = None) -> CampaignPlan:
-        """Validate a plan mapping (see the module docstring for the schema)."""
+        """Validate a plan mapping (see the module docstring for the schema).
+
+        Parameters
+        ----------
+        t : mapping
+            The plan.
+        where : str
+            Name of the mapping in error messages.
+        base_dir : Path, optional
+            Folder against which relative scenario, configuration and plug-in paths are resolved.
+
+        Returns
+        -------
+        CampaignPlan
+
+        Raises
+        ------
+        InputError
+            Unknown fields, invalid values or names, duplicate controller names, or no controller.
+        """
         t = dict(v.table(where, t))
         known = {"id", "description", "scenario", "controllers", "grid", "samples", "root_seed", "signs",
                  "uncertainty", "horizon_s", "dt_s", "chunk_size", "feasibility", "search"}  # fmt: skip
@@ -359,7 +501,18 @@ class CampaignPlan:
 
     @classmethod
     def from_resolved(cls, r: dict[str, Any]) -> CampaignPlan:
-        """Rebuild a plan from :meth:`resolved_mapping` (e.g. from a campaign folder's ``plan.json``)."""
+        """Rebuild a plan from :meth:`resolved_mapping` (e.g. from a campaign folder's ``plan.json``).
+
+        Parameters
+        ----------
+        r : dict
+            A mapping written by :meth:`resolved_mapping`.
+
+        Returns
+        -------
+        CampaignPlan
+            The same samples and controllers (plug-ins are loaded again from their specs).
+        """
         t: dict[str, Any] = {
             k: r[k] for k in ("id", "description", "samples", "root_seed", "chunk_size", "feasibility") if k in r
         }
@@ -376,12 +529,38 @@ class CampaignPlan:
         return cls.from_mapping(t, where=f"{r.get('id', 'plan')} (resolved)")
 
     def with_changes(self, **changes: Any) -> CampaignPlan:
-        """A copy with some fields changed (e.g. ``samples``, ``horizon_s``)."""
+        """A copy with some fields changed (e.g. ``samples``, ``horizon_s``).
+
+        Parameters
+        ----------
+        **changes
+            Fields of :class:`CampaignPlan` (not validated again).
+
+        Returns
+        -------
+        CampaignPlan
+        """
         return replace(self, **changes)
 
 
 def load_plan(spec: str | Path) -> CampaignPlan:
-    """A built-in plan by id, or a plan TOML file."""
+    """A built-in plan by id, or a plan TOML file.
+
+    Parameters
+    ----------
+    spec : str or Path
+        A built-in plan id (``hfvlab campaign list``) or a TOML path; relative paths inside a file are
+        resolved against its folder.
+
+    Returns
+    -------
+    CampaignPlan
+
+    Raises
+    ------
+    InputError
+        Unknown id, invalid TOML or an invalid plan.
+    """
     from .builtin import BUILTIN_PLANS
 
     text = str(spec)

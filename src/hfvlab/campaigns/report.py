@@ -23,7 +23,22 @@ _INDICES = ("IAE_V", "RMSE_V", "IAE_h", "RMSE_h", "MACA_Phi", "MACA_de_deg")
 
 
 def summary_tables(df: pd.DataFrame, order: list[str]) -> dict[str, pd.DataFrame]:
-    """Success rate per controller x pattern, failures per channel, paired differences."""
+    """Success rate per controller x pattern, failures per channel, paired differences.
+
+    Parameters
+    ----------
+    df : pandas.DataFrame
+        Rows of a campaign (:meth:`CampaignStore.load`).
+    order : list of str
+        Controller names in display order; the first is the reference of the paired differences.
+
+    Returns
+    -------
+    dict of str to pandas.DataFrame
+        ``success`` [%] and ``flown`` (median t_end_s [s]), pattern x controller; ``failures`` (when any
+        run failed) per controller, status and channel; ``paired`` (two or more controllers). Empty for
+        an empty ``df``.
+    """
     out: dict[str, pd.DataFrame] = {}
     if df.empty:
         return out
@@ -61,7 +76,22 @@ def _replay_cmd(out_dir: Path, sample: int, controller: str) -> str:
 
 
 def campaign_report(out_dir: str | Path) -> tuple[Path, Path]:
-    """Write the report of the campaign in ``out_dir``; returns (report.md, report.html)."""
+    """Write the report of the campaign in ``out_dir``; returns (report.md, report.html).
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        A campaign folder (with ``plan.json``).
+
+    Returns
+    -------
+    md_path, html_path : Path
+
+    Raises
+    ------
+    InputError
+        Not a campaign folder.
+    """
     from ..plotting.style import close, color, new_figure
 
     store = CampaignStore(out_dir)

@@ -31,7 +31,22 @@ _STATES = ("V", "h", "gamma", "alpha", "Q")
 
 
 def sample_rows(plan: CampaignPlan, i: int) -> list[dict[str, Any]]:
-    """Fly sample ``i`` of ``plan`` with every controller; one row per controller (never raises)."""
+    """Fly sample ``i`` of ``plan`` with every controller; one row per controller (never raises).
+
+    Parameters
+    ----------
+    plan : CampaignPlan
+        The campaign.
+    i : int
+        Sample index.
+
+    Returns
+    -------
+    list of dict
+        Per controller: sample identification, drawn Delta_i (``delta.<coefficient>``), feasibility
+        columns (with ``plan.feasibility``), status, flown time [s], failure and first violation, the
+        D22 metrics, box margins [ft/s, ft, deg, deg, deg/s] and the tail RMS errors [ft/s, ft].
+    """
     from ..feasibility import check_feasibility
     from ..plant import load_parameters
     from ..plant.perturbations import draw_uncertainty
@@ -121,7 +136,20 @@ def _fill(row: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_chunk(plan: CampaignPlan, chunk: int) -> list[dict[str, Any]]:
-    """Rows of every sample of chunk ``chunk`` (the unit of work of a Dask task)."""
+    """Rows of every sample of chunk ``chunk`` (the unit of work of a Dask task).
+
+    Parameters
+    ----------
+    plan : CampaignPlan
+        The campaign.
+    chunk : int
+        Index into :meth:`CampaignPlan.chunks`.
+
+    Returns
+    -------
+    list of dict
+        The rows of :func:`sample_rows` for each sample of the chunk.
+    """
     rows: list[dict[str, Any]] = []
     for i in plan.chunks()[chunk]:
         rows.extend(sample_rows(plan, i))
@@ -165,6 +193,7 @@ def run_campaign(
     Parameters
     ----------
     plan : CampaignPlan
+        The campaign (with at least one controller).
     out_dir : path
         Result folder; it must be new, or hold the same plan (then only missing chunks run).
     serial : bool
@@ -177,6 +206,16 @@ def run_campaign(
         Show a progress bar (samples done, failures, time left).
     on_part : callable, optional
         Called with the chunk index after each part is written.
+
+    Returns
+    -------
+    CampaignStore
+        The result folder.
+
+    Raises
+    ------
+    InputError
+        A plan without controllers, or a folder holding something else.
     """
     if not plan.controllers:
         raise InputError(f"plan {plan.id} lists no controller to fly (a plan with only a [search] table runs with "
@@ -212,6 +251,18 @@ class DaskExecutor:
     """A Dask client: on an existing scheduler, or on an embedded local cluster sized to the machine.
 
     Use as a context manager; closes the client (and the cluster it started) on exit.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Address of an existing scheduler; default: start a local cluster of processes.
+    n_workers : int, optional
+        Workers of the local cluster, one thread each (default: one per CPU).
+
+    Raises
+    ------
+    InputError
+        ``dask.distributed`` is not installed.
     """
 
     def __init__(self, scheduler: str | None = None, n_workers: int | None = None) -> None:
@@ -232,6 +283,7 @@ class DaskExecutor:
             self.client = Client(self.cluster)
 
     def close(self) -> None:
+        """Close the client and the cluster it started."""
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()

@@ -48,7 +48,25 @@ __all__ = ["Candidate", "run_search", "objective"]
 
 @dataclass(frozen=True)
 class Candidate:
-    """An evaluated configuration."""
+    """An evaluated configuration.
+
+    Attributes
+    ----------
+    config : ControllerConfig
+        The configuration.
+    params : dict
+        Values of the searched parameters.
+    J : float
+        Objective (see :func:`objective`).
+    runs, flown : int
+        Runs evaluated and runs that flew the horizon.
+    worst_margin : float
+        Worst closest approach to a bound, as a fraction of the box width.
+    tail_rms_h : float
+        Mean tail RMS of h~ [ft].
+    phase : {"initial", "refine"}
+        Search phase that evaluated it.
+    """
 
     config: ControllerConfig
     params: dict[str, Any]
@@ -68,7 +86,26 @@ def _config_hash(cfg: ControllerConfig) -> str:
 
 
 def objective(rows: list[dict[str, Any]], plan: CampaignPlan) -> tuple[float, int, float, float]:
-    """(J, runs flown, worst margin fraction, mean tail RMS h~ [ft]) of one candidate's rows."""
+    """(J, runs flown, worst margin fraction, mean tail RMS h~ [ft]) of one candidate's rows.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Rows of :func:`hfvlab.campaigns.run.sample_rows` for one configuration.
+    plan : CampaignPlan
+        Gives the box widths.
+
+    Returns
+    -------
+    J : float
+        The objective of the module docstring (smaller is better).
+    flown : int
+        Runs that flew the horizon.
+    worst : float
+        Worst closest approach to a bound as a fraction of the box width (0 when a run failed).
+    tail : float
+        Mean tail RMS of h~ [ft] over the runs that flew.
+    """
     widths = {n: hi - lo for n, (lo, hi) in zip(("V", "h", "gamma", "alpha", "Q"),
                                                 plan.scenario.constraints.internal(), strict=True)}  # fmt: skip
     deg = {"gamma", "alpha", "Q"}
@@ -147,7 +184,33 @@ def run_search(
     n_workers: int | None = None,
     progress: bool = True,
 ) -> list[Candidate]:
-    """Run the ``[search]`` of ``plan``; writes ``ranked.csv`` and ``configs/rank-NN.toml`` into ``out_dir``."""
+    """Run the ``[search]`` of ``plan``; writes ``ranked.csv`` and ``configs/rank-NN.toml`` into ``out_dir``.
+
+    Parameters
+    ----------
+    plan : CampaignPlan
+        A plan with a ``[search]`` table.
+    out_dir : str or Path
+        Result folder (new, or holding the same search to resume).
+    serial : bool
+        Evaluate in this process (no Dask).
+    scheduler : str, optional
+        Address of an existing Dask scheduler; default: an embedded local cluster.
+    n_workers : int, optional
+        Workers of the embedded cluster.
+    progress : bool
+        Show a progress bar.
+
+    Returns
+    -------
+    list of Candidate
+        Every distinct configuration evaluated, best (smallest J) first.
+
+    Raises
+    ------
+    InputError
+        No ``[search]`` table, or a folder holding a different search.
+    """
     from scipy.optimize import minimize
     from scipy.stats import qmc
 

@@ -30,7 +30,13 @@ KEY = ("campaign", "sample", "controller")
 
 
 class CampaignStore:
-    """The result folder of one campaign plan."""
+    """The result folder of one campaign plan.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The folder (``root``); parts go to ``root/parts``.
+    """
 
     def __init__(self, out_dir: str | Path) -> None:
         self.root = Path(out_dir)
@@ -39,10 +45,22 @@ class CampaignStore:
     # ---- plan ---------------------------------------------------------------------------------------
     @property
     def plan_file(self) -> Path:
+        """``DIR/plan.json``."""
         return self.root / "plan.json"
 
     def open_for(self, plan: CampaignPlan) -> None:
-        """Create the folder for ``plan``, or check that an existing folder holds the same plan."""
+        """Create the folder for ``plan``, or check that an existing folder holds the same plan.
+
+        Parameters
+        ----------
+        plan : CampaignPlan
+            The plan (compared by :meth:`CampaignPlan.fingerprint`).
+
+        Raises
+        ------
+        InputError
+            The folder holds a different plan, an unreadable manifest, or other files.
+        """
         fp = plan.fingerprint()
         if self.plan_file.exists():
             try:
@@ -67,16 +85,45 @@ class CampaignStore:
         _atomic_write_text(self.plan_file, json.dumps(meta, indent=2, default=str) + "\n")
 
     def manifest(self) -> dict[str, Any]:
+        """The content of ``plan.json``.
+
+        Returns
+        -------
+        dict
+            ``fingerprint``, ``package_version``, ``created`` and ``plan`` (the resolved plan).
+
+        Raises
+        ------
+        InputError
+            No ``plan.json`` in the folder.
+        """
         if not self.plan_file.exists():
             raise InputError(f"{self.root}: not a campaign folder (no plan.json)")
         return dict(json.loads(self.plan_file.read_text()))
 
     # ---- parts ----------------------------------------------------------------------------------------
     def part_path(self, chunk: int) -> Path:
+        """Path of the Parquet part of a chunk.
+
+        Parameters
+        ----------
+        chunk : int
+            Chunk index.
+
+        Returns
+        -------
+        Path
+            ``DIR/parts/chunk-NNNNN.parquet``.
+        """
         return self.parts / f"chunk-{chunk:05d}.parquet"
 
     def done_chunks(self) -> set[int]:
-        """Chunks whose part exists (each part is complete by construction)."""
+        """Chunks whose part exists (each part is complete by construction).
+
+        Returns
+        -------
+        set of int
+        """
         if not self.parts.exists():
             return set()
         out = set()
@@ -88,7 +135,20 @@ class CampaignStore:
         return out
 
     def write_part(self, chunk: int, rows: list[dict[str, Any]]) -> Path:
-        """Write the rows of one chunk atomically (replacing an earlier copy of the same chunk)."""
+        """Write the rows of one chunk atomically (replacing an earlier copy of the same chunk).
+
+        Parameters
+        ----------
+        chunk : int
+            Chunk index.
+        rows : list of dict
+            Rows of :func:`hfvlab.campaigns.run.run_chunk`.
+
+        Returns
+        -------
+        Path
+            The part written.
+        """
         self.parts.mkdir(parents=True, exist_ok=True)
         path = self.part_path(chunk)
         tmp = path.with_suffix(f".tmp-{os.getpid()}")
@@ -97,7 +157,13 @@ class CampaignStore:
         return path
 
     def load(self) -> pd.DataFrame:
-        """All rows, one per (campaign, sample, controller), sorted."""
+        """All rows, one per (campaign, sample, controller), sorted.
+
+        Returns
+        -------
+        pandas.DataFrame
+            Sorted by sample and controller index; only the key columns when no part exists.
+        """
         files = sorted(self.parts.glob("chunk-*.parquet")) if self.parts.exists() else []
         if not files:
             return pd.DataFrame(columns=list(KEY))

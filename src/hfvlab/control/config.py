@@ -45,6 +45,21 @@ class Gains:
     ``kappa_*``/``l_*``: proportional and integral gains of (25), (36), (41), (45), (49);
     ``Gamma_*``: fuzzy adaptation gains (Gamma_x = Gamma I); ``rho_*``: Psi^ adaptation gains;
     ``upsilon_*``: Upsilon^ adaptation gains of the filters; ``tau_*``: filter time constants [s].
+
+    Attributes
+    ----------
+    kappa_V, kappa_h, kappa_gamma, kappa_alpha, kappa_Q : float
+        Proportional gains kappa_x, >= 0 (Section V: 2.5, 1.5, 2, 2, 50).
+    l_V, l_h, l_gamma, l_alpha, l_Q : float
+        Integral gains l_x, >= 0 (Section V: 3, 2, 2, 2, 2).
+    Gamma_V, Gamma_h, Gamma_gamma, Gamma_alpha, Gamma_Q : float
+        Fuzzy adaptation gains, Gamma_x = Gamma I, >= 0 (Section V: 5).
+    rho_V, rho_h, rho_gamma, rho_alpha, rho_Q : float
+        Psi^_x adaptation gains, >= 0 (Section V: 0.5).
+    upsilon_gamma, upsilon_alpha, upsilon_Q : float
+        Upsilon^_z adaptation gains, >= 0 (Section V: 0.5).
+    tau_gamma, tau_alpha, tau_Q : float
+        DSC filter time constants [s], > 0 (Section V: 0.5).
     """
 
     kappa_V: float = 2.5
@@ -83,9 +98,33 @@ class Gains:
                 v.nonnegative(f"gains.{f.name}", val)
 
     def kappa(self, ch: str) -> float:
+        """The proportional gain kappa of a channel.
+
+        Parameters
+        ----------
+        ch : {"V", "h", "gamma", "alpha", "Q"}
+            Channel name.
+
+        Returns
+        -------
+        float
+            ``kappa_<ch>``, the weight of the error x~ (ft/s, ft, rad, rad, rad/s; D5) in the channel's law.
+        """
         return float(getattr(self, f"kappa_{ch}"))
 
     def l_gain(self, ch: str) -> float:
+        """The integral gain l of a channel.
+
+        Parameters
+        ----------
+        ch : {"V", "h", "gamma", "alpha", "Q"}
+            Channel name.
+
+        Returns
+        -------
+        float
+            ``l_<ch>``, the weight of int x~ dt in the channel's law.
+        """
         return float(getattr(self, f"l_{ch}"))
 
 
@@ -124,6 +163,7 @@ class ControllerConfig:
     Attributes
     ----------
     name, description : str
+        Label (in results and plots) and a one-line description.
     nussbaum : {"proposed", "conventional", "none"}
         Proposed N_i (15) per channel; conventional w^2 cos w (same for all channels); or none, i.e.
         the nominal signs of the unfaulted model are assumed known (CUB).
@@ -134,6 +174,8 @@ class ControllerConfig:
     leakage : {"integrable", "constant", "integrable_floor"}
         sigma(t) = leakage_c/(leakage_a + t^2) (as printed), leakage_constant, or the integrable form
         bounded below by leakage_floor.
+    leakage_a, leakage_c, leakage_constant, leakage_floor : float
+        Constants of sigma(t): a [s^2] > 0, c [s^2] > 0, the constant sigma > 0, the floor >= 0.
     start : {"as_printed", "bumpless"}
         Initial DSC filter and integral states (D23).
     omega0 : 4 floats
@@ -146,7 +188,9 @@ class ControllerConfig:
         Signs assumed by ``nussbaum = "none"``; "auto" takes s_1..s_4 of the unfaulted nominal model
         at the initial trim.
     gains : Gains
+        Design gains (D16).
     fuzzy : FuzzyConfig
+        Rule bases of the approximators (D17).
     """
 
     name: str = "pca"
@@ -200,16 +244,44 @@ class ControllerConfig:
 
     # ---- convenience ---------------------------------------------------------------------------------
     def with_gains(self, **changes: float) -> ControllerConfig:
-        """A copy with some gains changed."""
+        """A copy with some gains changed.
+
+        Parameters
+        ----------
+        **changes : float
+            Fields of :class:`Gains` (e.g. ``kappa_Q=10.0``), in the internal units of D5.
+
+        Returns
+        -------
+        ControllerConfig
+            The validated copy.
+        """
         return replace(self, gains=replace(self.gains, **changes))
 
     def with_options(self, **changes: Any) -> ControllerConfig:
-        """A copy with some top-level options changed (``fuzzy=FuzzyConfig(...)`` also works)."""
+        """A copy with some top-level options changed (``fuzzy=FuzzyConfig(...)`` also works).
+
+        Parameters
+        ----------
+        **changes
+            Fields of :class:`ControllerConfig` (e.g. ``start="bumpless"``, ``omega0=(0.05,) * 4``).
+
+        Returns
+        -------
+        ControllerConfig
+            The validated copy.
+        """
         return replace(self, **changes)
 
     # ---- TOML ------------------------------------------------------------------------------------
     def to_mapping(self) -> dict[str, Any]:
-        """TOML-ready mapping (round-trips through :meth:`from_mapping`)."""
+        """TOML-ready mapping (round-trips through :meth:`from_mapping`).
+
+        Returns
+        -------
+        dict
+            Every top-level field (tuples as lists) and the tables ``gains`` and ``fuzzy``.
+        """
         out: dict[str, Any] = {}
         for f in fields(self):
             val = getattr(self, f.name)
@@ -223,7 +295,24 @@ class ControllerConfig:
 
     @classmethod
     def from_mapping(cls, table: Any, where: str = "controller") -> ControllerConfig:
-        """Validate a mapping of the configuration schema (missing fields take the PCA defaults)."""
+        """Validate a mapping of the configuration schema (missing fields take the PCA defaults).
+
+        Parameters
+        ----------
+        table : mapping
+            Top-level options and optional tables ``gains`` and ``fuzzy`` (see the module docstring).
+        where : str
+            Name of the mapping in error messages.
+
+        Returns
+        -------
+        ControllerConfig
+
+        Raises
+        ------
+        InputError
+            Unknown fields or invalid values (the message names the field).
+        """
         t = dict(v.table(where, table))
         top = {f.name for f in fields(cls)}
         v.no_unknown(where, t, top)
@@ -243,7 +332,23 @@ class ControllerConfig:
 
 
 def load_controller_config(path: str | Path) -> ControllerConfig:
-    """Load a controller configuration TOML file (top level, or under a ``[controller]`` table)."""
+    """Load a controller configuration TOML file (top level, or under a ``[controller]`` table).
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file.
+
+    Returns
+    -------
+    ControllerConfig
+        Unset fields take the PCA defaults; ``name`` defaults to the file's stem.
+
+    Raises
+    ------
+    InputError
+        Unreadable file, invalid TOML, unknown fields or invalid values.
+    """
     p = Path(path)
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))

@@ -83,6 +83,21 @@ class ResolvedController:
     ``fz_center`` and ``fz_half`` (shape (5, 6)) normalise the inputs of each approximator to
     [-1, 1] over its operating range; ``rules`` (shape (p, 6)) holds the rule centres (channel c reads
     its first m_c columns).
+
+    Attributes
+    ----------
+    config : ControllerConfig
+        The configuration.
+    bounds : ndarray, shape (5, 2)
+        (lo, hi) of V [ft/s], h [ft], gamma, alpha [rad], Q [rad/s].
+    signs : ndarray, shape (4,)
+        Signs assumed by ``nussbaum = "none"`` (+1 or -1).
+    omega0 : ndarray, shape (4,)
+        Initial omega_1..omega_4.
+    fz_center, fz_half : ndarray, shape (5, 6)
+        Centre and half-width of each approximator's inputs, in the inputs' units.
+    rules : ndarray, shape (p, 6)
+        Rule centres in normalised coordinates.
     """
 
     config: ControllerConfig
@@ -95,11 +110,34 @@ class ResolvedController:
 
     @property
     def n_rules(self) -> int:
+        """Rules p per fuzzy approximator."""
         return int(self.rules.shape[0])
 
 
 def resolve(config: ControllerConfig, ctx: ControllerContext) -> ResolvedController:
-    """Resolve the fuzzy operating ranges, nominal signs and initial omega of ``config`` on ``ctx``."""
+    """Resolve the fuzzy operating ranges, nominal signs and initial omega of ``config`` on ``ctx``.
+
+    The states and references are normalised over their boxes (centre and half-width), V_r' and h_r'
+    over +-their peak rates, and the filter-output rates over +-(box width)/``fuzzy.rate_scale_s``.
+
+    Parameters
+    ----------
+    config : ControllerConfig
+        The configuration.
+    ctx : ControllerContext
+        What the designer knows about the scenario (boxes, reference rates, nominal signs, omega0).
+
+    Returns
+    -------
+    ResolvedController
+        ``bounds`` (5, 2), ``signs`` (4,), ``omega0`` (4,), ``fz_center`` and ``fz_half`` (5, 6),
+        ``rules`` (p, 6).
+
+    Raises
+    ------
+    InputError
+        Malformed bounds, or an initial |omega_i| >= ``omega_max``.
+    """
     b = np.asarray(ctx.bounds, dtype=float)
     if b.shape != (5, 2) or not np.all(b[:, 0] < b[:, 1]):
         raise InputError("controller context: bounds must be five (lo, hi) pairs with lo < hi")
@@ -135,7 +173,23 @@ def resolve(config: ControllerConfig, ctx: ControllerContext) -> ResolvedControl
 
 @dataclass
 class ControllerState:
-    """The controller's states (all adaptive, filter and integral states), named as in the paper."""
+    """The controller's states (all adaptive, filter and integral states), named as in the paper.
+
+    Attributes
+    ----------
+    omega : ndarray, shape (4,)
+        Nussbaum arguments omega_1..omega_4.
+    integral : ndarray, shape (5,)
+        int x~ dt of V, h, gamma, alpha, Q [ft, ft s, rad s, rad s, rad].
+    Psi : ndarray, shape (5,)
+        Robust-term estimates Psi^_x.
+    Ups : ndarray, shape (3,)
+        Filter estimates Upsilon^_z, z = gamma, alpha, Q.
+    filt : ndarray, shape (3,)
+        DSC filter outputs gamma_c [rad], alpha_c [rad], Q_c [rad/s].
+    W : ndarray, shape (5, p)
+        Fuzzy weights W^_x, one row per channel.
+    """
 
     omega: np.ndarray  # (4,)  omega_1..omega_4
     integral: np.ndarray  # (5,)  int x~ for V, h, gamma, alpha, Q
@@ -146,14 +200,44 @@ class ControllerState:
 
     @classmethod
     def zeros(cls, n_rules: int) -> ControllerState:
+        """A state with every element zero.
+
+        Parameters
+        ----------
+        n_rules : int
+            Rules p per fuzzy approximator (``W`` has shape (5, p)).
+
+        Returns
+        -------
+        ControllerState
+        """
         return cls(np.zeros(4), np.zeros(5), np.zeros(5), np.zeros(3), np.zeros(3), np.zeros((5, n_rules)))
 
     def flat(self) -> np.ndarray:
-        """[omega, integral, Psi, Ups, filt, W_V, W_h, W_gamma, W_alpha, W_Q]."""
+        """[omega, integral, Psi, Ups, filt, W_V, W_h, W_gamma, W_alpha, W_Q].
+
+        Returns
+        -------
+        ndarray, shape (20 + 5 p,)
+            The layout of :func:`hfvlab.control.flat.controller_state_size` and of the kernel.
+        """
         return np.concatenate([self.omega, self.integral, self.Psi, self.Ups, self.filt, self.W.ravel()])
 
     @classmethod
     def from_flat(cls, v: np.ndarray, n_rules: int) -> ControllerState:
+        """The inverse of :meth:`flat` (copies the data).
+
+        Parameters
+        ----------
+        v : array_like, shape (20 + 5 p,)
+            A flat controller state.
+        n_rules : int
+            Rules p per fuzzy approximator.
+
+        Returns
+        -------
+        ControllerState
+        """
         v = np.asarray(v, dtype=float)
         return cls(
             v[0:4].copy(),
@@ -167,7 +251,19 @@ class ControllerState:
 
 @dataclass
 class ControllerOutput:
-    """Commands, controller state derivative and the signals worth recording."""
+    """Commands, controller state derivative and the signals worth recording.
+
+    Attributes
+    ----------
+    Phi_cmd : float
+        Commanded fuel equivalence ratio [-], before faults and saturation.
+    de_cmd : float
+        Commanded elevator deflection [rad], before faults and saturation.
+    dstate : ControllerState
+        Time derivative of the controller state.
+    signals : dict of str to float
+        Virtual commands, filter rates, N_i, sigma, beta_x, errors and u_d (names of ``AUX_NAMES``).
+    """
 
     Phi_cmd: float
     de_cmd: float
@@ -216,18 +312,27 @@ def control_law(
     Parameters
     ----------
     rc : ResolvedController
+        The controller resolved against its scenario.
     t : float
         Time [s].
-    x : ndarray
-        Plant state [V, h, gamma, alpha, Q, ...] (the flexible states are not measured).
+    x : ndarray, shape (>= 5,)
+        Plant state [V (ft/s), h (ft), gamma (rad), alpha (rad), Q (rad/s), ...] (the flexible states
+        are not measured).
     ref : dict
-        ``V_r``, ``V_r_dot``, ``h_r``, ``h_r_dot`` from the reference filters.
+        ``V_r`` [ft/s], ``V_r_dot`` [ft/s^2], ``h_r`` [ft], ``h_r_dot`` [ft/s] from the reference filters.
     s : ControllerState
+        The current controller state.
 
     Returns
     -------
     ControllerOutput
-        Phi_cmd, de_cmd (before faults and saturation), the state derivative and recorded signals.
+        Phi_cmd [-], de_cmd [rad] (before faults and saturation), the state derivative and recorded
+        signals (the names of :data:`hfvlab.sim.layout.AUX_NAMES` that the family computes).
+
+    References
+    ----------
+    Lv et al., control laws (25), (36), (41), (45), (49); adaptation laws (26), (37), (42), (46), (50);
+    filters (30)-(33).
     """
     law = _Laws(rc)
     g = rc.config.gains
@@ -356,6 +461,24 @@ def initial_controller_state(rc: ResolvedController, x: np.ndarray, ref: dict[st
     the integrals of the h, gamma and alpha channels are set so that gamma_cmd(0) = gamma(0),
     alpha_cmd(0) = alpha(0) and Q_cmd(0) = Q(0); this uses only the controller's own
     N_i(omega_i(0)), no sign knowledge. Without integral terms only the filters start at the states.
+
+    Parameters
+    ----------
+    rc : ResolvedController
+        The controller resolved against its scenario.
+    x : ndarray, shape (>= 5,)
+        Initial plant state [V (ft/s), h (ft), gamma (rad), alpha (rad), Q (rad/s), ...].
+    ref : dict
+        Initial ``V_r`` [ft/s], ``V_r_dot`` [ft/s^2], ``h_r`` [ft], ``h_r_dot`` [ft/s].
+
+    Returns
+    -------
+    ControllerState
+
+    Raises
+    ------
+    InputError
+        ``bumpless`` with integral terms but l_h, l_gamma or l_alpha <= 0, or N_2 or N_3 zero at omega(0).
     """
     s = ControllerState.zeros(rc.n_rules)
     s.omega[:] = rc.omega0

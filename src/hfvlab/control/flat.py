@@ -53,11 +53,39 @@ S_W = 20
 
 
 def controller_state_size(n_rules: int) -> int:
+    """Length of the family's controller state.
+
+    Parameters
+    ----------
+    n_rules : int
+        Rules p per fuzzy approximator.
+
+    Returns
+    -------
+    int
+        20 + 5 p: omega (4), integrals (5), Psi^ (5), Upsilon^ (3), filter outputs (3), W^ (5 p).
+    """
     return S_W + 5 * n_rules
 
 
 def pack_controller(rc: ResolvedController) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(cp, ci, rules) for the compiled kernel."""
+    """(cp, ci, rules) for the compiled kernel.
+
+    Parameters
+    ----------
+    rc : ResolvedController
+        A configuration resolved against a scenario (:func:`hfvlab.control.family.resolve`).
+
+    Returns
+    -------
+    cp : ndarray of float64, shape (C_SIZE,)
+        Gains, leakage constants, omega_max, Nussbaum gains, nominal signs, box bounds (ft/s, ft, rad,
+        rad, rad/s), Gaussian width, fuzzy centres and inverse half-widths (``C_*`` offsets).
+    ci : ndarray of int64, shape (I_SIZE,)
+        Nussbaum kind, barrier (0/1), integral terms (0/1), leakage kind, rules per approximator.
+    rules : ndarray, shape (p, 6)
+        Rule centres in normalised coordinates (C-contiguous).
+    """
     cfg = rc.config
     g = cfg.gains
     cp = np.zeros(C_SIZE)

@@ -76,7 +76,19 @@ class PluginSetup:
 
 
 class ControllerPlugin:
-    """Base class of plug-in controllers (see the module docstring for an example)."""
+    """Base class of plug-in controllers (see the module docstring for an example).
+
+    Attributes
+    ----------
+    name, description : str
+        Label and description (class attributes).
+    state_names : tuple of str
+        Names of the controller states (unique); their number sets the state length.
+    compiled : bool
+        ``step`` is a Numba ``@njit`` function and the loop is compiled with it.
+    source : str
+        The spec the plug-in was loaded from (set by :func:`load_plugin`).
+    """
 
     name: ClassVar[str] = "plugin"
     description: ClassVar[str] = ""
@@ -86,25 +98,83 @@ class ControllerPlugin:
     source: str = ""
 
     def options(self) -> dict[str, Any]:
-        """The plug-in's design constants (recorded in result files and campaign fingerprints)."""
+        """The plug-in's design constants (recorded in result files and campaign fingerprints).
+
+        Returns
+        -------
+        dict
+            JSON-serialisable constants; empty by default.
+        """
         return {}
 
     def parameters(self, setup: PluginSetup) -> np.ndarray:
-        """Numeric parameters handed to :meth:`step` as ``p`` (float64 array), given the scenario's set-up."""
+        """Numeric parameters handed to :meth:`step` as ``p`` (float64 array), given the scenario's set-up.
+
+        Parameters
+        ----------
+        setup : PluginSetup
+            Initial state, references, trim, nominal signs, constraint box and step of the scenario.
+
+        Returns
+        -------
+        ndarray, shape (k,)
+            Any numbers the law needs (converted to float64); empty by default.
+        """
         return np.zeros(0)
 
     def initial_state(self, setup: PluginSetup) -> np.ndarray:
-        """Initial controller state (length ``len(state_names)``); zeros by default."""
+        """Initial controller state (length ``len(state_names)``); zeros by default.
+
+        Parameters
+        ----------
+        setup : PluginSetup
+            Initial state, references, trim, nominal signs, constraint box and step of the scenario.
+
+        Returns
+        -------
+        ndarray, shape (len(state_names),)
+            Finite initial values, one per state name.
+        """
         return np.zeros(len(self.state_names))
 
     @staticmethod
     def step(t: float, xc: np.ndarray, y: np.ndarray, ref: np.ndarray, p: np.ndarray,
              xc_dot: np.ndarray) -> tuple[float, float]:  # fmt: skip
-        """Write the controller state derivative into ``xc_dot``; return (Phi_cmd, de_cmd [rad])."""
+        """Write the controller state derivative into ``xc_dot``; return (Phi_cmd, de_cmd [rad]).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        xc : ndarray, shape (len(state_names),)
+            Controller state.
+        y : ndarray, shape (5 + 2 n,)
+            Plant state [V (ft/s), h (ft), gamma (rad), alpha (rad), Q (rad/s), eta_1, eta_1', ...].
+        ref : ndarray, shape (6,)
+            [V_r (ft/s), V_r' (ft/s^2), V_r'' (ft/s^3), h_r (ft), h_r' (ft/s), h_r'' (ft/s^2)].
+        p : ndarray
+            The array returned by :meth:`parameters`.
+        xc_dot : ndarray, shape (len(state_names),)
+            Output: the controller state derivative.
+
+        Returns
+        -------
+        Phi_cmd : float
+            Commanded fuel equivalence ratio [-], before faults and saturation.
+        de_cmd : float
+            Commanded elevator deflection [rad], before faults and saturation.
+        """
         raise NotImplementedError
 
     def to_mapping(self) -> dict[str, Any]:
-        """A record of the plug-in (for result files and campaign fingerprints)."""
+        """A record of the plug-in (for result files and campaign fingerprints).
+
+        Returns
+        -------
+        dict
+            ``plugin`` (the spec it was loaded from, or ``module:Class``), ``name``, ``description``,
+            ``state_names``, ``compiled``, ``options``.
+        """
         return {
             "plugin": self.source or f"{type(self).__module__}:{type(self).__qualname__}",
             "name": self.name,
@@ -122,7 +192,18 @@ class ControllerPlugin:
         return super().__reduce__()
 
     def with_options(self, **changes: Any) -> ControllerPlugin:
-        """A copy with class attributes (e.g. ``name``) overridden on the instance."""
+        """A copy with class attributes (e.g. ``name``) overridden on the instance.
+
+        Parameters
+        ----------
+        **changes
+            Attribute names and values (recorded, so that a copy sent to a worker keeps them).
+
+        Returns
+        -------
+        ControllerPlugin
+            A shallow copy of this plug-in with the attributes set.
+        """
         import copy
 
         new = copy.copy(self)
@@ -140,7 +221,18 @@ def _reload(spec: str, overrides: dict[str, Any]) -> ControllerPlugin:
 
 
 def is_plugin_spec(text: str) -> bool:
-    """True for ``package.module:Class`` or ``path/to/file.py:Class``."""
+    """True for ``package.module:Class`` or ``path/to/file.py:Class``.
+
+    Parameters
+    ----------
+    text : str
+        A controller spec.
+
+    Returns
+    -------
+    bool
+        The text has a non-empty part before its last ``:`` and an identifier after it.
+    """
     if ":" not in text:
         return False
     mod, _, attr = text.rpartition(":")
@@ -148,7 +240,25 @@ def is_plugin_spec(text: str) -> bool:
 
 
 def load_plugin(spec: str) -> ControllerPlugin:
-    """Instantiate a plug-in from ``package.module:Class`` or ``path/to/file.py:Class``."""
+    """Instantiate a plug-in from ``package.module:Class`` or ``path/to/file.py:Class``.
+
+    Parameters
+    ----------
+    spec : str
+        ``module:attr`` or ``file.py:attr``; ``attr`` is a :class:`ControllerPlugin` subclass (instantiated
+        without arguments) or an instance.
+
+    Returns
+    -------
+    ControllerPlugin
+        The instance, with ``source`` set to ``spec``.
+
+    Raises
+    ------
+    InputError
+        The module or file cannot be imported, has no such attribute, the attribute is not a plug-in, or
+        its ``state_names`` are not unique.
+    """
     mod_name, _, attr = spec.rpartition(":")
     try:
         if mod_name.endswith(".py") or "/" in mod_name or Path(mod_name).exists():

@@ -71,7 +71,25 @@ REPRO_DEVIATIONS: dict[str, dict[str, object]] = {
 
 
 def with_deviations(cfg: ControllerConfig, names: tuple[str, ...] | None = None) -> ControllerConfig:
-    """``cfg`` with the named reproduction deviations (default: all) applied."""
+    """``cfg`` with the named reproduction deviations (default: all) applied.
+
+    Parameters
+    ----------
+    cfg : ControllerConfig
+        The configuration to change.
+    names : tuple of str, optional
+        Keys of :data:`REPRO_DEVIATIONS` (default: every one).
+
+    Returns
+    -------
+    ControllerConfig
+        ``cfg`` with the deviations' options and gains set (name and description unchanged).
+
+    Raises
+    ------
+    KeyError
+        A name that is not a key of :data:`REPRO_DEVIATIONS`.
+    """
     for name in REPRO_DEVIATIONS if names is None else names:
         for key, val in REPRO_DEVIATIONS[name].items():
             if key.startswith("gains."):
@@ -101,12 +119,34 @@ PRESETS: dict[str, Callable[[], ControllerConfig]] = {
 
 
 def preset_names() -> tuple[str, ...]:
-    """Names of the registered presets."""
+    """Names of the registered presets.
+
+    Returns
+    -------
+    tuple of str
+        ``("pca", "ccb", "cub", "pca-repro", "ccb-repro", "cub-repro")``.
+    """
     return tuple(PRESETS)
 
 
 def preset(name: str) -> ControllerConfig:
-    """The configuration of a registered preset."""
+    """The configuration of a registered preset.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`preset_names`.
+
+    Returns
+    -------
+    ControllerConfig
+        A new configuration object.
+
+    Raises
+    ------
+    InputError
+        Unknown name (the message lists the presets).
+    """
     try:
         return PRESETS[name]()
     except KeyError:
@@ -117,7 +157,22 @@ def preset(name: str) -> ControllerConfig:
 
 def resolve_controller(spec: Any) -> Any:
     """A preset name, a configuration TOML path, a plug-in ``module:Class`` / ``file.py:Class``, a
-    :class:`ControllerConfig` or a :class:`~hfvlab.control.plugin.ControllerPlugin`, resolved."""
+    :class:`ControllerConfig` or a :class:`~hfvlab.control.plugin.ControllerPlugin`, resolved.
+
+    Parameters
+    ----------
+    spec : str, Path, ControllerConfig or ControllerPlugin
+        Objects are returned unchanged; text is tried as a preset name, a plug-in spec, then a TOML path.
+
+    Returns
+    -------
+    ControllerConfig or ControllerPlugin
+
+    Raises
+    ------
+    InputError
+        Unknown preset, unreadable or invalid file, or a plug-in that cannot be loaded.
+    """
     from .plugin import ControllerPlugin, is_plugin_spec, load_plugin
 
     if isinstance(spec, ControllerConfig | ControllerPlugin):

@@ -62,7 +62,26 @@ from .flat import (
 
 @register_jitable(inline="always")
 def thrust_coefficients(alpha: float, p: np.ndarray) -> tuple[float, float]:
-    """C_T,Phi(alpha) and C_T(alpha), the cubic thrust fits of eq. (12)."""
+    """C_T,Phi(alpha) and C_T(alpha), the cubic thrust fits of eq. (12).
+
+    Parameters
+    ----------
+    alpha : float
+        Angle of attack [rad].
+    p : ndarray, shape (45 + n (11 + n),)
+        Flat plant vector of :func:`hfvlab.plant.flat.pack_parameters` (n flexible modes).
+
+    Returns
+    -------
+    cphi : float
+        C_T,Phi(alpha), thrust coefficient per unit fuel equivalence ratio [-].
+    c0 : float
+        C_T(alpha), thrust coefficient at Phi = 0 [-].
+
+    References
+    ----------
+    Lv et al., eqs. (10), (12).
+    """
     cphi = ((p[P_TPA3] * alpha + p[P_TPA2]) * alpha + p[P_TPA1]) * alpha + p[P_TPA0]
     c0 = ((p[P_TA3] * alpha + p[P_TA2]) * alpha + p[P_TA1]) * alpha + p[P_TA0]
     return cphi, c0
@@ -73,6 +92,26 @@ def coefficients(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[f
     """Total coefficients (C_T, C_L, C_D, C_M) including canard ganging and modal couplings.
 
     C_T here is the bracket of eq. (10): C_T,Phi(alpha) Phi + C_T(alpha) + C_T^eta eta.
+
+    Parameters
+    ----------
+    x : ndarray, shape (5 + 2 n,)
+        Plant state [V (ft/s), h (ft), gamma (rad), alpha (rad), Q (rad/s), eta_1, eta_1', ...].
+    Phi : float
+        Applied fuel equivalence ratio [-].
+    de : float
+        Applied elevator deflection [rad]; the canard is dc = k_ec de.
+    p : ndarray, shape (45 + n (11 + n),)
+        Flat plant vector of :func:`hfvlab.plant.flat.pack_parameters` (n flexible modes).
+
+    Returns
+    -------
+    ct, cl, cd, cm : float
+        Thrust bracket, lift, drag and pitching-moment coefficients [-].
+
+    References
+    ----------
+    Lv et al., eqs. (10), (12).
     """
     a = x[X_ALPHA]
     dc = p[P_KEC] * de
@@ -100,9 +139,29 @@ def coefficients(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[f
 def forces(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[float, float, float, float, float]:
     """Thrust T, lift L, drag D [lbf/ft], pitching moment M [ft lbf/ft] and qbar (eqs. 7-10).
 
+    Parameters
+    ----------
+    x : ndarray, shape (5 + 2 n,)
+        Plant state [V (ft/s), h (ft), gamma (rad), alpha (rad), Q (rad/s), eta_1, eta_1', ...].
+    Phi : float
+        Applied fuel equivalence ratio [-].
+    de : float
+        Applied elevator deflection [rad].
+    p : ndarray, shape (45 + n (11 + n),)
+        Flat plant vector of :func:`hfvlab.plant.flat.pack_parameters` (n flexible modes).
+
     Returns
     -------
-    (T, L, D, M, qbar)
+    T, L, D : float
+        Thrust, lift and drag [lbf/ft].
+    M : float
+        Pitching moment z_T T + qbar S cbar C_M [ft lbf/ft].
+    qbar : float
+        Dynamic pressure [lbf/ft^2].
+
+    References
+    ----------
+    Lv et al., eqs. (7)-(10).
     """
     qbar = dynamic_pressure(x[X_V], x[X_H], p)
     ct, cl, cd, cm = coefficients(x, Phi, de, p)
@@ -113,7 +172,30 @@ def forces(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[float, 
 
 @register_jitable(inline="always")
 def modal_force(i: int, x: np.ndarray, de: float, qbar: float, p: np.ndarray) -> float:
-    """Generalized elastic force N_i of eq. (11)."""
+    """Generalized elastic force N_i of eq. (11).
+
+    Parameters
+    ----------
+    i : int
+        Mode index, 0-based (0 .. n - 1).
+    x : ndarray, shape (5 + 2 n,)
+        Plant state [V (ft/s), h (ft), gamma (rad), alpha (rad), Q (rad/s), eta_1, eta_1', ...].
+    de : float
+        Applied elevator deflection [rad].
+    qbar : float
+        Dynamic pressure [lbf/ft^2] (as returned by :func:`forces`).
+    p : ndarray, shape (45 + n (11 + n),)
+        Flat plant vector of :func:`hfvlab.plant.flat.pack_parameters` (n flexible modes).
+
+    Returns
+    -------
+    float
+        N_i = qbar S [N_i^a2 alpha^2 + N_i^a alpha + N_i^de de + N_i^dc dc + N_i^0 + N_i^eta eta].
+
+    References
+    ----------
+    Lv et al., eq. (11).
+    """
     n = int(p[P_NMODES])
     a = x[X_ALPHA]
     dc = p[P_KEC] * de

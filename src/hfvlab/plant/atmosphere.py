@@ -12,11 +12,39 @@ from .flat import P_H0, P_HS, P_RHO0
 
 @register_jitable(inline="always")
 def density(h: float, p: np.ndarray) -> float:
-    """Air density rho = rho0 exp(-(h - h0)/hs) [slug/ft^3] at altitude ``h`` [ft]."""
+    """Air density rho = rho0 exp(-(h - h0)/hs) [slug/ft^3] at altitude ``h`` [ft].
+
+    Parameters
+    ----------
+    h : float
+        Altitude [ft].
+    p : ndarray, shape (45 + n (11 + n),)
+        Flat plant vector of :func:`hfvlab.plant.flat.pack_parameters` (n flexible modes).
+
+    Returns
+    -------
+    float
+        Density [slug/ft^3].
+    """
     return p[P_RHO0] * math.exp(-(h - p[P_H0]) / p[P_HS])
 
 
 @register_jitable(inline="always")
 def dynamic_pressure(V: float, h: float, p: np.ndarray) -> float:
-    """Dynamic pressure qbar = rho V^2 / 2 [lbf/ft^2] at speed ``V`` [ft/s] and altitude ``h`` [ft]."""
+    """Dynamic pressure qbar = rho V^2 / 2 [lbf/ft^2] at speed ``V`` [ft/s] and altitude ``h`` [ft].
+
+    Parameters
+    ----------
+    V : float
+        Speed [ft/s].
+    h : float
+        Altitude [ft].
+    p : ndarray, shape (45 + n (11 + n),)
+        Flat plant vector of :func:`hfvlab.plant.flat.pack_parameters` (n flexible modes).
+
+    Returns
+    -------
+    float
+        Dynamic pressure qbar [lbf/ft^2].
+    """
     return 0.5 * density(h, p) * V * V

@@ -56,10 +56,21 @@ def signed_gains(x: np.ndarray, p: np.ndarray) -> np.ndarray:
 
     With a design-model plant vector the imposed signs ``p[P_S1..P_S4]`` are included.
 
+    Parameters
+    ----------
+    x : ndarray, shape (5 + 2 n,)
+        Plant state [V (ft/s), h (ft), gamma (rad), alpha (rad), Q (rad/s), eta_1, eta_1', ...].
+    p : ndarray, shape (45 + n (11 + n),)
+        Flat plant vector of :func:`hfvlab.plant.flat.pack_parameters` (n flexible modes).
+
     Returns
     -------
     ndarray, shape (4,)
-        [dV'/dPhi, dgamma'/dalpha, dalpha'/dQ, dQ'/dde] of the design model.
+        [dV'/dPhi (ft/s^2), dgamma'/dalpha (1/s), dalpha'/dQ (-), dQ'/dde (1/s^2)] of the design model.
+
+    References
+    ----------
+    Lv et al., eqs. (13)-(14) and Section II-B (s_i, g_i).
     """
     V, a = x[X_V], x[X_ALPHA]
     qs = dynamic_pressure(V, x[X_H], p) * p[P_S]
@@ -80,6 +91,13 @@ def signed_gains(x: np.ndarray, p: np.ndarray) -> np.ndarray:
 def design_gains(x: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Gain functions g_i = |s_i g_i| and signs s_i = sgn(s_i g_i) at state ``x`` (Section II-B).
 
+    Parameters
+    ----------
+    x : ndarray, shape (5 + 2 n,)
+        Plant state [V (ft/s), h (ft), gamma (rad), alpha (rad), Q (rad/s), eta_1, eta_1', ...].
+    p : ndarray, shape (45 + n (11 + n),)
+        Flat plant vector of :func:`hfvlab.plant.flat.pack_parameters` (n flexible modes).
+
     Returns
     -------
     g : ndarray, shape (4,)
@@ -95,7 +113,20 @@ def control_signs(plant: Plant, x: np.ndarray) -> np.ndarray:
     """The control directions s_1..s_4 a controller faces on ``plant`` at ``x``.
 
     These are the design-model signs with the reverse faults of the actuator chain applied (a reversed
-    Phi flips s_1, a reversed elevator flips s_4; D11).
+    Phi flips s_1, a reversed elevator flips s_4; D11). The faults are applied regardless of their
+    onset time ``fault_time_s``.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant as flown (parameters, actuator chain, model kind).
+    x : ndarray, shape (5 + 2 n,)
+        Plant state [V (ft/s), h (ft), gamma (rad), alpha (rad), Q (rad/s), eta_1, eta_1', ...].
+
+    Returns
+    -------
+    ndarray, shape (4,)
+        s_1..s_4 in {-1, 0, +1}.
     """
     _, s = design_gains(x, plant.pack())
     if plant.actuators.Phi_reversed:

@@ -94,7 +94,22 @@ from .flat import (
 
 @register_jitable(inline="always")
 def disturbance(t: float, p: np.ndarray) -> tuple[float, float]:
-    """External disturbances (d_V [ft/s^2], d_h [ft/s]) of D13: a sin(w t) for t > t0, else 0."""
+    """External disturbances (d_V [ft/s^2], d_h [ft/s]) of D13: a sin(w t) for t > t0, else 0.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    p : ndarray, shape (45 + n (11 + n),)
+        Flat plant vector of :func:`hfvlab.plant.flat.pack_parameters` (n flexible modes).
+
+    Returns
+    -------
+    d_V : float
+        Acceleration added to V' [ft/s^2].
+    d_h : float
+        Rate added to h' [ft/s].
+    """
     if p[P_DIST_ON] == 0.0 or t <= p[P_DIST_T0]:
         return 0.0, 0.0
     s = math.sin(p[P_DIST_W] * t)
@@ -115,7 +130,31 @@ def _modes_into(x: np.ndarray, de: float, qbar: float, p: np.ndarray, xdot: np.n
 
 @register_jitable(inline="always")
 def rhs_into(t: float, x: np.ndarray, Phi: float, de: float, p: np.ndarray, xdot: np.ndarray) -> None:
-    """Write the state derivative at (t, x, u) into ``xdot`` (no allocation; the kernel's form)."""
+    """Write the state derivative at (t, x, u) into ``xdot`` (no allocation; the kernel's form).
+
+    Flies the full model (1)-(6) or, with ``p[P_MODEL] == MODEL_DESIGN``, the design model (13)-(14);
+    the D13 disturbances are added to V' and h' in both.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    x : ndarray, shape (>= 5 + 2 n,)
+        Plant state [V (ft/s), h (ft), gamma (rad), alpha (rad), Q (rad/s), eta_1, eta_1', ...]; only the
+        first 5 + 2 n elements are read (the closed-loop state may be longer).
+    Phi : float
+        Applied fuel equivalence ratio [-] (after faults and saturation).
+    de : float
+        Applied elevator deflection [rad].
+    p : ndarray, shape (45 + n (11 + n),)
+        Flat plant vector of :func:`hfvlab.plant.flat.pack_parameters` (n flexible modes).
+    xdot : ndarray, shape (>= 5 + 2 n,)
+        Output; its first 5 + 2 n elements receive x' [ft/s^2, ft/s, rad/s, rad/s, rad/s^2, modal rates].
+
+    References
+    ----------
+    Lv et al., eqs. (1)-(12); design model eqs. (13)-(14).
+    """
     m = p[P_MASS]
     g = p[P_G]
     V = x[X_V]
@@ -186,6 +225,15 @@ def derivatives(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.nda
         Applied inputs [Phi, de (rad)] (after any fault and saturation).
     p : ndarray
         Flat plant vector from :func:`hfvlab.plant.flat.pack_parameters`.
+
+    Returns
+    -------
+    ndarray, shape (5 + 2 n,)
+        x' [ft/s^2, ft/s, rad/s, rad/s, rad/s^2, eta_1', eta_1'', ...].
+
+    References
+    ----------
+    Lv et al., eqs. (1)-(12).
     """
     xdot = np.empty_like(x)
     rhs_into(t, x, u[0], u[1], p, xdot)
@@ -196,10 +244,27 @@ def derivatives(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray) -> np.nda
 def jacobian(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Analytic Jacobians A = df/dx and B = df/du of the full model (eqs. 1-12), disturbances excluded.
 
+    The design model is not covered (use finite differences of :func:`derivatives` for it).
+
+    Parameters
+    ----------
+    x : ndarray, shape (5 + 2 n,)
+        Plant state [V (ft/s), h (ft), gamma (rad), alpha (rad), Q (rad/s), eta_1, eta_1', ...].
+    u : ndarray, shape (2,)
+        Applied inputs [Phi, de (rad)].
+    p : ndarray, shape (45 + n (11 + n),)
+        Flat plant vector of :func:`hfvlab.plant.flat.pack_parameters` (n flexible modes).
+
     Returns
     -------
     A : ndarray, shape (nx, nx)
+        df/dx, nx = 5 + 2 n, in the units of x' per unit of x.
     B : ndarray, shape (nx, 2)
+        df/du: column 0 per unit Phi, column 1 per rad of elevator.
+
+    References
+    ----------
+    Lv et al., eqs. (1)-(12).
     """
     nx = x.shape[0]
     n = int(p[P_NMODES])

@@ -99,12 +99,34 @@ STATE_UNITS_RIGID = ("ft/s", "ft", "rad", "rad", "rad/s")
 
 
 def n_states(n_modes: int) -> int:
-    """Length of the plant state x = [V, h, gamma, alpha, Q, eta_1, eta_1', ..., eta_n, eta_n']."""
+    """Length of the plant state x = [V, h, gamma, alpha, Q, eta_1, eta_1', ..., eta_n, eta_n'].
+
+    Parameters
+    ----------
+    n_modes : int
+        Number of flexible modes n.
+
+    Returns
+    -------
+    int
+        5 + 2 n.
+    """
     return X_ETA0 + 2 * n_modes
 
 
 def state_names(n_modes: int) -> tuple[str, ...]:
-    """Names of the plant states in order."""
+    """Names of the plant states in order.
+
+    Parameters
+    ----------
+    n_modes : int
+        Number of flexible modes n.
+
+    Returns
+    -------
+    tuple of str, length 5 + 2 n
+        ``("V", "h", "gamma", "alpha", "Q", "eta1", "eta1_dot", ...)``.
+    """
     names = list(STATE_NAMES_RIGID)
     for i in range(1, n_modes + 1):
         names += [f"eta{i}", f"eta{i}_dot"]
@@ -112,7 +134,18 @@ def state_names(n_modes: int) -> tuple[str, ...]:
 
 
 def state_units(n_modes: int) -> tuple[str, ...]:
-    """Units of the plant states in order."""
+    """Units of the plant states in order.
+
+    Parameters
+    ----------
+    n_modes : int
+        Number of flexible modes n.
+
+    Returns
+    -------
+    tuple of str, length 5 + 2 n
+        ``("ft/s", "ft", "rad", "rad", "rad/s")`` followed by ``("-", "1/s")`` per mode.
+    """
     return STATE_UNITS_RIGID + ("-", "1/s") * n_modes
 
 

@@ -100,7 +100,23 @@ def _check_number(where: str, spec: _Spec, value: Any) -> float:
 
 @dataclass(frozen=True)
 class Vehicle:
-    """Mass properties and geometry (per ft of depth)."""
+    """Mass properties and geometry (per ft of depth).
+
+    Attributes
+    ----------
+    mass_slug_per_ft : float
+        Mass m [slug/ft].
+    Iyy_slug_ft2_per_ft : float
+        Pitch moment of inertia I_yy [slug ft^2/ft].
+    S_ft2_per_ft : float
+        Reference area S [ft^2/ft].
+    cbar_ft : float
+        Mean aerodynamic chord cbar [ft].
+    z_T_ft : float
+        Thrust moment arm z_T [ft] (eq. 9).
+    g_ft_s2 : float
+        Gravitational acceleration g [ft/s^2].
+    """
 
     mass_slug_per_ft: float
     Iyy_slug_ft2_per_ft: float
@@ -112,7 +128,17 @@ class Vehicle:
 
 @dataclass(frozen=True)
 class Atmosphere:
-    """Exponential atmosphere rho = rho0 exp(-(h - h0)/hs)."""
+    """Exponential atmosphere rho = rho0 exp(-(h - h0)/hs).
+
+    Attributes
+    ----------
+    rho0_slug_ft3 : float
+        Density rho0 at h0 [slug/ft^3].
+    h0_ft : float
+        Reference altitude h0 [ft].
+    hs_ft : float
+        Scale height hs [ft].
+    """
 
     rho0_slug_ft3: float
     h0_ft: float
@@ -121,7 +147,15 @@ class Atmosphere:
 
 @dataclass(frozen=True)
 class Lift:
-    """C_L = CL_alpha a + CL_de de + CL_dc dc + CL_0 + CL_eta . eta (paper eq. 12)."""
+    """C_L = CL_alpha a + CL_de de + CL_dc dc + CL_0 + CL_eta . eta (paper eq. 12).
+
+    Attributes
+    ----------
+    CL_alpha, CL_de, CL_dc : float
+        Lift slopes [1/rad] in alpha, elevator and canard (``CL_dc`` None without a canard).
+    CL_0 : float
+        Lift at zero angles [-].
+    """
 
     CL_alpha: float
     CL_de: float
@@ -131,7 +165,17 @@ class Lift:
 
 @dataclass(frozen=True)
 class Drag:
-    """C_D = CD_alpha2 a^2 + CD_alpha a + CD_de2 de^2 + CD_de de + CD_dc2 dc^2 + CD_dc dc + CD_0 + CD_eta . eta."""
+    """C_D = CD_alpha2 a^2 + CD_alpha a + CD_de2 de^2 + CD_de de + CD_dc2 dc^2 + CD_dc dc + CD_0 + CD_eta . eta.
+
+    Attributes
+    ----------
+    CD_alpha2, CD_de2, CD_dc2 : float
+        Quadratic terms [1/rad^2] (``CD_dc2`` None without a canard).
+    CD_alpha, CD_de, CD_dc : float
+        Linear terms [1/rad] (``CD_dc`` None without a canard).
+    CD_0 : float
+        Drag at zero angles [-].
+    """
 
     CD_alpha2: float
     CD_alpha: float
@@ -144,7 +188,17 @@ class Drag:
 
 @dataclass(frozen=True)
 class Moment:
-    """C_M = CM_alpha2 a^2 + CM_alpha a + CM_de de + CM_dc dc + CM_0 + CM_eta . eta."""
+    """C_M = CM_alpha2 a^2 + CM_alpha a + CM_de de + CM_dc dc + CM_0 + CM_eta . eta.
+
+    Attributes
+    ----------
+    CM_alpha2 : float
+        Quadratic term [1/rad^2].
+    CM_alpha, CM_de, CM_dc : float
+        Linear terms [1/rad] (``CM_dc`` None without a canard).
+    CM_0 : float
+        Moment at zero angles [-].
+    """
 
     CM_alpha2: float
     CM_alpha: float
@@ -155,7 +209,15 @@ class Moment:
 
 @dataclass(frozen=True)
 class Thrust:
-    """T = qbar S [C_T,Phi(a) Phi + C_T(a) + CT_eta . eta] with cubic C_T,Phi and C_T (eq. 10, D3)."""
+    """T = qbar S [C_T,Phi(a) Phi + C_T(a) + CT_eta . eta] with cubic C_T,Phi and C_T (eq. 10, D3).
+
+    Attributes
+    ----------
+    CTphi_alpha3, CTphi_alpha2, CTphi_alpha, CTphi_0 : float
+        C_T,Phi(a) = CTphi_alpha3 a^3 + CTphi_alpha2 a^2 + CTphi_alpha a + CTphi_0 [1/rad^k].
+    CT_alpha3, CT_alpha2, CT_alpha, CT_0 : float
+        C_T(a) = CT_alpha3 a^3 + CT_alpha2 a^2 + CT_alpha a + CT_0 [1/rad^k].
+    """
 
     CTphi_alpha3: float
     CTphi_alpha2: float
@@ -173,6 +235,19 @@ class Modes:
 
     Every field is a tuple of length ``n`` (``N_eta`` is n x n). ``N_dc`` is present only when the set
     has canard coefficients.
+
+    Attributes
+    ----------
+    zeta : tuple of float
+        Damping ratios zeta_i [-].
+    omega_rad_s : tuple of float
+        Natural frequencies omega_i [rad/s].
+    N_alpha2, N_alpha, N_de, N_dc, N_0 : tuple of float
+        Generalized-force coefficients of eq. (11) [1/rad^2, 1/rad, 1/rad, 1/rad, -].
+    N_eta : tuple of tuple of float, n x n
+        Coupling of the modal displacements into N_i (row i).
+    CL_eta, CD_eta, CM_eta, CT_eta : tuple of float
+        Couplings of eta_i into C_L, C_D, C_M and the thrust bracket of eq. (10).
     """
 
     zeta: tuple[float, ...]
@@ -190,12 +265,23 @@ class Modes:
 
     @property
     def n(self) -> int:
+        """Number of flexible modes."""
         return len(self.omega_rad_s)
 
 
 @dataclass(frozen=True)
 class ReferenceTrim:
-    """A trim quoted by the set's source, for comparison only (never used by the model)."""
+    """A trim quoted by the set's source, for comparison only (never used by the model).
+
+    Attributes
+    ----------
+    V_ft_s, h_ft : float
+        Flight condition [ft/s, ft].
+    alpha_deg, de_deg : float
+        Angle of attack and elevator [deg].
+    Phi : float
+        Fuel equivalence ratio [-].
+    """
 
     V_ft_s: float
     h_ft: float
@@ -380,8 +466,14 @@ class PlantParameters:
         Flexible modes; None for a rigid set.
     reference_trim : ReferenceTrim or None
         A trim quoted by the set's source, for comparison only.
+    description, source : str
+        Free text of the set's file.
+    origin : str
+        Where the set was loaded from (``builtin:...``, a path, or ``mapping``).
     uncertainty : tuple of (str, float)
         Relative scalings already applied by :meth:`perturbed` (empty for a nominal set).
+    gang_ratio : float or None
+        Canard ganging ratio fixed from the nominal set (set by :meth:`perturbed`; see :attr:`k_ec`).
     """
 
     name: str
@@ -432,6 +524,11 @@ class PlantParameters:
         of its dataclass fields, and then the canard coefficients when present (so that a set with a
         canard draws the same Delta_i for every coefficient it shares with one without). Flexible-mode
         couplings and generalized forces are not perturbed (docs/decisions.md).
+
+        Returns
+        -------
+        tuple of str
+            E.g. ``("lift.CL_alpha", "lift.CL_de", ..., "thrust.CT_0")``.
         """
         rigid: list[str] = []
         canard: list[str] = []
@@ -449,6 +546,12 @@ class PlantParameters:
         ----------
         delta : mapping of str to float
             Keys from :meth:`uncertain_coefficients`; values finite and > -1.
+
+        Returns
+        -------
+        PlantParameters
+            The scaled set; ``uncertainty`` records the composed relative scalings, and a set with a
+            canard keeps the nominal ganging ratio (``gang_ratio``).
 
         Raises
         ------
@@ -476,7 +579,16 @@ class PlantParameters:
 
     # ---- serialisation ------------------------------------------------------------------------
     def to_toml_dict(self) -> dict[str, Any]:
-        """The set as a TOML-ready mapping of the shipped schema (round-trips through the loader)."""
+        """The set as a TOML-ready mapping of the shipped schema (round-trips through the loader).
+
+        Returns
+        -------
+        dict
+            ``description``, ``source``, the sections ``vehicle`` ... ``thrust`` (absent optional values
+            omitted), and ``modes`` and ``reference_trim`` when present. Perturbed coefficients are
+            written as scaled values; ``name``, ``origin``, ``uncertainty`` and ``gang_ratio`` are not
+            included.
+        """
         out: dict[str, Any] = {"description": self.description, "source": self.source}
         for section, (_cls, specs) in _SECTIONS.items():
             obj = getattr(self, section)
@@ -509,7 +621,13 @@ def _builtin_tables() -> dict[str, Any]:
 
 
 def builtin_set_names() -> tuple[str, ...]:
-    """Names of the parameter sets shipped with the package."""
+    """Names of the parameter sets shipped with the package.
+
+    Returns
+    -------
+    tuple of str
+        Sorted set names, e.g. ``("flexible", "rigid")``.
+    """
     return tuple(sorted(_builtin_tables()))
 
 
@@ -551,7 +669,28 @@ def _resolve(name: str, tables: Mapping[str, Any], seen: tuple[str, ...] = ()) -
 
 
 def parameters_from_mapping(name: str, table: Mapping[str, Any], origin: str = "mapping") -> PlantParameters:
-    """Validate one parameter set given as a mapping of the TOML schema (no ``base`` resolution)."""
+    """Validate one parameter set given as a mapping of the TOML schema (no ``base`` resolution).
+
+    Parameters
+    ----------
+    name : str
+        Name given to the set.
+    table : mapping
+        Sections ``vehicle``, ``atmosphere``, ``lift``, ``drag``, ``moment``, ``thrust`` (required),
+        ``modes``, ``reference_trim``, ``description``, ``source`` (optional); units as in
+        ``docs/parameters.md`` (ft, slug, s, rad).
+    origin : str
+        Where the set came from (recorded in :attr:`PlantParameters.origin`).
+
+    Returns
+    -------
+    PlantParameters
+
+    Raises
+    ------
+    ParameterError
+        Unknown or missing sections or fields, out-of-range values, incomplete canard coefficients.
+    """
     unknown = sorted(set(table) - _TOP_KEYS)
     if unknown:
         raise ParameterError(f"{name}: unknown section(s) {', '.join(unknown)}; known: {', '.join(sorted(_TOP_KEYS))}")
@@ -602,6 +741,11 @@ def load_parameters(spec: str | Path) -> PlantParameters:
         ``"rigid"`` / ``"flexible"`` (see :func:`builtin_set_names`), a path to a TOML file holding
         one set (at top level, or as the file's only table), or ``"PATH.toml:NAME"`` for one set of a
         file that holds several. A file's set may name a ``base`` set, in the same file or built in.
+
+    Returns
+    -------
+    PlantParameters
+        The validated set; ``origin`` names the built-in file or the path.
 
     Raises
     ------

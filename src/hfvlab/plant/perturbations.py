@@ -38,10 +38,21 @@ def draw_uncertainty(params: PlantParameters, seed: int, bound: float = 0.2) -> 
     Parameters
     ----------
     params : PlantParameters
+        The nominal set (its coefficients define the names and the order of the draws).
     seed : int
         Non-negative integer seed.
     bound : float
         Half-width of the uniform distribution, in [0, 1).
+
+    Returns
+    -------
+    dict of str to float
+        ``section.field`` -> Delta_i, for :meth:`PlantParameters.perturbed`.
+
+    Raises
+    ------
+    ParameterError
+        A negative or non-integer seed, or a bound outside [0, 1).
     """
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ParameterError(f"uncertainty.seed = {seed!r} is out of range: accepted integers >= 0")
@@ -54,7 +65,22 @@ def draw_uncertainty(params: PlantParameters, seed: int, bound: float = 0.2) -> 
 
 
 def with_uncertainty(params: PlantParameters, seed: int, bound: float = 0.2) -> PlantParameters:
-    """Return ``params`` with every aerodynamic and thrust coefficient scaled by (1 + Delta_i) (D12)."""
+    """Return ``params`` with every aerodynamic and thrust coefficient scaled by (1 + Delta_i) (D12).
+
+    Parameters
+    ----------
+    params : PlantParameters
+        The set to perturb.
+    seed : int
+        Non-negative integer seed (see :func:`draw_uncertainty`).
+    bound : float
+        Half-width of the uniform distribution of Delta_i, in [0, 1).
+
+    Returns
+    -------
+    PlantParameters
+        C_i = C_i* (1 + Delta_i) for every name of :meth:`PlantParameters.uncertain_coefficients`.
+    """
     return params.perturbed(draw_uncertainty(params, seed, bound))
 
 
@@ -112,7 +138,19 @@ class Actuators:
             raise ParameterError(f"actuators.fault_time_s = {self.fault_time_s} is out of range: accepted [0, inf) s")
 
     def with_reverse_faults(self, Phi: bool = True, de: bool = True, t_s: float = 0.0) -> Actuators:
-        """Return a copy whose Phi and/or de commands are reversed from ``t_s`` on (D11)."""
+        """Return a copy whose Phi and/or de commands are reversed from ``t_s`` on (D11).
+
+        Parameters
+        ----------
+        Phi, de : bool
+            Reverse the fuel-equivalence-ratio and/or the elevator command (False removes a fault).
+        t_s : float
+            Fault onset [s], >= 0.
+
+        Returns
+        -------
+        Actuators
+        """
         return replace(self, Phi_reversed=Phi, de_reversed=de, fault_time_s=t_s)
 
     def with_saturation(
@@ -120,17 +158,41 @@ class Actuators:
         Phi: tuple[float, float] | None = None,
         de_rad: tuple[float, float] | None = None,
     ) -> Actuators:
-        """Return a copy that saturates, optionally with new limits (D10)."""
+        """Return a copy that saturates, optionally with new limits (D10).
+
+        Parameters
+        ----------
+        Phi : (lo, hi), optional
+            Fuel equivalence ratio limits [-]; default: keep the current ones.
+        de_rad : (lo, hi), optional
+            Elevator limits [rad]; default: keep the current ones.
+
+        Returns
+        -------
+        Actuators
+        """
         lo, hi = Phi if Phi is not None else (self.Phi_min, self.Phi_max)
         dlo, dhi = de_rad if de_rad is not None else (self.de_min_rad, self.de_max_rad)
         return replace(self, saturate=True, Phi_min=lo, Phi_max=hi, de_min_rad=dlo, de_max_rad=dhi)
 
     def without_saturation(self) -> Actuators:
-        """Return a copy that passes commands through unlimited (faults still act)."""
+        """Return a copy that passes commands through unlimited (faults still act).
+
+        Returns
+        -------
+        Actuators
+        """
         return replace(self, saturate=False)
 
     def pack(self) -> np.ndarray:
-        """Flat float vector for :func:`actuate`."""
+        """Flat float vector for :func:`actuate`.
+
+        Returns
+        -------
+        ndarray, shape (8,)
+            [Phi sign (+-1), de sign (+-1), fault time (s), saturate (0/1), Phi_min, Phi_max,
+            de_min (rad), de_max (rad)].
+        """
         a = np.zeros(A_SIZE)
         a[A_PHI_SIGN] = -1.0 if self.Phi_reversed else 1.0
         a[A_DE_SIGN] = -1.0 if self.de_reversed else 1.0
@@ -141,13 +203,45 @@ class Actuators:
         return a
 
     def contains(self, Phi: float, de_rad: float) -> bool:
-        """True when (Phi, de) lies inside the limits."""
+        """True when (Phi, de) lies inside the limits.
+
+        Parameters
+        ----------
+        Phi : float
+            Fuel equivalence ratio [-].
+        de_rad : float
+            Elevator deflection [rad].
+
+        Returns
+        -------
+        bool
+            Phi_min <= Phi <= Phi_max and de_min_rad <= de_rad <= de_max_rad (closed limits).
+        """
         return self.Phi_min <= Phi <= self.Phi_max and self.de_min_rad <= de_rad <= self.de_max_rad
 
 
 @register_jitable(inline="always")
 def actuate(t: float, Phi_cmd: float, de_cmd: float, a: np.ndarray) -> tuple[float, float]:
-    """Applied inputs from commanded ones: reverse fault (from t_fault on), then saturation."""
+    """Applied inputs from commanded ones: reverse fault (from t_fault on), then saturation.
+
+    Parameters
+    ----------
+    t : float
+        Time [s]; the faults act for t >= fault time.
+    Phi_cmd : float
+        Commanded fuel equivalence ratio [-].
+    de_cmd : float
+        Commanded elevator deflection [rad].
+    a : ndarray, shape (8,)
+        Flat actuator vector of :meth:`Actuators.pack`.
+
+    Returns
+    -------
+    Phi : float
+        Applied fuel equivalence ratio [-].
+    de : float
+        Applied elevator deflection [rad].
+    """
     Phi = Phi_cmd
     de = de_cmd
     if t >= a[A_FAULT_T]:
@@ -161,7 +255,21 @@ def actuate(t: float, Phi_cmd: float, de_cmd: float, a: np.ndarray) -> tuple[flo
 
 @dataclass(frozen=True)
 class Disturbance:
-    """Additive disturbances a_V sin(w t) on V' [ft/s^2] and a_h sin(w t) on h' [ft/s] for t > t0 (D13)."""
+    """Additive disturbances a_V sin(w t) on V' [ft/s^2] and a_h sin(w t) on h' [ft/s] for t > t0 (D13).
+
+    Attributes
+    ----------
+    enabled : bool
+        Apply the disturbances (default False; :meth:`paper` enables them).
+    t_start_s : float
+        t0 [s], >= 0.
+    a_V_ft_s2 : float
+        a_V [ft/s^2].
+    a_h_ft_s : float
+        a_h [ft/s].
+    omega_rad_s : float
+        w [rad/s] (paper: pi/30).
+    """
 
     enabled: bool = False
     t_start_s: float = 200.0
@@ -179,8 +287,20 @@ class Disturbance:
 
     @classmethod
     def paper(cls) -> Disturbance:
-        """sin(pi t/30) on V' and 2 sin(pi t/30) on h' for t > 200 s (Section V)."""
+        """sin(pi t/30) on V' and 2 sin(pi t/30) on h' for t > 200 s (Section V).
+
+        Returns
+        -------
+        Disturbance
+            The defaults with ``enabled=True``.
+        """
         return cls(enabled=True)
 
     def as_tuple(self) -> tuple[bool, float, float, float, float]:
+        """The ``disturbance`` argument of :func:`hfvlab.plant.flat.pack_parameters`.
+
+        Returns
+        -------
+        (enabled, t_start_s, a_V_ft_s2, a_h_ft_s, omega_rad_s)
+        """
         return (self.enabled, self.t_start_s, self.a_V_ft_s2, self.a_h_ft_s, self.omega_rad_s)

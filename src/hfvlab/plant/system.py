@@ -48,30 +48,93 @@ class Plant:
 
     # ---- transforms -------------------------------------------------------------------------------
     def with_uncertainty(self, seed: int, bound: float = 0.2) -> Plant:
-        """A copy with coefficient uncertainty drawn from ``seed`` (D12)."""
+        """A copy with coefficient uncertainty drawn from ``seed`` (D12).
+
+        Parameters
+        ----------
+        seed : int
+            Non-negative seed of :func:`hfvlab.plant.perturbations.draw_uncertainty`.
+        bound : float
+            Half-width b of Delta_i ~ U[-b, b], in [0, 1).
+
+        Returns
+        -------
+        Plant
+            The same plant with ``params`` perturbed (composed with any earlier perturbation).
+        """
         return replace(self, params=self.params.perturbed(draw_uncertainty(self.params, seed, bound)))
 
     def with_reverse_faults(self, Phi: bool = True, de: bool = True, t_s: float = 0.0) -> Plant:
-        """A copy with reverse faults on Phi and/or de (D11)."""
+        """A copy with reverse faults on Phi and/or de (D11).
+
+        Parameters
+        ----------
+        Phi, de : bool
+            Reverse the fuel-equivalence-ratio and/or the elevator command (False removes a fault).
+        t_s : float
+            Fault onset [s], >= 0.
+
+        Returns
+        -------
+        Plant
+        """
         return replace(self, actuators=self.actuators.with_reverse_faults(Phi, de, t_s))
 
     def with_saturation(
         self, Phi: tuple[float, float] | None = None, de_rad: tuple[float, float] | None = None
     ) -> Plant:
-        """A copy whose actuators saturate (D10)."""
+        """A copy whose actuators saturate (D10).
+
+        Parameters
+        ----------
+        Phi : (lo, hi), optional
+            Fuel equivalence ratio limits [-]; default: keep the current ones.
+        de_rad : (lo, hi), optional
+            Elevator limits [rad]; default: keep the current ones.
+
+        Returns
+        -------
+        Plant
+        """
         return replace(self, actuators=self.actuators.with_saturation(Phi, de_rad))
 
     def with_disturbance(self, disturbance: Disturbance | None = None) -> Plant:
-        """A copy with the given disturbances (default: the paper's, D13)."""
+        """A copy with the given disturbances (default: the paper's, D13).
+
+        Parameters
+        ----------
+        disturbance : Disturbance, optional
+            Default :meth:`Disturbance.paper`.
+
+        Returns
+        -------
+        Plant
+        """
         return replace(self, disturbance=disturbance if disturbance is not None else Disturbance.paper())
 
     def as_design_model(self, signs: tuple[int, int, int, int] = (1, 1, 1, 1)) -> Plant:
-        """A copy that flies the design model (13)-(14) with the given imposed signs (D15)."""
+        """A copy that flies the design model (13)-(14) with the given imposed signs (D15).
+
+        Parameters
+        ----------
+        signs : 4 ints
+            Multipliers (+1 or -1) on the gains g_1..g_4.
+
+        Returns
+        -------
+        Plant
+        """
         return replace(self, model="design", design_signs=tuple(signs))  # type: ignore[arg-type]
 
     # ---- flat forms for compiled code ----------------------------------------------------------------
     def pack(self) -> np.ndarray:
-        """Flat plant vector for :mod:`hfvlab.plant.dynamics`."""
+        """Flat plant vector for :mod:`hfvlab.plant.dynamics`.
+
+        Returns
+        -------
+        ndarray, shape (45 + n (11 + n),)
+            See :func:`hfvlab.plant.flat.pack_parameters`.
+        """
         return pack_parameters(
             self.params,
             model=MODEL_DESIGN if self.model == "design" else MODEL_FULL,
@@ -80,5 +143,11 @@ class Plant:
         )
 
     def pack_actuators(self) -> np.ndarray:
-        """Flat actuator vector for :func:`hfvlab.plant.perturbations.actuate`."""
+        """Flat actuator vector for :func:`hfvlab.plant.perturbations.actuate`.
+
+        Returns
+        -------
+        ndarray, shape (8,)
+            See :meth:`Actuators.pack`.
+        """
         return self.actuators.pack()

@@ -62,10 +62,12 @@ class TrimResult:
 
     @property
     def alpha_deg(self) -> float:
+        """Angle of attack [deg]."""
         return math.degrees(self.alpha_rad)
 
     @property
     def de_deg(self) -> float:
+        """Elevator deflection [deg]."""
         return math.degrees(self.de_rad)
 
     @property
@@ -83,7 +85,14 @@ class TrimResult:
         return np.array([self.Phi, self.de_rad])
 
     def as_dict(self) -> dict[str, object]:
-        """JSON-ready summary (keys ``alpha_deg``, ``de_deg``, ``Phi``, ``eta``, ``residual`` ...)."""
+        """JSON-ready summary (keys ``alpha_deg``, ``de_deg``, ``Phi``, ``eta``, ``residual`` ...).
+
+        Returns
+        -------
+        dict
+            ``V_ft_s``, ``h_ft``, ``gamma_deg``, ``alpha_deg``, ``de_deg``, ``Phi``, ``eta`` (list),
+            ``residual``, ``iterations``.
+        """
         return {
             "V_ft_s": self.V_ft_s,
             "h_ft": self.h_ft,
@@ -138,17 +147,29 @@ def solve_inputs(
 
     Parameters
     ----------
-    p : ndarray
+    p : ndarray, shape (45 + n (11 + n),)
         Flat plant vector (disturbances are ignored: the solve is at t = 0 of an undisturbed plant).
     V_ft_s, h_ft, gamma_rad, Q_rad_s : float
-        The flight condition.
+        The flight condition [ft/s, ft, rad, rad/s].
     V_dot, gamma_dot, Q_dot : float
         Prescribed derivatives [ft/s^2, rad/s, rad/s^2]; all zero for a trim.
     guess : (alpha_rad, de_rad, Phi), optional
-        Newton start; default (2 deg, 10 deg, 0.3).
+        First Newton start; the starts (2 deg, 10 deg, 0.3), (4 deg, 0, 0.6) and (0, -5 deg, 0.1)
+        follow.
+    tol : float
+        Convergence threshold on the scaled residual (V' in ft/s^2, gamma' / 1e-4, Q' / 1e-3, modal
+        accelerations).
+    max_iter : int
+        Newton iterations per start.
     compiled : bool
         Use the compiled model (fast for many solves) or the interpreted one (no compilation, for
         a single trim).
+
+    Returns
+    -------
+    TrimResult
+        alpha, de, Phi and the static modal deflections (modal rates zero); ``residual`` is the largest
+        |x' - target| over V', gamma', Q' and the modal accelerations. Actuator limits are not checked.
 
     Raises
     ------
@@ -230,7 +251,31 @@ def solve_inputs(
 
 
 def trim_flat(p: np.ndarray, V_ft_s: float, h_ft: float, actuators: Actuators | None = None) -> TrimResult:
-    """Trim a flat plant vector at (V, h), gamma = 0, and check the actuator limits (D10)."""
+    """Trim a flat plant vector at (V, h), gamma = 0, and check the actuator limits (D10).
+
+    Parameters
+    ----------
+    p : ndarray, shape (45 + n (11 + n),)
+        Flat plant vector of :func:`hfvlab.plant.flat.pack_parameters`.
+    V_ft_s : float
+        Speed [ft/s], in (0, 30000].
+    h_ft : float
+        Altitude [ft], in (-10000, 300000].
+    actuators : Actuators, optional
+        Limits the trim must respect (default: the paper's, D10).
+
+    Returns
+    -------
+    TrimResult
+        As :func:`solve_inputs` with V' = gamma' = Q' = 0 (the interpreted model is used).
+
+    Raises
+    ------
+    ParameterError
+        V or h out of range.
+    TrimError
+        No trim exists, or it needs an input outside the actuator limits.
+    """
     for name, v, lo, hi, unit in (("V", V_ft_s, 0.0, V_MAX_FT_S, "ft/s"), ("h", h_ft, H_MIN_FT, H_MAX_FT, "ft")):
         if not isinstance(v, int | float) or not math.isfinite(v) or not lo < v <= hi:
             raise ParameterError(f"trim.{name} = {v!r} is out of range: accepted ({lo:g}, {hi:g}] {unit}")
@@ -257,10 +302,11 @@ def trim(params: PlantParameters, V_ft_s: float, h_ft: float, actuators: Actuato
     Parameters
     ----------
     params : PlantParameters
+        The parameter set (flown as the full model, without disturbances).
     V_ft_s : float
-        Speed [ft/s], > 0.
+        Speed [ft/s], in (0, 30000].
     h_ft : float
-        Altitude [ft].
+        Altitude [ft], in (-10000, 300000].
     actuators : Actuators, optional
         Limits the trim must respect (default: the paper's, D10).
 
@@ -271,6 +317,8 @@ def trim(params: PlantParameters, V_ft_s: float, h_ft: float, actuators: Actuato
 
     Raises
     ------
+    ParameterError
+        V or h out of range.
     TrimError
         No trim exists, or it needs an input outside the actuator limits.
 

@@ -47,6 +47,19 @@ def plot_tracking(results: Mapping[str, SimulationResult], axes: Sequence[Any] |
 
     Runs that end early are marked with an ``x`` at their last recorded point; ``zoom_s`` adds
     insets over the first seconds (where runs that fail end).
+
+    Parameters
+    ----------
+    results : mapping of str to SimulationResult
+        Runs by label, in drawing order (the references are taken from the first).
+    axes : sequence of 4 matplotlib Axes, optional
+        Axes for V [ft/s], h [ft], Phi [-] and de [deg] (default: a new figure).
+    zoom_s : float, optional
+        Length [s] of the V and h insets; None or 0 for none.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     if axes is None:
         fig, ax = new_figure(4, 1, width=7.5, height=1.9, sharex=True)
@@ -86,7 +99,22 @@ def plot_tracking(results: Mapping[str, SimulationResult], axes: Sequence[Any] |
 def plot_states(results: Mapping[str, SimulationResult], adaptive: str | None = None,
                 axes: Sequence[Any] | None = None) -> Any:  # fmt: skip
     """Fig. 5: gamma, alpha, Q with their bounds, eta_1, eta_2 (all runs), and the adaptive signals
-    omega_i, N_i, Psi^_x, ||W^_x||, Upsilon^_z of the run ``adaptive`` (default: the first)."""
+    omega_i, N_i, Psi^_x, ||W^_x||, Upsilon^_z of the run ``adaptive`` (default: the first).
+
+    Parameters
+    ----------
+    results : mapping of str to SimulationResult
+        Runs by label, in drawing order (the bounds are taken from the first).
+    adaptive : str, optional
+        Label of the run (of the built-in family) whose adaptive signals are drawn.
+    axes : sequence of 10 matplotlib Axes, optional
+        Axes for gamma [deg], alpha [deg], Q [deg/s], eta_1, eta_2, omega_i, N_i, Psi^_x, ||W^_x||,
+        Upsilon^_z (default: a new figure).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     if axes is None:
         fig, ax = new_figure(5, 2, width=10, height=1.8)
         axes = list(ax.ravel())
@@ -146,6 +174,21 @@ def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Ma
     """Fig. 6: each index of Table I as grouped bars (log scale), ours solid and the paper's hatched.
 
     ``ours`` and ``paper`` map a controller label to its indices (keys of :data:`METRIC_KEYS`).
+
+    Parameters
+    ----------
+    ours : mapping of str to mapping of str to float
+        Our indices per controller label (non-positive or non-finite values are not drawn).
+    paper : mapping of str to mapping of str to float, optional
+        The paper's indices per controller (e.g. :data:`hfvlab.report.PAPER_TABLE_I`).
+    axes : sequence of 10 matplotlib Axes, optional
+        One per index (default: a new figure).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     order = ("IAE_V", "ITAE_V", "RMSE_V", "MACA_Phi", "MACA_Phi_rate", "IAE_h", "ITAE_h", "RMSE_h", "MACA_de_deg",
              "MACA_de_rate_deg")  # fmt: skip
@@ -182,7 +225,21 @@ def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Ma
 
 def plot_nussbaum_cases(case1: SimulationResult, case2: SimulationResult, axes: Sequence[Any] | None = None,
                         title: str = "") -> Any:  # fmt: skip
-    """Fig. 7: (a) omega_i and (b) N_i in Case 1 (omega_i(0) = -0.05), (c), (d) in Case 2 (+0.05)."""
+    """Fig. 7: (a) omega_i and (b) N_i in Case 1 (omega_i(0) = -0.05), (c), (d) in Case 2 (+0.05).
+
+    Parameters
+    ----------
+    case1, case2 : SimulationResult
+        Runs of the built-in family for the two cases.
+    axes : sequence of 4 matplotlib Axes, optional
+        Axes (a)-(d) (default: a new figure).
+    title : str
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     if axes is None:
         fig, ax = new_figure(2, 2, width=9, height=2.2)
         axes = list(ax.ravel())
@@ -208,6 +265,17 @@ def plot_failures(results: Mapping[str, SimulationResult], axes: Sequence[Any] |
 
     Inside the box means 0 < y < 1; the state that ended the run is drawn thick and its failure is
     annotated (channel, time, status).
+
+    Parameters
+    ----------
+    results : mapping of str to SimulationResult
+        Runs by label, one panel each.
+    axes : sequence of matplotlib Axes, optional
+        One per run (default: a new figure).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
     """
     labels = list(results)
     if axes is None:

@@ -54,7 +54,20 @@ def apply_style() -> None:
 
 
 def color(name: str, k: int = 0) -> str:
-    """The colour of a controller (by its name's family: pca..., ccb..., cub...), else the k-th of the cycle."""
+    """The colour of a controller (by its name's family: pca..., ccb..., cub...), else the k-th of the cycle.
+
+    Parameters
+    ----------
+    name : str
+        Controller label (the part before ``-``, ``+`` or ``[`` decides).
+    k : int
+        Position in the drawing order, for other names.
+
+    Returns
+    -------
+    str
+        A hex colour ``"#rrggbb"``.
+    """
     base = name.split("-")[0].split("+")[0].split("[")[0].lower()
     return COLORS.get(base, _CYCLE[k % len(_CYCLE)])
 
@@ -62,14 +75,46 @@ def color(name: str, k: int = 0) -> str:
 def new_figure(
     nrows: int = 1, ncols: int = 1, width: float = 7.0, height: float = 2.2, **kw: Any
 ) -> tuple[Figure, Any]:
-    """A figure with a grid of axes, sized ``width`` x ``height`` inches per row."""
+    """A figure with a grid of axes, sized ``width`` x ``height`` inches per row.
+
+    Parameters
+    ----------
+    nrows, ncols : int
+        Grid of axes.
+    width : float
+        Figure width [in].
+    height : float
+        Height per row [in].
+    **kw
+        Passed to :func:`matplotlib.pyplot.subplots` (e.g. ``sharex=True``).
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    axes : ndarray of Axes, shape (nrows, ncols)
+    """
     apply_style()
     fig, axes = plt.subplots(nrows, ncols, figsize=(width, height * nrows), squeeze=False, **kw)
     return fig, axes
 
 
 def save(fig: Figure, path_stem: str | Path, formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:
-    """Save ``fig`` as ``stem.png`` and ``stem.pdf``; returns the paths."""
+    """Save ``fig`` as ``stem.png`` and ``stem.pdf``; returns the paths.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    path_stem : str or Path
+        Path without extension (its folder is created if needed).
+    formats : tuple of str
+        File extensions to write.
+
+    Returns
+    -------
+    list of Path
+        One path per format.
+    """
     stem = Path(path_stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     out = []
@@ -81,11 +126,29 @@ def save(fig: Figure, path_stem: str | Path, formats: tuple[str, ...] = ("png", 
 
 
 def png_base64(fig: Figure) -> str:
-    """The figure as a base64 PNG (for self-contained HTML)."""
+    """The figure as a base64 PNG (for self-contained HTML).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+
+    Returns
+    -------
+    str
+        ASCII base64 of the PNG bytes.
+    """
     buf = io.BytesIO()
     fig.savefig(buf, format="png", bbox_inches="tight")
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
 def close(fig: Figure) -> None:
+    """Release a figure (``plt.close``).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    """
     plt.close(fig)

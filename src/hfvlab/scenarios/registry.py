@@ -83,12 +83,34 @@ SCENARIOS: dict[str, Callable[[], Scenario]] = {
 
 
 def scenario_ids() -> tuple[str, ...]:
-    """Registered scenario identifiers."""
+    """Registered scenario identifiers.
+
+    Returns
+    -------
+    tuple of str
+        E.g. ``("paper-v1", "paper-case1-v1", ...)``, in registration order.
+    """
     return tuple(SCENARIOS)
 
 
 def scenario(name: str) -> Scenario:
-    """A registered scenario by id."""
+    """A registered scenario by id.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`scenario_ids`.
+
+    Returns
+    -------
+    Scenario
+        A new scenario object.
+
+    Raises
+    ------
+    InputError
+        Unknown id (the message lists the registered ones).
+    """
     try:
         return SCENARIOS[name]()
     except KeyError:
@@ -96,7 +118,22 @@ def scenario(name: str) -> Scenario:
 
 
 def resolve_scenario(spec: str | Path | Scenario) -> Scenario:
-    """A registered id, a TOML path or a Scenario, as a Scenario."""
+    """A registered id, a TOML path or a Scenario, as a Scenario.
+
+    Parameters
+    ----------
+    spec : str, Path or Scenario
+        A scenario is returned unchanged; text is tried as a registered id, then as a TOML path.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    InputError
+        Unknown id, unreadable or invalid file.
+    """
     if isinstance(spec, Scenario):
         return spec
     text = str(spec)

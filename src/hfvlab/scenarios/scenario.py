@@ -40,7 +40,13 @@ _TO_INTERNAL = (1.0, 1.0, math.pi / 180, math.pi / 180, math.pi / 180)
 
 @dataclass(frozen=True)
 class StateBox:
-    """Open intervals (lo, hi) for V [ft/s], h [ft], gamma, alpha [deg], Q [deg/s]."""
+    """Open intervals (lo, hi) for V [ft/s], h [ft], gamma, alpha [deg], Q [deg/s].
+
+    Attributes
+    ----------
+    V_ft_s, h_ft, gamma_deg, alpha_deg, Q_deg_s : (float, float)
+        (lo, hi) with lo < hi, in ft/s, ft, deg, deg, deg/s.
+    """
 
     V_ft_s: tuple[float, float]
     h_ft: tuple[float, float]
@@ -53,13 +59,30 @@ class StateBox:
             object.__setattr__(self, name, v.interval(f"box.{name}", getattr(self, name)))
 
     def internal(self) -> np.ndarray:
-        """(5, 2) array of (lo, hi) in ft/s, ft, rad, rad, rad/s."""
+        """(5, 2) array of (lo, hi) in ft/s, ft, rad, rad, rad/s.
+
+        Returns
+        -------
+        ndarray, shape (5, 2)
+            Rows V, h, gamma, alpha, Q.
+        """
         return np.array(
             [[getattr(self, n)[0] * k, getattr(self, n)[1] * k] for n, k in zip(BOX_FIELDS, _TO_INTERNAL, strict=True)]
         )
 
     def contains_internal(self, x5: np.ndarray) -> list[str]:
-        """Names of the states of x5 = [V, h, gamma, alpha, Q] (internal units) outside the box."""
+        """Names of the states of x5 = [V, h, gamma, alpha, Q] (internal units) outside the box.
+
+        Parameters
+        ----------
+        x5 : ndarray, shape (>= 5,)
+            [V (ft/s), h (ft), gamma (rad), alpha (rad), Q (rad/s)]; a NaN counts as outside.
+
+        Returns
+        -------
+        list of str
+            Field names (``"V_ft_s"``, ..., ``"Q_deg_s"``) of the states not strictly inside; empty when all are.
+        """
         b = self.internal()
         return [BOX_FIELDS[i] for i in range(5) if not b[i, 0] < x5[i] < b[i, 1]]
 
@@ -69,6 +92,17 @@ class InitialCondition:
     """Initial state (D6): V, h, gamma, Q as given; alpha and the modes at the trim of the unperturbed set.
 
     ``omega`` optionally overrides the controller's initial Nussbaum arguments (Fig. 7's cases).
+
+    Attributes
+    ----------
+    V_ft_s, h_ft : float
+        Initial speed [ft/s] and altitude [ft].
+    gamma_deg, Q_deg_s : float
+        Initial flight-path angle [deg] and pitch rate [deg/s].
+    trim_V_ft_s, trim_h_ft : float
+        Where the unperturbed set is trimmed for alpha, the inputs and the modes [ft/s, ft].
+    omega : 4 floats or None
+        Initial omega_1..omega_4 [-], or None for the controller's own.
     """
 
     V_ft_s: float = 7699.0
@@ -92,7 +126,17 @@ class InitialCondition:
 
 @dataclass(frozen=True)
 class Uncertainty:
-    """Coefficient uncertainty Delta_i ~ U[-bound, bound] from one seed (D12)."""
+    """Coefficient uncertainty Delta_i ~ U[-bound, bound] from one seed (D12).
+
+    Attributes
+    ----------
+    enabled : bool
+        Perturb the coefficients.
+    seed : int
+        Seed, >= 0 (:func:`hfvlab.plant.perturbations.draw_uncertainty`).
+    bound : float
+        Half-width, in [0, 1).
+    """
 
     enabled: bool = True
     seed: int = 0
@@ -106,7 +150,15 @@ class Uncertainty:
 
 @dataclass(frozen=True)
 class Faults:
-    """Reverse faults on Phi and de from ``t_s`` on (D11)."""
+    """Reverse faults on Phi and de from ``t_s`` on (D11).
+
+    Attributes
+    ----------
+    Phi_reversed, de_reversed : bool
+        Reverse the fuel-equivalence-ratio and/or elevator command.
+    t_s : float
+        Fault onset [s], >= 0.
+    """
 
     Phi_reversed: bool = True
     de_reversed: bool = True
@@ -120,7 +172,17 @@ class Faults:
 
 @dataclass(frozen=True)
 class ActuatorLimits:
-    """Saturation limits (D10), applied after the faults."""
+    """Saturation limits (D10), applied after the faults.
+
+    Attributes
+    ----------
+    Phi : (float, float)
+        Fuel equivalence ratio limits [-].
+    de_deg : (float, float)
+        Elevator limits [deg].
+    saturate : bool
+        Apply the limits.
+    """
 
     Phi: tuple[float, float] = (0.05, 1.2)
     de_deg: tuple[float, float] = (-20.0, 20.0)
@@ -134,7 +196,15 @@ class ActuatorLimits:
 
 @dataclass(frozen=True)
 class References:
-    """Velocity and altitude commands (D7)."""
+    """Velocity and altitude commands (D7).
+
+    Attributes
+    ----------
+    V : ReferenceFilter
+        Velocity command [ft/s].
+    h : ReferenceFilter
+        Altitude command [ft].
+    """
 
     V: ReferenceFilter = ReferenceFilter(7700.0, 8700.0)
     h: ReferenceFilter = ReferenceFilter(88000.0, 91000.0)
@@ -146,6 +216,17 @@ class SimulationSettings:
 
     ``stop_on_violation``: "auto" stops at the first constraint violation when the controller uses the
     barrier (whose laws are undefined outside the box) and records it and flies on otherwise.
+
+    Attributes
+    ----------
+    horizon_s : float
+        Horizon [s], > 0.
+    dt_s : float
+        RK4 step [s], in (0, 0.1] and <= horizon.
+    record_every : int
+        Record every k-th step, >= 1.
+    stop_on_violation : {"auto", "always", "never"}
+        See above.
     """
 
     horizon_s: float = 400.0
@@ -163,6 +244,7 @@ class SimulationSettings:
 
     @property
     def n_steps(self) -> int:
+        """Number of RK4 steps, round(horizon_s / dt_s)."""
         return int(round(self.horizon_s / self.dt_s))
 
 
@@ -186,6 +268,14 @@ class Scenario:
         The paper's constraint box (D9); leaving it is CONSTRAINT_VIOLATED.
     envelope : StateBox
         A wide box whose exit means the run has DIVERGED.
+    description : str
+        Free text.
+    design_signs : 4 ints
+        Signs imposed on the design model's gains (``model = "design"`` only).
+    uncertainty, faults, actuators, disturbance, initial, references, simulation
+        The sections (:class:`Uncertainty`, :class:`Faults`, :class:`ActuatorLimits`,
+        :class:`~hfvlab.plant.Disturbance`, :class:`InitialCondition`, :class:`References`,
+        :class:`SimulationSettings`).
     """
 
     id: str = "custom-v1"
@@ -227,16 +317,44 @@ class Scenario:
 
     # ---- derived --------------------------------------------------------------------------------
     def replace(self, **changes: Any) -> Scenario:
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again).
+
+        Parameters
+        ----------
+        **changes
+            Fields of :class:`Scenario` (e.g. ``uncertainty=Uncertainty(seed=1)``, ``id="my-v1"``).
+
+        Returns
+        -------
+        Scenario
+        """
         return replace(self, **changes)
 
     def with_simulation(self, **changes: Any) -> Scenario:
-        """A copy with some simulation settings changed (e.g. ``horizon_s``, ``dt_s``)."""
+        """A copy with some simulation settings changed (e.g. ``horizon_s``, ``dt_s``).
+
+        Parameters
+        ----------
+        **changes
+            Fields of :class:`SimulationSettings`: ``horizon_s`` [s], ``dt_s`` [s], ``record_every``,
+            ``stop_on_violation``.
+
+        Returns
+        -------
+        Scenario
+        """
         return replace(self, simulation=replace(self.simulation, **changes))
 
     # ---- TOML -------------------------------------------------------------------------------------
     def to_mapping(self) -> dict[str, Any]:
-        """TOML-ready mapping (round-trips through :meth:`from_mapping`)."""
+        """TOML-ready mapping (round-trips through :meth:`from_mapping`).
+
+        Returns
+        -------
+        dict
+            The scalars and one table per section (``reference`` holds ``V`` and ``h``); angles in deg,
+            tuples as lists, unset optional values omitted.
+        """
 
         def plain(obj: Any) -> Any:
             out = {}
@@ -266,7 +384,26 @@ class Scenario:
 
     @classmethod
     def from_mapping(cls, t: Any, where: str = "scenario") -> Scenario:
-        """Validate a mapping of the scenario schema; missing tables take the paper-v1 values."""
+        """Validate a mapping of the scenario schema; missing tables take the paper-v1 values.
+
+        Missing fields of a given table take the paper-v1 values too.
+
+        Parameters
+        ----------
+        t : mapping
+            The schema of :meth:`to_mapping`.
+        where : str
+            Name of the mapping in error messages.
+
+        Returns
+        -------
+        Scenario
+
+        Raises
+        ------
+        InputError
+            Unknown fields or invalid values (the message names the field).
+        """
         t = v.table(where, t)
         known = {
             "id",
@@ -345,7 +482,22 @@ class Scenario:
 
 
 def load_scenario_file(path: str | Path) -> Scenario:
-    """Load a scenario TOML file."""
+    """Load a scenario TOML file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file of the schema of :meth:`Scenario.to_mapping` (omitted fields take the paper-v1 values).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    InputError
+        Unreadable file, invalid TOML, unknown fields or invalid values.
+    """
     p = Path(path)
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))

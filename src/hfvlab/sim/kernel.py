@@ -136,7 +136,40 @@ def closed_loop_rhs(
     CI: np.ndarray, RULES: np.ndarray, KL: np.ndarray, xdot: np.ndarray, aux: np.ndarray, work: np.ndarray,
     phi: np.ndarray,
 ) -> None:  # fmt: skip
-    """Closed-loop derivative at (t, x) into ``xdot``; recorded signals into ``aux``."""
+    """Closed-loop derivative at (t, x) into ``xdot``; recorded signals into ``aux``.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    x : ndarray, shape (nx,)
+        Closed-loop state [plant | reference V | reference h | controller] (:class:`~hfvlab.sim.layout.StateLayout`).
+    P : ndarray
+        Flat plant vector (:meth:`hfvlab.plant.Plant.pack`).
+    A : ndarray, shape (8,)
+        Flat actuator vector (:meth:`hfvlab.plant.Actuators.pack`).
+    RV, RH : ndarray, shape (5,)
+        Packed velocity and altitude reference filters (:meth:`hfvlab.reference.ReferenceFilter.pack`).
+    CP, CI, RULES : ndarray
+        Controller floats, ints and rule centres (:func:`hfvlab.control.flat.pack_controller`).
+    KL : ndarray of int64, shape (7,)
+        Layout vector (:meth:`~hfvlab.sim.layout.StateLayout.kernel_vector`).
+    xdot : ndarray, shape (nx,)
+        Output: x' of the closed loop.
+    aux : ndarray, shape (N_AUX,)
+        Output: the signals of :data:`hfvlab.sim.layout.AUX_NAMES` (commands, applied inputs, N_i, sigma,
+        beta_x, errors, u_d, references, and the index of the first state outside its box, -1 when none or
+        without the barrier).
+    work : ndarray, shape (N_WORK,)
+        Scratch for the fuzzy inputs.
+    phi : ndarray, shape (p,)
+        Scratch for the fuzzy basis vector.
+
+    References
+    ----------
+    Lv et al., control laws (25), (36), (41), (45), (49); adaptation (26), (37), (42), (46), (50);
+    filters (31)-(33); plant (1)-(12).
+    """
     rv = KL[1]
     rvo = KL[2]
     rh = KL[3]
@@ -369,6 +402,40 @@ def integrate(
     ``events`` receives [status, failure step, failure channel, first violation step, its channel,
     number of records]. Returns the status code. On failure the state reached (and its signals) is
     recorded as the last row, so nothing up to the failure is lost.
+
+    Parameters
+    ----------
+    x0 : ndarray, shape (nx,)
+        Initial closed-loop state.
+    t0 : float
+        Initial time [s].
+    dt : float
+        Step [s].
+    n_steps : int
+        Number of RK4 steps.
+    every : int
+        Record every ``every``-th step (the first and the last are always recorded).
+    stop_on_violation : bool
+        End the run when a state leaves its constraint box; otherwise record the first violation and fly on.
+    P, A, RV, RH, CP, CI, RULES, KL
+        As in :func:`closed_loop_rhs`.
+    BOX, ENV : ndarray, shape (5, 2)
+        Constraint box and divergence envelope (lo, hi) of V, h, gamma, alpha, Q [ft/s, ft, rad, rad, rad/s].
+    rec_t : ndarray, shape (>= n_steps // every + 3,)
+        Output: recording times [s].
+    rec_x : ndarray, shape (>= n_steps // every + 3, nx)
+        Output: recorded states.
+    rec_aux : ndarray, shape (>= n_steps // every + 3, N_AUX)
+        Output: recorded signals.
+    acc : ndarray, shape (N_ACC,)
+        Output (zero on entry): the D22 integrals and the box margins, see :mod:`hfvlab.metrics`.
+    events : ndarray of int64, shape (6,)
+        Output, see above (step s is the state at t0 + s dt; -1 when there is no such event).
+
+    Returns
+    -------
+    int
+        The status code (``ST_OK`` ... ``ST_NUSSBAUM``, :class:`hfvlab.sim.result.Status`).
     """
     nx = x0.shape[0]
     x = x0.copy()
@@ -470,7 +537,13 @@ _SOURCES = (
 
 
 def source_fingerprint() -> str:
-    """Hash of every source file the kernel is compiled from."""
+    """Hash of every source file the kernel is compiled from.
+
+    Returns
+    -------
+    str
+        The first 16 hex digits of the SHA-256 of the files' contents.
+    """
     root = Path(__file__).resolve().parents[1]
     h = hashlib.sha256()
     for rel in _SOURCES:

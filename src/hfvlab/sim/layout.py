@@ -51,27 +51,33 @@ class _Layout:
 
     @property
     def n_plant(self) -> int:
+        """Length of the plant block, 5 + 2 ``n_modes``."""
         return n_states(self.n_modes)
 
     @property
     def ref_V(self) -> slice:
+        """Slice of the velocity reference filter state [V_r, V_r'(, V_r'')]."""
         return slice(self.n_plant, self.n_plant + self.ref_V_order)
 
     @property
     def ref_h(self) -> slice:
+        """Slice of the altitude reference filter state [h_r, h_r'(, h_r'')]."""
         s = self.ref_V.stop
         return slice(s, s + self.ref_h_order)
 
     @property
     def ctrl_offset(self) -> int:
+        """Index of the first controller state."""
         return self.ref_h.stop
 
     @property
     def controller_size(self) -> int:
+        """Length of the controller block."""
         raise NotImplementedError
 
     @property
     def size(self) -> int:
+        """Length of the closed-loop state."""
         return self.ctrl_offset + self.controller_size
 
     def _controller_slices(self) -> dict[str, slice]:
@@ -104,6 +110,7 @@ class _Layout:
 
     @cached_property
     def units(self) -> tuple[str, ...]:
+        """One unit per element of x (``"-"`` where dimensionless or not fixed)."""
         units = list(state_units(self.n_modes))
         for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
             base = "ft" if ch == "h" else "ft/s"
@@ -111,14 +118,37 @@ class _Layout:
         return tuple(units + self._controller_units())
 
     def slice(self, name: str) -> slice:
-        """The slice of a named block (KeyError lists the names)."""
+        """The slice of a named block (KeyError lists the names).
+
+        Parameters
+        ----------
+        name : str
+            A key of :attr:`slices`, e.g. ``"plant.alpha"``, ``"ctrl.omega"``.
+
+        Returns
+        -------
+        slice
+        """
         try:
             return self.slices[name]
         except KeyError:
             raise KeyError(f"no block {name!r}; known: {', '.join(self.slices)}") from None
 
     def get(self, x: np.ndarray, name: str) -> np.ndarray:
-        """The named block of x (a view; works on (n,) states and (T, n) recordings)."""
+        """The named block of x (a view; works on (n,) states and (T, n) recordings).
+
+        Parameters
+        ----------
+        x : ndarray, shape (..., size)
+            A state or a recording of states.
+        name : str
+            A key of :attr:`slices`.
+
+        Returns
+        -------
+        ndarray, shape (..., k)
+            The block's k elements along the last axis.
+        """
         return x[..., self.slice(name)]
 
 
@@ -143,6 +173,7 @@ class StateLayout(_Layout):
 
     @property
     def controller_size(self) -> int:
+        """Length of the controller block, 20 + 5 ``n_rules``."""
         return controller_state_size(self.n_rules)
 
     def _controller_slices(self) -> dict[str, slice]:
@@ -173,11 +204,23 @@ class StateLayout(_Layout):
         return units + ["rad", "rad", "rad/s"] + ["-"] * (5 * self.n_rules)
 
     def to_record(self) -> list[Any]:
-        """A JSON record from which :func:`layout_from_record` rebuilds the layout."""
+        """A JSON record from which :func:`layout_from_record` rebuilds the layout.
+
+        Returns
+        -------
+        list
+            [n_modes, ref_V_order, ref_h_order, n_rules].
+        """
         return [self.n_modes, self.ref_V_order, self.ref_h_order, self.n_rules]
 
     def kernel_vector(self) -> np.ndarray:
-        """[n_plant, ref_V offset, ref_V order, ref_h offset, ref_h order, controller offset, size]."""
+        """[n_plant, ref_V offset, ref_V order, ref_h offset, ref_h order, controller offset, size].
+
+        Returns
+        -------
+        ndarray of int64, shape (7,)
+            The ``KL`` argument of the compiled kernel.
+        """
         return np.array(
             [self.n_plant, self.ref_V.start, self.ref_V_order, self.ref_h.start, self.ref_h_order, self.ctrl_offset,
              self.size],
@@ -187,7 +230,17 @@ class StateLayout(_Layout):
 
 @dataclass(frozen=True)
 class PluginLayout(_Layout):
-    """Layout of a closed loop with a plug-in controller: [plant | reference V | reference h | controller]."""
+    """Layout of a closed loop with a plug-in controller: [plant | reference V | reference h | controller].
+
+    Parameters
+    ----------
+    n_modes : int
+        Flexible modes of the plant.
+    ref_V_order, ref_h_order : int
+        Orders (2 or 3) of the reference filters.
+    controller_states : tuple of str
+        Names of the plug-in's states.
+    """
 
     n_modes: int
     ref_V_order: int
@@ -196,6 +249,7 @@ class PluginLayout(_Layout):
 
     @property
     def controller_size(self) -> int:
+        """Length of the controller block (one element per plug-in state)."""
         return len(self.controller_states)
 
     def _controller_slices(self) -> dict[str, slice]:
@@ -209,11 +263,28 @@ class PluginLayout(_Layout):
         return ["-"] * len(self.controller_states)
 
     def to_record(self) -> list[Any]:
+        """A JSON record from which :func:`layout_from_record` rebuilds the layout.
+
+        Returns
+        -------
+        list
+            ["plugin", n_modes, ref_V_order, ref_h_order, list of controller state names].
+        """
         return ["plugin", self.n_modes, self.ref_V_order, self.ref_h_order, list(self.controller_states)]
 
 
 def layout_from_record(rec: list[Any]) -> StateLayout | PluginLayout:
-    """Rebuild a layout from :meth:`StateLayout.to_record` / :meth:`PluginLayout.to_record`."""
+    """Rebuild a layout from :meth:`StateLayout.to_record` / :meth:`PluginLayout.to_record`.
+
+    Parameters
+    ----------
+    rec : list
+        A record written by one of the ``to_record`` methods.
+
+    Returns
+    -------
+    StateLayout or PluginLayout
+    """
     if rec and rec[0] == "plugin":
         return PluginLayout(int(rec[1]), int(rec[2]), int(rec[3]), tuple(rec[4]))
     n_modes, rv, rh, p = rec

@@ -156,7 +156,29 @@ _integrate_jit = njit(cache=False)(_integrate_py)  # specialised per user step f
 
 
 def simulate_plugin(scenario: Scenario | str, plugin: ControllerPlugin) -> SimulationResult:
-    """Fly ``plugin`` on ``scenario``; returns a :class:`SimulationResult` (never raises for a failed flight)."""
+    """Fly ``plugin`` on ``scenario``; returns a :class:`SimulationResult` (never raises for a failed flight).
+
+    The run flies on past a constraint violation unless the scenario's ``stop_on_violation`` is
+    ``"always"``; there is no Nussbaum-overflow check.
+
+    Parameters
+    ----------
+    scenario : Scenario or str
+        A scenario, registered id or TOML path.
+    plugin : ControllerPlugin
+        The controller; its ``step`` is compiled with the loop when ``plugin.compiled`` is true.
+
+    Returns
+    -------
+    SimulationResult
+        Signals the plug-in does not define (N_i, beta, ...) are NaN.
+
+    Raises
+    ------
+    InputError
+        An invalid scenario, an initial state of the wrong length or not finite, or an exception raised
+        inside the plug-in's code.
+    """
     parts = scenario_parts(scenario)
     sc = parts.scenario
     refs = sc.references

@@ -36,7 +36,20 @@ CHANNEL_NAMES = ("V", "h", "gamma", "alpha", "Q")
 
 
 def channel_name(code: int, layout: StateLayout | PluginLayout) -> str:
-    """Human name of a kernel channel code."""
+    """Human name of a kernel channel code.
+
+    Parameters
+    ----------
+    code : int
+        0..4 for V, h, gamma, alpha, Q; 10..13 for omega_1..omega_4; 100 + j for state element j; < 0 for none.
+    layout : StateLayout or PluginLayout
+        Names the state elements.
+
+    Returns
+    -------
+    str
+        E.g. ``"alpha"``, ``"omega4"``, ``"W_Q[3]"``; empty for a negative code.
+    """
     if code < 0:
         return ""
     if code < 5:
@@ -50,13 +63,30 @@ def channel_name(code: int, layout: StateLayout | PluginLayout) -> str:
 
 @dataclass(frozen=True)
 class Failure:
-    """Where and when a run failed."""
+    """Where and when a run failed.
+
+    Attributes
+    ----------
+    time_s : float
+        Time of the event [s].
+    channel : str
+        What failed (``"alpha"``, ``"omega4"``, a state name; see :func:`channel_name`).
+    message : str
+        One line with the bound and the value reached.
+    """
 
     time_s: float
     channel: str
     message: str
 
     def as_dict(self) -> dict[str, Any]:
+        """JSON-ready form.
+
+        Returns
+        -------
+        dict
+            ``time_s`` [s], ``channel``, ``message``.
+        """
         return {"time_s": self.time_s, "channel": self.channel, "message": self.message}
 
 
@@ -73,6 +103,9 @@ class SimulationResult:
     signals : ndarray (T, len(AUX_NAMES))
         Algebraic signals (commands, applied inputs, N_i, beta, errors, references ...).
     status : Status
+        How the run ended.
+    layout : StateLayout or PluginLayout
+        Names and slices of the closed-loop state.
     failure : Failure or None
         Time, channel and message of what ended the run (None for OK), or of the first constraint
         violation when the run flew on past it to the horizon.
@@ -101,10 +134,12 @@ class SimulationResult:
     # ---- access by name ---------------------------------------------------------------------------
     @property
     def ok(self) -> bool:
+        """True when the status is OK."""
         return self.status == Status.OK
 
     @property
     def t_end_s(self) -> float:
+        """Time of the last record [s] (0 when nothing was recorded)."""
         return float(self.t[-1]) if self.t.size else 0.0
 
     def __getitem__(self, name: str) -> np.ndarray:
@@ -119,15 +154,39 @@ class SimulationResult:
         raise KeyError(f"no signal {name!r}; see result.names()")
 
     def names(self) -> tuple[str, ...]:
+        """Every name accepted by ``result[name]`` for one column.
+
+        Returns
+        -------
+        tuple of str
+            The state labels of ``layout.names`` followed by :data:`~hfvlab.sim.layout.AUX_NAMES`.
+        """
         return tuple(self.layout.names) + AUX_NAMES
 
     def W_norm(self, channel: str) -> np.ndarray:
-        """||W^_x|| over time for channel V, h, gamma, alpha or Q."""
+        """||W^_x|| over time for channel V, h, gamma, alpha or Q.
+
+        Parameters
+        ----------
+        channel : {"V", "h", "gamma", "alpha", "Q"}
+            The fuzzy approximator (built-in family only).
+
+        Returns
+        -------
+        ndarray, shape (T,)
+            Euclidean norm of the fuzzy weights at each record.
+        """
         return np.linalg.norm(self[f"ctrl.W_{channel}"], axis=1)
 
     def box_margins(self) -> dict[str, np.ndarray]:
         """Distance of each constrained state to its lower and upper bound over time, as a fraction of the box
-        width (``"alpha.lower"``, ``"alpha.upper"``, ...; negative outside the box)."""
+        width (``"alpha.lower"``, ``"alpha.upper"``, ...; negative outside the box).
+
+        Returns
+        -------
+        dict of str to ndarray, shape (T,)
+            (x - lo)/(hi - lo) and (hi - x)/(hi - lo) per state; empty without scenario metadata.
+        """
         box = self.meta.get("scenario", {}).get("constraints")
         if not box:
             return {}
@@ -141,7 +200,14 @@ class SimulationResult:
         return out
 
     def to_pandas(self) -> Any:
-        """All recorded signals as a DataFrame (time in column ``t``), with units in ``df.attrs['units']``."""
+        """All recorded signals as a DataFrame (time in column ``t``), with units in ``df.attrs['units']``.
+
+        Returns
+        -------
+        pandas.DataFrame, T rows
+            ``t``, every state, every signal (``sig.<name>`` when a state has the same name), the box
+            margins (``margin.<state>.lower``/``upper``) and, for the built-in family, ``W_norm_<channel>``.
+        """
         import pandas as pd
 
         cols = {"t": self.t}
@@ -167,7 +233,14 @@ class SimulationResult:
 
     # ---- files ------------------------------------------------------------------------------------------
     def summary(self) -> dict[str, Any]:
-        """The content of ``metrics.json``."""
+        """The content of ``metrics.json``.
+
+        Returns
+        -------
+        dict
+            ``status``, ``t_end_s``, ``failure``, ``first_violation``, ``metrics``, ``margins`` and the
+            entries of ``meta``.
+        """
         return {
             "status": self.status.name,
             "t_end_s": self.t_end_s,
@@ -179,7 +252,18 @@ class SimulationResult:
         }
 
     def write(self, out_dir: str | Path) -> Path:
-        """Write ``timeseries.parquet`` and ``metrics.json`` into ``out_dir``; returns the folder."""
+        """Write ``timeseries.parquet`` and ``metrics.json`` into ``out_dir``; returns the folder.
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            Folder (created if needed; existing files of the same names are replaced).
+
+        Returns
+        -------
+        Path
+            ``out_dir``.
+        """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         df = self.to_pandas()
@@ -189,7 +273,18 @@ class SimulationResult:
         return out
 
     def save(self, out_dir: str | Path) -> Path:
-        """Write the result exactly (``result.npz`` + ``result.json``) for :meth:`load`; returns the folder."""
+        """Write the result exactly (``result.npz`` + ``result.json``) for :meth:`load`; returns the folder.
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            Folder (created if needed).
+
+        Returns
+        -------
+        Path
+            ``out_dir``.
+        """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         np.savez_compressed(out / "result.npz", t=self.t, states=self.states, signals=self.signals)
@@ -203,7 +298,18 @@ class SimulationResult:
 
     @classmethod
     def load(cls, out_dir: str | Path) -> SimulationResult:
-        """Read a result written by :meth:`save`."""
+        """Read a result written by :meth:`save`.
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            The folder holding ``result.npz`` and ``result.json``.
+
+        Returns
+        -------
+        SimulationResult
+            Non-finite metrics (stored as null) come back as NaN.
+        """
         d = Path(out_dir)
         doc = json.loads((d / "result.json").read_text())
         arr = np.load(d / "result.npz")

@@ -36,7 +36,33 @@ __all__ = ["ClosedLoop", "ScenarioParts", "build", "plant_for", "nominal_trim", 
 
 @dataclass(frozen=True)
 class ClosedLoop:
-    """A scenario and a controller, resolved into everything a simulation needs."""
+    """A scenario and a controller, resolved into everything a simulation needs.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario.
+    config : ControllerConfig
+        The controller configuration.
+    params_nominal : PlantParameters
+        The unperturbed set.
+    plant : Plant
+        The plant as flown (perturbed, faults, saturation, disturbances).
+    trim : TrimResult
+        Trim of the unperturbed set at the scenario's trim point (D6).
+    controller : ResolvedController
+        The configuration resolved against the scenario.
+    layout : StateLayout
+        Layout of the closed-loop state.
+    x0 : ndarray, shape (layout.size,)
+        Initial closed-loop state.
+    stop_on_violation : bool
+        End the run at the first constraint violation.
+    P, A, RV, RH, CP, CI, RULES, KL : ndarray
+        Flat arrays of the kernel (see :func:`hfvlab.sim.kernel.closed_loop_rhs`).
+    BOX, ENV : ndarray, shape (5, 2)
+        Constraint box and divergence envelope [ft/s, ft, rad, rad, rad/s].
+    """
 
     scenario: Scenario
     config: ControllerConfig
@@ -61,6 +87,7 @@ class ClosedLoop:
 
     @property
     def uncertainty(self) -> dict[str, float]:
+        """Relative coefficient scalings Delta_i of the flown plant (empty without uncertainty)."""
         return dict(self.plant.params.uncertainty)
 
 
@@ -80,7 +107,20 @@ def _actuators(sc: Scenario) -> Actuators:
 
 
 def plant_for(sc: Scenario, params: PlantParameters | None = None) -> Plant:
-    """The plant as flown in scenario ``sc``: perturbed coefficients, faults, saturation, disturbances."""
+    """The plant as flown in scenario ``sc``: perturbed coefficients, faults, saturation, disturbances.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    params : PlantParameters, optional
+        The nominal set (default: loaded from ``sc.params``).
+
+    Returns
+    -------
+    Plant
+        Full or design model (with ``sc.design_signs``) as the scenario says.
+    """
     nominal = params if params is not None else load_parameters(sc.params)
     flown = nominal
     if sc.uncertainty.enabled:
@@ -92,7 +132,24 @@ def plant_for(sc: Scenario, params: PlantParameters | None = None) -> Plant:
 
 
 def nominal_trim(sc: Scenario, params: PlantParameters) -> TrimResult:
-    """Trim of the unperturbed set at the scenario's trim point (D6), inside its actuator limits."""
+    """Trim of the unperturbed set at the scenario's trim point (D6), inside its actuator limits.
+
+    Parameters
+    ----------
+    sc : Scenario
+        Gives ``initial.trim_V_ft_s`` [ft/s], ``initial.trim_h_ft`` [ft] and the actuator limits.
+    params : PlantParameters
+        The nominal set.
+
+    Returns
+    -------
+    TrimResult
+
+    Raises
+    ------
+    InputError
+        No trim inside the actuator limits (the message names the scenario fields).
+    """
     from ..plant.trim import TrimError
 
     try:
@@ -114,7 +171,25 @@ def _rate_peak(ref: ReferenceFilter) -> float:
 
 @dataclass(frozen=True)
 class ScenarioParts:
-    """Everything of a scenario that does not depend on the controller."""
+    """Everything of a scenario that does not depend on the controller.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario.
+    params : PlantParameters
+        The unperturbed set.
+    trim : TrimResult
+        Its trim at the scenario's trim point.
+    plant : Plant
+        The plant as flown.
+    x_plant0 : ndarray, shape (5 + 2 n,)
+        Initial plant state.
+    nominal_signs : 4 ints
+        s_1..s_4 of the unfaulted nominal model at the trim.
+    context : ControllerContext
+        What a controller designer knows about the scenario.
+    """
 
     scenario: Scenario
     params: PlantParameters
@@ -126,7 +201,24 @@ class ScenarioParts:
 
 
 def scenario_parts(scenario: Scenario | str | Path) -> ScenarioParts:
-    """Resolve the controller-independent part of a closed loop (plant, trim, initial state, context)."""
+    """Resolve the controller-independent part of a closed loop (plant, trim, initial state, context).
+
+    Parameters
+    ----------
+    scenario : Scenario, str or Path
+        A scenario, registered id or TOML path.
+
+    Returns
+    -------
+    ScenarioParts
+        The scenario, nominal set, nominal trim, flown plant, initial plant state (shape (5 + 2 n,): V, h,
+        gamma, Q from the scenario, alpha and the modes from the trim), nominal signs and controller context.
+
+    Raises
+    ------
+    InputError
+        Unknown names, invalid files, an infeasible trim, or an initial state outside the constraint box.
+    """
     sc = resolve_scenario(scenario)
     try:
         params = load_parameters(sc.params)
@@ -163,10 +255,23 @@ def scenario_parts(scenario: Scenario | str | Path) -> ScenarioParts:
 def build(scenario: Scenario | str | Path, controller: ControllerConfig | str | Path) -> ClosedLoop:
     """Resolve ``scenario`` and ``controller`` into a :class:`ClosedLoop`.
 
+    Parameters
+    ----------
+    scenario : Scenario, str or Path
+        A scenario, registered id or TOML path.
+    controller : ControllerConfig, str or Path
+        A configuration, preset name or TOML path (plug-ins are flown by :func:`hfvlab.sim.simulate.simulate`).
+
+    Returns
+    -------
+    ClosedLoop
+        The initial closed-loop state ``x0`` (shape (layout.size,)) and every flat array of the kernel.
+
     Raises
     ------
     InputError
-        Unknown names, invalid files, an initial state outside the constraint box, an infeasible trim.
+        Unknown names, invalid files, an initial state outside the constraint box, an infeasible trim,
+        a plug-in controller, or ``stop_on_violation = "never"`` with the barrier.
     """
     parts = scenario_parts(scenario)
     cfg = resolve_controller(controller)

@@ -56,14 +56,21 @@ def simulate(
     Parameters
     ----------
     scenario : Scenario, registered id or TOML path
+        The flight (everything but the controller).
     controller : ControllerConfig, ControllerPlugin, preset name, TOML path, or ``module:Class``
+        The controller.
     dt, horizon, record_every : optional
-        Override the scenario's integration settings.
+        Override the scenario's integration settings: step [s], horizon [s], record every k-th step.
 
     Returns
     -------
     SimulationResult
         Always returned, also when the run fails (its ``status`` and ``failure`` say how).
+
+    Raises
+    ------
+    InputError
+        Invalid scenario, controller or settings (not a failed flight).
     """
     from ..scenarios.registry import resolve_scenario
 
@@ -88,7 +95,23 @@ def simulate(
 
 
 def simulate_closed_loop(cl: ClosedLoop) -> SimulationResult:
-    """Simulate an already built :class:`~hfvlab.sim.setup.ClosedLoop`."""
+    """Simulate an already built :class:`~hfvlab.sim.setup.ClosedLoop`.
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        From :func:`hfvlab.sim.setup.build`.
+
+    Returns
+    -------
+    SimulationResult
+        Records every ``record_every`` steps, metrics over the flown time and the run's metadata.
+
+    Raises
+    ------
+    InputError
+        The horizon is shorter than one step.
+    """
     _kernel_ready(cl)
     sim = cl.scenario.simulation
     n_steps = sim.n_steps
@@ -142,7 +165,30 @@ def simulate_closed_loop(cl: ClosedLoop) -> SimulationResult:
 
 def describe_failure(status: Status, t: float, code: int, layout: Any, BOX: np.ndarray, ENV: np.ndarray,
                      omega_max: float, last: tuple[float, np.ndarray] | None) -> Failure:  # fmt: skip
-    """A :class:`Failure` with channel, time, bound and the value reached (last finite record)."""
+    """A :class:`Failure` with channel, time, bound and the value reached (last finite record).
+
+    Parameters
+    ----------
+    status : Status
+        How the run ended (or CONSTRAINT_VIOLATED for a first violation the run flew past).
+    t : float
+        Time of the event [s].
+    code : int
+        Kernel channel code (see :func:`hfvlab.sim.result.channel_name`).
+    layout : StateLayout or PluginLayout
+        Names the state elements.
+    BOX, ENV : ndarray, shape (5, 2)
+        Constraint box and divergence envelope [ft/s, ft, rad, rad, rad/s].
+    omega_max : float
+        The Nussbaum range quoted in the message.
+    last : (t_s, x), optional
+        Time [s] and closed-loop state of the last finite record; None omits the value from the message.
+
+    Returns
+    -------
+    Failure
+        The message quotes bounds and values in ft/s, ft, deg, deg, deg/s.
+    """
     name = channel_name(code, layout)
     x_last = last[1] if last is not None else None
     at = f" at t = {last[0]:.4f} s" if last is not None and abs(last[0] - t) > 1e-12 else ""
@@ -167,7 +213,32 @@ def describe_failure(status: Status, t: float, code: int, layout: Any, BOX: np.n
 
 def failures_from_events(events: np.ndarray, dt: float, rec_t: np.ndarray, rec_x: np.ndarray, layout: Any,
                          BOX: np.ndarray, ENV: np.ndarray, omega_max: float) -> tuple[Failure | None, Failure | None]:  # fmt: skip
-    """(failure, first violation) from the kernel's event vector."""
+    """(failure, first violation) from the kernel's event vector.
+
+    Parameters
+    ----------
+    events : ndarray of int64, shape (6,)
+        The kernel's event vector (see :func:`hfvlab.sim.kernel.integrate`).
+    dt : float
+        Step [s] (event steps are converted to times).
+    rec_t : ndarray, shape (>= nrec,)
+        Recording times [s].
+    rec_x : ndarray, shape (>= nrec, nx)
+        Recorded states.
+    layout : StateLayout or PluginLayout
+        Names the state elements.
+    BOX, ENV : ndarray, shape (5, 2)
+        Constraint box and divergence envelope [ft/s, ft, rad, rad, rad/s].
+    omega_max : float
+        The Nussbaum range quoted in messages.
+
+    Returns
+    -------
+    failure : Failure or None
+        What ended the run (or the first violation when the run flew on past it); None for OK.
+    violation : Failure or None
+        The first constraint violation, if any.
+    """
     status = Status(int(events[0]))
     nrec = int(events[5])
     failure = violation = None

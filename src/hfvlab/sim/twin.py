@@ -21,7 +21,13 @@ __all__ = ["ReadableClosedLoop", "rk4"]
 
 
 class ReadableClosedLoop:
-    """Closed-loop right-hand side f(t, x) of plant + references + controller, by name."""
+    """Closed-loop right-hand side f(t, x) of plant + references + controller, by name.
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        The closed loop to evaluate (:func:`hfvlab.sim.setup.build`).
+    """
 
     def __init__(self, cl: ClosedLoop) -> None:
         self.cl = cl
@@ -31,7 +37,23 @@ class ReadableClosedLoop:
         self._ref_mats = {k: r.state_matrices() for k, r in self._ref.items()}
 
     def signals(self, t: float, x: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
-        """(x', recorded signals) at (t, x)."""
+        """(x', recorded signals) at (t, x).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : ndarray, shape (nx,)
+            Closed-loop state in the layout of the :class:`~hfvlab.sim.setup.ClosedLoop`.
+
+        Returns
+        -------
+        xdot : ndarray, shape (nx,)
+            The closed-loop derivative.
+        signals : dict of str to float
+            The controller's signals, the references (``V_r`` ... ``h_r_ddot``) and the applied
+            ``Phi`` [-] and ``de`` [rad].
+        """
         L = self.layout
         xp = x[L.slice("plant")]
         xdot = np.zeros_like(x)
@@ -57,7 +79,24 @@ class ReadableClosedLoop:
 
 
 def rk4(f: ReadableClosedLoop, x0: np.ndarray, dt: float, n_steps: int) -> np.ndarray:
-    """Classical fixed-step RK4 of ``f`` from t = 0; returns the states at every step, shape (n+1, nx)."""
+    """Classical fixed-step RK4 of ``f`` from t = 0; returns the states at every step, shape (n+1, nx).
+
+    Parameters
+    ----------
+    f : ReadableClosedLoop
+        Right-hand side f(t, x) (any callable of that form).
+    x0 : ndarray, shape (nx,)
+        Initial state.
+    dt : float
+        Step [s].
+    n_steps : int
+        Number of steps n.
+
+    Returns
+    -------
+    ndarray, shape (n_steps + 1, nx)
+        The states at t = 0, dt, ..., n dt (no failure checks).
+    """
     X = np.empty((n_steps + 1, x0.size))
     X[0] = x = np.array(x0, dtype=float)
     for k in range(n_steps):

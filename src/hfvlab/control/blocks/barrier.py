@@ -33,7 +33,25 @@ def _log1p_over(z: float) -> float:
 
 @register_jitable
 def beta(x: float, lo: float, hi: float) -> float:
-    """beta(x) = (hi - lo)^2 / ((hi - x)(x - lo)) of eq. (22); >= 4 inside the box, +inf at a bound."""
+    """beta(x) = (hi - lo)^2 / ((hi - x)(x - lo)) of eq. (22); >= 4 inside the box, +inf at a bound.
+
+    Parameters
+    ----------
+    x : float
+        The constrained state (V [ft/s], h [ft], gamma, alpha [rad], Q [rad/s]).
+    lo, hi : float
+        Bounds of the open box lo < x < hi (lo = k_2 for V and h, lo = -k_2 for gamma, alpha, Q), in the
+        unit of x (ft/s, ft, rad, rad/s).
+
+    Returns
+    -------
+    float
+        beta_x(x) [-]; +inf on or outside a bound.
+
+    References
+    ----------
+    Lv et al., eqs. (22), (29), (40).
+    """
     d = (hi - x) * (x - lo)
     if d <= 0.0:
         return math.inf
@@ -43,7 +61,27 @@ def beta(x: float, lo: float, hi: float) -> float:
 
 @register_jitable
 def xi(e: float, x_r: float, lo: float, hi: float) -> float:
-    """xi(e, x_r) of eq. (22) in closed form (D19); tends to beta(x_r) as e -> 0."""
+    """xi(e, x_r) of eq. (22) in closed form (D19); tends to beta(x_r) as e -> 0.
+
+    Parameters
+    ----------
+    e : float
+        Error x - x_r, in the unit of x; x_r + e must lie inside the box.
+    x_r : float
+        Reference or filter output (V_r, h_r, gamma_c, alpha_c, Q_c), inside the box.
+    lo, hi : float
+        Bounds of the open box lo < x < hi (lo = k_2 for V and h, lo = -k_2 for gamma, alpha, Q), in the
+        unit of x (ft/s, ft, rad, rad/s).
+
+    Returns
+    -------
+    float
+        xi = int_0^1 (hi - lo)^2 / ((hi - s e - x_r)(s e + x_r - lo)) ds [-].
+
+    References
+    ----------
+    Lv et al., eqs. (22), (29), (40).
+    """
     a = hi - x_r
     b = x_r - lo
     return (hi - lo) * (_log1p_over(e / b) / b + _log1p_over(-e / a) / a)
@@ -51,7 +89,27 @@ def xi(e: float, x_r: float, lo: float, hi: float) -> float:
 
 @register_jitable
 def iblf(e: float, x_r: float, lo: float, hi: float) -> float:
-    """The IBLF value L(e, x_r) of eqs. (20)/(28)/(39)/(44)/(48) in closed form; +inf outside the box."""
+    """The IBLF value L(e, x_r) of eqs. (20)/(28)/(39)/(44)/(48) in closed form; +inf outside the box.
+
+    Parameters
+    ----------
+    e : float
+        Error x - x_r, in the unit of x.
+    x_r : float
+        Reference or filter output, inside the box.
+    lo, hi : float
+        Bounds of the open box lo < x < hi (lo = k_2 for V and h, lo = -k_2 for gamma, alpha, Q), in the
+        unit of x (ft/s, ft, rad, rad/s).
+
+    Returns
+    -------
+    float
+        L(e, x_r) >= e^2 / 2, in the unit of x squared; +inf when x_r + e is on or outside a bound.
+
+    References
+    ----------
+    Lv et al., eqs. (20), (28), (39), (44), (48).
+    """
     a = hi - x_r
     b = x_r - lo
     if e >= a or e <= -b:
@@ -72,5 +130,25 @@ def _log1p_minus(z: float) -> float:
 
 
 def lemma5_bound(e: float, x_r: float, lo: float, hi: float) -> float:
-    """Right-hand side of Lemma 5, eq. (21): (hi - lo)^2 e^2 / ((hi - x)(x - lo)) = beta(x) e^2."""
+    """Right-hand side of Lemma 5, eq. (21): (hi - lo)^2 e^2 / ((hi - x)(x - lo)) = beta(x) e^2.
+
+    Parameters
+    ----------
+    e : float
+        Error x - x_r, in the unit of x.
+    x_r : float
+        Reference or filter output; x = x_r + e.
+    lo, hi : float
+        Bounds of the open box lo < x < hi (lo = k_2 for V and h, lo = -k_2 for gamma, alpha, Q), in the
+        unit of x (ft/s, ft, rad, rad/s).
+
+    Returns
+    -------
+    float
+        beta(x_r + e) e^2, an upper bound of :func:`iblf` (unit of x squared).
+
+    References
+    ----------
+    Lv et al., Lemma 5, eq. (21).
+    """
     return beta(x_r + e, lo, hi) * e * e

@@ -37,7 +37,27 @@ def _radical_inverse(k: int, base: int) -> float:
 
 
 def rule_centers(layout: str, n_inputs: int, n_rules: int) -> np.ndarray:
-    """Rule centres in normalised coordinates, shape (n_rules, n_inputs)."""
+    """Rule centres in normalised coordinates, shape (n_rules, n_inputs).
+
+    Parameters
+    ----------
+    layout : {"halton", "diagonal"}
+        Placement of the centres (see the module docstring).
+    n_inputs : int
+        Inputs m per rule (1..8 for ``"halton"``).
+    n_rules : int
+        Rules p.
+
+    Returns
+    -------
+    ndarray, shape (n_rules, n_inputs)
+        Centres in [-1, 1]^m; with ``"halton"`` the first is the origin.
+
+    Raises
+    ------
+    ValueError
+        Unknown layout.
+    """
     if layout == "diagonal":
         c = np.linspace(-1.0, 1.0, n_rules)
         return np.repeat(c[:, None], n_inputs, axis=1)
@@ -64,6 +84,29 @@ def basis_at(
 
     Reads the inputs ``x[x0:x0+m]``, normalisation centres ``scale[c0:c0+m]`` and *inverse*
     half-widths ``scale[h0:h0+m]`` (multiplications are cheaper than divisions in the rule loop).
+
+    Parameters
+    ----------
+    x : ndarray
+        Holds the m inputs (physical units) at ``x[x0:x0+m]``.
+    x0 : int
+        Offset of the inputs in ``x``.
+    m : int
+        Number of inputs.
+    scale : ndarray
+        Holds the centres at ``scale[c0:c0+m]`` and the inverse half-widths at ``scale[h0:h0+m]``.
+    c0, h0 : int
+        Offsets of the centres and inverse half-widths in ``scale``.
+    rules : ndarray, shape (p, >= m)
+        Rule centres in normalised coordinates (first m columns read).
+    width : float
+        Gaussian width w in normalised units.
+    out : ndarray, shape (p,)
+        Receives phi(x): non-negative, summing to 1.
+
+    References
+    ----------
+    Lv et al., eq. (18).
     """
     p = out.shape[0]
     inv_w2 = 1.0 / (width * width)
@@ -93,10 +136,20 @@ def basis_into(
 
     Parameters
     ----------
-    x : (m,) inputs in physical units
-    center, half_width : (m,) normalisation z = (x - center)/half_width
-    rules : (p, m) rule centres in normalised coordinates (only the first m columns are read)
-    width : Gaussian width w in normalised units
+    x : ndarray, shape (m,)
+        Inputs in physical units.
+    center, half_width : ndarray, shape (>= m,)
+        Normalisation z = (x - center)/half_width (first m entries used).
+    rules : ndarray, shape (p, >= m)
+        Rule centres in normalised coordinates (only the first m columns are read).
+    width : float
+        Gaussian width w in normalised units.
+    out : ndarray, shape (p,)
+        Receives phi(x): non-negative, summing to 1.
+
+    References
+    ----------
+    Lv et al., eq. (18).
     """
     m = x.shape[0]
     scale = np.concatenate((center[:m], 1.0 / half_width[:m]))
@@ -104,7 +157,28 @@ def basis_into(
 
 
 def basis(x: np.ndarray, center: np.ndarray, half_width: np.ndarray, rules: np.ndarray, width: float) -> np.ndarray:
-    """Allocating form of :func:`basis_into`."""
+    """Allocating form of :func:`basis_into`.
+
+    Parameters
+    ----------
+    x : array_like, shape (m,)
+        Inputs in physical units.
+    center, half_width : array_like, shape (>= m,)
+        Normalisation z = (x - center)/half_width (first m entries used).
+    rules : ndarray, shape (p, >= m)
+        Rule centres in normalised coordinates.
+    width : float
+        Gaussian width w in normalised units.
+
+    Returns
+    -------
+    ndarray, shape (p,)
+        The fuzzy basis vector phi(x) of eq. (18) (non-negative, summing to 1).
+
+    References
+    ----------
+    Lv et al., eq. (18).
+    """
     out = np.empty(rules.shape[0])
     basis_into(np.asarray(x, float), np.asarray(center, float), np.asarray(half_width, float), rules, width, out)
     return out
