@@ -231,3 +231,13 @@ def test_plant_transforms_return_new_objects(flexible):
     assert plant.actuators.saturate and not unsat.saturate
     with pytest.raises(ParameterError, match="design_signs"):
         Plant(flexible, design_signs=(1, 1, 1, -1))
+
+
+def test_perturbed_canard_set_keeps_its_nominal_ganging_through_toml(canard):
+    from hfvlab.plant import parameters_from_mapping
+
+    pert = with_uncertainty(canard, 3)
+    assert pert.k_ec == pytest.approx(canard.k_ec)  # ganged with the nominal ratio (H3)
+    assert pert.k_ec != pytest.approx(-pert.lift.CL_de / pert.lift.CL_dc)
+    again = parameters_from_mapping("c", tomllib.loads(tomli_w.dumps(pert.to_toml_dict())))
+    assert again.k_ec == pytest.approx(canard.k_ec)

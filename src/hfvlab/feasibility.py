@@ -138,7 +138,9 @@ class FeasibilityReport:
                 "max": hi,
                 "limit": list(self.limits[n]),
                 "time_outside_s": self.time_outside(n),
-                "t_of_max_s": float(self.t[int(np.nanargmax(self.needed[n]))]),
+                "t_of_max_s": float(self.t[int(np.nanargmax(self.needed[n]))])
+                if np.any(np.isfinite(self.needed[n]))
+                else math.nan,
             }
         return out
 
@@ -223,12 +225,14 @@ def check_feasibility(scenario: Scenario | str | Path, grid_dt: float = 0.1) -> 
     for sweep in range(2):
         guess = None
         solved_until = -1.0
+        alpha[:] = de[:] = Phi[:] = np.nan  # a sweep that stops early leaves no stale values
         for k in range(t.size):
             try:
                 r = solve_inputs(p, V[k], h[k], gamma[k], V_dot=Vd[k] - dV[k], gamma_dot=gamma_dot[k], Q_dot=Qdot[k],
                                  guess=guess)  # fmt: skip
             except TrimError:
-                notes.append(f"the inversion has no solution from t = {t[k]:.2f} s on")
+                if sweep == 1:
+                    notes.append(f"the inversion has no solution from t = {t[k]:.2f} s on")
                 break
             alpha[k], de[k], Phi[k] = r.alpha_rad, r.de_rad, r.Phi
             guess = (r.alpha_rad, r.de_rad, r.Phi)

@@ -164,7 +164,9 @@ def write_reproduction(
     fig("fig4", plot_tracking(main["repro"]),
         "Fig. 4 (reproduction configuration): V and h with their references, applied Phi and de; x marks the end of "
         "a run that failed")  # fmt: skip
-    fig("fig4_as_printed", plot_tracking(main["printed"]), "Fig. 4 as printed: every member fails within 1.6 s")
+    longest = max(r.t_end_s for r in main["printed"].values())
+    fig("fig4_as_printed", plot_tracking(main["printed"]),
+        f"Fig. 4 as printed: the longest flight ends at {longest:.3g} s")  # fmt: skip
     fig("fig5", plot_states(main["repro"], adaptive="pca-repro"),
         "Fig. 5 (reproduction configuration): gamma, alpha, Q with their bounds, eta_1, eta_2; omega_i, N_i, Psi^, "
         "||W^||, Upsilon^ of pca-repro")  # fmt: skip
@@ -346,11 +348,16 @@ def _msg(res: SimulationResult) -> str:
 
 
 def _differences(results: dict[str, SimulationResult], S: dict[str, RunSummary]) -> list[str]:
+    from .feasibility import check_feasibility
+    from .scenarios.registry import scenario
+
+    peak0 = check_feasibility(scenario("paper-v1"), grid_dt=1.0).peak("alpha_deg")[1]
     p = results["printed/pca"]
     rp = results["repro/pca"]
     out = [
         f"As printed, PCA does not fly Section V: {p.failure.message if p.failure else p.status.name}. Causes "
-        "(measured): the scenario is infeasible for a perfect tracker with seed 0 (alpha needed 2.47 deg > 2.2 deg), "
+        f"(measured): the scenario is infeasible for a perfect tracker with seed 0 (alpha needed {peak0:.3f} deg > 2.2 "
+        "deg), "
         "the as-printed filter start puts Q_c(0) outside the Q box, and the printed gains invert the cascade's "
         "time-scale separation (docs/reproduction.md).",
     ]

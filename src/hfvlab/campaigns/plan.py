@@ -571,6 +571,8 @@ def load_plan(spec: str | Path) -> CampaignPlan:
         raise InputError(f"unknown campaign plan {text!r}; built-in: {', '.join(BUILTIN_PLANS)} (or a TOML file)")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read campaign plan: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
     return CampaignPlan.from_mapping(data, where=path.name, base_dir=path.parent)

@@ -90,6 +90,9 @@ def with_deviations(cfg: ControllerConfig, names: tuple[str, ...] | None = None)
     KeyError
         A name that is not a key of :data:`REPRO_DEVIATIONS`.
     """
+    unknown = [n for n in (names or ()) if n not in REPRO_DEVIATIONS]
+    if unknown:
+        raise InputError(f"unknown deviation(s) {', '.join(unknown)}; known: {', '.join(REPRO_DEVIATIONS)}")
     for name in REPRO_DEVIATIONS if names is None else names:
         for key, val in REPRO_DEVIATIONS[name].items():
             if key.startswith("gains."):

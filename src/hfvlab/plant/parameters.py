@@ -383,7 +383,7 @@ _TRIM_SPECS: tuple[_Spec, ...] = (
     _Spec("Phi", "Phi", "", lo=0.0, lo_open=False),
 )
 
-_TOP_KEYS = {"description", "source", "base", "reference_trim", "modes", *_SECTIONS}
+_TOP_KEYS = {"description", "source", "base", "reference_trim", "modes", "canard_gang_ratio", *_SECTIONS}
 
 
 def _parse_section(where: str, cls: type, specs: tuple[_Spec, ...], table: Any) -> Any:
@@ -605,6 +605,8 @@ class PlantParameters:
         if self.reference_trim is not None:
             rt = self.reference_trim
             out["reference_trim"] = {s.key: getattr(rt, s.attr) for s in _TRIM_SPECS}
+        if self.gang_ratio is not None:
+            out["canard_gang_ratio"] = self.gang_ratio
         return out
 
 
@@ -713,6 +715,11 @@ def parameters_from_mapping(name: str, table: Mapping[str, Any], origin: str = "
     rt = None
     if "reference_trim" in table:
         rt = _parse_section(f"{name}.reference_trim", ReferenceTrim, _TRIM_SPECS, table["reference_trim"])
+    gang = table.get("canard_gang_ratio")
+    if gang is not None:
+        if not canard:
+            raise ParameterError(f"{name}.canard_gang_ratio: given, but the set has no canard coefficients")
+        gang = _check_number(name, _Spec("canard_gang_ratio", "gang_ratio", ""), gang)
     desc = table.get("description", "")
     src = table.get("source", "")
     if not isinstance(desc, str) or not isinstance(src, str):
@@ -724,6 +731,7 @@ def parameters_from_mapping(name: str, table: Mapping[str, Any], origin: str = "
         modes=modes,
         reference_trim=rt,
         origin=origin,
+        gang_ratio=gang,
         **parsed,
     )
 

@@ -277,7 +277,7 @@ def trim_flat(p: np.ndarray, V_ft_s: float, h_ft: float, actuators: Actuators | 
         No trim exists, or it needs an input outside the actuator limits.
     """
     for name, v, lo, hi, unit in (("V", V_ft_s, 0.0, V_MAX_FT_S, "ft/s"), ("h", h_ft, H_MIN_FT, H_MAX_FT, "ft")):
-        if not isinstance(v, int | float) or not math.isfinite(v) or not lo < v <= hi:
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or not lo < v <= hi:
             raise ParameterError(f"trim.{name} = {v!r} is out of range: accepted ({lo:g}, {hi:g}] {unit}")
     res = solve_inputs(p, float(V_ft_s), float(h_ft), compiled=False)
     act = actuators if actuators is not None else Actuators()
