@@ -337,3 +337,32 @@ def no_unknown(field: str, value: Mapping[str, Any], known: Iterable[str]) -> No
     if unknown:
         where = f"{field}: " if field else ""
         raise InputError(f"{where}unknown field(s) {', '.join(unknown)}; known fields: {', '.join(sorted(k))}")
+
+
+def read_toml(path: Any, what: str, error: type[InputError] = InputError) -> dict[str, Any]:
+    """Read a TOML file; a missing, unreadable or malformed file raises ``error`` naming the file.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What the file is (e.g. ``"scenario file"``), for the message.
+    error : type
+        The :class:`InputError` subclass to raise.
+
+    Returns
+    -------
+    dict
+        The parsed TOML document.
+    """
+    import tomllib
+    from pathlib import Path
+
+    p = Path(path)
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"{p}: cannot read {what}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise error(f"{p}: not valid TOML: {exc}") from None

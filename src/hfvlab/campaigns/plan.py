@@ -31,7 +31,6 @@ import hashlib
 import itertools
 import json
 import re
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -569,10 +568,5 @@ def load_plan(spec: str | Path) -> CampaignPlan:
     path = Path(text)
     if not path.exists():
         raise InputError(f"unknown campaign plan {text!r}; built-in: {', '.join(BUILTIN_PLANS)} (or a TOML file)")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read campaign plan: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML: {exc}") from None
+    data = v.read_toml(path, "campaign plan")
     return CampaignPlan.from_mapping(data, where=path.name, base_dir=path.parent)

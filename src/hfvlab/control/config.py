@@ -19,7 +19,6 @@ field may be omitted (it takes the default) and unknown fields are errors::
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -350,12 +349,7 @@ def load_controller_config(path: str | Path) -> ControllerConfig:
         Unreadable file, invalid TOML, unknown fields or invalid values.
     """
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read controller file: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{p}: not valid TOML: {exc}") from None
+    data = v.read_toml(p, "controller file")
     if "controller" in data and isinstance(data["controller"], dict) and len(data) == 1:
         data = data["controller"]
     cfg = ControllerConfig.from_mapping(data, where=p.name)

@@ -772,12 +772,9 @@ def load_parameters(spec: str | Path) -> PlantParameters:
             f"unknown parameter set {text!r}; known sets: {', '.join(builtin_set_names())} "
             "(or give the path of a TOML file)"
         )
-    try:
-        tables = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ParameterError(f"{path}: cannot read parameter file: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
+    from ..validation import read_toml
+
+    tables = read_toml(path, "parameter file", ParameterError)
     if _looks_like_set(tables):
         name = path.stem
         if set_name and set_name != name:

@@ -10,7 +10,6 @@ degrees in the file and converted to radians internally (D5).
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -499,10 +498,5 @@ def load_scenario_file(path: str | Path) -> Scenario:
         Unreadable file, invalid TOML, unknown fields or invalid values.
     """
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"{p}: cannot read scenario file: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{p}: not valid TOML: {exc}") from None
+    data = v.read_toml(p, "scenario file")
     return Scenario.from_mapping(data, where=p.name)
