@@ -107,10 +107,6 @@ CLAIMS = (
 )
 
 
-def _css_level(v: Verdict) -> str:
-    return v.level
-
-
 def write_reproduction(
     out: Path,
     specs: list[Any],
