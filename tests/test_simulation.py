@@ -91,7 +91,7 @@ def test_nonfinite_states_are_detected():
     cl = build("paper-v1", "pca")
     x = cl.x0.copy()
     x[7] = math.nan
-    st, ch = kernel._check(x, cl.CP, cl.CI, cl.BOX, cl.ENV)
+    st, ch = kernel._check(x, int(np.sum(~np.isfinite(x))), cl.CP, cl.CI, cl.BOX, cl.ENV)
     assert st == kernel.ST_NONFINITE and ch == kernel.CH_STATE + 7
 
 

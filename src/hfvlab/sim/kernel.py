@@ -9,6 +9,11 @@ compiled from has changed (Numba itself only watches this file).
 Status codes: see :class:`hfvlab.sim.result.Status`. The kernel is compiled with IEEE division
 semantics (``error_model="numpy"``): a division by zero gives inf or NaN, which the checks after each
 step report as NONFINITE (or as a constraint violation when an RK stage left the box).
+
+The kernel allocates nothing: its scratch arrays come from :func:`workspace`, so it is compiled
+without Numba's reference-counted runtime (``_nrt=False``). With the runtime on, every array passed
+between the inlined blocks is reference-counted with atomic instructions, which cost ~40 % of an
+evaluation of the closed loop (docs/simulation.md, "Speed").
 """
 
 from __future__ import annotations
@@ -66,6 +71,11 @@ from ..reference import reference_rhs
 # against the interpreted twin to ~1e-10), so the warning is silenced here rather than shown to users.
 warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
 
+# Offsets into the state read from KL (and the rule count) are masked with this: it tells the compiler
+# that they are non-negative, which removes Python's negative-index wrap-around from every state access
+# (~8 % of an evaluation). Offsets are far below it (the state has ~70 elements; rules <= 64).
+_OFFSET_MASK = 0xFFFF
+
 # status codes (mirrored by hfvlab.sim.result.Status)
 ST_OK = 0
 ST_CONSTRAINT = 1
@@ -100,7 +110,7 @@ N_ACC = 26
 N_WORK = 8
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _fuzzy(c: int, m: int, work: np.ndarray, CP: np.ndarray, RULES: np.ndarray, x: np.ndarray, w0: int,
            phi: np.ndarray) -> float:  # fmt: skip
     """phi = phi_c(work[:m]) (18) into ``phi``; returns W^_c . phi."""
@@ -111,7 +121,7 @@ def _fuzzy(c: int, m: int, work: np.ndarray, CP: np.ndarray, RULES: np.ndarray, 
     return s
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _adapt(c: int, z: float, sigma: float, CP: np.ndarray, x: np.ndarray, xdot: np.ndarray, co: int,
            p: int, phi: np.ndarray) -> None:  # fmt: skip
     """W^' = Gamma z phi - sigma Gamma W^ and Psi^' = rho |z| - sigma rho Psi^ (26, 37, 42, 46, 50)."""
@@ -123,14 +133,14 @@ def _adapt(c: int, z: float, sigma: float, CP: np.ndarray, x: np.ndarray, xdot: 
     xdot[co + S_PSI + c] = r * abs(z) - sigma * r * x[co + S_PSI + c]
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def _beta(on: int, c: int, xv: float, CP: np.ndarray) -> float:
     if on == 0:
         return 1.0
     return beta(xv, CP[C_LO + c], CP[C_HI + c])
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
 def closed_loop_rhs(
     t: float, x: np.ndarray, P: np.ndarray, A: np.ndarray, RV: np.ndarray, RH: np.ndarray, CP: np.ndarray,
     CI: np.ndarray, RULES: np.ndarray, KL: np.ndarray, xdot: np.ndarray, aux: np.ndarray, work: np.ndarray,
@@ -170,12 +180,12 @@ def closed_loop_rhs(
     Lv et al., control laws (25), (36), (41), (45), (49); adaptation (26), (37), (42), (46), (50);
     filters (31)-(33); plant (1)-(12).
     """
-    rv = KL[1]
+    rv = KL[1] & _OFFSET_MASK
     rvo = KL[2]
-    rh = KL[3]
+    rh = KL[3] & _OFFSET_MASK
     rho = KL[4]
-    co = KL[5]
-    p = CI[I_RULES]
+    co = KL[5] & _OFFSET_MASK
+    p = CI[I_RULES] & _OFFSET_MASK
     kind = CI[I_NUSSBAUM]
     bar = CI[I_BARRIER]
     integ = 1.0 if CI[I_INTEGRAL] != 0 else 0.0
@@ -334,7 +344,7 @@ def closed_loop_rhs(
     aux[X_BOX] = box
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def _accumulate(first: bool, t: float, x: np.ndarray, aux: np.ndarray, BOX: np.ndarray, acc: np.ndarray) -> None:
     """Trapezoidal tracking and effort integrals, total variation of the applied inputs, box margins (D22)."""
     eV = abs(aux[X_E])
@@ -370,12 +380,29 @@ def _accumulate(first: bool, t: float, x: np.ndarray, aux: np.ndarray, BOX: np.n
     acc[M_T_LAST] = t
 
 
-@njit(cache=True, error_model="numpy")
-def _check(x: np.ndarray, CP: np.ndarray, CI: np.ndarray, BOX: np.ndarray, ENV: np.ndarray) -> tuple[int, int]:
-    """(status, channel) of a new state: non-finite, Nussbaum overflow, divergence, constraint violation."""
+@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+def _record(i: int, t: float, x: np.ndarray, aux: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray,
+            rec_aux: np.ndarray) -> None:  # fmt: skip
+    """Row i of the recording (element loops: slice assignment needs the reference-counted runtime)."""
+    rec_t[i] = t
     for j in range(x.shape[0]):
-        if not math.isfinite(x[j]):
-            return ST_NONFINITE, CH_STATE + j
+        rec_x[i, j] = x[j]
+    for j in range(aux.shape[0]):
+        rec_aux[i, j] = aux[j]
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _check(x: np.ndarray, n_bad: int, CP: np.ndarray, CI: np.ndarray, BOX: np.ndarray,
+           ENV: np.ndarray) -> tuple[int, int]:  # fmt: skip
+    """(status, channel) of a new state: non-finite, Nussbaum overflow, divergence, constraint violation.
+
+    ``n_bad`` is the number of non-finite elements of ``x`` (counted by the caller); only when it is
+    positive is ``x`` searched for the first one.
+    """
+    if n_bad > 0:
+        for j in range(x.shape[0]):
+            if not math.isfinite(x[j]):
+                return ST_NONFINITE, CH_STATE + j
     if CI[I_NUSSBAUM] != NUSSBAUM_NONE:
         co = x.shape[0] - (S_W + 5 * CI[I_RULES])
         for i in range(4):
@@ -390,12 +417,14 @@ def _check(x: np.ndarray, CP: np.ndarray, CI: np.ndarray, BOX: np.ndarray, ENV: 
     return ST_OK, -1
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def integrate(
     x0: np.ndarray, t0: float, dt: float, n_steps: int, every: int, stop_on_violation: bool,
     P: np.ndarray, A: np.ndarray, RV: np.ndarray, RH: np.ndarray, CP: np.ndarray, CI: np.ndarray,
     RULES: np.ndarray, KL: np.ndarray, BOX: np.ndarray, ENV: np.ndarray,
     rec_t: np.ndarray, rec_x: np.ndarray, rec_aux: np.ndarray, acc: np.ndarray, events: np.ndarray,
+    x: np.ndarray, xn: np.ndarray, K: np.ndarray, xs: np.ndarray, aux: np.ndarray, aux_s: np.ndarray,
+    work: np.ndarray, phi: np.ndarray,
 ) -> int:  # fmt: skip
     """Fixed-step RK4 from t0 over n_steps of dt, recording every ``every`` steps.
 
@@ -431,6 +460,8 @@ def integrate(
         Output (zero on entry): the D22 integrals and the box margins, see :mod:`hfvlab.metrics`.
     events : ndarray of int64, shape (6,)
         Output, see above (step s is the state at t0 + s dt; -1 when there is no such event).
+    x, xn, K, xs, aux, aux_s, work, phi : ndarray
+        Scratch space from :func:`workspace` (overwritten).
 
     Returns
     -------
@@ -438,14 +469,8 @@ def integrate(
         The status code (``ST_OK`` ... ``ST_NUSSBAUM``, :class:`hfvlab.sim.result.Status`).
     """
     nx = x0.shape[0]
-    x = x0.copy()
-    K = np.empty((4, nx))
-    xs = np.empty(nx)
-    x_prev = np.empty(nx)
-    aux = np.empty(N_AUX)
-    aux_s = np.empty(N_AUX)
-    work = np.empty(N_WORK)
-    phi = np.empty(CI[I_RULES])
+    for j in range(nx):
+        x[j] = x0[j]
     nrec = 0
     status = ST_OK
     fail_step = -1
@@ -453,32 +478,28 @@ def integrate(
     viol_step = -1
     viol_ch = -1
     half = 0.5 * dt
+    sixth = dt / 6.0
     failed = False
     for k in range(n_steps + 1):
         t = t0 + k * dt
         stage_box = -1.0
         done = False
         for stage in range(4):
-            # one call site, so that the inlined right-hand side is compiled once
             if stage == 0:
                 ts = t
-                for j in range(nx):
-                    xs[j] = x[j]
-                    x_prev[j] = x[j]
             else:
                 c = dt if stage == 3 else half
                 ts = t + c
                 for j in range(nx):
                     xs[j] = x[j] + c * K[stage - 1, j]
-            closed_loop_rhs(ts, xs, P, A, RV, RH, CP, CI, RULES, KL, K[stage], aux if stage == 0 else aux_s, work,
-                            phi)  # fmt: skip
+            # one call site, so that the inlined right-hand side is compiled once
+            closed_loop_rhs(ts, x if stage == 0 else xs, P, A, RV, RH, CP, CI, RULES, KL, K[stage],
+                            aux if stage == 0 else aux_s, work, phi)  # fmt: skip
             if stage == 0:
                 if not failed:
                     _accumulate(k == 0, t, x, aux, BOX, acc)
                 if k % every == 0 or k == n_steps or failed:
-                    rec_t[nrec] = t
-                    rec_x[nrec, :] = x
-                    rec_aux[nrec, :] = aux
+                    _record(nrec, t, x, aux, rec_t, rec_x, rec_aux)
                     nrec += 1
                 if k == n_steps or failed:
                     done = True
@@ -487,9 +508,12 @@ def integrate(
                 stage_box = aux_s[X_BOX]
         if done:
             break
+        n_bad = 0  # branch-free count of non-finite elements (the loop vectorises)
         for j in range(nx):
-            x[j] = x[j] + dt / 6.0 * (K[0, j] + 2.0 * K[1, j] + 2.0 * K[2, j] + K[3, j])
-        st, ch = _check(x, CP, CI, BOX, ENV)
+            v = x[j] + sixth * (K[0, j] + 2.0 * K[1, j] + 2.0 * K[2, j] + K[3, j])
+            xn[j] = v
+            n_bad += 0 if abs(v) < math.inf else 1
+        st, ch = _check(xn, n_bad, CP, CI, BOX, ENV)
         if st == ST_NONFINITE and stage_box >= 0.0:
             # an RK stage left the box, where the barrier laws are undefined
             st, ch = ST_CONSTRAINT, int(stage_box)
@@ -499,16 +523,15 @@ def integrate(
                 viol_ch = ch
             st = ST_OK
         if st != ST_OK:
-            # keep the last good state, record the state reached (and its signals) at the next pass, stop
+            # keep the last good state (x), record the state reached (and its signals) at the next pass, stop
             if k % every != 0:
-                rec_t[nrec] = t
-                rec_x[nrec, :] = x_prev
-                rec_aux[nrec, :] = aux
+                _record(nrec, t, x, aux, rec_t, rec_x, rec_aux)
                 nrec += 1
             status = st
             fail_step = k + 1
             fail_ch = ch
             failed = True
+        x, xn = xn, x
     if status == ST_OK and viol_step >= 0:
         status = ST_CONSTRAINT
     events[0] = status
@@ -518,6 +541,26 @@ def integrate(
     events[4] = viol_ch
     events[5] = nrec
     return status
+
+
+def workspace(nx: int, n_rules: int) -> tuple[np.ndarray, ...]:
+    """The scratch arrays :func:`integrate` takes as its last eight arguments.
+
+    Parameters
+    ----------
+    nx : int
+        Size of the closed-loop state.
+    n_rules : int
+        Fuzzy rules per approximator.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``x``, ``xn`` (nx each), ``K`` (4, nx), ``xs`` (nx), ``aux``, ``aux_s`` (N_AUX each), ``work``
+        (N_WORK), ``phi`` (n_rules).
+    """
+    return (np.empty(nx), np.empty(nx), np.empty((4, nx)), np.empty(nx), np.empty(N_AUX), np.empty(N_AUX),
+            np.empty(N_WORK), np.empty(n_rules))  # fmt: skip
 
 
 _SOURCES = (

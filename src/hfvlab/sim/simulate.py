@@ -38,7 +38,7 @@ def _kernel_ready(cl: ClosedLoop) -> None:
     kernel.integrate(
         cl.x0, 0.0, cl.scenario.simulation.dt_s, 1, 1, cl.stop_on_violation, cl.P, cl.A, cl.RV, cl.RH, cl.CP, cl.CI,
         cl.RULES, cl.KL, cl.BOX, cl.ENV, np.empty(4), np.empty((4, nx)), np.empty((4, len(AUX_NAMES))),
-        np.zeros(kernel.N_ACC), np.zeros(6, dtype=np.int64),
+        np.zeros(kernel.N_ACC), np.zeros(6, dtype=np.int64), *kernel.workspace(nx, cl.controller.n_rules),
     )  # fmt: skip
     _fresh = True
 
@@ -128,6 +128,7 @@ def simulate_closed_loop(cl: ClosedLoop) -> SimulationResult:
     kernel.integrate(
         cl.x0, 0.0, sim.dt_s, n_steps, every, cl.stop_on_violation, cl.P, cl.A, cl.RV, cl.RH, cl.CP, cl.CI, cl.RULES,
         cl.KL, cl.BOX, cl.ENV, rec_t, rec_x, rec_aux, acc, events,
+        *kernel.workspace(cl.layout.size, cl.controller.n_rules),
     )  # fmt: skip
     wall = time.perf_counter() - wall
     status = Status(int(events[0]))
