@@ -3,9 +3,10 @@
     python benchmarks/bench_campaign.py [--samples N]
 
 Runs the first N samples of ``mc-uncertainty-v1`` (PCA and CCB as printed: most runs end within
-seconds of simulated time) and the same samples flown for the whole 400 s by a configuration that
-flies (``pca-repro``, twice per sample: two controllers), serially and on the embedded local cluster,
-and prints samples per minute. The throughput aimed at is 100 samples of 400 s per minute.
+seconds of simulated time) and N samples that are all flown for the whole 400 s (``pca-repro``, twice
+per sample, on the two elevator-reversed fault patterns where it flies), serially and on the
+embedded local cluster, and prints samples per minute and 400 s runs per minute. The throughput aimed
+at is 100 samples of 400 s per minute.
 """
 
 from __future__ import annotations
@@ -37,9 +38,13 @@ def main() -> None:
     _, cfg = flying()
     flying_plan = printed.with_changes(
         id="mc-flying",
-        controllers=(ControllerEntry("pca-repro", cfg), ControllerEntry("pca-repro-copy", cfg.with_options(name="copy"))),
+        controllers=(
+            ControllerEntry("pca-repro", cfg),
+            ControllerEntry("pca-repro-copy", cfg.with_options(name="copy")),
+        ),
         uncertainty="none",
         feasibility=False,
+        patterns=((0, 1), (1, 1)),  # the elevator-reversed patterns, on which pca-repro flies all 400 s
     )
     tmp = Path(tempfile.mkdtemp())
     try:

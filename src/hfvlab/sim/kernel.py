@@ -22,6 +22,7 @@ import hashlib
 import math
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -71,6 +72,11 @@ from ..reference import reference_rhs
 # against the interpreted twin to ~1e-10), so the warning is silenced here rather than shown to users.
 warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
 
+# Compilation options of every kernel function: cached, IEEE division, and no reference-counted runtime
+# (``_nrt`` is Numba's switch for it; it is not in Numba's type stubs, hence the untyped mapping).
+_JIT: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
+_JIT_INLINE: dict[str, Any] = {**_JIT, "inline": "always"}
+
 # Offsets into the state read from KL (and the rule count) are masked with this: it tells the compiler
 # that they are non-negative, which removes Python's negative-index wrap-around from every state access
 # (~8 % of an evaluation). Offsets are far below it (the state has ~70 elements; rules <= 64).
@@ -110,7 +116,7 @@ N_ACC = 26
 N_WORK = 8
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@njit(**_JIT_INLINE)
 def _fuzzy(c: int, m: int, work: np.ndarray, CP: np.ndarray, RULES: np.ndarray, x: np.ndarray, w0: int,
            phi: np.ndarray) -> float:  # fmt: skip
     """phi = phi_c(work[:m]) (18) into ``phi``; returns W^_c . phi."""
@@ -121,7 +127,7 @@ def _fuzzy(c: int, m: int, work: np.ndarray, CP: np.ndarray, RULES: np.ndarray, 
     return s
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@njit(**_JIT_INLINE)
 def _adapt(c: int, z: float, sigma: float, CP: np.ndarray, x: np.ndarray, xdot: np.ndarray, co: int,
            p: int, phi: np.ndarray) -> None:  # fmt: skip
     """W^' = Gamma z phi - sigma Gamma W^ and Psi^' = rho |z| - sigma rho Psi^ (26, 37, 42, 46, 50)."""
@@ -133,14 +139,14 @@ def _adapt(c: int, z: float, sigma: float, CP: np.ndarray, x: np.ndarray, xdot: 
     xdot[co + S_PSI + c] = r * abs(z) - sigma * r * x[co + S_PSI + c]
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@njit(**_JIT_INLINE)
 def _beta(on: int, c: int, xv: float, CP: np.ndarray) -> float:
     if on == 0:
         return 1.0
     return beta(xv, CP[C_LO + c], CP[C_HI + c])
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@njit(**_JIT_INLINE)
 def closed_loop_rhs(
     t: float, x: np.ndarray, P: np.ndarray, A: np.ndarray, RV: np.ndarray, RH: np.ndarray, CP: np.ndarray,
     CI: np.ndarray, RULES: np.ndarray, KL: np.ndarray, xdot: np.ndarray, aux: np.ndarray, work: np.ndarray,
@@ -344,7 +350,7 @@ def closed_loop_rhs(
     aux[X_BOX] = box
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**_JIT)
 def _accumulate(first: bool, t: float, x: np.ndarray, aux: np.ndarray, BOX: np.ndarray, acc: np.ndarray) -> None:
     """Trapezoidal tracking and effort integrals, total variation of the applied inputs, box margins (D22)."""
     eV = abs(aux[X_E])
@@ -380,7 +386,7 @@ def _accumulate(first: bool, t: float, x: np.ndarray, aux: np.ndarray, BOX: np.n
     acc[M_T_LAST] = t
 
 
-@njit(cache=True, inline="always", error_model="numpy", _nrt=False)
+@njit(**_JIT_INLINE)
 def _record(i: int, t: float, x: np.ndarray, aux: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray,
             rec_aux: np.ndarray) -> None:  # fmt: skip
     """Row i of the recording (element loops: slice assignment needs the reference-counted runtime)."""
@@ -391,7 +397,7 @@ def _record(i: int, t: float, x: np.ndarray, aux: np.ndarray, rec_t: np.ndarray,
         rec_aux[i, j] = aux[j]
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**_JIT)
 def _check(x: np.ndarray, n_bad: int, CP: np.ndarray, CI: np.ndarray, BOX: np.ndarray,
            ENV: np.ndarray) -> tuple[int, int]:  # fmt: skip
     """(status, channel) of a new state: non-finite, Nussbaum overflow, divergence, constraint violation.
@@ -417,7 +423,7 @@ def _check(x: np.ndarray, n_bad: int, CP: np.ndarray, CI: np.ndarray, BOX: np.nd
     return ST_OK, -1
 
 
-@njit(cache=True, error_model="numpy", _nrt=False)
+@njit(**_JIT)
 def integrate(
     x0: np.ndarray, t0: float, dt: float, n_steps: int, every: int, stop_on_violation: bool,
     P: np.ndarray, A: np.ndarray, RV: np.ndarray, RH: np.ndarray, CP: np.ndarray, CI: np.ndarray,
@@ -622,7 +628,7 @@ def ensure_fresh_cache() -> None:
 
 def _cache_dir() -> Path | None:
     try:
-        impl = integrate._cache._impl  # type: ignore[attr-defined]
+        impl = integrate._cache._impl
         return Path(impl.locator._cache_path)
     except Exception:  # pragma: no cover
         return None
