@@ -66,6 +66,7 @@ from ..control.flat import (
 from ..plant.dynamics import rhs_into
 from ..plant.perturbations import actuate
 from ..reference import reference_rhs
+from .layout import AUX, AUX_NAMES
 
 # Inlining the fuzzy basis loops into the right-hand side trips one of Numba's internal "pedantic"
 # SSA checks (a variable reported out of scope); the generated code is correct (the kernel is tested
@@ -93,17 +94,18 @@ ST_NUSSBAUM = 4
 CH_OMEGA = 10
 CH_STATE = 100
 
-# aux indices (must match hfvlab.sim.layout.AUX_NAMES)
-X_PHI_CMD, X_DE_CMD, X_PHI, X_DE = 0, 1, 2, 3
-X_GCMD, X_ACMD, X_QCMD, X_GCD, X_ACD, X_QCD = 4, 5, 6, 7, 8, 9
-X_N1 = 10
-X_SIGMA = 14
-X_BETA = 15
-X_E = 20
-X_UD = 25
-X_REF = 29
-X_BOX = 35
-N_AUX = 36
+# aux indices: positions in hfvlab.sim.layout.AUX_NAMES (blocks such as N1..N4 are consecutive there)
+X_PHI_CMD, X_DE_CMD, X_PHI, X_DE = AUX["Phi_cmd"], AUX["de_cmd"], AUX["Phi"], AUX["de"]
+X_GCMD, X_ACMD, X_QCMD = AUX["gamma_cmd"], AUX["alpha_cmd"], AUX["Q_cmd"]
+X_GCD, X_ACD, X_QCD = AUX["gamma_c_dot"], AUX["alpha_c_dot"], AUX["Q_c_dot"]
+X_N1 = AUX["N1"]
+X_SIGMA = AUX["sigma"]
+X_BETA = AUX["beta_V"]
+X_E = AUX["e_V"]
+X_UD = AUX["phi_d"]
+X_REF = AUX["V_r"]
+X_BOX = AUX["box_exit"]
+N_AUX = len(AUX_NAMES)
 
 # accumulator indices
 M_IAE_V, M_ITAE_V, M_ISE_V, M_IAE_H, M_ITAE_H, M_ISE_H = 0, 1, 2, 3, 4, 5
@@ -387,7 +389,7 @@ def _accumulate(first: bool, t: float, x: np.ndarray, aux: np.ndarray, BOX: np.n
 
 
 @njit(**_JIT_INLINE)
-def _record(i: int, t: float, x: np.ndarray, aux: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray,
+def record_row(i: int, t: float, x: np.ndarray, aux: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray,
             rec_aux: np.ndarray) -> None:  # fmt: skip
     """Row i of the recording (element loops: slice assignment needs the reference-counted runtime)."""
     rec_t[i] = t
@@ -397,23 +399,19 @@ def _record(i: int, t: float, x: np.ndarray, aux: np.ndarray, rec_t: np.ndarray,
         rec_aux[i, j] = aux[j]
 
 
-@njit(**_JIT)
-def _check(x: np.ndarray, n_bad: int, CP: np.ndarray, CI: np.ndarray, BOX: np.ndarray,
-           ENV: np.ndarray) -> tuple[int, int]:  # fmt: skip
-    """(status, channel) of a new state: non-finite, Nussbaum overflow, divergence, constraint violation.
-
-    ``n_bad`` is the number of non-finite elements of ``x`` (counted by the caller); only when it is
-    positive is ``x`` searched for the first one.
-    """
+@njit(**_JIT_INLINE)
+def first_nonfinite(x: np.ndarray, n_bad: int) -> int:
+    """Index of the first non-finite element of ``x``, or -1; ``n_bad`` counts them (only searched when > 0)."""
     if n_bad > 0:
         for j in range(x.shape[0]):
             if not math.isfinite(x[j]):
-                return ST_NONFINITE, CH_STATE + j
-    if CI[I_NUSSBAUM] != NUSSBAUM_NONE:
-        co = x.shape[0] - (S_W + 5 * CI[I_RULES])
-        for i in range(4):
-            if abs(x[co + S_OMEGA + i]) > CP[C_OMEGA_MAX]:
-                return ST_NUSSBAUM, CH_OMEGA + i
+                return j
+    return -1
+
+
+@njit(**_JIT_INLINE)
+def bounds_status(x: np.ndarray, BOX: np.ndarray, ENV: np.ndarray) -> tuple[int, int]:
+    """(status, channel) of V, h, gamma, alpha, Q against the divergence envelope, then the constraint box."""
     for c in range(5):
         if not (ENV[c, 0] < x[c] < ENV[c, 1]):
             return ST_DIVERGED, c
@@ -421,6 +419,24 @@ def _check(x: np.ndarray, n_bad: int, CP: np.ndarray, CI: np.ndarray, BOX: np.nd
         if not (BOX[c, 0] < x[c] < BOX[c, 1]):
             return ST_CONSTRAINT, c
     return ST_OK, -1
+
+
+@njit(**_JIT)
+def _check(x: np.ndarray, n_bad: int, CP: np.ndarray, CI: np.ndarray, BOX: np.ndarray,
+           ENV: np.ndarray) -> tuple[int, int]:  # fmt: skip
+    """(status, channel) of a new state: non-finite, Nussbaum overflow, divergence, constraint violation.
+
+    ``n_bad`` is the number of non-finite elements of ``x`` (counted by the caller).
+    """
+    j = first_nonfinite(x, n_bad)
+    if j >= 0:
+        return ST_NONFINITE, CH_STATE + j
+    if CI[I_NUSSBAUM] != NUSSBAUM_NONE:
+        co = x.shape[0] - (S_W + 5 * CI[I_RULES])
+        for i in range(4):
+            if abs(x[co + S_OMEGA + i]) > CP[C_OMEGA_MAX]:
+                return ST_NUSSBAUM, CH_OMEGA + i
+    return bounds_status(x, BOX, ENV)
 
 
 @njit(**_JIT)
@@ -505,7 +521,7 @@ def integrate(
                 if not failed:
                     _accumulate(k == 0, t, x, aux, BOX, acc)
                 if k % every == 0 or k == n_steps or failed:
-                    _record(nrec, t, x, aux, rec_t, rec_x, rec_aux)
+                    record_row(nrec, t, x, aux, rec_t, rec_x, rec_aux)
                     nrec += 1
                 if k == n_steps or failed:
                     done = True
@@ -531,7 +547,7 @@ def integrate(
         if st != ST_OK:
             # keep the last good state (x), record the state reached (and its signals) at the next pass, stop
             if k % every != 0:
-                _record(nrec, t, x, aux, rec_t, rec_x, rec_aux)
+                record_row(nrec, t, x, aux, rec_t, rec_x, rec_aux)
                 nrec += 1
             status = st
             fail_step = k + 1
@@ -582,6 +598,7 @@ _SOURCES = (
     "control/blocks/robust.py",
     "control/flat.py",
     "reference.py",
+    "sim/layout.py",
 )
 
 

@@ -61,17 +61,12 @@ def _plugin_rhs(step: Any, t: float, x: np.ndarray, P: np.ndarray, A: np.ndarray
 
 
 @njit(cache=True)
-def _check(x: np.ndarray, BOX: np.ndarray, ENV: np.ndarray) -> tuple[int, int]:
-    for j in range(x.shape[0]):
-        if not math.isfinite(x[j]):
-            return K.ST_NONFINITE, K.CH_STATE + j
-    for c in range(5):
-        if not (ENV[c, 0] < x[c] < ENV[c, 1]):
-            return K.ST_DIVERGED, c
-    for c in range(5):
-        if not (BOX[c, 0] < x[c] < BOX[c, 1]):
-            return K.ST_CONSTRAINT, c
-    return K.ST_OK, -1
+def _check(x: np.ndarray, n_bad: int, BOX: np.ndarray, ENV: np.ndarray) -> tuple[int, int]:
+    """The kernel's checks without the Nussbaum overflow (a plug-in has no omega_i)."""
+    j = K.first_nonfinite(x, n_bad)
+    if j >= 0:
+        return K.ST_NONFINITE, K.CH_STATE + j
+    return K.bounds_status(x, BOX, ENV)
 
 
 def _integrate_py(step: Any, x0: np.ndarray, dt: float, n_steps: int, every: int, stop: bool, P: np.ndarray,
@@ -81,9 +76,9 @@ def _integrate_py(step: Any, x0: np.ndarray, dt: float, n_steps: int, every: int
     """RK4 with the kernel's checks, recording and metrics (interpreted, or compiled by :data:`_integrate_jit`)."""
     nx = x0.shape[0]
     x = x0.copy()
+    xn = np.empty(nx)
     Kst = np.empty((4, nx))
     xs = np.empty(nx)
-    x_prev = np.empty(nx)
     aux = np.empty(K.N_AUX)
     aux_s = np.empty(K.N_AUX)
     ref = np.empty(6)
@@ -95,52 +90,51 @@ def _integrate_py(step: Any, x0: np.ndarray, dt: float, n_steps: int, every: int
     viol_ch = -1
     failed = False
     half = 0.5 * dt
+    sixth = dt / 6.0
     for k in range(n_steps + 1):
         t = k * dt
         done = False
         for stage in range(4):
             if stage == 0:
                 ts = t
-                for j in range(nx):
-                    xs[j] = x[j]
-                    x_prev[j] = x[j]
             else:
                 c = dt if stage == 3 else half
                 ts = t + c
                 for j in range(nx):
                     xs[j] = x[j] + c * Kst[stage - 1, j]
-            rhs(step, ts, xs, P, A, RV, RH, KL, p, Kst[stage], aux if stage == 0 else aux_s, ref)
+            rhs(step, ts, x if stage == 0 else xs, P, A, RV, RH, KL, p, Kst[stage], aux if stage == 0 else aux_s, ref)
             if stage == 0:
                 if not failed:
                     accumulate(k == 0, t, x, aux, BOX, acc)
                 if k % every == 0 or k == n_steps or failed:
-                    rec_t[nrec] = t
-                    rec_x[nrec, :] = x
-                    rec_aux[nrec, :] = aux
+                    K.record_row(nrec, t, x, aux, rec_t, rec_x, rec_aux)
                     nrec += 1
                 if k == n_steps or failed:
                     done = True
                     break
         if done:
             break
+        n_bad = 0
         for j in range(nx):
-            x[j] = x[j] + dt / 6.0 * (Kst[0, j] + 2.0 * Kst[1, j] + 2.0 * Kst[2, j] + Kst[3, j])
-        st, ch = check(x, BOX, ENV)
+            v = x[j] + sixth * (Kst[0, j] + 2.0 * Kst[1, j] + 2.0 * Kst[2, j] + Kst[3, j])
+            xn[j] = v
+            n_bad += 0 if abs(v) < math.inf else 1
+        st, ch = check(xn, n_bad, BOX, ENV)
         if st == K.ST_CONSTRAINT and not stop:
             if viol_step < 0:
                 viol_step = k + 1
                 viol_ch = ch
             st = K.ST_OK
         if st != K.ST_OK:
+            # keep the last good state (x), record the state reached at the next pass, stop
             if k % every != 0:
-                rec_t[nrec] = t
-                rec_x[nrec, :] = x_prev
-                rec_aux[nrec, :] = aux
+                K.record_row(nrec, t, x, aux, rec_t, rec_x, rec_aux)
                 nrec += 1
             status = st
             fail_step = k + 1
             fail_ch = ch
             failed = True
+        x, xn = xn, x
     if status == K.ST_OK and viol_step >= 0:
         status = K.ST_CONSTRAINT
     events[0] = status
