@@ -152,8 +152,8 @@ def _signals_at_zero(cl, x):
     xd = np.empty_like(x)
     aux = np.empty(kernel.N_AUX)
     t = 1.0  # sigma(1) is small enough for the robust terms to respond
-    kernel.closed_loop_rhs(t, x, cl.P, cl.A, cl.RV, cl.RH, cl.CP, cl.CI, cl.RULES, cl.KL, xd, aux,
-                           np.empty(kernel.N_WORK), np.empty(cl.controller.n_rules))  # fmt: skip
+    work, phi = kernel.workspace(x.size, cl.controller.n_rules)[-2:]
+    kernel.closed_loop_rhs(t, x, cl.P, cl.A, cl.RV, cl.RH, cl.CP, cl.CI, cl.RULES, cl.KL, xd, aux, work, phi)
     return aux
 
 

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from .blocks.lanes import lane_rules
 from .blocks.nussbaum import NUSSBAUM_KINDS
 from .blocks.robust import LEAKAGE_KINDS
 from .config import CHANNELS, FILTERED
-from .family import MAX_FUZZY_INPUTS, ResolvedController
+from .family import FUZZY_INPUTS, MAX_FUZZY_INPUTS, ResolvedController
 
 # float vector
 C_KAPPA = 0  # 5: V, h, gamma, alpha, Q
@@ -111,4 +112,4 @@ def pack_controller(rc: ResolvedController) -> tuple[np.ndarray, np.ndarray, np.
     ci[I_INTEGRAL] = 1 if cfg.integral else 0
     ci[I_LEAKAGE] = LEAKAGE_KINDS[cfg.leakage]
     ci[I_RULES] = rc.n_rules
-    return cp, ci, np.ascontiguousarray(rc.rules)
+    return cp, ci, lane_rules(rc.rules, tuple(len(FUZZY_INPUTS[ch]) for ch in CHANNELS))

@@ -29,7 +29,7 @@ from numba import njit
 from numba.core.errors import NumbaIRAssumptionWarning
 
 from ..control.blocks.barrier import beta
-from ..control.blocks.fuzzy import basis_at
+from ..control.blocks.lanes import fuzzy_lanes, padded_rules
 from ..control.blocks.nussbaum import NUSSBAUM_NONE, nussbaum
 from ..control.blocks.robust import dsc_rate, leakage, robust_term
 from ..control.flat import (
@@ -119,14 +119,12 @@ N_WORK = 8
 
 
 @njit(**_JIT_INLINE)
-def _fuzzy(c: int, m: int, work: np.ndarray, CP: np.ndarray, RULES: np.ndarray, x: np.ndarray, w0: int,
-           phi: np.ndarray) -> float:  # fmt: skip
+def _fuzzy(c: int, m: int, work: np.ndarray, CP: np.ndarray, CI: np.ndarray, RULES: np.ndarray, x: np.ndarray,
+           w0: int, phi: np.ndarray) -> float:  # fmt: skip
     """phi = phi_c(work[:m]) (18) into ``phi``; returns W^_c . phi."""
-    basis_at(work, 0, m, CP, C_FZ_CENTER + 6 * c, C_FZ_INVHALF + 6 * c, RULES, CP[C_WIDTH], phi)
-    s = 0.0
-    for l in range(phi.shape[0]):
-        s += x[w0 + l] * phi[l]
-    return s
+    for j in range(m):  # normalised inputs z = (x - centre) / half_width
+        work[j] = (work[j] - CP[C_FZ_CENTER + 6 * c + j]) * CP[C_FZ_INVHALF + 6 * c + j]
+    return fuzzy_lanes(work, m, RULES, c, CI[I_RULES] & _OFFSET_MASK, CP[C_WIDTH], x, w0, phi)
 
 
 @njit(**_JIT_INLINE)
@@ -180,8 +178,8 @@ def closed_loop_rhs(
         without the barrier).
     work : ndarray, shape (N_WORK,)
         Scratch for the fuzzy inputs.
-    phi : ndarray, shape (p,)
-        Scratch for the fuzzy basis vector.
+    phi : ndarray, shape (padded_rules(p),)
+        Scratch for the fuzzy basis vector (whole blocks of rules, :mod:`hfvlab.control.blocks.lanes`).
 
     References
     ----------
@@ -224,7 +222,7 @@ def closed_loop_rhs(
     work[0] = V
     work[1] = Vr
     work[2] = Vrd
-    wf = _fuzzy(0, 3, work, CP, RULES, x, co + S_W, phi)
+    wf = _fuzzy(0, 3, work, CP, CI, RULES, x, co + S_W, phi)
     phi_d = -CP[C_KAPPA] * eV - integ * CP[C_L] * x[co + S_INT] - wf - robust_term(bV * eV, x[co + S_PSI], sigma)
     N1 = nussbaum(kind, 1, x[co + S_OMEGA], CP[C_SIGNS])
     Phi_cmd = N1 * phi_d
@@ -238,7 +236,7 @@ def closed_loop_rhs(
     work[0] = h
     work[1] = hr
     work[2] = hrd
-    wf = _fuzzy(1, 3, work, CP, RULES, x, co + S_W + p, phi)
+    wf = _fuzzy(1, 3, work, CP, CI, RULES, x, co + S_W + p, phi)
     gcmd = (-CP[C_KAPPA + 1] * eh - integ * CP[C_L + 1] * x[co + S_INT + 1] - wf
             - robust_term(bh * eh, x[co + S_PSI + 1], sigma)) / V  # fmt: skip
     _adapt(1, bh * eh, sigma, CP, x, xdot, co, p, phi)
@@ -254,7 +252,7 @@ def closed_loop_rhs(
     work[1] = gam
     work[2] = gc
     work[3] = gcd
-    wf = _fuzzy(2, 4, work, CP, RULES, x, co + S_W + 2 * p, phi)
+    wf = _fuzzy(2, 4, work, CP, CI, RULES, x, co + S_W + 2 * p, phi)
     alpha_d = (-CP[C_KAPPA + 2] * eg - integ * CP[C_L + 2] * x[co + S_INT + 2] - wf
                - robust_term(bg * eg, x[co + S_PSI + 2], sigma))  # fmt: skip
     N2 = nussbaum(kind, 2, x[co + S_OMEGA + 1], CP[C_SIGNS + 1])
@@ -276,7 +274,7 @@ def closed_loop_rhs(
     work[2] = al
     work[3] = ac
     work[4] = acd
-    wf = _fuzzy(3, 5, work, CP, RULES, x, co + S_W + 3 * p, phi)
+    wf = _fuzzy(3, 5, work, CP, CI, RULES, x, co + S_W + 3 * p, phi)
     Q_d = (-CP[C_KAPPA + 3] * ea - integ * CP[C_L + 3] * x[co + S_INT + 3] - wf
            - robust_term(ba * ea, x[co + S_PSI + 3], sigma))  # fmt: skip
     N3 = nussbaum(kind, 3, x[co + S_OMEGA + 2], CP[C_SIGNS + 2])
@@ -299,7 +297,7 @@ def closed_loop_rhs(
     work[3] = Q
     work[4] = qc
     work[5] = qcd
-    wf = _fuzzy(4, 6, work, CP, RULES, x, co + S_W + 4 * p, phi)
+    wf = _fuzzy(4, 6, work, CP, CI, RULES, x, co + S_W + 4 * p, phi)
     delta_d = (-CP[C_KAPPA + 4] * eq - integ * CP[C_L + 4] * x[co + S_INT + 4] - wf
                - robust_term(bq * eq, x[co + S_PSI + 4], sigma))  # fmt: skip
     N4 = nussbaum(kind, 4, x[co + S_OMEGA + 3], CP[C_SIGNS + 3])
@@ -579,10 +577,10 @@ def workspace(nx: int, n_rules: int) -> tuple[np.ndarray, ...]:
     -------
     tuple of ndarray
         ``x``, ``xn`` (nx each), ``K`` (4, nx), ``xs`` (nx), ``aux``, ``aux_s`` (N_AUX each), ``work``
-        (N_WORK), ``phi`` (n_rules).
+        (N_WORK), ``phi`` (``padded_rules(n_rules)``).
     """
     return (np.empty(nx), np.empty(nx), np.empty((4, nx)), np.empty(nx), np.empty(N_AUX), np.empty(N_AUX),
-            np.empty(N_WORK), np.empty(n_rules))  # fmt: skip
+            np.empty(N_WORK), np.empty(padded_rules(n_rules)))  # fmt: skip
 
 
 _SOURCES = (
@@ -594,6 +592,7 @@ _SOURCES = (
     "plant/perturbations.py",
     "control/blocks/barrier.py",
     "control/blocks/fuzzy.py",
+    "control/blocks/lanes.py",
     "control/blocks/nussbaum.py",
     "control/blocks/robust.py",
     "control/flat.py",

@@ -1,0 +1,320 @@
+"""A fuzzy approximator's output W^T phi(z) in SIMD lanes: the compiled simulator's form of (17)-(18).
+
+:func:`hfvlab.control.blocks.fuzzy.basis_at` is the readable form of the fuzzy basis functions (18).
+:func:`fuzzy_lanes` computes the same basis vector, and the approximator's output W^T phi, for the
+compiled kernel, in blocks of :data:`LANES` rules. Each block is one vector of float64 built directly
+in LLVM IR (Numba intrinsics): a loop over rules that calls the C library's ``exp`` cannot use SIMD
+instructions, and Numba's auto-vectoriser leaves the loops of the readable form scalar (it cannot prove
+that the arrays involved do not overlap).
+
+Per block of rules l:
+
+- the exponents e_l = -|z - c_l|^2 / w^2, bit-identical to those of the readable form (the same
+  operations in the same order; inputs j >= m are skipped); padding rules get e = -inf;
+- u_l = exp(e_l - max_k e_k) by a Cody-Waite reduction x = n ln 2 + r and the degree-13 Taylor
+  polynomial of e^r evaluated by Estrin's scheme with fused multiply-adds (short dependency chains:
+  the kernel spends much of its time waiting for them); exponents below :data:`EXP_FLOOR` give 0;
+- the sums of u_l and of W_l u_l, pairwise within the block; then phi = u / sum u and
+  W^T phi = (sum W_l u_l) / sum u.
+
+phi agrees with the readable form to ~1e-15 relative and W^T phi to the rounding of a sum (tested).
+The vectors are portable LLVM IR: a machine with other vector widths gets them split or widened by the
+compiler. Everything here runs in compiled code only.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic, register_jitable
+
+LANES = 4
+"""Rules per block: one 256-bit vector of float64 (AVX2; wider registers lower the clock of some CPUs)."""
+LANE_INPUTS = 6
+"""Most inputs of an approximator (rows of the table from :func:`lane_rules`)."""
+EXP_FLOOR = -700.0
+"""Below this exponent a membership is set to 0 (exp(-700) < 1e-304, relative to the largest, 1)."""
+
+_LOG2E = 1.4426950408889634  # 1 / ln 2
+_LN2_HI = 6.93147180369123816490e-01  # ln 2 split as in fdlibm: n * _LN2_HI is exact for |n| < 2^21
+_LN2_LO = 1.90821492927058770002e-10
+_ROUND = 6755399441055744.0  # 1.5 * 2^52: (y + _ROUND) - _ROUND rounds y to the nearest integer
+_TAYLOR = [1.0 / math.factorial(k) for k in range(14)]
+_TINY = 1e-260  # below this sum of memberships, shift by the largest exponent instead of its bound
+
+_I32 = ir.IntType(32)
+_I64 = ir.IntType(64)
+_VF = ir.VectorType(ir.DoubleType(), LANES)
+_VI = ir.VectorType(_I64, LANES)
+_VB = ir.VectorType(ir.IntType(1), LANES)
+
+
+def _splat(builder: Any, value: Any, vty: Any) -> Any:
+    undef = ir.Constant(vty, ir.Undefined)
+    v = builder.insert_element(undef, value, ir.Constant(_I32, 0))
+    return builder.shuffle_vector(v, undef, ir.Constant(ir.VectorType(_I32, LANES), [0] * LANES))
+
+
+def _const(vty: Any, value: float) -> Any:
+    return ir.Constant(vty, [value] * LANES)
+
+
+def _fma(builder: Any, a: Any, b: Any, c: Any) -> Any:
+    """a * b + c, rounded once."""
+    fnty = ir.FunctionType(_VF, [_VF, _VF, _VF])
+    return builder.call(cgutils.get_or_insert_function(builder.module, fnty, f"llvm.fma.v{LANES}f64"), [a, b, c])
+
+
+def _estrin(builder: Any, r: Any, coef: list[float]) -> Any:
+    """sum_k coef[k] r^k by Estrin's scheme: pairs, then pairs of pairs with r^2, r^4, ..."""
+    terms = [_const(_VF, c) for c in coef]
+    power = r
+    while len(terms) > 1:
+        if len(terms) % 2:
+            terms.append(_const(_VF, 0.0))
+        terms = [_fma(builder, terms[k + 1], power, terms[k]) for k in range(0, len(terms), 2)]
+        if len(terms) > 1:
+            power = builder.fmul(power, power)
+    return terms[0]
+
+
+def _halves(builder: Any, v: Any, width: int) -> tuple[Any, Any]:
+    mask = ir.VectorType(_I32, width)
+    lo = builder.shuffle_vector(v, v, ir.Constant(mask, list(range(width))))
+    hi = builder.shuffle_vector(v, v, ir.Constant(mask, list(range(width, 2 * width))))
+    return lo, hi
+
+
+def _reduce(builder: Any, v: Any, op: str) -> Any:
+    """Pairwise maximum (``op="max"``, as ``a if a > b else b``) or sum of the lanes of ``v``."""
+    width = LANES
+    while width > 1:
+        width //= 2
+        a, b = _halves(builder, v, width)
+        v = builder.select(builder.fcmp_ordered(">", a, b), a, b) if op == "max" else builder.fadd(a, b)
+    return builder.extract_element(v, ir.Constant(_I32, 0))
+
+
+def _element_ptr(context: Any, builder: Any, aryty: Any, aryval: Any, inds: list[Any]) -> Any:
+    ary = context.make_array(aryty)(context, builder, aryval)
+    return cgutils.get_item_pointer(context, builder, aryty, ary, inds)
+
+
+def _vector_ptr(context: Any, builder: Any, aryty: Any, aryval: Any, inds: list[Any]) -> Any:
+    return builder.bitcast(_element_ptr(context, builder, aryty, aryval, inds), _VF.as_pointer())
+
+
+def _lane_valid(builder: Any, o: Any, p: Any) -> Any:
+    """Mask of the lanes o + l < p (rules, not padding)."""
+    idx = builder.add(_splat(builder, o, _VI), ir.Constant(_VI, list(range(LANES))))
+    return builder.icmp_signed("<", idx, _splat(builder, p, _VI))
+
+
+def _block_exponents_typer(typingctx, z, m, rt, c, o, p, inv_w2, out):
+    """out[o:o+LANES] = -|z[:m] - c_l|^2 inv_w2 (-inf for l >= p).
+
+    Returns the maximum of the exponents without the last input's term: an upper bound of their
+    maximum that does not wait for the last input.
+    """
+    sig = types.float64(z, m, rt, c, o, p, inv_w2, out)
+
+    def codegen(context, builder, signature, args):
+        z_, m_, rt_, c_, o_, p_, inv_, out_ = args
+        zty, _, rtty, _, _, _, _, outty = signature.args
+        s = _const(_VF, 0.0)
+        partial = s
+        last = builder.sub(m_, ir.Constant(_I64, 1))
+        for j in range(LANE_INPUTS):  # s += d_j^2 for j < m, in the order of the readable form
+            zj = builder.load(_element_ptr(context, builder, zty, z_, [ir.Constant(_I64, j)]))
+            row = builder.load(_vector_ptr(context, builder, rtty, rt_, [c_, ir.Constant(_I64, j), o_]), align=8)
+            d = builder.fsub(_splat(builder, zj, _VF), row)
+            s = builder.select(
+                builder.icmp_signed("<", ir.Constant(_I64, j), m_), builder.fadd(s, builder.fmul(d, d)), s
+            )
+            partial = builder.select(builder.icmp_signed("<", ir.Constant(_I64, j), last), s, partial)
+        valid = _lane_valid(builder, o_, p_)
+        scale = _splat(builder, inv_, _VF)
+        e = builder.select(valid, builder.fmul(builder.fneg(s), scale), _const(_VF, -math.inf))
+        ep = builder.select(valid, builder.fmul(builder.fneg(partial), scale), _const(_VF, -math.inf))
+        builder.store(e, _vector_ptr(context, builder, outty, out_, [o_]), align=8)
+        return _reduce(builder, ep, "max")
+
+    return sig, codegen
+
+
+_block_exponents: Any = intrinsic(_block_exponents_typer)
+
+
+def _block_max_typer(typingctx, out, o):
+    """max(out[o:o+LANES])."""
+    sig = types.float64(out, o)
+
+    def codegen(context, builder, signature, args):
+        out_, o_ = args
+        return _reduce(
+            builder, builder.load(_vector_ptr(context, builder, signature.args[0], out_, [o_]), align=8), "max"
+        )
+
+    return sig, codegen
+
+
+_block_max: Any = intrinsic(_block_max_typer)
+
+
+def _block_memberships_typer(typingctx, out, o, shift, p, W, w0):
+    """out[o:o+LANES] = exp(out[o:o+LANES] - shift); returns (sum of them, sum of W[w0+o+l] times them)."""
+    sig = types.UniTuple(types.float64, 2)(out, o, shift, p, W, w0)
+
+    def codegen(context, builder, signature, args):
+        out_, o_, s_, p_, W_, w0_ = args
+        outty, _, _, _, Wty, _ = signature.args
+        ptr = _vector_ptr(context, builder, outty, out_, [o_])
+        x = builder.fsub(builder.load(ptr, align=8), _splat(builder, s_, _VF))
+        ok = builder.fcmp_ordered(">=", x, _const(_VF, EXP_FLOOR))  # false for -inf and NaN
+        xc = builder.select(ok, x, _const(_VF, EXP_FLOOR))  # keeps 2^n a normal number
+        n = builder.fsub(_fma(builder, xc, _const(_VF, _LOG2E), _const(_VF, _ROUND)), _const(_VF, _ROUND))
+        r = _fma(builder, builder.fneg(n), _const(_VF, _LN2_HI), xc)
+        r = _fma(builder, builder.fneg(n), _const(_VF, _LN2_LO), r)
+        q = _estrin(builder, r, _TAYLOR)
+        bits = builder.shl(builder.add(builder.fptosi(n, _VI), _const(_VI, 1023)), _const(_VI, 52))
+        u = builder.select(ok, builder.fmul(q, builder.bitcast(bits, _VF)), _const(_VF, 0.0))
+        builder.store(u, ptr, align=8)
+        # W[w0+o : w0+o+LANES], reading only the lanes of rules (the padding may lie past the array)
+        wptr = _vector_ptr(context, builder, Wty, W_, [builder.add(w0_, o_)])
+        masked_load = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(_VF, [_VF.as_pointer(), _I32, _VB, _VF]),
+            f"llvm.masked.load.v{LANES}f64.p0")  # fmt: skip
+        w = builder.call(masked_load, [wptr, ir.Constant(_I32, 8), _lane_valid(builder, o_, p_), _const(_VF, 0.0)])
+        total = _reduce(builder, u, "sum")
+        weighted = _reduce(builder, builder.fmul(w, u), "sum")
+        return context.make_tuple(builder, signature.return_type, [total, weighted])
+
+    return sig, codegen
+
+
+_block_memberships: Any = intrinsic(_block_memberships_typer)
+
+
+def _block_scale_typer(typingctx, out, o, factor):
+    """out[o:o+LANES] *= factor."""
+    sig = types.void(out, o, factor)
+
+    def codegen(context, builder, signature, args):
+        out_, o_, f_ = args
+        ptr = _vector_ptr(context, builder, signature.args[0], out_, [o_])
+        builder.store(builder.fmul(builder.load(ptr, align=8), _splat(builder, f_, _VF)), ptr, align=8)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+_block_scale: Any = intrinsic(_block_scale_typer)
+
+
+def lane_rules(rules: np.ndarray, inputs: tuple[int, ...]) -> np.ndarray:
+    """Rule centres in the layout of :func:`fuzzy_lanes`, one table per approximator.
+
+    Parameters
+    ----------
+    rules : ndarray, shape (p, >= max(inputs))
+        Rule centres (one row per rule), as from :func:`hfvlab.control.blocks.fuzzy.rule_centers`.
+    inputs : tuple of int
+        Inputs m_c of each approximator c (1..LANE_INPUTS).
+
+    Returns
+    -------
+    ndarray, shape (len(inputs), LANE_INPUTS, padded_rules(p)), C-contiguous
+        ``out[c, j, l]`` is coordinate j of the centre of rule l for approximator c; zero for j >= m_c
+        and in the padding columns l >= p.
+
+    Raises
+    ------
+    ValueError
+        An approximator with no input, more than LANE_INPUTS, or more than ``rules`` has columns.
+    """
+    p, n_cols = rules.shape
+    out = np.zeros((len(inputs), LANE_INPUTS, padded_rules(p)))
+    for c, m in enumerate(inputs):
+        top = min(LANE_INPUTS, n_cols)
+        if not 1 <= m <= top:
+            raise ValueError(f"fuzzy approximator {c}: {m} inputs; accepted: 1..{top}")
+        out[c, :m, :p] = rules[:, :m].T
+    return out
+
+
+def padded_rules(n_rules: int) -> int:
+    """Length of the basis vector :func:`fuzzy_lanes` writes for ``n_rules`` rules (whole blocks)."""
+    return -(-n_rules // LANES) * LANES
+
+
+@register_jitable(inline="always")
+def fuzzy_lanes(z: np.ndarray, m: int, rt: np.ndarray, c: int, p: int, width: float, W: np.ndarray, w0: int,
+                out: np.ndarray) -> float:  # fmt: skip
+    """phi(z) of eq. (18) into ``out`` and the approximator's output W^T phi (17), in blocks of LANES rules.
+
+    Compiled code only (Numba); the readable form is :func:`hfvlab.control.blocks.fuzzy.basis_at`.
+
+    Parameters
+    ----------
+    z : ndarray, shape (>= LANE_INPUTS,)
+        The normalised inputs (x - centre) / half_width in ``z[:m]`` (the rest is not used).
+    m : int
+        Number of inputs (1..LANE_INPUTS).
+    rt : ndarray, shape (n_approximators, LANE_INPUTS, padded_rules(p))
+        Rule centres from :func:`lane_rules`.
+    c : int
+        Approximator (first index of ``rt``).
+    p : int
+        Number of rules.
+    width : float
+        Gaussian width w in normalised units.
+    W : ndarray
+        Holds the weights W^ of the approximator at ``W[w0:w0+p]``.
+    w0 : int
+        Offset of the weights in ``W``.
+    out : ndarray, shape (>= padded_rules(p),)
+        Receives phi(z) in ``out[:p]`` (non-negative, summing to 1) and zeros in the padding.
+
+    Returns
+    -------
+    float
+        W^T phi(z).
+
+    References
+    ----------
+    Lv et al., eqs. (17), (18).
+    """
+    inv_w2 = 1.0 / (width * width)
+    nb = (p + LANES - 1) // LANES
+    bound = -math.inf
+    for b in range(nb):
+        bound = max(bound, _block_exponents(z, m, rt, c, b * LANES, p, inv_w2, out))
+    # Any shift gives the same phi; the bound (>= best) does not wait for the last input, so the
+    # memberships need not wait for the maximum. Unless all memberships nearly underflow (the last
+    # input far outside its range), lanes lost to the floor weigh < exp(-98) relative to the largest.
+    total = 0.0
+    weighted = 0.0
+    for b in range(nb):
+        t, s = _block_memberships(out, b * LANES, bound, p, W, w0)
+        total += t
+        weighted += s
+    if not total >= _TINY:  # then shift by the maximum itself (also taken for NaN inputs)
+        best = -math.inf
+        for b in range(nb):
+            _block_exponents(z, m, rt, c, b * LANES, p, inv_w2, out)
+            best = max(best, _block_max(out, b * LANES))
+        total = 0.0
+        weighted = 0.0
+        for b in range(nb):
+            t, s = _block_memberships(out, b * LANES, best, p, W, w0)
+            total += t
+            weighted += s
+    inv = 1.0 / total
+    for b in range(nb):
+        _block_scale(out, b * LANES, inv)
+    return weighted / total
