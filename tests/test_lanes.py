@@ -14,6 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
+from hfvlab.control.blocks import nussbaum
 from hfvlab.control.blocks.fuzzy import RULE_LAYOUTS, basis_at, rule_centers
 from hfvlab.control.blocks.lanes import (
     EXP_FLOOR,
@@ -22,6 +23,7 @@ from hfvlab.control.blocks.lanes import (
     _block_memberships,
     fuzzy_lanes,
     lane_rules,
+    nussbaum_lanes,
     padded_rules,
 )
 
@@ -136,3 +138,27 @@ def test_lane_rules_layout_and_errors():
         lane_rules(rules[:, :2], (3,))
     assert LANES == 4
     assert [padded_rules(n) for n in (1, 4, 5, 8, 9)] == [LANES * k for k in (1, 1, 2, 2, 3)]
+
+
+@njit(cache=False, error_model="numpy")
+def _nussbaum4(w):  # type: ignore[no-untyped-def]
+    out = np.empty(4)
+    nussbaum_lanes(w, 0, out, 0)
+    return out
+
+
+def test_nussbaum_lanes_match_the_readable_gains():
+    rng = np.random.default_rng(5)
+    grid = np.concatenate([np.linspace(-26.0, 26.0, 20_001), rng.uniform(-26.0, 26.0, 20_000), [0.0, -0.0, 1e-300]])
+    for w in grid.reshape(-1, 1) * np.ones(4) + rng.uniform(-1e-3, 1e-3, (grid.size, 4)) * (np.abs(grid[:, None]) < 25):
+        got = _nussbaum4(np.ascontiguousarray(w))
+        for i in range(4):
+            k = 2.0 ** (i + 1)
+            scale = (2.0 * w[i] ** 2 + 1.0 + k * abs(w[i])) * math.exp(w[i] ** 2)  # size of the terms
+            assert abs(got[i] - nussbaum.proposed(i + 1, w[i])) <= 4e-15 * scale, (i, w[i])
+
+
+def test_nussbaum_lanes_overflow_and_nan():
+    got = _nussbaum4(np.array([27.0, -30.0, np.nan, 0.5]))
+    assert math.isinf(got[0]) and math.isinf(got[1]) and math.isnan(got[2])
+    assert got[3] == pytest.approx(nussbaum.proposed(4, 0.5), rel=1e-14)

@@ -29,8 +29,8 @@ from numba import njit
 from numba.core.errors import NumbaIRAssumptionWarning
 
 from ..control.blocks.barrier import beta
-from ..control.blocks.lanes import fuzzy_lanes, padded_rules
-from ..control.blocks.nussbaum import NUSSBAUM_NONE, nussbaum
+from ..control.blocks.lanes import fuzzy_lanes, nussbaum_lanes, padded_rules
+from ..control.blocks.nussbaum import NUSSBAUM_NONE, NUSSBAUM_PROPOSED, nussbaum
 from ..control.blocks.robust import dsc_rate, leakage, robust_term
 from ..control.flat import (
     C_FZ_CENTER,
@@ -216,6 +216,13 @@ def closed_loop_rhs(
                 box = c
                 break
 
+    # Nussbaum gains N_1..N_4 (15) of the four channels, written to aux first (they depend on the state only)
+    if kind == NUSSBAUM_PROPOSED:
+        nussbaum_lanes(x, co + S_OMEGA, aux, X_N1)
+    else:
+        for i in range(4):
+            aux[X_N1 + i] = nussbaum(kind, i + 1, x[co + S_OMEGA + i], CP[C_SIGNS + i])
+
     # ---- velocity channel (25)-(26)
     eV = V - Vr
     bV = _beta(bar, 0, V, CP)
@@ -224,7 +231,7 @@ def closed_loop_rhs(
     work[2] = Vrd
     wf = _fuzzy(0, 3, work, CP, CI, RULES, x, co + S_W, phi)
     phi_d = -CP[C_KAPPA] * eV - integ * CP[C_L] * x[co + S_INT] - wf - robust_term(bV * eV, x[co + S_PSI], sigma)
-    N1 = nussbaum(kind, 1, x[co + S_OMEGA], CP[C_SIGNS])
+    N1 = aux[X_N1]
     Phi_cmd = N1 * phi_d
     xdot[co + S_OMEGA] = CP[C_NGAIN] * bV * eV * phi_d if adapt_omega else 0.0
     _adapt(0, bV * eV, sigma, CP, x, xdot, co, p, phi)
@@ -255,7 +262,7 @@ def closed_loop_rhs(
     wf = _fuzzy(2, 4, work, CP, CI, RULES, x, co + S_W + 2 * p, phi)
     alpha_d = (-CP[C_KAPPA + 2] * eg - integ * CP[C_L + 2] * x[co + S_INT + 2] - wf
                - robust_term(bg * eg, x[co + S_PSI + 2], sigma))  # fmt: skip
-    N2 = nussbaum(kind, 2, x[co + S_OMEGA + 1], CP[C_SIGNS + 1])
+    N2 = aux[X_N1 + 1]
     acmd = N2 * alpha_d
     xdot[co + S_OMEGA + 1] = CP[C_NGAIN + 1] * bg * eg * alpha_d if adapt_omega else 0.0
     _adapt(2, bg * eg, sigma, CP, x, xdot, co, p, phi)
@@ -277,7 +284,7 @@ def closed_loop_rhs(
     wf = _fuzzy(3, 5, work, CP, CI, RULES, x, co + S_W + 3 * p, phi)
     Q_d = (-CP[C_KAPPA + 3] * ea - integ * CP[C_L + 3] * x[co + S_INT + 3] - wf
            - robust_term(ba * ea, x[co + S_PSI + 3], sigma))  # fmt: skip
-    N3 = nussbaum(kind, 3, x[co + S_OMEGA + 2], CP[C_SIGNS + 2])
+    N3 = aux[X_N1 + 2]
     qcmd = N3 * Q_d
     xdot[co + S_OMEGA + 2] = CP[C_NGAIN + 2] * ba * ea * Q_d if adapt_omega else 0.0
     _adapt(3, ba * ea, sigma, CP, x, xdot, co, p, phi)
@@ -300,7 +307,7 @@ def closed_loop_rhs(
     wf = _fuzzy(4, 6, work, CP, CI, RULES, x, co + S_W + 4 * p, phi)
     delta_d = (-CP[C_KAPPA + 4] * eq - integ * CP[C_L + 4] * x[co + S_INT + 4] - wf
                - robust_term(bq * eq, x[co + S_PSI + 4], sigma))  # fmt: skip
-    N4 = nussbaum(kind, 4, x[co + S_OMEGA + 3], CP[C_SIGNS + 3])
+    N4 = aux[X_N1 + 3]
     de_cmd = N4 * delta_d
     xdot[co + S_OMEGA + 3] = CP[C_NGAIN + 3] * bq * eq * delta_d if adapt_omega else 0.0
     _adapt(4, bq * eq, sigma, CP, x, xdot, co, p, phi)
@@ -322,10 +329,6 @@ def closed_loop_rhs(
     aux[X_GCD] = gcd
     aux[X_ACD] = acd
     aux[X_QCD] = qcd
-    aux[X_N1] = N1
-    aux[X_N1 + 1] = N2
-    aux[X_N1 + 2] = N3
-    aux[X_N1 + 3] = N4
     aux[X_SIGMA] = sigma
     aux[X_BETA] = bV
     aux[X_BETA + 1] = bh

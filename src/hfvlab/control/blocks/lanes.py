@@ -46,6 +46,11 @@ _LN2_LO = 1.90821492927058770002e-10
 _ROUND = 6755399441055744.0  # 1.5 * 2^52: (y + _ROUND) - _ROUND rounds y to the nearest integer
 _TAYLOR = [1.0 / math.factorial(k) for k in range(14)]
 _TINY = 1e-260  # below this sum of memberships, shift by the largest exponent instead of its bound
+_EXP_CAP = 1000.0  # exponents above are clamped (exp overflows to inf from 709.78 on anyway)
+_TWO_OVER_PI = 0.6366197723675814
+_PIO2 = (1.5707963267948966, 6.123233995736766e-17, -1.4973849048591698e-33)  # pi/2 = sum, each a double
+_SIN = [(-1.0) ** k / math.factorial(2 * k + 1) for k in range(9)]  # sin r = r sum_k _SIN[k] r^2k
+_COS = [(-1.0) ** k / math.factorial(2 * k) for k in range(9)]  # cos r = sum_k _COS[k] r^2k
 
 _I32 = ir.IntType(32)
 _I64 = ir.IntType(64)
@@ -107,6 +112,48 @@ def _element_ptr(context: Any, builder: Any, aryty: Any, aryval: Any, inds: list
 
 def _vector_ptr(context: Any, builder: Any, aryty: Any, aryval: Any, inds: list[Any]) -> Any:
     return builder.bitcast(_element_ptr(context, builder, aryty, aryval, inds), _VF.as_pointer())
+
+
+def _exp(builder: Any, x: Any) -> Any:
+    """exp of every lane: 0 below EXP_FLOOR, inf above 709.78, NaN for NaN (Cody-Waite, degree-13 Taylor)."""
+    ok = builder.fcmp_ordered(">=", x, _const(_VF, EXP_FLOOR))
+    xc = builder.select(ok, x, _const(_VF, EXP_FLOOR))
+    xc = builder.select(builder.fcmp_ordered(">", xc, _const(_VF, _EXP_CAP)), _const(_VF, _EXP_CAP), xc)
+    n = builder.fsub(_fma(builder, xc, _const(_VF, _LOG2E), _const(_VF, _ROUND)), _const(_VF, _ROUND))
+    r = _fma(builder, builder.fneg(n), _const(_VF, _LN2_HI), xc)
+    r = _fma(builder, builder.fneg(n), _const(_VF, _LN2_LO), r)
+    q = _estrin(builder, r, _TAYLOR)
+    ni = builder.fptosi(n, _VI)
+    half = builder.ashr(ni, _const(_VI, 1))  # 2^n as 2^half 2^(n - half): both normal for n in [-1010, 1443]
+    bias = _const(_VI, 1023)
+    s1 = builder.bitcast(builder.shl(builder.add(half, bias), _const(_VI, 52)), _VF)
+    s2 = builder.bitcast(builder.shl(builder.add(builder.sub(ni, half), bias), _const(_VI, 52)), _VF)
+    y = builder.select(ok, builder.fmul(builder.fmul(q, s1), s2), _const(_VF, 0.0))
+    return builder.select(builder.fcmp_unordered("uno", x, x), x, y)
+
+
+def _sincos(builder: Any, y: Any) -> tuple[Any, Any]:
+    """(sin y, cos y) of every lane: y = n pi/2 + r (pi/2 in three parts), Taylor polynomials on |r| <= pi/4.
+
+    Accurate to a few ulp for |y| up to ~1e5 (the kernel's arguments 2^i omega stay below 16 x 26).
+    """
+    n = builder.fsub(_fma(builder, y, _const(_VF, _TWO_OVER_PI), _const(_VF, _ROUND)), _const(_VF, _ROUND))
+    r = y
+    for part in _PIO2:
+        r = _fma(builder, builder.fneg(n), _const(_VF, part), r)
+    r2 = builder.fmul(r, r)
+    sin_r = builder.fmul(r, _estrin(builder, r2, _SIN))
+    cos_r = _estrin(builder, r2, _COS)
+    quadrant = builder.fptosi(n, _VI)
+    one, two, zero = _const(_VI, 1), _const(_VI, 2), _const(_VI, 0)
+    swap = builder.icmp_signed("!=", builder.and_(quadrant, one), zero)
+    s = builder.select(swap, cos_r, sin_r)
+    c = builder.select(swap, sin_r, cos_r)
+    s = builder.select(builder.icmp_signed("!=", builder.and_(quadrant, two), zero), builder.fneg(s), s)
+    c = builder.select(
+        builder.icmp_signed("!=", builder.and_(builder.add(quadrant, one), two), zero), builder.fneg(c), c
+    )
+    return s, c
 
 
 def _lane_valid(builder: Any, o: Any, p: Any) -> Any:
@@ -318,3 +365,32 @@ def fuzzy_lanes(z: np.ndarray, m: int, rt: np.ndarray, c: int, p: int, width: fl
     for b in range(nb):
         _block_scale(out, b * LANES, inv)
     return weighted / total
+
+
+def _nussbaum_typer(typingctx, x, o, out, o_out):
+    """out[o_out + i - 1] = N_i(x[o + i - 1]) of eq. (15) for i = 1..4, one lane per channel."""
+    sig = types.void(x, o, out, o_out)
+
+    def codegen(context, builder, signature, args):
+        x_, o_, out_, oo_ = args
+        xty, _, outty, _ = signature.args
+        w = builder.load(_vector_ptr(context, builder, xty, x_, [o_]), align=8)
+        k = ir.Constant(_VF, [2.0**i for i in range(1, LANES + 1)])
+        kw = builder.fmul(k, w)
+        sin_kw, cos_kw = _sincos(builder, kw)
+        w2 = builder.fmul(w, w)
+        mu = builder.fadd(builder.fmul(_const(_VF, 2.0), w2), _const(_VF, 1.0))
+        n = builder.fmul(builder.fadd(builder.fmul(mu, sin_kw), builder.fmul(kw, cos_kw)), _exp(builder, w2))
+        builder.store(n, _vector_ptr(context, builder, outty, out_, [oo_]), align=8)
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+nussbaum_lanes: Any = intrinsic(_nussbaum_typer)
+"""``nussbaum_lanes(x, o, out, o_out)``: the four proposed Nussbaum gains N_1..N_4 (15) at once.
+
+Reads omega_1..omega_4 from ``x[o:o+4]`` and writes N_i(omega_i) to ``out[o_out:o_out+4]``, with the
+lane forms of sin, cos and exp (a few ulp of libm's; tested against
+:func:`hfvlab.control.blocks.nussbaum.proposed`). Compiled code only.
+"""
