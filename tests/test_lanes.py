@@ -29,8 +29,8 @@ from hfvlab.control.blocks.lanes import (
 
 
 @njit(cache=False, error_model="numpy")
-def _lanes(z, m, rt, c, p, width, W, w0, out):  # type: ignore[no-untyped-def]
-    return fuzzy_lanes(z, m, rt, c, p, width, W, w0, out)
+def _lanes(x, m, scale, c0, h0, rt, c, p, width, W, w0, out):  # type: ignore[no-untyped-def]
+    return fuzzy_lanes(x, m, scale, c0, h0, rt, c, p, width, W, w0, out)
 
 
 @njit(cache=False, error_model="numpy")
@@ -47,17 +47,24 @@ def _readable(z: np.ndarray, m: int, rules: np.ndarray, width: float) -> np.ndar
     return out
 
 
-def _run(z_m: np.ndarray, rules: np.ndarray, width: float, W: np.ndarray, c: int = 1):
+def _run(z_m: np.ndarray, rules: np.ndarray, width: float, W: np.ndarray, c: int = 1, seed: int = 0):
+    """The lane form on physical inputs x = centre + z half_width (normalised back inside)."""
+    rng = np.random.default_rng(seed)
     m = z_m.size
     p = rules.shape[0]
     inputs = tuple(m if k == c else 1 for k in range(3))
     rt = lane_rules(rules, inputs)
-    z = np.full(LANE_INPUTS + 2, np.nan)  # entries beyond m must not be read
-    z[:m] = z_m
+    center = rng.uniform(-10.0, 10.0, m)
+    half = 2.0 ** rng.integers(-3, 4, m)  # powers of two: x maps back to exactly z
+    x = np.full(LANE_INPUTS + 2, np.nan)  # entries beyond m must not be read
+    x[:m] = center + z_m * half
+    scale = np.full(2 * m + 3, np.nan)
+    scale[1 : 1 + m] = center
+    scale[2 + m : 2 + 2 * m] = 1.0 / half
     Wbig = np.concatenate([[np.nan] * 3, W])  # weights at an offset
     out = np.full(padded_rules(p), np.nan)
-    wf = _lanes(z, m, rt, c, p, width, Wbig, 3, out)
-    return out, wf
+    wf = _lanes(x, m, scale, 1, 2 + m, rt, c, p, width, Wbig, 3, out)
+    return out, wf, (x[:m] - center) * (1.0 / half)
 
 
 @settings(max_examples=150, deadline=None)
@@ -74,8 +81,8 @@ def test_lanes_match_readable_basis_and_output(p, m, layout, width, spread, seed
     rules = rule_centers(layout, m, p)
     z = rng.normal(0.0, spread, m)
     W = rng.normal(0.0, 3.0, p)
+    out, wf, z = _run(z, rules, width, W, seed=seed)
     ref = _readable(z, m, rules, width)
-    out, wf = _run(z, rules, width, W)
     np.testing.assert_allclose(out[:p], ref, rtol=1e-13, atol=1e-16)
     assert np.all(out[p:] == 0.0)
     assert abs(out[:p].sum() - 1.0) < 1e-14
@@ -88,8 +95,8 @@ def test_last_input_far_outside_keeps_a_partition_of_unity(far):
     # the kernel falls back to the largest exponent; phi must still equal the readable form
     rules = rule_centers("halton", 4, 9)
     z = np.array([0.1, -0.4, 0.3, far])
+    out, wf, z = _run(z, rules, 0.7, np.arange(9.0))
     ref = _readable(z, 4, rules, 0.7)
-    out, wf = _run(z, rules, 0.7, np.arange(9.0))
     np.testing.assert_allclose(out[:9], ref, rtol=1e-12, atol=1e-16)
     assert abs(out[:9].sum() - 1.0) < 1e-14
     assert wf == pytest.approx(float(np.arange(9.0) @ ref), rel=1e-12)
@@ -97,7 +104,7 @@ def test_last_input_far_outside_keeps_a_partition_of_unity(far):
 
 def test_nan_input_gives_nan():
     rules = rule_centers("halton", 3, 7)
-    out, wf = _run(np.array([0.0, np.nan, 0.2]), rules, 0.7, np.ones(7))
+    out, wf, _ = _run(np.array([0.0, np.nan, 0.2]), rules, 0.7, np.ones(7))
     assert math.isnan(wf) and np.all(np.isnan(out[:7]))
 
 
@@ -137,7 +144,7 @@ def test_lane_rules_layout_and_errors():
     with pytest.raises(ValueError, match="accepted: 1..2"):
         lane_rules(rules[:, :2], (3,))
     assert LANES == 4
-    assert [padded_rules(n) for n in (1, 4, 5, 8, 9)] == [LANES * k for k in (1, 1, 2, 2, 3)]
+    assert [padded_rules(n) for n in (1, 4, 5, 8, 9)] == [LANES * k for k in (2, 2, 2, 2, 3)]
 
 
 @njit(cache=False, error_model="numpy")

@@ -162,34 +162,69 @@ def _lane_valid(builder: Any, o: Any, p: Any) -> Any:
     return builder.icmp_signed("<", idx, _splat(builder, p, _VI))
 
 
-def _block_exponents_typer(typingctx, z, m, rt, c, o, p, inv_w2, out):
-    """out[o:o+LANES] = -|z[:m] - c_l|^2 inv_w2 (-inf for l >= p).
+def _distances(context: Any, builder: Any, ops: tuple[Any, ...], o: Any) -> tuple[Any, Any]:
+    """Squared distances |z - c_l|^2 of the rules o..o+LANES-1 to the normalised inputs, and the same
+    without the last input's term, which does not wait for the last input.
 
-    Returns the maximum of the exponents without the last input's term: an upper bound of their
-    maximum that does not wait for the last input.
+    ``ops`` = (xty, x, m, sty, scale, c0, h0, rtty, rt, c): the inputs x[:m] are normalised here,
+    z_j = (x_j - scale[c0 + j]) * scale[h0 + j], as in the readable form.
     """
-    sig = types.float64(z, m, rt, c, o, p, inv_w2, out)
+    xty, x_, m_, sty, scale_, c0_, h0_, rtty, rt_, c_ = ops
+    s = _const(_VF, 0.0)
+    partial = s
+    last = builder.sub(m_, ir.Constant(_I64, 1))
+    for j in range(LANE_INPUTS):  # s += d_j^2 for j < m, in the order of the readable form
+        jj = ir.Constant(_I64, j)
+        xj = builder.load(_element_ptr(context, builder, xty, x_, [jj]))
+        cj = builder.load(_element_ptr(context, builder, sty, scale_, [builder.add(c0_, jj)]))
+        hj = builder.load(_element_ptr(context, builder, sty, scale_, [builder.add(h0_, jj)]))
+        zj = builder.fmul(builder.fsub(xj, cj), hj)
+        row = builder.load(_vector_ptr(context, builder, rtty, rt_, [c_, jj, o]), align=8)
+        d = builder.fsub(_splat(builder, zj, _VF), row)
+        s = builder.select(builder.icmp_signed("<", jj, m_), builder.fadd(s, builder.fmul(d, d)), s)
+        partial = builder.select(builder.icmp_signed("<", jj, last), s, partial)
+    return s, partial
+
+
+def _exponents(builder: Any, s: Any, inv_: Any, o: Any, p_: Any, shift: Any = None) -> Any:
+    """-s inv_w2 - shift on the lanes of rules (o + l < p), -inf on the padding (shift: a vector or None)."""
+    neg_inv = _splat(builder, builder.fneg(inv_), _VF)
+    e = builder.fmul(s, neg_inv) if shift is None else _fma(builder, s, neg_inv, builder.fneg(shift))
+    return builder.select(_lane_valid(builder, o, p_), e, _const(_VF, -math.inf))
+
+
+def _exp_nonpositive(builder: Any, x: Any) -> Any:
+    """exp of every lane for x <= 0; 0 below EXP_FLOOR, for -inf and for NaN."""
+    ok = builder.fcmp_ordered(">=", x, _const(_VF, EXP_FLOOR))
+    xc = builder.select(ok, x, _const(_VF, EXP_FLOOR))  # keeps 2^n a normal number
+    n = builder.fsub(_fma(builder, xc, _const(_VF, _LOG2E), _const(_VF, _ROUND)), _const(_VF, _ROUND))
+    r = _fma(builder, builder.fneg(n), _const(_VF, _LN2_HI), xc)
+    r = _fma(builder, builder.fneg(n), _const(_VF, _LN2_LO), r)
+    q = _estrin(builder, r, _TAYLOR)
+    bits = builder.shl(builder.add(builder.fptosi(n, _VI), _const(_VI, 1023)), _const(_VI, 52))
+    return builder.select(ok, builder.fmul(q, builder.bitcast(bits, _VF)), _const(_VF, 0.0))
+
+
+def _weights(context: Any, builder: Any, Wty: Any, W_: Any, w0_: Any, o_: Any, p_: Any) -> Any:
+    """W[w0+o : w0+o+LANES], reading only the lanes of rules (the padding may lie past the array)."""
+    wptr = _vector_ptr(context, builder, Wty, W_, [builder.add(w0_, o_)])
+    fnty = ir.FunctionType(_VF, [_VF.as_pointer(), _I32, _VB, _VF])
+    masked_load = cgutils.get_or_insert_function(builder.module, fnty, f"llvm.masked.load.v{LANES}f64.p0")
+    return builder.call(masked_load, [wptr, ir.Constant(_I32, 8), _lane_valid(builder, o_, p_), _const(_VF, 0.0)])
+
+
+def _block_exponents_typer(typingctx, x, m, scale, c0, h0, rt, c, o, p, inv_w2, out):
+    """out[o:o+LANES] = the exponents of rules o..o+LANES-1; returns the largest exponent without the last
+    input's term (an upper bound of theirs)."""
+    sig = types.float64(x, m, scale, c0, h0, rt, c, o, p, inv_w2, out)
 
     def codegen(context, builder, signature, args):
-        z_, m_, rt_, c_, o_, p_, inv_, out_ = args
-        zty, _, rtty, _, _, _, _, outty = signature.args
-        s = _const(_VF, 0.0)
-        partial = s
-        last = builder.sub(m_, ir.Constant(_I64, 1))
-        for j in range(LANE_INPUTS):  # s += d_j^2 for j < m, in the order of the readable form
-            zj = builder.load(_element_ptr(context, builder, zty, z_, [ir.Constant(_I64, j)]))
-            row = builder.load(_vector_ptr(context, builder, rtty, rt_, [c_, ir.Constant(_I64, j), o_]), align=8)
-            d = builder.fsub(_splat(builder, zj, _VF), row)
-            s = builder.select(
-                builder.icmp_signed("<", ir.Constant(_I64, j), m_), builder.fadd(s, builder.fmul(d, d)), s
-            )
-            partial = builder.select(builder.icmp_signed("<", ir.Constant(_I64, j), last), s, partial)
-        valid = _lane_valid(builder, o_, p_)
-        scale = _splat(builder, inv_, _VF)
-        e = builder.select(valid, builder.fmul(builder.fneg(s), scale), _const(_VF, -math.inf))
-        ep = builder.select(valid, builder.fmul(builder.fneg(partial), scale), _const(_VF, -math.inf))
-        builder.store(e, _vector_ptr(context, builder, outty, out_, [o_]), align=8)
-        return _reduce(builder, ep, "max")
+        x_, m_, scale_, c0_, h0_, rt_, c_, o_, p_, inv_, out_ = args
+        xty, _, sty, _, _, rtty, _, _, _, _, outty = signature.args
+        ops = (xty, x_, m_, sty, scale_, c0_, h0_, rtty, rt_, c_)
+        s, partial = _distances(context, builder, ops, o_)
+        builder.store(_exponents(builder, s, inv_, o_, p_), _vector_ptr(context, builder, outty, out_, [o_]), align=8)
+        return _reduce(builder, _exponents(builder, partial, inv_, o_, p_), "max")
 
     return sig, codegen
 
@@ -203,9 +238,8 @@ def _block_max_typer(typingctx, out, o):
 
     def codegen(context, builder, signature, args):
         out_, o_ = args
-        return _reduce(
-            builder, builder.load(_vector_ptr(context, builder, signature.args[0], out_, [o_]), align=8), "max"
-        )
+        block = builder.load(_vector_ptr(context, builder, signature.args[0], out_, [o_]), align=8)
+        return _reduce(builder, block, "max")
 
     return sig, codegen
 
@@ -221,30 +255,49 @@ def _block_memberships_typer(typingctx, out, o, shift, p, W, w0):
         out_, o_, s_, p_, W_, w0_ = args
         outty, _, _, _, Wty, _ = signature.args
         ptr = _vector_ptr(context, builder, outty, out_, [o_])
-        x = builder.fsub(builder.load(ptr, align=8), _splat(builder, s_, _VF))
-        ok = builder.fcmp_ordered(">=", x, _const(_VF, EXP_FLOOR))  # false for -inf and NaN
-        xc = builder.select(ok, x, _const(_VF, EXP_FLOOR))  # keeps 2^n a normal number
-        n = builder.fsub(_fma(builder, xc, _const(_VF, _LOG2E), _const(_VF, _ROUND)), _const(_VF, _ROUND))
-        r = _fma(builder, builder.fneg(n), _const(_VF, _LN2_HI), xc)
-        r = _fma(builder, builder.fneg(n), _const(_VF, _LN2_LO), r)
-        q = _estrin(builder, r, _TAYLOR)
-        bits = builder.shl(builder.add(builder.fptosi(n, _VI), _const(_VI, 1023)), _const(_VI, 52))
-        u = builder.select(ok, builder.fmul(q, builder.bitcast(bits, _VF)), _const(_VF, 0.0))
+        u = _exp_nonpositive(builder, builder.fsub(builder.load(ptr, align=8), _splat(builder, s_, _VF)))
         builder.store(u, ptr, align=8)
-        # W[w0+o : w0+o+LANES], reading only the lanes of rules (the padding may lie past the array)
-        wptr = _vector_ptr(context, builder, Wty, W_, [builder.add(w0_, o_)])
-        masked_load = cgutils.get_or_insert_function(
-            builder.module, ir.FunctionType(_VF, [_VF.as_pointer(), _I32, _VB, _VF]),
-            f"llvm.masked.load.v{LANES}f64.p0")  # fmt: skip
-        w = builder.call(masked_load, [wptr, ir.Constant(_I32, 8), _lane_valid(builder, o_, p_), _const(_VF, 0.0)])
-        total = _reduce(builder, u, "sum")
-        weighted = _reduce(builder, builder.fmul(w, u), "sum")
-        return context.make_tuple(builder, signature.return_type, [total, weighted])
+        w = _weights(context, builder, Wty, W_, w0_, o_, p_)
+        sums = [_reduce(builder, u, "sum"), _reduce(builder, builder.fmul(w, u), "sum")]
+        return context.make_tuple(builder, signature.return_type, sums)
 
     return sig, codegen
 
 
 _block_memberships: Any = intrinsic(_block_memberships_typer)
+
+
+def _two_blocks_typer(typingctx, x, m, scale, c0, h0, rt, c, p, inv_w2, W, w0, out):
+    """Rules 0..2 LANES-1 in registers: out[:2 LANES] = memberships exp(e_l - bound); returns their sum and
+    the sum of W[w0+l] times them (the path of p <= 2 LANES: one pass instead of three)."""
+    sig = types.UniTuple(types.float64, 2)(x, m, scale, c0, h0, rt, c, p, inv_w2, W, w0, out)
+
+    def codegen(context, builder, signature, args):
+        x_, m_, scale_, c0_, h0_, rt_, c_, p_, inv_, W_, w0_, out_ = args
+        xty, _, sty, _, _, rtty, _, _, _, Wty, _, outty = signature.args
+        ops = (xty, x_, m_, sty, scale_, c0_, h0_, rtty, rt_, c_)
+        zero, second = ir.Constant(_I64, 0), ir.Constant(_I64, LANES)
+        s0, partial0 = _distances(context, builder, ops, zero)
+        s1, partial1 = _distances(context, builder, ops, second)
+        ep0 = _exponents(builder, partial0, inv_, zero, p_)
+        ep1 = _exponents(builder, partial1, inv_, second, p_)
+        shift = _splat(
+            builder, _reduce(builder, builder.select(builder.fcmp_ordered(">", ep0, ep1), ep0, ep1), "max"), _VF
+        )
+        u0 = _exp_nonpositive(builder, _exponents(builder, s0, inv_, zero, p_, shift))
+        u1 = _exp_nonpositive(builder, _exponents(builder, s1, inv_, second, p_, shift))
+        builder.store(u0, _vector_ptr(context, builder, outty, out_, [zero]), align=8)
+        builder.store(u1, _vector_ptr(context, builder, outty, out_, [second]), align=8)
+        w0v = _weights(context, builder, Wty, W_, w0_, zero, p_)
+        w1v = _weights(context, builder, Wty, W_, w0_, second, p_)
+        total = _reduce(builder, builder.fadd(u0, u1), "sum")
+        weighted = _reduce(builder, builder.fadd(builder.fmul(w0v, u0), builder.fmul(w1v, u1)), "sum")
+        return context.make_tuple(builder, signature.return_type, [total, weighted])
+
+    return sig, codegen
+
+
+_two_blocks: Any = intrinsic(_two_blocks_typer)
 
 
 def _block_scale_typer(typingctx, out, o, factor):
@@ -295,23 +348,28 @@ def lane_rules(rules: np.ndarray, inputs: tuple[int, ...]) -> np.ndarray:
 
 
 def padded_rules(n_rules: int) -> int:
-    """Length of the basis vector :func:`fuzzy_lanes` writes for ``n_rules`` rules (whole blocks)."""
-    return -(-n_rules // LANES) * LANES
+    """Length of the basis vector :func:`fuzzy_lanes` writes for ``n_rules`` rules: whole blocks, at least two."""
+    return max(2, -(-n_rules // LANES)) * LANES
 
 
 @register_jitable(inline="always")
-def fuzzy_lanes(z: np.ndarray, m: int, rt: np.ndarray, c: int, p: int, width: float, W: np.ndarray, w0: int,
-                out: np.ndarray) -> float:  # fmt: skip
-    """phi(z) of eq. (18) into ``out`` and the approximator's output W^T phi (17), in blocks of LANES rules.
+def fuzzy_lanes(x: np.ndarray, m: int, scale: np.ndarray, c0: int, h0: int, rt: np.ndarray, c: int, p: int,
+                width: float, W: np.ndarray, w0: int, out: np.ndarray) -> float:  # fmt: skip
+    """phi of eq. (18) into ``out`` and the approximator's output W^T phi (17), in blocks of LANES rules.
 
-    Compiled code only (Numba); the readable form is :func:`hfvlab.control.blocks.fuzzy.basis_at`.
+    Compiled code only (Numba); the readable form is :func:`hfvlab.control.blocks.fuzzy.basis_at`, whose
+    arguments these follow.
 
     Parameters
     ----------
-    z : ndarray, shape (>= LANE_INPUTS,)
-        The normalised inputs (x - centre) / half_width in ``z[:m]`` (the rest is not used).
+    x : ndarray, shape (>= LANE_INPUTS,)
+        The inputs (physical units) in ``x[:m]`` (the rest is not used).
     m : int
         Number of inputs (1..LANE_INPUTS).
+    scale : ndarray
+        Normalisation centres at ``scale[c0:c0+m]`` and inverse half-widths at ``scale[h0:h0+m]``.
+    c0, h0 : int
+        Offsets of the centres and of the inverse half-widths in ``scale``.
     rt : ndarray, shape (n_approximators, LANE_INPUTS, padded_rules(p))
         Rule centres from :func:`lane_rules`.
     c : int
@@ -325,12 +383,12 @@ def fuzzy_lanes(z: np.ndarray, m: int, rt: np.ndarray, c: int, p: int, width: fl
     w0 : int
         Offset of the weights in ``W``.
     out : ndarray, shape (>= padded_rules(p),)
-        Receives phi(z) in ``out[:p]`` (non-negative, summing to 1) and zeros in the padding.
+        Receives phi in ``out[:p]`` (non-negative, summing to 1) and zeros in the padding.
 
     Returns
     -------
     float
-        W^T phi(z).
+        W^T phi.
 
     References
     ----------
@@ -338,22 +396,27 @@ def fuzzy_lanes(z: np.ndarray, m: int, rt: np.ndarray, c: int, p: int, width: fl
     """
     inv_w2 = 1.0 / (width * width)
     nb = (p + LANES - 1) // LANES
-    bound = -math.inf
-    for b in range(nb):
-        bound = max(bound, _block_exponents(z, m, rt, c, b * LANES, p, inv_w2, out))
-    # Any shift gives the same phi; the bound (>= best) does not wait for the last input, so the
-    # memberships need not wait for the maximum. Unless all memberships nearly underflow (the last
-    # input far outside its range), lanes lost to the floor weigh < exp(-98) relative to the largest.
-    total = 0.0
-    weighted = 0.0
-    for b in range(nb):
-        t, s = _block_memberships(out, b * LANES, bound, p, W, w0)
-        total += t
-        weighted += s
+    # Any shift gives the same phi; the bound (>= the largest exponent) does not wait for the last
+    # input, so the memberships need not wait for the maximum. Unless all memberships nearly underflow
+    # (the last input far outside its range), lanes lost to the floor weigh < exp(-98) relative to the
+    # largest.
+    if nb <= 2:  # rules and memberships stay in registers (padded_rules(p) >= 2 LANES)
+        total, weighted = _two_blocks(x, m, scale, c0, h0, rt, c, p, inv_w2, W, w0, out)
+        nb = 2
+    else:
+        bound = -math.inf
+        for b in range(nb):
+            bound = max(bound, _block_exponents(x, m, scale, c0, h0, rt, c, b * LANES, p, inv_w2, out))
+        total = 0.0
+        weighted = 0.0
+        for b in range(nb):
+            t, s = _block_memberships(out, b * LANES, bound, p, W, w0)
+            total += t
+            weighted += s
     if not total >= _TINY:  # then shift by the maximum itself (also taken for NaN inputs)
         best = -math.inf
         for b in range(nb):
-            _block_exponents(z, m, rt, c, b * LANES, p, inv_w2, out)
+            _block_exponents(x, m, scale, c0, h0, rt, c, b * LANES, p, inv_w2, out)
             best = max(best, _block_max(out, b * LANES))
         total = 0.0
         weighted = 0.0

@@ -48,11 +48,11 @@ def robust_term(z: float, P: float, sigma: float) -> float:
     ----------
     Lv et al., eqs. (25), (31)-(33), (36), (41), (45), (49).
     """
-    q2 = z * z * P * P
-    d = math.sqrt(q2 + sigma * sigma)
+    q = z * P
+    d = math.sqrt(q * q + sigma * sigma)
     if d == 0.0:
         return 0.0
-    return z * P * P / d
+    return q * P / d
 
 
 def lemma4_gap(q: float, v: float) -> float:
