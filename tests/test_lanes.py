@@ -30,7 +30,7 @@ from hfvlab.control.blocks.lanes import (
 
 @njit(cache=False, error_model="numpy")
 def _lanes(x, m, scale, c0, h0, rt, c, p, width, W, w0, out):  # type: ignore[no-untyped-def]
-    return fuzzy_lanes(x, m, scale, c0, h0, rt, c, p, width, W, w0, out)
+    return fuzzy_lanes(x, m, scale, c0, h0, rt, c, p, 1.0 / (width * width), W, w0, out)
 
 
 @njit(cache=False, error_model="numpy")

@@ -75,7 +75,7 @@ warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
 
 # Compilation options of every kernel function: cached, IEEE division, and no reference-counted runtime
 # (``_nrt`` is Numba's switch for it; it is not in Numba's type stubs, hence the untyped mapping).
-_JIT: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
+_JIT: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False, "fastmath": {"contract"}}
 _JIT_INLINE: dict[str, Any] = {**_JIT, "inline": "always"}
 
 # Offsets into the state read from KL (and the rule count) are masked with this: it tells the compiler
@@ -119,12 +119,12 @@ N_WORK = 8
 
 
 @njit(**_JIT_INLINE)
-def _fuzzy(c: int, m: int, work: np.ndarray, CP: np.ndarray, CI: np.ndarray, RULES: np.ndarray, x: np.ndarray,
-           w0: int, phi: np.ndarray) -> float:  # fmt: skip
+def _fuzzy(c: int, m: int, work: np.ndarray, CP: np.ndarray, CI: np.ndarray, RULES: np.ndarray, inv_w2: float,
+           x: np.ndarray, w0: int, phi: np.ndarray) -> float:  # fmt: skip
     """phi = phi_c(work[:m]) (18) into ``phi``; returns W^_c . phi."""
     c0 = C_FZ_CENTER + 6 * c
     h0 = C_FZ_INVHALF + 6 * c
-    return fuzzy_lanes(work, m, CP, c0, h0, RULES, c, CI[I_RULES] & _OFFSET_MASK, CP[C_WIDTH], x, w0, phi)
+    return fuzzy_lanes(work, m, CP, c0, h0, RULES, c, CI[I_RULES] & _OFFSET_MASK, inv_w2, x, w0, phi)
 
 
 @njit(**_JIT_INLINE)
@@ -196,6 +196,7 @@ def closed_loop_rhs(
     bar = CI[I_BARRIER]
     integ = 1.0 if CI[I_INTEGRAL] != 0 else 0.0
     adapt_omega = kind != NUSSBAUM_NONE
+    inv_w2 = 1.0 / (CP[C_WIDTH] * CP[C_WIDTH])  # of the Gaussian memberships (18)
     # references (D7)
     accV = reference_rhs(x, rv, RV, xdot)
     acch = reference_rhs(x, rh, RH, xdot)
@@ -229,7 +230,7 @@ def closed_loop_rhs(
     work[0] = V
     work[1] = Vr
     work[2] = Vrd
-    wf = _fuzzy(0, 3, work, CP, CI, RULES, x, co + S_W, phi)
+    wf = _fuzzy(0, 3, work, CP, CI, RULES, inv_w2, x, co + S_W, phi)
     phi_d = -CP[C_KAPPA] * eV - integ * CP[C_L] * x[co + S_INT] - robust_term(bV * eV, x[co + S_PSI], sigma) - wf
     N1 = aux[X_N1]
     Phi_cmd = N1 * phi_d
@@ -243,7 +244,7 @@ def closed_loop_rhs(
     work[0] = h
     work[1] = hr
     work[2] = hrd
-    wf = _fuzzy(1, 3, work, CP, CI, RULES, x, co + S_W + p, phi)
+    wf = _fuzzy(1, 3, work, CP, CI, RULES, inv_w2, x, co + S_W + p, phi)
     gcmd = (-CP[C_KAPPA + 1] * eh - integ * CP[C_L + 1] * x[co + S_INT + 1]
             - robust_term(bh * eh, x[co + S_PSI + 1], sigma) - wf) / V  # fmt: skip
     _adapt(1, bh * eh, sigma, CP, x, xdot, co, p, phi)
@@ -259,7 +260,7 @@ def closed_loop_rhs(
     work[1] = gam
     work[2] = gc
     work[3] = gcd
-    wf = _fuzzy(2, 4, work, CP, CI, RULES, x, co + S_W + 2 * p, phi)
+    wf = _fuzzy(2, 4, work, CP, CI, RULES, inv_w2, x, co + S_W + 2 * p, phi)
     alpha_d = (-CP[C_KAPPA + 2] * eg - integ * CP[C_L + 2] * x[co + S_INT + 2]
                - robust_term(bg * eg, x[co + S_PSI + 2], sigma) - wf)  # fmt: skip
     N2 = aux[X_N1 + 1]
@@ -281,7 +282,7 @@ def closed_loop_rhs(
     work[2] = al
     work[3] = ac
     work[4] = acd
-    wf = _fuzzy(3, 5, work, CP, CI, RULES, x, co + S_W + 3 * p, phi)
+    wf = _fuzzy(3, 5, work, CP, CI, RULES, inv_w2, x, co + S_W + 3 * p, phi)
     Q_d = (-CP[C_KAPPA + 3] * ea - integ * CP[C_L + 3] * x[co + S_INT + 3]
            - robust_term(ba * ea, x[co + S_PSI + 3], sigma) - wf)  # fmt: skip
     N3 = aux[X_N1 + 2]
@@ -304,7 +305,7 @@ def closed_loop_rhs(
     work[3] = Q
     work[4] = qc
     work[5] = qcd
-    wf = _fuzzy(4, 6, work, CP, CI, RULES, x, co + S_W + 4 * p, phi)
+    wf = _fuzzy(4, 6, work, CP, CI, RULES, inv_w2, x, co + S_W + 4 * p, phi)
     delta_d = (-CP[C_KAPPA + 4] * eq - integ * CP[C_L + 4] * x[co + S_INT + 4]
                - robust_term(bq * eq, x[co + S_PSI + 4], sigma) - wf)  # fmt: skip
     N4 = aux[X_N1 + 3]
@@ -596,6 +597,7 @@ _SOURCES = (
     "control/blocks/barrier.py",
     "control/blocks/fuzzy.py",
     "control/blocks/lanes.py",
+    "simd.py",
     "control/blocks/nussbaum.py",
     "control/blocks/robust.py",
     "control/flat.py",

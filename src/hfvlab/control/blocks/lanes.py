@@ -12,8 +12,9 @@ Per block of rules l:
 - the exponents e_l = -|z - c_l|^2 / w^2, bit-identical to those of the readable form (the same
   operations in the same order; inputs j >= m are skipped); padding rules get e = -inf;
 - u_l = exp(e_l - max_k e_k) by a Cody-Waite reduction x = n ln 2 + r and the degree-13 Taylor
-  polynomial of e^r evaluated by Estrin's scheme with fused multiply-adds (short dependency chains:
-  the kernel spends much of its time waiting for them); exponents below :data:`EXP_FLOOR` give 0;
+  polynomial of e^r evaluated by Estrin's scheme with fused multiply-adds (:mod:`hfvlab.simd`; short
+  dependency chains: the kernel spends much of its time waiting for them); exponents below
+  :data:`EXP_FLOOR` give 0;
 - the sums of u_l and of W_l u_l, pairwise within the block; then phi = u / sum u and
   W^T phi = (sum W_l u_l) / sum u.
 
@@ -33,133 +34,37 @@ from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic, register_jitable
 
-LANES = 4
-"""Rules per block: one 256-bit vector of float64 (AVX2; wider registers lower the clock of some CPUs)."""
+from ...simd import (
+    EXP_FLOOR,
+    I32,
+    I64,
+    LANES,
+    VB,
+    VF,
+    VI,
+    const,
+    element_ptr,
+    exp_nonpositive_vector,
+    exp_vector,
+    fma,
+    reduce_lanes,
+    sincos_vector,
+    splat,
+    vector_ptr,
+)
+
+__all__ = ["EXP_FLOOR", "LANES", "LANE_INPUTS", "fuzzy_lanes", "lane_rules", "nussbaum_lanes", "padded_rules"]
+
 LANE_INPUTS = 6
 """Most inputs of an approximator (rows of the table from :func:`lane_rules`)."""
-EXP_FLOOR = -700.0
-"""Below this exponent a membership is set to 0 (exp(-700) < 1e-304, relative to the largest, 1)."""
 
-_LOG2E = 1.4426950408889634  # 1 / ln 2
-_LN2_HI = 6.93147180369123816490e-01  # ln 2 split as in fdlibm: n * _LN2_HI is exact for |n| < 2^21
-_LN2_LO = 1.90821492927058770002e-10
-_ROUND = 6755399441055744.0  # 1.5 * 2^52: (y + _ROUND) - _ROUND rounds y to the nearest integer
-_TAYLOR = [1.0 / math.factorial(k) for k in range(14)]
 _TINY = 1e-260  # below this sum of memberships, shift by the largest exponent instead of its bound
-_EXP_CAP = 1000.0  # exponents above are clamped (exp overflows to inf from 709.78 on anyway)
-_TWO_OVER_PI = 0.6366197723675814
-_PIO2 = (1.5707963267948966, 6.123233995736766e-17, -1.4973849048591698e-33)  # pi/2 = sum, each a double
-_SIN = [(-1.0) ** k / math.factorial(2 * k + 1) for k in range(9)]  # sin r = r sum_k _SIN[k] r^2k
-_COS = [(-1.0) ** k / math.factorial(2 * k) for k in range(9)]  # cos r = sum_k _COS[k] r^2k
-
-_I32 = ir.IntType(32)
-_I64 = ir.IntType(64)
-_VF = ir.VectorType(ir.DoubleType(), LANES)
-_VI = ir.VectorType(_I64, LANES)
-_VB = ir.VectorType(ir.IntType(1), LANES)
-
-
-def _splat(builder: Any, value: Any, vty: Any) -> Any:
-    undef = ir.Constant(vty, ir.Undefined)
-    v = builder.insert_element(undef, value, ir.Constant(_I32, 0))
-    return builder.shuffle_vector(v, undef, ir.Constant(ir.VectorType(_I32, LANES), [0] * LANES))
-
-
-def _const(vty: Any, value: float) -> Any:
-    return ir.Constant(vty, [value] * LANES)
-
-
-def _fma(builder: Any, a: Any, b: Any, c: Any) -> Any:
-    """a * b + c, rounded once."""
-    fnty = ir.FunctionType(_VF, [_VF, _VF, _VF])
-    return builder.call(cgutils.get_or_insert_function(builder.module, fnty, f"llvm.fma.v{LANES}f64"), [a, b, c])
-
-
-def _estrin(builder: Any, r: Any, coef: list[float]) -> Any:
-    """sum_k coef[k] r^k by Estrin's scheme: pairs, then pairs of pairs with r^2, r^4, ..."""
-    terms = [_const(_VF, c) for c in coef]
-    power = r
-    while len(terms) > 1:
-        if len(terms) % 2:
-            terms.append(_const(_VF, 0.0))
-        terms = [_fma(builder, terms[k + 1], power, terms[k]) for k in range(0, len(terms), 2)]
-        if len(terms) > 1:
-            power = builder.fmul(power, power)
-    return terms[0]
-
-
-def _halves(builder: Any, v: Any, width: int) -> tuple[Any, Any]:
-    mask = ir.VectorType(_I32, width)
-    lo = builder.shuffle_vector(v, v, ir.Constant(mask, list(range(width))))
-    hi = builder.shuffle_vector(v, v, ir.Constant(mask, list(range(width, 2 * width))))
-    return lo, hi
-
-
-def _reduce(builder: Any, v: Any, op: str) -> Any:
-    """Pairwise maximum (``op="max"``, as ``a if a > b else b``) or sum of the lanes of ``v``."""
-    width = LANES
-    while width > 1:
-        width //= 2
-        a, b = _halves(builder, v, width)
-        v = builder.select(builder.fcmp_ordered(">", a, b), a, b) if op == "max" else builder.fadd(a, b)
-    return builder.extract_element(v, ir.Constant(_I32, 0))
-
-
-def _element_ptr(context: Any, builder: Any, aryty: Any, aryval: Any, inds: list[Any]) -> Any:
-    ary = context.make_array(aryty)(context, builder, aryval)
-    return cgutils.get_item_pointer(context, builder, aryty, ary, inds)
-
-
-def _vector_ptr(context: Any, builder: Any, aryty: Any, aryval: Any, inds: list[Any]) -> Any:
-    return builder.bitcast(_element_ptr(context, builder, aryty, aryval, inds), _VF.as_pointer())
-
-
-def _exp(builder: Any, x: Any) -> Any:
-    """exp of every lane: 0 below EXP_FLOOR, inf above 709.78, NaN for NaN (Cody-Waite, degree-13 Taylor)."""
-    ok = builder.fcmp_ordered(">=", x, _const(_VF, EXP_FLOOR))
-    xc = builder.select(ok, x, _const(_VF, EXP_FLOOR))
-    xc = builder.select(builder.fcmp_ordered(">", xc, _const(_VF, _EXP_CAP)), _const(_VF, _EXP_CAP), xc)
-    n = builder.fsub(_fma(builder, xc, _const(_VF, _LOG2E), _const(_VF, _ROUND)), _const(_VF, _ROUND))
-    r = _fma(builder, builder.fneg(n), _const(_VF, _LN2_HI), xc)
-    r = _fma(builder, builder.fneg(n), _const(_VF, _LN2_LO), r)
-    q = _estrin(builder, r, _TAYLOR)
-    ni = builder.fptosi(n, _VI)
-    half = builder.ashr(ni, _const(_VI, 1))  # 2^n as 2^half 2^(n - half): both normal for n in [-1010, 1443]
-    bias = _const(_VI, 1023)
-    s1 = builder.bitcast(builder.shl(builder.add(half, bias), _const(_VI, 52)), _VF)
-    s2 = builder.bitcast(builder.shl(builder.add(builder.sub(ni, half), bias), _const(_VI, 52)), _VF)
-    y = builder.select(ok, builder.fmul(builder.fmul(q, s1), s2), _const(_VF, 0.0))
-    return builder.select(builder.fcmp_unordered("uno", x, x), x, y)
-
-
-def _sincos(builder: Any, y: Any) -> tuple[Any, Any]:
-    """(sin y, cos y) of every lane: y = n pi/2 + r (pi/2 in three parts), Taylor polynomials on |r| <= pi/4.
-
-    Accurate to a few ulp for |y| up to ~1e5 (the kernel's arguments 2^i omega stay below 16 x 26).
-    """
-    n = builder.fsub(_fma(builder, y, _const(_VF, _TWO_OVER_PI), _const(_VF, _ROUND)), _const(_VF, _ROUND))
-    r = y
-    for part in _PIO2:
-        r = _fma(builder, builder.fneg(n), _const(_VF, part), r)
-    r2 = builder.fmul(r, r)
-    sin_r = builder.fmul(r, _estrin(builder, r2, _SIN))
-    cos_r = _estrin(builder, r2, _COS)
-    quadrant = builder.fptosi(n, _VI)
-    one, two, zero = _const(_VI, 1), _const(_VI, 2), _const(_VI, 0)
-    swap = builder.icmp_signed("!=", builder.and_(quadrant, one), zero)
-    s = builder.select(swap, cos_r, sin_r)
-    c = builder.select(swap, sin_r, cos_r)
-    s = builder.select(builder.icmp_signed("!=", builder.and_(quadrant, two), zero), builder.fneg(s), s)
-    c = builder.select(
-        builder.icmp_signed("!=", builder.and_(builder.add(quadrant, one), two), zero), builder.fneg(c), c
-    )
-    return s, c
 
 
 def _lane_valid(builder: Any, o: Any, p: Any) -> Any:
     """Mask of the lanes o + l < p (rules, not padding)."""
-    idx = builder.add(_splat(builder, o, _VI), ir.Constant(_VI, list(range(LANES))))
-    return builder.icmp_signed("<", idx, _splat(builder, p, _VI))
+    idx = builder.add(splat(builder, o, VI), ir.Constant(VI, list(range(LANES))))
+    return builder.icmp_signed("<", idx, splat(builder, p, VI))
 
 
 def _distances(context: Any, builder: Any, ops: tuple[Any, ...], o: Any) -> tuple[Any, Any]:
@@ -170,17 +75,17 @@ def _distances(context: Any, builder: Any, ops: tuple[Any, ...], o: Any) -> tupl
     z_j = (x_j - scale[c0 + j]) * scale[h0 + j], as in the readable form.
     """
     xty, x_, m_, sty, scale_, c0_, h0_, rtty, rt_, c_ = ops
-    s = _const(_VF, 0.0)
+    s = const(VF, 0.0)
     partial = s
-    last = builder.sub(m_, ir.Constant(_I64, 1))
+    last = builder.sub(m_, ir.Constant(I64, 1))
     for j in range(LANE_INPUTS):  # s += d_j^2 for j < m, in the order of the readable form
-        jj = ir.Constant(_I64, j)
-        xj = builder.load(_element_ptr(context, builder, xty, x_, [jj]))
-        cj = builder.load(_element_ptr(context, builder, sty, scale_, [builder.add(c0_, jj)]))
-        hj = builder.load(_element_ptr(context, builder, sty, scale_, [builder.add(h0_, jj)]))
+        jj = ir.Constant(I64, j)
+        xj = builder.load(element_ptr(context, builder, xty, x_, [jj]))
+        cj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(c0_, jj)]))
+        hj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(h0_, jj)]))
         zj = builder.fmul(builder.fsub(xj, cj), hj)
-        row = builder.load(_vector_ptr(context, builder, rtty, rt_, [c_, jj, o]), align=8)
-        d = builder.fsub(_splat(builder, zj, _VF), row)
+        row = builder.load(vector_ptr(context, builder, rtty, rt_, [c_, jj, o]), align=8)
+        d = builder.fsub(splat(builder, zj, VF), row)
         s = builder.select(builder.icmp_signed("<", jj, m_), builder.fadd(s, builder.fmul(d, d)), s)
         partial = builder.select(builder.icmp_signed("<", jj, last), s, partial)
     return s, partial
@@ -188,29 +93,17 @@ def _distances(context: Any, builder: Any, ops: tuple[Any, ...], o: Any) -> tupl
 
 def _exponents(builder: Any, s: Any, inv_: Any, o: Any, p_: Any, shift: Any = None) -> Any:
     """-s inv_w2 - shift on the lanes of rules (o + l < p), -inf on the padding (shift: a vector or None)."""
-    neg_inv = _splat(builder, builder.fneg(inv_), _VF)
-    e = builder.fmul(s, neg_inv) if shift is None else _fma(builder, s, neg_inv, builder.fneg(shift))
-    return builder.select(_lane_valid(builder, o, p_), e, _const(_VF, -math.inf))
-
-
-def _exp_nonpositive(builder: Any, x: Any) -> Any:
-    """exp of every lane for x <= 0; 0 below EXP_FLOOR, for -inf and for NaN."""
-    ok = builder.fcmp_ordered(">=", x, _const(_VF, EXP_FLOOR))
-    xc = builder.select(ok, x, _const(_VF, EXP_FLOOR))  # keeps 2^n a normal number
-    n = builder.fsub(_fma(builder, xc, _const(_VF, _LOG2E), _const(_VF, _ROUND)), _const(_VF, _ROUND))
-    r = _fma(builder, builder.fneg(n), _const(_VF, _LN2_HI), xc)
-    r = _fma(builder, builder.fneg(n), _const(_VF, _LN2_LO), r)
-    q = _estrin(builder, r, _TAYLOR)
-    bits = builder.shl(builder.add(builder.fptosi(n, _VI), _const(_VI, 1023)), _const(_VI, 52))
-    return builder.select(ok, builder.fmul(q, builder.bitcast(bits, _VF)), _const(_VF, 0.0))
+    neg_inv = splat(builder, builder.fneg(inv_), VF)
+    e = builder.fmul(s, neg_inv) if shift is None else fma(builder, s, neg_inv, builder.fneg(shift))
+    return builder.select(_lane_valid(builder, o, p_), e, const(VF, -math.inf))
 
 
 def _weights(context: Any, builder: Any, Wty: Any, W_: Any, w0_: Any, o_: Any, p_: Any) -> Any:
     """W[w0+o : w0+o+LANES], reading only the lanes of rules (the padding may lie past the array)."""
-    wptr = _vector_ptr(context, builder, Wty, W_, [builder.add(w0_, o_)])
-    fnty = ir.FunctionType(_VF, [_VF.as_pointer(), _I32, _VB, _VF])
+    wptr = vector_ptr(context, builder, Wty, W_, [builder.add(w0_, o_)])
+    fnty = ir.FunctionType(VF, [VF.as_pointer(), I32, VB, VF])
     masked_load = cgutils.get_or_insert_function(builder.module, fnty, f"llvm.masked.load.v{LANES}f64.p0")
-    return builder.call(masked_load, [wptr, ir.Constant(_I32, 8), _lane_valid(builder, o_, p_), _const(_VF, 0.0)])
+    return builder.call(masked_load, [wptr, ir.Constant(I32, 8), _lane_valid(builder, o_, p_), const(VF, 0.0)])
 
 
 def _block_exponents_typer(typingctx, x, m, scale, c0, h0, rt, c, o, p, inv_w2, out):
@@ -223,8 +116,8 @@ def _block_exponents_typer(typingctx, x, m, scale, c0, h0, rt, c, o, p, inv_w2, 
         xty, _, sty, _, _, rtty, _, _, _, _, outty = signature.args
         ops = (xty, x_, m_, sty, scale_, c0_, h0_, rtty, rt_, c_)
         s, partial = _distances(context, builder, ops, o_)
-        builder.store(_exponents(builder, s, inv_, o_, p_), _vector_ptr(context, builder, outty, out_, [o_]), align=8)
-        return _reduce(builder, _exponents(builder, partial, inv_, o_, p_), "max")
+        builder.store(_exponents(builder, s, inv_, o_, p_), vector_ptr(context, builder, outty, out_, [o_]), align=8)
+        return reduce_lanes(builder, _exponents(builder, partial, inv_, o_, p_), "max")
 
     return sig, codegen
 
@@ -238,8 +131,8 @@ def _block_max_typer(typingctx, out, o):
 
     def codegen(context, builder, signature, args):
         out_, o_ = args
-        block = builder.load(_vector_ptr(context, builder, signature.args[0], out_, [o_]), align=8)
-        return _reduce(builder, block, "max")
+        block = builder.load(vector_ptr(context, builder, signature.args[0], out_, [o_]), align=8)
+        return reduce_lanes(builder, block, "max")
 
     return sig, codegen
 
@@ -254,11 +147,11 @@ def _block_memberships_typer(typingctx, out, o, shift, p, W, w0):
     def codegen(context, builder, signature, args):
         out_, o_, s_, p_, W_, w0_ = args
         outty, _, _, _, Wty, _ = signature.args
-        ptr = _vector_ptr(context, builder, outty, out_, [o_])
-        u = _exp_nonpositive(builder, builder.fsub(builder.load(ptr, align=8), _splat(builder, s_, _VF)))
+        ptr = vector_ptr(context, builder, outty, out_, [o_])
+        u = exp_nonpositive_vector(builder, builder.fsub(builder.load(ptr, align=8), splat(builder, s_, VF)))
         builder.store(u, ptr, align=8)
         w = _weights(context, builder, Wty, W_, w0_, o_, p_)
-        sums = [_reduce(builder, u, "sum"), _reduce(builder, builder.fmul(w, u), "sum")]
+        sums = [reduce_lanes(builder, u, "sum"), reduce_lanes(builder, builder.fmul(w, u), "sum")]
         return context.make_tuple(builder, signature.return_type, sums)
 
     return sig, codegen
@@ -276,22 +169,22 @@ def _two_blocks_typer(typingctx, x, m, scale, c0, h0, rt, c, p, inv_w2, W, w0, o
         x_, m_, scale_, c0_, h0_, rt_, c_, p_, inv_, W_, w0_, out_ = args
         xty, _, sty, _, _, rtty, _, _, _, Wty, _, outty = signature.args
         ops = (xty, x_, m_, sty, scale_, c0_, h0_, rtty, rt_, c_)
-        zero, second = ir.Constant(_I64, 0), ir.Constant(_I64, LANES)
+        zero, second = ir.Constant(I64, 0), ir.Constant(I64, LANES)
         s0, partial0 = _distances(context, builder, ops, zero)
         s1, partial1 = _distances(context, builder, ops, second)
         ep0 = _exponents(builder, partial0, inv_, zero, p_)
         ep1 = _exponents(builder, partial1, inv_, second, p_)
-        shift = _splat(
-            builder, _reduce(builder, builder.select(builder.fcmp_ordered(">", ep0, ep1), ep0, ep1), "max"), _VF
+        shift = splat(
+            builder, reduce_lanes(builder, builder.select(builder.fcmp_ordered(">", ep0, ep1), ep0, ep1), "max"), VF
         )
-        u0 = _exp_nonpositive(builder, _exponents(builder, s0, inv_, zero, p_, shift))
-        u1 = _exp_nonpositive(builder, _exponents(builder, s1, inv_, second, p_, shift))
-        builder.store(u0, _vector_ptr(context, builder, outty, out_, [zero]), align=8)
-        builder.store(u1, _vector_ptr(context, builder, outty, out_, [second]), align=8)
+        u0 = exp_nonpositive_vector(builder, _exponents(builder, s0, inv_, zero, p_, shift))
+        u1 = exp_nonpositive_vector(builder, _exponents(builder, s1, inv_, second, p_, shift))
+        builder.store(u0, vector_ptr(context, builder, outty, out_, [zero]), align=8)
+        builder.store(u1, vector_ptr(context, builder, outty, out_, [second]), align=8)
         w0v = _weights(context, builder, Wty, W_, w0_, zero, p_)
         w1v = _weights(context, builder, Wty, W_, w0_, second, p_)
-        total = _reduce(builder, builder.fadd(u0, u1), "sum")
-        weighted = _reduce(builder, builder.fadd(builder.fmul(w0v, u0), builder.fmul(w1v, u1)), "sum")
+        total = reduce_lanes(builder, builder.fadd(u0, u1), "sum")
+        weighted = reduce_lanes(builder, builder.fadd(builder.fmul(w0v, u0), builder.fmul(w1v, u1)), "sum")
         return context.make_tuple(builder, signature.return_type, [total, weighted])
 
     return sig, codegen
@@ -306,8 +199,8 @@ def _block_scale_typer(typingctx, out, o, factor):
 
     def codegen(context, builder, signature, args):
         out_, o_, f_ = args
-        ptr = _vector_ptr(context, builder, signature.args[0], out_, [o_])
-        builder.store(builder.fmul(builder.load(ptr, align=8), _splat(builder, f_, _VF)), ptr, align=8)
+        ptr = vector_ptr(context, builder, signature.args[0], out_, [o_])
+        builder.store(builder.fmul(builder.load(ptr, align=8), splat(builder, f_, VF)), ptr, align=8)
         return context.get_dummy_value()
 
     return sig, codegen
@@ -354,7 +247,7 @@ def padded_rules(n_rules: int) -> int:
 
 @register_jitable(inline="always")
 def fuzzy_lanes(x: np.ndarray, m: int, scale: np.ndarray, c0: int, h0: int, rt: np.ndarray, c: int, p: int,
-                width: float, W: np.ndarray, w0: int, out: np.ndarray) -> float:  # fmt: skip
+                inv_w2: float, W: np.ndarray, w0: int, out: np.ndarray) -> float:  # fmt: skip
     """phi of eq. (18) into ``out`` and the approximator's output W^T phi (17), in blocks of LANES rules.
 
     Compiled code only (Numba); the readable form is :func:`hfvlab.control.blocks.fuzzy.basis_at`, whose
@@ -376,8 +269,8 @@ def fuzzy_lanes(x: np.ndarray, m: int, scale: np.ndarray, c0: int, h0: int, rt: 
         Approximator (first index of ``rt``).
     p : int
         Number of rules.
-    width : float
-        Gaussian width w in normalised units.
+    inv_w2 : float
+        1 / w^2, w the Gaussian width in normalised units.
     W : ndarray
         Holds the weights W^ of the approximator at ``W[w0:w0+p]``.
     w0 : int
@@ -394,7 +287,6 @@ def fuzzy_lanes(x: np.ndarray, m: int, scale: np.ndarray, c0: int, h0: int, rt: 
     ----------
     Lv et al., eqs. (17), (18).
     """
-    inv_w2 = 1.0 / (width * width)
     nb = (p + LANES - 1) // LANES
     # Any shift gives the same phi; the bound (>= the largest exponent) does not wait for the last
     # input, so the memberships need not wait for the maximum. Unless all memberships nearly underflow
@@ -437,14 +329,14 @@ def _nussbaum_typer(typingctx, x, o, out, o_out):
     def codegen(context, builder, signature, args):
         x_, o_, out_, oo_ = args
         xty, _, outty, _ = signature.args
-        w = builder.load(_vector_ptr(context, builder, xty, x_, [o_]), align=8)
-        k = ir.Constant(_VF, [2.0**i for i in range(1, LANES + 1)])
+        w = builder.load(vector_ptr(context, builder, xty, x_, [o_]), align=8)
+        k = ir.Constant(VF, [2.0**i for i in range(1, LANES + 1)])
         kw = builder.fmul(k, w)
-        sin_kw, cos_kw = _sincos(builder, kw)
+        sin_kw, cos_kw = sincos_vector(builder, kw)
         w2 = builder.fmul(w, w)
-        mu = builder.fadd(builder.fmul(_const(_VF, 2.0), w2), _const(_VF, 1.0))
-        n = builder.fmul(builder.fadd(builder.fmul(mu, sin_kw), builder.fmul(kw, cos_kw)), _exp(builder, w2))
-        builder.store(n, _vector_ptr(context, builder, outty, out_, [oo_]), align=8)
+        mu = builder.fadd(builder.fmul(const(VF, 2.0), w2), const(VF, 1.0))
+        n = builder.fmul(builder.fadd(builder.fmul(mu, sin_kw), builder.fmul(kw, cos_kw)), exp_vector(builder, w2))
+        builder.store(n, vector_ptr(context, builder, outty, out_, [oo_]), align=8)
         return context.get_dummy_value()
 
     return sig, codegen
