@@ -354,7 +354,7 @@ def closed_loop_rhs(
     aux[X_BOX] = box
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _accumulate(first: bool, t: float, x: np.ndarray, aux: np.ndarray, BOX: np.ndarray, acc: np.ndarray) -> None:
     """Trapezoidal tracking and effort integrals, total variation of the applied inputs, box margins (D22)."""
     eV = abs(aux[X_E])
@@ -423,7 +423,7 @@ def bounds_status(x: np.ndarray, BOX: np.ndarray, ENV: np.ndarray) -> tuple[int,
     return ST_OK, -1
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _check(x: np.ndarray, n_bad: int, CP: np.ndarray, CI: np.ndarray, BOX: np.ndarray,
            ENV: np.ndarray) -> tuple[int, int]:  # fmt: skip
     """(status, channel) of a new state: non-finite, Nussbaum overflow, divergence, constraint violation.
