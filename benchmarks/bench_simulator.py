@@ -6,7 +6,7 @@ Measures
 - cold compilation (fresh Numba cache) and cached start-up, each in a new process;
 - the wall time of a 400 s closed-loop run after compilation (PCA that flies the whole horizon);
 - the same closed loop (the readable twin) integrated by scipy.integrate.solve_ivp (RK45,
-  max_step 1e-2) over a shorter horizon, scaled to 400 s;
+  max_step 1e-2) over a shorter horizon, best of three, scaled to 400 s;
 and prints the ratios: compiled vs SciPy (target >= 100x) and compiled vs real time (target >= 300x).
 """
 
@@ -84,17 +84,20 @@ def main() -> None:
 
     horizon = 2.0 if args.quick else 20.0
     f = ReadableClosedLoop(cl)
-    t0 = time.perf_counter()
-    sol = solve_ivp(f, (0.0, horizon), cl.x0, method="RK45", max_step=1e-2, rtol=1e-6, atol=1e-9)
-    scipy_wall = time.perf_counter() - t0
-    assert sol.success, sol.message
+    scipy_walls = []
+    for _ in range(3):  # best of three, like the compiled run
+        t0 = time.perf_counter()
+        sol = solve_ivp(f, (0.0, horizon), cl.x0, method="RK45", max_step=1e-2, rtol=1e-6, atol=1e-9)
+        scipy_walls.append(time.perf_counter() - t0)
+        assert sol.success, sol.message
+    scipy_wall = min(scipy_walls)
     scaled = scipy_wall * 400.0 / horizon
     results["scipy_horizon_s"] = horizon
     results["scipy_wall_s"] = scipy_wall
     results["scipy_scaled_400s_s"] = scaled
     results["scipy_rhs_evals"] = float(sol.nfev)
     results["speedup_vs_scipy"] = scaled / wall
-    print(f"SciPy RK45 (max_step 1e-2) on the readable twin, {horizon:g} s: {scipy_wall:.2f} s "
+    print(f"SciPy RK45 (max_step 1e-2) on the readable twin, {horizon:g} s (best of 3): {scipy_wall:.2f} s "
           f"({sol.nfev} evaluations) -> {scaled:.0f} s for 400 s")  # fmt: skip
     print(f"compiled vs SciPy:                {scaled / wall:8.0f}x  (target >= 100x)")
     if args.json:
