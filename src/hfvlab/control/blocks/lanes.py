@@ -246,6 +246,18 @@ def padded_rules(n_rules: int) -> int:
 
 
 @register_jitable(inline="always")
+def _memberships(out: np.ndarray, nb: int, shift: float, p: int, W: np.ndarray, w0: int) -> tuple[float, float]:
+    """Blocks 0..nb-1 of ``out``: exponents -> exp(e - shift); returns the sums of u and of W u."""
+    total = 0.0
+    weighted = 0.0
+    for b in range(nb):
+        t, s = _block_memberships(out, b * LANES, shift, p, W, w0)
+        total += t
+        weighted += s
+    return total, weighted
+
+
+@register_jitable(inline="always")
 def fuzzy_lanes(x: np.ndarray, m: int, scale: np.ndarray, c0: int, h0: int, rt: np.ndarray, c: int, p: int,
                 inv_w2: float, W: np.ndarray, w0: int, out: np.ndarray) -> float:  # fmt: skip
     """phi of eq. (18) into ``out`` and the approximator's output W^T phi (17), in blocks of LANES rules.
@@ -299,23 +311,13 @@ def fuzzy_lanes(x: np.ndarray, m: int, scale: np.ndarray, c0: int, h0: int, rt: 
         bound = -math.inf
         for b in range(nb):
             bound = max(bound, _block_exponents(x, m, scale, c0, h0, rt, c, b * LANES, p, inv_w2, out))
-        total = 0.0
-        weighted = 0.0
-        for b in range(nb):
-            t, s = _block_memberships(out, b * LANES, bound, p, W, w0)
-            total += t
-            weighted += s
+        total, weighted = _memberships(out, nb, bound, p, W, w0)
     if not total >= _TINY:  # then shift by the maximum itself (also taken for NaN inputs)
         best = -math.inf
         for b in range(nb):
             _block_exponents(x, m, scale, c0, h0, rt, c, b * LANES, p, inv_w2, out)
             best = max(best, _block_max(out, b * LANES))
-        total = 0.0
-        weighted = 0.0
-        for b in range(nb):
-            t, s = _block_memberships(out, b * LANES, best, p, W, w0)
-            total += t
-            weighted += s
+        total, weighted = _memberships(out, nb, best, p, W, w0)
     inv = 1.0 / total
     for b in range(nb):
         _block_scale(out, b * LANES, inv)
