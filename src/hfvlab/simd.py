@@ -36,7 +36,6 @@ _PIO2 = (1.5707963267948966, 6.123233995736766e-17, -1.4973849048591698e-33)  # 
 _SIN = [(-1.0) ** k / math.factorial(2 * k + 1) for k in range(9)]  # sin r = r sum_k _SIN[k] r^2k
 _COS = [(-1.0) ** k / math.factorial(2 * k) for k in range(9)]  # cos r = sum_k _COS[k] r^2k
 
-
 I32 = ir.IntType(32)
 I64 = ir.IntType(64)
 VF = ir.VectorType(ir.DoubleType(), LANES)
@@ -45,12 +44,14 @@ VB = ir.VectorType(ir.IntType(1), LANES)
 
 
 def splat(builder: Any, value: Any, vty: Any) -> Any:
+    """A vector of type ``vty`` with ``value`` in every lane."""
     undef = ir.Constant(vty, ir.Undefined)
     v = builder.insert_element(undef, value, ir.Constant(I32, 0))
     return builder.shuffle_vector(v, undef, ir.Constant(ir.VectorType(I32, LANES), [0] * LANES))
 
 
 def const(vty: Any, value: float) -> Any:
+    """A constant vector of type ``vty`` with ``value`` in every lane."""
     return ir.Constant(vty, [value] * LANES)
 
 
@@ -91,11 +92,13 @@ def reduce_lanes(builder: Any, v: Any, op: str) -> Any:
 
 
 def element_ptr(context: Any, builder: Any, aryty: Any, aryval: Any, inds: list[Any]) -> Any:
+    """Pointer to the element ``inds`` of a Numba array (no bounds check)."""
     ary = context.make_array(aryty)(context, builder, aryval)
     return cgutils.get_item_pointer(context, builder, aryty, ary, inds)
 
 
 def vector_ptr(context: Any, builder: Any, aryty: Any, aryval: Any, inds: list[Any]) -> Any:
+    """Pointer to LANES consecutive float64 from the element ``inds`` of a C-contiguous array."""
     return builder.bitcast(element_ptr(context, builder, aryty, aryval, inds), VF.as_pointer())
 
 
