@@ -81,13 +81,18 @@ def _halves(builder: Any, v: Any, width: int) -> tuple[Any, Any]:
     return lo, hi
 
 
+def vmax(builder: Any, a: Any, b: Any) -> Any:
+    """Lane-wise ``a if a > b else b`` (the readable forms' maximum)."""
+    return builder.select(builder.fcmp_ordered(">", a, b), a, b)
+
+
 def reduce_lanes(builder: Any, v: Any, op: str) -> Any:
-    """Pairwise maximum (``op="max"``, as ``a if a > b else b``) or sum of the lanes of ``v``."""
+    """Pairwise maximum (``op="max"``, :func:`vmax`) or sum of the lanes of ``v``."""
     width = LANES
     while width > 1:
         width //= 2
         a, b = _halves(builder, v, width)
-        v = builder.select(builder.fcmp_ordered(">", a, b), a, b) if op == "max" else builder.fadd(a, b)
+        v = vmax(builder, a, b) if op == "max" else builder.fadd(a, b)
     return builder.extract_element(v, ir.Constant(I32, 0))
 
 

@@ -84,8 +84,9 @@ def pack_controller(rc: ResolvedController) -> tuple[np.ndarray, np.ndarray, np.
         rad, rad/s), Gaussian width, fuzzy centres and inverse half-widths (``C_*`` offsets).
     ci : ndarray of int64, shape (I_SIZE,)
         Nussbaum kind, barrier (0/1), integral terms (0/1), leakage kind, rules per approximator.
-    rules : ndarray, shape (p, 6)
-        Rule centres in normalised coordinates (C-contiguous).
+    rules : ndarray, shape (5, LANE_INPUTS, padded_rules(p))
+        Rule centres in normalised coordinates, one table per approximator
+        (:func:`hfvlab.control.blocks.lanes.lane_rules`).
     """
     cfg = rc.config
     g = cfg.gains

@@ -51,6 +51,7 @@ from ...simd import (
     sincos_vector,
     splat,
     vector_ptr,
+    vmax,
 )
 
 __all__ = ["EXP_FLOOR", "LANES", "LANE_INPUTS", "fuzzy_lanes", "lane_rules", "nussbaum_lanes", "padded_rules"]
@@ -174,9 +175,7 @@ def _two_blocks_typer(typingctx, x, m, scale, c0, h0, rt, c, p, inv_w2, W, w0, o
         s1, partial1 = _distances(context, builder, ops, second)
         ep0 = _exponents(builder, partial0, inv_, zero, p_)
         ep1 = _exponents(builder, partial1, inv_, second, p_)
-        shift = splat(
-            builder, reduce_lanes(builder, builder.select(builder.fcmp_ordered(">", ep0, ep1), ep0, ep1), "max"), VF
-        )
+        shift = splat(builder, reduce_lanes(builder, vmax(builder, ep0, ep1), "max"), VF)
         u0 = exp_nonpositive_vector(builder, _exponents(builder, s0, inv_, zero, p_, shift))
         u1 = exp_nonpositive_vector(builder, _exponents(builder, s1, inv_, second, p_, shift))
         builder.store(u0, vector_ptr(context, builder, outty, out_, [zero]), align=8)
@@ -231,9 +230,9 @@ def lane_rules(rules: np.ndarray, inputs: tuple[int, ...]) -> np.ndarray:
         An approximator with no input, more than LANE_INPUTS, or more than ``rules`` has columns.
     """
     p, n_cols = rules.shape
+    top = min(LANE_INPUTS, n_cols)
     out = np.zeros((len(inputs), LANE_INPUTS, padded_rules(p)))
     for c, m in enumerate(inputs):
-        top = min(LANE_INPUTS, n_cols)
         if not 1 <= m <= top:
             raise ValueError(f"fuzzy approximator {c}: {m} inputs; accepted: 1..{top}")
         out[c, :m, :p] = rules[:, :m].T
