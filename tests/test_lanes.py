@@ -17,6 +17,7 @@ from numba import njit
 from hfvlab.control.blocks import nussbaum
 from hfvlab.control.blocks.fuzzy import RULE_LAYOUTS, basis_at, rule_centers
 from hfvlab.control.blocks.lanes import (
+    _TINY,
     EXP_FLOOR,
     LANE_INPUTS,
     LANES,
@@ -26,6 +27,9 @@ from hfvlab.control.blocks.lanes import (
     nussbaum_lanes,
     padded_rules,
 )
+
+EPS = float(np.finfo(float).eps)
+FLUSHED = math.exp(EXP_FLOOR) / _TINY  # the largest membership the lane form may flush to 0
 
 
 @njit(cache=False, error_model="numpy")
@@ -67,7 +71,7 @@ def _run(z_m: np.ndarray, rules: np.ndarray, width: float, W: np.ndarray, c: int
     return out, wf, (x[:m] - center) * (1.0 / half)
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=500, deadline=None)
 @given(
     p=st.integers(1, 20),
     m=st.integers(1, LANE_INPUTS),
@@ -83,10 +87,18 @@ def test_lanes_match_readable_basis_and_output(p, m, layout, width, spread, seed
     W = rng.normal(0.0, 3.0, p)
     out, wf, z = _run(z, rules, width, W, seed=seed)
     ref = _readable(z, m, rules, width)
-    np.testing.assert_allclose(out[:p], ref, rtol=1e-13, atol=1e-16)
+    # Both forms round the exponents e_i and the shifted e_i - s (the readable form shifts by the
+    # largest exponent, the lane form by a bound of it, both within [min e, 0]); an argument error
+    # of eps |e| is a relative error of eps |e| in exp. So phi_i agree to eps (|e_i| + max |e|) plus
+    # a few ulps of exp and of the normalising sum - not to a fixed rtol once |e| reaches ~1e3.
+    # The lane form also flushes exp(e_i - s) below exp(EXP_FLOOR) to 0 while its sum stays >= _TINY:
+    # an absolute error below FLUSHED, where the readable form still resolves ~1e-228.
+    e = -(((z[None, :] - rules) ** 2).sum(axis=1)) / (width * width)
+    rel = EPS * (np.abs(e) + np.abs(e).max() + 2 * p + 8)
+    assert np.all(np.abs(out[:p] - ref) <= rel * ref + FLUSHED), (out[:p], ref, rel)
     assert np.all(out[p:] == 0.0)
     assert abs(out[:p].sum() - 1.0) < 1e-14
-    assert wf == pytest.approx(float(W @ ref), rel=1e-13, abs=1e-13 * float(np.abs(W).sum()))
+    assert abs(wf - float(W @ ref)) <= float(np.abs(W) @ (rel * ref + FLUSHED)) + 4 * EPS * float(np.abs(W) @ ref)
 
 
 @pytest.mark.parametrize("far", [40.0, -300.0, 1e4])
