@@ -565,6 +565,13 @@ def test_robust_term_degenerate():
     # sigma = 0 is the discontinuous limit z P^2/|z P| = sign(z) |P|
     assert robust_term(1e-3, 2.0, 0.0) == pytest.approx(2.0, rel=1e-15)
     assert robust_term(-1e-3, -2.0, 0.0) == pytest.approx(-2.0, rel=1e-15)
+    # (z P)^2 overflows: the term is its limit |P| sign(z), not 0 or NaN
+    assert robust_term(1e200, 2.0, 1e-3) == 2.0
+    assert robust_term(-1e200, 2.0, 1e-3) == -2.0
+    assert robust_term(1e200, -2.0, 1e-3) == 2.0
+    assert math.isnan(robust_term(math.nan, 2.0, 1e-3))
+    # an infinite z (beta at a bound of its box, where the barrier laws are undefined) stays NaN
+    assert math.isnan(robust_term(math.inf, 2.0, 1e-3))
 
 
 @pytest.mark.xfail(

@@ -17,8 +17,11 @@
 from __future__ import annotations
 
 import math
+import sys
 
 from numba.extending import register_jitable
+
+_FLOAT_MAX = sys.float_info.max
 
 LEAKAGE_INTEGRABLE = 0
 LEAKAGE_CONSTANT = 1
@@ -28,7 +31,8 @@ LEAKAGE_KINDS = {"integrable": LEAKAGE_INTEGRABLE, "constant": LEAKAGE_CONSTANT,
 
 @register_jitable
 def robust_term(z: float, P: float, sigma: float) -> float:
-    """z P^2 / sqrt(z^2 P^2 + sigma^2); 0 when both z P and sigma vanish.
+    """z P^2 / sqrt(z^2 P^2 + sigma^2); 0 when both z P and sigma vanish, |P| sign(z) when (z P)^2 overflows
+    (NaN for an infinite z).
 
     Parameters
     ----------
@@ -49,10 +53,15 @@ def robust_term(z: float, P: float, sigma: float) -> float:
     Lv et al., eqs. (25), (31)-(33), (36), (41), (45), (49).
     """
     q = z * P
-    d = math.sqrt(q * q + sigma * sigma)
-    if d == 0.0:
+    d2 = q * q + sigma * sigma
+    if d2 == 0.0:
         return 0.0
-    return q * P / d
+    if d2 > _FLOAT_MAX and abs(q) <= _FLOAT_MAX:  # q^2 overflows: the term is |P| sign(z) to double precision
+        return math.copysign(P, q * P)
+    # (an infinite z - beta at a bound of its box, where the barrier laws are undefined - gives NaN)
+    # q P sqrt(d2) / d2: the square root and the division both start from d2, so the two longest
+    # operations of the controller's chain of dependent steps overlap instead of following each other
+    return (q * P / d2) * math.sqrt(d2)
 
 
 def lemma4_gap(q: float, v: float) -> float:
