@@ -34,7 +34,7 @@ FLUSHED = math.exp(EXP_FLOOR) / _TINY  # the largest membership the lane form ma
 
 @njit(cache=False, error_model="numpy")
 def _lanes(x, m, scale, c0, h0, rt, c, p, width, W, w0, out):  # type: ignore[no-untyped-def]
-    return fuzzy_lanes(x, m, scale, c0, h0, rt, c, p, 1.0 / (width * width), W, w0, out)
+    return fuzzy_lanes(x, m, scale, c0, h0, rt, c, p, 1.0 / width, W, w0, out)
 
 
 @njit(cache=False, error_model="numpy")
@@ -89,12 +89,14 @@ def test_lanes_match_readable_basis_and_output(p, m, layout, width, spread, seed
     ref = _readable(z, m, rules, width)
     # Both forms round the exponents e_i and the shifted e_i - s (the readable form shifts by the
     # largest exponent, the lane form by a bound of it, both within [min e, 0]); an argument error
-    # of eps |e| is a relative error of eps |e| in exp. So phi_i agree to eps (|e_i| + max |e|) plus
-    # a few ulps of exp and of the normalising sum - not to a fixed rtol once |e| reaches ~1e3.
+    # of eps |e| is a relative error of eps |e| in exp. The lane form's last-input distance
+    # (x - c)(h/w) - c_l/w is rounded to eps (|z| + |c_l|)/w, not eps |z - c_l|/w: up to twice the
+    # error in the exponent. So phi_i agree to ~2 eps (|e_i| + max |e|) plus a few ulps of exp and of
+    # the normalising sum - not to a fixed rtol once |e| reaches ~1e3.
     # The lane form also flushes exp(e_i - s) below exp(EXP_FLOOR) to 0 while its sum stays >= _TINY:
     # an absolute error below FLUSHED, where the readable form still resolves ~1e-228.
     e = -(((z[None, :] - rules) ** 2).sum(axis=1)) / (width * width)
-    rel = EPS * (np.abs(e) + np.abs(e).max() + 2 * p + 8)
+    rel = EPS * (2.0 * (np.abs(e) + np.abs(e).max()) + 2 * p + 8)
     assert np.all(np.abs(out[:p] - ref) <= rel * ref + FLUSHED), (out[:p], ref, rel)
     assert np.all(out[p:] == 0.0)
     assert abs(out[:p].sum() - 1.0) < 1e-14

@@ -152,10 +152,12 @@ def sincos_vector(builder: Any, y: Any) -> tuple[Any, Any]:
 def exp_nonpositive_vector(builder: Any, x: Any) -> Any:
     """exp of every lane for x <= 0; 0 below EXP_FLOOR, for -inf and for NaN."""
     ok = builder.fcmp_ordered(">=", x, const(VF, EXP_FLOOR))
-    xc = builder.select(ok, x, const(VF, EXP_FLOOR))  # keeps 2^n a normal number
-    n = builder.fsub(fma(builder, xc, const(VF, _LOG2E), const(VF, _ROUND)), const(VF, _ROUND))
-    r = fma(builder, builder.fneg(n), const(VF, _LN2_HI), xc)
+    # no clamp before the reduction: the lanes below EXP_FLOOR (whose 2^n would not be a normal
+    # number) are replaced by 0 at the end, so the clamp would only lengthen the dependency chain
+    n = builder.fsub(fma(builder, x, const(VF, _LOG2E), const(VF, _ROUND)), const(VF, _ROUND))
+    r = fma(builder, builder.fneg(n), const(VF, _LN2_HI), x)
     r = fma(builder, builder.fneg(n), const(VF, _LN2_LO), r)
     q = estrin(builder, r, _TAYLOR)
-    bits = builder.shl(builder.add(builder.fptosi(n, VI), const(VI, 1023)), const(VI, 52))
+    nf = builder.select(ok, n, const(VF, 0.0))  # a finite n for the conversion of every lane
+    bits = builder.shl(builder.add(builder.fptosi(nf, VI), const(VI, 1023)), const(VI, 52))
     return builder.select(ok, builder.fmul(q, builder.bitcast(bits, VF)), const(VF, 0.0))

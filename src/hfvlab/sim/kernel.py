@@ -119,12 +119,12 @@ N_WORK = 8
 
 
 @njit(**_JIT_INLINE)
-def _fuzzy(c: int, m: int, work: np.ndarray, CP: np.ndarray, RULES: np.ndarray, p: int, inv_w2: float,
+def _fuzzy(c: int, m: int, work: np.ndarray, CP: np.ndarray, RULES: np.ndarray, p: int, inv_w: float,
            x: np.ndarray, w0: int, phi: np.ndarray) -> float:  # fmt: skip
-    """phi = phi_c(work[:m]) (18) into ``phi``; returns W^_c . phi (p rules, 1/w^2 = inv_w2)."""
+    """phi = phi_c(work[:m]) (18) into ``phi``; returns W^_c . phi (p rules, 1/w = inv_w)."""
     c0 = C_FZ_CENTER + 6 * c
     h0 = C_FZ_INVHALF + 6 * c
-    return fuzzy_lanes(work, m, CP, c0, h0, RULES, c, p, inv_w2, x, w0, phi)
+    return fuzzy_lanes(work, m, CP, c0, h0, RULES, c, p, inv_w, x, w0, phi)
 
 
 @njit(**_JIT_INLINE)
@@ -196,7 +196,7 @@ def closed_loop_rhs(
     bar = CI[I_BARRIER]
     integ = 1.0 if CI[I_INTEGRAL] != 0 else 0.0
     adapt_omega = kind != NUSSBAUM_NONE
-    inv_w2 = 1.0 / (CP[C_WIDTH] * CP[C_WIDTH])  # of the Gaussian memberships (18)
+    inv_w = 1.0 / CP[C_WIDTH]  # of the Gaussian memberships (18)
     # references (D7)
     accV = reference_rhs(x, rv, RV, xdot)
     acch = reference_rhs(x, rh, RH, xdot)
@@ -206,6 +206,7 @@ def closed_loop_rhs(
     hrd = x[rh + 1]
     sigma = leakage(t, CI[I_LEAKAGE], CP[C_LEAK_A], CP[C_LEAK_C], CP[C_LEAK_CONST], CP[C_LEAK_FLOOR])
     V = x[0]
+    inv_V = 1.0 / V  # off the chain of the backstepping steps
     h = x[1]
     gam = x[2]
     al = x[3]
@@ -230,7 +231,7 @@ def closed_loop_rhs(
     work[0] = V
     work[1] = Vr
     work[2] = Vrd
-    wf = _fuzzy(0, 3, work, CP, RULES, p, inv_w2, x, co + S_W, phi)
+    wf = _fuzzy(0, 3, work, CP, RULES, p, inv_w, x, co + S_W, phi)
     phi_d = -CP[C_KAPPA] * eV - integ * CP[C_L] * x[co + S_INT] - robust_term(bV * eV, x[co + S_PSI], sigma) - wf
     N1 = aux[X_N1]
     Phi_cmd = N1 * phi_d
@@ -244,9 +245,9 @@ def closed_loop_rhs(
     work[0] = h
     work[1] = hr
     work[2] = hrd
-    wf = _fuzzy(1, 3, work, CP, RULES, p, inv_w2, x, co + S_W + p, phi)
+    wf = _fuzzy(1, 3, work, CP, RULES, p, inv_w, x, co + S_W + p, phi)
     gcmd = (-CP[C_KAPPA + 1] * eh - integ * CP[C_L + 1] * x[co + S_INT + 1]
-            - robust_term(bh * eh, x[co + S_PSI + 1], sigma) - wf) / V  # fmt: skip
+            - robust_term(bh * eh, x[co + S_PSI + 1], sigma) - wf) * inv_V  # fmt: skip
     _adapt(1, bh * eh, sigma, CP, x, xdot, co, p, phi)
     xdot[co + S_INT + 1] = integ * eh
 
@@ -260,7 +261,7 @@ def closed_loop_rhs(
     work[1] = gam
     work[2] = gc
     work[3] = gcd
-    wf = _fuzzy(2, 4, work, CP, RULES, p, inv_w2, x, co + S_W + 2 * p, phi)
+    wf = _fuzzy(2, 4, work, CP, RULES, p, inv_w, x, co + S_W + 2 * p, phi)
     alpha_d = (-CP[C_KAPPA + 2] * eg - integ * CP[C_L + 2] * x[co + S_INT + 2]
                - robust_term(bg * eg, x[co + S_PSI + 2], sigma) - wf)  # fmt: skip
     N2 = aux[X_N1 + 1]
@@ -282,7 +283,7 @@ def closed_loop_rhs(
     work[2] = al
     work[3] = ac
     work[4] = acd
-    wf = _fuzzy(3, 5, work, CP, RULES, p, inv_w2, x, co + S_W + 3 * p, phi)
+    wf = _fuzzy(3, 5, work, CP, RULES, p, inv_w, x, co + S_W + 3 * p, phi)
     Q_d = (-CP[C_KAPPA + 3] * ea - integ * CP[C_L + 3] * x[co + S_INT + 3]
            - robust_term(ba * ea, x[co + S_PSI + 3], sigma) - wf)  # fmt: skip
     N3 = aux[X_N1 + 2]
@@ -305,7 +306,7 @@ def closed_loop_rhs(
     work[3] = Q
     work[4] = qc
     work[5] = qcd
-    wf = _fuzzy(4, 6, work, CP, RULES, p, inv_w2, x, co + S_W + 4 * p, phi)
+    wf = _fuzzy(4, 6, work, CP, RULES, p, inv_w, x, co + S_W + 4 * p, phi)
     delta_d = (-CP[C_KAPPA + 4] * eq - integ * CP[C_L + 4] * x[co + S_INT + 4]
                - robust_term(bq * eq, x[co + S_PSI + 4], sigma) - wf)  # fmt: skip
     N4 = aux[X_N1 + 3]

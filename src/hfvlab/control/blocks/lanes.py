@@ -9,16 +9,22 @@ that the arrays involved do not overlap).
 
 Per block of rules l:
 
-- the exponents e_l = -|z - c_l|^2 / w^2, bit-identical to those of the readable form (the same
-  operations in the same order; inputs j >= m are skipped); padding rules get e = -inf;
-- u_l = exp(e_l - max_k e_k) by a Cody-Waite reduction x = n ln 2 + r and the degree-13 Taylor
-  polynomial of e^r evaluated by Estrin's scheme with fused multiply-adds (:mod:`hfvlab.simd`; short
-  dependency chains: the kernel spends much of its time waiting for them); exponents below
-  :data:`EXP_FLOOR` give 0;
+- the exponents e_l = -|z - c_l|^2 / w^2; the terms of the inputs 0..m-2 as in the readable form
+  (the same operations in the same order), the last input's term added last in two fused
+  multiply-adds, (x - centre)(h / w) - c_l / w and then its square (the last input is the previous
+  backstepping step's filter rate, the one value the approximator waits for; rule bases of more
+  than 2 LANES rules, and the underflow fallback, compute every term the readable way); padding
+  rules get e = -inf;
+- u_l = exp(e_l - s) with s an upper bound of max_k e_k, by a Cody-Waite reduction x = n ln 2 + r and
+  the degree-13 Taylor polynomial of e^r evaluated by Estrin's scheme with fused multiply-adds
+  (:mod:`hfvlab.simd`; short dependency chains: the kernel spends much of its time waiting for
+  them); exponents below :data:`EXP_FLOOR` give 0;
 - the sums of u_l and of W_l u_l, pairwise within the block; then phi = u / sum u and
   W^T phi = (sum W_l u_l) / sum u.
 
-phi agrees with the readable form to ~1e-15 relative and W^T phi to the rounding of a sum (tested).
+phi agrees with the readable form to ~2 eps (|e_l| + max |e|) relative (1e-15 for exponents of
+order one; the bound is tested) and W^T phi to that and the rounding of a sum.
+
 The vectors are portable LLVM IR: a machine with other vector widths gets them split or widened by the
 compiler. Everything here runs in compiled code only.
 """
@@ -161,25 +167,58 @@ def _block_memberships_typer(typingctx, out, o, shift, p, W, w0):
 _block_memberships: Any = intrinsic(_block_memberships_typer)
 
 
-def _two_blocks_typer(typingctx, x, m, scale, c0, h0, rt, c, p, inv_w2, W, w0, out):
+def _partial_distances(context: Any, builder: Any, ops: tuple[Any, ...], o: Any) -> Any:
+    """Squared distances of the rules o..o+LANES-1 to the normalised inputs 0..m-2 (all but the last)."""
+    xty, x_, m_, sty, scale_, c0_, h0_, rtty, rt_, c_ = ops
+    s = const(VF, 0.0)
+    last = builder.sub(m_, ir.Constant(I64, 1))
+    for j in range(LANE_INPUTS - 1):  # s += d_j^2 for j < m - 1, in the order of the readable form
+        jj = ir.Constant(I64, j)
+        xj = builder.load(element_ptr(context, builder, xty, x_, [jj]))
+        cj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(c0_, jj)]))
+        hj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(h0_, jj)]))
+        zj = builder.fmul(builder.fsub(xj, cj), hj)
+        row = builder.load(vector_ptr(context, builder, rtty, rt_, [c_, jj, o]), align=8)
+        d = builder.fsub(splat(builder, zj, VF), row)
+        s = builder.select(builder.icmp_signed("<", jj, last), builder.fadd(s, builder.fmul(d, d)), s)
+    return s
+
+
+def _two_blocks_typer(typingctx, x, m, scale, c0, h0, rt, c, p, inv_w, W, w0, out):
     """Rules 0..2 LANES-1 in registers: out[:2 LANES] = memberships exp(e_l - bound); returns their sum and
-    the sum of W[w0+l] times them (the path of p <= 2 LANES: one pass instead of three)."""
-    sig = types.UniTuple(types.float64, 2)(x, m, scale, c0, h0, rt, c, p, inv_w2, W, w0, out)
+    the sum of W[w0+l] times them (the path of p <= 2 LANES: one pass instead of three).
+
+    The last input arrives last (it is the previous backstepping step's filter rate), so its term is
+    added last, in the fewest dependent operations: e_l = (e_rest_l - bound) - d_l^2 with
+    d_l = (x_last - centre) (h / w) - c_l,last / w, two fused multiply-adds after the subtraction.
+    """
+    sig = types.UniTuple(types.float64, 2)(x, m, scale, c0, h0, rt, c, p, inv_w, W, w0, out)
 
     def codegen(context, builder, signature, args):
         x_, m_, scale_, c0_, h0_, rt_, c_, p_, inv_, W_, w0_, out_ = args
         xty, _, sty, _, _, rtty, _, _, _, Wty, _, outty = signature.args
         ops = (xty, x_, m_, sty, scale_, c0_, h0_, rtty, rt_, c_)
         zero, second = ir.Constant(I64, 0), ir.Constant(I64, LANES)
-        s0, partial0 = _distances(context, builder, ops, zero)
-        s1, partial1 = _distances(context, builder, ops, second)
-        ep0 = _exponents(builder, partial0, inv_, zero, p_)
-        ep1 = _exponents(builder, partial1, inv_, second, p_)
+        inv2 = builder.fmul(inv_, inv_)
+        ep0 = _exponents(builder, _partial_distances(context, builder, ops, zero), inv2, zero, p_)
+        ep1 = _exponents(builder, _partial_distances(context, builder, ops, second), inv2, second, p_)
         shift = splat(builder, reduce_lanes(builder, vmax(builder, ep0, ep1), "max"), VF)
-        u0 = exp_nonpositive_vector(builder, _exponents(builder, s0, inv_, zero, p_, shift))
-        u1 = exp_nonpositive_vector(builder, _exponents(builder, s1, inv_, second, p_, shift))
-        builder.store(u0, vector_ptr(context, builder, outty, out_, [zero]), align=8)
-        builder.store(u1, vector_ptr(context, builder, outty, out_, [second]), align=8)
+        last = builder.sub(m_, ir.Constant(I64, 1))
+        xl = builder.load(element_ptr(context, builder, xty, x_, [last]))
+        cl = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(c0_, last)]))
+        hl = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(h0_, last)]))
+        gain = splat(builder, builder.fmul(hl, inv_), VF)
+        zl = splat(builder, builder.fsub(xl, cl), VF)
+        neg_inv = splat(builder, builder.fneg(inv_), VF)
+        us = []
+        for o, ep in ((zero, ep0), (second, ep1)):
+            row = builder.load(vector_ptr(context, builder, rtty, rt_, [c_, last, o]), align=8)
+            d = fma(builder, zl, gain, builder.fmul(row, neg_inv))
+            e = fma(builder, builder.fneg(d), d, builder.fsub(ep, shift))  # -inf on the padding
+            u = exp_nonpositive_vector(builder, e)
+            builder.store(u, vector_ptr(context, builder, outty, out_, [o]), align=8)
+            us.append(u)
+        u0, u1 = us
         w0v = _weights(context, builder, Wty, W_, w0_, zero, p_)
         w1v = _weights(context, builder, Wty, W_, w0_, second, p_)
         total = reduce_lanes(builder, builder.fadd(u0, u1), "sum")
@@ -258,7 +297,7 @@ def _memberships(out: np.ndarray, nb: int, shift: float, p: int, W: np.ndarray, 
 
 @register_jitable(inline="always")
 def fuzzy_lanes(x: np.ndarray, m: int, scale: np.ndarray, c0: int, h0: int, rt: np.ndarray, c: int, p: int,
-                inv_w2: float, W: np.ndarray, w0: int, out: np.ndarray) -> float:  # fmt: skip
+                inv_w: float, W: np.ndarray, w0: int, out: np.ndarray) -> float:  # fmt: skip
     """phi of eq. (18) into ``out`` and the approximator's output W^T phi (17), in blocks of LANES rules.
 
     Compiled code only (Numba); the readable form is :func:`hfvlab.control.blocks.fuzzy.basis_at`, whose
@@ -280,8 +319,8 @@ def fuzzy_lanes(x: np.ndarray, m: int, scale: np.ndarray, c0: int, h0: int, rt: 
         Approximator (first index of ``rt``).
     p : int
         Number of rules.
-    inv_w2 : float
-        1 / w^2, w the Gaussian width in normalised units.
+    inv_w : float
+        1 / w, w the Gaussian width in normalised units.
     W : ndarray
         Holds the weights W^ of the approximator at ``W[w0:w0+p]``.
     w0 : int
@@ -299,12 +338,13 @@ def fuzzy_lanes(x: np.ndarray, m: int, scale: np.ndarray, c0: int, h0: int, rt: 
     Lv et al., eqs. (17), (18).
     """
     nb = (p + LANES - 1) // LANES
+    inv_w2 = inv_w * inv_w
     # Any shift gives the same phi; the bound (>= the largest exponent) does not wait for the last
     # input, so the memberships need not wait for the maximum. Unless all memberships nearly underflow
     # (the last input far outside its range), lanes lost to the floor weigh < exp(-98) relative to the
     # largest.
     if nb <= 2:  # rules and memberships stay in registers (padded_rules(p) >= 2 LANES)
-        total, weighted = _two_blocks(x, m, scale, c0, h0, rt, c, p, inv_w2, W, w0, out)
+        total, weighted = _two_blocks(x, m, scale, c0, h0, rt, c, p, inv_w, W, w0, out)
         nb = 2
     else:
         bound = -math.inf
