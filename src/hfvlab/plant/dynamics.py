@@ -166,13 +166,17 @@ def rhs_into(t: float, x: np.ndarray, Phi: float, de: float, p: np.ndarray, xdot
         xdot[X_V] += dV
         xdot[X_H] += dh
         return
+    # reciprocals first: they do not wait for the inputs, the forces do
+    inv_mV = 1.0 / (m * V)
+    inv_m = 1.0 / m
+    inv_I = 1.0 / p[P_IYY]
     T, L, D, M, qbar = forces(x, Phi, de, p)
-    gamma_dot = (L + T * math.sin(a)) / (m * V) - g * math.cos(gam) / V
-    xdot[X_V] = (T * math.cos(a) - D) / m - g * math.sin(gam) + dV
+    gamma_dot = (L + T * math.sin(a)) * inv_mV - g * math.cos(gam) / V
+    xdot[X_V] = (T * math.cos(a) - D) * inv_m - g * math.sin(gam) + dV
     xdot[X_H] = V * math.sin(gam) + dh
     xdot[X_GAMMA] = gamma_dot
     xdot[X_ALPHA] = x[X_Q] - gamma_dot
-    xdot[X_Q] = M / p[P_IYY]
+    xdot[X_Q] = M * inv_I
     _modes_into(x, de, qbar, p, xdot)
 
 
