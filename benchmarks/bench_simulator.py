@@ -4,9 +4,10 @@
 
 Measures
 - cold compilation (fresh Numba cache) and cached start-up, each in a new process;
-- the wall time of a 400 s closed-loop run after compilation (PCA that flies the whole horizon);
+- the wall time of a 400 s closed-loop run after compilation (PCA that flies the whole horizon),
+  best of five;
 - the same closed loop (the readable twin) integrated by scipy.integrate.solve_ivp (RK45,
-  max_step 1e-2) over a shorter horizon, best of three, scaled to 400 s;
+  max_step 1e-2) over a shorter horizon, best of five, scaled to 400 s;
 and prints the ratios: compiled vs SciPy (target >= 100x) and compiled vs real time (target >= 300x).
 """
 
@@ -22,6 +23,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+REPEATS = 5  # both sides: the minimum of repeated timings, the machine's speed drifts by 10-20 %
 _CHILD = """
 import sys, time
 sys.path.insert(0, {here!r})
@@ -71,21 +73,22 @@ def main() -> None:
     cl = build(sc, cfg)
     simulate_closed_loop(build(sc.with_simulation(horizon_s=0.01), cfg))  # compile / load in this process
     walls = []
-    for _ in range(3):
+    for _ in range(REPEATS):
         res = simulate_closed_loop(cl)
         walls.append(res.meta["wall_time_s"])
     wall = min(walls)
     assert res.ok and abs(res.t_end_s - 400.0) < 1e-9, res.status
     results["compiled_400s_wall_s"] = wall
     results["realtime_ratio"] = 400.0 / wall
-    print(f"compiled 400 s run (best of 3):   {wall:8.3f} s  = {400.0 / wall:7.0f}x real time  (target >= 300x)")
+    print(f"compiled 400 s run (best of {REPEATS}):   {wall:8.3f} s  = {400.0 / wall:7.0f}x real time"
+          "  (target >= 300x)")  # fmt: skip
 
     from scipy.integrate import solve_ivp
 
     horizon = 2.0 if args.quick else 20.0
     f = ReadableClosedLoop(cl)
     scipy_walls = []
-    for _ in range(3):  # best of three, like the compiled run
+    for _ in range(REPEATS):  # best of REPEATS, like the compiled run
         t0 = time.perf_counter()
         sol = solve_ivp(f, (0.0, horizon), cl.x0, method="RK45", max_step=1e-2, rtol=1e-6, atol=1e-9)
         scipy_walls.append(time.perf_counter() - t0)
@@ -97,7 +100,7 @@ def main() -> None:
     results["scipy_scaled_400s_s"] = scaled
     results["scipy_rhs_evals"] = float(sol.nfev)
     results["speedup_vs_scipy"] = scaled / wall
-    print(f"SciPy RK45 (max_step 1e-2) on the readable twin, {horizon:g} s (best of 3): {scipy_wall:.2f} s "
+    print(f"SciPy RK45 (max_step 1e-2) on the readable twin, {horizon:g} s (best of {REPEATS}): {scipy_wall:.2f} s "
           f"({sol.nfev} evaluations) -> {scaled:.0f} s for 400 s")  # fmt: skip
     print(f"compiled vs SciPy:                {scaled / wall:8.0f}x  (target >= 100x)")
     if args.json:
