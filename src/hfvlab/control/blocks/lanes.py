@@ -74,26 +74,32 @@ def _lane_valid(builder: Any, o: Any, p: Any) -> Any:
     return builder.icmp_signed("<", idx, splat(builder, p, VI))
 
 
+def _squared_term(context: Any, builder: Any, ops: tuple[Any, ...], o: Any, j: int) -> Any:
+    """(z_j - c_l,j)^2 of the rules o..o+LANES-1 for input j, z_j = (x_j - scale[c0 + j]) * scale[h0 + j]
+    as in the readable form (``ops`` = (xty, x, m, sty, scale, c0, h0, rtty, rt, c))."""
+    xty, x_, m_, sty, scale_, c0_, h0_, rtty, rt_, c_ = ops
+    jj = ir.Constant(I64, j)
+    xj = builder.load(element_ptr(context, builder, xty, x_, [jj]))
+    cj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(c0_, jj)]))
+    hj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(h0_, jj)]))
+    zj = builder.fmul(builder.fsub(xj, cj), hj)
+    row = builder.load(vector_ptr(context, builder, rtty, rt_, [c_, jj, o]), align=8)
+    d = builder.fsub(splat(builder, zj, VF), row)
+    return builder.fmul(d, d)
+
+
 def _distances(context: Any, builder: Any, ops: tuple[Any, ...], o: Any) -> tuple[Any, Any]:
     """Squared distances |z - c_l|^2 of the rules o..o+LANES-1 to the normalised inputs, and the same
-    without the last input's term, which does not wait for the last input.
-
-    ``ops`` = (xty, x, m, sty, scale, c0, h0, rtty, rt, c): the inputs x[:m] are normalised here,
-    z_j = (x_j - scale[c0 + j]) * scale[h0 + j], as in the readable form.
-    """
-    xty, x_, m_, sty, scale_, c0_, h0_, rtty, rt_, c_ = ops
+    without the last input's term, which does not wait for the last input (inputs j >= m skipped)."""
+    m_ = ops[2]
     s = const(VF, 0.0)
     partial = s
     last = builder.sub(m_, ir.Constant(I64, 1))
     for j in range(LANE_INPUTS):  # s += d_j^2 for j < m, in the order of the readable form
         jj = ir.Constant(I64, j)
-        xj = builder.load(element_ptr(context, builder, xty, x_, [jj]))
-        cj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(c0_, jj)]))
-        hj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(h0_, jj)]))
-        zj = builder.fmul(builder.fsub(xj, cj), hj)
-        row = builder.load(vector_ptr(context, builder, rtty, rt_, [c_, jj, o]), align=8)
-        d = builder.fsub(splat(builder, zj, VF), row)
-        s = builder.select(builder.icmp_signed("<", jj, m_), builder.fadd(s, builder.fmul(d, d)), s)
+        s = builder.select(
+            builder.icmp_signed("<", jj, m_), builder.fadd(s, _squared_term(context, builder, ops, o, j)), s
+        )
         partial = builder.select(builder.icmp_signed("<", jj, last), s, partial)
     return s, partial
 
@@ -169,18 +175,11 @@ _block_memberships: Any = intrinsic(_block_memberships_typer)
 
 def _partial_distances(context: Any, builder: Any, ops: tuple[Any, ...], o: Any) -> Any:
     """Squared distances of the rules o..o+LANES-1 to the normalised inputs 0..m-2 (all but the last)."""
-    xty, x_, m_, sty, scale_, c0_, h0_, rtty, rt_, c_ = ops
     s = const(VF, 0.0)
-    last = builder.sub(m_, ir.Constant(I64, 1))
+    last = builder.sub(ops[2], ir.Constant(I64, 1))
     for j in range(LANE_INPUTS - 1):  # s += d_j^2 for j < m - 1, in the order of the readable form
-        jj = ir.Constant(I64, j)
-        xj = builder.load(element_ptr(context, builder, xty, x_, [jj]))
-        cj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(c0_, jj)]))
-        hj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(h0_, jj)]))
-        zj = builder.fmul(builder.fsub(xj, cj), hj)
-        row = builder.load(vector_ptr(context, builder, rtty, rt_, [c_, jj, o]), align=8)
-        d = builder.fsub(splat(builder, zj, VF), row)
-        s = builder.select(builder.icmp_signed("<", jj, last), builder.fadd(s, builder.fmul(d, d)), s)
+        term = _squared_term(context, builder, ops, o, j)
+        s = builder.select(builder.icmp_signed("<", ir.Constant(I64, j), last), builder.fadd(s, term), s)
     return s
 
 
