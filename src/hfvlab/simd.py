@@ -107,15 +107,20 @@ def vector_ptr(context: Any, builder: Any, aryty: Any, aryval: Any, inds: list[A
     return builder.bitcast(element_ptr(context, builder, aryty, aryval, inds), VF.as_pointer())
 
 
+def _exp_reduced(builder: Any, x: Any) -> tuple[Any, Any]:
+    """(n, e^r) with x = n ln 2 + r, |r| <= ln 2 / 2: Cody-Waite reduction, degree-13 Taylor polynomial."""
+    n = builder.fsub(fma(builder, x, const(VF, _LOG2E), const(VF, _ROUND)), const(VF, _ROUND))
+    r = fma(builder, builder.fneg(n), const(VF, _LN2_HI), x)
+    r = fma(builder, builder.fneg(n), const(VF, _LN2_LO), r)
+    return n, estrin(builder, r, _TAYLOR)
+
+
 def exp_vector(builder: Any, x: Any) -> Any:
     """exp of every lane: 0 below EXP_FLOOR, inf above 709.78, NaN for NaN (Cody-Waite, degree-13 Taylor)."""
     ok = builder.fcmp_ordered(">=", x, const(VF, EXP_FLOOR))
     xc = builder.select(ok, x, const(VF, EXP_FLOOR))
     xc = builder.select(builder.fcmp_ordered(">", xc, const(VF, _EXP_CAP)), const(VF, _EXP_CAP), xc)
-    n = builder.fsub(fma(builder, xc, const(VF, _LOG2E), const(VF, _ROUND)), const(VF, _ROUND))
-    r = fma(builder, builder.fneg(n), const(VF, _LN2_HI), xc)
-    r = fma(builder, builder.fneg(n), const(VF, _LN2_LO), r)
-    q = estrin(builder, r, _TAYLOR)
+    n, q = _exp_reduced(builder, xc)
     ni = builder.fptosi(n, VI)
     half = builder.ashr(ni, const(VI, 1))  # 2^n as 2^half 2^(n - half): both normal for n in [-1010, 1443]
     bias = const(VI, 1023)
@@ -154,10 +159,7 @@ def exp_nonpositive_vector(builder: Any, x: Any) -> Any:
     ok = builder.fcmp_ordered(">=", x, const(VF, EXP_FLOOR))
     # no clamp before the reduction: the lanes below EXP_FLOOR (whose 2^n would not be a normal
     # number) are replaced by 0 at the end, so the clamp would only lengthen the dependency chain
-    n = builder.fsub(fma(builder, x, const(VF, _LOG2E), const(VF, _ROUND)), const(VF, _ROUND))
-    r = fma(builder, builder.fneg(n), const(VF, _LN2_HI), x)
-    r = fma(builder, builder.fneg(n), const(VF, _LN2_LO), r)
-    q = estrin(builder, r, _TAYLOR)
+    n, q = _exp_reduced(builder, x)
     nf = builder.select(ok, n, const(VF, 0.0))  # a finite n for the conversion of every lane
     bits = builder.shl(builder.add(builder.fptosi(nf, VI), const(VI, 1023)), const(VI, 52))
     return builder.select(ok, builder.fmul(q, builder.bitcast(bits, VF)), const(VF, 0.0))

@@ -74,34 +74,44 @@ def _lane_valid(builder: Any, o: Any, p: Any) -> Any:
     return builder.icmp_signed("<", idx, splat(builder, p, VI))
 
 
-def _squared_term(context: Any, builder: Any, ops: tuple[Any, ...], o: Any, j: int) -> Any:
+def _centred_input(context: Any, builder: Any, ops: tuple[Any, ...], j: Any) -> tuple[Any, Any]:
+    """(x_j - scale[c0 + j], scale[h0 + j]): input j minus its normalisation centre, and its inverse
+    half-width (``ops`` = (xty, x, m, sty, scale, c0, h0, rtty, rt, c); j an i64 IR value)."""
+    xty, x_, _, sty, scale_, c0_, h0_, _, _, _ = ops
+    xj = builder.load(element_ptr(context, builder, xty, x_, [j]))
+    cj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(c0_, j)]))
+    hj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(h0_, j)]))
+    return builder.fsub(xj, cj), hj
+
+
+def _squared_term(context: Any, builder: Any, ops: tuple[Any, ...], o: Any, j: Any) -> Any:
     """(z_j - c_l,j)^2 of the rules o..o+LANES-1 for input j, z_j = (x_j - scale[c0 + j]) * scale[h0 + j]
-    as in the readable form (``ops`` = (xty, x, m, sty, scale, c0, h0, rtty, rt, c))."""
-    xty, x_, m_, sty, scale_, c0_, h0_, rtty, rt_, c_ = ops
-    jj = ir.Constant(I64, j)
-    xj = builder.load(element_ptr(context, builder, xty, x_, [jj]))
-    cj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(c0_, jj)]))
-    hj = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(h0_, jj)]))
-    zj = builder.fmul(builder.fsub(xj, cj), hj)
-    row = builder.load(vector_ptr(context, builder, rtty, rt_, [c_, jj, o]), align=8)
-    d = builder.fsub(splat(builder, zj, VF), row)
+    as in the readable form."""
+    centred, hj = _centred_input(context, builder, ops, j)
+    rtty, rt_, c_ = ops[7:]
+    row = builder.load(vector_ptr(context, builder, rtty, rt_, [c_, j, o]), align=8)
+    d = builder.fsub(splat(builder, builder.fmul(centred, hj), VF), row)
     return builder.fmul(d, d)
+
+
+def _partial_distances(context: Any, builder: Any, ops: tuple[Any, ...], o: Any) -> Any:
+    """Squared distances of the rules o..o+LANES-1 to the normalised inputs 0..m-2 (all but the last)."""
+    s = const(VF, 0.0)
+    last = builder.sub(ops[2], ir.Constant(I64, 1))
+    for j in range(LANE_INPUTS - 1):  # s += d_j^2 for j < m - 1, in the order of the readable form
+        jj = ir.Constant(I64, j)
+        s = builder.select(
+            builder.icmp_signed("<", jj, last), builder.fadd(s, _squared_term(context, builder, ops, o, jj)), s
+        )
+    return s
 
 
 def _distances(context: Any, builder: Any, ops: tuple[Any, ...], o: Any) -> tuple[Any, Any]:
     """Squared distances |z - c_l|^2 of the rules o..o+LANES-1 to the normalised inputs, and the same
-    without the last input's term, which does not wait for the last input (inputs j >= m skipped)."""
-    m_ = ops[2]
-    s = const(VF, 0.0)
-    partial = s
-    last = builder.sub(m_, ir.Constant(I64, 1))
-    for j in range(LANE_INPUTS):  # s += d_j^2 for j < m, in the order of the readable form
-        jj = ir.Constant(I64, j)
-        s = builder.select(
-            builder.icmp_signed("<", jj, m_), builder.fadd(s, _squared_term(context, builder, ops, o, j)), s
-        )
-        partial = builder.select(builder.icmp_signed("<", jj, last), s, partial)
-    return s, partial
+    without the last input's term, which does not wait for the last input (the readable form's order)."""
+    partial = _partial_distances(context, builder, ops, o)
+    last = builder.sub(ops[2], ir.Constant(I64, 1))
+    return builder.fadd(partial, _squared_term(context, builder, ops, o, last)), partial
 
 
 def _exponents(builder: Any, s: Any, inv_: Any, o: Any, p_: Any, shift: Any = None) -> Any:
@@ -173,16 +183,6 @@ def _block_memberships_typer(typingctx, out, o, shift, p, W, w0):
 _block_memberships: Any = intrinsic(_block_memberships_typer)
 
 
-def _partial_distances(context: Any, builder: Any, ops: tuple[Any, ...], o: Any) -> Any:
-    """Squared distances of the rules o..o+LANES-1 to the normalised inputs 0..m-2 (all but the last)."""
-    s = const(VF, 0.0)
-    last = builder.sub(ops[2], ir.Constant(I64, 1))
-    for j in range(LANE_INPUTS - 1):  # s += d_j^2 for j < m - 1, in the order of the readable form
-        term = _squared_term(context, builder, ops, o, j)
-        s = builder.select(builder.icmp_signed("<", ir.Constant(I64, j), last), builder.fadd(s, term), s)
-    return s
-
-
 def _two_blocks_typer(typingctx, x, m, scale, c0, h0, rt, c, p, inv_w, W, w0, out):
     """Rules 0..2 LANES-1 in registers: out[:2 LANES] = memberships exp(e_l - bound); returns their sum and
     the sum of W[w0+l] times them (the path of p <= 2 LANES: one pass instead of three).
@@ -203,11 +203,9 @@ def _two_blocks_typer(typingctx, x, m, scale, c0, h0, rt, c, p, inv_w, W, w0, ou
         ep1 = _exponents(builder, _partial_distances(context, builder, ops, second), inv2, second, p_)
         shift = splat(builder, reduce_lanes(builder, vmax(builder, ep0, ep1), "max"), VF)
         last = builder.sub(m_, ir.Constant(I64, 1))
-        xl = builder.load(element_ptr(context, builder, xty, x_, [last]))
-        cl = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(c0_, last)]))
-        hl = builder.load(element_ptr(context, builder, sty, scale_, [builder.add(h0_, last)]))
+        centred, hl = _centred_input(context, builder, ops, last)
         gain = splat(builder, builder.fmul(hl, inv_), VF)
-        zl = splat(builder, builder.fsub(xl, cl), VF)
+        zl = splat(builder, centred, VF)
         neg_inv = splat(builder, builder.fneg(inv_), VF)
         us = []
         for o, ep in ((zero, ep0), (second, ep1)):
