@@ -596,7 +596,6 @@ _SOURCES = (
     "plant/flat.py",
     "plant/perturbations.py",
     "control/blocks/barrier.py",
-    "control/blocks/fuzzy.py",
     "control/blocks/lanes.py",
     "simd.py",
     "control/blocks/nussbaum.py",
