@@ -488,7 +488,7 @@ def test_fuzzy_basis_at_offsets_equals_basis_into():
             scale[c0 : c0 + m] = center
             scale[h0 : h0 + m] = 1.0 / half
             out2 = np.empty(p)
-            basis_at(big_x, x0, m, scale, c0, h0, rules, 0.7, out2)
+            basis_at(big_x, x0, m, scale, c0, h0, rules, p, 0.7, out2)
             np.testing.assert_allclose(out2, out1, rtol=1e-15, atol=0.0)
             np.testing.assert_allclose(out1, basis(x, center, half, rules[:, :m], 0.7), rtol=1e-15, atol=0.0)
 

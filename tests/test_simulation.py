@@ -1,4 +1,5 @@
-"""The compiled closed loop: agreement with its readable twin, RK4 order, statuses, metrics, dt."""
+"""The closed loop: compiled against the same source interpreted, RK4 and DOPRI5 accuracy, events, statuses,
+metrics, recording."""
 
 from __future__ import annotations
 
@@ -12,23 +13,20 @@ from hfvlab.errors import InputError
 from hfvlab.metrics import indices_from_samples, tail_rms
 from hfvlab.reference import ReferenceFilter, step_response
 from hfvlab.scenarios import Faults, References, Uncertainty, scenario
-from hfvlab.sim import kernel
-from hfvlab.sim.layout import AUX
+from hfvlab.sim import integrate as integ
+from hfvlab.sim.closed_loop import ReadableClosedLoop
+from hfvlab.sim.layout import SIGNAL_NAMES
 from hfvlab.sim.result import Status
 from hfvlab.sim.setup import build
-from hfvlab.sim.simulate import simulate, simulate_closed_loop
-from hfvlab.sim.twin import ReadableClosedLoop, rk4
+from hfvlab.sim.simulate import run, simulate
 
 from conftest import flying_config, seed1_scenario
 
 DEG = math.pi / 180
+SIG = {n: i for i, n in enumerate(SIGNAL_NAMES)}
 
 
-@pytest.mark.parametrize(
-    ("case", "horizon"),
-    [("flying", 0.5), ("pca", 0.15), ("ccb", 0.5), ("cub", 0.3), ("design", 0.3), ("jerk", 0.3)],
-)
-def test_compiled_kernel_agrees_with_readable_twin(case, horizon):
+def _case(case):
     sc, cfg = seed1_scenario(), flying_config()
     if case in ("pca", "ccb", "cub"):
         sc, cfg = scenario("paper-v1"), preset(case)
@@ -37,23 +35,44 @@ def test_compiled_kernel_agrees_with_readable_twin(case, horizon):
     elif case == "jerk":
         refs = sc.references
         sc = sc.replace(references=References(refs.V, ReferenceFilter(88000.0, 91000.0, order=3)))
-    cl = build(sc.with_simulation(horizon_s=horizon, record_every=1), cfg)
-    res = simulate_closed_loop(cl)
-    n = res.t.size if res.ok else res.t.size - 1  # the last row of a failed run is the failing state
-    X = rk4(ReadableClosedLoop(cl), cl.x0, cl.scenario.simulation.dt_s, n - 1)
-    scale = np.max(np.abs(res.states[:n]), axis=0) + 1e-300
-    assert np.max(np.abs(X - res.states[:n]) / scale) < 1e-10
-    # the recorded signals agree too
-    twin = ReadableClosedLoop(cl)
-    k = n // 2
-    _, sig = twin.signals(res.t[k], res.states[k])
-    for name in ("Phi_cmd", "de", "alpha_cmd", "N4", "beta_Q", "e_h"):
+    return sc, cfg
+
+
+@pytest.mark.parametrize("method", ["rk4", "dopri5"])
+@pytest.mark.parametrize(
+    ("case", "horizon"),
+    [("flying", 0.4), ("pca", 0.2), ("ccb", 0.4), ("cub", 0.3), ("design", 0.25), ("jerk", 0.25)],
+)
+def test_compiled_loop_agrees_with_the_same_source_interpreted(case, horizon, method):
+    sc, cfg = _case(case)
+    cl = build(sc.with_simulation(horizon_s=horizon, record_every=1, method=method, record_dt_s=0.01), cfg)
+    fast = run(cl)
+    slow = run(cl, compiled=False)
+    assert not slow.meta["compiled"] and fast.meta["compiled"]
+    assert slow.status == fast.status and slow.t.shape == fast.t.shape
+    np.testing.assert_array_equal(slow.t, fast.t)
+    for key in ("steps", "rejected", "rhs_evaluations"):
+        assert slow.meta["integration"][key] == fast.meta["integration"][key]
+    for a, b in ((slow.states, fast.states), (slow.signals, fast.signals)):
+        np.testing.assert_array_equal(np.isfinite(a), np.isfinite(b))  # a failing run ends on the same NaN
+        ok = np.isfinite(b)
+        a, b = np.where(ok, a, 0.0), np.where(ok, b, 0.0)
+        scale = np.max(np.abs(b), axis=0) + 1e-300
+        assert np.max(np.abs(a - b) / scale) < 1e-10
+
+
+def test_readable_closed_loop_gives_the_recorded_signals():
+    cl = build(seed1_scenario().with_simulation(horizon_s=0.5, record_every=1), flying_config())
+    res = run(cl)
+    k = res.t.size // 2
+    _, sig = ReadableClosedLoop(cl).signals(res.t[k], res.states[k])
+    for name in ("Phi_cmd", "de", "alpha_cmd", "N4", "beta_Q", "e_h", "h_r_ddot"):
         assert res[name][k] == pytest.approx(sig[name], rel=1e-12, abs=1e-15)
 
 
-def test_rk4_kernel_converges_with_order_four():
+def test_rk4_converges_with_order_four():
     # The reference filters are linear with a closed-form solution; flown inside the closed loop their
-    # states show the order of the kernel's RK4 stages.
+    # states show the order of the loop's RK4 stages.
     ref = ReferenceFilter(7700.0, 8700.0, omega_n_rad_s=4.0, zeta=0.7)
     sc = scenario("paper-nominal-v1").replace(params="rigid", references=References(ref, References().h))
     errs = []
@@ -64,6 +83,25 @@ def test_rk4_kernel_converges_with_order_four():
         errs.append(np.max(np.abs(res["ref_state.V_r"] - exact[0])))
     ratios = [errs[0] / errs[1], errs[1] / errs[2]]
     assert all(14.0 < r < 18.0 for r in ratios), ratios
+
+
+def test_dopri5_meets_its_tolerance_on_the_grid_and_converges():
+    # The same linear filter: the recorded (dense-output) values on the grid are within the tolerance of the
+    # exact solution, the error falls with the tolerance, and the step count grows no faster than tol^(-1/5).
+    ref = ReferenceFilter(7700.0, 8700.0, omega_n_rad_s=4.0, zeta=0.7)
+    sc = scenario("paper-nominal-v1").replace(params="rigid", references=References(ref, References().h))
+    errs, steps = [], []
+    for tol in (1e-4, 1e-6, 1e-8):
+        res = simulate(sc.with_simulation(record_dt_s=0.0123), "cub", horizon=1.0, method="dopri5", tolerance=tol)
+        assert res.t[-1] == pytest.approx(1.0)  # (CUB leaves the Q box at 0.48 s and flies on)
+        grid = res.t[:-1]
+        np.testing.assert_allclose(grid, 0.0123 * np.arange(grid.size), rtol=0, atol=1e-12)
+        exact = step_response(ref, res.t)
+        errs.append(np.max(np.abs(res["ref_state.V_r"] - exact[0])))
+        steps.append(res.meta["integration"]["steps"])
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 1e-6  # ft/s: tolerance 1e-8 on a typical size of 1 ft/s, a few steps' worth
+    assert steps[2] / steps[0] < 1.2 * 100 ** (2 / 5)
 
 
 def test_as_printed_pca_fails_as_found_before():
@@ -77,25 +115,52 @@ def test_as_printed_pca_fails_as_found_before():
     assert res.first_violation is res.failure
 
 
+def test_barrier_failure_is_bracketed_by_the_accuracy_controlled_method():
+    # The barrier laws are undefined outside the box: DOPRI5 shrinks its step until the crossing is bracketed
+    # to 1e-5 s. The continuous closed loop leaves the Q box near 0.1766 s (RK4 converges to it slowly).
+    ref = simulate("paper-v1", "pca", dt=2e-5).failure.time_s
+    for tol in (1e-6, 1e-9):
+        res = simulate("paper-v1", "pca", method="dopri5", tolerance=tol)
+        assert res.status == Status.CONSTRAINT_VIOLATED and res.failure.channel == "Q"
+        assert abs(res.failure.time_s - ref) < 1e-4, (tol, res.failure.time_s, ref)
+        assert res.t[-1] <= res.failure.time_s and res.failure.time_s - res.t[-1] < 1e-4
+        assert np.all(np.isfinite(res.states))
+
+
+def test_violation_without_barrier_is_located_inside_the_step():
+    # CCB has no barrier and flies on: DOPRI5 locates its first violation on the dense output; RK4 at a
+    # 1e-5 s step knows it to the step.
+    fine = simulate("paper-v1", "ccb", dt=1e-5, horizon=0.3)
+    res = simulate("paper-v1", "ccb", method="dopri5", horizon=0.3)
+    assert res.first_violation is not None and fine.first_violation is not None
+    assert res.first_violation.channel == fine.first_violation.channel
+    assert abs(res.first_violation.time_s - fine.first_violation.time_s) < 1e-4
+
+
 def test_ccb_overflows_and_cub_diverges_keeping_the_first_violation():
-    ccb = simulate("paper-v1", "ccb")
-    assert ccb.status == Status.NUSSBAUM_OVERFLOW and ccb.failure.channel == "omega1"
-    assert 1.0 < ccb.failure.time_s < 2.0 and abs(ccb["omega1"][-1]) > 25
-    assert ccb.first_violation is not None and ccb.first_violation.time_s < ccb.failure.time_s
-    cub = simulate("paper-v1", "cub")
-    assert cub.status == Status.DIVERGED and cub.failure.channel == "alpha"
-    assert abs(cub["alpha"][-1]) > 30 * DEG
+    for method in ("rk4", "dopri5"):
+        ccb = simulate("paper-v1", "ccb", method=method)
+        assert ccb.status == Status.NUSSBAUM_OVERFLOW and ccb.failure.channel == "omega1"
+        assert 1.0 < ccb.failure.time_s < 2.0 and abs(ccb["omega1"][-1]) >= 25 - 1e-6
+        assert ccb.first_violation is not None and ccb.first_violation.time_s < ccb.failure.time_s
+        cub = simulate("paper-v1", "cub", method=method)
+        assert cub.status == Status.DIVERGED and cub.failure.channel == "alpha"
+        assert abs(cub["alpha"][-1]) >= 30 * DEG * (1 - 1e-9)
+    # the located crossing agrees with a fine fixed step
+    fine = simulate("paper-v1", "ccb", dt=1e-5, horizon=2.0)
+    adaptive = simulate("paper-v1", "ccb", method="dopri5")
+    assert abs(adaptive.failure.time_s - fine.failure.time_s) < 2e-4
 
 
 def test_nonfinite_states_are_detected():
     cl = build("paper-v1", "pca")
     x = cl.x0.copy()
     x[7] = math.nan
-    st, ch = kernel._check(x, int(np.sum(~np.isfinite(x))), cl.CP, cl.CI, cl.BOX, cl.ENV)
-    assert st == kernel.ST_NONFINITE and ch == kernel.CH_STATE + 7
+    st, j = integ._check(x, cl.xmax, cl.BOX, cl.ENV)
+    assert st == Status.NONFINITE and j == 7
 
 
-def test_kernel_metrics_equal_indices_from_the_samples():
+def test_loop_metrics_equal_indices_from_the_samples():
     res = simulate(seed1_scenario(), flying_config(), horizon=20.0, record_every=1)
     assert res.ok
     again = indices_from_samples(res.t, res["e_V"], res["e_h"], res["Phi"], res["de"])
@@ -123,9 +188,20 @@ def test_halving_dt_keeps_tracking_indices_within_one_percent():
         assert half.metrics[k] == pytest.approx(base.metrics[k], rel=0.01), k
 
 
+def test_accuracy_controlled_run_matches_a_fine_fixed_step():
+    # The 400 s reproduction flight: DOPRI5 (the auto method) against RK4 at dt = 2.5e-4, every Table I index.
+    fine = simulate(seed1_scenario(), flying_config(), dt=2.5e-4)
+    auto = simulate(seed1_scenario(), flying_config(), method="auto")
+    assert fine.ok and auto.ok
+    assert auto.meta["integration"]["rhs_evaluations"] < 0.15 * fine.meta["integration"]["rhs_evaluations"] / 4
+    for k in ("IAE_V", "ITAE_V", "RMSE_V", "IAE_h", "ITAE_h", "RMSE_h", "MACA_Phi", "MACA_Phi_rate", "MACA_de_deg",
+              "MACA_de_rate_deg"):  # fmt: skip
+        assert auto.metrics[k] == pytest.approx(fine.metrics[k], rel=1e-3), k
+
+
 def test_every_adaptive_state_moves_and_acts():
     cl = build(seed1_scenario().with_simulation(horizon_s=5.0), flying_config())
-    res = simulate_closed_loop(cl)
+    res = run(cl)
     assert res.ok
     L = cl.layout
     for group in ("ctrl.omega", "ctrl.Psi", "ctrl.Ups", "ctrl.W_V", "ctrl.W_h", "ctrl.W_gamma", "ctrl.W_alpha",
@@ -134,32 +210,24 @@ def test_every_adaptive_state_moves_and_acts():
         moved = np.max(np.abs(traj - traj[0]), axis=0)
         assert np.all(moved > 0), (group, moved)
     # and each estimate changes the commands: perturb it in a state reached mid-run and compare the signals
+    loop = ReadableClosedLoop(cl)
     x_mid = res.states[res.t.size // 2]
-    aux0 = _signals_at_zero(cl, x_mid)
+    t = 1.0  # sigma(1) is small enough for the robust terms to respond
+    aux0 = np.array(list(loop.signals(t, x_mid)[1].values()))
+    cmds = [SIG[n] for n in ("Phi_cmd", "de_cmd", "gamma_cmd", "alpha_cmd", "Q_cmd")]
+    rates = [SIG[n] for n in ("gamma_c_dot", "alpha_c_dot", "Q_c_dot")]
     for group in ("ctrl.omega", "ctrl.Psi", "ctrl.Ups", "ctrl.W"):
         for j in range(L.slice(group).start, L.slice(group).stop):
             x = x_mid.copy()
             x[j] += 0.01 if group != "ctrl.Ups" else 10.0
-            aux = _signals_at_zero(cl, x)
-            if group == "ctrl.Ups":  # Upsilon^ acts through the filter rates
-                changed = aux[AUX["gamma_c_dot"] : AUX["Q_c_dot"] + 1] != aux0[AUX["gamma_c_dot"] : AUX["Q_c_dot"] + 1]
-            else:
-                changed = aux[: AUX["Q_cmd"] + 1] != aux0[: AUX["Q_cmd"] + 1]
-            assert np.any(changed), (group, j)
-
-
-def _signals_at_zero(cl, x):
-    xd = np.empty_like(x)
-    aux = np.empty(kernel.N_AUX)
-    t = 1.0  # sigma(1) is small enough for the robust terms to respond
-    work, phi = kernel.workspace(x.size, cl.controller.n_rules)[-2:]
-    kernel.closed_loop_rhs(t, x, cl.P, cl.A, cl.RV, cl.RH, cl.CP, cl.CI, cl.RULES, cl.KL, xd, aux, work, phi)
-    return aux
+            aux = np.array(list(loop.signals(t, x)[1].values()))
+            watch = rates if group == "ctrl.Ups" else cmds  # Upsilon^ acts through the filter rates
+            assert np.any(aux[watch] != aux0[watch]), (group, j)
 
 
 def test_bumpless_and_as_printed_starts():
     cl = build("paper-v1", flying_config())
-    res = simulate_closed_loop(cl.__class__(**{**cl.__dict__}))
+    res = run(cl)
     x0 = res.states[0]
     for cmd, state in (("gamma_cmd", "gamma"), ("alpha_cmd", "alpha"), ("Q_cmd", "Q")):
         assert res[cmd][0] == pytest.approx(x0[cl.layout.names.index(state)], abs=1e-15)
@@ -187,7 +255,7 @@ def test_reverse_faults_and_saturation_reach_the_plant():
 
 def test_nominal_signs_come_from_the_unfaulted_model():
     cl = build("paper-v1", "cub")
-    assert cl.controller.signs.tolist() == [1.0, 1.0, 1.0, -1.0]
+    assert cl.resolved.signs.tolist() == [1.0, 1.0, 1.0, -1.0]
 
 
 # ---- bad input fails before simulating ------------------------------------------------------------

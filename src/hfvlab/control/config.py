@@ -96,6 +96,23 @@ class Gains:
             else:
                 v.nonnegative(f"gains.{f.name}", val)
 
+    def channel(self, gain: str, ch: str) -> float:
+        """The gain ``gain`` (``"kappa"``, ``"l"``, ``"Gamma"``, ``"rho"``, ``"upsilon"``, ``"tau"``) of channel ``ch``.
+
+        Parameters
+        ----------
+        gain : str
+            The gain's name without its channel.
+        ch : {"V", "h", "gamma", "alpha", "Q"}
+            Channel name (``"gamma"``, ``"alpha"``, ``"Q"`` only for ``upsilon`` and ``tau``).
+
+        Returns
+        -------
+        float
+            ``<gain>_<ch>``.
+        """
+        return float(getattr(self, f"{gain}_{ch}"))
+
     def kappa(self, ch: str) -> float:
         """The proportional gain kappa of a channel.
 

@@ -209,9 +209,17 @@ class References:
     h: ReferenceFilter = ReferenceFilter(88000.0, 91000.0)
 
 
+METHODS = ("rk4", "dopri5", "auto")
+
+
 @dataclass(frozen=True)
 class SimulationSettings:
-    """Horizon and fixed-step RK4 settings (D8).
+    """Horizon, integration method and recording (D8).
+
+    ``method``: ``"rk4"`` is classical RK4 at the fixed step ``dt_s`` (the paper's runs, D8);
+    ``"dopri5"`` the Dormand-Prince 5(4) pair with error control per state; ``"auto"`` the
+    accuracy-controlled default that campaigns and searches use (:data:`hfvlab.sim.simulate.AUTO`,
+    chosen by the work-precision study of ``benchmarks/work_precision.py``).
 
     ``stop_on_violation``: "auto" stops at the first constraint violation when the controller uses the
     barrier (whose laws are undefined outside the box) and records it and flies on otherwise.
@@ -223,21 +231,38 @@ class SimulationSettings:
     dt_s : float
         RK4 step [s], in (0, 0.1] and <= horizon.
     record_every : int
-        Record every k-th step, >= 1.
+        Record every k-th step, >= 1 (RK4); the accuracy-controlled methods record on the grid
+        ``dt_s * record_every`` unless ``record_dt_s`` is given.
     stop_on_violation : {"auto", "always", "never"}
         See above.
+    method : {"rk4", "dopri5", "auto"}
+        See above.
+    tolerance : float or None
+        Accuracy-controlled methods: the absolute tolerance of each state is ``tolerance`` times its
+        typical size (:attr:`hfvlab.sim.layout.ClosedLoopLayout.scales`: 1 ft/s, 1 ft, 1e-3 rad, ...),
+        in [1e-14, 1e-2]; None takes the method's default.
+    record_dt_s : float or None
+        Accuracy-controlled methods: the recording grid [s], > 0.
     """
 
     horizon_s: float = 400.0
     dt_s: float = 1e-3
     record_every: int = 10
     stop_on_violation: str = "auto"
+    method: str = "rk4"
+    tolerance: float | None = None
+    record_dt_s: float | None = None
 
     def __post_init__(self) -> None:
         v.positive("simulation.horizon_s", self.horizon_s, "s")
         v.number("simulation.dt_s", self.dt_s, 0.0, 0.1, lo_open=True, unit="s")
         v.integer("simulation.record_every", self.record_every, 1)
         v.choice("simulation.stop_on_violation", self.stop_on_violation, ("auto", "always", "never"))
+        v.choice("simulation.method", self.method, METHODS)
+        if self.tolerance is not None:
+            v.number("simulation.tolerance", self.tolerance, 1e-14, 1e-2)
+        if self.record_dt_s is not None:
+            v.positive("simulation.record_dt_s", self.record_dt_s, "s")
         if self.dt_s > self.horizon_s:
             raise InputError(f"simulation.dt_s = {self.dt_s} must not exceed horizon_s = {self.horizon_s}")
 
@@ -245,6 +270,11 @@ class SimulationSettings:
     def n_steps(self) -> int:
         """Number of RK4 steps, round(horizon_s / dt_s)."""
         return int(round(self.horizon_s / self.dt_s))
+
+    @property
+    def record_grid_s(self) -> float:
+        """The recording grid of the accuracy-controlled methods [s]."""
+        return self.record_dt_s if self.record_dt_s is not None else self.dt_s * self.record_every
 
 
 def _default_envelope() -> StateBox:

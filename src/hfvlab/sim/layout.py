@@ -1,7 +1,15 @@
-"""Named layout of the closed-loop state: plant, reference filters, controller.
+"""The closed loop's layout, declared once: its state, its recorded signals and the offsets compiled code reads.
 
-No code outside the compiled kernel indexes the closed-loop state by number; everything goes
-through a :class:`StateLayout` (``layout.slice("ctrl.omega")``, ``layout.get(x, "plant.alpha")``).
+The closed-loop state is x = [plant | reference V | reference h | controller]; each block's elements,
+units and typical sizes come from the block's own declaration (:func:`hfvlab.plant.flat.state_names`,
+:data:`hfvlab.control.family.STATE`, a plug-in's ``state_names``). The recorded signals are the closed
+loop's own (:data:`LOOP_SIGNALS`: commands, applied inputs, references, tracking errors) followed by
+the controller family's (:data:`hfvlab.control.family.SIGNALS`; NaN for a plug-in).
+
+No code outside compiled functions indexes the state by number: everything goes through a
+:class:`ClosedLoopLayout` (``layout.slice("ctrl.omega")``, ``layout.get(x, "alpha")``), and compiled
+functions read the block offsets from the vector :meth:`ClosedLoopLayout.offsets` at the positions
+of :data:`KL`.
 """
 
 from __future__ import annotations
@@ -12,43 +20,113 @@ from typing import Any
 
 import numpy as np
 
-from ..control.config import CHANNELS, FILTERED
-from ..control.flat import S_FILT, S_INT, S_OMEGA, S_PSI, S_UPS, S_W, controller_state_size
+from ..control import family
+from ..control.config import CHANNELS
+from ..flat import Block, FlatLayout
 from ..plant.flat import n_states, state_names, state_units
 
-__all__ = ["StateLayout", "PluginLayout", "layout_from_record", "AUX_NAMES", "AUX_UNITS", "AUX"]
+__all__ = ["ClosedLoopLayout", "LOOP_SIGNALS", "SIGNAL_NAMES", "SIGNAL_UNITS", "SIGNALS_SIZE", "LS", "FAMILY_SIGNALS",
+           "KL", "OFFSETS", "layout_from_record"]  # fmt: skip
 
-# Algebraic signals the kernel writes at every evaluation (the order is the kernel's).
-AUX_NAMES = (
-    "Phi_cmd", "de_cmd", "Phi", "de",
-    "gamma_cmd", "alpha_cmd", "Q_cmd", "gamma_c_dot", "alpha_c_dot", "Q_c_dot",
-    "N1", "N2", "N3", "N4", "sigma",
-    "beta_V", "beta_h", "beta_gamma", "beta_alpha", "beta_Q",
-    "e_V", "e_h", "e_gamma", "e_alpha", "e_Q",
-    "phi_d", "alpha_d", "Q_d", "delta_d",
-    "V_r", "V_r_dot", "V_r_ddot", "h_r", "h_r_dot", "h_r_ddot",
-    "box_exit",
-)  # fmt: skip
-AUX_UNITS = (
-    "-", "rad", "-", "rad",
-    "rad", "rad", "rad/s", "rad/s", "rad/s", "rad/s^2",
-    "-", "-", "-", "-", "-",
-    "-", "-", "-", "-", "-",
-    "ft/s", "ft", "rad", "rad", "rad/s",
-    "-", "rad", "rad/s", "rad",
-    "ft/s", "ft/s^2", "ft/s^3", "ft", "ft/s", "ft/s^2",
-    "-",
-)  # fmt: skip
-AUX = {name: i for i, name in enumerate(AUX_NAMES)}
+LOOP_SIGNALS = FlatLayout(
+    "closed-loop signals",
+    [
+        Block("Phi_cmd", 1, "-", (), "commanded fuel equivalence ratio, before faults and saturation"),
+        Block("de_cmd", 1, "rad", (), "commanded elevator, before faults and saturation"),
+        Block("Phi", 1, "-", (), "applied fuel equivalence ratio (D10, D11)"),
+        Block("de", 1, "rad", (), "applied elevator"),
+        Block(
+            "ref",
+            6,
+            ("ft/s", "ft/s^2", "ft/s^3", "ft", "ft/s", "ft/s^2"),
+            ("V_r", "V_r_dot", "V_r_ddot", "h_r", "h_r_dot", "h_r_ddot"),
+            "references and their derivatives (D7)",
+        ),
+        Block("e_V", 1, "ft/s", (), "velocity tracking error V - V_r"),
+        Block("e_h", 1, "ft", (), "altitude tracking error h - h_r"),
+    ],
+)
+"""Signals every closed loop records."""
+LS = LOOP_SIGNALS.at
+FAMILY_SIGNALS = LOOP_SIGNALS.size
+"""Offset of the controller family's signals (:data:`hfvlab.control.family.SIGNALS`) in the signal vector."""
+SIGNAL_NAMES: tuple[str, ...] = LOOP_SIGNALS.names + family.SIGNALS.names
+SIGNAL_UNITS: tuple[str, ...] = LOOP_SIGNALS.units + family.SIGNALS.units
+SIGNALS_SIZE = len(SIGNAL_NAMES)
+
+OFFSETS = FlatLayout(
+    "closed-loop offsets",
+    [("n_plant", 1), ("rv", 1), ("rv_order", 1), ("rh", 1), ("rh_order", 1), ("co", 1), ("size", 1)],
+)
+"""Positions in the integer vector of block offsets that compiled code reads (:meth:`ClosedLoopLayout.offsets`)."""
+KL = OFFSETS.at
+
+_PLANT_SCALES = (1.0, 1.0, 1e-3, 1e-3, 1e-3)  # ft/s, ft, rad, rad, rad/s: the resolution tracking cares about
+_MODE_SCALES = (1e-3, 1e-2)
 
 
-class _Layout:
-    """What every closed-loop layout shares: [plant | reference V | reference h | controller]."""
+@dataclass(frozen=True)
+class ClosedLoopLayout:
+    """Slices, names and units of a closed-loop state x = [plant | reference V | reference h | controller].
+
+    Parameters
+    ----------
+    n_modes : int
+        Flexible modes of the plant.
+    ref_V_order, ref_h_order : int
+        Orders (2 or 3) of the reference filters.
+    controller : tuple of str
+        Names of the controller's states (the family's :func:`hfvlab.control.family.state_names`, or a
+        plug-in's ``state_names``).
+    n_rules : int
+        Rules per fuzzy approximator of the family; 0 for a plug-in.
+    """
 
     n_modes: int
     ref_V_order: int
     ref_h_order: int
+    controller: tuple[str, ...]
+    n_rules: int = 0
 
+    @classmethod
+    def for_family(cls, n_modes: int, ref_V_order: int, ref_h_order: int, n_rules: int) -> ClosedLoopLayout:
+        """The layout of a closed loop with the controller family."""
+        return cls(n_modes, ref_V_order, ref_h_order, family.state_names(n_rules), n_rules)
+
+    @classmethod
+    def for_plugin(cls, n_modes: int, ref_V_order: int, ref_h_order: int, names: tuple[str, ...]) -> ClosedLoopLayout:
+        """The layout of a closed loop with a plug-in controller of states ``names``."""
+        return cls(n_modes, ref_V_order, ref_h_order, tuple(names), 0)
+
+    @property
+    def is_family(self) -> bool:
+        """True for the built-in controller family."""
+        return self.n_rules > 0
+
+    @cached_property
+    def flat(self) -> FlatLayout:
+        """The state as a :class:`~hfvlab.flat.FlatLayout` (one block per plant state, filter and controller group)."""
+        blocks: list[Block] = []
+        units = state_units(self.n_modes)
+        scales = _PLANT_SCALES + _MODE_SCALES * self.n_modes
+        for i, name in enumerate(state_names(self.n_modes)):
+            blocks.append(Block(name, 1, units[i], (), "plant state", scales[i]))
+        for ch, order, unit in (("V", self.ref_V_order, "ft/s"), ("h", self.ref_h_order, "ft")):
+            labels = tuple(f"ref_state.{n}" for n in (f"{ch}_r", f"{ch}_r_dot", f"{ch}_r_ddot")[:order])
+            blocks.append(Block(f"ref_{ch}", order, (unit, f"{unit}/s", f"{unit}/s^2")[:order], labels,
+                                f"{ch} reference filter"))  # fmt: skip
+        if self.is_family:
+            for b in family.STATE.blocks:
+                blocks.append(Block(f"ctrl_{b.name}", b.size, b.unit, b.element_labels, b.doc, b.scale))
+            for ch in CHANNELS:
+                blocks.append(Block(f"ctrl_W_{ch}", self.n_rules, "-", tuple(f"W_{ch}[{l}]" for l in range(self.n_rules)),
+                                    f"fuzzy weights W^_{ch}"))  # fmt: skip
+        else:
+            for n in self.controller:
+                blocks.append(Block(f"ctrl_{len(blocks)}", 1, "-", (f"ctrl.{n}",), "plug-in state"))
+        return FlatLayout("closed-loop state", blocks)
+
+    # ---- blocks --------------------------------------------------------------------------------------------
     @property
     def n_plant(self) -> int:
         """Length of the plant block, 5 + 2 ``n_modes``."""
@@ -71,23 +149,24 @@ class _Layout:
         return self.ref_h.stop
 
     @property
-    def controller_size(self) -> int:
-        """Length of the controller block."""
-        raise NotImplementedError
-
-    @property
     def size(self) -> int:
         """Length of the closed-loop state."""
-        return self.ctrl_offset + self.controller_size
+        return self.ctrl_offset + len(self.controller)
 
-    def _controller_slices(self) -> dict[str, slice]:
-        raise NotImplementedError
+    @cached_property
+    def names(self) -> tuple[str, ...]:
+        """One label per element of x (column names of recorded states)."""
+        return self.flat.names
 
-    def _controller_names(self) -> list[str]:
-        raise NotImplementedError
+    @cached_property
+    def units(self) -> tuple[str, ...]:
+        """One unit per element of x."""
+        return self.flat.units
 
-    def _controller_units(self) -> list[str]:
-        raise NotImplementedError
+    @cached_property
+    def scales(self) -> np.ndarray:
+        """One typical size per element of x, in its unit (absolute tolerances are fractions of it)."""
+        return self.flat.scales
 
     @cached_property
     def slices(self) -> dict[str, slice]:
@@ -97,25 +176,19 @@ class _Layout:
             out[f"plant.{name}"] = slice(i, i + 1)
         out["ref.V"], out["ref.h"] = self.ref_V, self.ref_h
         out["ctrl"] = slice(self.ctrl_offset, self.size)
-        out.update(self._controller_slices())
+        c = self.ctrl_offset
+        if self.is_family:
+            for b in family.STATE.blocks:
+                o = c + family.STATE.offset(b.name)
+                out[f"ctrl.{b.name}"] = slice(o, o + b.size)
+            w0 = c + family.W0
+            out["ctrl.W"] = slice(w0, w0 + 5 * self.n_rules)
+            for k, ch in enumerate(CHANNELS):
+                out[f"ctrl.W_{ch}"] = slice(w0 + k * self.n_rules, w0 + (k + 1) * self.n_rules)
+        else:
+            for k, n in enumerate(self.controller):
+                out[f"ctrl.{n}"] = slice(c + k, c + k + 1)
         return out
-
-    @cached_property
-    def names(self) -> tuple[str, ...]:
-        """One label per element of x (column names of recorded states)."""
-        names = list(state_names(self.n_modes))
-        for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
-            names += [f"ref_state.{n}" for n in [f"{ch}_r", f"{ch}_r_dot", f"{ch}_r_ddot"][:order]]
-        return tuple(names + self._controller_names())
-
-    @cached_property
-    def units(self) -> tuple[str, ...]:
-        """One unit per element of x (``"-"`` where dimensionless or not fixed)."""
-        units = list(state_units(self.n_modes))
-        for ch, order in (("V", self.ref_V_order), ("h", self.ref_h_order)):
-            base = "ft" if ch == "h" else "ft/s"
-            units += [base, f"{base}/s", f"{base}/s^2"][:order]
-        return tuple(units + self._controller_units())
 
     def slice(self, name: str) -> slice:
         """The slice of a named block (KeyError lists the names).
@@ -147,61 +220,20 @@ class _Layout:
         Returns
         -------
         ndarray, shape (..., k)
-            The block's k elements along the last axis.
         """
         return x[..., self.slice(name)]
 
+    def offsets(self) -> np.ndarray:
+        """The block offsets compiled code reads, at the positions of :data:`KL`.
 
-@dataclass(frozen=True)
-class StateLayout(_Layout):
-    """Slices of the closed-loop state x = [plant | reference V | reference h | controller family].
-
-    Parameters
-    ----------
-    n_modes : int
-        Flexible modes of the plant.
-    ref_V_order, ref_h_order : int
-        Orders (2 or 3) of the reference filters.
-    n_rules : int
-        Rules per fuzzy approximator.
-    """
-
-    n_modes: int
-    ref_V_order: int
-    ref_h_order: int
-    n_rules: int
-
-    @property
-    def controller_size(self) -> int:
-        """Length of the controller block, 20 + 5 ``n_rules``."""
-        return controller_state_size(self.n_rules)
-
-    def _controller_slices(self) -> dict[str, slice]:
-        c = self.ctrl_offset
-        p = self.n_rules
-        out = {
-            "ctrl.omega": slice(c + S_OMEGA, c + S_OMEGA + 4),
-            "ctrl.integral": slice(c + S_INT, c + S_INT + 5),
-            "ctrl.Psi": slice(c + S_PSI, c + S_PSI + 5),
-            "ctrl.Ups": slice(c + S_UPS, c + S_UPS + 3),
-            "ctrl.filt": slice(c + S_FILT, c + S_FILT + 3),
-            "ctrl.W": slice(c + S_W, c + S_W + 5 * p),
-        }
-        for k, ch in enumerate(CHANNELS):
-            out[f"ctrl.W_{ch}"] = slice(c + S_W + k * p, c + S_W + (k + 1) * p)
-        return out
-
-    def _controller_names(self) -> list[str]:
-        names = [f"omega{i}" for i in range(1, 5)]
-        names += [f"int_{ch}" for ch in CHANNELS]
-        names += [f"Psi_{ch}" for ch in CHANNELS]
-        names += [f"Ups_{z}" for z in FILTERED]
-        names += [f"{z}_c" for z in FILTERED]
-        return names + [f"W_{ch}[{l}]" for ch in CHANNELS for l in range(self.n_rules)]
-
-    def _controller_units(self) -> list[str]:
-        units = ["-"] * 4 + ["ft", "ft s", "rad s", "rad s", "rad"] + ["-"] * 5 + ["-"] * 3
-        return units + ["rad", "rad", "rad/s"] + ["-"] * (5 * self.n_rules)
+        Returns
+        -------
+        ndarray of int64, shape (OFFSETS.size,)
+        """
+        v = OFFSETS.pack({"n_plant": self.n_plant, "rv": self.ref_V.start, "rv_order": self.ref_V_order,
+                          "rh": self.ref_h.start, "rh_order": self.ref_h_order, "co": self.ctrl_offset,
+                          "size": self.size})  # fmt: skip
+        return v.astype(np.int64)
 
     def to_record(self) -> list[Any]:
         """A JSON record from which :func:`layout_from_record` rebuilds the layout.
@@ -209,83 +241,27 @@ class StateLayout(_Layout):
         Returns
         -------
         list
-            [n_modes, ref_V_order, ref_h_order, n_rules].
+            ["family", n_modes, ref_V_order, ref_h_order, n_rules] or
+            ["plugin", n_modes, ref_V_order, ref_h_order, state names].
         """
-        return [self.n_modes, self.ref_V_order, self.ref_h_order, self.n_rules]
-
-    def kernel_vector(self) -> np.ndarray:
-        """[n_plant, ref_V offset, ref_V order, ref_h offset, ref_h order, controller offset, size].
-
-        Returns
-        -------
-        ndarray of int64, shape (7,)
-            The ``KL`` argument of the compiled kernel.
-        """
-        return np.array(
-            [self.n_plant, self.ref_V.start, self.ref_V_order, self.ref_h.start, self.ref_h_order, self.ctrl_offset,
-             self.size],
-            dtype=np.int64,
-        )  # fmt: skip
+        if self.is_family:
+            return ["family", self.n_modes, self.ref_V_order, self.ref_h_order, self.n_rules]
+        return ["plugin", self.n_modes, self.ref_V_order, self.ref_h_order, list(self.controller)]
 
 
-@dataclass(frozen=True)
-class PluginLayout(_Layout):
-    """Layout of a closed loop with a plug-in controller: [plant | reference V | reference h | controller].
-
-    Parameters
-    ----------
-    n_modes : int
-        Flexible modes of the plant.
-    ref_V_order, ref_h_order : int
-        Orders (2 or 3) of the reference filters.
-    controller_states : tuple of str
-        Names of the plug-in's states.
-    """
-
-    n_modes: int
-    ref_V_order: int
-    ref_h_order: int
-    controller_states: tuple[str, ...]
-
-    @property
-    def controller_size(self) -> int:
-        """Length of the controller block (one element per plug-in state)."""
-        return len(self.controller_states)
-
-    def _controller_slices(self) -> dict[str, slice]:
-        c = self.ctrl_offset
-        return {f"ctrl.{n}": slice(c + k, c + k + 1) for k, n in enumerate(self.controller_states)}
-
-    def _controller_names(self) -> list[str]:
-        return [f"ctrl.{n}" for n in self.controller_states]
-
-    def _controller_units(self) -> list[str]:
-        return ["-"] * len(self.controller_states)
-
-    def to_record(self) -> list[Any]:
-        """A JSON record from which :func:`layout_from_record` rebuilds the layout.
-
-        Returns
-        -------
-        list
-            ["plugin", n_modes, ref_V_order, ref_h_order, list of controller state names].
-        """
-        return ["plugin", self.n_modes, self.ref_V_order, self.ref_h_order, list(self.controller_states)]
-
-
-def layout_from_record(rec: list[Any]) -> StateLayout | PluginLayout:
-    """Rebuild a layout from :meth:`StateLayout.to_record` / :meth:`PluginLayout.to_record`.
+def layout_from_record(rec: list[Any]) -> ClosedLoopLayout:
+    """Rebuild a layout from :meth:`ClosedLoopLayout.to_record`.
 
     Parameters
     ----------
     rec : list
-        A record written by one of the ``to_record`` methods.
+        A record written by :meth:`ClosedLoopLayout.to_record`.
 
     Returns
     -------
-    StateLayout or PluginLayout
+    ClosedLoopLayout
     """
-    if rec and rec[0] == "plugin":
-        return PluginLayout(int(rec[1]), int(rec[2]), int(rec[3]), tuple(rec[4]))
-    n_modes, rv, rh, p = rec
-    return StateLayout(int(n_modes), int(rv), int(rh), int(p))
+    kind, n_modes, rv, rh, last = rec
+    if kind == "plugin":
+        return ClosedLoopLayout.for_plugin(int(n_modes), int(rv), int(rh), tuple(last))
+    return ClosedLoopLayout.for_family(int(n_modes), int(rv), int(rh), int(last))

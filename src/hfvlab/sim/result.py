@@ -5,15 +5,16 @@ from __future__ import annotations
 import enum
 import json
 import math
+from collections import namedtuple
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .layout import AUX_NAMES, AUX_UNITS, PluginLayout, StateLayout, layout_from_record
+from .layout import SIGNAL_NAMES, SIGNAL_UNITS, ClosedLoopLayout, layout_from_record
 
-__all__ = ["Status", "Failure", "SimulationResult", "CHANNEL_NAMES", "channel_name"]
+__all__ = ["Status", "STATUS", "Failure", "SimulationResult", "CHANNEL_NAMES", "channel_name"]
 
 
 class Status(enum.IntEnum):
@@ -23,6 +24,8 @@ class Status(enum.IntEnum):
     constraint box (the run stops there when the controller uses the barrier; otherwise the first
     violation is recorded and the run flies on). DIVERGED: a state left the wide divergence envelope.
     NONFINITE: a state became NaN or infinite. NUSSBAUM_OVERFLOW: |omega_i| exceeded omega_max (D20).
+    STEP_SIZE: the accuracy-controlled step fell below its minimum (or the step budget ran out)
+    without a state leaving a box.
     """
 
     OK = 0
@@ -30,35 +33,32 @@ class Status(enum.IntEnum):
     DIVERGED = 2
     NONFINITE = 3
     NUSSBAUM_OVERFLOW = 4
+    STEP_SIZE = 5
 
+
+_STATUS_TYPE: Any = namedtuple("STATUS", [s.name for s in Status])  # type: ignore[misc]
+STATUS: Any = _STATUS_TYPE(*[int(s) for s in Status])
+"""The status codes as plain integers, for compiled code (which reads them as constants)."""
 
 CHANNEL_NAMES = ("V", "h", "gamma", "alpha", "Q")
 
 
-def channel_name(code: int, layout: StateLayout | PluginLayout) -> str:
-    """Human name of a kernel channel code.
+def channel_name(index: int, layout: ClosedLoopLayout) -> str:
+    """The name of closed-loop state element ``index`` (a failure's channel).
 
     Parameters
     ----------
-    code : int
-        0..4 for V, h, gamma, alpha, Q; 10..13 for omega_1..omega_4; 100 + j for state element j; < 0 for none.
-    layout : StateLayout or PluginLayout
+    index : int
+        Element of the closed-loop state (V, h, gamma, alpha, Q are 0..4); < 0 for none.
+    layout : ClosedLoopLayout
         Names the state elements.
 
     Returns
     -------
     str
-        E.g. ``"alpha"``, ``"omega4"``, ``"W_Q[3]"``; empty for a negative code.
+        E.g. ``"alpha"``, ``"omega4"``, ``"W_Q[3]"``; empty for a negative index.
     """
-    if code < 0:
-        return ""
-    if code < 5:
-        return CHANNEL_NAMES[code]
-    if 10 <= code < 14:
-        return f"omega{code - 9}"
-    if code >= 100:
-        return layout.names[code - 100]
-    return f"channel{code}"
+    return layout.names[index] if index >= 0 else ""
 
 
 @dataclass(frozen=True)
@@ -100,11 +100,11 @@ class SimulationResult:
         Recording times [s].
     states : ndarray (T, n)
         Closed-loop states, labelled by ``layout.names``.
-    signals : ndarray (T, len(AUX_NAMES))
+    signals : ndarray (T, len(SIGNAL_NAMES))
         Algebraic signals (commands, applied inputs, N_i, beta, errors, references ...).
     status : Status
         How the run ended.
-    layout : StateLayout or PluginLayout
+    layout : ClosedLoopLayout
         Names and slices of the closed-loop state.
     failure : Failure or None
         Time, channel and message of what ended the run (None for OK), or of the first constraint
@@ -123,7 +123,7 @@ class SimulationResult:
     t: np.ndarray
     states: np.ndarray
     signals: np.ndarray
-    layout: StateLayout | PluginLayout
+    layout: ClosedLoopLayout
     status: Status
     failure: Failure | None
     first_violation: Failure | None
@@ -147,8 +147,8 @@ class SimulationResult:
         or a signal (``"Phi"``, ``"N4"``)."""
         if name in self.layout.names:
             return self.states[:, self.layout.names.index(name)]
-        if name in AUX_NAMES:
-            return self.signals[:, AUX_NAMES.index(name)]
+        if name in SIGNAL_NAMES:
+            return self.signals[:, SIGNAL_NAMES.index(name)]
         if name in self.layout.slices:
             return self.states[:, self.layout.slices[name]]
         raise KeyError(f"no signal {name!r}; see result.names()")
@@ -159,9 +159,9 @@ class SimulationResult:
         Returns
         -------
         tuple of str
-            The state labels of ``layout.names`` followed by :data:`~hfvlab.sim.layout.AUX_NAMES`.
+            The state labels of ``layout.names`` followed by :data:`~hfvlab.sim.layout.SIGNAL_NAMES`.
         """
-        return tuple(self.layout.names) + AUX_NAMES
+        return tuple(self.layout.names) + SIGNAL_NAMES
 
     def W_norm(self, channel: str) -> np.ndarray:
         """||W^_x|| over time for channel V, h, gamma, alpha or Q.
@@ -215,15 +215,15 @@ class SimulationResult:
         for i, n in enumerate(self.layout.names):
             cols[n] = self.states[:, i]
             units[n] = self.layout.units[i]
-        for i, n in enumerate(AUX_NAMES):
+        for i, n in enumerate(SIGNAL_NAMES):
             if n in cols:
                 n = f"sig.{n}"
             cols[n] = self.signals[:, i]
-            units[n] = AUX_UNITS[i]
+            units[n] = SIGNAL_UNITS[i]
         for key, val in self.box_margins().items():
             cols[f"margin.{key}"] = val
             units[f"margin.{key}"] = "box width"
-        if isinstance(self.layout, StateLayout):
+        if self.layout.is_family:
             for ch in CHANNEL_NAMES:
                 cols[f"W_norm_{ch}"] = self.W_norm(ch)
                 units[f"W_norm_{ch}"] = "-"

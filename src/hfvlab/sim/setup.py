@@ -1,8 +1,9 @@
-"""Build a closed loop from a scenario and a controller configuration.
+"""Build a closed loop from a scenario and a controller (a configuration of the family or a plug-in).
 
 :func:`build` resolves everything once: the parameter set and its perturbations, the initial trim
 (D6), the reference filters, the controller's context (boxes, reference rates, nominal signs), the
-initial controller state (D18, D23), the state layout and the flat arrays of the compiled kernel.
+initial controller state (D18, D23), the closed-loop layout, and the model tuple the closed loop's
+right-hand side reads (:mod:`hfvlab.sim.closed_loop`).
 """
 
 from __future__ import annotations
@@ -10,18 +11,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..control.config import ControllerConfig
-from ..control.family import (
-    ControllerContext,
-    ResolvedController,
-    initial_controller_state,
-    resolve,
-)
-from ..control.flat import pack_controller
+from ..control.family import MAX_FUZZY_INPUTS
+from ..control.plugin import ControllerPlugin, PluginSetup
 from ..control.presets import resolve_controller
+from ..control.resolved import ControllerContext, ResolvedController, initial_state, pack_parameters, resolve
 from ..errors import InputError
 from ..plant import Actuators, Plant, TrimResult, control_signs, load_parameters, trim
 from ..plant.parameters import PlantParameters
@@ -29,7 +27,8 @@ from ..plant.perturbations import draw_uncertainty
 from ..reference import ReferenceFilter, step_response
 from ..scenarios.registry import resolve_scenario
 from ..scenarios.scenario import Scenario
-from .layout import StateLayout
+from .closed_loop import family_rhs, plugin_rhs
+from .layout import ClosedLoopLayout
 
 __all__ = ["ClosedLoop", "ScenarioParts", "build", "plant_for", "nominal_trim", "scenario_parts"]
 
@@ -42,48 +41,59 @@ class ClosedLoop:
     ----------
     scenario : Scenario
         The scenario.
-    config : ControllerConfig
-        The controller configuration.
+    config : ControllerConfig or ControllerPlugin
+        The controller.
     params_nominal : PlantParameters
         The unperturbed set.
     plant : Plant
         The plant as flown (perturbed, faults, saturation, disturbances).
     trim : TrimResult
         Trim of the unperturbed set at the scenario's trim point (D6).
-    controller : ResolvedController
-        The configuration resolved against the scenario.
-    layout : StateLayout
+    resolved : ResolvedController or None
+        The family's configuration resolved against the scenario (None for a plug-in).
+    layout : ClosedLoopLayout
         Layout of the closed-loop state.
     x0 : ndarray, shape (layout.size,)
         Initial closed-loop state.
     stop_on_violation : bool
         End the run at the first constraint violation.
-    P, A, RV, RH, CP, CI, RULES, KL : ndarray
-        Flat arrays of the kernel (see :func:`hfvlab.sim.kernel.closed_loop_rhs`).
+    model : tuple
+        The arrays the right-hand side reads (:mod:`hfvlab.sim.closed_loop`).
+    rhs : function
+        The closed loop's right-hand side ``rhs(t, x, model, xdot, sig)`` (plain Python, compilable).
+    xmax : ndarray, shape (layout.size,)
+        |x_j| above xmax_j ends the run (the Nussbaum overflow of D20; inf elsewhere).
     BOX, ENV : ndarray, shape (5, 2)
         Constraint box and divergence envelope [ft/s, ft, rad, rad, rad/s].
+    nominal_signs : 4 ints
+        s_1..s_4 of the unfaulted nominal model at the trim.
     """
 
     scenario: Scenario
-    config: ControllerConfig
+    config: ControllerConfig | ControllerPlugin
     params_nominal: PlantParameters
     plant: Plant
     trim: TrimResult
-    controller: ResolvedController
-    layout: StateLayout
+    resolved: ResolvedController | None
+    layout: ClosedLoopLayout
     x0: np.ndarray
     stop_on_violation: bool
-    # flat arrays for the kernel
-    P: np.ndarray
-    A: np.ndarray
-    RV: np.ndarray
-    RH: np.ndarray
-    CP: np.ndarray
-    CI: np.ndarray
-    RULES: np.ndarray
-    KL: np.ndarray
+    model: tuple[Any, ...]
+    rhs: Any
+    xmax: np.ndarray
     BOX: np.ndarray
     ENV: np.ndarray
+    nominal_signs: tuple[int, int, int, int]
+
+    @property
+    def P(self) -> np.ndarray:
+        """The flat plant vector (:func:`hfvlab.plant.flat.pack_parameters`), the model's first array."""
+        return self.model[0]
+
+    @property
+    def is_plugin(self) -> bool:
+        """True when the controller is a plug-in."""
+        return isinstance(self.config, ControllerPlugin)
 
     @property
     def uncertainty(self) -> dict[str, float]:
@@ -252,73 +262,86 @@ def scenario_parts(scenario: Scenario | str | Path) -> ScenarioParts:
     return ScenarioParts(sc, params, tr, plant, x_plant, nominal_signs, ctx)  # type: ignore[arg-type]
 
 
-def build(scenario: Scenario | str | Path, controller: ControllerConfig | str | Path) -> ClosedLoop:
+def build(scenario: Scenario | str | Path, controller: ControllerConfig | ControllerPlugin | str | Path) -> ClosedLoop:
     """Resolve ``scenario`` and ``controller`` into a :class:`ClosedLoop`.
 
     Parameters
     ----------
     scenario : Scenario, str or Path
         A scenario, registered id or TOML path.
-    controller : ControllerConfig, str or Path
-        A configuration, preset name or TOML path (plug-ins are flown by :func:`hfvlab.sim.simulate.simulate`).
+    controller : ControllerConfig, ControllerPlugin, str or Path
+        A configuration, plug-in, preset name, TOML path or ``module:Class`` spec.
 
     Returns
     -------
     ClosedLoop
-        The initial closed-loop state ``x0`` (shape (layout.size,)) and every flat array of the kernel.
+        The initial closed-loop state ``x0`` (shape (layout.size,)) and the model the right-hand side reads.
 
     Raises
     ------
     InputError
         Unknown names, invalid files, an initial state outside the constraint box, an infeasible trim,
-        a plug-in controller, or ``stop_on_violation = "never"`` with the barrier.
+        ``stop_on_violation = "never"`` with the barrier, or a plug-in whose initial state is malformed.
     """
     parts = scenario_parts(scenario)
-    cfg = resolve_controller(controller)
-    if not isinstance(cfg, ControllerConfig):
-        raise InputError(f"controller {getattr(cfg, 'name', cfg)!r} is a plug-in; simulate it with hfvlab.sim.simulate")
-    sc, params, tr, plant, x_plant, ctx = (
-        parts.scenario,
-        parts.params,
-        parts.trim,
-        parts.plant,
-        parts.x_plant0,
-        parts.context,
-    )
+    ctrl = resolve_controller(controller)
+    sc, tr, plant, x_plant = parts.scenario, parts.trim, parts.plant, parts.x_plant0
     refs = sc.references
-    rc = resolve(cfg, ctx)
-    layout = StateLayout(params.n_modes, refs.V.order, refs.h.order, rc.n_rules)
+    ref0 = np.array([refs.V.start, 0.0, 0.0, refs.h.start, 0.0, 0.0])
+    box = np.ascontiguousarray(sc.constraints.internal())
+    common = (plant.pack(), plant.pack_actuators(), refs.V.pack(), refs.h.pack())
+    if isinstance(ctrl, ControllerPlugin):
+        layout = ClosedLoopLayout.for_plugin(parts.params.n_modes, refs.V.order, refs.h.order, tuple(ctrl.state_names))
+        setup = PluginSetup(x0=x_plant.copy(), ref0=ref0, trim_alpha_rad=tr.alpha_rad, trim_de_rad=tr.de_rad,
+                            trim_Phi=tr.Phi, nominal_signs=parts.nominal_signs, bounds=box.copy(),
+                            dt_s=sc.simulation.dt_s)  # fmt: skip
+        xc0 = np.asarray(ctrl.initial_state(setup), dtype=float)
+        if xc0.shape != (len(ctrl.state_names),) or not np.all(np.isfinite(xc0)):
+            raise InputError(f"controller {ctrl.name}: initial_state must return {len(ctrl.state_names)} finite "
+                             f"values (one per state_names entry), got {xc0!r}")  # fmt: skip
+        p = np.ascontiguousarray(np.asarray(ctrl.parameters(setup), dtype=float))
+        model: tuple[Any, ...] = (*common, layout.offsets(), p, np.empty(6))
+        rhs = plugin_rhs(ctrl.step)
+        resolved = None
+        stop = sc.simulation.stop_on_violation == "always"
+        xmax = np.full(layout.size, math.inf)
+    else:
+        rc = resolve(ctrl, parts.context)
+        layout = ClosedLoopLayout.for_family(parts.params.n_modes, refs.V.order, refs.h.order, rc.n_rules)
+        xc0 = initial_state(rc, x_plant, ref0)
+        model = (*common, layout.offsets(), pack_parameters(rc), np.ascontiguousarray(rc.rules), np.empty(6),
+                 np.empty(MAX_FUZZY_INPUTS), np.empty(rc.n_rules))  # fmt: skip
+        rhs = family_rhs
+        resolved = rc
+        stop = {"always": True, "never": False, "auto": ctrl.barrier == "iblf"}[sc.simulation.stop_on_violation]
+        if ctrl.barrier == "iblf" and not stop:
+            raise InputError(
+                "simulation.stop_on_violation = 'never' is not possible with barrier = 'iblf' "
+                "(the barrier laws are undefined outside the box)"
+            )
+        xmax = np.full(layout.size, math.inf)
+        if ctrl.nussbaum != "none":
+            om = layout.slice("ctrl.omega")
+            xmax[om] = ctrl.omega_max
     x0 = np.zeros(layout.size)
     x0[layout.slice("plant")] = x_plant
     x0[layout.ref_V] = refs.V.initial_state()
     x0[layout.ref_h] = refs.h.initial_state()
-    ref0 = {"V_r": refs.V.start, "V_r_dot": 0.0, "h_r": refs.h.start, "h_r_dot": 0.0}
-    x0[layout.slice("ctrl")] = initial_controller_state(rc, x_plant, ref0).flat()
-    stop = {"always": True, "never": False, "auto": cfg.barrier == "iblf"}[sc.simulation.stop_on_violation]
-    if cfg.barrier == "iblf" and not stop:
-        raise InputError(
-            "simulation.stop_on_violation = 'never' is not possible with barrier = 'iblf' "
-            "(the barrier laws are undefined outside the box)"
-        )
-    cp, ci, rules = pack_controller(rc)
+    x0[layout.slice("ctrl")] = xc0
     return ClosedLoop(
         scenario=sc,
-        config=cfg,
-        params_nominal=params,
+        config=ctrl,
+        params_nominal=parts.params,
         plant=plant,
         trim=tr,
-        controller=rc,
+        resolved=resolved,
         layout=layout,
         x0=x0,
         stop_on_violation=stop,
-        P=plant.pack(),
-        A=plant.pack_actuators(),
-        RV=refs.V.pack(),
-        RH=refs.h.pack(),
-        CP=cp,
-        CI=ci,
-        RULES=rules,
-        KL=layout.kernel_vector(),
-        BOX=np.ascontiguousarray(sc.constraints.internal()),
+        model=model,
+        rhs=rhs,
+        xmax=xmax,
+        BOX=box,
         ENV=np.ascontiguousarray(sc.envelope.internal()),
+        nominal_signs=parts.nominal_signs,
     )

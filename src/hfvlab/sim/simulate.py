@@ -1,4 +1,10 @@
-"""Run a closed loop: :func:`simulate` takes a scenario and a controller and returns a result."""
+"""Run a closed loop: :func:`simulate` takes a scenario and a controller and returns a result.
+
+One path for every controller: :func:`hfvlab.sim.setup.build` resolves the closed loop,
+:func:`run` integrates it with :func:`hfvlab.sim.integrate.integrate` (compiled, or the same source
+interpreted) and :func:`result_from_run` turns what the loop reported into a
+:class:`~hfvlab.sim.result.SimulationResult`.
+"""
 
 from __future__ import annotations
 
@@ -13,33 +19,91 @@ from .. import __version__
 from ..control.config import ControllerConfig
 from ..control.plugin import ControllerPlugin
 from ..errors import InputError
-from ..metrics import indices_from_accumulators, margins_from_accumulators
-from ..scenarios.scenario import Scenario
-from . import kernel
-from .layout import AUX_NAMES
+from ..metrics import ACCUMULATORS, indices_from_accumulators, margins_from_accumulators
+from ..scenarios.scenario import Scenario, SimulationSettings
+from .closed_loop import plugin_runner, run_family
+from .integrate import EVENTS, METHODS, OPTIONS, integrate, record_capacity, workspace
+from .layout import SIGNALS_SIZE
 from .result import Failure, SimulationResult, Status, channel_name
 from .setup import ClosedLoop, build
 
-__all__ = ["simulate", "simulate_closed_loop"]
+__all__ = ["simulate", "simulate_closed_loop", "run", "AUTO", "integration_options"]
+
+AUTO: dict[str, Any] = {"method": "dopri5", "tolerance": 1e-8}
+"""What ``method = "auto"`` means: the accuracy-controlled default, chosen by ``benchmarks/work_precision.py``
+(docs/simulation.md, "Steps sized by accuracy")."""
+_DEFAULT_TOLERANCE = {"dopri5": 1e-8}
 
 _UNITS = {"V": ("ft/s", 1.0), "h": ("ft", 1.0), "gamma": ("deg", 180 / math.pi), "alpha": ("deg", 180 / math.pi),
           "Q": ("deg/s", 180 / math.pi)}  # fmt: skip
 _fresh = False
+_plugin_runners: dict[Any, Any] = {}
 
 
-def _kernel_ready(cl: ClosedLoop) -> None:
-    """Check the on-disk cache, then compile or load the kernel with a one-step flight into scratch buffers,
-    so that ``wall_time_s`` measures the flight alone."""
+def integration_options(sim: SimulationSettings, cl: ClosedLoop) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    """The loop's option vector, absolute tolerances and a record of the method, for one closed loop.
+
+    Parameters
+    ----------
+    sim : SimulationSettings
+        Horizon, method, tolerance, recording.
+    cl : ClosedLoop
+        The closed loop (its layout gives the states' typical sizes; its scenario the breakpoints).
+
+    Returns
+    -------
+    opts : ndarray
+        :data:`hfvlab.sim.integrate.OPTIONS`.
+    atol : ndarray, shape (nx,)
+        Absolute tolerances in each state's unit.
+    record : dict
+        ``method`` (resolved), ``requested`` (as asked, e.g. ``"auto"``) and, for the accuracy-controlled
+        methods, ``tolerance``, ``rtol``, ``record_dt_s``, ``event_tol_s``.
+    """
+    method = AUTO["method"] if sim.method == "auto" else sim.method
+    tol = sim.tolerance
+    if tol is None:
+        tol = AUTO["tolerance"] if sim.method == "auto" else _DEFAULT_TOLERANCE.get(method, math.nan)
+    sc = cl.scenario
+    breaks = [math.inf, math.inf]
+    if sc.faults.t_s > 0.0 and (sc.faults.Phi_reversed or sc.faults.de_reversed):
+        breaks[0] = sc.faults.t_s
+    if sc.disturbance.enabled:
+        breaks[1] = sc.disturbance.t_start_s
+    record_dt = sim.record_grid_s
+    opts = OPTIONS.pack({
+        "method": METHODS[method], "t0": 0.0, "t_end": sim.horizon_s, "dt": sim.dt_s if method == "rk4" else 1e-4,
+        "record_every": sim.record_every, "record_dt": record_dt, "rtol": 0.0, "h_max": 0.1, "h_min": 1e-10,
+        "event_tol": 1e-5, "safety": 0.9, "pi_beta": 0.04, "max_steps": 5e7,
+        "stop_on_violation": 1.0 if cl.stop_on_violation else 0.0, "breaks": breaks,
+    })  # fmt: skip
+    atol = np.ascontiguousarray(tol * cl.layout.scales) if method != "rk4" else np.ones(cl.layout.size)
+    record: dict[str, Any] = {"method": method, "requested": sim.method}
+    if method == "rk4":
+        record["dt_s"] = sim.dt_s
+    else:
+        record.update(tolerance=tol, rtol=0.0, record_dt_s=record_dt, event_tol_s=1e-5)
+    return opts, atol, record
+
+
+def _family_ready(model: tuple[Any, ...], x0: np.ndarray, xmax: np.ndarray, box: np.ndarray, env: np.ndarray) -> None:
+    """Discard stale machine code, then compile or load the family's loop (so ``wall_time_s`` is the flight alone)."""
     global _fresh
     if _fresh:
         return
-    kernel.ensure_fresh_cache()
-    nx = cl.layout.size
-    kernel.integrate(
-        cl.x0, 0.0, cl.scenario.simulation.dt_s, 1, 1, cl.stop_on_violation, cl.P, cl.A, cl.RV, cl.RH, cl.CP, cl.CI,
-        cl.RULES, cl.KL, cl.BOX, cl.ENV, np.empty(4), np.empty((4, nx)), np.empty((4, len(AUX_NAMES))),
-        np.zeros(kernel.N_ACC), np.zeros(6, dtype=np.int64), *kernel.workspace(nx, cl.controller.n_rules),
-    )  # fmt: skip
+    from . import cache
+
+    cache.ensure_fresh(run_family)
+    nx = x0.size
+    for method in METHODS.values():  # both methods share one compiled loop; a two-step flight loads it
+        opts = OPTIONS.pack({"method": method, "t0": 0.0, "t_end": 2e-3, "dt": 1e-3, "record_every": 1,
+                             "record_dt": 1e-3, "rtol": 0.0, "h_max": 1e-3, "h_min": 1e-12, "event_tol": 1e-5,
+                             "safety": 0.9, "pi_beta": 0.04, "max_steps": 100, "stop_on_violation": 1.0,
+                             "breaks": [math.inf, math.inf]})  # fmt: skip
+        n = record_capacity(opts)
+        run_family(model, x0, opts, np.ones(nx), xmax, box, env, np.empty(n), np.empty((n, nx)),
+                   np.empty((n, SIGNALS_SIZE)), np.zeros(ACCUMULATORS.size), np.zeros(EVENTS.size),
+                   workspace(nx, SIGNALS_SIZE))  # fmt: skip
     _fresh = True
 
 
@@ -50,8 +114,11 @@ def simulate(
     dt: float | None = None,
     horizon: float | None = None,
     record_every: int | None = None,
+    method: str | None = None,
+    tolerance: float | None = None,
+    compiled: bool = True,
 ) -> SimulationResult:
-    """Simulate ``controller`` on ``scenario`` with the compiled fixed-step RK4 kernel.
+    """Simulate ``controller`` on ``scenario``.
 
     Parameters
     ----------
@@ -59,8 +126,11 @@ def simulate(
         The flight (everything but the controller).
     controller : ControllerConfig, ControllerPlugin, preset name, TOML path, or ``module:Class``
         The controller.
-    dt, horizon, record_every : optional
-        Override the scenario's integration settings: step [s], horizon [s], record every k-th step.
+    dt, horizon, record_every, method, tolerance : optional
+        Override the scenario's integration settings: RK4 step [s], horizon [s], record every k-th step,
+        method (``"rk4"``, ``"dopri5"``, ``"auto"``), tolerance of the accuracy-controlled methods.
+    compiled : bool
+        False runs the same closed loop and loop in the interpreter (slow; for checking and reading).
 
     Returns
     -------
@@ -76,65 +146,130 @@ def simulate(
 
     sc = resolve_scenario(scenario)
     changes: dict[str, Any] = {}
-    if dt is not None:
-        changes["dt_s"] = dt
-    if horizon is not None:
-        changes["horizon_s"] = horizon
-    if record_every is not None:
-        changes["record_every"] = record_every
+    for key, val in (("dt_s", dt), ("horizon_s", horizon), ("record_every", record_every), ("method", method),
+                     ("tolerance", tolerance)):  # fmt: skip
+        if val is not None:
+            changes[key] = val
     if changes:
         sc = sc.with_simulation(**changes)
-    from ..control.presets import resolve_controller
-
-    ctrl = resolve_controller(controller)
-    if isinstance(ctrl, ControllerPlugin):
-        from .plugin_sim import simulate_plugin
-
-        return simulate_plugin(sc, ctrl)
-    return simulate_closed_loop(build(sc, ctrl))
+    return run(build(sc, controller), compiled=compiled)
 
 
-def simulate_closed_loop(cl: ClosedLoop) -> SimulationResult:
-    """Simulate an already built :class:`~hfvlab.sim.setup.ClosedLoop`.
+def simulate_closed_loop(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
+    """Simulate an already built :class:`~hfvlab.sim.setup.ClosedLoop` (same as :func:`run`)."""
+    return run(cl, compiled=compiled)
+
+
+def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
+    """Integrate a built closed loop and return its result.
 
     Parameters
     ----------
     cl : ClosedLoop
         From :func:`hfvlab.sim.setup.build`.
+    compiled : bool
+        Run the compiled loop (default) or the same source in the interpreter.
 
     Returns
     -------
     SimulationResult
-        Records every ``record_every`` steps, metrics over the flown time and the run's metadata.
 
     Raises
     ------
     InputError
-        The horizon is shorter than one step.
+        The horizon is shorter than one step, or a plug-in's code raised.
     """
-    _kernel_ready(cl)
     sim = cl.scenario.simulation
-    n_steps = sim.n_steps
-    if n_steps < 1:
+    opts, atol, method = integration_options(sim, cl)
+    if method["method"] == "rk4" and sim.n_steps < 1:
         raise InputError(f"simulation: horizon_s = {sim.horizon_s} is shorter than one step dt_s = {sim.dt_s}")
-    every = sim.record_every
-    n_rec = n_steps // every + 3
+    nx = cl.layout.size
+    n_rec = record_capacity(opts)
     rec_t = np.empty(n_rec)
-    rec_x = np.empty((n_rec, cl.layout.size))
-    rec_aux = np.empty((n_rec, len(AUX_NAMES)))
-    acc = np.zeros(kernel.N_ACC)
-    events = np.zeros(6, dtype=np.int64)
-    wall = time.perf_counter()
-    kernel.integrate(
-        cl.x0, 0.0, sim.dt_s, n_steps, every, cl.stop_on_violation, cl.P, cl.A, cl.RV, cl.RH, cl.CP, cl.CI, cl.RULES,
-        cl.KL, cl.BOX, cl.ENV, rec_t, rec_x, rec_aux, acc, events,
-        *kernel.workspace(cl.layout.size, cl.controller.n_rules),
-    )  # fmt: skip
-    wall = time.perf_counter() - wall
-    status = Status(int(events[0]))
-    nrec = int(events[5])
-    failure, violation = failures_from_events(events, sim.dt_s, rec_t, rec_x, cl.layout, cl.BOX, cl.ENV,
-                                              cl.config.omega_max)  # fmt: skip
+    rec_x = np.empty((n_rec, nx))
+    rec_sig = np.empty((n_rec, SIGNALS_SIZE))
+    acc = np.zeros(ACCUMULATORS.size)
+    ev = np.zeros(EVENTS.size)
+    ws = workspace(nx, SIGNALS_SIZE)
+    args = (cl.model, cl.x0, opts, atol, cl.xmax, cl.BOX, cl.ENV, rec_t, rec_x, rec_sig, acc, ev, ws)
+    compiled_step = compiled and (not cl.is_plugin or cl.config.compiled)  # type: ignore[union-attr]
+    try:
+        if not compiled_step:
+            wall = time.perf_counter()
+            with np.errstate(all="ignore"):  # IEEE results, as in the compiled loop
+                integrate(cl.rhs, *args)
+        elif cl.is_plugin:
+            runner = _plugin_runner(cl.config.step)  # type: ignore[union-attr]
+            wall = time.perf_counter()
+            runner(*args)
+        else:
+            _family_ready(cl.model, cl.x0, cl.xmax, cl.BOX, cl.ENV)
+            wall = time.perf_counter()
+            run_family(*args)
+        wall = time.perf_counter() - wall
+    except InputError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - only a plug-in's own code can raise here
+        if not cl.is_plugin:
+            raise
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        raise InputError(f"controller {cl.config.name}: its step function failed: {type(exc).__name__}: "
+                         f"{first}") from None  # fmt: skip
+    return result_from_run(cl, rec_t, rec_x, rec_sig, acc, ev, method, wall, compiled_step)
+
+
+def _plugin_runner(step: Any) -> Any:
+    """The compiled loop around a plug-in's step, compiled once per step function and process."""
+    runner = _plugin_runners.get(step)
+    if runner is None:
+        runner = _plugin_runners[step] = plugin_runner(step)
+    return runner
+
+
+def result_from_run(cl: ClosedLoop, rec_t: np.ndarray, rec_x: np.ndarray, rec_sig: np.ndarray, acc: np.ndarray,
+                    ev: np.ndarray, method: dict[str, Any], wall: float, compiled: bool) -> SimulationResult:  # fmt: skip
+    """The :class:`~hfvlab.sim.result.SimulationResult` of a finished loop (the one result builder).
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        The closed loop that was flown.
+    rec_t, rec_x, rec_sig : ndarray
+        The loop's recording (the first ``n_rec`` rows are used).
+    acc : ndarray
+        Its metric accumulators.
+    ev : ndarray
+        Its event vector (:data:`hfvlab.sim.integrate.EVENTS`).
+    method : dict
+        The method record of :func:`integration_options`.
+    wall : float
+        Wall time of the flight [s].
+    compiled : bool
+        Whether the loop ran compiled.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    E = EVENTS.unpack(ev)
+    nrec = int(E["n_rec"])
+    status = Status(int(E["status"]))
+    sim = cl.scenario.simulation
+    omega_max = cl.config.omega_max if isinstance(cl.config, ControllerConfig) else math.inf
+    failure = violation = None
+    if E["viol_index"] >= 0 and not math.isnan(E["viol_t"]):  # the run flew on past a constraint violation
+        violation = describe_failure(Status.CONSTRAINT_VIOLATED, E["viol_t"], int(E["viol_index"]), cl, omega_max,
+                                     None)  # fmt: skip
+    if not math.isnan(E["fail_t"]):
+        finite = [i for i in range(nrec - 1, -1, -1) if np.all(np.isfinite(rec_x[i, :5]))]
+        last = (float(rec_t[finite[0]]), rec_x[finite[0]]) if finite else None
+        failure = describe_failure(status, E["fail_t"], int(E["fail_index"]), cl, omega_max, last)
+        if status == Status.CONSTRAINT_VIOLATED:
+            violation = failure
+    elif status != Status.OK:
+        failure = violation
+    method = {**method, "steps": int(E["steps"]), "rejected": int(E["rejected"]), "rhs_evaluations": int(E["nfev"]),
+              "output_evaluations": int(E["nfev_output"])}  # fmt: skip
     meta = {
         "scenario_id": cl.scenario.id,
         "scenario": cl.scenario.to_mapping(),
@@ -146,14 +281,16 @@ def simulate_closed_loop(cl: ClosedLoop) -> SimulationResult:
         "package_version": __version__,
         "dt_s": sim.dt_s,
         "horizon_s": sim.horizon_s,
+        "integration": method,
         "wall_time_s": wall,
+        "compiled": compiled,
         "initial_trim": cl.trim.as_dict(),
-        "nominal_signs": cl.controller.signs.tolist(),
+        "nominal_signs": list(cl.nominal_signs),
     }
     return SimulationResult(
         t=rec_t[:nrec].copy(),
         states=rec_x[:nrec].copy(),
-        signals=rec_aux[:nrec].copy(),
+        signals=rec_sig[:nrec].copy(),
         layout=cl.layout,
         status=status,
         failure=failure,
@@ -164,9 +301,9 @@ def simulate_closed_loop(cl: ClosedLoop) -> SimulationResult:
     )
 
 
-def describe_failure(status: Status, t: float, code: int, layout: Any, BOX: np.ndarray, ENV: np.ndarray,
-                     omega_max: float, last: tuple[float, np.ndarray] | None) -> Failure:  # fmt: skip
-    """A :class:`Failure` with channel, time, bound and the value reached (last finite record).
+def describe_failure(status: Status, t: float, index: int, cl: ClosedLoop, omega_max: float,
+                     last: tuple[float, np.ndarray] | None) -> Failure:  # fmt: skip
+    """A :class:`~hfvlab.sim.result.Failure` with channel, time, bound and the value reached (last finite record).
 
     Parameters
     ----------
@@ -174,12 +311,10 @@ def describe_failure(status: Status, t: float, code: int, layout: Any, BOX: np.n
         How the run ended (or CONSTRAINT_VIOLATED for a first violation the run flew past).
     t : float
         Time of the event [s].
-    code : int
-        Kernel channel code (see :func:`hfvlab.sim.result.channel_name`).
-    layout : StateLayout or PluginLayout
-        Names the state elements.
-    BOX, ENV : ndarray, shape (5, 2)
-        Constraint box and divergence envelope [ft/s, ft, rad, rad, rad/s].
+    index : int
+        The state element that failed (-1: none).
+    cl : ClosedLoop
+        The closed loop (layout, box, envelope).
     omega_max : float
         The Nussbaum range quoted in the message.
     last : (t_s, x), optional
@@ -190,69 +325,25 @@ def describe_failure(status: Status, t: float, code: int, layout: Any, BOX: np.n
     Failure
         The message quotes bounds and values in ft/s, ft, deg, deg, deg/s.
     """
-    name = channel_name(code, layout)
+    name = channel_name(index, cl.layout)
     x_last = last[1] if last is not None else None
-    at = f" at t = {last[0]:.4f} s" if last is not None and abs(last[0] - t) > 1e-12 else ""
+    at = f" at t = {last[0]:.5g} s" if last is not None and abs(last[0] - t) > 1e-9 else ""
     if status == Status.CONSTRAINT_VIOLATED:
         unit, k = _UNITS[name]
-        lo, hi = BOX[code] * k
-        value = f" (value {x_last[code] * k:.5g} {unit}{at})" if x_last is not None else ""
+        lo, hi = cl.BOX[index] * k
+        value = f" (value {x_last[index] * k:.5g} {unit}{at})" if x_last is not None else ""
         verb = "left" if x_last is not None else "first left (the run flew on)"
-        msg = f"{name} {verb} its constraint box ({lo:.5g}, {hi:.5g}) {unit} at t = {t:.4f} s{value}"
+        msg = f"{name} {verb} its constraint box ({lo:.5g}, {hi:.5g}) {unit} at t = {t:.5g} s{value}"
     elif status == Status.DIVERGED:
         unit, k = _UNITS[name]
-        lo, hi = ENV[code] * k
-        value = f" (value {x_last[code] * k:.5g} {unit}{at})" if x_last is not None else ""
-        msg = f"diverged: {name} left the envelope ({lo:.5g}, {hi:.5g}) {unit} at t = {t:.4f} s{value}"
+        lo, hi = cl.ENV[index] * k
+        value = f" (value {x_last[index] * k:.5g} {unit}{at})" if x_last is not None else ""
+        msg = f"diverged: {name} left the envelope ({lo:.5g}, {hi:.5g}) {unit} at t = {t:.5g} s{value}"
     elif status == Status.NUSSBAUM_OVERFLOW:
-        value = f" ({x_last[layout.slice('ctrl.omega')][code - 10]:.4g})" if x_last is not None else ""
-        msg = f"Nussbaum argument {name}{value} left the safe range |omega| < {omega_max:g} at t = {t:.4f} s"
+        value = f" ({x_last[index]:.4g})" if x_last is not None else ""
+        msg = f"Nussbaum argument {name}{value} left the safe range |omega| < {omega_max:g} at t = {t:.5g} s"
+    elif status == Status.STEP_SIZE:
+        msg = f"the integration step fell below its minimum at t = {t:.5g} s (no state had left a box)"
     else:
-        msg = f"state {name} became non-finite at t = {t:.4f} s"
+        msg = f"state {name} became non-finite at t = {t:.5g} s"
     return Failure(time_s=float(t), channel=name, message=msg)
-
-
-def failures_from_events(events: np.ndarray, dt: float, rec_t: np.ndarray, rec_x: np.ndarray, layout: Any,
-                         BOX: np.ndarray, ENV: np.ndarray, omega_max: float) -> tuple[Failure | None, Failure | None]:  # fmt: skip
-    """(failure, first violation) from the kernel's event vector.
-
-    Parameters
-    ----------
-    events : ndarray of int64, shape (6,)
-        The kernel's event vector (see :func:`hfvlab.sim.kernel.integrate`).
-    dt : float
-        Step [s] (event steps are converted to times).
-    rec_t : ndarray, shape (>= nrec,)
-        Recording times [s].
-    rec_x : ndarray, shape (>= nrec, nx)
-        Recorded states.
-    layout : StateLayout or PluginLayout
-        Names the state elements.
-    BOX, ENV : ndarray, shape (5, 2)
-        Constraint box and divergence envelope [ft/s, ft, rad, rad, rad/s].
-    omega_max : float
-        The Nussbaum range quoted in messages.
-
-    Returns
-    -------
-    failure : Failure or None
-        What ended the run (or the first violation when the run flew on past it); None for OK.
-    violation : Failure or None
-        The first constraint violation, if any.
-    """
-    status = Status(int(events[0]))
-    nrec = int(events[5])
-    failure = violation = None
-    if events[3] >= 0:  # the run flew on past a constraint violation
-        violation = describe_failure(Status.CONSTRAINT_VIOLATED, int(events[3]) * dt, int(events[4]), layout, BOX,
-                                     ENV, omega_max, None)  # fmt: skip
-    if events[1] >= 0:
-        # the state reached at the failure; if it is not finite, the last finite record
-        finite = [i for i in range(nrec - 1, -1, -1) if np.all(np.isfinite(rec_x[i, :5]))]
-        last = (float(rec_t[finite[0]]), rec_x[finite[0]]) if finite else None
-        failure = describe_failure(status, int(events[1]) * dt, int(events[2]), layout, BOX, ENV, omega_max, last)
-        if status == Status.CONSTRAINT_VIOLATED:
-            violation = failure
-    elif status != Status.OK:
-        failure = violation
-    return failure, violation

@@ -77,13 +77,14 @@ def rule_centers(layout: str, n_inputs: int, n_rules: int) -> np.ndarray:
 
 @register_jitable(inline="always")
 def basis_at(
-    x: np.ndarray, x0: int, m: int, scale: np.ndarray, c0: int, h0: int, rules: np.ndarray, width: float,
+    x: np.ndarray, x0: int, m: int, scale: np.ndarray, c0: int, h0: int, rules: np.ndarray, p: int, width: float,
     out: np.ndarray,
 ) -> None:  # fmt: skip
-    """Offset form of :func:`basis_into` for compiled callers (no array views are created).
+    """Fuzzy basis vector phi(x) of eq. (18) into ``out[:p]``, reading its data at offsets (no array views).
 
     Reads the inputs ``x[x0:x0+m]``, normalisation centres ``scale[c0:c0+m]`` and *inverse*
-    half-widths ``scale[h0:h0+m]`` (multiplications are cheaper than divisions in the rule loop).
+    half-widths ``scale[h0:h0+m]``. The exponents are shifted by their maximum before ``exp``, so phi
+    stays a partition of unity far outside the operating range.
 
     Parameters
     ----------
@@ -97,18 +98,19 @@ def basis_at(
         Holds the centres at ``scale[c0:c0+m]`` and the inverse half-widths at ``scale[h0:h0+m]``.
     c0, h0 : int
         Offsets of the centres and inverse half-widths in ``scale``.
-    rules : ndarray, shape (p, >= m)
+    rules : ndarray, shape (>= p, >= m)
         Rule centres in normalised coordinates (first m columns read).
+    p : int
+        Number of rules.
     width : float
         Gaussian width w in normalised units.
-    out : ndarray, shape (p,)
-        Receives phi(x): non-negative, summing to 1.
+    out : ndarray, shape (>= p,)
+        Receives phi(x) in ``out[:p]``: non-negative, summing to 1.
 
     References
     ----------
     Lv et al., eq. (18).
     """
-    p = out.shape[0]
     inv_w2 = 1.0 / (width * width)
     best = -math.inf
     for l in range(p):
@@ -153,7 +155,7 @@ def basis_into(
     """
     m = x.shape[0]
     scale = np.concatenate((center[:m], 1.0 / half_width[:m]))
-    basis_at(x, 0, m, scale, 0, m, rules, width, out)
+    basis_at(x, 0, m, scale, 0, m, rules, out.shape[0], width, out)
 
 
 def basis(x: np.ndarray, center: np.ndarray, half_width: np.ndarray, rules: np.ndarray, width: float) -> np.ndarray:

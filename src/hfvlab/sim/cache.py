@@ -1,0 +1,64 @@
+"""Keep Numba's on-disk cache of the compiled loop in step with every source file it is compiled from.
+
+Numba keys its cache on the modification time of the file that defines the compiled function only,
+so an edit to a building block (a plant coefficient function, the control law, a layout) would leave
+stale machine code in use. :func:`ensure_fresh` discards the cached code when the hash of the sources
+it is compiled from has changed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Any
+
+__all__ = ["SOURCES", "source_fingerprint", "ensure_fresh"]
+
+_ROOT = Path(__file__).resolve().parents[1]
+SOURCES = ("flat.py", "metrics.py", "reference.py", "plant", "control", "sim")
+"""Files and folders (relative to the package) whose Python files the compiled loop is built from."""
+
+
+def source_fingerprint() -> str:
+    """Hash of every source file the compiled loop is built from.
+
+    Returns
+    -------
+    str
+        The first 16 hex digits of the SHA-256 of the files' names and contents.
+    """
+    h = hashlib.sha256()
+    for rel in SOURCES:
+        path = _ROOT / rel
+        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
+        for f in files:
+            h.update(str(f.relative_to(_ROOT)).encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def ensure_fresh(dispatcher: Any) -> None:
+    """Drop the on-disk cache of ``dispatcher`` (a cached Numba function) when its sources changed.
+
+    Parameters
+    ----------
+    dispatcher : numba dispatcher
+        A function compiled with ``cache=True``.
+    """
+    try:
+        impl = dispatcher._cache._impl
+        cache_dir = Path(impl.locator._cache_path)
+        stem = Path(dispatcher.py_func.__code__.co_filename).stem
+    except Exception:  # pragma: no cover - numba internals moved; nothing to do
+        return
+    stamp = source_fingerprint()
+    marker = cache_dir / f"hfvlab-{stem}.fingerprint"
+    try:
+        if marker.exists() and marker.read_text() == stamp:
+            return
+        for f in cache_dir.glob(f"{stem}.*.nb[ic]"):
+            f.unlink(missing_ok=True)
+        cache_dir.mkdir(parents=True, exist_ok=True)
+        marker.write_text(stamp)
+    except OSError:  # pragma: no cover - read-only install: Numba falls back to its own locator
+        return

@@ -1,0 +1,184 @@
+"""The closed loop, composed once: reference filters, controller, actuators and plant.
+
+:func:`family_rhs` is the right-hand side of the closed loop with the controller family of
+Section III: the reference filters (D7), :func:`hfvlab.control.family.family_law`, the actuator chain
+(reverse faults, then saturation; D10, D11) and the plant (1)-(12). :func:`plugin_rhs` makes the same
+composition around a plug-in's ``step``. Both are plain Python that Numba compiles: the simulator runs
+them compiled (:func:`run_family`, :func:`plugin_runner`) and, for checking and reading, interpreted
+(:class:`ReadableClosedLoop`, ``simulate(..., compiled=False)``) - the same source either way.
+
+The model tuples they read are built by :mod:`hfvlab.sim.setup`:
+
+- family: ``(P, A, RV, RH, KL, CP, RULES, ref, fin, phi)``, the plant, actuator and reference vectors,
+  the layout offsets, the controller parameters and rule centres, and scratch for the references,
+  the fuzzy inputs and the fuzzy basis;
+- plug-in: ``(P, A, RV, RH, KL, p, ref)``, with the plug-in's parameter vector ``p``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numba import njit
+from numba.extending import register_jitable
+
+from ..control.family import family_law
+from ..plant.dynamics import rhs_into
+from ..plant.perturbations import actuate
+from ..reference import reference_rhs
+from .integrate import integrate
+from .layout import FAMILY_SIGNALS, KL, LS, SIGNAL_NAMES, SIGNALS_SIZE
+
+__all__ = ["family_rhs", "plugin_rhs", "run_family", "plugin_runner", "ReadableClosedLoop", "JIT_OPTIONS"]
+
+JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
+"""Compilation of the family's loop: cached on disk, IEEE division (a division by zero gives inf or NaN,
+which the loop's checks report), and no reference-counted runtime (the loop allocates nothing; ``_nrt``
+is Numba's switch for the runtime, which otherwise counts references on every array passed between
+functions)."""
+
+
+@register_jitable
+def _references(x: np.ndarray, kl: np.ndarray, RV: np.ndarray, RH: np.ndarray, xdot: np.ndarray,
+                ref: np.ndarray) -> None:  # fmt: skip
+    """The reference filters' derivatives into ``xdot``; [V_r, V_r', V_r'', h_r, h_r', h_r''] into ``ref`` (D7)."""
+    rv = kl[KL.rv]
+    rh = kl[KL.rh]
+    acc_V = reference_rhs(x, rv, RV, xdot)
+    acc_h = reference_rhs(x, rh, RH, xdot)
+    ref[0] = x[rv]
+    ref[1] = x[rv + 1]
+    ref[2] = x[rv + 2] if kl[KL.rv_order] == 3 else acc_V
+    ref[3] = x[rh]
+    ref[4] = x[rh + 1]
+    ref[5] = x[rh + 2] if kl[KL.rh_order] == 3 else acc_h
+
+
+@register_jitable
+def _actuators_and_plant(t: float, x: np.ndarray, Phi_cmd: float, de_cmd: float, P: np.ndarray, A: np.ndarray,
+                         ref: np.ndarray, xdot: np.ndarray, sig: np.ndarray) -> None:  # fmt: skip
+    """Faults and saturation on the commands (D10, D11), the plant (1)-(12), the closed loop's signals."""
+    Phi, de = actuate(t, Phi_cmd, de_cmd, A)
+    rhs_into(t, x, Phi, de, P, xdot)  # the plant occupies x[:n_plant] and reads/writes only those
+    sig[LS.Phi_cmd] = Phi_cmd
+    sig[LS.de_cmd] = de_cmd
+    sig[LS.Phi] = Phi
+    sig[LS.de] = de
+    for j in range(6):
+        sig[LS.ref + j] = ref[j]
+    sig[LS.e_V] = x[0] - ref[0]
+    sig[LS.e_h] = x[1] - ref[3]
+
+
+@register_jitable
+def family_rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.ndarray) -> None:
+    """x' of the closed loop with the controller family at (t, x); the recorded signals into ``sig``.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    x : ndarray, shape (nx,)
+        Closed-loop state (:class:`~hfvlab.sim.layout.ClosedLoopLayout`).
+    model : tuple
+        ``(P, A, RV, RH, KL, CP, RULES, ref, fin, phi)`` (see the module docstring).
+    xdot : ndarray, shape (nx,)
+        Output: x'.
+    sig : ndarray, shape (SIGNALS_SIZE,)
+        Output: the signals of :data:`~hfvlab.sim.layout.SIGNAL_NAMES`.
+
+    References
+    ----------
+    Lv et al., references (Section V), control laws (25)-(51), plant (1)-(12).
+    """
+    P, A, RV, RH, kl, cp, rules, ref, fin, phi = model
+    _references(x, kl, RV, RH, xdot, ref)
+    Phi_cmd, de_cmd = family_law(t, x, xdot, kl[KL.co], ref, cp, rules, sig, FAMILY_SIGNALS, fin, phi)
+    _actuators_and_plant(t, x, Phi_cmd, de_cmd, P, A, ref, xdot, sig)
+
+
+@njit(**JIT_OPTIONS)
+def run_family(model: tuple, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray, xmax: np.ndarray,
+               box: np.ndarray, env: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray, rec_sig: np.ndarray,
+               acc: np.ndarray, ev: np.ndarray, ws: tuple) -> int:  # fmt: skip
+    """:func:`hfvlab.sim.integrate.integrate` of :func:`family_rhs`, compiled (once, cached on disk)."""
+    return integrate(family_rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+
+
+def plugin_rhs(step: Any) -> Any:
+    """The closed-loop right-hand side with a plug-in's ``step`` in place of the family (one per step function).
+
+    Parameters
+    ----------
+    step : function
+        ``step(t, xc, y, ref, p, xc_dot) -> (Phi_cmd, de_cmd)`` (:class:`~hfvlab.control.plugin.ControllerPlugin`).
+
+    Returns
+    -------
+    function
+        ``rhs(t, x, model, xdot, sig)`` for the model ``(P, A, RV, RH, KL, p, ref)``; the family's signals
+        (N_i, beta, ...) are NaN.
+    """
+
+    def rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.ndarray) -> None:
+        P, A, RV, RH, kl, p, ref = model
+        _references(x, kl, RV, RH, xdot, ref)
+        co = kl[KL.co]
+        n = kl[KL.size]
+        Phi_cmd, de_cmd = step(t, x[co:n], x[: kl[KL.n_plant]], ref, p, xdot[co:n])
+        for j in range(FAMILY_SIGNALS, SIGNALS_SIZE):
+            sig[j] = math.nan
+        _actuators_and_plant(t, x, float(Phi_cmd), float(de_cmd), P, A, ref, xdot, sig)
+
+    return register_jitable(rhs)
+
+
+def plugin_runner(step: Any) -> Any:
+    """The loop compiled around a compiled plug-in ``step`` (not cached on disk: it belongs to the user's module)."""
+    rhs = plugin_rhs(step)
+
+    def run(model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
+        return integrate(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+
+    return njit(error_model="numpy")(run)
+
+
+class ReadableClosedLoop:
+    """The closed loop f(t, x) of a built closed loop, evaluated by the interpreter from the same source.
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        From :func:`hfvlab.sim.setup.build`.
+    """
+
+    def __init__(self, cl: Any) -> None:
+        self.cl = cl
+        self.layout = cl.layout
+        self._rhs = cl.rhs
+
+    def signals(self, t: float, x: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
+        """(x', recorded signals by name) at (t, x).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        x : ndarray, shape (nx,)
+            Closed-loop state.
+
+        Returns
+        -------
+        xdot : ndarray, shape (nx,)
+        signals : dict of str to float
+            The names of :data:`~hfvlab.sim.layout.SIGNAL_NAMES`.
+        """
+        xdot = np.empty(x.size)
+        sig = np.empty(SIGNALS_SIZE)
+        self._rhs(float(t), np.asarray(x, dtype=float), self.cl.model, xdot, sig)
+        return xdot, dict(zip(SIGNAL_NAMES, sig.tolist(), strict=True))
+
+    def __call__(self, t: float, x: np.ndarray) -> np.ndarray:
+        return self.signals(t, x)[0]

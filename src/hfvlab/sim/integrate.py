@@ -1,0 +1,587 @@
+"""One integration loop for every closed loop: fixed-step RK4 and an accuracy-controlled Dormand-Prince pair.
+
+:func:`integrate` takes the closed loop's right-hand side ``rhs(t, x, model, xdot, sig)`` as an
+argument, so the same loop serves the controller family and every plug-in, compiled (Numba compiles
+it with the right-hand side it is given) or interpreted (the same source run by Python). Methods:
+
+- ``rk4``: classical RK4 at a fixed step ``dt`` (D8, the paper's runs); records every
+  ``record_every`` steps; an event is known to the step;
+- ``dopri5``: the Dormand-Prince 5(4) pair (FSAL, 6 evaluations per step) with error control per
+  state, |err_i| <= atol_i + rtol max(|x_i|, |x_i,new|) in the RMS norm, a PI step-size controller
+  (Hairer's with Lund stabilisation, which keeps a stability-limited step from oscillating), steps
+  ending on the breakpoints (fault, disturbance onset) and the horizon, records on the requested
+  time grid from the 4th-order dense output, and events located on that output (a box, the
+  divergence envelope or an overflow limit crossed inside a step, to ``event_tol``).
+
+Both check every accepted state: non-finite values, |x_j| > xmax_j (the Nussbaum overflow of D20),
+the divergence envelope, the constraint box. When a controller's laws are undefined outside the box
+(a barrier controller, ``stop_on_violation``), a step whose stages left the box gives NaN: RK4
+reports the violation at that step; DOPRI5 shrinks the step until the crossing is bracketed to
+``event_tol``.
+
+Everything recorded up to a failure is kept; the last record is the state at the failure (or, when
+the state there is not defined, the last good one).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba.extending import register_jitable
+
+from ..flat import FlatLayout
+from ..metrics import ACCUMULATORS, accumulate
+from .layout import LS
+from .result import STATUS
+
+__all__ = ["METHODS", "OPTIONS", "EVENTS", "integrate", "workspace", "record_capacity"]
+
+METHODS = {"rk4": 0, "dopri5": 1}
+_RK4, _DOPRI5 = METHODS["rk4"], METHODS["dopri5"]
+
+OPTIONS = FlatLayout(
+    "integration options",
+    [
+        ("method", 1, "-", (), "METHODS code"),
+        ("t0", 1, "s", (), "initial time"),
+        ("t_end", 1, "s", (), "final time"),
+        ("dt", 1, "s", (), "RK4 step; DOPRI5 first step"),
+        ("record_every", 1, "-", (), "RK4: record every k-th step"),
+        ("record_dt", 1, "s", (), "DOPRI5: record on the grid t0 + j record_dt"),
+        ("rtol", 1, "-", (), "DOPRI5 relative tolerance"),
+        ("h_max", 1, "s", (), "DOPRI5 largest step"),
+        ("h_min", 1, "s", (), "DOPRI5 smallest step before the run is given up"),
+        ("event_tol", 1, "s", (), "DOPRI5: events located to this"),
+        ("safety", 1, "-", (), "DOPRI5 step safety factor"),
+        ("pi_beta", 1, "-", (), "DOPRI5 PI controller (Lund) stabilisation exponent"),
+        ("max_steps", 1, "-", (), "accepted + rejected steps before the run is given up"),
+        ("stop_on_violation", 1, "-", (), "1: the run ends at the first constraint violation"),
+        ("breaks", 2, "s", ("break[0]", "break[1]"), "times where the right-hand side jumps (inf: none)"),
+    ],
+)
+"""The float vector of integration options."""
+_O = OPTIONS.at
+
+EVENTS = FlatLayout(
+    "integration events",
+    [
+        ("status", 1, "-", (), "hfvlab.sim.result.Status code"),
+        ("fail_t", 1, "s", (), "time of the failure (NaN: none)"),
+        ("fail_index", 1, "-", (), "state element that failed (-1: none)"),
+        ("viol_t", 1, "s", (), "first constraint violation (NaN: none)"),
+        ("viol_index", 1, "-", (), "state element of the first violation (-1: none)"),
+        ("n_rec", 1, "-", (), "rows recorded"),
+        ("steps", 1, "-", (), "accepted steps"),
+        ("rejected", 1, "-", (), "rejected steps"),
+        ("nfev", 1, "-", (), "right-hand-side evaluations of the steps"),
+        ("nfev_output", 1, "-", (), "right-hand-side evaluations for recorded signals and events"),
+    ],
+)
+"""The float vector the loop reports into."""
+_E = EVENTS.at
+_ACC = ACCUMULATORS.at
+
+_OK = STATUS.OK
+_CONSTRAINT = STATUS.CONSTRAINT_VIOLATED
+_DIVERGED = STATUS.DIVERGED
+_NONFINITE = STATUS.NONFINITE
+_OVERFLOW = STATUS.NUSSBAUM_OVERFLOW
+_STEP = STATUS.STEP_SIZE
+
+# ---- the Dormand-Prince 5(4) tableau and its dense output (Hairer, Norsett, Wanner, Solving ODEs I, II.5)
+_C2, _C3, _C4, _C5 = 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0
+_A21 = 1.0 / 5.0
+_A31, _A32 = 3.0 / 40.0, 9.0 / 40.0
+_A41, _A42, _A43 = 44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0
+_A51, _A52, _A53, _A54 = 19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0
+_A61, _A62, _A63, _A64, _A65 = 9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0
+_B1, _B3, _B4, _B5, _B6 = 35.0 / 384.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0
+_E1, _E3, _E4, _E5, _E6, _E7 = (71.0 / 57600.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0,
+                                -1.0 / 40.0)  # fmt: skip
+_D1, _D3, _D4 = -12715105075.0 / 11282082432.0, 87487479700.0 / 32700410799.0, -10690763975.0 / 1880347072.0
+_D5, _D6, _D7 = 701980252875.0 / 199316789632.0, -1453857185.0 / 822651844.0, 69997945.0 / 29380423.0
+
+
+def record_capacity(opts: np.ndarray) -> int:
+    """Rows to allocate for the recording of a run with options ``opts`` (the grid, the end and a failure)."""
+    span = opts[_O.t_end] - opts[_O.t0]
+    if int(opts[_O.method]) == _RK4:
+        n_steps = int(round(span / opts[_O.dt]))
+        return n_steps // int(opts[_O.record_every]) + 3
+    return int(math.floor(span / opts[_O.record_dt] + 1e-9)) + 4
+
+
+def workspace(nx: int, n_sig: int) -> tuple[np.ndarray, ...]:
+    """The scratch arrays :func:`integrate` takes as ``ws``.
+
+    Parameters
+    ----------
+    nx : int
+        Size of the closed-loop state.
+    n_sig : int
+        Number of recorded signals.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``x``, ``xn``, ``xs`` (nx each), ``K`` (7, nx), ``R`` (5, nx), ``sig``, ``sig_n``, ``sig_s`` (n_sig each).
+    """
+    return (np.empty(nx), np.empty(nx), np.empty(nx), np.empty((7, nx)), np.empty((5, nx)), np.empty(n_sig),
+            np.empty(n_sig), np.empty(n_sig))  # fmt: skip
+
+
+# ---- checks ------------------------------------------------------------------------------------------------
+@register_jitable
+def _first_outside(x: np.ndarray, lim: np.ndarray) -> int:
+    """The first of V, h, gamma, alpha, Q outside the open box ``lim`` (5, 2), or -1 (NaN is not outside)."""
+    for c in range(5):
+        if x[c] <= lim[c, 0] or x[c] >= lim[c, 1]:
+            return c
+    return -1
+
+
+@register_jitable
+def _nearest_bound(x: np.ndarray, box: np.ndarray, frac: float) -> int:
+    """The state of V, h, gamma, alpha, Q nearest a bound of its box, if nearer than ``frac`` of the box width; -1 else."""
+    best = frac
+    c_best = -1
+    for c in range(5):
+        w = box[c, 1] - box[c, 0]
+        d = min(x[c] - box[c, 0], box[c, 1] - x[c]) / w
+        if d < best:
+            best = d
+            c_best = c
+    return c_best
+
+
+@register_jitable
+def _check(x: np.ndarray, xmax: np.ndarray, box: np.ndarray, env: np.ndarray) -> tuple[int, int]:
+    """(status, state index) of a state: non-finite, |x_j| > xmax_j, outside the envelope, outside the box."""
+    for j in range(x.shape[0]):
+        if not math.isfinite(x[j]):
+            return _NONFINITE, j
+    for j in range(x.shape[0]):
+        if abs(x[j]) > xmax[j]:
+            return _OVERFLOW, j
+    for c in range(5):
+        if not (env[c, 0] < x[c] < env[c, 1]):
+            return _DIVERGED, c
+    for c in range(5):
+        if not (box[c, 0] < x[c] < box[c, 1]):
+            return _CONSTRAINT, c
+    return _OK, -1
+
+
+@register_jitable
+def _violated(st: int, j: int, v: float, xmax: np.ndarray, box: np.ndarray, env: np.ndarray) -> bool:
+    """Whether value ``v`` of state ``j`` violates the condition that gave status ``st``."""
+    if st == _OVERFLOW:
+        return abs(v) > xmax[j]
+    if st == _DIVERGED:
+        return not (env[j, 0] < v < env[j, 1])
+    return not (box[j, 0] < v < box[j, 1])
+
+
+@register_jitable
+def _earliest(R: np.ndarray, xn: np.ndarray, xmax: np.ndarray, box: np.ndarray, env: np.ndarray, with_box: bool,
+              rel: float) -> tuple[float, int, int]:  # fmt: skip
+    """(s, status, state index) of the earliest limit the last step crossed (overflow, envelope, box when
+    ``with_box``); (2, OK, -1) when none. Ties go to the check listed first."""
+    s_first = 2.0
+    st_first = _OK
+    j_first = -1
+    for j in range(xn.shape[0]):
+        if abs(xn[j]) > xmax[j]:
+            s = _crossing(R, _OVERFLOW, j, xmax, box, env, rel)
+            if s < s_first:
+                s_first, st_first, j_first = s, _OVERFLOW, j
+    for c in range(5):
+        if not (env[c, 0] < xn[c] < env[c, 1]):
+            s = _crossing(R, _DIVERGED, c, xmax, box, env, rel)
+            if s < s_first:
+                s_first, st_first, j_first = s, _DIVERGED, c
+    if with_box:
+        for c in range(5):
+            if not (box[c, 0] < xn[c] < box[c, 1]):
+                s = _crossing(R, _CONSTRAINT, c, xmax, box, env, rel)
+                if s < s_first:
+                    s_first, st_first, j_first = s, _CONSTRAINT, c
+    return s_first, st_first, j_first
+
+
+# ---- recording and dense output -----------------------------------------------------------------------
+@register_jitable
+def _record(i: int, t: float, x: np.ndarray, sig: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray,
+            rec_sig: np.ndarray) -> None:  # fmt: skip
+    rec_t[i] = t
+    for j in range(x.shape[0]):
+        rec_x[i, j] = x[j]
+    for j in range(sig.shape[0]):
+        rec_sig[i, j] = sig[j]
+
+
+@register_jitable
+def _dense(R: np.ndarray, s: float, out: np.ndarray) -> None:
+    """The DOPRI5 dense output at fraction ``s`` of the last step (Hairer's CONTD5)."""
+    s1 = 1.0 - s
+    for j in range(out.shape[0]):
+        out[j] = R[0, j] + s * (R[1, j] + s1 * (R[2, j] + s * (R[3, j] + s1 * R[4, j])))
+
+
+@register_jitable
+def _dense_one(R: np.ndarray, s: float, j: int) -> float:
+    s1 = 1.0 - s
+    return R[0, j] + s * (R[1, j] + s1 * (R[2, j] + s * (R[3, j] + s1 * R[4, j])))
+
+
+@register_jitable
+def _crossing(R: np.ndarray, st: int, j: int, xmax: np.ndarray, box: np.ndarray, env: np.ndarray,
+              rel: float) -> float:  # fmt: skip
+    """The fraction s of the last step where state j first violates the condition of ``st`` (bisection on
+    the dense output; inside at s = 0, violated at s = 1), to ``rel``."""
+    lo = 0.0
+    hi = 1.0
+    while hi - lo > rel:
+        mid = 0.5 * (lo + hi)
+        if _violated(st, j, _dense_one(R, mid, j), xmax, box, env):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+# ---- the loop ------------------------------------------------------------------------------------------
+@register_jitable
+def integrate(rhs, model, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray, xmax: np.ndarray, box: np.ndarray,
+              env: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray, rec_sig: np.ndarray, acc: np.ndarray,
+              ev: np.ndarray, ws: tuple) -> int:  # fmt: skip
+    """Integrate ``x' = rhs(t, x)`` from ``opts.t0`` to ``opts.t_end``, recording, accumulating and checking.
+
+    Parameters
+    ----------
+    rhs : function
+        ``rhs(t, x, model, xdot, sig)`` writes x' into ``xdot`` and the recorded signals into ``sig``.
+    model : tuple
+        Passed to ``rhs`` unchanged (the closed loop's arrays).
+    x0 : ndarray, shape (nx,)
+        Initial state.
+    opts : ndarray
+        Options (:data:`OPTIONS`).
+    atol : ndarray, shape (nx,)
+        DOPRI5 absolute tolerances, in each state's unit.
+    xmax : ndarray, shape (nx,)
+        |x_j| above xmax_j ends the run (NUSSBAUM_OVERFLOW; inf where there is no such limit).
+    box, env : ndarray, shape (5, 2)
+        Constraint box and divergence envelope (lo, hi) of V, h, gamma, alpha, Q [ft/s, ft, rad, rad, rad/s].
+    rec_t, rec_x, rec_sig : ndarray, shapes (n,), (n, nx), (n, n_sig)
+        Output: the recording (n from :func:`record_capacity`).
+    acc : ndarray, shape (ACCUMULATORS.size,)
+        Output (zero on entry): the metric accumulators (:func:`hfvlab.metrics.accumulate`).
+    ev : ndarray, shape (EVENTS.size,)
+        Output: status, failure and first violation (time, state index), rows recorded, steps.
+    ws : tuple
+        Scratch arrays from :func:`workspace`.
+
+    Returns
+    -------
+    int
+        The status code (:class:`hfvlab.sim.result.Status`).
+    """
+    if int(opts[_O.method]) == _RK4:
+        return _rk4(rhs, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+    return _dopri5(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+
+
+@register_jitable
+def _finish(ev: np.ndarray, status: int, fail_t: float, fail_j: int, viol_t: float, viol_j: int, nrec: int,
+            steps: int, rejected: int, nfev: int, nout: int) -> int:  # fmt: skip
+    if status == _OK and viol_j >= 0:
+        status = _CONSTRAINT
+    ev[_E.status] = status
+    ev[_E.fail_t] = fail_t
+    ev[_E.fail_index] = fail_j
+    ev[_E.viol_t] = viol_t
+    ev[_E.viol_index] = viol_j
+    ev[_E.n_rec] = nrec
+    ev[_E.steps] = steps
+    ev[_E.rejected] = rejected
+    ev[_E.nfev] = nfev
+    ev[_E.nfev_output] = nout
+    return status
+
+
+@register_jitable
+def _rk4(rhs, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
+    """Classical RK4 at the fixed step ``opts.dt``, recording every ``opts.record_every`` steps (D8).
+
+    A step whose new state fails a check ends the run there (time t0 + (k + 1) dt); the last good state
+    and the state reached are the last two records. A step whose stages left the box and gave NaN is a
+    constraint violation when the run stops at violations (the barrier laws are undefined outside).
+    """
+    x, xn, xs, K, _R, sig, _sig_n, sig_s = ws
+    nx = x0.shape[0]
+    for j in range(nx):
+        x[j] = x0[j]
+    t0 = opts[_O.t0]
+    dt = opts[_O.dt]
+    n_steps = int(round((opts[_O.t_end] - t0) / dt))
+    every = int(opts[_O.record_every])
+    stop = opts[_O.stop_on_violation] != 0.0
+    half = 0.5 * dt
+    sixth = dt / 6.0
+    nrec = 0
+    status = _OK
+    fail_t = math.nan
+    fail_j = -1
+    viol_t = math.nan
+    viol_j = -1
+    failed = False
+    nfev = 0
+    steps = 0
+    for k in range(n_steps + 1):
+        t = t0 + k * dt
+        stage_box = -1
+        done = False
+        for stage in range(4):
+            if stage == 0:
+                rhs(t, x, model, K[0], sig)
+                nfev += 1
+                if not failed:
+                    accumulate(acc, k == 0, t, sig[LS.e_V], sig[LS.e_h], sig[LS.Phi], sig[LS.de], x, box)
+                if k % every == 0 or k == n_steps or failed:
+                    _record(nrec, t, x, sig, rec_t, rec_x, rec_sig)
+                    nrec += 1
+                if k == n_steps or failed:
+                    done = True
+                    break
+            else:
+                c = dt if stage == 3 else half
+                for j in range(nx):
+                    xs[j] = x[j] + c * K[stage - 1, j]
+                if stage_box < 0:
+                    stage_box = _first_outside(xs, box)
+                rhs(t + c, xs, model, K[stage], sig_s)
+                nfev += 1
+        if done:
+            break
+        for j in range(nx):
+            xn[j] = x[j] + sixth * (K[0, j] + 2.0 * K[1, j] + 2.0 * K[2, j] + K[3, j])
+        steps += 1
+        st, ch = _check(xn, xmax, box, env)
+        if st == _NONFINITE and stage_box >= 0 and stop:
+            st, ch = _CONSTRAINT, stage_box  # an RK stage left the box, where the barrier laws are undefined
+        if st == _CONSTRAINT and not stop:
+            if viol_j < 0:
+                viol_t = t + dt
+                viol_j = ch
+            st = _OK
+        if st != _OK:
+            # keep the last good state (x); the state reached is recorded at the next pass, then stop
+            if k % every != 0:
+                _record(nrec, t, x, sig, rec_t, rec_x, rec_sig)
+                nrec += 1
+            status = st
+            fail_t = t + dt
+            fail_j = ch
+            failed = True
+        for j in range(nx):
+            x[j] = xn[j]
+    return _finish(ev, status, fail_t, fail_j, viol_t, viol_j, nrec, steps, 0, nfev, 0)
+
+
+@register_jitable
+def _dopri5(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
+    """Dormand-Prince 5(4) with error control per state, PI step control, breakpoints, dense output and events."""
+    x, xn, xs, K, R, sig, sig_n, sig_s = ws
+    nx = x0.shape[0]
+    t0 = opts[_O.t0]
+    t_end = opts[_O.t_end]
+    rtol = opts[_O.rtol]
+    h_max = opts[_O.h_max]
+    h_min = opts[_O.h_min]
+    event_tol = opts[_O.event_tol]
+    safe = opts[_O.safety]
+    beta = opts[_O.pi_beta]
+    max_steps = int(opts[_O.max_steps])
+    record_dt = opts[_O.record_dt]
+    stop = opts[_O.stop_on_violation] != 0.0
+    expo1 = 0.2 - 0.75 * beta
+    facc1 = 5.0  # 1/fac1: the step shrinks at most 5x ...
+    facc2 = 0.1  # 1/fac2: ... and grows at most 10x
+    t_eps = 1e-12 * max(1.0, abs(t_end))
+
+    for j in range(nx):
+        x[j] = x0[j]
+    t = t0
+    rhs(t, x, model, K[0], sig)
+    nfev = 1
+    nout = 0
+    accumulate(acc, True, t, sig[LS.e_V], sig[LS.e_h], sig[LS.Phi], sig[LS.de], x, box)
+    _record(0, t, x, sig, rec_t, rec_x, rec_sig)
+    nrec = 1
+    j_rec = 1  # the next record is at t0 + j_rec record_dt
+    status = _OK
+    fail_t = math.nan
+    fail_j = -1
+    viol_t = math.nan
+    viol_j = -1
+    steps = 0
+    rejected = 0
+    h = min(opts[_O.dt], h_max)
+    facold = 1e-4
+    last_rejected = False
+    located = False  # the failure's state was recorded from the dense output
+    while t_end - t > t_eps:
+        if steps + rejected >= max_steps:
+            status, fail_t, fail_j = _STEP, t, -1
+            break
+        # the step ends on the horizon or on a breakpoint when it would cross one
+        t_stop = t_end
+        for b in range(2):
+            tb = opts[_O.breaks + b]
+            if t + t_eps < tb < t_stop:
+                t_stop = tb
+        hit = t + h >= t_stop - t_eps
+        if hit:
+            h = t_stop - t
+        # ---- the stages
+        for j in range(nx):
+            xs[j] = x[j] + h * _A21 * K[0, j]
+        stage_box = _first_outside(xs, box)
+        rhs(t + _C2 * h, xs, model, K[1], sig_s)
+        for j in range(nx):
+            xs[j] = x[j] + h * (_A31 * K[0, j] + _A32 * K[1, j])
+        if stage_box < 0:
+            stage_box = _first_outside(xs, box)
+        rhs(t + _C3 * h, xs, model, K[2], sig_s)
+        for j in range(nx):
+            xs[j] = x[j] + h * (_A41 * K[0, j] + _A42 * K[1, j] + _A43 * K[2, j])
+        if stage_box < 0:
+            stage_box = _first_outside(xs, box)
+        rhs(t + _C4 * h, xs, model, K[3], sig_s)
+        for j in range(nx):
+            xs[j] = x[j] + h * (_A51 * K[0, j] + _A52 * K[1, j] + _A53 * K[2, j] + _A54 * K[3, j])
+        if stage_box < 0:
+            stage_box = _first_outside(xs, box)
+        rhs(t + _C5 * h, xs, model, K[4], sig_s)
+        for j in range(nx):
+            xs[j] = x[j] + h * (_A61 * K[0, j] + _A62 * K[1, j] + _A63 * K[2, j] + _A64 * K[3, j] + _A65 * K[4, j])
+        if stage_box < 0:
+            stage_box = _first_outside(xs, box)
+        rhs(t + h, xs, model, K[5], sig_s)
+        for j in range(nx):
+            xn[j] = x[j] + h * (_B1 * K[0, j] + _B3 * K[2, j] + _B4 * K[3, j] + _B5 * K[4, j] + _B6 * K[5, j])
+        if stage_box < 0:
+            stage_box = _first_outside(xn, box)
+        t_new = t_stop if hit else t + h
+        rhs(t_new, xn, model, K[6], sig_n)
+        nfev += 6
+        # ---- the error estimate (RMS of the error over the tolerance, per state)
+        s2 = 0.0
+        for j in range(nx):
+            e = h * (_E1 * K[0, j] + _E3 * K[2, j] + _E4 * K[3, j] + _E5 * K[4, j] + _E6 * K[5, j] + _E7 * K[6, j])
+            sk = atol[j] + rtol * max(abs(x[j]), abs(xn[j]))
+            s2 += (e / sk) * (e / sk)
+        err = math.sqrt(s2 / nx)
+        if not (err <= 1.0):  # rejected (NaN: a stage left the domain of the right-hand side, or overflowed)
+            if stop and stage_box >= 0 and not math.isfinite(err) and h <= event_tol:
+                # the laws are undefined outside the box (a barrier controller): the crossing is bracketed
+                status, fail_t, fail_j = _CONSTRAINT, t + h, stage_box
+                break
+            if h <= h_min:
+                # the step cannot be made small enough: a state reaching its bound under a barrier controller
+                # (whose closed loop is singular there), a non-finite value, or a step-size failure
+                c = _nearest_bound(x, box, 1e-3) if stop else -1
+                st, ch = _check(xn, xmax, box, env)
+                if c >= 0:
+                    status, fail_t, fail_j = _CONSTRAINT, t + h, c
+                elif st == _NONFINITE and not math.isfinite(err):
+                    status, fail_t, fail_j = _NONFINITE, t + h, ch
+                else:
+                    status, fail_t, fail_j = _STEP, t, -1
+                break
+            if math.isfinite(err):
+                h = h / min(facc1, err**expo1 / safe)
+            else:
+                h *= 0.25
+            rejected += 1
+            last_rejected = True
+            continue
+        fac11 = err**expo1
+        # ---- accepted: dense output over [t, t_new]
+        for j in range(nx):
+            ydiff = xn[j] - x[j]
+            bspl = h * K[0, j] - ydiff
+            R[0, j] = x[j]
+            R[1, j] = ydiff
+            R[2, j] = bspl
+            R[3, j] = ydiff - h * K[6, j] - bspl
+            R[4, j] = h * (_D1 * K[0, j] + _D3 * K[2, j] + _D4 * K[3, j] + _D5 * K[4, j] + _D6 * K[5, j]
+                           + _D7 * K[6, j])  # fmt: skip
+        steps += 1
+        # ---- events inside the step: the earliest crossing of a limit, located on the dense output
+        s_end = 1.0
+        end_status = _OK
+        rel = event_tol / h
+        st, ch = _check(xn, xmax, box, env)
+        if st == _NONFINITE:  # (a finite error estimate rules this out; kept as a guard)
+            status, fail_t, fail_j = _NONFINITE, t_new, ch
+            break
+        if st != _OK:
+            s1, st1, j1 = _earliest(R, xn, xmax, box, env, True, rel)
+            if st1 == _CONSTRAINT and not stop:
+                if viol_j < 0:
+                    viol_t, viol_j = t + s1 * h, j1
+                s1, st1, j1 = _earliest(R, xn, xmax, box, env, False, rel)  # only these end the run now
+            if st1 != _OK:
+                s_end, end_status, fail_j = s1, st1, j1
+        t_fail = t + s_end * h if end_status != _OK else t_new
+        # ---- records on the grid inside (t, t_fail]
+        while True:
+            tr = t0 + j_rec * record_dt
+            if tr > t_fail + t_eps or nrec >= rec_t.shape[0] - 2:
+                break
+            if abs(tr - t_new) <= t_eps and end_status == _OK:
+                _record(nrec, t_new, xn, sig_n, rec_t, rec_x, rec_sig)
+            else:
+                _dense(R, (tr - t) / h, xs)
+                rhs(tr, xs, model, K[5], sig_s)
+                nout += 1
+                _record(nrec, tr, xs, sig_s, rec_t, rec_x, rec_sig)
+            nrec += 1
+            j_rec += 1
+        if end_status != _OK:
+            # the state at the failure, on the dense output, is the last record
+            _dense(R, s_end, xs)
+            rhs(t_fail, xs, model, K[5], sig_s)
+            nout += 1
+            accumulate(acc, False, t_fail, sig_s[LS.e_V], sig_s[LS.e_h], sig_s[LS.Phi], sig_s[LS.de], xs, box)
+            if nrec == 0 or rec_t[nrec - 1] < t_fail - t_eps:
+                _record(nrec, t_fail, xs, sig_s, rec_t, rec_x, rec_sig)
+                nrec += 1
+            status, fail_t = end_status, t_fail
+            located = True
+            break
+        accumulate(acc, False, t_new, sig_n[LS.e_V], sig_n[LS.e_h], sig_n[LS.Phi], sig_n[LS.de], xn, box)
+        # ---- advance (first same as last: K[6] is the next step's K[0])
+        t = t_new
+        for j in range(nx):
+            x[j] = xn[j]
+            K[0, j] = K[6, j]
+        for j in range(sig.shape[0]):
+            sig[j] = sig_n[j]
+        # ---- the next step: PI control (Hairer's DOPRI5, Lund stabilisation)
+        fac = fac11 / facold**beta
+        fac = max(facc2, min(facc1, fac / safe))
+        h_new = h / fac
+        if last_rejected:
+            h_new = min(h_new, h)
+        facold = max(err, 1e-4)
+        last_rejected = False
+        h = min(h_new, h_max)
+    if not located and (nrec == 0 or rec_t[nrec - 1] < t - t_eps):
+        # the end of the horizon, or the last good state before a failure that was not located on the dense output
+        _record(nrec, t, x, sig, rec_t, rec_x, rec_sig)
+        nrec += 1
+    return _finish(ev, status, fail_t, fail_j, viol_t, viol_j, nrec, steps, rejected, nfev, nout)

@@ -1,0 +1,226 @@
+"""Every field of a controller configuration acts, and a per-channel field acts on its own channel only.
+
+A mis-packed parameter (two channels' gains exchanged on their way to the compiled law) passes any
+test whose presets use equal gains per channel. Here each field is perturbed alone:
+
+- in a short closed-loop flight, the recorded output must change (metadata fields must not change it);
+- for a per-channel field, in one evaluation of the closed loop at a generic state (every error,
+  estimate and filter offset nonzero), the field's own output must change and no output of another
+  channel upstream of it in the cascade (or of the other channel: V against h-gamma-alpha-Q) may change.
+
+Every field of :class:`ControllerConfig`, :class:`Gains` and :class:`FuzzyConfig` must have a rule below:
+a new field without one fails :func:`test_every_field_has_a_perturbation`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields, replace
+
+import numpy as np
+import pytest
+
+from hfvlab.control.config import CHANNELS, FILTERED, ControllerConfig, FuzzyConfig, Gains
+from hfvlab.control.presets import preset
+from hfvlab.scenarios import scenario
+from hfvlab.sim.closed_loop import ReadableClosedLoop
+from hfvlab.sim.setup import build
+from hfvlab.sim.simulate import run
+
+# ---- the cascade: what each channel's laws write in one evaluation ------------------------------------------
+U_D = {"V": "phi_d", "h": "gamma_cmd", "gamma": "alpha_d", "alpha": "Q_d", "Q": "delta_d"}
+OUTPUTS = {
+    "V": {"sig": ["phi_d", "Phi_cmd"], "dot": ["omega1", "Psi_V", "W_V[0]"]},
+    "h": {"sig": ["gamma_cmd"], "dot": ["Psi_h", "W_h[0]"]},
+    "gamma": {"sig": ["gamma_c_dot", "alpha_d", "alpha_cmd"], "dot": ["gamma_c", "Ups_gamma", "omega2", "Psi_gamma",
+                                                                       "W_gamma[0]"]},
+    "alpha": {"sig": ["alpha_c_dot", "Q_d", "Q_cmd"], "dot": ["alpha_c", "Ups_alpha", "omega3", "Psi_alpha",
+                                                               "W_alpha[0]"]},
+    "Q": {"sig": ["Q_c_dot", "delta_d", "de_cmd"], "dot": ["Q_c", "Ups_Q", "omega4", "Psi_Q", "W_Q[0]"]},
+}  # fmt: skip
+ALTITUDE = ("h", "gamma", "alpha", "Q")
+NUSSBAUM_CHANNEL = ("V", "gamma", "alpha", "Q")  # N_1..N_4
+
+
+def upstream(ch: str) -> list[str]:
+    """Channels whose outputs a field of ``ch`` must not change: the other branch and the earlier altitude steps."""
+    if ch == "V":
+        return list(ALTITUDE)
+    return ["V", *ALTITUDE[: ALTITUDE.index(ch)]]
+
+
+# ---- one rule per field: (base configuration, perturbed configuration, kind, channel, direct output) -----------
+def _base() -> ControllerConfig:
+    return preset("pca-repro")
+
+
+def _gain(name: str, factor: float = 1.7):
+    def make():
+        base = _base()
+        return base, base.with_gains(**{name: getattr(base.gains, name) * factor})
+
+    return make
+
+
+def _option(base_changes: dict, changes: dict):
+    def make():
+        base = _base().with_options(**base_changes)
+        return base, base.with_options(**changes)
+
+    return make
+
+
+def _element(name: str, i: int, delta: float, base_changes: dict | None = None):
+    def make():
+        base = _base().with_options(**(base_changes or {}))
+        vals = list(getattr(base, name))
+        vals[i] = vals[i] + delta if name != "nominal_signs" else -vals[i]
+        return base, base.with_options(**{name: tuple(vals)})
+
+    return make
+
+
+def _fuzzy(**changes):
+    def make():
+        base = _base()
+        return base, base.with_options(fuzzy=replace(base.fuzzy, **changes))
+
+    return make
+
+
+RULES: dict[str, tuple] = {
+    # field: (make, per-channel [(channel, kind, direct output)] or None)
+    "name": (_option({}, {"name": "renamed"}), "metadata"),
+    "description": (_option({}, {"description": "another text"}), "metadata"),
+    "nussbaum": (_option({}, {"nussbaum": "conventional"}), None),
+    "barrier": (_option({}, {"barrier": "none"}), None),
+    "integral": (_option({}, {"integral": False}), None),
+    "leakage": (_option({}, {"leakage": "constant"}), None),
+    "leakage_a": (_option({}, {"leakage_a": 0.3}), None),
+    "leakage_c": (_option({}, {"leakage_c": 2.0}), None),
+    "leakage_constant": (_option({"leakage": "constant"}, {"leakage_constant": 0.2}), None),
+    # sigma(t) = 1/(0.1 + t^2) stays above 2 over the 0.6 s flight: a floor of 3 binds
+    "leakage_floor": (_option({"leakage": "integrable_floor", "leakage_floor": 0.05}, {"leakage_floor": 3.0}), None),
+    "start": (_option({}, {"start": "as_printed"}), None),
+    "omega_max": (_option({}, {"omega_max": 0.051}), None),  # just above omega(0): the run now overflows
+    "fuzzy.rules": (_fuzzy(rules=5), None),
+    "fuzzy.width": (_fuzzy(width=0.6), None),
+    "fuzzy.layout": (_fuzzy(layout="diagonal"), None),
+    "fuzzy.rate_scale_s": (_fuzzy(rate_scale_s=2.0), None),
+}
+for _i, _ch in enumerate(NUSSBAUM_CHANNEL):
+    RULES[f"omega0[{_i}]"] = (_element("omega0", _i, 0.01), [(_ch, "initial", f"omega{_i + 1}")])
+    RULES[f"nussbaum_gain[{_i}]"] = (_element("nussbaum_gain", _i, 0.5), [(_ch, "only", f"omega{_i + 1}")])
+    RULES[f"nominal_signs[{_i}]"] = (_element("nominal_signs", _i, 0.0, {"nussbaum": "none", "nominal_signs": (1, 1, 1, -1)}),
+                                     [(_ch, "sig", f"N{_i + 1}")])  # fmt: skip
+for _ch in CHANNELS:
+    RULES[f"gains.kappa_{_ch}"] = (_gain(f"kappa_{_ch}"), [(_ch, "sig", U_D[_ch])])
+    RULES[f"gains.l_{_ch}"] = (_gain(f"l_{_ch}"), [(_ch, "sig", U_D[_ch])])
+    RULES[f"gains.Gamma_{_ch}"] = (_gain(f"Gamma_{_ch}"), [(_ch, "dot", f"W_{_ch}[0]")])
+    RULES[f"gains.rho_{_ch}"] = (_gain(f"rho_{_ch}"), [(_ch, "dot", f"Psi_{_ch}")])
+for _z in FILTERED:
+    RULES[f"gains.upsilon_{_z}"] = (_gain(f"upsilon_{_z}"), [(_z, "dot", f"Ups_{_z}")])
+    RULES[f"gains.tau_{_z}"] = (_gain(f"tau_{_z}"), [(_z, "sig", f"{_z}_c_dot")])
+
+
+def _all_fields() -> list[str]:
+    out = []
+    for f in fields(ControllerConfig):
+        if f.name == "gains":
+            out += [f"gains.{g.name}" for g in fields(Gains)]
+        elif f.name == "fuzzy":
+            out += [f"fuzzy.{g.name}" for g in fields(FuzzyConfig)]
+        elif f.name in ("omega0", "nussbaum_gain", "nominal_signs"):
+            out += [f"{f.name}[{i}]" for i in range(4)]
+        else:
+            out.append(f.name)
+    return out
+
+
+def test_every_field_has_a_perturbation():
+    assert sorted(_all_fields()) == sorted(RULES)
+
+
+# ---- the closed-loop output changes -------------------------------------------------------------------------
+_SC = scenario("paper-repro-v1").with_simulation(horizon_s=0.6, record_every=5)
+
+
+def _flight(cfg: ControllerConfig):
+    return run(build(_SC, cfg))
+
+
+@pytest.mark.parametrize("field", sorted(RULES))
+def test_each_field_changes_the_flight(field):
+    make, kind = RULES[field]
+    base, changed = make()
+    a, b = _flight(base), _flight(changed)
+    n = min(a.t.size, b.t.size)
+    same = a.status == b.status and a.t.size == b.t.size and np.array_equal(a.states[:n], b.states[:n])
+    if kind == "metadata":
+        assert same and b.meta["controller_name"] == changed.name
+    else:
+        assert not same, f"{field}: the flight did not change"
+
+
+# ---- a per-channel field acts on its own channel -----------------------------------------------------------
+def _generic_state(cl, seed=7):
+    """A state inside the box with every error, estimate, integral and filter offset nonzero."""
+    rng = np.random.default_rng(seed)
+    L = cl.layout
+    x = cl.x0.copy()
+    x[L.slice("plant.V")] += 3.0
+    x[L.slice("plant.h")] -= 20.0
+    x[L.slice("plant.gamma")] += 0.0005
+    x[L.slice("plant.Q")] += 0.002
+    x[L.ref_V][1] = 2.0
+    x[L.ref_h][1] = 5.0
+    for group, lo, hi in (("ctrl.omega", 0.03, 0.3), ("ctrl.Psi", 0.01, 0.1), ("ctrl.Ups", 0.01, 0.1),
+                          ("ctrl.W", -0.05, 0.05)):  # fmt: skip
+        sl = L.slice(group)
+        x[sl] = rng.uniform(lo, hi, sl.stop - sl.start)
+    sl = L.slice("ctrl.integral")
+    x[sl] = rng.uniform(-1.0, 1.0, 5) * np.array([1.0, 10.0, 1e-3, 1e-3, 1e-3])
+    filt = L.slice("ctrl.filt")
+    x[filt] = x[[L.names.index(n) for n in ("gamma", "alpha", "Q")]] + np.array([2e-4, -3e-4, 1e-3])
+    return x
+
+
+def _evaluate(cfg: ControllerConfig, x: np.ndarray) -> tuple[dict[str, float], dict[str, float]]:
+    cl = build("paper-repro-v1", cfg)
+    xdot, sig = ReadableClosedLoop(cl).signals(1.0, x)
+    return sig, dict(zip(cl.layout.names, xdot.tolist(), strict=True))
+
+
+def _values(sig, dot, ch):
+    return [sig[n] for n in OUTPUTS[ch]["sig"]] + [dot[n] for n in OUTPUTS[ch]["dot"]]
+
+
+PER_CHANNEL = sorted(k for k, (_, kind) in RULES.items() if isinstance(kind, list))
+
+
+@pytest.mark.parametrize("field", PER_CHANNEL)
+def test_a_per_channel_field_acts_on_its_own_channel_only(field):
+    make, [(ch, kind, direct)] = RULES[field]
+    base, changed = make()
+    cl = build("paper-repro-v1", base)
+    if kind == "initial":  # omega_i(0): only that channel's initial states differ
+        other = build("paper-repro-v1", changed)
+        moved = {n for n, a, b in zip(cl.layout.names, cl.x0, other.x0, strict=True) if a != b}
+        assert direct in moved and moved <= {direct} | _own_integral(ch), moved
+        return
+    x = _generic_state(cl)
+    sig0, dot0 = _evaluate(base, x)
+    sig1, dot1 = _evaluate(changed, x)
+    value0 = sig0[direct] if kind == "sig" else dot0[direct]
+    value1 = sig1[direct] if kind == "sig" else dot1[direct]
+    assert value1 != value0, f"{field} does not act on {direct}"
+    for other in upstream(ch):
+        assert _values(sig0, dot0, other) == _values(sig1, dot1, other), f"{field} acts on channel {other}"
+    if kind == "only":  # a Nussbaum adaptation gain changes its omega_i' and nothing else in the evaluation
+        changed_dot = {n for n in dot0 if dot0[n] != dot1[n]}
+        changed_sig = {n for n in sig0 if not (sig0[n] == sig1[n] or (np.isnan(sig0[n]) and np.isnan(sig1[n])))}
+        assert changed_dot == {direct} and not changed_sig, (changed_dot, changed_sig)
+
+
+def _own_integral(ch: str) -> set[str]:
+    """The integral a bumpless start sets from N_i(omega_i(0)): N_2 sets int_gamma, N_3 sets int_alpha."""
+    return {"gamma": {"int_gamma"}, "alpha": {"int_alpha"}}.get(ch, set())
