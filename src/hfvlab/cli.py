@@ -169,10 +169,13 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
 
 def _summary_text(res: Any, out: Any) -> str:
     m = res.metrics
+    ig = res.meta["integration"]
+    how = f"rk4, dt = {ig['dt_s']:g} s" if ig["method"] == "rk4" else f"{ig['method']}, tolerance {ig['tolerance']:g}"
     lines = [
         f"{res.meta['scenario_id']} / {res.meta['controller_name']} (set '{res.meta['parameter_set']}', "
-        f"dt = {res.meta['dt_s']:g} s): {res.status.name}, flown to t = {res.t_end_s:.3f} s "
-        f"in {res.meta['wall_time_s']:.2f} s wall",
+        f"{how}): {res.status.name}, flown to t = {res.t_end_s:.3f} s in {res.meta['wall_time_s']:.2f} s wall "
+        f"({ig['steps']} steps, {ig['rejected']} rejected, {ig['rhs_evaluations'] + ig['output_evaluations']} "
+        "evaluations)",
     ]
     if res.failure is not None:
         lines.append(f"  failure: {res.failure.message}")
@@ -198,7 +201,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     from .sim.simulate import simulate
 
-    res = simulate(args.scenario, args.controller, dt=args.dt, horizon=args.horizon, record_every=args.record_every)
+    res = simulate(args.scenario, args.controller, dt=args.dt, horizon=args.horizon, record_every=args.record_every,
+                   method=args.method, tolerance=args.tolerance)  # fmt: skip
     out = (
         Path(args.out)
         if args.out
@@ -244,6 +248,11 @@ def _register_sim(sub: Any) -> None:
     si.add_argument("--dt", type=_finite, help="override the scenario's step [s]")
     si.add_argument("--horizon", type=_finite, help="override the scenario's horizon [s]")
     si.add_argument("--record-every", type=int, help="record every k-th step")
+    si.add_argument("--method", choices=("rk4", "dopri5", "auto"),
+                    help="integration method: rk4 (fixed step, the paper's runs), dopri5 (error control per state), "
+                    "auto (the accuracy-controlled default that campaigns and search use); default: the scenario's")  # fmt: skip
+    si.add_argument("--tolerance", type=_finite,
+                    help="accuracy-controlled methods: absolute tolerance as a fraction of each state's typical size")  # fmt: skip
     si.set_defaults(func=_cmd_simulate)
 
 

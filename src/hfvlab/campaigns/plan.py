@@ -197,6 +197,13 @@ class CampaignPlan:
     bound : float
         Half-width of the ``uniform`` draws, in [0, 1).
     horizon_s, dt_s : float or None
+        Overrides of the scenario's horizon and RK4 step.
+    method : {"auto", "dopri5", "rk4"}
+        Integration method of every run (default ``"auto"``, the accuracy-controlled default).
+    tolerance : float or None
+        Tolerance of the accuracy-controlled methods (None: the method's default).
+    record_dt_s : float
+        Recording grid of the accuracy-controlled methods [s] (default 0.1: campaigns keep indices, not traces).
         Overrides of the scenario's horizon and step [s].
     chunk_size : int
         Samples per task.
@@ -220,6 +227,9 @@ class CampaignPlan:
     bound: float = 0.2
     horizon_s: float | None = None
     dt_s: float | None = None
+    method: str = "auto"
+    tolerance: float | None = None
+    record_dt_s: float = 0.1
     chunk_size: int = 4
     feasibility: bool = False
     search: SearchSpec | None = None
@@ -269,13 +279,12 @@ class CampaignPlan:
             ss = np.random.SeedSequence(self.root_seed, spawn_key=(i,))
             seed = int(ss.generate_state(1, dtype=np.uint32)[0])
             sc = sc.replace(uncertainty=Uncertainty(enabled=True, seed=seed, bound=self.bound))
-        changes: dict[str, Any] = {}
+        changes: dict[str, Any] = {"method": self.method, "tolerance": self.tolerance, "record_dt_s": self.record_dt_s}
         if self.horizon_s is not None:
             changes["horizon_s"] = self.horizon_s
         if self.dt_s is not None:
             changes["dt_s"] = self.dt_s
-        if changes:
-            sc = sc.with_simulation(**changes)
+        sc = sc.with_simulation(**changes)
         sc = sc.replace(id=f"{self.scenario.id}@{self.id}#{i}")
         return Sample(i, sc, pattern, seed)
 
@@ -337,6 +346,9 @@ class CampaignPlan:
             "uncertainty": {"distribution": self.uncertainty, "bound": self.bound},
             "horizon_s": self.horizon_s,
             "dt_s": self.dt_s,
+            "method": self.method,
+            "tolerance": self.tolerance,
+            "record_dt_s": self.record_dt_s,
             "chunk_size": self.chunk_size,
             "feasibility": self.feasibility,
             "scenario": self.scenario.to_mapping(),
@@ -378,7 +390,8 @@ class CampaignPlan:
         """
         t = dict(v.table(where, t))
         known = {"id", "description", "scenario", "controllers", "grid", "samples", "root_seed", "signs",
-                 "uncertainty", "horizon_s", "dt_s", "chunk_size", "feasibility", "search"}  # fmt: skip
+                 "uncertainty", "horizon_s", "dt_s", "method", "tolerance", "record_dt_s", "chunk_size", "feasibility",
+                 "search"}  # fmt: skip
         v.no_unknown(where, t, known)
         pid = v.string(f"{where}.id", t.get("id", "campaign"))
         scen = t.get("scenario", "paper-v1")
@@ -477,6 +490,7 @@ class CampaignPlan:
         samples = v.integer(f"{where}.samples", t.get("samples", max(1, len(patterns))), 1)
         horizon = t.get("horizon_s")
         dt = t.get("dt_s")
+        tol = t.get("tolerance")
         plan = cls(
             id=pid,
             description=v.string(f"{where}.description", t.get("description", "")),
@@ -490,6 +504,9 @@ class CampaignPlan:
             bound=bound,
             horizon_s=None if horizon is None else v.positive(f"{where}.horizon_s", horizon, "s"),
             dt_s=None if dt is None else v.number(f"{where}.dt_s", dt, 0.0, 0.1, lo_open=True, unit="s"),
+            method=v.choice(f"{where}.method", t.get("method", "auto"), ("auto", "dopri5", "rk4")),
+            tolerance=None if tol is None else v.number(f"{where}.tolerance", tol, 1e-14, 1e-2),
+            record_dt_s=v.positive(f"{where}.record_dt_s", t.get("record_dt_s", 0.1), "s"),
             chunk_size=v.integer(f"{where}.chunk_size", t.get("chunk_size", 4), 1),
             feasibility=v.boolean(f"{where}.feasibility", t.get("feasibility", False)),
             search=search,
@@ -515,7 +532,7 @@ class CampaignPlan:
         t: dict[str, Any] = {
             k: r[k] for k in ("id", "description", "samples", "root_seed", "chunk_size", "feasibility") if k in r
         }
-        for k in ("horizon_s", "dt_s"):
+        for k in ("horizon_s", "dt_s", "method", "tolerance", "record_dt_s"):
             if r.get(k) is not None:
                 t[k] = r[k]
         t["signs"] = {"mode": r["signs"]["mode"]}

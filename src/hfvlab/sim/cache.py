@@ -12,7 +12,7 @@ import hashlib
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SOURCES", "source_fingerprint", "ensure_fresh"]
+__all__ = ["SOURCES", "source_fingerprint", "ensure_fresh", "is_cached"]
 
 _ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ("flat.py", "metrics.py", "reference.py", "plant", "control", "sim")
@@ -37,6 +37,38 @@ def source_fingerprint() -> str:
     return h.hexdigest()[:16]
 
 
+def _locate(dispatcher: Any) -> tuple[Path, str] | None:
+    try:
+        impl = dispatcher._cache._impl
+        return Path(impl.locator._cache_path), Path(dispatcher.py_func.__code__.co_filename).stem
+    except Exception:  # pragma: no cover - numba internals moved
+        return None
+
+
+def is_cached(dispatcher: Any) -> bool:
+    """Whether compiled code of ``dispatcher`` for the current sources is on disk (so no compilation is due).
+
+    Parameters
+    ----------
+    dispatcher : numba dispatcher
+        A function compiled with ``cache=True``.
+
+    Returns
+    -------
+    bool
+    """
+    where = _locate(dispatcher)
+    if where is None:  # pragma: no cover
+        return False
+    cache_dir, stem = where
+    marker = cache_dir / f"hfvlab-{stem}.fingerprint"
+    try:
+        fresh = marker.exists() and marker.read_text() == source_fingerprint()
+        return fresh and any(cache_dir.glob(f"{stem}.{dispatcher.__name__}-*.nbi"))
+    except OSError:  # pragma: no cover
+        return False
+
+
 def ensure_fresh(dispatcher: Any) -> None:
     """Drop the on-disk cache of ``dispatcher`` (a cached Numba function) when its sources changed.
 
@@ -45,12 +77,10 @@ def ensure_fresh(dispatcher: Any) -> None:
     dispatcher : numba dispatcher
         A function compiled with ``cache=True``.
     """
-    try:
-        impl = dispatcher._cache._impl
-        cache_dir = Path(impl.locator._cache_path)
-        stem = Path(dispatcher.py_func.__code__.co_filename).stem
-    except Exception:  # pragma: no cover - numba internals moved; nothing to do
+    where = _locate(dispatcher)
+    if where is None:  # pragma: no cover - nothing to do
         return
+    cache_dir, stem = where
     stamp = source_fingerprint()
     marker = cache_dir / f"hfvlab-{stem}.fingerprint"
     try:

@@ -18,10 +18,12 @@ The model tuples they read are built by :mod:`hfvlab.sim.setup`:
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import numpy as np
 from numba import njit
+from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import register_jitable
 
 from ..control.family import family_law
@@ -32,6 +34,11 @@ from .integrate import integrate
 from .layout import FAMILY_SIGNALS, KL, LS, SIGNAL_NAMES, SIGNALS_SIZE
 
 __all__ = ["family_rhs", "plugin_rhs", "run_family", "plugin_runner", "ReadableClosedLoop", "JIT_OPTIONS"]
+
+# Inlining the law's small helpers (``inline="always"`` in hfvlab.control.family) trips one of Numba's internal
+# "pedantic" SSA checks (a variable reported out of scope); the generated code is correct (it is tested against the
+# same source interpreted), so the warning is not shown to users.
+warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
 
 JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
 """Compilation of the family's loop: cached on disk, IEEE division (a division by zero gives inf or NaN,

@@ -9,6 +9,7 @@ interpreted) and :func:`result_from_run` turns what the loop reported into a
 from __future__ import annotations
 
 import math
+import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -94,6 +95,9 @@ def _family_ready(model: tuple[Any, ...], x0: np.ndarray, xmax: np.ndarray, box:
     from . import cache
 
     cache.ensure_fresh(run_family)
+    if not cache.is_cached(run_family):
+        print("hfvlab: compiling the closed loop (once per installation and source change; about half a minute)",
+              file=sys.stderr, flush=True)  # fmt: skip
     nx = x0.size
     for method in METHODS.values():  # both methods share one compiled loop; a two-step flight loads it
         opts = OPTIONS.pack({"method": method, "t0": 0.0, "t_end": 2e-3, "dt": 1e-3, "record_every": 1,
