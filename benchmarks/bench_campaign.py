@@ -4,9 +4,11 @@
 
 Runs the first N samples of ``mc-uncertainty-v1`` (PCA and CCB as printed: most runs end within
 seconds of simulated time) and N samples that are all flown for the whole 400 s (``pca-repro``, twice
-per sample, on the two elevator-reversed fault patterns where it flies), serially and on the
-embedded local cluster, and prints samples per minute and 400 s runs per minute. The throughput aimed
-at is 100 samples of 400 s per minute.
+per sample, with both actuators reversed, where it flies), serially and on the embedded local cluster,
+with the campaigns' default integration (``auto``), and prints samples per minute and 400 s runs per
+minute. The baseline is the same runs flown by two plain processes (one per core, each ``simulate`` in a
+loop, nothing stored): what the runner costs is the difference. The throughput aimed at is 500 runs of
+400 s per minute on two cores.
 """
 
 from __future__ import annotations
@@ -19,6 +21,40 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+
+
+_PLAIN = """
+import sys, time
+from hfvlab.campaigns.plan import CampaignPlan
+from hfvlab.sim.simulate import simulate
+import json
+plan = CampaignPlan.from_resolved(json.loads(sys.stdin.read()))
+first, step = int(sys.argv[1]), int(sys.argv[2])
+simulate(plan.sample(0).scenario.with_simulation(horizon_s=0.01), plan.controllers[0].config)
+t0 = time.perf_counter()
+n = 0
+for i in range(first, plan.samples, step):
+    s = plan.sample(i)
+    for c in plan.controllers:
+        simulate(s.scenario, c.config)
+        n += 1
+print(n, time.perf_counter() - t0)
+"""
+
+
+def _plain(plan) -> None:
+    """The same runs in two plain processes (one per core): the baseline of the runner's overhead."""
+    import json
+    import subprocess
+
+    doc = json.dumps(plan.resolved_mapping(), default=str)
+    procs = [subprocess.Popen([sys.executable, "-c", _PLAIN, str(k), "2"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                              stderr=subprocess.DEVNULL, text=True) for k in range(2)]  # fmt: skip
+    outs = [p.communicate(doc)[0].split() for p in procs]
+    n = sum(int(o[0]) for o in outs)
+    wall = max(float(o[1]) for o in outs)
+    print(f"{'flying 400 s, plain':24s} {'2 processes':14s}: {n} runs in {wall:6.1f} s = {60 * n / wall:7.1f} runs of "
+          "400 s per minute (the baseline)")  # fmt: skip
 
 
 def main() -> None:
@@ -44,8 +80,9 @@ def main() -> None:
         ),
         uncertainty="none",
         feasibility=False,
-        patterns=((0, 1), (1, 1)),  # the elevator-reversed patterns, on which pca-repro flies all 400 s
+        patterns=((1, 1),),  # both actuators reversed, on which pca-repro flies all 400 s
     )
+    _plain(flying_plan)
     tmp = Path(tempfile.mkdtemp())
     try:
         for label, plan in (("as printed (PCA, CCB)", printed), ("flying 400 s (2 x pca-repro)", flying_plan)):

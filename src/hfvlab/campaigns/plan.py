@@ -198,7 +198,7 @@ class CampaignPlan:
         Half-width of the ``uniform`` draws, in [0, 1).
     horizon_s, dt_s : float or None
         Overrides of the scenario's horizon and RK4 step.
-    method : {"auto", "dopri5", "rk4"}
+    method : {"auto", "dopri5", "bs3", "rk4"}
         Integration method of every run (default ``"auto"``, the accuracy-controlled default).
     tolerance : float or None
         Tolerance of the accuracy-controlled methods (None: the method's default).
@@ -504,7 +504,7 @@ class CampaignPlan:
             bound=bound,
             horizon_s=None if horizon is None else v.positive(f"{where}.horizon_s", horizon, "s"),
             dt_s=None if dt is None else v.number(f"{where}.dt_s", dt, 0.0, 0.1, lo_open=True, unit="s"),
-            method=v.choice(f"{where}.method", t.get("method", "auto"), ("auto", "dopri5", "rk4")),
+            method=v.choice(f"{where}.method", t.get("method", "auto"), ("auto", "dopri5", "bs3", "rk4")),
             tolerance=None if tol is None else v.number(f"{where}.tolerance", tol, 1e-14, 1e-2),
             record_dt_s=v.positive(f"{where}.record_dt_s", t.get("record_dt_s", 0.1), "s"),
             chunk_size=v.integer(f"{where}.chunk_size", t.get("chunk_size", 4), 1),

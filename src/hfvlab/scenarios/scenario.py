@@ -209,7 +209,7 @@ class References:
     h: ReferenceFilter = ReferenceFilter(88000.0, 91000.0)
 
 
-METHODS = ("rk4", "dopri5", "auto")
+METHODS = ("rk4", "dopri5", "bs3", "auto")
 
 
 @dataclass(frozen=True)
@@ -217,7 +217,8 @@ class SimulationSettings:
     """Horizon, integration method and recording (D8).
 
     ``method``: ``"rk4"`` is classical RK4 at the fixed step ``dt_s`` (the paper's runs, D8);
-    ``"dopri5"`` the Dormand-Prince 5(4) pair with error control per state; ``"auto"`` the
+    ``"dopri5"`` the Dormand-Prince 5(4) pair and ``"bs3"`` the Bogacki-Shampine 3(2) pair, both with
+    error control per state; ``"auto"`` the
     accuracy-controlled default that campaigns and searches use (:data:`hfvlab.sim.simulate.AUTO`,
     chosen by the work-precision study of ``benchmarks/work_precision.py``).
 
@@ -235,7 +236,7 @@ class SimulationSettings:
         ``dt_s * record_every`` unless ``record_dt_s`` is given.
     stop_on_violation : {"auto", "always", "never"}
         See above.
-    method : {"rk4", "dopri5", "auto"}
+    method : {"rk4", "dopri5", "bs3", "auto"}
         See above.
     tolerance : float or None
         Accuracy-controlled methods: the absolute tolerance of each state is ``tolerance`` times its

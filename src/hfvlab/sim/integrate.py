@@ -11,7 +11,14 @@ it with the right-hand side it is given) or interpreted (the same source run by 
   (Hairer's with Lund stabilisation, which keeps a stability-limited step from oscillating), steps
   ending on the breakpoints (fault, disturbance onset) and the horizon, records on the requested
   time grid from the 4th-order dense output, and events located on that output (a box, the
-  divergence envelope or an overflow limit crossed inside a step, to ``event_tol``).
+  divergence envelope or an overflow limit crossed inside a step, to ``event_tol``);
+- ``bs3``: the Bogacki-Shampine 3(2) pair (FSAL, 3 evaluations per step) in the same driver, with
+  the cubic Hermite interpolant as its dense output.
+
+An accuracy-controlled run that sustains more than ``max_step_rate`` steps per simulated second (an
+exponentially weighted count over the last ``stiff_window`` seconds) is given up with STEP_SIZE: the closed loop has become too stiff for an explicit
+method (a saturated actuator chattering under a very high loop gain, say), and the message says so
+instead of the run taking hours.
 
 Both check every accepted state: non-finite values, |x_j| > xmax_j (the Nussbaum overflow of D20),
 the divergence envelope, the constraint box. When a controller's laws are undefined outside the box
@@ -37,8 +44,8 @@ from .result import STATUS
 
 __all__ = ["METHODS", "OPTIONS", "EVENTS", "integrate", "workspace", "record_capacity"]
 
-METHODS = {"rk4": 0, "dopri5": 1}
-_RK4, _DOPRI5 = METHODS["rk4"], METHODS["dopri5"]
+METHODS = {"rk4": 0, "dopri5": 1, "bs3": 2}
+_RK4, _DOPRI5, _BS3 = METHODS["rk4"], METHODS["dopri5"], METHODS["bs3"]
 
 OPTIONS = FlatLayout(
     "integration options",
@@ -56,6 +63,8 @@ OPTIONS = FlatLayout(
         ("safety", 1, "-", (), "DOPRI5 step safety factor"),
         ("pi_beta", 1, "-", (), "DOPRI5 PI controller (Lund) stabilisation exponent"),
         ("max_steps", 1, "-", (), "accepted + rejected steps before the run is given up"),
+        ("max_step_rate", 1, "1/s", (), "steps per simulated second, over the window, before the run is given up"),
+        ("stiff_window", 1, "s", (), "the window of simulated time over which the step rate is measured"),
         ("stop_on_violation", 1, "-", (), "1: the run ends at the first constraint violation"),
         ("breaks", 2, "s", ("break[0]", "break[1]"), "times where the right-hand side jumps (inf: none)"),
     ],
@@ -101,6 +110,12 @@ _E1, _E3, _E4, _E5, _E6, _E7 = (71.0 / 57600.0, -71.0 / 16695.0, 71.0 / 1920.0, 
                                 -1.0 / 40.0)  # fmt: skip
 _D1, _D3, _D4 = -12715105075.0 / 11282082432.0, 87487479700.0 / 32700410799.0, -10690763975.0 / 1880347072.0
 _D5, _D6, _D7 = 701980252875.0 / 199316789632.0, -1453857185.0 / 822651844.0, 69997945.0 / 29380423.0
+
+
+# ---- the Bogacki-Shampine 3(2) pair (FSAL, 3 evaluations per step); dense output: cubic Hermite
+_BS_C2, _BS_C3 = 0.5, 0.75
+_BS_B1, _BS_B2, _BS_B3 = 2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0
+_BS_E1, _BS_E2, _BS_E3, _BS_E4 = 5.0 / 72.0, -1.0 / 12.0, -1.0 / 9.0, 1.0 / 8.0  # 3rd minus 2nd order
 
 
 def record_capacity(opts: np.ndarray) -> int:
@@ -251,6 +266,94 @@ def _crossing(R: np.ndarray, st: int, j: int, xmax: np.ndarray, box: np.ndarray,
     return hi
 
 
+# ---- one step of each pair ----------------------------------------------------------------------------
+@register_jitable
+def _try_dopri5(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box):  # fmt: skip
+    """One DOPRI5 step from (t, x) with K[0] = f(t, x): xn, K[1..6] (K[6] = f(t_new, xn), its signals in
+    ``sig_n``); returns (the RMS error over the tolerances, the first state outside the box in a stage or -1)."""
+    nx = x.shape[0]
+    for j in range(nx):
+        xs[j] = x[j] + h * _A21 * K[0, j]
+    stage_box = _first_outside(xs, box)
+    rhs(t + _C2 * h, xs, model, K[1], sig_s)
+    for j in range(nx):
+        xs[j] = x[j] + h * (_A31 * K[0, j] + _A32 * K[1, j])
+    if stage_box < 0:
+        stage_box = _first_outside(xs, box)
+    rhs(t + _C3 * h, xs, model, K[2], sig_s)
+    for j in range(nx):
+        xs[j] = x[j] + h * (_A41 * K[0, j] + _A42 * K[1, j] + _A43 * K[2, j])
+    if stage_box < 0:
+        stage_box = _first_outside(xs, box)
+    rhs(t + _C4 * h, xs, model, K[3], sig_s)
+    for j in range(nx):
+        xs[j] = x[j] + h * (_A51 * K[0, j] + _A52 * K[1, j] + _A53 * K[2, j] + _A54 * K[3, j])
+    if stage_box < 0:
+        stage_box = _first_outside(xs, box)
+    rhs(t + _C5 * h, xs, model, K[4], sig_s)
+    for j in range(nx):
+        xs[j] = x[j] + h * (_A61 * K[0, j] + _A62 * K[1, j] + _A63 * K[2, j] + _A64 * K[3, j] + _A65 * K[4, j])
+    if stage_box < 0:
+        stage_box = _first_outside(xs, box)
+    rhs(t + h, xs, model, K[5], sig_s)
+    for j in range(nx):
+        xn[j] = x[j] + h * (_B1 * K[0, j] + _B3 * K[2, j] + _B4 * K[3, j] + _B5 * K[4, j] + _B6 * K[5, j])
+    if stage_box < 0:
+        stage_box = _first_outside(xn, box)
+    rhs(t_new, xn, model, K[6], sig_n)
+    s2 = 0.0
+    for j in range(nx):
+        e = h * (_E1 * K[0, j] + _E3 * K[2, j] + _E4 * K[3, j] + _E5 * K[4, j] + _E6 * K[5, j] + _E7 * K[6, j])
+        sk = atol[j] + rtol * max(abs(x[j]), abs(xn[j]))
+        s2 += (e / sk) * (e / sk)
+    return math.sqrt(s2 / nx), stage_box
+
+
+@register_jitable
+def _try_bs3(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box):  # fmt: skip
+    """One Bogacki-Shampine step, as :func:`_try_dopri5` (K[3] = f(t_new, xn))."""
+    nx = x.shape[0]
+    for j in range(nx):
+        xs[j] = x[j] + h * _BS_C2 * K[0, j]
+    stage_box = _first_outside(xs, box)
+    rhs(t + _BS_C2 * h, xs, model, K[1], sig_s)
+    for j in range(nx):
+        xs[j] = x[j] + h * _BS_C3 * K[1, j]
+    if stage_box < 0:
+        stage_box = _first_outside(xs, box)
+    rhs(t + _BS_C3 * h, xs, model, K[2], sig_s)
+    for j in range(nx):
+        xn[j] = x[j] + h * (_BS_B1 * K[0, j] + _BS_B2 * K[1, j] + _BS_B3 * K[2, j])
+    if stage_box < 0:
+        stage_box = _first_outside(xn, box)
+    rhs(t_new, xn, model, K[3], sig_n)
+    s2 = 0.0
+    for j in range(nx):
+        e = h * (_BS_E1 * K[0, j] + _BS_E2 * K[1, j] + _BS_E3 * K[2, j] + _BS_E4 * K[3, j])
+        sk = atol[j] + rtol * max(abs(x[j]), abs(xn[j]))
+        s2 += (e / sk) * (e / sk)
+    return math.sqrt(s2 / nx), stage_box
+
+
+@register_jitable
+def _dense_coefficients(method: int, h: float, x: np.ndarray, xn: np.ndarray, K: np.ndarray, R: np.ndarray) -> None:
+    """The interpolant of the last step in the form of :func:`_dense`: cubic Hermite (both pairs), plus
+    DOPRI5's 4th-order correction (Hairer's CONTD5)."""
+    last = 6 if method == _DOPRI5 else 3
+    for j in range(x.shape[0]):
+        ydiff = xn[j] - x[j]
+        bspl = h * K[0, j] - ydiff
+        R[0, j] = x[j]
+        R[1, j] = ydiff
+        R[2, j] = bspl
+        R[3, j] = ydiff - h * K[last, j] - bspl
+        if method == _DOPRI5:
+            R[4, j] = h * (_D1 * K[0, j] + _D3 * K[2, j] + _D4 * K[3, j] + _D5 * K[4, j] + _D6 * K[5, j]
+                           + _D7 * K[6, j])  # fmt: skip
+        else:
+            R[4, j] = 0.0
+
+
 # ---- the loop ------------------------------------------------------------------------------------------
 @register_jitable
 def integrate(rhs, model, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray, xmax: np.ndarray, box: np.ndarray,
@@ -290,7 +393,7 @@ def integrate(rhs, model, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray, xm
     """
     if int(opts[_O.method]) == _RK4:
         return _rk4(rhs, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
-    return _dopri5(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+    return _adaptive(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
 
 
 @register_jitable
@@ -391,8 +494,9 @@ def _rk4(rhs, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, w
 
 
 @register_jitable
-def _dopri5(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
-    """Dormand-Prince 5(4) with error control per state, PI step control, breakpoints, dense output and events."""
+def _adaptive(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
+    """An embedded pair (DOPRI5 or BS3) with error control per state, PI step control, breakpoints, dense output
+    and events."""
     x, xn, xs, K, R, sig, sig_n, sig_s = ws
     nx = x0.shape[0]
     t0 = opts[_O.t0]
@@ -406,7 +510,12 @@ def _dopri5(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, a
     max_steps = int(opts[_O.max_steps])
     record_dt = opts[_O.record_dt]
     stop = opts[_O.stop_on_violation] != 0.0
-    expo1 = 0.2 - 0.75 * beta
+    method = int(opts[_O.method])
+    order = 4 if method == _DOPRI5 else 2  # of the error estimate
+    last = 6 if method == _DOPRI5 else 3  # the stage that is the next step's first (FSAL)
+    max_rate = opts[_O.max_step_rate]
+    stiff_window = opts[_O.stiff_window]
+    expo1 = 1.0 / (order + 1) - 0.75 * beta
     facc1 = 5.0  # 1/fac1: the step shrinks at most 5x ...
     facc2 = 0.1  # 1/fac2: ... and grows at most 10x
     t_eps = 1e-12 * max(1.0, abs(t_end))
@@ -432,9 +541,10 @@ def _dopri5(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, a
     facold = 1e-4
     last_rejected = False
     located = False  # the failure's state was recorded from the dense output
+    recent = 0.0  # steps over the last ~stiff_window seconds of flight (exponentially weighted)
     while t_end - t > t_eps:
-        if steps + rejected >= max_steps:
-            status, fail_t, fail_j = _STEP, t, -1
+        if steps + rejected >= max_steps or recent > max_rate * stiff_window:
+            status, fail_t, fail_j = _STEP, t, -1  # too stiff for an explicit method, or out of budget
             break
         # the step ends on the horizon or on a breakpoint when it would cross one
         t_stop = t_end
@@ -445,45 +555,13 @@ def _dopri5(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, a
         hit = t + h >= t_stop - t_eps
         if hit:
             h = t_stop - t
-        # ---- the stages
-        for j in range(nx):
-            xs[j] = x[j] + h * _A21 * K[0, j]
-        stage_box = _first_outside(xs, box)
-        rhs(t + _C2 * h, xs, model, K[1], sig_s)
-        for j in range(nx):
-            xs[j] = x[j] + h * (_A31 * K[0, j] + _A32 * K[1, j])
-        if stage_box < 0:
-            stage_box = _first_outside(xs, box)
-        rhs(t + _C3 * h, xs, model, K[2], sig_s)
-        for j in range(nx):
-            xs[j] = x[j] + h * (_A41 * K[0, j] + _A42 * K[1, j] + _A43 * K[2, j])
-        if stage_box < 0:
-            stage_box = _first_outside(xs, box)
-        rhs(t + _C4 * h, xs, model, K[3], sig_s)
-        for j in range(nx):
-            xs[j] = x[j] + h * (_A51 * K[0, j] + _A52 * K[1, j] + _A53 * K[2, j] + _A54 * K[3, j])
-        if stage_box < 0:
-            stage_box = _first_outside(xs, box)
-        rhs(t + _C5 * h, xs, model, K[4], sig_s)
-        for j in range(nx):
-            xs[j] = x[j] + h * (_A61 * K[0, j] + _A62 * K[1, j] + _A63 * K[2, j] + _A64 * K[3, j] + _A65 * K[4, j])
-        if stage_box < 0:
-            stage_box = _first_outside(xs, box)
-        rhs(t + h, xs, model, K[5], sig_s)
-        for j in range(nx):
-            xn[j] = x[j] + h * (_B1 * K[0, j] + _B3 * K[2, j] + _B4 * K[3, j] + _B5 * K[4, j] + _B6 * K[5, j])
-        if stage_box < 0:
-            stage_box = _first_outside(xn, box)
         t_new = t_stop if hit else t + h
-        rhs(t_new, xn, model, K[6], sig_n)
-        nfev += 6
-        # ---- the error estimate (RMS of the error over the tolerance, per state)
-        s2 = 0.0
-        for j in range(nx):
-            e = h * (_E1 * K[0, j] + _E3 * K[2, j] + _E4 * K[3, j] + _E5 * K[4, j] + _E6 * K[5, j] + _E7 * K[6, j])
-            sk = atol[j] + rtol * max(abs(x[j]), abs(xn[j]))
-            s2 += (e / sk) * (e / sk)
-        err = math.sqrt(s2 / nx)
+        if method == _DOPRI5:
+            err, stage_box = _try_dopri5(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box)
+            nfev += 6
+        else:
+            err, stage_box = _try_bs3(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box)
+            nfev += 3
         if not (err <= 1.0):  # rejected (NaN: a stage left the domain of the right-hand side, or overflowed)
             if stop and stage_box >= 0 and not math.isfinite(err) and h <= event_tol:
                 # the laws are undefined outside the box (a barrier controller): the crossing is bracketed
@@ -510,16 +588,9 @@ def _dopri5(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, a
             continue
         fac11 = err**expo1
         # ---- accepted: dense output over [t, t_new]
-        for j in range(nx):
-            ydiff = xn[j] - x[j]
-            bspl = h * K[0, j] - ydiff
-            R[0, j] = x[j]
-            R[1, j] = ydiff
-            R[2, j] = bspl
-            R[3, j] = ydiff - h * K[6, j] - bspl
-            R[4, j] = h * (_D1 * K[0, j] + _D3 * K[2, j] + _D4 * K[3, j] + _D5 * K[4, j] + _D6 * K[5, j]
-                           + _D7 * K[6, j])  # fmt: skip
+        _dense_coefficients(method, h, x, xn, K, R)
         steps += 1
+        recent = recent * math.exp(-h / stiff_window) + 1.0
         # ---- events inside the step: the earliest crossing of a limit, located on the dense output
         s_end = 1.0
         end_status = _OK
@@ -568,7 +639,7 @@ def _dopri5(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, a
         t = t_new
         for j in range(nx):
             x[j] = xn[j]
-            K[0, j] = K[6, j]
+            K[0, j] = K[last, j]
         for j in range(sig.shape[0]):
             sig[j] = sig_n[j]
         # ---- the next step: PI control (Hairer's DOPRI5, Lund stabilisation)

@@ -30,10 +30,14 @@ from .setup import ClosedLoop, build
 
 __all__ = ["simulate", "simulate_closed_loop", "run", "AUTO", "integration_options"]
 
-AUTO: dict[str, Any] = {"method": "dopri5", "tolerance": 1e-8}
+AUTO: dict[str, Any] = {"method": "bs3", "tolerance": 1e-9}
 """What ``method = "auto"`` means: the accuracy-controlled default, chosen by ``benchmarks/work_precision.py``
 (docs/simulation.md, "Steps sized by accuracy")."""
-_DEFAULT_TOLERANCE = {"dopri5": 1e-8}
+_DEFAULT_TOLERANCE = {"dopri5": 1e-8, "bs3": 1e-8}
+MAX_STEP_RATE = 5e3
+"""An accuracy-controlled run at tolerance 1e-8 or looser that sustains more steps per simulated second (over the
+last ~5 s) is given up (STEP_SIZE): a closed loop that stiff (a saturated actuator chattering under a very high
+gain) is not worth integrating to the tolerance. Tighter tolerances get a budget larger by (1e-8/tol)^(1/order)."""
 
 _UNITS = {"V": ("ft/s", 1.0), "h": ("ft", 1.0), "gamma": ("deg", 180 / math.pi), "alpha": ("deg", 180 / math.pi),
           "Q": ("deg/s", 180 / math.pi)}  # fmt: skip
@@ -72,10 +76,13 @@ def integration_options(sim: SimulationSettings, cl: ClosedLoop) -> tuple[np.nda
     if sc.disturbance.enabled:
         breaks[1] = sc.disturbance.t_start_s
     record_dt = sim.record_grid_s
+    # the stiffness budget grows with the work a tighter tolerance implies (steps ~ tol^(-1/(q+1)))
+    order = {"dopri5": 5, "bs3": 3}.get(method, 1)
+    rate = MAX_STEP_RATE * max(1.0, (1e-8 / tol) ** (1.0 / order)) if method != "rk4" else math.inf
     opts = OPTIONS.pack({
         "method": METHODS[method], "t0": 0.0, "t_end": sim.horizon_s, "dt": sim.dt_s if method == "rk4" else 1e-4,
         "record_every": sim.record_every, "record_dt": record_dt, "rtol": 0.0, "h_max": 0.1, "h_min": 1e-10,
-        "event_tol": 1e-5, "safety": 0.9, "pi_beta": 0.04, "max_steps": 5e7,
+        "event_tol": 1e-5, "safety": 0.9, "pi_beta": 0.04, "max_steps": 5e7, "max_step_rate": rate, "stiff_window": 5.0,
         "stop_on_violation": 1.0 if cl.stop_on_violation else 0.0, "breaks": breaks,
     })  # fmt: skip
     atol = np.ascontiguousarray(tol * cl.layout.scales) if method != "rk4" else np.ones(cl.layout.size)
@@ -98,17 +105,22 @@ def _family_ready(model: tuple[Any, ...], x0: np.ndarray, xmax: np.ndarray, box:
     if not cache.is_cached(run_family):
         print("hfvlab: compiling the closed loop (once per installation and source change; about half a minute)",
               file=sys.stderr, flush=True)  # fmt: skip
-    nx = x0.size
-    for method in METHODS.values():  # both methods share one compiled loop; a two-step flight loads it
-        opts = OPTIONS.pack({"method": method, "t0": 0.0, "t_end": 2e-3, "dt": 1e-3, "record_every": 1,
-                             "record_dt": 1e-3, "rtol": 0.0, "h_max": 1e-3, "h_min": 1e-12, "event_tol": 1e-5,
-                             "safety": 0.9, "pi_beta": 0.04, "max_steps": 100, "stop_on_violation": 1.0,
-                             "breaks": [math.inf, math.inf]})  # fmt: skip
-        n = record_capacity(opts)
-        run_family(model, x0, opts, np.ones(nx), xmax, box, env, np.empty(n), np.empty((n, nx)),
-                   np.empty((n, SIGNALS_SIZE)), np.zeros(ACCUMULATORS.size), np.zeros(EVENTS.size),
-                   workspace(nx, SIGNALS_SIZE))  # fmt: skip
+    _warm_up(run_family, model, x0, xmax, box, env)
     _fresh = True
+
+
+def _warm_up(entry: Any, model: tuple[Any, ...], x0: np.ndarray, xmax: np.ndarray, box: np.ndarray,
+             env: np.ndarray) -> None:  # fmt: skip
+    """Compile (or load) a compiled loop with a two-step flight into scratch buffers."""
+    nx = x0.size
+    opts = OPTIONS.pack({"method": METHODS["rk4"], "t0": 0.0, "t_end": 2e-3, "dt": 1e-3, "record_every": 1,
+                         "record_dt": 1e-3, "rtol": 0.0, "h_max": 1e-3, "h_min": 1e-12, "event_tol": 1e-5,
+                         "safety": 0.9, "pi_beta": 0.04, "max_steps": 100, "max_step_rate": 1e9,
+                         "stiff_window": 1.0, "stop_on_violation": 1.0, "breaks": [math.inf, math.inf]})  # fmt: skip
+    n = record_capacity(opts)
+    with np.errstate(all="ignore"):
+        entry(model, x0, opts, np.ones(nx), xmax, box, env, np.empty(n), np.empty((n, nx)), np.empty((n, SIGNALS_SIZE)),
+              np.zeros(ACCUMULATORS.size), np.zeros(EVENTS.size), workspace(nx, SIGNALS_SIZE))  # fmt: skip
 
 
 def simulate(
@@ -132,7 +144,7 @@ def simulate(
         The controller.
     dt, horizon, record_every, method, tolerance : optional
         Override the scenario's integration settings: RK4 step [s], horizon [s], record every k-th step,
-        method (``"rk4"``, ``"dopri5"``, ``"auto"``), tolerance of the accuracy-controlled methods.
+        method (``"rk4"``, ``"dopri5"``, ``"bs3"``, ``"auto"``), tolerance of the accuracy-controlled methods.
     compiled : bool
         False runs the same closed loop and loop in the interpreter (slow; for checking and reading).
 
@@ -204,6 +216,8 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
                 integrate(cl.rhs, *args)
         elif cl.is_plugin:
             runner = _plugin_runner(cl.config.step)  # type: ignore[union-attr]
+            if not runner.signatures:  # compile before timing
+                _warm_up(runner, cl.model, cl.x0, cl.xmax, cl.BOX, cl.ENV)
             wall = time.perf_counter()
             runner(*args)
         else:
@@ -347,7 +361,14 @@ def describe_failure(status: Status, t: float, index: int, cl: ClosedLoop, omega
         value = f" ({x_last[index]:.4g})" if x_last is not None else ""
         msg = f"Nussbaum argument {name}{value} left the safe range |omega| < {omega_max:g} at t = {t:.5g} s"
     elif status == Status.STEP_SIZE:
-        msg = f"the integration step fell below its minimum at t = {t:.5g} s (no state had left a box)"
+        near = ""
+        if last is not None:
+            d = [min(last[1][c] - cl.BOX[c, 0], cl.BOX[c, 1] - last[1][c]) / (cl.BOX[c, 1] - cl.BOX[c, 0]) for c in range(5)]
+            c = int(np.argmin(d))
+            near = f"; nearest a bound: {channel_name(c, cl.layout)}, {100 * d[c]:.2g} % of its box width away"
+        msg = (f"the closed loop became too stiff for the explicit method at t = {t:.5g} s (it sustained more than "
+               f"{MAX_STEP_RATE:g} steps per simulated second, or its step fell below the minimum{near}); the "
+               "fixed-step rk4 of the paper's runs steps over such a stretch, with results that depend on its step")  # fmt: skip
     else:
         msg = f"state {name} became non-finite at t = {t:.5g} s"
     return Failure(time_s=float(t), channel=name, message=msg)
