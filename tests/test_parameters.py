@@ -21,7 +21,7 @@ from hfvlab.plant import (
     trim,
     with_uncertainty,
 )
-from hfvlab.plant.flat import X_GAMMA
+from hfvlab.plant.flat import X
 
 from conftest import canard_table
 
@@ -178,11 +178,11 @@ def test_canard_ganging_cancels_the_elevator_lift(canard):
     r = trim(canard, 7700.0, 88000.0)
     _, B = jacobian(r.x, r.u, p)
     # gamma' depends on de only through lift, which the ganged canard cancels exactly (T has no de term)
-    assert B[X_GAMMA, 1] == pytest.approx(0.0, abs=1e-15)
+    assert B[X.gamma, 1] == pytest.approx(0.0, abs=1e-15)
     # without the canard the elevator does lift
     flex = pack_parameters(load_parameters("flexible"))
     _, Bf = jacobian(r.x, r.u, flex)
-    assert abs(Bf[X_GAMMA, 1]) > 1e-4
+    assert abs(Bf[X.gamma, 1]) > 1e-4
     assert r.residual < 1e-9
 
 

@@ -23,7 +23,7 @@ from hfvlab.plant import (
     signed_gains,
     trim,
 )
-from hfvlab.plant.flat import X_ALPHA, X_GAMMA, X_H, X_Q, X_V
+from hfvlab.plant.flat import X
 from hfvlab.plant.perturbations import actuate
 
 from conftest import central_jacobian, random_state
@@ -91,8 +91,8 @@ def test_kinematic_identities(flexible):
     for _ in range(10):
         x, u = random_state(rng, 3)
         f = derivatives(0.0, x, u, p)
-        assert f[X_H] == pytest.approx(x[X_V] * math.sin(x[X_GAMMA]), rel=1e-14)  # (2)
-        assert f[X_ALPHA] + f[X_GAMMA] == pytest.approx(x[X_Q], abs=1e-15)  # (4)
+        assert f[X.h] == pytest.approx(x[X.V] * math.sin(x[X.gamma]), rel=1e-14)  # (2)
+        assert f[X.alpha] + f[X.gamma] == pytest.approx(x[X.Q], abs=1e-15)  # (4)
 
 
 def test_without_aerodynamics_only_gravity_acts(rigid):
@@ -106,9 +106,9 @@ def test_without_aerodynamics_only_gravity_acts(rigid):
     x = np.array([8000.0, 88000.0, math.radians(3.0), math.radians(2.0), 0.01])
     f = derivatives(0.0, x, np.array([0.5, 0.1]), p)
     g = rigid.vehicle.g_ft_s2
-    assert f[X_V] == pytest.approx(-g * math.sin(x[X_GAMMA]), rel=1e-12)
-    assert f[X_GAMMA] == pytest.approx(-g * math.cos(x[X_GAMMA]) / x[X_V], rel=1e-12)
-    assert f[X_Q] == 0.0
+    assert f[X.V] == pytest.approx(-g * math.sin(x[X.gamma]), rel=1e-12)
+    assert f[X.gamma] == pytest.approx(-g * math.cos(x[X.gamma]) / x[X.V], rel=1e-12)
+    assert f[X.Q] == 0.0
 
 
 def test_static_deflections_equal_N_over_omega_squared(flexible):
@@ -158,8 +158,8 @@ def test_disturbances_act_only_after_their_start(flexible):
         np.testing.assert_array_equal(derivatives(t, r.x, r.u, p_d), derivatives(t, r.x, r.u, p_0))
     t = 207.5
     diff = derivatives(t, r.x, r.u, p_d) - derivatives(t, r.x, r.u, p_0)
-    assert diff[X_V] == pytest.approx(math.sin(math.pi * t / 30), rel=1e-12)
-    assert diff[X_H] == pytest.approx(2 * math.sin(math.pi * t / 30), rel=1e-12)
+    assert diff[X.V] == pytest.approx(math.sin(math.pi * t / 30), rel=1e-12)
+    assert diff[X.h] == pytest.approx(2 * math.sin(math.pi * t / 30), rel=1e-12)
     assert np.all(diff[2:] == 0)
 
 
@@ -182,14 +182,14 @@ def test_design_gains_against_finite_differences(flexible, canard):
         _, Bn = central_jacobian(lambda x, u, p=p: derivatives(0.0, x, u, p), x, u)
         An, _ = central_jacobian(lambda x, u, p=p: derivatives(0.0, x, u, p), x, u)
         sg = signed_gains(x, p)
-        assert sg[0] == pytest.approx(Bn[X_V, 0], rel=1e-7)  # g_1 exact: dV'/dPhi
-        assert sg[2] == pytest.approx(An[X_ALPHA, X_Q], rel=1e-9)  # g_3 exact: dalpha'/dQ = 1
-        assert sg[3] == pytest.approx(Bn[X_Q, 1], rel=1e-7)  # g_4 exact: dQ'/dde
+        assert sg[0] == pytest.approx(Bn[X.V, 0], rel=1e-7)  # g_1 exact: dV'/dPhi
+        assert sg[2] == pytest.approx(An[X.alpha, X.Q], rel=1e-9)  # g_3 exact: dalpha'/dQ = 1
+        assert sg[3] == pytest.approx(Bn[X.Q, 1], rel=1e-7)  # g_4 exact: dQ'/dde
         # g_2 is exact for the design model; the full model adds the T sin(alpha) term (about 3 %)
         pd = Plant(params).as_design_model().pack()
         Ad, _ = central_jacobian(lambda x, u, pd=pd: derivatives(0.0, x, u, pd), x, u)
-        assert sg[1] == pytest.approx(Ad[X_GAMMA, X_ALPHA], rel=1e-6)
-        assert sg[1] == pytest.approx(An[X_GAMMA, X_ALPHA], rel=0.06)
+        assert sg[1] == pytest.approx(Ad[X.gamma, X.alpha], rel=1e-6)
+        assert sg[1] == pytest.approx(An[X.gamma, X.alpha], rel=0.06)
     g, s = design_gains(x, p)
     assert np.all(g > 0) and tuple(s) == (1, 1, 1, -1)
 
@@ -201,7 +201,7 @@ def test_imposed_design_signs_flip_the_gains(flexible):
         pd = base.as_design_model(signs).pack()
         np.testing.assert_allclose(signed_gains(r.x, pd), signed_gains(r.x, base.pack()) * np.array(signs))
         A, B = central_jacobian(lambda x, u, pd=pd: derivatives(0.0, x, u, pd), r.x, r.u)
-        measured = [B[X_V, 0], A[X_GAMMA, X_ALPHA], A[X_ALPHA, X_Q], B[X_Q, 1]]
+        measured = [B[X.V, 0], A[X.gamma, X.alpha], A[X.alpha, X.Q], B[X.Q, 1]]
         np.testing.assert_allclose(measured, signed_gains(r.x, pd), rtol=1e-6)
 
 

@@ -22,8 +22,17 @@ from numba.extending import register_jitable
 from scipy.linalg import expm
 
 from .errors import InputError
+from .flat import FlatLayout
 
-__all__ = ["ReferenceFilter", "reference_rhs", "step_response"]
+__all__ = ["ReferenceFilter", "reference_rhs", "step_response", "FILTER_VECTOR"]
+
+FILTER_VECTOR = FlatLayout(
+    "reference filter vector",
+    [("order", 1, "-", (), "2 or 3"), ("target", 1, "ft/s or ft"), ("omega_n", 1, "rad/s"), ("zeta", 1, "-"),
+     ("p", 1, "rad/s", (), "the lag pole of the third-order filter")],
+)  # fmt: skip
+"""The flat vector of :meth:`ReferenceFilter.pack`."""
+_F = FILTER_VECTOR.at
 
 
 @dataclass(frozen=True)
@@ -90,7 +99,8 @@ class ReferenceFilter:
         ndarray, shape (5,)
             Order, target (ft/s or ft), omega_n [rad/s], zeta [-], lag pole p = pole_ratio omega_n [rad/s].
         """
-        return np.array([self.order, self.target, self.omega_n_rad_s, self.zeta, self.pole_ratio * self.omega_n_rad_s])
+        return FILTER_VECTOR.pack({"order": self.order, "target": self.target, "omega_n": self.omega_n_rad_s,
+                                   "zeta": self.zeta, "p": self.pole_ratio * self.omega_n_rad_s})  # fmt: skip
 
     def state_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """(A, b) with x' = A x + b target, x = [r, r'(, r'')].
@@ -130,16 +140,16 @@ def reference_rhs(x: np.ndarray, k: int, rp: np.ndarray, out: np.ndarray) -> flo
     float
         r'' [ft/s^3 for the velocity command, ft/s^2 for altitude].
     """
-    order = int(rp[0])
-    target = rp[1]
-    wn = rp[2]
-    z = rp[3]
+    order = int(rp[_F.order])
+    target = rp[_F.target]
+    wn = rp[_F.omega_n]
+    z = rp[_F.zeta]
     if order == 2:
         acc = wn * wn * (target - x[k]) - 2.0 * z * wn * x[k + 1]
         out[k] = x[k + 1]
         out[k + 1] = acc
         return acc
-    p = rp[4]
+    p = rp[_F.p]
     out[k] = x[k + 1]
     out[k + 1] = x[k + 2]
     out[k + 2] = (

@@ -3,7 +3,7 @@
 All functions take the plant state ``x`` = [V, h, gamma, alpha, Q, eta_1, eta_1', ...], the applied
 inputs ``Phi`` (fuel equivalence ratio) and ``de`` (elevator, rad) and the flat parameter vector
 ``p`` of :mod:`hfvlab.plant.flat`. With canard coefficients the canard is ganged, dc = k_ec de (D2);
-without them ``p[P_KEC]`` is 0 and the canard terms vanish.
+without them ``p[PP.kec]`` is 0 and the canard terms vanish.
 """
 
 from __future__ import annotations
@@ -13,50 +13,12 @@ from numba.extending import register_jitable
 
 from .atmosphere import dynamic_pressure
 from .flat import (
-    MODE_CDETA,
-    MODE_CLETA,
-    MODE_CMETA,
-    MODE_CTETA,
-    MODE_N0,
-    MODE_NA,
-    MODE_NA2,
-    MODE_NDC,
-    MODE_NDE,
+    MODE,
     MODE_VECTORS,
-    P_CBAR,
-    P_CD0,
-    P_CDA,
-    P_CDA2,
-    P_CDDC,
-    P_CDDC2,
-    P_CDDE,
-    P_CDDE2,
-    P_CL0,
-    P_CLA,
-    P_CLDC,
-    P_CLDE,
-    P_CM0,
-    P_CMA,
-    P_CMA2,
-    P_CMDC,
-    P_CMDE,
-    P_KEC,
     P_MODES,
-    P_NMODES,
-    P_S,
-    P_TA0,
-    P_TA1,
-    P_TA2,
-    P_TA3,
-    P_TPA0,
-    P_TPA1,
-    P_TPA2,
-    P_TPA3,
-    P_ZT,
-    X_ALPHA,
-    X_ETA0,
-    X_H,
-    X_V,
+    PP,
+    X_MODES,
+    X,
 )
 
 
@@ -82,8 +44,8 @@ def thrust_coefficients(alpha: float, p: np.ndarray) -> tuple[float, float]:
     ----------
     Lv et al., eqs. (10), (12).
     """
-    cphi = ((p[P_TPA3] * alpha + p[P_TPA2]) * alpha + p[P_TPA1]) * alpha + p[P_TPA0]
-    c0 = ((p[P_TA3] * alpha + p[P_TA2]) * alpha + p[P_TA1]) * alpha + p[P_TA0]
+    cphi = ((p[PP.tpa3] * alpha + p[PP.tpa2]) * alpha + p[PP.tpa1]) * alpha + p[PP.tpa0]
+    c0 = ((p[PP.ta3] * alpha + p[PP.ta2]) * alpha + p[PP.ta1]) * alpha + p[PP.ta0]
     return cphi, c0
 
 
@@ -113,25 +75,25 @@ def coefficients(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[f
     ----------
     Lv et al., eqs. (10), (12).
     """
-    a = x[X_ALPHA]
-    dc = p[P_KEC] * de
+    a = x[X.alpha]
+    dc = p[PP.kec] * de
     cphi, c0 = thrust_coefficients(a, p)
     ct = cphi * Phi + c0
-    cl = p[P_CLA] * a + p[P_CLDE] * de + p[P_CLDC] * dc + p[P_CL0]
+    cl = p[PP.cla] * a + p[PP.clde] * de + p[PP.cldc] * dc + p[PP.cl0]
     cd = (
-        (p[P_CDA2] * a + p[P_CDA]) * a
-        + (p[P_CDDE2] * de + p[P_CDDE]) * de
-        + (p[P_CDDC2] * dc + p[P_CDDC]) * dc
-        + p[P_CD0]
+        (p[PP.cda2] * a + p[PP.cda]) * a
+        + (p[PP.cdde2] * de + p[PP.cdde]) * de
+        + (p[PP.cddc2] * dc + p[PP.cddc]) * dc
+        + p[PP.cd0]
     )
-    cm = (p[P_CMA2] * a + p[P_CMA]) * a + p[P_CMDE] * de + p[P_CMDC] * dc + p[P_CM0]
-    n = int(p[P_NMODES])
+    cm = (p[PP.cma2] * a + p[PP.cma]) * a + p[PP.cmde] * de + p[PP.cmdc] * dc + p[PP.cm0]
+    n = int(p[PP.nmodes])
     for i in range(n):
-        eta = x[X_ETA0 + 2 * i]
-        ct += p[P_MODES + MODE_CTETA * n + i] * eta
-        cl += p[P_MODES + MODE_CLETA * n + i] * eta
-        cd += p[P_MODES + MODE_CDETA * n + i] * eta
-        cm += p[P_MODES + MODE_CMETA * n + i] * eta
+        eta = x[X_MODES + 2 * i]
+        ct += p[P_MODES + MODE.CT_eta * n + i] * eta
+        cl += p[P_MODES + MODE.CL_eta * n + i] * eta
+        cd += p[P_MODES + MODE.CD_eta * n + i] * eta
+        cm += p[P_MODES + MODE.CM_eta * n + i] * eta
     return ct, cl, cd, cm
 
 
@@ -163,11 +125,11 @@ def forces(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[float, 
     ----------
     Lv et al., eqs. (7)-(10).
     """
-    qbar = dynamic_pressure(x[X_V], x[X_H], p)
+    qbar = dynamic_pressure(x[X.V], x[X.h], p)
     ct, cl, cd, cm = coefficients(x, Phi, de, p)
-    qs = qbar * p[P_S]
+    qs = qbar * p[PP.s]
     T = qs * ct
-    return T, qs * cl, qs * cd, p[P_ZT] * T + qs * p[P_CBAR] * cm, qbar
+    return T, qs * cl, qs * cd, p[PP.zt] * T + qs * p[PP.cbar] * cm, qbar
 
 
 @register_jitable(inline="always")
@@ -196,16 +158,16 @@ def modal_force(i: int, x: np.ndarray, de: float, qbar: float, p: np.ndarray) ->
     ----------
     Lv et al., eq. (11).
     """
-    n = int(p[P_NMODES])
-    a = x[X_ALPHA]
-    dc = p[P_KEC] * de
+    n = int(p[PP.nmodes])
+    a = x[X.alpha]
+    dc = p[PP.kec] * de
     base = P_MODES + MODE_VECTORS * n + i * n
     s = (
-        (p[P_MODES + MODE_NA2 * n + i] * a + p[P_MODES + MODE_NA * n + i]) * a
-        + p[P_MODES + MODE_NDE * n + i] * de
-        + p[P_MODES + MODE_NDC * n + i] * dc
-        + p[P_MODES + MODE_N0 * n + i]
+        (p[P_MODES + MODE.N_alpha2 * n + i] * a + p[P_MODES + MODE.N_alpha * n + i]) * a
+        + p[P_MODES + MODE.N_de * n + i] * de
+        + p[P_MODES + MODE.N_dc * n + i] * dc
+        + p[P_MODES + MODE.N_0 * n + i]
     )
     for j in range(n):
-        s += p[base + j] * x[X_ETA0 + 2 * j]
-    return qbar * p[P_S] * s
+        s += p[base + j] * x[X_MODES + 2 * j]
+    return qbar * p[PP.s] * s

@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numba.extending import register_jitable
 
-from .flat import P_H0, P_HS, P_RHO0
+from .flat import PP
 
 
 @register_jitable(inline="always")
@@ -26,7 +26,7 @@ def density(h: float, p: np.ndarray) -> float:
     float
         Density [slug/ft^3].
     """
-    return p[P_RHO0] * math.exp(-(h - p[P_H0]) / p[P_HS])
+    return p[PP.rho0] * math.exp(-(h - p[PP.h0]) / p[PP.hs])
 
 
 @register_jitable(inline="always")

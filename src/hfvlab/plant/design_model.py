@@ -29,22 +29,8 @@ from .aero import thrust_coefficients
 from .atmosphere import dynamic_pressure
 from .flat import (
     MODEL_DESIGN,
-    P_CBAR,
-    P_CLA,
-    P_CMDC,
-    P_CMDE,
-    P_IYY,
-    P_KEC,
-    P_MASS,
-    P_MODEL,
-    P_S,
-    P_S1,
-    P_S2,
-    P_S3,
-    P_S4,
-    X_ALPHA,
-    X_H,
-    X_V,
+    PP,
+    X,
 )
 from .system import Plant
 
@@ -54,7 +40,7 @@ __all__ = ["signed_gains", "design_gains", "control_signs"]
 def signed_gains(x: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The signed gains s_i g_i, i = 1..4, of the decomposition (13)-(14) at state ``x``.
 
-    With a design-model plant vector the imposed signs ``p[P_S1..P_S4]`` are included.
+    With a design-model plant vector the imposed signs ``p[PP.s1..PP.s4]`` are included.
 
     Parameters
     ----------
@@ -72,19 +58,19 @@ def signed_gains(x: np.ndarray, p: np.ndarray) -> np.ndarray:
     ----------
     Lv et al., eqs. (13)-(14) and Section II-B (s_i, g_i).
     """
-    V, a = x[X_V], x[X_ALPHA]
-    qs = dynamic_pressure(V, x[X_H], p) * p[P_S]
+    V, a = x[X.V], x[X.alpha]
+    qs = dynamic_pressure(V, x[X.h], p) * p[PP.s]
     cphi, _ = thrust_coefficients(a, p)
     g = np.array(
         [
-            qs * cphi * np.cos(a) / p[P_MASS],
-            qs * p[P_CLA] / (p[P_MASS] * V),
+            qs * cphi * np.cos(a) / p[PP.mass],
+            qs * p[PP.cla] / (p[PP.mass] * V),
             1.0,
-            qs * p[P_CBAR] * (p[P_CMDE] + p[P_KEC] * p[P_CMDC]) / p[P_IYY],
+            qs * p[PP.cbar] * (p[PP.cmde] + p[PP.kec] * p[PP.cmdc]) / p[PP.iyy],
         ]
     )
-    if p[P_MODEL] == MODEL_DESIGN:
-        g *= p[[P_S1, P_S2, P_S3, P_S4]]
+    if p[PP.model] == MODEL_DESIGN:
+        g *= p[[PP.s1, PP.s2, PP.s3, PP.s4]]
     return g
 
 

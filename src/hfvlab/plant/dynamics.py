@@ -4,7 +4,7 @@ State ``x = [V, h, gamma, alpha, Q, eta_1, eta_1', ..., eta_n, eta_n']`` (ft/s, 
 modal displacements and rates), applied inputs ``u = [Phi, de]`` (fuel equivalence ratio, elevator
 in rad), flat parameter vector ``p`` (:mod:`hfvlab.plant.flat`).
 
-Full model (``p[P_MODEL] == MODEL_FULL``)::
+Full model (``p[PP.model] == MODEL_FULL``)::
 
     V'     = (T cos(alpha) - D)/m - g sin(gamma)                      (1)
     h'     = V sin(gamma)                                             (2)
@@ -14,7 +14,7 @@ Full model (``p[P_MODEL] == MODEL_FULL``)::
     eta_i''= -2 zeta_i w_i eta_i' - w_i^2 eta_i + N_i                 (6)
 
 plus the additive disturbances of D13 on V' and h'. The design model (``MODEL_DESIGN``) is the
-decomposition (13)-(14) flown as a plant, with the sign multipliers ``p[P_S1..P_S4]`` imposed on its
+decomposition (13)-(14) flown as a plant, with the sign multipliers ``p[PP.s1..PP.s4]`` imposed on its
 gain terms (D15); see :mod:`hfvlab.plant.design_model`.
 
 All functions are compiled with Numba; ``derivatives.py_func`` and friends are the same code run
@@ -32,63 +32,13 @@ from numba.extending import register_jitable
 from .aero import coefficients, forces, modal_force, thrust_coefficients
 from .atmosphere import dynamic_pressure
 from .flat import (
-    MODE_CDETA,
-    MODE_CLETA,
-    MODE_CMETA,
-    MODE_CTETA,
-    MODE_NA,
-    MODE_NA2,
-    MODE_NDC,
-    MODE_NDE,
-    MODE_OMEGA,
+    MODE,
     MODE_VECTORS,
-    MODE_ZETA,
     MODEL_DESIGN,
-    P_CBAR,
-    P_CDA,
-    P_CDA2,
-    P_CDDC,
-    P_CDDC2,
-    P_CDDE,
-    P_CDDE2,
-    P_CLA,
-    P_CLDC,
-    P_CLDE,
-    P_CMA,
-    P_CMA2,
-    P_CMDC,
-    P_CMDE,
-    P_DIST_AH,
-    P_DIST_AV,
-    P_DIST_ON,
-    P_DIST_T0,
-    P_DIST_W,
-    P_G,
-    P_HS,
-    P_IYY,
-    P_KEC,
-    P_MASS,
-    P_MODEL,
     P_MODES,
-    P_NMODES,
-    P_S,
-    P_S1,
-    P_S2,
-    P_S3,
-    P_S4,
-    P_TA1,
-    P_TA2,
-    P_TA3,
-    P_TPA1,
-    P_TPA2,
-    P_TPA3,
-    P_ZT,
-    X_ALPHA,
-    X_ETA0,
-    X_GAMMA,
-    X_H,
-    X_Q,
-    X_V,
+    PP,
+    X_MODES,
+    X,
 )
 
 
@@ -110,29 +60,29 @@ def disturbance(t: float, p: np.ndarray) -> tuple[float, float]:
     d_h : float
         Rate added to h' [ft/s].
     """
-    if p[P_DIST_ON] == 0.0 or t <= p[P_DIST_T0]:
+    if p[PP.dist_on] == 0.0 or t <= p[PP.dist_t0]:
         return 0.0, 0.0
-    s = math.sin(p[P_DIST_W] * t)
-    return p[P_DIST_AV] * s, p[P_DIST_AH] * s
+    s = math.sin(p[PP.dist_w] * t)
+    return p[PP.dist_av] * s, p[PP.dist_ah] * s
 
 
 @register_jitable(inline="always")
 def _modes_into(x: np.ndarray, de: float, qbar: float, p: np.ndarray, xdot: np.ndarray) -> None:
-    n = int(p[P_NMODES])
+    n = int(p[PP.nmodes])
     for i in range(n):
-        zeta = p[P_MODES + MODE_ZETA * n + i]
-        w = p[P_MODES + MODE_OMEGA * n + i]
-        eta = x[X_ETA0 + 2 * i]
-        eta_d = x[X_ETA0 + 2 * i + 1]
-        xdot[X_ETA0 + 2 * i] = eta_d
-        xdot[X_ETA0 + 2 * i + 1] = -2.0 * zeta * w * eta_d - w * w * eta + modal_force(i, x, de, qbar, p)
+        zeta = p[P_MODES + MODE.zeta * n + i]
+        w = p[P_MODES + MODE.omega * n + i]
+        eta = x[X_MODES + 2 * i]
+        eta_d = x[X_MODES + 2 * i + 1]
+        xdot[X_MODES + 2 * i] = eta_d
+        xdot[X_MODES + 2 * i + 1] = -2.0 * zeta * w * eta_d - w * w * eta + modal_force(i, x, de, qbar, p)
 
 
 @register_jitable(inline="always")
 def rhs_into(t: float, x: np.ndarray, Phi: float, de: float, p: np.ndarray, xdot: np.ndarray) -> None:
     """Write the state derivative at (t, x, u) into ``xdot`` (no allocation; the kernel's form).
 
-    Flies the full model (1)-(6) or, with ``p[P_MODEL] == MODEL_DESIGN``, the design model (13)-(14);
+    Flies the full model (1)-(6) or, with ``p[PP.model] == MODEL_DESIGN``, the design model (13)-(14);
     the D13 disturbances are added to V' and h' in both.
 
     Parameters
@@ -155,28 +105,28 @@ def rhs_into(t: float, x: np.ndarray, Phi: float, de: float, p: np.ndarray, xdot
     ----------
     Lv et al., eqs. (1)-(12); design model eqs. (13)-(14).
     """
-    m = p[P_MASS]
-    g = p[P_G]
-    V = x[X_V]
-    gam = x[X_GAMMA]
-    a = x[X_ALPHA]
+    m = p[PP.mass]
+    g = p[PP.g]
+    V = x[X.V]
+    gam = x[X.gamma]
+    a = x[X.alpha]
     dV, dh = disturbance(t, p)
-    if p[P_MODEL] == MODEL_DESIGN:
+    if p[PP.model] == MODEL_DESIGN:
         _design_into(x, Phi, de, p, xdot)
-        xdot[X_V] += dV
-        xdot[X_H] += dh
+        xdot[X.V] += dV
+        xdot[X.h] += dh
         return
     # reciprocals first: they do not wait for the inputs, the forces do
     inv_mV = 1.0 / (m * V)
     inv_m = 1.0 / m
-    inv_I = 1.0 / p[P_IYY]
+    inv_I = 1.0 / p[PP.iyy]
     T, L, D, M, qbar = forces(x, Phi, de, p)
     gamma_dot = (L + T * math.sin(a)) * inv_mV - g * math.cos(gam) / V
-    xdot[X_V] = (T * math.cos(a) - D) * inv_m - g * math.sin(gam) + dV
-    xdot[X_H] = V * math.sin(gam) + dh
-    xdot[X_GAMMA] = gamma_dot
-    xdot[X_ALPHA] = x[X_Q] - gamma_dot
-    xdot[X_Q] = M * inv_I
+    xdot[X.V] = (T * math.cos(a) - D) * inv_m - g * math.sin(gam) + dV
+    xdot[X.h] = V * math.sin(gam) + dh
+    xdot[X.gamma] = gamma_dot
+    xdot[X.alpha] = x[X.Q] - gamma_dot
+    xdot[X.Q] = M * inv_I
     _modes_into(x, de, qbar, p, xdot)
 
 
@@ -194,24 +144,24 @@ def _design_into(x: np.ndarray, Phi: float, de: float, p: np.ndarray, xdot: np.n
         alpha' = s3 Q - (qS/(mV))[CL_alpha alpha + CL_0 + CL_de de + CL_dc dc + CL_eta eta] + g cos(gamma)/V
         Q'     = (qS/Iyy)[cbar s4 (CM_de + k_ec CM_dc) de + z_T C_T + cbar (C_M - (CM_de + k_ec CM_dc) de)]
     """
-    m = p[P_MASS]
-    g = p[P_G]
-    V = x[X_V]
-    gam = x[X_GAMMA]
-    a = x[X_ALPHA]
-    qbar = dynamic_pressure(V, x[X_H], p)
-    qs = qbar * p[P_S]
+    m = p[PP.mass]
+    g = p[PP.g]
+    V = x[X.V]
+    gam = x[X.gamma]
+    a = x[X.alpha]
+    qbar = dynamic_pressure(V, x[X.h], p)
+    qs = qbar * p[PP.s]
     ct, cl, cd, cm = coefficients(x, Phi, de, p)
     cphi, _c0 = thrust_coefficients(a, p)
-    ct_signed = ct + (p[P_S1] - 1.0) * cphi * Phi
-    xdot[X_V] = qs * (ct_signed * math.cos(a) - cd) / m - g * math.sin(gam)
-    xdot[X_H] = V * gam
+    ct_signed = ct + (p[PP.s1] - 1.0) * cphi * Phi
+    xdot[X.V] = qs * (ct_signed * math.cos(a) - cd) / m - g * math.sin(gam)
+    xdot[X.h] = V * gam
     lift_part = qs * cl / (m * V)
-    xdot[X_GAMMA] = lift_part + (p[P_S2] - 1.0) * qs * p[P_CLA] * a / (m * V) - g * math.cos(gam) / V
-    xdot[X_ALPHA] = p[P_S3] * x[X_Q] - lift_part + g * math.cos(gam) / V
-    cm_de = p[P_CMDE] + p[P_KEC] * p[P_CMDC]
-    cm_signed = cm + (p[P_S4] - 1.0) * cm_de * de
-    xdot[X_Q] = qs * (p[P_ZT] * ct + p[P_CBAR] * cm_signed) / p[P_IYY]
+    xdot[X.gamma] = lift_part + (p[PP.s2] - 1.0) * qs * p[PP.cla] * a / (m * V) - g * math.cos(gam) / V
+    xdot[X.alpha] = p[PP.s3] * x[X.Q] - lift_part + g * math.cos(gam) / V
+    cm_de = p[PP.cmde] + p[PP.kec] * p[PP.cmdc]
+    cm_signed = cm + (p[PP.s4] - 1.0) * cm_de * de
+    xdot[X.Q] = qs * (p[PP.zt] * ct + p[PP.cbar] * cm_signed) / p[PP.iyy]
     _modes_into(x, de, qbar, p, xdot)
 
 
@@ -271,36 +221,36 @@ def jacobian(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, n
     Lv et al., eqs. (1)-(12).
     """
     nx = x.shape[0]
-    n = int(p[P_NMODES])
+    n = int(p[PP.nmodes])
     A = np.zeros((nx, nx))
     B = np.zeros((nx, 2))
-    m = p[P_MASS]
-    g = p[P_G]
-    S = p[P_S]
-    cbar = p[P_CBAR]
-    zT = p[P_ZT]
-    Iyy = p[P_IYY]
-    V = x[X_V]
-    gam = x[X_GAMMA]
-    a = x[X_ALPHA]
+    m = p[PP.mass]
+    g = p[PP.g]
+    S = p[PP.s]
+    cbar = p[PP.cbar]
+    zT = p[PP.zt]
+    Iyy = p[PP.iyy]
+    V = x[X.V]
+    gam = x[X.gamma]
+    a = x[X.alpha]
     Phi = u[0]
     de = u[1]
-    k = p[P_KEC]
+    k = p[PP.kec]
     dc = k * de
-    qbar = dynamic_pressure(V, x[X_H], p)
+    qbar = dynamic_pressure(V, x[X.h], p)
     q_V = 2.0 * qbar / V
-    q_h = -qbar / p[P_HS]
+    q_h = -qbar / p[PP.hs]
     ct, cl, cd, cm = coefficients(x, Phi, de, p)
     cphi, _c0 = thrust_coefficients(a, p)
     # coefficient partials
-    ct_a = (3.0 * p[P_TPA3] * a + 2.0 * p[P_TPA2]) * a + p[P_TPA1]
-    ct_a = ct_a * Phi + (3.0 * p[P_TA3] * a + 2.0 * p[P_TA2]) * a + p[P_TA1]
-    cl_a = p[P_CLA]
-    cd_a = 2.0 * p[P_CDA2] * a + p[P_CDA]
-    cm_a = 2.0 * p[P_CMA2] * a + p[P_CMA]
-    cl_de = p[P_CLDE] + k * p[P_CLDC]
-    cd_de = 2.0 * p[P_CDDE2] * de + p[P_CDDE] + k * (2.0 * p[P_CDDC2] * dc + p[P_CDDC])
-    cm_de = p[P_CMDE] + k * p[P_CMDC]
+    ct_a = (3.0 * p[PP.tpa3] * a + 2.0 * p[PP.tpa2]) * a + p[PP.tpa1]
+    ct_a = ct_a * Phi + (3.0 * p[PP.ta3] * a + 2.0 * p[PP.ta2]) * a + p[PP.ta1]
+    cl_a = p[PP.cla]
+    cd_a = 2.0 * p[PP.cda2] * a + p[PP.cda]
+    cm_a = 2.0 * p[PP.cma2] * a + p[PP.cma]
+    cl_de = p[PP.clde] + k * p[PP.cldc]
+    cd_de = 2.0 * p[PP.cdde2] * de + p[PP.cdde] + k * (2.0 * p[PP.cddc2] * dc + p[PP.cddc])
+    cm_de = p[PP.cmde] + k * p[PP.cmdc]
     qs = qbar * S
     T = qs * ct
     L = qs * cl
@@ -317,58 +267,58 @@ def jacobian(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, n
     M_P = zT * T_P
     M_de = qs * cbar * cm_de
     # (1) V'
-    A[X_V, X_V] = (T_V * ca - D_V) / m
-    A[X_V, X_H] = (T_h * ca - D_h) / m
-    A[X_V, X_GAMMA] = -g * math.cos(gam)
-    A[X_V, X_ALPHA] = (T_a * ca - T * sa - D_a) / m
-    B[X_V, 0] = T_P * ca / m
-    B[X_V, 1] = -D_de / m
+    A[X.V, X.V] = (T_V * ca - D_V) / m
+    A[X.V, X.h] = (T_h * ca - D_h) / m
+    A[X.V, X.gamma] = -g * math.cos(gam)
+    A[X.V, X.alpha] = (T_a * ca - T * sa - D_a) / m
+    B[X.V, 0] = T_P * ca / m
+    B[X.V, 1] = -D_de / m
     # (2) h'
-    A[X_H, X_V] = math.sin(gam)
-    A[X_H, X_GAMMA] = V * math.cos(gam)
+    A[X.h, X.V] = math.sin(gam)
+    A[X.h, X.gamma] = V * math.cos(gam)
     # (3) gamma'
     num = L + T * sa
-    A[X_GAMMA, X_V] = (L_V + T_V * sa) / mV - num / (mV * V) + g * math.cos(gam) / (V * V)
-    A[X_GAMMA, X_H] = (L_h + T_h * sa) / mV
-    A[X_GAMMA, X_GAMMA] = g * math.sin(gam) / V
-    A[X_GAMMA, X_ALPHA] = (L_a + T_a * sa + T * ca) / mV
-    B[X_GAMMA, 0] = T_P * sa / mV
-    B[X_GAMMA, 1] = L_de / mV
+    A[X.gamma, X.V] = (L_V + T_V * sa) / mV - num / (mV * V) + g * math.cos(gam) / (V * V)
+    A[X.gamma, X.h] = (L_h + T_h * sa) / mV
+    A[X.gamma, X.gamma] = g * math.sin(gam) / V
+    A[X.gamma, X.alpha] = (L_a + T_a * sa + T * ca) / mV
+    B[X.gamma, 0] = T_P * sa / mV
+    B[X.gamma, 1] = L_de / mV
     # (5) Q'
-    A[X_Q, X_V] = M_V / Iyy
-    A[X_Q, X_H] = M_h / Iyy
-    A[X_Q, X_ALPHA] = M_a / Iyy
-    B[X_Q, 0] = M_P / Iyy
-    B[X_Q, 1] = M_de / Iyy
+    A[X.Q, X.V] = M_V / Iyy
+    A[X.Q, X.h] = M_h / Iyy
+    A[X.Q, X.alpha] = M_a / Iyy
+    B[X.Q, 0] = M_P / Iyy
+    B[X.Q, 1] = M_de / Iyy
     # modal couplings into the rigid equations and the modal equations (6)
     for j in range(n):
-        col = X_ETA0 + 2 * j
-        T_e = qs * p[P_MODES + MODE_CTETA * n + j]
-        L_e = qs * p[P_MODES + MODE_CLETA * n + j]
-        D_e = qs * p[P_MODES + MODE_CDETA * n + j]
-        M_e = zT * T_e + qs * cbar * p[P_MODES + MODE_CMETA * n + j]
-        A[X_V, col] = (T_e * ca - D_e) / m
-        A[X_GAMMA, col] = (L_e + T_e * sa) / mV
-        A[X_Q, col] = M_e / Iyy
+        col = X_MODES + 2 * j
+        T_e = qs * p[P_MODES + MODE.CT_eta * n + j]
+        L_e = qs * p[P_MODES + MODE.CL_eta * n + j]
+        D_e = qs * p[P_MODES + MODE.CD_eta * n + j]
+        M_e = zT * T_e + qs * cbar * p[P_MODES + MODE.CM_eta * n + j]
+        A[X.V, col] = (T_e * ca - D_e) / m
+        A[X.gamma, col] = (L_e + T_e * sa) / mV
+        A[X.Q, col] = M_e / Iyy
     for i in range(n):
-        row = X_ETA0 + 2 * i + 1
-        zeta = p[P_MODES + MODE_ZETA * n + i]
-        w = p[P_MODES + MODE_OMEGA * n + i]
+        row = X_MODES + 2 * i + 1
+        zeta = p[P_MODES + MODE.zeta * n + i]
+        w = p[P_MODES + MODE.omega * n + i]
         A[row - 1, row] = 1.0
         A[row, row] = -2.0 * zeta * w
         A[row, row - 1] = -w * w
         Ni = modal_force(i, x, de, qbar, p)
-        A[row, X_V] = Ni * q_V / qbar
-        A[row, X_H] = Ni * q_h / qbar
-        A[row, X_ALPHA] = qs * (2.0 * p[P_MODES + MODE_NA2 * n + i] * a + p[P_MODES + MODE_NA * n + i])
-        B[row, 1] = qs * (p[P_MODES + MODE_NDE * n + i] + k * p[P_MODES + MODE_NDC * n + i])
+        A[row, X.V] = Ni * q_V / qbar
+        A[row, X.h] = Ni * q_h / qbar
+        A[row, X.alpha] = qs * (2.0 * p[P_MODES + MODE.N_alpha2 * n + i] * a + p[P_MODES + MODE.N_alpha * n + i])
+        B[row, 1] = qs * (p[P_MODES + MODE.N_de * n + i] + k * p[P_MODES + MODE.N_dc * n + i])
         base = P_MODES + MODE_VECTORS * n + i * n
         for j in range(n):
-            A[row, X_ETA0 + 2 * j] += qs * p[base + j]
+            A[row, X_MODES + 2 * j] += qs * p[base + j]
     # (4) alpha' = Q - gamma'
     for c in range(nx):
-        A[X_ALPHA, c] = -A[X_GAMMA, c]
-    A[X_ALPHA, X_Q] += 1.0
-    B[X_ALPHA, 0] = -B[X_GAMMA, 0]
-    B[X_ALPHA, 1] = -B[X_GAMMA, 1]
+        A[X.alpha, c] = -A[X.gamma, c]
+    A[X.alpha, X.Q] += 1.0
+    B[X.alpha, 0] = -B[X.gamma, 0]
+    B[X.alpha, 1] = -B[X.gamma, 1]
     return A, B

@@ -2,12 +2,12 @@
 
 The model functions of :mod:`hfvlab.plant.dynamics` take the plant as one float64 vector ``p`` so
 that Numba can compile them once and any parameter set, disturbance or sign pattern can be flown
-without recompiling. The index constants below are the only place that knows the layout; nothing
-outside ``plant/`` and the simulation kernel indexes ``p`` directly.
+without recompiling. The declarations below are the only place that knows the layout; nothing
+outside ``plant/`` and the compiled closed loop indexes ``p`` directly.
 
 Layout
 ------
-``p[0:P_FIXED]`` holds fixed slots (model kind, imposed design-model signs, disturbance, vehicle,
+``p[0:P_MODES]`` holds fixed slots (model kind, imposed design-model signs, disturbance, vehicle,
 atmosphere, coefficients, canard ganging, number of modes). The mode block follows at ``P_MODES``:
 for ``n`` modes, eleven vectors of length ``n`` (``MODE_*`` offsets, times ``n``) and then the
 ``n x n`` matrix N_eta row by row.
@@ -15,87 +15,71 @@ for ``n`` modes, eleven vectors of length ``n`` (``MODE_*`` offsets, times ``n``
 
 from __future__ import annotations
 
+from collections import namedtuple
+from typing import Any
+
 import numpy as np
 
+from ..flat import Block, FlatLayout
 from .parameters import PlantParameters
 
 # model kind
 MODEL_FULL = 0
 MODEL_DESIGN = 1
 
-P_MODEL = 0
-P_S1 = 1  # imposed sign multipliers of the design-model gains g_1..g_4 (D15); 1 for the full model
-P_S2 = 2
-P_S3 = 3
-P_S4 = 4
-P_DIST_ON = 5
-P_DIST_T0 = 6  # s, disturbances act for t > t0 (D13)
-P_DIST_AV = 7  # ft/s^2 added to V'
-P_DIST_AH = 8  # ft/s added to h'
-P_DIST_W = 9  # rad/s
-P_MASS = 10
-P_IYY = 11
-P_S = 12
-P_CBAR = 13
-P_ZT = 14
-P_G = 15
-P_RHO0 = 16
-P_H0 = 17
-P_HS = 18
-P_CLA = 19
-P_CLDE = 20
-P_CL0 = 21
-P_CLDC = 22
-P_CDA2 = 23
-P_CDA = 24
-P_CDDE2 = 25
-P_CDDE = 26
-P_CD0 = 27
-P_CDDC2 = 28
-P_CDDC = 29
-P_CMA2 = 30
-P_CMA = 31
-P_CMDE = 32
-P_CM0 = 33
-P_CMDC = 34
-P_TPA3 = 35
-P_TPA2 = 36
-P_TPA1 = 37
-P_TPA0 = 38
-P_TA3 = 39
-P_TA2 = 40
-P_TA1 = 41
-P_TA0 = 42
-P_KEC = 43
-P_NMODES = 44
-P_MODES = 45
-P_FIXED = P_MODES
+PARAMS = FlatLayout(
+    "plant parameters",
+    [
+        Block("model", 1, "-", (), "MODEL_FULL (eqs. 1-12) or MODEL_DESIGN (the decomposition 13-14 as a plant)"),
+        Block("s1", 1, "-", (), "imposed sign multiplier of the design-model gain g_1 (D15); 1 for the full model"),
+        Block("s2", 1, "-", (), "... of g_2"),
+        Block("s3", 1, "-", (), "... of g_3"),
+        Block("s4", 1, "-", (), "... of g_4"),
+        Block("dist_on", 1, "-", (), "1: the disturbances of D13 act"),
+        Block("dist_t0", 1, "s", (), "they act for t > t0"),
+        Block("dist_av", 1, "ft/s^2", (), "amplitude added to V'"),
+        Block("dist_ah", 1, "ft/s", (), "amplitude added to h'"),
+        Block("dist_w", 1, "rad/s", (), "their frequency"),
+        Block("mass", 1, "slug/ft", (), "mass per unit span"),
+        Block("iyy", 1, "slug ft^2/ft", (), "pitch inertia per unit span"),
+        Block("s", 1, "ft^2/ft", (), "reference area per unit span"),
+        Block("cbar", 1, "ft", (), "mean aerodynamic chord"),
+        Block("zt", 1, "ft", (), "thrust moment arm"),
+        Block("g", 1, "ft/s^2", (), "gravity"),
+        Block("rho0", 1, "slug/ft^3", (), "density at h0"),
+        Block("h0", 1, "ft", (), "reference altitude of the atmosphere"),
+        Block("hs", 1, "ft", (), "scale height"),
+        *(Block(n, 1, "-", (), "lift coefficient") for n in ("cla", "clde", "cl0", "cldc")),
+        *(Block(n, 1, "-", (), "drag coefficient") for n in ("cda2", "cda", "cdde2", "cdde", "cd0", "cddc2", "cddc")),
+        *(Block(n, 1, "-", (), "moment coefficient") for n in ("cma2", "cma", "cmde", "cm0", "cmdc")),
+        *(Block(n, 1, "-", (), "C_T,Phi(alpha) coefficient") for n in ("tpa3", "tpa2", "tpa1", "tpa0")),
+        *(Block(n, 1, "-", (), "C_T(alpha) coefficient") for n in ("ta3", "ta2", "ta1", "ta0")),
+        Block("kec", 1, "-", (), "canard ganging ratio k_ec (D2; 0 without canard)"),
+        Block("nmodes", 1, "-", (), "number of flexible modes n"),
+    ],
+)
+"""The fixed part of the flat plant vector ``p``; the mode block follows at ``P_MODES``."""
+PP = PARAMS.at
+P_MODES = PARAMS.size  # the mode block: MODE_VECTORS vectors of length n, then the n x n matrix N_eta
 
-MODE_ZETA = 0
-MODE_OMEGA = 1
-MODE_NA2 = 2
-MODE_NA = 3
-MODE_NDE = 4
-MODE_NDC = 5
-MODE_N0 = 6
-MODE_CLETA = 7
-MODE_CDETA = 8
-MODE_CMETA = 9
-MODE_CTETA = 10
-MODE_VECTORS = 11
+MODE_VECTOR_NAMES = ("zeta", "omega", "N_alpha2", "N_alpha", "N_de", "N_dc", "N_0", "CL_eta", "CD_eta", "CM_eta",
+                     "CT_eta")  # fmt: skip
+MODE: Any = namedtuple("Mode", MODE_VECTOR_NAMES)(*range(len(MODE_VECTOR_NAMES)))
+"""Position of each length-n vector in the mode block (vector k starts at ``P_MODES + k n``)."""
+MODE_VECTORS = len(MODE_VECTOR_NAMES)
 
-# state indices of the rigid body; mode i occupies X_ETA0 + 2 i (eta_i) and X_ETA0 + 2 i + 1 (eta_i')
-X_V = 0
-X_H = 1
-X_GAMMA = 2
-X_ALPHA = 3
-X_Q = 4
-X_ETA0 = 5
-U_PHI = 0
-U_DE = 1
+STATE = FlatLayout(
+    "plant state",
+    [("V", 1, "ft/s"), ("h", 1, "ft"), ("gamma", 1, "rad"), ("alpha", 1, "rad"), ("Q", 1, "rad/s")],
+)
+"""The rigid-body states; mode i occupies ``X_MODES + 2 i`` (eta_i) and ``X_MODES + 2 i + 1`` (eta_i')."""
+X = STATE.at
+X_MODES = STATE.size
+INPUTS = FlatLayout("plant inputs", [("Phi", 1, "-"), ("de", 1, "rad")])
+U = INPUTS.at
 
-STATE_NAMES_RIGID = ("V", "h", "gamma", "alpha", "Q")
-STATE_UNITS_RIGID = ("ft/s", "ft", "rad", "rad", "rad/s")
+STATE_NAMES_RIGID = STATE.names
+STATE_UNITS_RIGID = STATE.units
 
 
 def n_states(n_modes: int) -> int:
@@ -111,7 +95,7 @@ def n_states(n_modes: int) -> int:
     int
         5 + 2 n.
     """
-    return X_ETA0 + 2 * n_modes
+    return X_MODES + 2 * n_modes
 
 
 def state_names(n_modes: int) -> tuple[str, ...]:
@@ -174,41 +158,33 @@ def pack_parameters(
     numpy.ndarray of float64, shape (P_MODES + n (11 + n),)
     """
     n = params.n_modes
-    p = np.zeros(P_MODES + n * (MODE_VECTORS + n))
-    p[P_MODEL] = model
-    p[P_S1 : P_S4 + 1] = signs
     on, t0, av, ah, w = disturbance
-    p[P_DIST_ON] = 1.0 if on else 0.0
-    p[P_DIST_T0], p[P_DIST_AV], p[P_DIST_AH], p[P_DIST_W] = t0, av, ah, w
     v, a = params.vehicle, params.atmosphere
-    p[P_MASS], p[P_IYY], p[P_S], p[P_CBAR] = v.mass_slug_per_ft, v.Iyy_slug_ft2_per_ft, v.S_ft2_per_ft, v.cbar_ft
-    p[P_ZT], p[P_G] = v.z_T_ft, v.g_ft_s2
-    p[P_RHO0], p[P_H0], p[P_HS] = a.rho0_slug_ft3, a.h0_ft, a.hs_ft
     lf, dr, mo, th = params.lift, params.drag, params.moment, params.thrust
-    p[P_CLA], p[P_CLDE], p[P_CL0], p[P_CLDC] = lf.CL_alpha, lf.CL_de, lf.CL_0, lf.CL_dc or 0.0
-    p[P_CDA2], p[P_CDA], p[P_CDDE2], p[P_CDDE], p[P_CD0] = dr.CD_alpha2, dr.CD_alpha, dr.CD_de2, dr.CD_de, dr.CD_0
-    p[P_CDDC2], p[P_CDDC] = dr.CD_dc2 or 0.0, dr.CD_dc or 0.0
-    p[P_CMA2], p[P_CMA], p[P_CMDE], p[P_CM0], p[P_CMDC] = mo.CM_alpha2, mo.CM_alpha, mo.CM_de, mo.CM_0, mo.CM_dc or 0.0
-    p[P_TPA3], p[P_TPA2], p[P_TPA1], p[P_TPA0] = th.CTphi_alpha3, th.CTphi_alpha2, th.CTphi_alpha, th.CTphi_0
-    p[P_TA3], p[P_TA2], p[P_TA1], p[P_TA0] = th.CT_alpha3, th.CT_alpha2, th.CT_alpha, th.CT_0
-    p[P_KEC] = params.k_ec
-    p[P_NMODES] = n
+    fixed = PARAMS.pack({
+        "model": model, "s1": signs[0], "s2": signs[1], "s3": signs[2], "s4": signs[3],
+        "dist_on": 1.0 if on else 0.0, "dist_t0": t0, "dist_av": av, "dist_ah": ah, "dist_w": w,
+        "mass": v.mass_slug_per_ft, "iyy": v.Iyy_slug_ft2_per_ft, "s": v.S_ft2_per_ft, "cbar": v.cbar_ft,
+        "zt": v.z_T_ft, "g": v.g_ft_s2, "rho0": a.rho0_slug_ft3, "h0": a.h0_ft, "hs": a.hs_ft,
+        "cla": lf.CL_alpha, "clde": lf.CL_de, "cl0": lf.CL_0, "cldc": lf.CL_dc or 0.0,
+        "cda2": dr.CD_alpha2, "cda": dr.CD_alpha, "cdde2": dr.CD_de2, "cdde": dr.CD_de, "cd0": dr.CD_0,
+        "cddc2": dr.CD_dc2 or 0.0, "cddc": dr.CD_dc or 0.0,
+        "cma2": mo.CM_alpha2, "cma": mo.CM_alpha, "cmde": mo.CM_de, "cm0": mo.CM_0, "cmdc": mo.CM_dc or 0.0,
+        "tpa3": th.CTphi_alpha3, "tpa2": th.CTphi_alpha2, "tpa1": th.CTphi_alpha, "tpa0": th.CTphi_0,
+        "ta3": th.CT_alpha3, "ta2": th.CT_alpha2, "ta1": th.CT_alpha, "ta0": th.CT_0,
+        "kec": params.k_ec, "nmodes": n,
+    })  # fmt: skip
+    p = np.zeros(P_MODES + n * (MODE_VECTORS + n))
+    p[:P_MODES] = fixed
     if params.modes is not None:
         m = params.modes
         vectors = {
-            MODE_ZETA: m.zeta,
-            MODE_OMEGA: m.omega_rad_s,
-            MODE_NA2: m.N_alpha2,
-            MODE_NA: m.N_alpha,
-            MODE_NDE: m.N_de,
-            MODE_NDC: m.N_dc or (0.0,) * n,
-            MODE_N0: m.N_0,
-            MODE_CLETA: m.CL_eta,
-            MODE_CDETA: m.CD_eta,
-            MODE_CMETA: m.CM_eta,
-            MODE_CTETA: m.CT_eta,
-        }
-        for k, vec in vectors.items():
+            "zeta": m.zeta, "omega": m.omega_rad_s, "N_alpha2": m.N_alpha2, "N_alpha": m.N_alpha, "N_de": m.N_de,
+            "N_dc": m.N_dc or (0.0,) * n, "N_0": m.N_0, "CL_eta": m.CL_eta, "CD_eta": m.CD_eta, "CM_eta": m.CM_eta,
+            "CT_eta": m.CT_eta,
+        }  # fmt: skip
+        for name, vec in vectors.items():
+            k = MODE_VECTOR_NAMES.index(name)
             p[P_MODES + k * n : P_MODES + (k + 1) * n] = vec
         p[P_MODES + MODE_VECTORS * n :] = np.asarray(m.N_eta, dtype=float).ravel()
     return p

@@ -16,6 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numba.extending import register_jitable
 
+from ..flat import FlatLayout
 from .parameters import ParameterError, PlantParameters
 
 __all__ = [
@@ -24,7 +25,7 @@ __all__ = [
     "draw_uncertainty",
     "with_uncertainty",
     "actuate",
-    "A_PHI_SIGN",
+    "ACTUATOR_VECTOR",
 ]
 
 
@@ -84,16 +85,14 @@ def with_uncertainty(params: PlantParameters, seed: int, bound: float = 0.2) -> 
     return params.perturbed(draw_uncertainty(params, seed, bound))
 
 
-# Packed actuator vector (see Actuators.pack): sign and limits per channel, fault time.
-A_PHI_SIGN = 0
-A_DE_SIGN = 1
-A_FAULT_T = 2
-A_SAT_ON = 3
-A_PHI_MIN = 4
-A_PHI_MAX = 5
-A_DE_MIN = 6
-A_DE_MAX = 7
-A_SIZE = 8
+ACTUATOR_VECTOR = FlatLayout(
+    "actuator vector",
+    [("Phi_sign", 1, "-", (), "-1 when the throttle is reversed"), ("de_sign", 1, "-", (), "-1: elevator reversed"),
+     ("fault_t", 1, "s", (), "onset of the faults"), ("sat_on", 1, "-", (), "1: saturate"),
+     ("Phi_min", 1), ("Phi_max", 1), ("de_min", 1, "rad"), ("de_max", 1, "rad")],
+)  # fmt: skip
+"""The flat actuator vector of :meth:`Actuators.pack`: sign and limits per channel, fault time."""
+_A = ACTUATOR_VECTOR.at
 
 
 @dataclass(frozen=True)
@@ -193,14 +192,11 @@ class Actuators:
             [Phi sign (+-1), de sign (+-1), fault time (s), saturate (0/1), Phi_min, Phi_max,
             de_min (rad), de_max (rad)].
         """
-        a = np.zeros(A_SIZE)
-        a[A_PHI_SIGN] = -1.0 if self.Phi_reversed else 1.0
-        a[A_DE_SIGN] = -1.0 if self.de_reversed else 1.0
-        a[A_FAULT_T] = self.fault_time_s
-        a[A_SAT_ON] = 1.0 if self.saturate else 0.0
-        a[A_PHI_MIN], a[A_PHI_MAX] = self.Phi_min, self.Phi_max
-        a[A_DE_MIN], a[A_DE_MAX] = self.de_min_rad, self.de_max_rad
-        return a
+        return ACTUATOR_VECTOR.pack({
+            "Phi_sign": -1.0 if self.Phi_reversed else 1.0, "de_sign": -1.0 if self.de_reversed else 1.0,
+            "fault_t": self.fault_time_s, "sat_on": 1.0 if self.saturate else 0.0, "Phi_min": self.Phi_min,
+            "Phi_max": self.Phi_max, "de_min": self.de_min_rad, "de_max": self.de_max_rad,
+        })  # fmt: skip
 
     def contains(self, Phi: float, de_rad: float) -> bool:
         """True when (Phi, de) lies inside the limits.
@@ -244,12 +240,12 @@ def actuate(t: float, Phi_cmd: float, de_cmd: float, a: np.ndarray) -> tuple[flo
     """
     Phi = Phi_cmd
     de = de_cmd
-    if t >= a[A_FAULT_T]:
-        Phi = a[A_PHI_SIGN] * Phi
-        de = a[A_DE_SIGN] * de
-    if a[A_SAT_ON] != 0.0:
-        Phi = min(max(Phi, a[A_PHI_MIN]), a[A_PHI_MAX])
-        de = min(max(de, a[A_DE_MIN]), a[A_DE_MAX])
+    if t >= a[_A.fault_t]:
+        Phi = a[_A.Phi_sign] * Phi
+        de = a[_A.de_sign] * de
+    if a[_A.sat_on] != 0.0:
+        Phi = min(max(Phi, a[_A.Phi_min]), a[_A.Phi_max])
+        de = min(max(de, a[_A.de_min]), a[_A.de_max])
     return Phi, de
 
 

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import InputError
 from .dynamics import derivatives, jacobian
-from .flat import MODEL_FULL, P_MODEL, P_NMODES, X_ALPHA, X_ETA0, X_GAMMA, X_H, X_Q, X_V, n_states, pack_parameters
+from .flat import MODEL_FULL, PP, X_MODES, X, n_states, pack_parameters
 from .parameters import ParameterError, PlantParameters
 from .perturbations import Actuators
 
@@ -74,9 +74,9 @@ class TrimResult:
     def x(self) -> np.ndarray:
         """Plant state at the condition (Q = 0, modal rates 0)."""
         x = np.zeros(n_states(len(self.eta)))
-        x[X_V], x[X_H], x[X_GAMMA], x[X_ALPHA], x[X_Q] = self.V_ft_s, self.h_ft, self.gamma_rad, self.alpha_rad, 0.0
+        x[X.V], x[X.h], x[X.gamma], x[X.alpha], x[X.Q] = self.V_ft_s, self.h_ft, self.gamma_rad, self.alpha_rad, 0.0
         for i, e in enumerate(self.eta):
-            x[X_ETA0 + 2 * i] = e
+            x[X_MODES + 2 * i] = e
         return x
 
     @property
@@ -108,7 +108,7 @@ class TrimResult:
 
 def _jac(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, compiled: bool) -> tuple[np.ndarray, np.ndarray]:
     f = derivatives if compiled else derivatives.py_func
-    if p[P_MODEL] == MODEL_FULL:
+    if p[PP.model] == MODEL_FULL:
         return jacobian(x, u, p) if compiled else jacobian.py_func(x, u, p)
     nx = x.shape[0]
     A = np.zeros((nx, nx))
@@ -176,10 +176,10 @@ def solve_inputs(
     TrimError
         Newton does not converge (from several starts) or the angle of attack leaves +-30 deg.
     """
-    n = int(p[P_NMODES])
+    n = int(p[PP.nmodes])
     x = np.zeros(n_states(n))
-    x[X_V], x[X_H], x[X_GAMMA], x[X_Q] = V_ft_s, h_ft, gamma_rad, Q_rad_s
-    rows = [X_V, X_GAMMA, X_Q] + [X_ETA0 + 2 * i + 1 for i in range(n)]
+    x[X.V], x[X.h], x[X.gamma], x[X.Q] = V_ft_s, h_ft, gamma_rad, Q_rad_s
+    rows = [X.V, X.gamma, X.Q] + [X_MODES + 2 * i + 1 for i in range(n)]
     target = np.zeros(len(rows))
     target[0], target[1], target[2] = V_dot, gamma_dot, Q_dot
     # Residual scales: V' in ft/s^2, gamma' in rad/s, Q' in rad/s^2, modal accelerations.
@@ -197,10 +197,10 @@ def solve_inputs(
         z[0], z[1], z[2] = start
         u = np.zeros(2)
         for it in range(1, max_iter + 1):
-            x[X_ALPHA] = z[0]
+            x[X.alpha] = z[0]
             u[0], u[1] = z[2], z[1]
             for i in range(n):
-                x[X_ETA0 + 2 * i] = z[3 + i]
+                x[X_MODES + 2 * i] = z[3 + i]
             f = deriv(0.0, x, u, p)
             r = f[rows] - target
             err = float(np.max(np.abs(r / scale)))
@@ -219,11 +219,11 @@ def solve_inputs(
                 )
             A, B = _jac(0.0, x, u, p, compiled)
             J = np.empty((len(rows), 3 + n))
-            J[:, 0] = A[rows, X_ALPHA]
+            J[:, 0] = A[rows, X.alpha]
             J[:, 1] = B[rows, 1]
             J[:, 2] = B[rows, 0]
             for i in range(n):
-                J[:, 3 + i] = A[rows, X_ETA0 + 2 * i]
+                J[:, 3 + i] = A[rows, X_MODES + 2 * i]
             try:
                 step = np.linalg.solve(J, -r)
             except np.linalg.LinAlgError:
@@ -232,10 +232,10 @@ def solve_inputs(
             lam = 1.0
             for _ in range(30):
                 zn = z + lam * step
-                x[X_ALPHA] = zn[0]
+                x[X.alpha] = zn[0]
                 u[0], u[1] = zn[2], zn[1]
                 for i in range(n):
-                    x[X_ETA0 + 2 * i] = zn[3 + i]
+                    x[X_MODES + 2 * i] = zn[3 + i]
                 rn = deriv(0.0, x, u, p)[rows] - target
                 if np.max(np.abs(rn / scale)) < err or lam < 1e-6:
                     break
