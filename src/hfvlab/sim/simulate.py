@@ -30,9 +30,10 @@ from .setup import ClosedLoop, build
 
 __all__ = ["simulate", "simulate_closed_loop", "run", "AUTO", "integration_options"]
 
-AUTO: dict[str, Any] = {"method": "bs3", "tolerance": 1e-9}
+AUTO: dict[str, Any] = {"method": "dopri5", "tolerance": 1e-9}
 """What ``method = "auto"`` means: the accuracy-controlled default, chosen by ``benchmarks/work_precision.py``
-(docs/simulation.md, "Steps sized by accuracy")."""
+(docs/simulation.md, "Steps sized by accuracy": the fastest setting within 2e-4 on every Table I index whose
+tolerance ten times looser still meets 0.1 %)."""
 _DEFAULT_TOLERANCE = {"dopri5": 1e-8, "bs3": 1e-8}
 MAX_STEP_RATE = 5e3
 """An accuracy-controlled run at tolerance 1e-8 or looser that sustains more steps per simulated second (over the
