@@ -50,7 +50,7 @@ def upstream(ch: str) -> list[str]:
 
 # ---- one rule per field: (base configuration, perturbed configuration, kind, channel, direct output) -----------
 def _base() -> ControllerConfig:
-    return preset("pca-repro")
+    return preset("pca-repro-v1")  # defined in code, so the rules below do not move with a searched preset
 
 
 def _gain(name: str, factor: float = 1.7):
@@ -79,6 +79,34 @@ def _element(name: str, i: int, delta: float, base_changes: dict | None = None):
     return make
 
 
+NEVER = (1e3, 1e3, 1e3, 1e3)  # thresholds no error reaches
+TINY = (1e-4, 1e-4, 1e-4, 1e-4)  # thresholds every error passes within the 0.6 s flight
+
+
+def _search(name: str, i: int, value: float, **base_changes):
+    """The sign search on, every channel flipping (``TINY``), then element ``i`` of ``name`` set to ``value``."""
+
+    def make():
+        base = _base().with_options(sign_search=True, sign_search_threshold=TINY, **base_changes)
+        vals = list(getattr(base, name))
+        vals[i] = value
+        return base, base.with_options(**{name: tuple(vals)})
+
+    return make
+
+
+def _search_only(i: int):
+    """The sign search on, no channel flipping (``NEVER``), then channel ``i``'s threshold made ``TINY``."""
+
+    def make():
+        base = _base().with_options(sign_search=True, sign_search_threshold=NEVER)
+        vals = list(NEVER)
+        vals[i] = TINY[i]
+        return base, base.with_options(sign_search_threshold=tuple(vals))
+
+    return make
+
+
 def _fuzzy(**changes):
     def make():
         base = _base()
@@ -102,6 +130,8 @@ RULES: dict[str, tuple] = {
     "leakage_floor": (_option({"leakage": "integrable_floor", "leakage_floor": 0.05}, {"leakage_floor": 3.0}), None),
     "start": (_option({}, {"start": "as_printed"}), None),
     "omega_max": (_option({}, {"omega_max": 0.051}), None),  # just above omega(0): the run now overflows
+    "nussbaum_order": (_option({}, {"nussbaum_order": (2, 1, 3, 4)}), None),
+    "sign_search": (_option({"sign_search_threshold": TINY}, {"sign_search": True}), None),
     "fuzzy.rules": (_fuzzy(rules=5), None),
     "fuzzy.width": (_fuzzy(width=0.6), None),
     "fuzzy.layout": (_fuzzy(layout="diagonal"), None),
@@ -110,6 +140,10 @@ RULES: dict[str, tuple] = {
 for _i, _ch in enumerate(NUSSBAUM_CHANNEL):
     RULES[f"omega0[{_i}]"] = (_element("omega0", _i, 0.01), [(_ch, "initial", f"omega{_i + 1}")])
     RULES[f"nussbaum_gain[{_i}]"] = (_element("nussbaum_gain", _i, 0.5), [(_ch, "only", f"omega{_i + 1}")])
+    # the supervisory sign search: the jump after a step moves channel i's own states only
+    RULES[f"sign_search_threshold[{_i}]"] = (_search_only(_i), [(_ch, "jump", f"omega{_i + 1}")])
+    RULES[f"sign_search_growth_s[{_i}]"] = (_search("sign_search_growth_s", _i, 1e-3), None)  # thresholds x 600
+    RULES[f"sign_search_dwell_s[{_i}]"] = (_search("sign_search_dwell_s", _i, 0.0), None)  # flips at every step
     RULES[f"nominal_signs[{_i}]"] = (_element("nominal_signs", _i, 0.0, {"nussbaum": "none", "nominal_signs": (1, 1, 1, -1)}),
                                      [(_ch, "sig", f"N{_i + 1}")])  # fmt: skip
 for _ch in CHANNELS:
@@ -129,7 +163,14 @@ def _all_fields() -> list[str]:
             out += [f"gains.{g.name}" for g in fields(Gains)]
         elif f.name == "fuzzy":
             out += [f"fuzzy.{g.name}" for g in fields(FuzzyConfig)]
-        elif f.name in ("omega0", "nussbaum_gain", "nominal_signs"):
+        elif f.name in (
+            "omega0",
+            "nussbaum_gain",
+            "nominal_signs",
+            "sign_search_threshold",
+            "sign_search_growth_s",
+            "sign_search_dwell_s",
+        ):
             out += [f"{f.name}[{i}]" for i in range(4)]
         else:
             out.append(f.name)
@@ -208,6 +249,16 @@ def test_a_per_channel_field_acts_on_its_own_channel_only(field):
         assert direct in moved and moved <= {direct} | _own_integral(ch), moved
         return
     x = _generic_state(cl)
+    if kind == "jump":  # a discrete event after a step: only channel ch's own states move
+        moved = set()
+        for cfg in (base, changed):
+            c = build("paper-repro-v1", cfg)
+            y = x.copy()
+            c.jumps(1.0, y, c.model)
+            moved.add(frozenset(n for n, a, b in zip(c.layout.names, x, y, strict=True) if a != b))
+        untouched, jumped = sorted(moved, key=len)
+        assert not untouched and direct in jumped and jumped <= _own_states(ch, cl.layout.names), jumped
+        return
     sig0, dot0 = _evaluate(base, x)
     sig1, dot1 = _evaluate(changed, x)
     value0 = sig0[direct] if kind == "sig" else dot0[direct]
@@ -219,6 +270,15 @@ def test_a_per_channel_field_acts_on_its_own_channel_only(field):
         changed_dot = {n for n in dot0 if dot0[n] != dot1[n]}
         changed_sig = {n for n in sig0 if not (sig0[n] == sig1[n] or (np.isnan(sig0[n]) and np.isnan(sig1[n])))}
         assert changed_dot == {direct} and not changed_sig, (changed_dot, changed_sig)
+
+
+def _own_states(ch: str, names) -> set[str]:
+    """What a flip of channel ch may move: its omega, flip count and time; a virtual channel its weights and integral."""
+    i = NUSSBAUM_CHANNEL.index(ch) + 1
+    own = {f"omega{i}", f"flips{i}", f"flip_time{i}"}
+    if ch in ("gamma", "alpha"):
+        own |= {f"int_{ch}"} | {n for n in names if n.startswith(f"W_{ch}[")}
+    return own
 
 
 def _own_integral(ch: str) -> set[str]:

@@ -197,7 +197,22 @@ class ControllerConfig:
     omega0 : 4 floats
         Initial Nussbaum arguments omega_1..omega_4 (D18; a scenario may override them).
     nussbaum_gain : 4 floats
-        gamma_i of omega_i' = gamma_i beta x~ u_d (1 as printed; D24 option).
+        gamma_i of omega_i' = gamma_i beta x~ u_d, >= 0 (1 as printed; D24 option; 0 freezes omega_i at omega_i(0),
+        as in the ablation of the adaptation).
+    nussbaum_order : 4 ints
+        Which of the functions N_1..N_4 of (15) (frequencies 2, 4, 8, 16) the channels V, gamma, alpha,
+        Q use: a permutation of 1..4 ((1, 2, 3, 4) as printed). Lemmas 1-2 and the proof need the four
+        frequencies, one per channel, not which channel gets which.
+    sign_search : bool
+        The supervisory sign search, an extension beyond the paper (off as printed): a channel whose error
+        exceeds its threshold flips its Nussbaum argument, omega_i -> -omega_i, and doubles the threshold
+        (:func:`hfvlab.control.family.sign_search`). Needs ``nussbaum = "proposed"`` (odd N_i).
+    sign_search_threshold : 4 floats
+        The first thresholds of the errors V~, gamma~, alpha~, Q~, as fractions of their box widths, > 0.
+    sign_search_growth_s : 4 floats
+        The thresholds of V, gamma, alpha, Q grow as (1 + t/sign_search_growth_s) [s], > 0.
+    sign_search_dwell_s : 4 floats
+        Time after a flip before the channel (V, gamma, alpha, Q) may flip again [s], >= 0.
     omega_max : float
         A run whose |omega_i| exceeds this ends with NUSSBAUM_OVERFLOW (D20).
     nominal_signs : "auto" or 4 ints
@@ -222,6 +237,11 @@ class ControllerConfig:
     start: str = "as_printed"
     omega0: tuple[float, float, float, float] = (0.05, 0.05, 0.05, 0.05)
     nussbaum_gain: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
+    nussbaum_order: tuple[int, int, int, int] = (1, 2, 3, 4)
+    sign_search: bool = False
+    sign_search_threshold: tuple[float, float, float, float] = (0.02, 0.034, 0.12, 0.15)
+    sign_search_growth_s: tuple[float, float, float, float] = (1e3, 5.0, 50.0, 1e3)
+    sign_search_dwell_s: tuple[float, float, float, float] = (5.0, 3.0, 1.0, 0.1)
     omega_max: float = 25.0
     nominal_signs: str | tuple[int, int, int, int] = "auto"
     gains: Gains = field(default_factory=Gains)
@@ -240,8 +260,23 @@ class ControllerConfig:
         v.choice("controller.start", self.start, START_OPTIONS)
         object.__setattr__(self, "omega0", v.vector("controller.omega0", self.omega0, 4, v.number))
         object.__setattr__(
-            self, "nussbaum_gain", v.vector("controller.nussbaum_gain", self.nussbaum_gain, 4, v.positive)
+            self, "nussbaum_gain", v.vector("controller.nussbaum_gain", self.nussbaum_gain, 4, v.nonnegative)
         )
+        order = v.vector("controller.nussbaum_order", self.nussbaum_order, 4, lambda f, x: v.integer(f, x, 1, 4))
+        if sorted(order) != [1, 2, 3, 4]:
+            raise InputError(f"controller.nussbaum_order = {list(order)}: accepted a permutation of 1, 2, 3, 4 "
+                             "(one function (15) per channel)")  # fmt: skip
+        object.__setattr__(self, "nussbaum_order", tuple(int(i) for i in order))
+        v.boolean("controller.sign_search", self.sign_search)
+        object.__setattr__(self, "sign_search_threshold",
+                           v.vector("controller.sign_search_threshold", self.sign_search_threshold, 4, v.positive))  # fmt: skip
+        object.__setattr__(self, "sign_search_growth_s",
+                           v.vector("controller.sign_search_growth_s", self.sign_search_growth_s, 4, v.positive))  # fmt: skip
+        object.__setattr__(self, "sign_search_dwell_s",
+                           v.vector("controller.sign_search_dwell_s", self.sign_search_dwell_s, 4, v.nonnegative))  # fmt: skip
+        if self.sign_search and self.nussbaum != "proposed":
+            raise InputError("controller.sign_search = true needs nussbaum = 'proposed' (its flip omega -> -omega "
+                             "reverses an odd N_i; the conventional w^2 cos w is even)")  # fmt: skip
         v.number("controller.omega_max", self.omega_max, 0.0, 26.0, lo_open=True)
         if any(abs(w) >= self.omega_max for w in self.omega0):
             raise InputError(f"controller.omega0 = {list(self.omega0)}: each |omega_i(0)| must be below omega_max")
@@ -336,7 +371,14 @@ class ControllerConfig:
         fuzzy_t = dict(v.table(f"{where}.fuzzy", t.pop("fuzzy", {})))
         v.no_unknown(f"{where}.gains", gains_t, {f.name for f in fields(Gains)})
         v.no_unknown(f"{where}.fuzzy", fuzzy_t, {f.name for f in fields(FuzzyConfig)})
-        for key in ("omega0", "nussbaum_gain"):
+        for key in (
+            "omega0",
+            "nussbaum_gain",
+            "nussbaum_order",
+            "sign_search_threshold",
+            "sign_search_dwell_s",
+            "sign_search_growth_s",
+        ):
             if key in t and isinstance(t[key], list):
                 t[key] = tuple(t[key])
         if isinstance(t.get("nominal_signs"), list):

@@ -68,6 +68,35 @@ PARAMS = FlatLayout(
         Block("upsilon", 3, "-", tuple("upsilon" + c for c in _FI), "Upsilon^_z adaptation gains"),
         Block("tau", 3, "s", tuple("tau" + c for c in _FI), "DSC filter time constants"),
         Block("nussbaum_gain", 4, "-", tuple(f"nussbaum_gain[{i}]" for i in range(1, 5)), "gamma_i of omega_i'"),
+        Block(
+            "nussbaum_order",
+            4,
+            "-",
+            tuple(f"nussbaum_order[{i}]" for i in range(1, 5)),
+            "which function N_1..N_4 of (15) each channel uses",
+        ),
+        Block("sign_search", 1, "-", (), "1: the supervisory sign search (an extension beyond the paper)"),
+        Block(
+            "search_threshold",
+            4,
+            "box width",
+            tuple(f"search_threshold[{i}]" for i in range(1, 5)),
+            "error of channel V, gamma, alpha, Q that flips its Nussbaum argument, as a fraction of its box",
+        ),
+        Block(
+            "search_growth",
+            4,
+            "s",
+            tuple(f"search_growth[{i}]" for i in range(1, 5)),
+            "the thresholds grow as (1 + t/search_growth)",
+        ),
+        Block(
+            "search_dwell",
+            4,
+            "s",
+            tuple(f"search_dwell[{i}]" for i in range(1, 5)),
+            "time after a flip before the channel may flip again",
+        ),
         Block("signs", 4, "-", tuple(f"signs[{i}]" for i in range(1, 5)), "signs assumed without Nussbaum"),
         Block("lo", 5, _ERR_UNITS, tuple("lo" + c for c in _CH), "lower bounds of the boxes"),
         Block("hi", 5, _ERR_UNITS, tuple("hi" + c for c in _CH), "upper bounds of the boxes"),
@@ -103,6 +132,21 @@ STATE = FlatLayout(
         Block("Psi", 5, "-", tuple("Psi_" + c for c in CHANNELS), "robust-term estimates Psi^_x"),
         Block("Ups", 3, "-", tuple("Ups_" + z for z in FILTERED), "filter estimates Upsilon^_z"),
         Block("filt", 3, ("rad", "rad", "rad/s"), ("gamma_c", "alpha_c", "Q_c"), "DSC filter outputs (31)-(33)", 1e-3),
+        Block(
+            "flips",
+            4,
+            "-",
+            ("flips1", "flips2", "flips3", "flips4"),
+            "sign flips of omega_1..omega_4 by the supervisory search so far (constant between flips)",
+        ),
+        Block(
+            "flip_time",
+            4,
+            "s",
+            ("flip_time1", "flip_time2", "flip_time3", "flip_time4"),
+            "time of each channel's last flip (constant between flips)",
+            1e3,
+        ),
     ],
 )
 """The controller's states before the fuzzy weights; W^_V, ..., W^_Q (p each) follow at ``STATE.size``."""
@@ -225,6 +269,80 @@ def _integral_rate(cp: np.ndarray, e: float) -> float:
     return e if cp[CP.integral] != 0.0 else 0.0
 
 
+# the state each Nussbaum channel's search watches: V (box row 0), gamma (2), alpha (3), Q (4)
+_SEARCH_ROW = (0, 2, 3, 4)
+
+
+@register_jitable
+def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray) -> bool:
+    """The supervisory sign search (an extension beyond the paper, off as printed): flip omega_i -> -omega_i.
+
+    N_i of (15) is odd, so the flip reverses the sign of the channel's gain and keeps its magnitude; its
+    integral (16) is even, so the flip leaves the Nussbaum term of the Lyapunov bound (58) unchanged. An
+    actuator channel (V -> Phi, Q -> de) flips its whole command. A virtual command (gamma -> alpha_cmd,
+    alpha -> Q_cmd), which the bumpless start anchors to the measured next state, keeps its value (its
+    fuzzy weights flip and its integral takes the rest), so only the direction of its feedback reverses.
+    Channel i flips when its error (V~, gamma~, alpha~, Q~) exceeds ``search_threshold[i]`` times the width
+    of its box times (1 + t/search_growth[i]) times 2^(flips so far), and at least ``search_dwell[i]`` has passed
+    since its last flip (a slow channel's error keeps growing for a while after its feedback turned): the
+    threshold doubles at each flip, so a channel whose direction is right (its error then stays bounded)
+    flips finitely often, and between flips the paper's laws and adaptation run unchanged. The supervisor is most sensitive at the start, where a
+    wrong direction shows before any manoeuvre has excited the loops. Called after each accepted step.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].
+    x : ndarray
+        Closed-loop state; V, gamma, alpha, Q at 0, 2, 3, 4, the controller state from ``co``; changed in place.
+    co : int
+        Offset of the controller state.
+    V_r : float
+        The velocity reference [ft/s].
+    cp : ndarray
+        Controller parameters (:data:`PARAMS`).
+
+    Returns
+    -------
+    bool
+        Whether any argument was flipped.
+    """
+    if cp[CP.sign_search] == 0.0:
+        return False
+    flipped = False
+    for i in range(4):
+        r = _SEARCH_ROW[i]
+        if i == 0:
+            e = x[0] - V_r
+        else:
+            e = x[r] - x[co + CS.filt + i - 1]  # gamma - gamma_c, alpha - alpha_c, Q - Q_c
+        grow = 1.0 + t / cp[CP.search_growth + i]
+        level = cp[CP.search_threshold + i] * (cp[CP.hi + r] - cp[CP.lo + r]) * grow * 2.0 ** x[co + CS.flips + i]
+        dwelt = x[co + CS.flips + i] == 0.0 or t - x[co + CS.flip_time + i] >= cp[CP.search_dwell + i]
+        if abs(e) > level and dwelt:
+            x[co + CS.omega + i] = -x[co + CS.omega + i]
+            x[co + CS.flips + i] += 1.0
+            x[co + CS.flip_time + i] = t
+            flipped = True
+            if i == 1 or i == 2:
+                # A virtual command (gamma -> alpha_cmd, alpha -> Q_cmd) is anchored at t = 0 to the measured next
+                # state (the bumpless start): it keeps its value through the flip, and only the direction of its
+                # feedback reverses. With N -> -N that needs u_d -> -u_d: the fuzzy weights flip, and the integral
+                # takes what is left, I -> -I - 2 (kappa x~ + robust term)/l.
+                k = i + 1  # the channel's row: gamma 2, alpha 3
+                sigma = leakage(t, int(cp[CP.leakage]), cp[CP.leak_a], cp[CP.leak_c], cp[CP.leak_constant],
+                                cp[CP.leak_floor])  # fmt: skip
+                b = _barrier_weight(cp, k, x[r])
+                feedback = cp[CP.kappa + k] * e + robust_term(b * e, x[co + CS.Psi + k], sigma)
+                I = x[co + CS.integral + k]
+                if cp[CP.integral] != 0.0 and cp[CP.l + k] > 0.0:
+                    x[co + CS.integral + k] = -I - 2.0 * feedback / cp[CP.l + k]
+                p = int(cp[CP.rules])
+                for l in range(p):
+                    x[co + W0 + k * p + l] = -x[co + W0 + k * p + l]
+    return flipped
+
+
 @register_jitable(inline="always")
 def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarray, cp: np.ndarray,
                rules: np.ndarray, sig: np.ndarray, so: int, fin: np.ndarray, phi: np.ndarray) -> tuple[float, float]:  # fmt: skip
@@ -273,10 +391,11 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     sigma = leakage(t, int(cp[CP.leakage]), cp[CP.leak_a], cp[CP.leak_c], cp[CP.leak_constant], cp[CP.leak_floor])
     kind = int(cp[CP.nussbaum])
     om = co + CS.omega
-    N1 = nussbaum(kind, 1, x[om], cp[CP.signs])
-    N2 = nussbaum(kind, 2, x[om + 1], cp[CP.signs + 1])
-    N3 = nussbaum(kind, 3, x[om + 2], cp[CP.signs + 2])
-    N4 = nussbaum(kind, 4, x[om + 3], cp[CP.signs + 3])
+    no = CP.nussbaum_order  # the channel's function of (15): N_1..N_4 as printed, any permutation
+    N1 = nussbaum(kind, int(cp[no]), x[om], cp[CP.signs])
+    N2 = nussbaum(kind, int(cp[no + 1]), x[om + 1], cp[CP.signs + 1])
+    N3 = nussbaum(kind, int(cp[no + 2]), x[om + 2], cp[CP.signs + 2])
+    N4 = nussbaum(kind, int(cp[no + 3]), x[om + 3], cp[CP.signs + 3])
 
     # ---- A. Velocity channel, (20)-(27): V -> Phi -------------------------------------------------------
     e_V = V - V_r
@@ -348,6 +467,9 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     xdot[co + CS.Ups + 2] = u * abs(y_Q) - sigma * u * x[co + CS.Ups + 2]  # (50)
     xdot[co + CS.filt + 2] = Q_c_dot
     xdot[co + CS.integral + 4] = _integral_rate(cp, e_Q)
+    for i in range(4):  # the supervisory search changes its flip counts and times by jumps only (sign_search)
+        xdot[co + CS.flips + i] = 0.0
+        xdot[co + CS.flip_time + i] = 0.0
 
     # ---- what is recorded
     sig[so + SG.cmd], sig[so + SG.cmd + 1], sig[so + SG.cmd + 2] = gamma_cmd, alpha_cmd, Q_cmd

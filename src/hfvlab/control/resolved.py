@@ -157,6 +157,11 @@ def pack_parameters(rc: ResolvedController) -> np.ndarray:
             "upsilon": [g.channel("upsilon", z) for z in FILTERED],
             "tau": [g.channel("tau", z) for z in FILTERED],
             "nussbaum_gain": cfg.nussbaum_gain,
+            "nussbaum_order": cfg.nussbaum_order,
+            "sign_search": 1.0 if cfg.sign_search else 0.0,
+            "search_threshold": cfg.sign_search_threshold,
+            "search_growth": cfg.sign_search_growth_s,
+            "search_dwell": cfg.sign_search_dwell_s,
             "signs": rc.signs,
             "lo": rc.bounds[:, 0],
             "hi": rc.bounds[:, 1],
@@ -238,8 +243,8 @@ def initial_state(rc: ResolvedController, x_plant: np.ndarray, ref: np.ndarray) 
             "the initial virtual commands"
         )
     kind = NUSSBAUM_KINDS[cfg.nussbaum]
-    N2 = nussbaum(kind, 2, rc.omega0[1], rc.signs[1])
-    N3 = nussbaum(kind, 3, rc.omega0[2], rc.signs[2])
+    N2 = nussbaum(kind, cfg.nussbaum_order[1], rc.omega0[1], rc.signs[1])
+    N3 = nussbaum(kind, cfg.nussbaum_order[2], rc.omega0[2], rc.signs[2])
     if abs(N2) < 1e-12 or abs(N3) < 1e-12:
         raise InputError(
             "controller.start = 'bumpless' needs N_2(omega_2(0)) and N_3(omega_3(0)) nonzero; "

@@ -26,14 +26,15 @@ from numba import njit
 from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import register_jitable
 
-from ..control.family import family_law
+from ..control.family import family_law, sign_search
 from ..plant.dynamics import rhs_into
 from ..plant.perturbations import actuate
 from ..reference import reference_rhs
-from .integrate import integrate
+from .integrate import integrate, no_jumps
 from .layout import FAMILY_SIGNALS, KL, LS, SIGNAL_NAMES, SIGNALS_SIZE
 
-__all__ = ["family_rhs", "plugin_rhs", "run_family", "plugin_runner", "ReadableClosedLoop", "JIT_OPTIONS"]
+__all__ = ["family_rhs", "family_jumps", "plugin_rhs", "run_family", "plugin_runner", "ReadableClosedLoop",
+           "JIT_OPTIONS"]  # fmt: skip
 
 # Inlining the law's small helpers (``inline="always"`` in hfvlab.control.family) trips one of Numba's internal
 # "pedantic" SSA checks (a variable reported out of scope); the generated code is correct (it is tested against the
@@ -106,12 +107,20 @@ def family_rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.
     _actuators_and_plant(t, x, Phi_cmd, de_cmd, P, A, ref, xdot, sig)
 
 
+@register_jitable
+def family_jumps(t: float, x: np.ndarray, model: tuple) -> bool:
+    """The family's discrete events after an accepted step: the supervisory sign search, when it is on."""
+    kl, cp = model[4], model[5]
+    return sign_search(t, x, kl[KL.co], x[kl[KL.rv]], cp)
+
+
 @njit(**JIT_OPTIONS)
 def run_family(model: tuple, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray, xmax: np.ndarray,
                box: np.ndarray, env: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray, rec_sig: np.ndarray,
                acc: np.ndarray, ev: np.ndarray, ws: tuple) -> int:  # fmt: skip
     """:func:`hfvlab.sim.integrate.integrate` of :func:`family_rhs`, compiled (once, cached on disk)."""
-    return integrate(family_rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+    return integrate(family_rhs, family_jumps, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev,
+                     ws)  # fmt: skip
 
 
 def plugin_rhs(step: Any) -> Any:
@@ -147,7 +156,7 @@ def plugin_runner(step: Any) -> Any:
     rhs = plugin_rhs(step)
 
     def run(model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
-        return integrate(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+        return integrate(rhs, no_jumps, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
 
     return njit(error_model="numpy")(run)
 

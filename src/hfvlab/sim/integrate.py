@@ -42,7 +42,7 @@ from ..metrics import ACCUMULATORS, accumulate
 from .layout import LS
 from .result import STATUS
 
-__all__ = ["METHODS", "OPTIONS", "EVENTS", "integrate", "workspace", "record_capacity"]
+__all__ = ["METHODS", "OPTIONS", "EVENTS", "integrate", "no_jumps", "workspace", "record_capacity"]
 
 METHODS = {"rk4": 0, "dopri5": 1, "bs3": 2}
 _RK4, _DOPRI5, _BS3 = METHODS["rk4"], METHODS["dopri5"], METHODS["bs3"]
@@ -266,6 +266,12 @@ def _crossing(R: np.ndarray, st: int, j: int, xmax: np.ndarray, box: np.ndarray,
     return hi
 
 
+@register_jitable
+def no_jumps(t: float, x: np.ndarray, model: tuple) -> bool:
+    """A closed loop without discrete events."""
+    return False
+
+
 # ---- one step of each pair ----------------------------------------------------------------------------
 @register_jitable
 def _try_dopri5(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box):  # fmt: skip
@@ -356,15 +362,18 @@ def _dense_coefficients(method: int, h: float, x: np.ndarray, xn: np.ndarray, K:
 
 # ---- the loop ------------------------------------------------------------------------------------------
 @register_jitable
-def integrate(rhs, model, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray, xmax: np.ndarray, box: np.ndarray,
-              env: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray, rec_sig: np.ndarray, acc: np.ndarray,
-              ev: np.ndarray, ws: tuple) -> int:  # fmt: skip
+def integrate(rhs, jumps, model, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray, xmax: np.ndarray,
+              box: np.ndarray, env: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray, rec_sig: np.ndarray,
+              acc: np.ndarray, ev: np.ndarray, ws: tuple) -> int:  # fmt: skip
     """Integrate ``x' = rhs(t, x)`` from ``opts.t0`` to ``opts.t_end``, recording, accumulating and checking.
 
     Parameters
     ----------
     rhs : function
         ``rhs(t, x, model, xdot, sig)`` writes x' into ``xdot`` and the recorded signals into ``sig``.
+    jumps : function
+        ``jumps(t, x, model) -> bool`` may change the state after an accepted step (a discrete event of the
+        controller, such as a supervisory sign flip) and says whether it did; :func:`no_jumps` for none.
     model : tuple
         Passed to ``rhs`` unchanged (the closed loop's arrays).
     x0 : ndarray, shape (nx,)
@@ -392,8 +401,8 @@ def integrate(rhs, model, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray, xm
         The status code (:class:`hfvlab.sim.result.Status`).
     """
     if int(opts[_O.method]) == _RK4:
-        return _rk4(rhs, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
-    return _adaptive(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+        return _rk4(rhs, jumps, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+    return _adaptive(rhs, jumps, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
 
 
 @register_jitable
@@ -415,7 +424,7 @@ def _finish(ev: np.ndarray, status: int, fail_t: float, fail_j: int, viol_t: flo
 
 
 @register_jitable
-def _rk4(rhs, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
+def _rk4(rhs, jumps, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
     """Classical RK4 at the fixed step ``opts.dt``, recording every ``opts.record_every`` steps (D8).
 
     A step whose new state fails a check ends the run there (time t0 + (k + 1) dt); the last good state
@@ -490,11 +499,13 @@ def _rk4(rhs, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, w
             failed = True
         for j in range(nx):
             x[j] = xn[j]
+        if not failed:
+            jumps(t + dt, x, model)  # the controller's discrete events, at the step's end
     return _finish(ev, status, fail_t, fail_j, viol_t, viol_j, nrec, steps, 0, nfev, 0)
 
 
 @register_jitable
-def _adaptive(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
+def _adaptive(rhs, jumps, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
     """An embedded pair (DOPRI5 or BS3) with error control per state, PI step control, breakpoints, dense output
     and events."""
     x, xn, xs, K, R, sig, sig_n, sig_s = ws
@@ -642,6 +653,9 @@ def _adaptive(rhs, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig,
             K[0, j] = K[last, j]
         for j in range(sig.shape[0]):
             sig[j] = sig_n[j]
+        if jumps(t, x, model):  # a discrete event of the controller: the derivative there is new
+            rhs(t, x, model, K[0], sig)
+            nfev += 1
         # ---- the next step: PI control (Hairer's DOPRI5, Lund stabilisation)
         fac = fac11 / facold**beta
         fac = max(facc2, min(facc1, fac / safe))

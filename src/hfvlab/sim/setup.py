@@ -27,7 +27,8 @@ from ..plant.perturbations import draw_uncertainty
 from ..reference import ReferenceFilter, step_response
 from ..scenarios.registry import resolve_scenario
 from ..scenarios.scenario import Scenario
-from .closed_loop import family_rhs, plugin_rhs
+from .closed_loop import family_jumps, family_rhs, plugin_rhs
+from .integrate import no_jumps
 from .layout import ClosedLoopLayout
 
 __all__ = ["ClosedLoop", "ScenarioParts", "build", "plant_for", "nominal_trim", "scenario_parts"]
@@ -61,6 +62,8 @@ class ClosedLoop:
         The arrays the right-hand side reads (:mod:`hfvlab.sim.closed_loop`).
     rhs : function
         The closed loop's right-hand side ``rhs(t, x, model, xdot, sig)`` (plain Python, compilable).
+    jumps : function
+        The controller's discrete events after an accepted step, ``jumps(t, x, model) -> bool``.
     xmax : ndarray, shape (layout.size,)
         |x_j| above xmax_j ends the run (the Nussbaum overflow of D20; inf elsewhere).
     BOX, ENV : ndarray, shape (5, 2)
@@ -80,6 +83,7 @@ class ClosedLoop:
     stop_on_violation: bool
     model: tuple[Any, ...]
     rhs: Any
+    jumps: Any
     xmax: np.ndarray
     BOX: np.ndarray
     ENV: np.ndarray
@@ -302,6 +306,7 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
         p = np.ascontiguousarray(np.asarray(ctrl.parameters(setup), dtype=float))
         model: tuple[Any, ...] = (*common, layout.offsets(), p, np.empty(6))
         rhs = plugin_rhs(ctrl.step)
+        jumps = no_jumps
         resolved = None
         stop = sc.simulation.stop_on_violation == "always"
         xmax = np.full(layout.size, math.inf)
@@ -312,6 +317,7 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
         model = (*common, layout.offsets(), pack_parameters(rc), np.ascontiguousarray(rc.rules), np.empty(6),
                  np.empty(MAX_FUZZY_INPUTS), np.empty(rc.n_rules))  # fmt: skip
         rhs = family_rhs
+        jumps = family_jumps
         resolved = rc
         stop = {"always": True, "never": False, "auto": ctrl.barrier == "iblf"}[sc.simulation.stop_on_violation]
         if ctrl.barrier == "iblf" and not stop:
@@ -340,6 +346,7 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
         stop_on_violation=stop,
         model=model,
         rhs=rhs,
+        jumps=jumps,
         xmax=xmax,
         BOX=box,
         ENV=np.ascontiguousarray(sc.envelope.internal()),

@@ -214,7 +214,7 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
         if not compiled_step:
             wall = time.perf_counter()
             with np.errstate(all="ignore"):  # IEEE results, as in the compiled loop
-                integrate(cl.rhs, *args)
+                integrate(cl.rhs, cl.jumps, *args)
         elif cl.is_plugin:
             runner = _plugin_runner(cl.config.step)  # type: ignore[union-attr]
             if not runner.signatures:  # compile before timing
@@ -364,7 +364,10 @@ def describe_failure(status: Status, t: float, index: int, cl: ClosedLoop, omega
     elif status == Status.STEP_SIZE:
         near = ""
         if last is not None:
-            d = [min(last[1][c] - cl.BOX[c, 0], cl.BOX[c, 1] - last[1][c]) / (cl.BOX[c, 1] - cl.BOX[c, 0]) for c in range(5)]
+            d = [
+                min(last[1][c] - cl.BOX[c, 0], cl.BOX[c, 1] - last[1][c]) / (cl.BOX[c, 1] - cl.BOX[c, 0])
+                for c in range(5)
+            ]
             c = int(np.argmin(d))
             near = f"; nearest a bound: {channel_name(c, cl.layout)}, {100 * d[c]:.2g} % of its box width away"
         msg = (f"the closed loop became too stiff for the explicit method at t = {t:.5g} s (it sustained more than "
