@@ -574,13 +574,12 @@ def test_robust_term_degenerate():
     assert math.isnan(robust_term(math.inf, 2.0, 1e-3))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="robust_term forms z^2 P^2 directly: for sigma = 0 and |z P| < ~1e-154 it underflows and the term "
-    "returns 0 instead of sign(z)|P| (math.hypot would avoid it); negligible in practice since sigma > 0",
-)
-def test_robust_term_no_underflow():
-    assert robust_term(1e-200, 1.0, 0.0) == pytest.approx(1.0)
+def test_robust_term_where_the_squares_underflow():
+    """(zP)^2 + sigma^2 underflows to 0 below ~1e-162; the term is still zP^2/|(zP, sigma)|."""
+    assert robust_term(1e-200, 1.0, 0.0) == pytest.approx(1.0)  # sigma = 0: |P| sign(z)
+    assert robust_term(-1e-200, 3.0, 0.0) == pytest.approx(-3.0)
+    assert robust_term(1e-200, 1.0, 1e-200) == pytest.approx(1.0 / math.sqrt(2.0))  # |(q, sigma)| = sqrt(2) q
+    assert robust_term(0.0, 5.0, 0.0) == 0.0
 
 
 def test_leakage_forms():

@@ -54,8 +54,9 @@ def robust_term(z: float, P: float, sigma: float) -> float:
     """
     q = z * P
     d2 = q * q + sigma * sigma
-    if d2 == 0.0:
-        return 0.0
+    if d2 == 0.0:  # both vanish, or their squares underflow: hypot keeps the ratio (0 only for q = sigma = 0)
+        h = math.hypot(q, sigma)
+        return 0.0 if h == 0.0 else (q / h) * P
     if d2 > _FLOAT_MAX and abs(q) <= _FLOAT_MAX:  # q^2 overflows: the term is |P| sign(z) to double precision
         return math.copysign(P, q * P)
     # (an infinite z - beta at a bound of its box, where the barrier laws are undefined - gives NaN)
