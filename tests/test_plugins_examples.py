@@ -142,7 +142,7 @@ def test_example_search_plan_runs_on_a_tiny_budget(tmp_path):
 
     t = tomllib.loads((EXAMPLES / "search_elevator.toml").read_text())
     full = CampaignPlan.from_mapping(t)
-    assert full.search.base == "pca-repro" and "nussbaum_gain[4]" in full.search.parameters
+    assert full.search.base == "pca-repro-v1" and "nussbaum_gain[4]" in full.search.parameters
     t.update(samples=2, horizon_s=0.5)
     t["search"].update(initial=2, refine=2, keep=1)
     ranked = run_search(CampaignPlan.from_mapping(t), tmp_path / "s", serial=True, progress=False)

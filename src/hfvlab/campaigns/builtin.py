@@ -5,7 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["BUILTIN_PLANS"]
+__all__ = ["BUILTIN_PLANS", "DIRECTION_CONTROLLERS", "OMEGA_GRID", "MANOEUVRES", "PARETO_SCALES", "deviations",
+           "reverted"]  # fmt: skip
 
 
 def _signs_full() -> dict[str, Any]:
@@ -92,6 +93,262 @@ def _repro(make: Callable[[], dict[str, Any]]) -> Callable[[], dict[str, Any]]:
     return variant
 
 
+# ---- the unknown directions found, not given: the cases a configuration must fly with no per-case change ----
+DIRECTION_CONTROLLERS = ["pca-repro-v1", "pca-repro", "pca-search"]
+"""The reproduction configuration of before (elevator direction supplied by omega_4(0)), the paper's mechanism
+re-tuned, and the paper's mechanism with the supervisory sign search (an extension beyond the paper)."""
+
+OMEGA_GRID = (-0.3, -0.2, -0.1, -0.05, 0.05, 0.1, 0.2, 0.3)
+"""omega_i(0) of the grid (0 is left out: N_i(0) = 0 is no control at all, D18)."""
+
+MANOEUVRES = (
+    ("hold", 7700.0, 88000.0),
+    ("V+300", 8000.0, 88000.0),
+    ("V+1000", 8700.0, 88000.0),
+    ("V-50", 7650.0, 88000.0),
+    ("h+500", 7700.0, 88500.0),
+    ("h+1500", 7700.0, 89500.0),
+    ("h-500", 7700.0, 87500.0),
+    ("V+600 h+1500", 8300.0, 89500.0),
+    ("V+300 h-500", 8000.0, 87500.0),
+    ("climb (Section V)", 8700.0, 91000.0),
+)
+"""(name, V target [ft/s], h target [ft]) from the start (7700 ft/s, 88000 ft): holds, climbs and descents of
+several sizes, each feasible for a perfect tracker on paper-repro-v1 (``hfvlab feasibility``; descents of
+1500 ft or more need gamma below the box's -0.05 deg and are left out)."""
+
+
+def _directions() -> dict[str, Any]:
+    variants = []
+    for unc in (True, False):
+        for w in (0.05, -0.05):
+            v: dict[str, Any] = {"name": f"{'draw 1' if unc else 'nominal'}, omega(0) = {w:+.2f}",
+                                 "initial.omega": [w] * 4}  # fmt: skip
+            if not unc:
+                v["uncertainty.enabled"] = False
+            variants.append(v)
+    return {
+        "id": "directions-v1",
+        "description": "The four fault patterns of the full plant, with paper-repro-v1's uncertainty draw and without, "
+        "with Fig. 7's omega_i(0) = +0.05 (Case 2) and -0.05 (Case 1)",
+        "scenario": "paper-repro-v1",
+        "controllers": list(DIRECTION_CONTROLLERS),
+        "signs": {"mode": "faults"},
+        "variants": variants,
+        "chunk_size": 4,
+    }
+
+
+def _omega_grid() -> dict[str, Any]:
+    variants = [{"name": f"all omega(0) = {w:+.2f}", "initial.omega": [w] * 4} for w in OMEGA_GRID]
+    for i in range(4):
+        for w in OMEGA_GRID:
+            if w == 0.05:
+                continue
+            omega = [0.05] * 4
+            omega[i] = w
+            variants.append({"name": f"omega{i + 1}(0) = {w:+.2f}", "initial.omega": omega})
+    return {
+        "id": "omega-grid-v1",
+        "description": "omega_i(0) over [-0.3, 0.3]: all four equal, and each alone with the others at +0.05, on the "
+        "four fault patterns of paper-repro-v1",
+        "scenario": "paper-repro-v1",
+        "controllers": list(DIRECTION_CONTROLLERS),
+        "signs": {"mode": "faults"},
+        "variants": variants,
+        "chunk_size": 8,
+    }
+
+
+def _manoeuvres() -> dict[str, Any]:
+    return {
+        "id": "manoeuvres-v1",
+        "description": "Holds, climbs and descents in V and h of several sizes, each feasible for a perfect tracker, "
+        "on the four fault patterns of paper-repro-v1",
+        "scenario": "paper-repro-v1",
+        "controllers": list(DIRECTION_CONTROLLERS),
+        "signs": {"mode": "faults"},
+        "variants": [{"name": n, "reference.V.target": V, "reference.h.target": h} for n, V, h in MANOEUVRES],
+        "feasibility": True,
+        "chunk_size": 4,
+    }
+
+
+def _long_horizon() -> dict[str, Any]:
+    return {
+        "id": "long-horizon-v1",
+        "description": "1000 s of paper-repro-v1 with and without the disturbances, the four fault patterns (RMS of the "
+        "tracking errors per 50 s window)",
+        "scenario": "paper-repro-v1",
+        "controllers": [
+            *DIRECTION_CONTROLLERS,
+            *(
+                {"name": f"{b} without sigma floor", **reverted(b, ("leakage", "leakage_floor"))}
+                for b in ("pca-repro", "pca-search")
+            ),
+        ],  # fmt: skip
+        "signs": {"mode": "faults"},
+        "horizon_s": 1000.0,
+        "variants": [{"name": "disturbed"}, {"name": "undisturbed", "disturbance.enabled": False}],
+        "chunk_size": 2,
+    }
+
+
+def _ablation_directions() -> dict[str, Any]:
+    """Each adaptive part of pca-repro and pca-search frozen or switched off, one at a time."""
+    ctrl: list[Any] = []
+    for base in ("pca-repro", "pca-search"):
+        ctrl.append(base)
+        for i in range(1, 5):
+            ctrl.append({"name": f"{base} omega{i} frozen", "base": base, f"nussbaum_gain[{i}]": 0.0})
+        if base == "pca-search":
+            for i in range(1, 5):
+                ctrl.append({"name": f"{base} no search on omega{i}", "base": base, f"sign_search_threshold[{i}]": 1e9})
+        for gain, label in (("Gamma", "Gamma = 0"), ("rho", "rho = 0"), ("upsilon", "upsilon = 0")):
+            chans = ("gamma", "alpha", "Q") if gain == "upsilon" else ("V", "h", "gamma", "alpha", "Q")
+            ctrl.append({"name": f"{base} {label}", "base": base, "gains": {f"{gain}_{c}": 0.0 for c in chans}})
+    return {
+        "id": "ablation-directions-v1",
+        "description": "pca-repro and pca-search with each Nussbaum adaptation frozen at omega_i(0), each channel's sign "
+        "search off, and each of Gamma, rho, upsilon switched off, one at a time, on the four fault patterns with "
+        "omega_i(0) = +0.05 and -0.05",
+        "scenario": "paper-repro-v1",
+        "controllers": ctrl,
+        "signs": {"mode": "faults"},
+        "variants": [{"name": "omega(0) = +0.05", "initial.omega": [0.05] * 4},
+                     {"name": "omega(0) = -0.05", "initial.omega": [-0.05] * 4}],
+        "chunk_size": 1,
+    }  # fmt: skip
+
+
+def _signs_design_directions() -> dict[str, Any]:
+    t = _signs_design()
+    t.update(id="signs-design-directions-v1", scenario="paper-repro-v1", controllers=list(DIRECTION_CONTROLLERS),
+             description=t["description"].replace("PCA, CCB, CUB", "on paper-repro-v1, " + ", ".join(DIRECTION_CONTROLLERS)))  # fmt: skip
+    return t
+
+
+def _mc_directions() -> dict[str, Any]:
+    t = _mc()
+    # a root seed of its own: the searches behind pca-repro and pca-search flew draws of mc-uncertainty-v1's seed
+    t.update(id="mc-directions-v1", scenario="paper-repro-v1", controllers=list(DIRECTION_CONTROLLERS), root_seed=20261215,
+             description="Monte Carlo over Delta_i ~ U[-0.2, 0.2] on paper-repro-v1, 50 draws in each of the four "
+             "fault patterns, " + ", ".join(DIRECTION_CONTROLLERS) + "; draws a perfect tracker could not fly are "
+             "reported apart")  # fmt: skip
+    return t
+
+
+# ---- what each deviation from the printed design does: reverted alone, on the eight direction cases ----------
+_GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("start", ("start",)),
+    *((f"{g}_{c}", (f"gains.{g}_{c}",)) for c in ("V", "h", "gamma", "alpha", "Q") for g in ("kappa", "l")),
+    *((f"tau_{c}", (f"gains.tau_{c}",)) for c in ("gamma", "alpha", "Q")),
+    ("rho", tuple(f"gains.rho_{c}" for c in ("V", "h", "gamma", "alpha", "Q"))),
+    ("Gamma", tuple(f"gains.Gamma_{c}" for c in ("V", "h", "gamma", "alpha", "Q"))),
+    ("upsilon", tuple(f"gains.upsilon_{c}" for c in ("gamma", "alpha", "Q"))),
+    ("nussbaum_gain", ("nussbaum_gain",)),
+    ("nussbaum_order", ("nussbaum_order",)),
+    ("sign_search", ("sign_search",)),
+    ("sigma floor", ("leakage", "leakage_floor")),
+)
+
+
+def _get(cfg: Any, key: str) -> Any:
+    return getattr(cfg.gains, key[6:]) if key.startswith("gains.") else getattr(cfg, key)
+
+
+def deviations(name: str) -> list[tuple[str, tuple[str, ...]]]:
+    """The deviations of preset ``name`` from the printed design (preset ``pca``), as (label, keys).
+
+    Gains that are printed per channel (kappa, l, tau) are one deviation each; rho, Gamma, upsilon (printed as
+    one value for every channel) and the Nussbaum adaptation gains are one deviation per family.
+
+    Parameters
+    ----------
+    name : str
+        A preset name.
+
+    Returns
+    -------
+    list of (str, tuple of str)
+        Every group of keys in which the preset differs from ``pca``.
+    """
+    from ..control.presets import preset
+
+    cfg, printed = preset(name), preset("pca")
+    return [(label, keys) for label, keys in _GROUPS if any(_get(cfg, k) != _get(printed, k) for k in keys)]
+
+
+def reverted(name: str, keys: tuple[str, ...]) -> dict[str, Any]:
+    """A plan entry: preset ``name`` with ``keys`` set back to their printed values (preset ``pca``).
+
+    Parameters
+    ----------
+    name : str
+        A preset name.
+    keys : tuple of str
+        Configuration keys (``"gains.kappa_h"``, ``"start"``, ...).
+
+    Returns
+    -------
+    dict
+        An inline controller table of a plan.
+    """
+    from ..control.presets import preset
+
+    printed = preset("pca")
+    out: dict[str, Any] = {"base": name}
+    for k in keys:
+        val = _get(printed, k)
+        out[k] = list(val) if isinstance(val, tuple) else val
+    return out
+
+
+def _deviations() -> dict[str, Any]:
+    ctrl: list[Any] = []
+    for base in ("pca-repro", "pca-search"):
+        ctrl.append(base)
+        for label, keys in deviations(base):
+            ctrl.append({"name": f"{base} without {label}", **reverted(base, keys)})
+    return {
+        "id": "deviations-v1",
+        "description": "pca-repro and pca-search with each deviation from the printed design reverted alone, on the "
+        "four fault patterns with omega_i(0) = +0.05 and -0.05",
+        "scenario": "paper-repro-v1",
+        "controllers": ctrl,
+        "signs": {"mode": "faults"},
+        "variants": [{"name": "omega(0) = +0.05", "initial.omega": [0.05] * 4},
+                     {"name": "omega(0) = -0.05", "initial.omega": [-0.05] * 4}],
+        "chunk_size": 2,
+    }  # fmt: skip
+
+
+# ---- better tracking at the same safety: the altitude loop's gain against the box margins ------------------------
+PARETO_SCALES = (0.5, 0.71, 1.0, 1.41, 2.0, 2.83, 4.0)
+"""Factors s of the altitude loop: kappa_h -> s kappa_h, l_h -> s^2 l_h (the loop's poles scale by s)."""
+
+
+def _pareto() -> dict[str, Any]:
+    from ..control.presets import preset
+
+    ctrl: list[Any] = []
+    for base in ("pca-repro", "pca-search"):
+        g = preset(base).gains
+        for s in PARETO_SCALES:
+            ctrl.append({"name": f"{base} altitude x{s:g}", "base": base,
+                         "gains": {"kappa_h": g.kappa_h * s, "l_h": g.l_h * s * s}})  # fmt: skip
+    return {
+        "id": "pareto-altitude-v1",
+        "description": "pca-repro and pca-search with the altitude loop scaled by s (kappa_h s, l_h s^2) over the "
+        "manoeuvre suite of manoeuvres-v1 and the four fault patterns: tracking against the box margins",
+        "scenario": "paper-repro-v1",
+        "controllers": ctrl,
+        "signs": {"mode": "faults"},
+        "variants": [{"name": n, "reference.V.target": V, "reference.h.target": h} for n, V, h in MANOEUVRES],
+        "chunk_size": 4,
+    }  # fmt: skip
+
+
 BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "signs-full-v1": _signs_full,
     "signs-design-v1": _signs_design,
@@ -101,4 +358,13 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "signs-design-repro-v1": _repro(_signs_design),
     "mc-uncertainty-repro-v1": _repro(_mc),
     "ablation-repro-v1": _repro(_ablation),
+    "directions-v1": _directions,
+    "omega-grid-v1": _omega_grid,
+    "manoeuvres-v1": _manoeuvres,
+    "long-horizon-v1": _long_horizon,
+    "ablation-directions-v1": _ablation_directions,
+    "signs-design-directions-v1": _signs_design_directions,
+    "mc-directions-v1": _mc_directions,
+    "deviations-v1": _deviations,
+    "pareto-altitude-v1": _pareto,
 }

@@ -44,7 +44,7 @@ from ..errors import InputError
 from ..scenarios.registry import resolve_scenario
 from ..scenarios.scenario import Faults, Scenario, Uncertainty
 
-__all__ = ["ControllerEntry", "SearchSpec", "CampaignPlan", "Sample", "load_plan", "FAULT_PATTERNS",
+__all__ = ["ControllerEntry", "SearchSpec", "CampaignPlan", "Sample", "load_plan", "scenario_with", "FAULT_PATTERNS",
            "DESIGN_PATTERNS"]  # fmt: skip
 
 # (Phi reversed, de reversed); and the 16 imposed design-model sign patterns s_1..s_4.
@@ -81,7 +81,8 @@ class SearchSpec:
     Attributes
     ----------
     base : str
-        Preset or configuration file the candidates start from.
+        Preset or configuration file the candidates start from (a relative path is looked up next to the
+        plan file first).
     parameters : dict
         The searched keys and their ranges (see above).
     initial : int
@@ -92,6 +93,9 @@ class SearchSpec:
         Best configurations written as TOML.
     seed : int
         Seed of the scrambled Sobol' sequence.
+    tail_weight : float
+        Weight of the mean tail RMS of h~ [ft] in the objective (1e-4: a tie-breaker; larger values trade box
+        margin for tracking).
     """
 
     base: str = "pca"
@@ -100,6 +104,7 @@ class SearchSpec:
     refine: int = 40
     keep: int = 5
     seed: int = 0
+    tail_weight: float = 1e-4
 
 
 @dataclass(frozen=True)
@@ -152,11 +157,15 @@ def _entry_from(spec: Any, where: str, base_dir: Path | None) -> ControllerEntry
 
 
 def _apply(cfg: ControllerConfig, changes: dict[str, Any], where: str) -> ControllerConfig:
-    """Apply ``{"start": ..., "gains.kappa_Q": ..., "gains": {...}, "nussbaum_gain[4]": ...}`` (validated)."""
+    """Apply ``{"start": ..., "gains.kappa_Q": ..., "gains": {...}, "nussbaum_gain[4]": ...}`` (validated).
+
+    ``name[i]`` sets element i (1..4) of a per-channel vector option (``omega0``, ``nussbaum_gain``,
+    ``sign_search_threshold``, ...)."""
     m = cfg.to_mapping()
     for key, val in changes.items():
-        vec = re.fullmatch(r"(omega0|nussbaum_gain)\[([1-4])\]", key)
-        if vec:  # one channel of a per-channel option, 1-based as in the paper (omega_1 .. omega_4)
+        vec = re.fullmatch(r"([a-z_0-9]+)\[([1-4])\]", key)
+        if vec and isinstance(m.get(vec.group(1)), list | tuple):
+            # one channel of a per-channel option, 1-based as in the paper (omega_1 .. omega_4)
             m[vec.group(1)] = list(m[vec.group(1)])
             m[vec.group(1)][int(vec.group(2)) - 1] = val
             continue
@@ -204,6 +213,9 @@ class CampaignPlan:
         Tolerance of the accuracy-controlled methods (None: the method's default).
     record_dt_s : float
         Recording grid of the accuracy-controlled methods [s] (default 0.1: campaigns keep indices, not traces).
+    variants : tuple of (name, ((dotted scenario key, value), ...))
+        Scenario variants (a manoeuvre, an initial omega, a horizon, ...): sample i flies variant
+        ``(i // P) % len(variants)``, P the number of sign patterns (1 without).
         Overrides of the scenario's horizon and step [s].
     chunk_size : int
         Samples per task.
@@ -230,6 +242,7 @@ class CampaignPlan:
     method: str = "auto"
     tolerance: float | None = None
     record_dt_s: float = 0.1
+    variants: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = ()
     chunk_size: int = 4
     feasibility: bool = False
     search: SearchSpec | None = None
@@ -259,6 +272,11 @@ class CampaignPlan:
             raise InputError(f"sample {i} is out of range: the plan has samples 0..{self.samples - 1}")
         sc = self.scenario
         pattern = "scenario"
+        variant = ""
+        if self.variants:
+            n_pat = len(self.patterns) if self.sign_mode != "scenario" else 1
+            variant, overrides = self.variants[(i // n_pat) % len(self.variants)]
+            sc = scenario_with(sc, dict(overrides), where=f"{self.id}.variants[{variant}]")
         if self.sign_mode == "faults":
             phi, de = self.patterns[i % len(self.patterns)]
             sc = sc.replace(faults=Faults(Phi_reversed=bool(phi), de_reversed=bool(de), t_s=sc.faults.t_s))
@@ -286,6 +304,8 @@ class CampaignPlan:
             changes["dt_s"] = self.dt_s
         sc = sc.with_simulation(**changes)
         sc = sc.replace(id=f"{self.scenario.id}@{self.id}#{i}")
+        if variant:
+            pattern = variant if pattern == "scenario" else f"{pattern} {variant}"
         return Sample(i, sc, pattern, seed)
 
     def chunks(self) -> list[tuple[int, ...]]:
@@ -349,6 +369,7 @@ class CampaignPlan:
             "method": self.method,
             "tolerance": self.tolerance,
             "record_dt_s": self.record_dt_s,
+            "variants": [{"name": n, **dict(o)} for n, o in self.variants],
             "chunk_size": self.chunk_size,
             "feasibility": self.feasibility,
             "scenario": self.scenario.to_mapping(),
@@ -390,8 +411,8 @@ class CampaignPlan:
         """
         t = dict(v.table(where, t))
         known = {"id", "description", "scenario", "controllers", "grid", "samples", "root_seed", "signs",
-                 "uncertainty", "horizon_s", "dt_s", "method", "tolerance", "record_dt_s", "chunk_size", "feasibility",
-                 "search"}  # fmt: skip
+                 "uncertainty", "horizon_s", "dt_s", "method", "tolerance", "record_dt_s", "variants", "chunk_size",
+                 "feasibility", "search"}  # fmt: skip
         v.no_unknown(where, t, known)
         pid = v.string(f"{where}.id", t.get("id", "campaign"))
         scen = t.get("scenario", "paper-v1")
@@ -435,8 +456,13 @@ class CampaignPlan:
         search = None
         if "search" in t:
             s = dict(v.table(f"{where}.search", t["search"]))
-            v.no_unknown(f"{where}.search", s, {"base", "parameters", "initial", "refine", "keep", "seed"})
+            v.no_unknown(
+                f"{where}.search", s, {"base", "parameters", "initial", "refine", "keep", "seed", "tail_weight"}
+            )
             params = dict(v.table(f"{where}.search.parameters", s.get("parameters", {})))
+            base_spec = v.string(f"{where}.search.base", s.get("base", "pca"))
+            if base_dir is not None and not Path(base_spec).is_absolute() and (base_dir / base_spec).exists():
+                base_spec = str(base_dir / base_spec)  # a configuration file next to the plan
             if not params:
                 raise InputError(f"{where}.search.parameters: give at least one parameter to search")
             for key, rng in params.items():
@@ -455,15 +481,16 @@ class CampaignPlan:
                         raise InputError(f"{pw}: low = {lo:g} must be below high = {hi:g}")
                     if scale == "log" and lo <= 0:
                         raise InputError(f"{pw}.low = {lo:g}: a log-scaled range needs low > 0")
-                _apply(resolve_controller(s.get("base", "pca")), {key: rng["choices"][0] if "choices" in rng
-                                                                  else rng["low"]}, pw)  # fmt: skip
+                _apply(resolve_controller(base_spec), {key: rng["choices"][0] if "choices" in rng else rng["low"]},
+                       pw)  # fmt: skip
             search = SearchSpec(
-                base=v.string(f"{where}.search.base", s.get("base", "pca")),
+                base=base_spec,
                 parameters=params,
                 initial=v.integer(f"{where}.search.initial", s.get("initial", 32), 1),
                 refine=v.integer(f"{where}.search.refine", s.get("refine", 40), 0),
                 keep=v.integer(f"{where}.search.keep", s.get("keep", 5), 1),
                 seed=v.integer(f"{where}.search.seed", s.get("seed", 0), 0),
+                tail_weight=v.number(f"{where}.search.tail_weight", s.get("tail_weight", 1e-4), 0.0, 1e3),
             )
             resolve_controller(search.base)
         if not entries and search is None:
@@ -487,7 +514,9 @@ class CampaignPlan:
         dist = v.choice(f"{where}.uncertainty.distribution", unc.get("distribution", "scenario"),
                         ("scenario", "none", "uniform"))  # fmt: skip
         bound = v.number(f"{where}.uncertainty.bound", unc.get("bound", 0.2), 0.0, 1.0, hi_open=True)
-        samples = v.integer(f"{where}.samples", t.get("samples", max(1, len(patterns))), 1)
+        variants = _parse_variants(t.get("variants", []), sc, f"{where}.variants")
+        default_samples = max(1, len(patterns)) * max(1, len(variants))
+        samples = v.integer(f"{where}.samples", t.get("samples", default_samples), 1)
         horizon = t.get("horizon_s")
         dt = t.get("dt_s")
         tol = t.get("tolerance")
@@ -507,6 +536,7 @@ class CampaignPlan:
             method=v.choice(f"{where}.method", t.get("method", "auto"), ("auto", "dopri5", "bs3", "rk4")),
             tolerance=None if tol is None else v.number(f"{where}.tolerance", tol, 1e-14, 1e-2),
             record_dt_s=v.positive(f"{where}.record_dt_s", t.get("record_dt_s", 0.1), "s"),
+            variants=variants,
             chunk_size=v.integer(f"{where}.chunk_size", t.get("chunk_size", 4), 1),
             feasibility=v.boolean(f"{where}.feasibility", t.get("feasibility", False)),
             search=search,
@@ -535,6 +565,8 @@ class CampaignPlan:
         for k in ("horizon_s", "dt_s", "method", "tolerance", "record_dt_s"):
             if r.get(k) is not None:
                 t[k] = r[k]
+        if r.get("variants"):
+            t["variants"] = r["variants"]
         t["signs"] = {"mode": r["signs"]["mode"]}
         if r["signs"]["mode"] != "scenario":
             t["signs"]["patterns"] = r["signs"]["patterns"]
@@ -557,6 +589,57 @@ class CampaignPlan:
         CampaignPlan
         """
         return replace(self, **changes)
+
+
+def scenario_with(sc: Scenario, overrides: dict[str, Any], where: str = "variant") -> Scenario:
+    """``sc`` with dotted keys of its TOML schema replaced (``"initial.omega"``, ``"reference.h.target"``).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The base scenario.
+    overrides : dict
+        Dotted key of :meth:`Scenario.to_mapping` -> value (lists for vectors).
+    where : str
+        Name used in error messages.
+
+    Returns
+    -------
+    Scenario
+        Validated like a scenario file.
+
+    Raises
+    ------
+    InputError
+        A key that is not a field of the scenario, or a value it does not accept.
+    """
+    m = sc.to_mapping()
+    for key, val in overrides.items():
+        parts = key.split(".")
+        node = m
+        for part in parts[:-1]:
+            if not isinstance(node.get(part), dict):
+                raise InputError(f"{where}: {key!r} is not a field of the scenario (no table {part!r})")
+            node = node[part]
+        node[parts[-1]] = val  # an unknown field is refused by Scenario.from_mapping, naming it
+    try:
+        return Scenario.from_mapping(m, where=where)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+
+
+def _parse_variants(raw: Any, sc: Scenario, where: str) -> tuple[tuple[str, tuple[tuple[str, Any], ...]], ...]:
+    if not isinstance(raw, list):
+        raise InputError(f"{where}: expected a list of tables ([[variants]] with a name and dotted scenario keys)")
+    out: list[tuple[str, tuple[tuple[str, Any], ...]]] = []
+    for k, item in enumerate(raw):
+        tab = dict(v.table(f"{where}[{k}]", item))
+        name = v.string(f"{where}[{k}].name", tab.pop("name", ""))
+        if not name or name in {n for n, _ in out}:
+            raise InputError(f"{where}[{k}].name = {name!r}: give each variant a unique, non-empty name")
+        scenario_with(sc, tab, where=f"{where}[{name}]")  # validated once here
+        out.append((name, tuple(sorted(tab.items()))))
+    return tuple(out)
 
 
 def load_plan(spec: str | Path) -> CampaignPlan:

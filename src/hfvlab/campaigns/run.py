@@ -19,6 +19,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .. import __version__
 from ..errors import InputError
 from ..metrics import METRIC_KEYS, tail_rms
@@ -117,6 +119,11 @@ def sample_rows(plan: CampaignPlan, i: int) -> list[dict[str, Any]]:
         row["tail_window_s"] = window
         row["tail_rms_V"] = tail_rms(res.t, res["e_V"], horizon - window, horizon) if res.ok else math.nan
         row["tail_rms_h"] = tail_rms(res.t, res["e_h"], horizon - window, horizon) if res.ok else math.nan
+        # RMS per 50 s window of a flight of at least 200 s (late growth shows as rising windows)
+        edges = np.arange(0.0, horizon + 1e-9, 50.0) if res.ok and horizon >= 200.0 else np.zeros(0)
+        for name in ("V", "h"):
+            rms = [tail_rms(res.t, res[f"e_{name}"], a, b) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+            row[f"window_rms_{name}"] = json.dumps([float(f"{x:.4g}") for x in rms])
         rows.append(_fill(row))
     return rows
 
@@ -127,6 +134,7 @@ def _fill(row: dict[str, Any]) -> dict[str, Any]:
         "status": "", "ok": False, "t_end_s": math.nan, "flown_fraction": math.nan, "failure_time_s": math.nan,
         "failure_channel": "", "failure_message": "", "violation_time_s": math.nan, "violation_channel": "",
         "wall_time_s": math.nan, "tail_window_s": math.nan, "tail_rms_V": math.nan, "tail_rms_h": math.nan,
+        "window_rms_V": "[]", "window_rms_h": "[]",
     }  # fmt: skip
     defaults.update({k: math.nan for k in METRIC_KEYS})
     for st in _STATES:

@@ -16,9 +16,10 @@ The objective, minimised, is lexicographic in intent and encoded as one number::
 
     J = 10 * (runs not flown to the horizon) + sum over runs of (1 - fraction of the horizon flown)
         - (worst closest approach to a bound over all runs, as a fraction of the box width)
-        + 1e-4 * (mean tail RMS of h~ over the last ``tail_window_s``, in ft)
+        + tail_weight * (mean tail RMS of h~ over the last ``tail_window_s``, in ft)
 
-i.e. first fly everything, then keep away from the bounds, then track closely at the end. Each
+i.e. first fly everything, then keep away from the bounds, then track closely at the end
+(``tail_weight`` = 1e-4 unless the ``[search]`` table says otherwise). Each
 evaluation is cached in ``DIR/evals/`` (keyed by the configuration's hash), so an interrupted search
 rerun with the same command replays the cached evaluations and continues.
 """
@@ -43,7 +44,7 @@ from ..errors import InputError
 from .plan import CampaignPlan, ControllerEntry, _apply
 from .run import DaskExecutor, sample_rows
 
-__all__ = ["Candidate", "run_search", "objective"]
+__all__ = ["Candidate", "run_search", "objective", "margin_fraction", "param_value"]
 
 
 @dataclass(frozen=True)
@@ -85,7 +86,31 @@ def _config_hash(cfg: ControllerConfig) -> str:
     return hashlib.sha256(json.dumps(m, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def objective(rows: list[dict[str, Any]], plan: CampaignPlan) -> tuple[float, int, float, float]:
+def margin_fraction(row: dict[str, Any], plan: CampaignPlan) -> float:
+    """The closest approach of one run to any bound, as a fraction of that box's width (0 for a failed run).
+
+    Parameters
+    ----------
+    row : dict
+        A row of :func:`hfvlab.campaigns.run.sample_rows`.
+    plan : CampaignPlan
+        Gives the box widths.
+
+    Returns
+    -------
+    float
+    """
+    if not row.get("ok"):
+        return 0.0
+    worst = math.inf
+    for n, (lo, hi) in zip(("V", "h", "gamma", "alpha", "Q"), plan.scenario.constraints.internal(), strict=True):
+        k = math.pi / 180 if n in ("gamma", "alpha", "Q") else 1.0  # margins are stored in display units
+        worst = min(worst, min(row[f"margin_{n}_lower"], row[f"margin_{n}_upper"]) * k / (hi - lo))
+    return worst if math.isfinite(worst) else 0.0
+
+
+def objective(rows: list[dict[str, Any]], plan: CampaignPlan,
+              tail_weight: float | None = None) -> tuple[float, int, float, float]:  # fmt: skip
     """(J, runs flown, worst margin fraction, mean tail RMS h~ [ft]) of one candidate's rows.
 
     Parameters
@@ -93,7 +118,9 @@ def objective(rows: list[dict[str, Any]], plan: CampaignPlan) -> tuple[float, in
     rows : list of dict
         Rows of :func:`hfvlab.campaigns.run.sample_rows` for one configuration.
     plan : CampaignPlan
-        Gives the box widths.
+        Gives the box widths (and ``tail_weight``, from its ``[search]`` table).
+    tail_weight : float, optional
+        Overrides the plan's ``tail_weight``.
 
     Returns
     -------
@@ -106,9 +133,6 @@ def objective(rows: list[dict[str, Any]], plan: CampaignPlan) -> tuple[float, in
     tail : float
         Mean tail RMS of h~ [ft] over the runs that flew.
     """
-    widths = {n: hi - lo for n, (lo, hi) in zip(("V", "h", "gamma", "alpha", "Q"),
-                                                plan.scenario.constraints.internal(), strict=True)}  # fmt: skip
-    deg = {"gamma", "alpha", "Q"}
     flown = 0
     shortfall = 0.0
     worst = math.inf
@@ -118,19 +142,40 @@ def objective(rows: list[dict[str, Any]], plan: CampaignPlan) -> tuple[float, in
         flown += ok
         frac = r.get("flown_fraction")
         shortfall += 1.0 - (frac if isinstance(frac, float) and math.isfinite(frac) else 0.0)
-        if ok:
-            for n, w in widths.items():
-                k = math.pi / 180 if n in deg else 1.0  # margins are stored in display units
-                m = min(r[f"margin_{n}_lower"], r[f"margin_{n}_upper"]) * k / w
-                worst = min(worst, m)
-            if math.isfinite(r.get("tail_rms_h", math.nan)):
-                tails.append(r["tail_rms_h"])
-        else:
-            worst = min(worst, 0.0)
+        worst = min(worst, margin_fraction(r, plan))
+        if ok and math.isfinite(r.get("tail_rms_h", math.nan)):
+            tails.append(r["tail_rms_h"])
     worst = 0.0 if not math.isfinite(worst) else worst
     tail = float(np.mean(tails)) if tails else 0.0
-    J = 10.0 * (len(rows) - flown) + shortfall - worst + 1e-4 * tail
+    if tail_weight is None:
+        tail_weight = plan.search.tail_weight if plan.search is not None else 1e-4
+    J = 10.0 * (len(rows) - flown) + shortfall - worst + tail_weight * tail
     return J, flown, worst, tail
+
+
+def param_value(cfg: ControllerConfig, key: str) -> Any:
+    """The value in ``cfg`` of a searched parameter.
+
+    Parameters
+    ----------
+    cfg : ControllerConfig
+        The configuration.
+    key : str
+        A key of ``[search.parameters]``: an option (``"barrier"``), a gain (``"gains.kappa_h"``) or one
+        channel of a per-channel option, counted from 1 (``"nussbaum_gain[2]"``).
+
+    Returns
+    -------
+    Any
+    """
+    m = cfg.to_mapping()
+    if "[" in key:
+        name, idx = key.rstrip("]").split("[")
+        return m[name][int(idx) - 1]
+    if "." in key:
+        group, field = key.split(".", 1)
+        return m[group][field]
+    return m[key]
 
 
 class _Space:
@@ -157,15 +202,10 @@ class _Space:
         return out
 
     def encode(self, cfg: ControllerConfig) -> np.ndarray:
-        m = cfg.to_mapping()
         u = []
         for k in self.keys:
             s = self.spec[k]
-            if "[" in k:
-                name, idx = k.rstrip("]").split("[")
-                val = m[name][int(idx) - 1]
-            else:
-                val = m[k.split(".")[0]][k.split(".")[1]] if "." in k else m[k]
+            val = param_value(cfg, k)
             if "choices" in s:
                 u.append((s["choices"].index(val) + 0.5) / len(s["choices"]) if val in s["choices"] else 0.5)
             elif s.get("scale", "log") == "log":
@@ -220,13 +260,14 @@ def run_search(
     out = Path(out_dir)
     (out / "evals").mkdir(parents=True, exist_ok=True)
     meta_path = out / "search.json"
-    fp = plan.fingerprint() + json.dumps(spec.__dict__, sort_keys=True, default=str)
+    base = resolve_controller(spec.base)
+    # the same search is the same plan, ranges and base configuration, wherever the base file lies
+    fp = plan.fingerprint() + json.dumps({**spec.__dict__, "base": base.to_mapping()}, sort_keys=True, default=str)
     fp = hashlib.sha256(fp.encode()).hexdigest()[:16]
     if meta_path.exists() and json.loads(meta_path.read_text()).get("fingerprint") != fp:
         raise InputError(f"output folder {out} holds a different search; choose another --out")
     meta_path.write_text(json.dumps({"fingerprint": fp, "plan": plan.id, "search": spec.__dict__}, indent=2,
                                     default=str) + "\n")  # fmt: skip
-    base = resolve_controller(spec.base)
     space = _Space(spec.parameters)
     evaluator = _Evaluator(plan, out, serial, scheduler, n_workers)
     candidates: dict[str, Candidate] = {}
