@@ -78,10 +78,10 @@ __all__ = ["canard_table", "central_jacobian", "random_state", "pack_parameters"
 
 
 def flying_config():
-    """The reproduction configuration ``pca-repro``: flies paper-v1 with uncertainty seed 1 for 400 s."""
+    """``pca-repro-v1`` (defined in code, not searched): flies paper-v1 with uncertainty seed 1 for 400 s."""
     from hfvlab.control.presets import preset
 
-    return preset("pca-repro")
+    return preset("pca-repro-v1")
 
 
 def seed1_scenario():

@@ -9,9 +9,17 @@ hfvlab's faithful stand-ins built from the same family:
 | ``ccb`` | conventional w^2 cos w, all channels | none (beta = 1) | no | constant 0.1 |
 | ``cub`` | none: nominal signs assumed | none | no | constant 0.1 |
 
-All three use the printed gains of Section V and omega_i(0) = 0.05 (D18). ``pca-repro``, ``ccb-repro``
-and ``cub-repro`` add the deviations of the reproduction configuration (D24 b, docs/reproduction.md);
-the Nussbaum choice of each member is unchanged, so the comparison stays fair.
+All three use the printed gains of Section V and omega_i(0) = 0.05 (D18). The reproduction (D24 b,
+docs/reproduction.md):
+
+- ``pca-repro``: the paper's mechanism (Nussbaum gains (15) and their adaptation, nothing added), its
+  gains chosen by ``hfvlab search`` over every fault pattern and omega(0) of the plan in
+  ``data/searches`` (the file ``data/presets/pca-repro.toml`` says which);
+- ``pca-search``: the same laws with the supervisory sign search (``sign_search``), an extension beyond the
+  paper, tuned with the same search budget;
+- ``pca-repro-v1``: the reproduction configuration of hfvlab 0.1 (seven deviations from the printed gains;
+  it flies only when omega_4(0) happens to give the elevator its sign), kept for the record;
+- ``ccb-repro``, ``cub-repro``: CCB and CUB with the non-Nussbaum deviations of ``pca-repro-v1``.
 """
 
 from __future__ import annotations
@@ -111,11 +119,25 @@ def _repro(base: Callable[[], ControllerConfig], name: str, what: str) -> Callab
     return make
 
 
+PRESET_DATA = Path(__file__).resolve().parents[1] / "data" / "presets"
+"""Presets found by ``hfvlab search`` live here as configuration files, each naming the search that chose it
+(``data/searches``); ``hfvlab reproduce`` flies them, it does not search again."""
+
+
+def _from_data(name: str) -> Callable[[], ControllerConfig]:
+    def make() -> ControllerConfig:
+        return load_controller_config(PRESET_DATA / f"{name}.toml")
+
+    return make
+
+
 PRESETS: dict[str, Callable[[], ControllerConfig]] = {
     "pca": _pca,
     "ccb": _ccb,
     "cub": _cub,
-    "pca-repro": _repro(_pca, "pca-repro", "PCA"),
+    "pca-repro": _from_data("pca-repro"),
+    "pca-search": _from_data("pca-search"),
+    "pca-repro-v1": _repro(_pca, "pca-repro-v1", "PCA (the reproduction configuration of hfvlab 0.1)"),
     "ccb-repro": _repro(_ccb, "ccb-repro", "CCB"),
     "cub-repro": _repro(_cub, "cub-repro", "CUB"),
 }
@@ -127,7 +149,7 @@ def preset_names() -> tuple[str, ...]:
     Returns
     -------
     tuple of str
-        ``("pca", "ccb", "cub", "pca-repro", "ccb-repro", "cub-repro")``.
+        ``("pca", "ccb", "cub", "pca-repro", "pca-search", "pca-repro-v1", "ccb-repro", "cub-repro")``.
     """
     return tuple(PRESETS)
 
