@@ -105,7 +105,19 @@ def test_reproduce_writes_every_artefact(tmp_path):
 
     out = tmp_path / "tmp"
     assert main(["reproduce", "--horizon", "20", "--out", str(out), "--no-progress"]) == 0
-    for name in ("fig4", "fig5", "fig6", "fig7", "failures", "fig4_as_printed", "fig7_as_printed"):
+    for name in (
+        "fig4",
+        "fig5",
+        "fig6",
+        "fig7",
+        "failures",
+        "fig4_as_printed",
+        "fig7_as_printed",
+        "fig5_extension",
+        "fig7_extension",
+        "directions_pareto",
+        "directions_windows",
+    ):
         assert (out / f"{name}.png").stat().st_size > 10_000 and (out / f"{name}.pdf").exists()
     for name in ("table1.csv", "table1.md", "report.md", "report.html", "timings.json"):
         assert (out / name).exists()
@@ -114,19 +126,27 @@ def test_reproduce_writes_every_artefact(tmp_path):
     ours = [r for r in table if r["source"] == "hfvlab"]
     assert {(r["configuration"], r["controller"]) for r in ours} == {
         ("as printed", "pca"), ("as printed", "ccb"), ("as printed", "cub"),
-        ("reproduction", "pca-repro"), ("reproduction", "ccb-repro"), ("reproduction", "cub-repro")}  # fmt: skip
+        ("reproduction", "pca-repro"), ("reproduction", "ccb-repro"), ("reproduction", "cub-repro"),
+        ("extension", "pca-search")}  # fmt: skip
     for r in ours:
         for k in PAPER_TABLE_I["PCA"]:
             assert math.isfinite(float(r[k])), (r["controller"], k)
     page = (out / "report.html").read_text()
-    assert page.count("data:image/png;base64,") == 8
+    assert page.count("data:image/png;base64,") == len(list(out.glob("*.png")))  # every figure, embedded
     assert not re.search(r"""(src|href)\s*=\s*["'](?!data:)""", page)  # nothing external
     assert "http://" not in page and "https://" not in page
     md = (out / "report.md").read_text()
     for claim in ("Zero-error tracking", "Constraints never violated", "bounded", "CUB fails", "less control effort",
-                  "omega_i(0)"):  # fmt: skip
+                  "omega_i(0)", "The unknown directions found"):  # fmt: skip
         assert claim in md
-    assert "Deviations of the reproduction configuration" in md
+    for section in (
+        "The unknown directions: every case",
+        "Is the adaptation the mechanism",
+        "Deviations from the printed design",
+        "Better tracking at the same safety",
+        "How a verdict is decided",
+    ):
+        assert section in md
     # a second call reuses the cached runs
     assert main(["reproduce", "--horizon", "20", "--out", str(out), "--no-progress"]) == 0
     import json

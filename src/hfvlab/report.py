@@ -30,6 +30,8 @@ __all__ = [
     "verdict_effort",
     "verdict_fig7",
     "verdict_signs",
+    "verdict_directions",
+    "VERDICT_RULES",
     "write_table1",
     "REPRODUCED",
     "PARTLY",
@@ -370,6 +372,56 @@ def verdict_signs(success: Mapping[str, Mapping[str, float]], pca: str, ccb: str
     if ok:
         return Verdict(PARTLY, txt)
     return Verdict(NOT_REPRODUCED, txt)
+
+
+def verdict_directions(passed: Mapping[str, bool], text: Mapping[str, str], name: str) -> Verdict:
+    """Claim (the title's): one configuration flies every case with its directions unknown, no per-case change.
+
+    Parameters
+    ----------
+    passed : mapping
+        Case -> whether the configuration passes it (every run flew the horizon inside every box; the rules
+        of :mod:`hfvlab.directions_report`).
+    text : mapping
+        Case -> what it flew ("7/8").
+    name : str
+        The configuration.
+
+    Returns
+    -------
+    Verdict
+        reproduced when every case passes, partly when some do, not reproduced when none does (or no case
+        was flown).
+    """
+    if not passed:
+        return Verdict(NOT_REPRODUCED, f"no case was flown with {name}")
+    ok = [c for c, p in passed.items() if p]
+    failed = "; ".join(f"{c}: {text[c]}" for c, p in passed.items() if not p)
+    txt = f"{name} passes {len(ok)} of {len(passed)} cases" + (f"; fails {failed}" if failed else "")
+    if len(ok) == len(passed):
+        return Verdict(REPRODUCED, txt)
+    return Verdict(PARTLY if ok else NOT_REPRODUCED, txt)
+
+
+VERDICT_RULES: dict[str, str] = {
+    "zero": "reproduced: the run flew and the RMS of V~ and h~ shrank at least tenfold from the middle eighth of the "
+    "horizon to the last, ending below 0.05 ft/s and 1 ft; partly: it flew and the errors shrank but not to "
+    "that, or only the undisturbed run meets it; not reproduced: it did not fly or the errors did not shrink",
+    "box": "reproduced: the run ended OK with a positive closest approach to every bound; otherwise not reproduced",
+    "bounded": "reproduced: the run flew and every adaptive group (omega, Psi^, ||W^||, Upsilon^) changed by at most "
+    "5 % of its peak over the last quarter; partly: it flew with some group still moving; not reproduced: "
+    "it did not fly",
+    "cub": "reproduced: CUB fails and PCA flies on the same scenario; partly: both fail; not reproduced: CUB flies",
+    "effort": "reproduced: both fly and PCA's four MACA indices are all at most CCB's; partly: some are; not "
+    "reproduced: none is, or there is no common flight",
+    "fig7": "reproduced: both cases (every omega_i(0) = -0.05 and +0.05) fly the horizon; partly: one does; not "
+    "reproduced: neither",
+    "signs": "reproduced: PCA flies every design-model sign pattern a perfect tracker can fly; partly: some; not "
+    "reproduced: none",
+    "directions": "reproduced: the configuration passes every case of the case table (as printed: the four fault "
+    "patterns of paper-v1); partly: some cases; not reproduced: none",
+}
+"""What each verdict level requires, per claim (quoted in the report)."""
 
 
 # ---- Table I ----------------------------------------------------------------------------------------

@@ -1,9 +1,12 @@
 """``hfvlab reproduce``: the paper's Section V, as printed and as reproducible, with figures and a report.
 
 Runs (D24): the as-printed configuration (``paper-v1`` with ``pca``, ``ccb``, ``cub`` and Fig. 7's two
-cases) and the reproduction configuration (``paper-repro-v1`` with ``pca-repro``, ``ccb-repro``,
-``cub-repro`` and its two cases), the ablation of every reproduction deviation, a dt/2 check, an
-undisturbed variant, and the sign-pattern, Monte Carlo and ablation campaigns of both configurations.
+cases), the reproduction configuration (``paper-repro-v1`` with ``pca-repro``, ``ccb-repro``,
+``cub-repro`` and its two cases, a dt/2 check, an undisturbed variant) and the extension beyond the paper
+(``pca-search``, the supervisory sign search, on the same runs); the sign-pattern, Monte Carlo and
+ablation campaigns of both configurations; and the cases every configuration must fly with its directions
+unknown (fault patterns, omega(0) grid, manoeuvres, Monte Carlo, 1000 s), the ablation of each adaptive part
+and of each deviation, the altitude-gain sweep, and the re-verification of the searched presets.
 Writes Figs. 4-7 (and the as-printed failures), Table I (ours and the paper's), ``report.md`` and a
 self-contained ``report.html``. Every run is cached under ``DIR/runs`` by a content hash of its
 scenario, configuration and the package version; campaigns resume from ``DIR/campaigns``.
@@ -22,21 +25,41 @@ from typing import Any
 
 from . import __version__
 from .control.config import ControllerConfig
-from .control.presets import REPRO_DEVIATIONS, preset
+from .control.presets import preset
 from .errors import InputError
 from .plant.perturbations import Disturbance
 from .scenarios.registry import scenario
 from .scenarios.scenario import Scenario
 from .sim.result import SimulationResult
 
-__all__ = ["RunSpec", "reproduction_runs", "reproduce", "PRINTED", "REPRO"]
+__all__ = ["RunSpec", "reproduction_runs", "reproduce", "verify_search", "PRINTED", "REPRO", "EXTENSION", "DIRECTIONS"]
 
 PRINTED = "as printed"
 REPRO = "reproduction"
+EXTENSION = "extension"
+DIRECTIONS = "directions"
 CAMPAIGNS = {
     PRINTED: ("signs-full-v1", "signs-design-v1", "mc-uncertainty-v1", "ablation-v1"),
     REPRO: ("signs-full-repro-v1", "signs-design-repro-v1", "mc-uncertainty-repro-v1", "ablation-repro-v1"),
+    DIRECTIONS: (
+        "directions-v1",
+        "omega-grid-v1",
+        "signs-design-directions-v1",
+        "manoeuvres-v1",
+        "mc-directions-v1",
+        "long-horizon-v1",
+        "ablation-directions-v1",
+        "deviations-v1",
+        "pareto-altitude-v1",
+    ),
 }
+"""Plan ids by group: the as-printed and reproduction configurations (PCA, CCB, CUB), and the cases every
+configuration must fly with the directions unknown (``pca-repro-v1``, ``pca-repro``, ``pca-search``)."""
+ELEVATOR_GAINS = (1e-3, 1e-2, 0.1, 1.0, 3.0, 10.0, 30.0, 100.0, 1e3)
+"""gamma_4 of the elevator sweep (the paper's Nussbaum adaptation of the elevator channel, pca-repro otherwise)."""
+ELEVATOR_HORIZON_S = 10.0
+SEARCHED = ("pca-repro", "pca-search")
+"""Presets chosen by ``hfvlab search`` (``data/searches``): ``reproduce`` re-verifies them, it does not search."""
 
 
 @dataclass(frozen=True)
@@ -48,9 +71,9 @@ class RunSpec:
     key : str
         Unique key, e.g. ``"repro/pca"``, ``"ablation/without l_Q"``.
     configuration : str
-        ``PRINTED`` or ``REPRO``.
+        ``PRINTED``, ``REPRO`` or ``EXTENSION``.
     role : str
-        ``main``, ``case1``, ``case2``, ``undisturbed``, ``numerics`` or ``ablation``.
+        ``main``, ``case1``, ``case2``, ``undisturbed``, ``numerics``, ``ablation`` or ``elevator``.
     scenario : Scenario
         The scenario flown.
     controller : ControllerConfig
@@ -111,9 +134,9 @@ def reproduction_runs(horizon: float | None = None) -> list[RunSpec]:
     Returns
     -------
     list of RunSpec
-        The as-printed runs, the reproduction runs, the undisturbed and dt/2 variants and the ablations.
+        The as-printed runs, the reproduction runs (``pca-repro``, ``ccb-repro``, ``cub-repro``) with their
+        undisturbed and dt/2 variants, the extension's runs (``pca-search``) and the seed-0 ablations.
     """
-    from .control.presets import with_deviations
 
     def sc(sid: str) -> Scenario:
         s = scenario(sid)
@@ -132,11 +155,25 @@ def reproduction_runs(horizon: float | None = None) -> list[RunSpec]:
     runs.append(RunSpec("repro/pca-undisturbed", REPRO, "undisturbed", undisturbed, preset("pca-repro")))
     half = sc("paper-repro-v1").with_simulation(dt_s=5e-4)
     runs.append(RunSpec("repro/pca-dt-half", REPRO, "numerics", half, preset("pca-repro")))
-    for dev in REPRO_DEVIATIONS:
-        others = tuple(d for d in REPRO_DEVIATIONS if d != dev)
-        cfg = with_deviations(preset("pca"), others).with_options(name=f"pca-repro-without-{dev}")
-        runs.append(RunSpec(f"ablation/without {dev}", REPRO, "ablation", sc("paper-repro-v1"), cfg))
     runs.append(RunSpec("ablation/without seed", REPRO, "ablation", sc("paper-v1"), preset("pca-repro")))
+    # the paper's mechanism against the elevator's wrong sign: the Nussbaum adaptation gain gamma_4 swept over six
+    # decades, with the elevator reversed (N_4(omega_4(0)) of the right sign) and not reversed (wrong sign)
+    from .scenarios.scenario import Faults
+
+    base = sc("paper-repro-v1").with_simulation(horizon_s=min(horizon or ELEVATOR_HORIZON_S, ELEVATOR_HORIZON_S))
+    for g4 in ELEVATOR_GAINS:
+        cfg = preset("pca-repro")
+        cfg = cfg.with_options(nussbaum_gain=(*cfg.nussbaum_gain[:3], g4), name=f"pca-repro gamma4={g4:g}")
+        for de_rev, what in ((True, "right"), (False, "wrong")):
+            s_ = base.replace(id=f"paper-repro-v1/elevator-{what}",
+                              faults=Faults(Phi_reversed=True, de_reversed=de_rev, t_s=base.faults.t_s))  # fmt: skip
+            runs.append(RunSpec(f"elevator/{what} gamma4={g4:g}", REPRO, "elevator", s_, cfg))
+    ext = preset("pca-search")
+    runs.append(RunSpec("extension/pca", EXTENSION, "main", sc("paper-repro-v1"), ext))
+    runs.append(RunSpec("extension/case1", EXTENSION, "case1", sc("paper-repro-case1-v1"), ext))
+    runs.append(RunSpec("extension/case2", EXTENSION, "case2", sc("paper-repro-case2-v1"), ext))
+    runs.append(RunSpec("extension/pca-undisturbed", EXTENSION, "undisturbed", undisturbed, ext))
+    runs.append(RunSpec("extension/without seed", EXTENSION, "ablation", sc("paper-v1"), ext))
     return runs
 
 
@@ -171,6 +208,102 @@ def _campaign(plan_id: str, out: Path, horizon: float | None, mc_samples: int | 
     folder = out / f"{plan.id}-{tag}"
     store = run_campaign(plan, folder, serial=serial or plan.samples <= 16, progress=progress)
     return plan, store
+
+
+@dataclass(frozen=True)
+class SearchCheck:
+    """A searched preset flown again on its last search stage's plan, against the recorded history.
+
+    Attributes
+    ----------
+    preset : str
+        The preset.
+    stage : str
+        The stage's plan file (``data/searches/<preset>/stage-N.toml``).
+    rank : int
+        The preset's row in the stage's history (the row whose searched parameters are the preset's).
+    recorded_J, J : float
+        Objective of that row, and of this flight.
+    recorded_flown, flown, runs : int
+        Runs flown to the horizon (recorded, now) and the plan's runs.
+    """
+
+    preset: str
+    stage: str
+    rank: int
+    recorded_J: float
+    J: float
+    recorded_flown: int
+    flown: int
+    runs: int
+
+    @property
+    def verified(self) -> bool:
+        """Same runs flown and the objective within 1e-6 (relative) of the recorded one."""
+        return self.flown == self.recorded_flown and abs(self.J - self.recorded_J) <= 1e-6 * max(1.0, abs(self.J))
+
+
+def verify_search(name: str, out: Path, serial: bool = False, progress: bool = False) -> SearchCheck:
+    """Fly preset ``name`` on the plan of its last search stage and compare with its row of that stage's history.
+
+    The preset's row is the one whose searched parameters (the ``param.*`` columns of ``ranked.csv``) equal
+    the preset's values (to 1e-9, relative): usually rank 1; the preset file says why when it is not.
+
+    Parameters
+    ----------
+    name : str
+        A preset of :data:`SEARCHED`.
+    out : Path
+        Campaign folder (resumable; keyed by the plan, the package version and the code).
+    serial : bool
+        Run in this process instead of on the embedded local Dask cluster.
+    progress : bool
+        Show a progress bar.
+
+    Returns
+    -------
+    SearchCheck
+    """
+    import csv as _csv
+    from dataclasses import replace
+
+    from .campaigns.plan import ControllerEntry, load_plan
+    from .campaigns.run import run_campaign
+    from .campaigns.search import objective, param_value
+    from .control.presets import PRESET_DATA
+
+    folder = PRESET_DATA.parent / "searches" / name
+    stage = max(folder.glob("stage-*[0-9].toml"), key=lambda p: int(p.stem.split("-")[1]))
+    cfg = preset(name)
+    with (folder / f"{stage.stem}-ranked.csv").open() as fh:
+        history = list(_csv.DictReader(fh))
+
+    def same(r: dict[str, str]) -> bool:
+        for col, text in r.items():
+            if col.startswith("param."):
+                want = param_value(cfg, col[len("param.") :])
+                try:
+                    if not math.isclose(float(text), float(want), rel_tol=1e-9, abs_tol=0.0):
+                        return False
+                except ValueError:
+                    if text != str(want):
+                        return False
+        return True
+
+    row = next((r for r in history if same(r)), None)
+    if row is None:
+        raise ValueError(
+            f"preset {name!r} is none of the configurations of data/searches/{name}/{stage.name}'s history"
+        )
+    plan = load_plan(stage)
+    weight = plan.search.tail_weight if plan.search is not None else None
+    plan = replace(plan, controllers=(ControllerEntry(name, cfg, name),), search=None)
+    tag = hashlib.sha256((plan.fingerprint() + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
+    store = run_campaign(plan, out / f"search-{name}-{tag}", serial=serial, progress=progress)
+    rows = store.load().to_dict("records")
+    J, flown, _, _ = objective(rows, plan, weight)
+    return SearchCheck(name, f"data/searches/{name}/{stage.name}", int(row["rank"]), float(row["J"]), J,
+                       int(row["flown"]), flown, len(rows))  # fmt: skip
 
 
 def reproduce(
@@ -247,11 +380,12 @@ def reproduce(
         for pid in plan_ids:
             plan, store = _campaign(pid, camp_dir, horizon, mc_samples, serial, progress)
             campaigns[pid] = (conf, plan, store)
+    checks = [verify_search(name, camp_dir, serial, progress) for name in SEARCHED] if horizon is None else []
     timings["campaigns_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     from .reproduction_report import write_reproduction
 
-    paths = write_reproduction(out, specs, results, campaigns, timings, cached, horizon)
+    paths = write_reproduction(out, specs, results, campaigns, timings, cached, horizon, checks)
     timings["report_s"] = time.perf_counter() - t2
     (out / "timings.json").write_text(json.dumps({**timings, "cached_runs": cached, "runs": len(specs),
                                                   "package_version": __version__}, indent=2) + "\n")  # fmt: skip

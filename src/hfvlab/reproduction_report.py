@@ -10,17 +10,18 @@ import numpy as np
 
 from . import __version__
 from .campaigns.report import summary_tables
-from .control.presets import REPRO_DEVIATIONS
 from .document import Document
 from .metrics import METRIC_KEYS
 from .report import (
     PAPER_TABLE_I,
+    VERDICT_RULES,
     RunSummary,
     Verdict,
     summarize,
     verdict_bounded,
     verdict_constraints,
     verdict_cub_fails,
+    verdict_directions,
     verdict_effort,
     verdict_fig7,
     verdict_signs,
@@ -29,71 +30,35 @@ from .report import (
 )
 from .sim.result import SimulationResult
 
-__all__ = ["write_reproduction", "DEVIATION_TABLE"]
+__all__ = ["write_reproduction"]
 
-# deviation -> (the paper's value, ours)
-DEVIATION_TABLE: dict[str, tuple[str, str]] = {
-    "seed": ("seed 0 (D12; the paper prints none)", "seed 1 (`paper-repro-v1`)"),
-    "start": ("not printed; filters at their commands (D23)", "bumpless start"),
-    "kappa_gamma": ("2", "40"),
-    "kappa_h, l_h": ("1.5, 2", "0.3, 0.02"),
-    "tau": ("0.5 s (on the proof's bound tau < 2/l^2)", "0.05 s"),
-    "l_Q": ("2", "200"),
-    "rho": ("0.5 each", "1e-3 (V), 1e-6 (h), 1e-4 (gamma, alpha), 1e-3 (Q)"),
-    "Gamma": ("5 I", "1e-3 I"),
-}
+DIRECTION_PLANS = ("directions-v1", "omega-grid-v1", "signs-design-directions-v1", "manoeuvres-v1", "mc-directions-v1",
+                   "long-horizon-v1")  # fmt: skip
 
 
-def _deviation_evidence(results: dict[str, SimulationResult]) -> dict[str, str]:
-    """The measurement behind each deviation, computed from the runs of the reproduction."""
+def _why(results: dict[str, SimulationResult]) -> dict[str, str]:
+    """Measurements behind the deviations that no campaign row explains by itself."""
     from .feasibility import check_feasibility
-    from .plant import Plant, design_gains
+    from .plant import Plant, design_gains, load_parameters, trim
     from .scenarios.registry import scenario
 
     deg = 180.0 / math.pi
-    ev: dict[str, str] = {}
     printed = results["printed/pca"]
     f0 = check_feasibility(scenario("paper-v1"), grid_dt=1.0)
     f1 = check_feasibility(scenario("paper-repro-v1"), grid_dt=1.0)
-    ev["seed"] = (f"with seed 0 a perfect tracker needs alpha = {f0.alpha_trim_start_deg:.3f} deg merely to trim and "
-                  f"{f0.peak('alpha_deg')[1]:.3f} deg during the climb, above the 2.2 deg bound (`hfvlab feasibility "
-                  f"paper-v1`); seed 1 is the first seed whose draw is feasible (peak {f1.peak('alpha_deg')[1]:.3f} deg)")  # fmt: skip
-    Qc0 = printed["Q_c"][0] * deg
-    ev["start"] = (f"as printed, Q_c(0) = {Qc0:.3g} deg/s and alpha_c(0) = {printed['alpha_c'][0] * deg:.3g} deg, outside "
-                   "their boxes: Theorem 1's feasibility condition (|Q_c| inside the Q box) fails at t = 0")  # fmt: skip
-    from .plant import load_parameters, trim
-
-    params = load_parameters("flexible")
-    r = trim(params, 7700.0, 88000.0)
-    g2 = float(design_gains(r.x, Plant(params).pack())[0][1])
-    ev["kappa_gamma"] = (f"dgamma'/dalpha = g_2 = {g2:.4f} 1/s at the initial trim, so kappa_gamma = 2 gives a flight-path "
-                         f"loop of about {2 * g2:.3f} 1/s, {1.5 / (2 * g2):.0f}x slower than the altitude loop "
-                         f"(kappa_h = 1.5 1/s) that commands it; kappa_gamma = 40 gives {40 * g2:.2f} 1/s")  # fmt: skip
-    ev["kappa_h, l_h"] = (f"the altitude loop must be slower than the flight-path loop it drives ({40 * g2:.2f} 1/s with "
-                          "kappa_gamma = 40): kappa_h = 0.3 1/s, with a weak integral")  # fmt: skip
-    w = results.get("ablation/without tau")
-    if w is not None and w.t.size > 1:
-        lag = float(np.nanmax(np.abs(w["alpha_c"] - w["alpha_cmd"]))) * deg
-        ev["tau"] = f"with tau = 0.5 s the filter output alpha_c lags alpha_cmd by up to {lag:.3g} deg (ablation run)"
-    w = results.get("ablation/without l_Q")
-    if w is not None and w.t.size > 1:
-        n4 = w["N4"]
-        flips = np.nonzero(np.diff(np.sign(n4[np.isfinite(n4)])))[0]
-        when = f"N_4 first changes sign at t = {w.t[flips[0]]:.3g} s" if flips.size else "N_4 keeps its sign"
-        ev["l_Q"] = (f"Nussbaum drift: with l_Q = 2, omega_4 moves from {w['omega4'][0]:.3g} to {w['omega4'][-2]:.3g} while "
-                     f"delta_d carries the trim elevator; {when} (ablation run)")  # fmt: skip
-    for key, name, what in (("rho", "Psi_h", "Psi^_h"), ("Gamma", None, "||W^_h||")):
-        w = results.get(f"ablation/without {key}")
-        if w is None or w.t.size < 2:
-            continue
-        k = slice(0, -1)
-        est = float(np.nanmax(w[name][k] if name else w.W_norm("h")[k]))
-        gmax = float(np.nanmax(w["gamma_cmd"][k])) * deg
-        amax = float(np.nanmax(w["alpha_cmd"][k])) * deg
-        ev[key] = (f"with the printed value the altitude channel's {what} (driven by h~ in ft) grows to {est:.3g} within "
-                   f"{w.t_end_s:.2g} s; gamma_cmd reaches {gmax:.3g} deg and alpha_cmd {amax:.3g} deg, above the 2.2 deg "
-                   "bound (ablation run)")  # fmt: skip
-    return ev
+    r = trim(load_parameters("flexible"), 7700.0, 88000.0)
+    g2 = float(design_gains(r.x, Plant(load_parameters("flexible")).pack())[0][1])
+    return {
+        "seed": f"with seed 0 a perfect tracker needs alpha = {f0.alpha_trim_start_deg:.3f} deg merely to trim and "
+                f"{f0.peak('alpha_deg')[1]:.3f} deg during the climb, above the 2.2 deg bound (`hfvlab feasibility "
+                f"paper-v1`); seed 1 is the first feasible draw (peak {f1.peak('alpha_deg')[1]:.3f} deg)",
+        "start": f"as printed, Q_c(0) = {printed['Q_c'][0] * deg:.3g} deg/s and alpha_c(0) = "
+                 f"{printed['alpha_c'][0] * deg:.3g} deg, outside their boxes: Theorem 1's feasibility condition fails "
+                 "at t = 0",
+        "kappa_gamma": f"dgamma'/dalpha = g_2 = {g2:.4f} 1/s at the initial trim: kappa_gamma = 2 gives a flight-path loop "
+                       f"of {2 * g2:.3f} 1/s, {1.5 / (2 * g2):.0f}x slower than the altitude loop (kappa_h = 1.5 1/s) "
+                       "that commands it",
+    }  # fmt: skip
 
 
 CLAIMS = (
@@ -104,7 +69,13 @@ CLAIMS = (
     ("effort", "PCA needs less control effort than CCB (Fig. 6, Table I)"),
     ("fig7", "Robust to omega_i(0) = -0.05 and +0.05 (Fig. 7)"),
     ("signs", "Handles every pattern of the four unknown directions (Theorem 1, Remark 3)"),
+    (
+        "directions",
+        "The unknown directions found, not given: one configuration flies every case with no per-case "
+        "change (the title claim)",
+    ),
 )
+CONFS = ("as printed", "reproduction", "extension")
 
 
 def write_reproduction(
@@ -115,6 +86,7 @@ def write_reproduction(
     timings: dict[str, float],
     cached: int,
     horizon: float | None,
+    checks: list[Any] | None = None,
 ) -> dict[str, Path]:
     """Write the figures, Table I and ``report.md``/``report.html`` of a reproduction into ``out``.
 
@@ -127,19 +99,25 @@ def write_reproduction(
     results : dict of str to SimulationResult
         Result of every run, by ``RunSpec.key``.
     campaigns : dict
-        Plan id -> (configuration, CampaignPlan, CampaignStore).
+        Plan id -> (group, CampaignPlan, CampaignStore).
     timings : dict of str to float
         ``runs_s`` and ``campaigns_s`` [s] (quoted in the report).
     cached : int
         Number of runs taken from the cache.
     horizon : float, optional
         The shortened horizon [s], if any (the report says so).
+    checks : list of SearchCheck, optional
+        The searched presets flown again on their search plans (:func:`hfvlab.reproduce.verify_search`).
 
     Returns
     -------
     dict of str to Path
-        ``fig4`` ... ``failures`` (PNG paths), ``table1.csv``, ``table1.md``, ``report.md``, ``report.html``.
+        ``fig4`` ... ``failures``, ``directions_*`` (PNG paths), ``table1.csv``, ``table1.md``, ``report.md``,
+        ``report.html``.
     """
+    from . import directions_report as dr
+    from .campaigns.builtin import DIRECTION_CONTROLLERS, deviations
+    from .control.presets import preset
     from .plotting.figures import plot_failures, plot_indices, plot_nussbaum_cases, plot_states, plot_tracking
     from .plotting.style import close, png_base64, save
 
@@ -149,6 +127,7 @@ def write_reproduction(
         "printed": {n: results[f"printed/{n}"] for n in ("pca", "ccb", "cub")},
         "repro": {f"{n}-repro": results[f"repro/{n}"] for n in ("pca", "ccb", "cub")},
     }
+    ext = results["extension/pca"]
 
     def fig(name: str, f: Any, caption: str) -> None:
         save(f, out / name)
@@ -157,32 +136,44 @@ def write_reproduction(
         close(f)
 
     # ---- figures --------------------------------------------------------------------------------------
-    fig("fig4", plot_tracking(main["repro"]),
-        "Fig. 4 (reproduction configuration): V and h with their references, applied Phi and de; x marks the end of "
-        "a run that failed")  # fmt: skip
+    fig("fig4", plot_tracking({**main["repro"], "pca-search": ext}),
+        "Fig. 4 (reproduction configuration and the extension pca-search): V and h with their references, applied "
+        "Phi and de; x marks the end of a run that failed")  # fmt: skip
     longest = max(r.t_end_s for r in main["printed"].values())
     fig("fig4_as_printed", plot_tracking(main["printed"]),
         f"Fig. 4 as printed: the longest flight ends at {longest:.3g} s")  # fmt: skip
     fig("fig5", plot_states(main["repro"], adaptive="pca-repro"),
         "Fig. 5 (reproduction configuration): gamma, alpha, Q with their bounds, eta_1, eta_2; omega_i, N_i, Psi^, "
         "||W^||, Upsilon^ of pca-repro")  # fmt: skip
+    fig("fig5_extension", plot_states({"pca-search": ext}, adaptive="pca-search"),
+        "Fig. 5 (extension pca-search): the states with their bounds and its adaptive estimates; each flip of the "
+        "sign search shows as omega_i -> -omega_i")  # fmt: skip
     fig("fig5_as_printed", plot_states(main["printed"], adaptive="pca"), "Fig. 5 as printed")
     ours = {n: dict(r.metrics) for n, r in main["repro"].items()}
+    ours["pca-search"] = dict(ext.metrics)
     ours.update({n: dict(r.metrics) for n, r in main["printed"].items()})
-    fig("fig6", plot_indices(ours, PAPER_TABLE_I, title="Table I indices: reproduction (-repro), as printed, and "
-                                                          "the paper (hatched); each over the time the run flew"),
+    fig("fig6", plot_indices(ours, PAPER_TABLE_I, title="Table I indices: reproduction (-repro), extension "
+                                                          "(pca-search), as printed, and the paper (hatched); each over "
+                                                          "the time the run flew"),
         "Fig. 6: the Table I indices as grouped bars (log scale)")  # fmt: skip
     fig("fig7", plot_nussbaum_cases(results["repro/case1"], results["repro/case2"],
                                     title="Fig. 7, reproduction configuration (pca-repro on paper-repro-case1/2-v1)"),
         "Fig. 7 (reproduction configuration): omega_i and N_i for omega_i(0) = -0.05 (Case 1) and +0.05 (Case 2)")  # fmt: skip
+    fig("fig7_extension", plot_nussbaum_cases(results["extension/case1"], results["extension/case2"],
+                                              title="Fig. 7, extension (pca-search on paper-repro-case1/2-v1)",
+                                              log_time=True),
+        "Fig. 7 (extension pca-search): omega_i and N_i for omega_i(0) = -0.05 (Case 1) and +0.05 (Case 2), time on a "
+        "symmetric-log axis; a jump of omega_i between +-0.05 is a flip of the sign search")  # fmt: skip
     fig("fig7_as_printed", plot_nussbaum_cases(results["printed/case1"], results["printed/case2"],
                                                title="Fig. 7 as printed (pca on paper-case1/2-v1)"),
         "Fig. 7 as printed")  # fmt: skip
     fails = {f"{k} on {results[k].meta['scenario_id']}": results[k] for k in
-             ("printed/pca", "printed/ccb", "printed/cub", "printed/case1", "repro/ccb", "repro/cub", "repro/case1")}  # fmt: skip
-    fig("failures", plot_failures(fails),
-        "Failures: each state normalised by its box, (x - lo)/(hi - lo) (inside = grey band); the state that ended "
-        "the run is thick")  # fmt: skip
+             ("printed/pca", "printed/ccb", "printed/cub", "printed/case1", "repro/pca", "repro/ccb", "repro/cub",
+              "repro/case1", "extension/case1") if not results[k].ok}  # fmt: skip
+    if fails:
+        fig("failures", plot_failures(fails),
+            "Failures: each state normalised by its box, (x - lo)/(hi - lo) (inside = grey band); the state that "
+            "ended the run is thick")  # fmt: skip
 
     # ---- Table I ---------------------------------------------------------------------------------------
     rows = []
@@ -192,23 +183,42 @@ def write_reproduction(
             r = main[conf][key]
             rows.append({"configuration": label, "controller": key,
                          "status": r.status.name, "t_end_s": r.t_end_s, **r.metrics})  # fmt: skip
+    rows.append({"configuration": "extension", "controller": "pca-search", "status": ext.status.name,
+                 "t_end_s": ext.t_end_s, **ext.metrics})  # fmt: skip
     csv_path, md_path = write_table1(rows, out)
     paths["table1.csv"], paths["table1.md"] = csv_path, md_path
+
+    # ---- the direction campaigns -------------------------------------------------------------------------
+    frames = {pid: store.load() for pid, (_, _, store) in campaigns.items()}
+    ctrls = list(DIRECTION_CONTROLLERS)
+    cases = dr.case_table({k: frames[k] for k in DIRECTION_PLANS if k in frames}, ctrls)
 
     # ---- verdicts -----------------------------------------------------------------------------------------
     S = {k: summarize(k, r) for k, r in results.items()}
     signs: dict[str, Any] = {}
-    for pid, (conf, plan, store) in campaigns.items():
-        if pid.startswith("signs-design"):
-            df = store.load()
-            t = summary_tables(df, list(plan.names)).get("success")
+    for pid, conf in (("signs-design-v1", "as printed"), ("signs-design-repro-v1", "reproduction"),
+                      ("signs-design-directions-v1", "directions")):  # fmt: skip
+        if pid in frames:
+            df = frames[pid]
+            t = summary_tables(df, list(campaigns[pid][1].names)).get("success")
             feas = dict(df.drop_duplicates("sample").set_index("pattern")["feasible"]) if "feasible" in df else None
             signs[conf] = ({c: dict(t[c]) for c in t.columns} if t is not None else {}, feas)
+    if "directions" in signs and "reproduction" in signs:  # the extension against the same CCB as the reproduction
+        succ = {**signs["reproduction"][0], "pca-search": signs["directions"][0].get("pca-search", {})}
+        signs["extension"] = (succ, signs["directions"][1])
+    full = frames.get("signs-full-v1")
     verdicts: dict[str, dict[str, Verdict]] = {}
-    for conf, pref, pca, ccb in (("as printed", "printed", "pca", "ccb"), ("reproduction", "repro", "pca-repro",
-                                                                               "ccb-repro")):  # fmt: skip
-        p, c, u = S[f"{pref}/pca"], S[f"{pref}/ccb"], S[f"{pref}/cub"]
-        und = S.get("repro/pca-undisturbed") if pref == "repro" else None
+    for conf, pref, pca, ccb in (("as printed", "printed", "pca", "ccb"), ("reproduction", "repro", "pca-repro", "ccb-repro"),
+                                 ("extension", "extension", "pca-search", "ccb-repro")):  # fmt: skip
+        p = S[f"{pref}/pca"]
+        c, u = (S["printed/ccb"], S["printed/cub"]) if pref == "printed" else (S["repro/ccb"], S["repro/cub"])
+        und = S.get(f"{pref}/pca-undisturbed")
+        if pref == "printed":
+            ok = full[full["controller"] == "pca"]["ok"].astype(bool) if full is not None else None
+            cases_conf = ([dr.CaseRow("4 fault patterns of paper-v1", {"pca": bool(ok.all())},
+                                      {"pca": f"{int(ok.sum())}/{len(ok)}"})] if ok is not None else [])  # fmt: skip
+        else:
+            cases_conf = cases
         verdicts[conf] = {
             "zero": verdict_zero_error(p, und),
             "box": verdict_constraints(p),
@@ -217,6 +227,11 @@ def write_reproduction(
             "effort": verdict_effort(p, c),
             "fig7": verdict_fig7(S[f"{pref}/case1"], S[f"{pref}/case2"]),
             "signs": verdict_signs(signs.get(conf, ({}, None))[0], pca, ccb, signs.get(conf, ({}, None))[1]),
+            "directions": verdict_directions(
+                {r.case: r.passed.get(pca, False) for r in cases_conf},
+                {r.case: r.text.get(pca, "") for r in cases_conf},
+                pca,
+            ),  # fmt: skip
         }
 
     # ---- document --------------------------------------------------------------------------------------
@@ -226,28 +241,169 @@ def write_reproduction(
         doc.para(f"**Shortened run**: every flight and campaign was cut to {horizon:g} s (`--horizon`); the verdicts "
                  "below speak of these shortened flights, not of the paper's 400 s.")  # fmt: skip
     doc.para(
-        "Two configurations are reported (D24): **as printed** (scenario `paper-v1`, presets `pca`, `ccb`, `cub`, "
-        "exactly as Section V and docs/decisions.md state) and **reproduction** (scenario `paper-repro-v1`, presets "
-        "`pca-repro`, `ccb-repro`, `cub-repro`): the smallest documented set of deviations found under which the "
-        "paper's claims can be tested on this vehicle. CCB and CUB are stand-ins for the paper's references [43] and "
-        "[17], which are not available."
+        "Three configurations are reported (D24): **as printed** (scenario `paper-v1`, presets `pca`, `ccb`, `cub`, "
+        "exactly as Section V and docs/decisions.md state); **reproduction** (scenario `paper-repro-v1`, presets "
+        "`pca-repro`, `ccb-repro`, `cub-repro`): the paper's mechanism, nothing added, with gains chosen by "
+        "`hfvlab search` over every fault pattern and omega(0) at once; and the **extension** `pca-search`: the same "
+        "laws with a supervisory sign search (an extension beyond the paper, docs/controllers.md), tuned with the same "
+        "search budget. CCB and CUB are stand-ins for the paper's references [43] and [17], which are not available; "
+        "`ccb-repro` and `cub-repro` still carry the non-Nussbaum deviations of `pca-repro-v1` (hfvlab 0.1)."
     )
     doc.heading("Verdicts")
-    doc.table(["claim", "as printed", "reproduction"],
-              [[text, verdicts["as printed"][key].level, verdicts["reproduction"][key].level] for key, text in CLAIMS])  # fmt: skip
+    doc.table(["claim", *CONFS], [[text, *[verdicts[c][key].level for c in CONFS]] for key, text in CLAIMS])
     doc.heading("Evidence", 3)
     items = []
     for key, text in CLAIMS:
-        for conf in ("as printed", "reproduction"):
+        for conf in CONFS:
             items.append(f"{text} - {conf}: **{verdicts[conf][key].level}**. {verdicts[conf][key].evidence}")
     doc.bullets(items)
+    doc.heading("How a verdict is decided", 3)
+    doc.bullets([f"{text}: {VERDICT_RULES[key]}" for key, text in CLAIMS])
+
+    doc.heading("The unknown directions: every case, one configuration")
+    doc.para("Each configuration flies every case below with no per-case change. A case passes when every run of it "
+             "flew its horizon inside every box (Monte Carlo: at least 95 % of the draws a perfect tracker can fly, in "
+             "each fault pattern; 1000 s: also no late growth, i.e. the last 50 s window's RMS of V~ or h~ is not above "
+             f"{dr.GROWTH_FACTOR:g}x the largest window RMS of 200-500 s and above {dr.GROWTH_FLOOR['V']} ft/s, "
+             f"{dr.GROWTH_FLOOR['h']} ft). `pca-repro-v1` is the reproduction configuration of hfvlab 0.1, whose elevator "
+             "direction came from omega_4(0).")  # fmt: skip
+    doc.table(["case", *ctrls],
+              [[r.case, *[("pass " if r.passed[c] else "FAIL ") + r.text[c] for c in ctrls]] for r in cases]
+              + [["every case", *[("yes" if all(r.passed[c] for r in cases) else
+                                   f"no ({sum(r.passed[c] for r in cases)}/{len(cases)} cases)") for c in ctrls]]])  # fmt: skip
+    if "long-horizon-v1" in frames:
+        fig("directions_windows", dr.plot_windows(frames["long-horizon-v1"], ctrls),
+            "1000 s flights: RMS of h~ and V~ per 50 s window, with and without the disturbances, one line per fault "
+            "pattern that flew; a rising tail is late growth")  # fmt: skip
+        doc.image("directions_windows.png", *figs["directions_windows"])
+
+    if "ablation-directions-v1" in frames:
+        doc.heading("Is the adaptation the mechanism? Each adaptive part frozen or off", 3)
+        doc.para("On the four fault patterns with every omega_i(0) = +0.05 and -0.05 (8 runs): each Nussbaum adaptation "
+                 "frozen at omega_i(0) (gamma_i = 0), each channel's sign search off, each of Gamma, rho, upsilon "
+                 "switched off in every channel. A part whose removal changes the set of runs that fly *changes what "
+                 "flies*; otherwise it is *inert* here. A Nussbaum whose freezing changes nothing has found no direction.")  # fmt: skip
+        doc.table(["preset", "part removed", "flown", "verdict", "what changed"],
+                  dr.ablation_table(frames["ablation-directions-v1"], ["pca-repro", "pca-search"]))  # fmt: skip
+
+    elev = sorted({k.split("gamma4=")[1] for k in results if k.startswith("elevator/")}, key=float)
+    if elev:
+        doc.heading("Can the paper's adaptation find the elevator's direction in time?", 3)
+        w0 = float(results[f"elevator/wrong gamma4={elev[0]}"]["omega4"][0])
+        dist = _zero_distance(4, w0)
+        rows_e = []
+        for g in elev:
+            right, wrong = results[f"elevator/right gamma4={g}"], results[f"elevator/wrong gamma4={g}"]
+            w4 = wrong["omega4"]
+            moved = float(np.nanmax(np.abs(w4[np.isfinite(w4)] - w0)))
+            rows_e.append([g, "flies" if right.ok else f"{right.status.name} at {right.t_end_s:.3g} s ({_channel(right)})",
+                           "flies" if wrong.ok else f"{wrong.status.name} at {wrong.t_end_s:.3g} s ({_channel(wrong)})",
+                           moved, moved / dist])  # fmt: skip
+        T = results[f"elevator/right gamma4={elev[0]}"].meta["horizon_s"]
+        doc.para(f"pca-repro with the elevator's Nussbaum adaptation gain gamma_4 swept, {T:g} s of paper-repro-v1 with "
+                 "the throttle reversed and the elevator reversed (N_4(omega_4(0)) has the right sign) or not (the wrong "
+                 f"sign). From omega_4(0) = {w0:g} the nearest zero of N_4 is {dist:.3g} away: to find the elevator's "
+                 "direction the adaptation (15) must move omega_4 that far before Q leaves its box. The largest move it "
+                 "makes before the wrong-sign run ends is below; a gamma_4 large enough to move it further also upsets "
+                 "the right-sign flight (or still loses Q).")  # fmt: skip
+        doc.table(["gamma_4", "elevator reversed (right sign)", "not reversed (wrong sign)", "largest |omega_4 - omega_4(0)|",
+                   "fraction of the distance to a zero"], rows_e)  # fmt: skip
+
+    if "deviations-v1" in frames:
+        doc.heading("Deviations from the printed design, each reverted alone", 3)
+        why = _why(results)
+        pr, ps, pp = preset("pca-repro"), preset("pca-search"), preset("pca")
+        tab = {(r[0], r[1]): r for r in dr.deviation_table(frames["deviations-v1"], ["pca-repro", "pca-search"])}
+        labels = list(dict.fromkeys([lab for b in ("pca-repro", "pca-search") for lab, _ in deviations(b)]))
+        dev_rows = []
+        for lab in labels:
+            keys = dict(deviations("pca-search")).get(lab) or dict(deviations("pca-repro"))[lab]
+            cells = [lab, _value(pp, keys), _value(pr, keys), _value(ps, keys)]
+            for who in ("pca-repro", "pca-search"):
+                dev = tab.get((who, f"without {lab}"))
+                cell = "-" if dev is None else f"{dev[2].split(' (')[0]} ({dev[3]})"
+                if dev is not None and lab == "sigma floor" and "long-horizon-v1" in frames:
+                    cell += "; 1000 s: " + _long_without(frames["long-horizon-v1"], who)
+                cells.append(cell)
+            cells.append(why.get(lab, ""))
+            dev_rows.append(cells)
+        seed = [f"without seed: {S[k].status} at {S[k].t_end_s:.3g} s" for k in ("ablation/without seed",
+                                                                                  "extension/without seed")]  # fmt: skip
+        dev_rows.append(["seed", "0 (D12)", "1 (`paper-repro-v1`)", "1", *seed, why["seed"]])
+        doc.para("Each deviation of `pca-repro` and `pca-search` from Section V's printed values, the configuration with "
+                 "only that deviation reverted, flown on the 8 runs above (the seed row flies the preset on `paper-v1`, "
+                 "seed 0): runs flown without it, and whether that changes what flies (base: "
+                 f"{_flown(frames['deviations-v1'], 'pca-repro')} for pca-repro, "
+                 f"{_flown(frames['deviations-v1'], 'pca-search')} for pca-search).")  # fmt: skip
+        doc.table(["deviation", "paper", "pca-repro", "pca-search", "without it: pca-repro", "without it: pca-search",
+                   "measurement"], dev_rows)  # fmt: skip
+
+    if "pareto-altitude-v1" in frames:
+        doc.heading("Better tracking at the same safety: the altitude loop's gain", 3)
+        pts = dr.pareto_points(frames["pareto-altitude-v1"], campaigns["pareto-altitude-v1"][1])
+        chosen = {b: dr.choose_point(pts, b) for b in ("pca-repro", "pca-search")}
+        fig("directions_pareto", dr.plot_pareto(pts, chosen, PAPER_TABLE_I["PCA"]["IAE_h"]),
+            "The altitude loop of each preset scaled by s over the manoeuvre suite (10 manoeuvres x 4 fault patterns): "
+            "IAE_h and tail RMS h~ on the Section V climb (mean over the patterns that flew it) against the smallest "
+            "box margin over the suite; filled: flies all 40 runs; circled: the chosen point")  # fmt: skip
+        doc.para("Rule: the chosen point is the lowest IAE_h on the climb among the points that fly all 40 runs with a "
+                 "smallest box margin at least that of the preset itself (s = 1). "
+                 + " ".join(f"{b}: {'chosen ' + c if c else 'no point qualifies (the preset does not fly the suite)'}."
+                            for b, c in chosen.items()))  # fmt: skip
+        pdf = frames["pareto-altitude-v1"]
+        for pb in ("pca-repro", "pca-search"):
+            p_b = pts[pts["base"] == pb]
+            full = p_b[p_b["flown"] == p_b["runs"]]
+            if full.empty:
+                continue
+            best = full["IAE_h"].idxmin()
+            bigger = p_b[(p_b["scale"] > full.loc[best, "scale"]) & (p_b["flown"] < p_b["runs"])]
+            txt = (f"{pb}: the lowest IAE_h among the points that fly all {int(full.loc[best, 'runs'])} runs is "
+                   f"{full.loc[best, 'IAE_h']:.4g} ft s ({best}), {full.loc[best, 'IAE_h'] / PAPER_TABLE_I['PCA']['IAE_h']:.0f}x "
+                   "the paper's 18.19.")  # fmt: skip
+            stops = []
+            for nxt in bigger.sort_values("scale").index[:2]:
+                f = pdf[(pdf["controller"] == nxt) & ~pdf["ok"].astype(bool)]
+                man = f["pattern"].map(lambda p: p.split(" ", 2)[2] if p.count(" ") >= 2 else p)
+                by = f.assign(man=man).groupby("failure_channel").agg(n=("t_end_s", "size"), t=("t_end_s", "median"),
+                                                                      man=("man", lambda m: ", ".join(sorted(set(m)))))  # fmt: skip
+                stops.append(f"{nxt} loses {len(f)} runs: " + "; ".join(
+                    f"{int(r.n)} leave the {ch} box (median t = {r.t:.3g} s; {r.man})" for ch, r in by.iterrows()))  # fmt: skip
+            if stops:
+                txt += " The next points up: " + ". ".join(stops) + "."
+            doc.para(txt)
+        from .feasibility import check_feasibility
+        from .scenarios.registry import scenario as _scenario
+
+        f1 = check_feasibility(_scenario("paper-repro-v1"), grid_dt=1.0)
+        box = _scenario("paper-repro-v1").constraints
+        doc.para("What stops a closer approach is the boxes, not the altitude loop: a perfect tracker of the climb "
+                 f"already needs alpha up to {f1.peak('alpha_deg')[1]:.3f} deg ({box.alpha_deg[1] - f1.peak('alpha_deg')[1]:.3f} "
+                 f"deg below its {box.alpha_deg[1]:g} deg bound) and gamma from {f1.peak('gamma_deg')[0]:.3f} to "
+                 f"{f1.peak('gamma_deg')[1]:.3f} deg (box {box.gamma_deg[0]:g} .. {box.gamma_deg[1]:g} deg; "
+                 "`hfvlab feasibility paper-repro-v1`). A faster altitude loop adds its own transient to what the "
+                 "manoeuvre needs, on top of the flight-path and angle-of-attack loops' lags, and the first runs it "
+                 "loses leave the boxes named above.")  # fmt: skip
+        doc.table(["controller", "flown", "smallest margin", "IAE_h climb [ft s]", "tail RMS h~ [ft]"],
+                  [[c, f"{r.flown}/{r.runs}", r.margin, r.IAE_h, r.tail_rms_h] for c, r in pts.iterrows()])  # fmt: skip
+        doc.image("directions_pareto.png", *figs["directions_pareto"])
+
+    if checks:
+        doc.heading("Searches re-verified", 3)
+        doc.para("`pca-repro` and `pca-search` were chosen by `hfvlab search` (`src/hfvlab/data/searches`); the "
+                 "reproduction does not search again: it flies each on its last stage's plan and compares the "
+                 "objective with the preset's row of the recorded history, the row with the preset's parameters "
+                 "(verified: the same runs flown and J within 1e-6).")  # fmt: skip
+        doc.table(["preset", "stage", "row", "flown (recorded)", "flown (now)", "J (recorded)", "J (now)", "verified"],
+                  [[c.preset, c.stage, c.rank, f"{c.recorded_flown}/{c.runs}", f"{c.flown}/{c.runs}", c.recorded_J,
+                    c.J, "yes" if c.verified else "NO"] for c in checks])  # fmt: skip
 
     doc.heading("What ran")
     first = results["printed/pca"].meta
     doc.bullets([
         f"package version {__version__}; parameter set `{first['parameter_set']}` (the `flexible` set: the `rigid` "
         "control-design coefficients plus three bending modes with illustrative couplings, docs/model.md); "
-        f"full nonlinear model; fixed-step RK4, dt = {first['dt_s']:g} s, horizon {first['horizon_s']:g} s",
+        f"full nonlinear model; integrator `{first.get('method', 'rk4')}`, horizon {first['horizon_s']:g} s",
         f"initial trim of the unperturbed set at (7700 ft/s, 88000 ft): alpha = {first['initial_trim']['alpha_deg']:.4f} "
         "deg (paper: 1.6325 deg, from its own coefficient set; D6)",
         f"{len(specs)} runs ({cached} from the cache) in {timings['runs_s']:.1f} s; campaigns in "
@@ -257,23 +413,6 @@ def write_reproduction(
               [[s.key, s.scenario.id, s.controller.name, results[s.key].status.name, results[s.key].t_end_s,
                 results[s.key].meta.get("wall_time_s", math.nan),
                 _msg(results[s.key])[:110]] for s in specs])  # fmt: skip
-
-    doc.heading("Deviations of the reproduction configuration")
-    doc.para("Each deviation from Section V, the measurement that justifies it, and what happens without it (the "
-             "reproduction configuration with only that deviation reverted, flown on `paper-repro-v1`; the seed row "
-             "flies `pca-repro` on `paper-v1`). Options D24 allows but the reproduction does not need: a floor on "
-             "sigma(t), a jerk-limited altitude command, Nussbaum adaptation gains gamma_i != 1.")  # fmt: skip
-    dev_rows = []
-    evidence = _deviation_evidence(results)
-    for name, (paper, ours_v) in DEVIATION_TABLE.items():
-        why = evidence.get(name, "-")
-        key = f"ablation/without {name}"
-        ab = results.get(key)
-        without = "-" if ab is None else (f"{ab.status.name}: {_msg(ab)}" if ab.failure else
-                                           f"{ab.status.name}: flies {ab.t_end_s:.4g} s")  # fmt: skip
-        dev_rows.append([name, paper, ours_v, why, without[:140]])
-    doc.table(["deviation", "paper", "ours", "why (measurement)", "without it"], dev_rows)
-    assert set(DEVIATION_TABLE) - {"seed"} == set(REPRO_DEVIATIONS)
 
     doc.heading("Table I: ours and the paper's")
     doc.para("Indices over the time each run flew (D22); a run that failed early is not comparable with the "
@@ -289,7 +428,8 @@ def write_reproduction(
 
     doc.heading("Figures")
     for name, (b64, caption) in figs.items():
-        doc.image(f"{name}.png", b64, caption)
+        if not name.startswith("directions_"):
+            doc.image(f"{name}.png", b64, caption)
 
     doc.heading("Numerics and the undisturbed flight")
     a, b = results["repro/pca"], results["repro/pca-dt-half"]
@@ -297,30 +437,33 @@ def write_reproduction(
     for k in METRIC_KEYS:
         x, y = a.metrics[k], b.metrics[k]
         num_rows.append([k, x, y, (y - x) / x * 100 if x else math.nan])
-    doc.para("pca-repro on paper-repro-v1 at dt = 1e-3 s and 5e-4 s (D8): tracking indices should agree within "
-             "1 %; rate indices depend on dt once robust terms chatter.")  # fmt: skip
-    doc.table(["index", "dt = 1e-3 s", "dt = 5e-4 s", "difference [%]"], num_rows)
-    u = S["repro/pca-undisturbed"]
-    doc.para(f"Without the disturbances of D13 ({u.label}, {u.status}): RMS V~ {u.tail_early['V']:.3g} -> "
-             f"{u.tail_late['V']:.3g} ft/s, RMS h~ {u.tail_early['h']:.3g} -> {u.tail_late['h']:.3g} ft (middle vs "
-             f"last eighth). With them (repro/pca): RMS V~ {S['repro/pca'].tail_early['V']:.3g} -> "
-             f"{S['repro/pca'].tail_late['V']:.3g} ft/s, RMS h~ {S['repro/pca'].tail_early['h']:.3g} -> "
-             f"{S['repro/pca'].tail_late['h']:.3g} ft.")  # fmt: skip
+    doc.para(f"pca-repro on paper-repro-v1 as run ({a.meta.get('method', 'rk4')}) and with dt = 5e-4 s (D8): tracking "
+             "indices should agree within 1 %; rate indices depend on the step once robust terms chatter.")  # fmt: skip
+    doc.table(["index", "as run", "dt = 5e-4 s", "difference [%]"], num_rows)
+    for key in ("repro", "extension"):
+        u, d = S[f"{key}/pca-undisturbed"], S[f"{key}/pca"]
+        doc.para(f"Without the disturbances of D13 ({u.label}, {u.status}): RMS V~ {u.tail_early['V']:.3g} -> "
+                 f"{u.tail_late['V']:.3g} ft/s, RMS h~ {u.tail_early['h']:.3g} -> {u.tail_late['h']:.3g} ft (middle vs "
+                 f"last eighth). With them ({d.label}): RMS V~ {d.tail_early['V']:.3g} -> {d.tail_late['V']:.3g} ft/s, "
+                 f"RMS h~ {d.tail_early['h']:.3g} -> {d.tail_late['h']:.3g} ft.")  # fmt: skip
 
     doc.heading("Campaigns")
     for pid, (conf, plan, store) in campaigns.items():
-        df = store.load()
-        tables = summary_tables(df, list(plan.names))
+        df = frames[pid]
         doc.heading(f"{pid} ({conf})", 3)
         doc.para(f"{plan.description}. {df['sample'].nunique()} samples, {len(df)} runs; success rate [%] "
                  f"(flew the horizon inside every box); full report: `hfvlab campaign report {store.root}`.")  # fmt: skip
+        if len(plan.names) > 4:
+            continue  # the ablations and the sweep: their tables are above
+        tables = summary_tables(df, list(plan.names))
         if "success" in tables:
             doc.dataframe(tables["success"])
         if "feasible" in df.columns:
             feas = df.drop_duplicates("sample")["feasible"].astype(bool)
-            doc.para(f"{int((~feas).sum())} of {len(feas)} uncertainty draws cannot be flown inside the boxes even by "
-                     "a perfect tracker (plant inversion); success on the feasible draws only:")  # fmt: skip
             sub = df[df["feasible"].astype(bool)]
+            doc.para(f"{int((~feas).sum())} of {len(feas)} samples cannot be flown inside the boxes even by a perfect "
+                     "tracker (plant inversion); " + ("success on the feasible samples only:" if not sub.empty else
+                                                      "no sample is left to fly."))  # fmt: skip
             if not sub.empty:
                 t = sub.pivot_table(index="pattern", columns="controller", values="ok", aggfunc="mean") * 100
                 doc.dataframe(t.reindex(columns=[c for c in plan.names if c in t.columns]).round(1))
@@ -330,6 +473,54 @@ def write_reproduction(
     md, html = doc.write(out, "report")
     paths["report.md"], paths["report.html"] = md, html
     return paths
+
+
+def _long_without(df: Any, base: str) -> str:
+    """The 1000 s flights of ``base`` with and without its sigma floor: flown per variant and how the others end."""
+    out = []
+    for variant in ("disturbed", "undisturbed"):
+        parts = []
+        for c in (base, f"{base} without sigma floor"):
+            sub = df[(df["controller"] == c) & df["pattern"].str.endswith(" " + variant)]
+            parts.append(f"{int(sub['ok'].sum())}/{len(sub)}")
+        bad = df[(df["controller"] == f"{base} without sigma floor") & df["pattern"].str.endswith(" " + variant)
+                 & ~df["ok"].astype(bool)]  # fmt: skip
+        how = "" if bad.empty else f", the others end {bad['status'].iloc[0]} near {bad['t_end_s'].median():.0f} s"
+        out.append(f"{variant} {parts[1]} without, {parts[0]} with{how}")
+    return "; ".join(out)
+
+
+def _value(cfg: Any, keys: tuple[str, ...]) -> str:
+    vals = []
+    for k in keys:
+        v = getattr(cfg.gains, k[6:]) if k.startswith("gains.") else getattr(cfg, k)
+        vals.append(", ".join(f"{x:.3g}" for x in v) if isinstance(v, tuple) and not isinstance(v[0], int)
+                    else str(list(v)) if isinstance(v, tuple) else f"{v:.3g}" if isinstance(v, float) else str(v))  # fmt: skip
+    return "; ".join(vals) if len(set(vals)) > 1 else vals[0]
+
+
+def _zero_distance(i: int, w0: float) -> float:
+    """Distance from w0 to the nearest sign change of N_i of (15) (to 1e-5; N_i(0) = 0, so at most |w0|)."""
+    from .control.blocks.nussbaum import proposed
+
+    d = np.arange(1, 100_001) * 1e-5
+    n = np.vectorize(lambda w: proposed(i, w))
+    s0 = np.sign(proposed(i, w0))
+    out = abs(w0)
+    for sign in (1.0, -1.0):
+        k = np.nonzero(np.sign(n(w0 + sign * d)) != s0)[0]
+        if k.size:
+            out = min(out, float(d[k[0]]))
+    return out
+
+
+def _channel(res: SimulationResult) -> str:
+    return res.failure.channel if res.failure is not None and res.failure.channel else ""
+
+
+def _flown(df: Any, controller: str) -> str:
+    sub = df[df["controller"] == controller]
+    return f"{int(sub['ok'].astype(bool).sum())}/{len(sub)}"
 
 
 def _num(text: str) -> float | str:
@@ -349,7 +540,6 @@ def _differences(results: dict[str, SimulationResult], S: dict[str, RunSummary])
 
     peak0 = check_feasibility(scenario("paper-v1"), grid_dt=1.0).peak("alpha_deg")[1]
     p = results["printed/pca"]
-    rp = results["repro/pca"]
     out = [
         f"As printed, PCA does not fly Section V: {p.failure.message if p.failure else p.status.name}. Causes "
         f"(measured): the scenario is infeasible for a perfect tracker with seed 0 (alpha needed {peak0:.3f} deg > 2.2 "
@@ -357,11 +547,24 @@ def _differences(results: dict[str, SimulationResult], S: dict[str, RunSummary])
         "the as-printed filter start puts Q_c(0) outside the Q box, and the printed gains invert the cascade's "
         "time-scale separation (docs/reproduction.md).",
     ]
-    ratio = rp.metrics["IAE_h"] / PAPER_TABLE_I["PCA"]["IAE_h"]
+    for key, label in (("repro/pca", "the reproduction (pca-repro)"), ("extension/pca", "the extension (pca-search)")):
+        r = results[key]
+        if not r.ok:
+            out.append(f"{label} does not fly the paper's case: {_msg(r)}.")
+            continue
+        ratio = r.metrics["IAE_h"] / PAPER_TABLE_I["PCA"]["IAE_h"]
+        out.append(
+            f"Altitude tracking of {label} is much worse than the paper's: IAE_h = {r.metrics['IAE_h']:.4g} ft s vs "
+            f"18.19 ({ratio:.0f}x), dominated by the slow altitude loop lagging during the climb (peak |h~| "
+            f"{np.nanmax(np.abs(r['e_h'])):.3g} ft); the slow loop is what keeps alpha and gamma inside their boxes "
+            "(the altitude-gain sweep shows the trade)."
+        )
     out.append(
-        f"Altitude tracking of the reproduction is much worse than the paper's: IAE_h = {rp.metrics['IAE_h']:.4g} ft s "
-        f"vs 18.19 ({ratio:.0f}x), dominated by the slowed altitude loop lagging during the climb (peak |h~| "
-        f"{np.nanmax(np.abs(rp['e_h'])):.3g} ft); the slowing is what keeps alpha and gamma in their boxes."
+        "The paper's mechanism does not find the elevator's direction: with the elevator's sign against N_4(omega_4(0)), "
+        "Q leaves its box within about 0.05 s, before the adaptation (15) can move omega_4 to the other lobe; the "
+        "fastest adaptation that does not upset the right-sign case moves omega_4 by far less than the distance to "
+        "the next zero of N_4 in that time (docs/reproduction.md). Only the supervisory sign search, an extension "
+        "beyond the paper, flies both elevator directions."
     )
     c = results["printed/ccb"]
     out.append(

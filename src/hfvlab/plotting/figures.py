@@ -224,7 +224,7 @@ def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Ma
 
 
 def plot_nussbaum_cases(case1: SimulationResult, case2: SimulationResult, axes: Sequence[Any] | None = None,
-                        title: str = "") -> Any:  # fmt: skip
+                        title: str = "", log_time: bool = False) -> Any:  # fmt: skip
     """Fig. 7: (a) omega_i and (b) N_i in Case 1 (omega_i(0) = -0.05), (c), (d) in Case 2 (+0.05).
 
     Parameters
@@ -235,6 +235,9 @@ def plot_nussbaum_cases(case1: SimulationResult, case2: SimulationResult, axes: 
         Axes (a)-(d) (default: a new figure).
     title : str
         Figure title.
+    log_time : bool
+        Time on a symmetric-log axis (linear below 0.1 s), so that events of the first seconds show next to
+        the whole flight.
 
     Returns
     -------
@@ -253,7 +256,9 @@ def plot_nussbaum_cases(case1: SimulationResult, case2: SimulationResult, axes: 
         axes[col * 2 + 1].set_title(f"({'bd'[col]}) N_i, {case}{end}", fontsize=8)
     for ax in axes:
         ax.legend(fontsize=6, ncol=2)
-        ax.set_xlabel("t [s]")
+        ax.set_xlabel("t [s]" + (" (symmetric log: linear below 0.1 s)" if log_time else ""))
+        if log_time:
+            ax.set_xscale("symlog", linthresh=0.1)
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()

@@ -24,6 +24,8 @@ DEG = 180.0 / 3.141592653589793
 
 COLORS = {
     "pca": "#1f77b4",
+    "pca-search": "#ff7f0e",
+    "pca-repro-v1": "#9467bd",
     "ccb": "#d62728",
     "cub": "#2ca02c",
     "reference": "#555555",
@@ -56,10 +58,14 @@ def apply_style() -> None:
 def color(name: str, k: int = 0) -> str:
     """The colour of a controller (by its name's family: pca..., ccb..., cub...), else the k-th of the cycle.
 
+    The extension ``pca-search`` and the record ``pca-repro-v1`` have colours of their own, so that they can be
+    told from the other PCA configurations in one figure.
+
     Parameters
     ----------
     name : str
-        Controller label (the part before ``-``, ``+`` or ``[`` decides).
+        Controller label: its first word if that is a name of its own (``pca-search ...``), else the part
+        before ``-``, ``+`` or ``[`` decides.
     k : int
         Position in the drawing order, for other names.
 
@@ -68,6 +74,9 @@ def color(name: str, k: int = 0) -> str:
     str
         A hex colour ``"#rrggbb"``.
     """
+    own = name.split(" ")[0].split("[")[0].lower()
+    if own in COLORS:
+        return COLORS[own]
     base = name.split("-")[0].split("+")[0].split("[")[0].lower()
     return COLORS.get(base, _CYCLE[k % len(_CYCLE)])
 

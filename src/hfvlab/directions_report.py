@@ -1,0 +1,394 @@
+"""The unknown directions found, not given: the report's tables and figures of the direction campaigns.
+
+Every rule that turns campaign rows into a verdict is stated here, next to the code that applies it
+(and quoted in the report):
+
+- a *case* passes when every one of its runs flew the horizon inside every box (Monte Carlo: at least
+  :data:`MC_REQUIRED` of the draws a perfect tracker can fly, in each fault pattern; long horizon: also no
+  late growth, :func:`late_growth`);
+- a configuration *flies every case* when every case passes;
+- an adaptive part (or a deviation) *changes what flies* when freezing (or reverting) it changes the set of
+  runs that fly; otherwise it is *inert*;
+- the chosen point of the altitude-gain sweep is the lowest IAE_h on the Section V climb among the points
+  that fly every manoeuvre with a smallest box margin at least that of the preset itself (better tracking at
+  the same safety).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .campaigns.search import margin_fraction
+
+__all__ = ["MC_REQUIRED", "split_case", "case_table", "late_growth", "ablation_table", "deviation_table",
+           "pareto_points", "choose_point", "plot_pareto", "plot_windows", "CaseRow"]  # fmt: skip
+
+MC_REQUIRED = 0.95
+"""Share of the feasible Monte Carlo draws a configuration must fly in each fault pattern."""
+GROWTH_FACTOR = 2.0
+GROWTH_FLOOR = {"V": 0.01, "h": 0.05}
+"""Late growth: the last 50 s window's RMS above GROWTH_FACTOR x the largest window RMS of 200-500 s and above
+these floors [ft/s, ft] (below them the error is at the level of the disturbances' round-off)."""
+
+
+def split_case(pattern: str) -> tuple[str, str]:
+    """("Phi- de+", "omega(0) = -0.05") from a campaign row's ``pattern`` label ("Phi- de+ omega(0) = -0.05").
+
+    Parameters
+    ----------
+    pattern : str
+        The label: a sign pattern (``"Phi- de+"`` or ``"s=+-+-"``), then the variant's name, if any.
+
+    Returns
+    -------
+    (str, str)
+        The sign pattern and the variant ("" without one).
+    """
+    parts = pattern.split(" ")
+    n = 2 if parts[0].startswith("Phi") else 1
+    return " ".join(parts[:n]), " ".join(parts[n:])
+
+
+def late_growth(row: dict[str, Any]) -> bool | None:
+    """Whether a flown long run's tracking error grows late (rule in the module docstring); None if not flown.
+
+    Parameters
+    ----------
+    row : dict
+        A campaign row with ``window_rms_V``/``window_rms_h`` (JSON lists of 50 s window RMS values).
+
+    Returns
+    -------
+    bool or None
+    """
+    if not row.get("ok"):
+        return None
+    for ch in ("V", "h"):
+        w = json.loads(row[f"window_rms_{ch}"]) if isinstance(row[f"window_rms_{ch}"], str) else []
+        if len(w) < 10:
+            return None
+        ref = max(w[4:10])
+        if w[-1] > GROWTH_FACTOR * ref and w[-1] > GROWTH_FLOOR[ch]:
+            return True
+    return False
+
+
+@dataclass(frozen=True)
+class CaseRow:
+    """One case of the case x status table: its runs' outcome per controller.
+
+    Attributes
+    ----------
+    case : str
+        What is flown.
+    passed : dict of str to bool
+        Controller -> the case passes (rule in the module docstring).
+    text : dict of str to str
+        Controller -> what it flew ("8/8", "min 96 % of 49 feasible draws", ...).
+    """
+
+    case: str
+    passed: dict[str, bool]
+    text: dict[str, str]
+
+
+def _count(df: pd.DataFrame, controllers: list[str], case: str) -> CaseRow:
+    passed, text = {}, {}
+    for c in controllers:
+        sub = df[df["controller"] == c]
+        n, k = len(sub), int(sub["ok"].astype(bool).sum())
+        passed[c] = n > 0 and k == n
+        text[c] = f"{k}/{n}"
+    return CaseRow(case, passed, text)
+
+
+def case_table(stores: dict[str, pd.DataFrame], controllers: list[str]) -> list[CaseRow]:
+    """The case x status table of the direction campaigns.
+
+    Parameters
+    ----------
+    stores : dict of str to DataFrame
+        Plan id -> campaign rows, for ``directions-v1``, ``omega-grid-v1``, ``signs-design-directions-v1``,
+        ``manoeuvres-v1``, ``mc-directions-v1``, ``long-horizon-v1`` (missing ones are left out).
+    controllers : list of str
+        The controllers, in display order.
+
+    Returns
+    -------
+    list of CaseRow
+    """
+    rows: list[CaseRow] = []
+    d = stores.get("directions-v1")
+    if d is not None:
+        var = d["pattern"].map(lambda p: split_case(p)[1])
+        for v in sorted(var.unique(), key=lambda s: (not s.startswith("draw"), "-0.05" in s)):
+            what = "paper-repro-v1's draw" if v.startswith("draw") else "no uncertainty"
+            w = v.split("= ")[-1]
+            fig7 = " (Fig. 7 Case 2)" if w == "+0.05" else " (Fig. 7 Case 1)"
+            rows.append(_count(d[var == v], controllers, f"4 fault patterns, {what}, every omega_i(0) = {w}{fig7}"))
+    g = stores.get("omega-grid-v1")
+    if g is not None:
+        var = g["pattern"].map(lambda p: split_case(p)[1])
+        equal = var.str.startswith("all")
+        rows.append(_count(g[equal], controllers, "omega(0) grid: all four equal, -0.3 .. 0.3, x 4 fault patterns"))
+        rows.append(_count(g[~equal], controllers, "omega(0) grid: one omega_i(0) at a time, the others +0.05, "
+                                                   "x 4 fault patterns"))  # fmt: skip
+    s = stores.get("signs-design-directions-v1")
+    if s is not None:
+        feas = s["feasible"].astype(bool) if "feasible" in s else pd.Series(True, index=s.index)
+        r = _count(s[feas], controllers, f"design-model sign patterns a perfect tracker can fly "
+                                         f"({int(feas.sum() / max(1, len(controllers)))} of 16)")  # fmt: skip
+        rows.append(r)
+    m = stores.get("manoeuvres-v1")
+    if m is not None:
+        feas = m["feasible"].astype(bool) if "feasible" in m else pd.Series(True, index=m.index)
+        n_feas = int(feas.sum() / max(1, len(controllers)))
+        rows.append(_count(m, controllers, f"manoeuvre suite: 10 holds, climbs and descents x 4 fault patterns "
+                                           f"({n_feas} of {len(m) // max(1, len(controllers))} feasible for a perfect "
+                                           "tracker)"))  # fmt: skip
+    mc = stores.get("mc-directions-v1")
+    if mc is not None:
+        feas = mc["feasible"].astype(bool) if "feasible" in mc else pd.Series(True, index=mc.index)
+        sub = mc[feas]
+        passed, text = {}, {}
+        for c in controllers:
+            x = sub[sub["controller"] == c]
+            rates = x.groupby("pattern")["ok"].mean()
+            worst = float(rates.min()) if len(rates) else 0.0
+            passed[c] = len(rates) == 4 and worst >= MC_REQUIRED
+            text[c] = f"worst pattern {100 * worst:.0f} % ({int(x['ok'].astype(bool).sum())}/{len(x)})"
+        n_inf = int((~feas).sum() / max(1, len(controllers)))
+        rows.append(CaseRow(f"Monte Carlo, Delta_i ~ U[-0.2, 0.2], 50 draws per fault pattern ({n_inf} infeasible "
+                            f"for a perfect tracker, left out); >= {MC_REQUIRED:.0%} per pattern", passed, text))  # fmt: skip
+    lh = stores.get("long-horizon-v1")
+    if lh is not None:
+        var = lh["pattern"].map(lambda p: split_case(p)[1])
+        for v in ("disturbed", "undisturbed"):
+            sub = lh[var == v]
+            passed, text = {}, {}
+            for c in controllers:
+                x = sub[sub["controller"] == c].to_dict("records")
+                grow = [late_growth(r) for r in x]
+                flown = sum(g is not None for g in grow)
+                good = sum(g is False for g in grow)
+                passed[c] = bool(x) and good == len(x)
+                text[c] = f"{flown}/{len(x)} flew, {flown - good} with late growth"
+            rows.append(CaseRow(f"1000 s, {v}, 4 fault patterns, no late growth", passed, text))
+    return rows
+
+
+def _cases(df: pd.DataFrame, controller: str) -> dict[str, bool]:
+    sub = df[df["controller"] == controller]
+    return dict(zip(sub["pattern"], sub["ok"].astype(bool), strict=True))
+
+
+def _diff(base: dict[str, bool], other: dict[str, bool]) -> tuple[list[str], list[str]]:
+    lost = sorted(k for k, v in base.items() if v and not other.get(k, False))
+    gained = sorted(k for k, v in other.items() if v and not base.get(k, False))
+    return lost, gained
+
+
+def ablation_table(df: pd.DataFrame, bases: list[str]) -> list[list[Any]]:
+    """Rows (base, part, flown, verdict, which runs changed) of an ablation campaign.
+
+    Parameters
+    ----------
+    df : DataFrame
+        Rows of ``ablation-directions-v1`` or ``deviations-v1``: each controller is ``"<base> <what>"``.
+    bases : list of str
+        The unablated controllers.
+
+    Returns
+    -------
+    list of list
+        ``[base, what, "k/n", "changes what flies" | "inert", details]``.
+    """
+    out = []
+    for base in bases:
+        ref = _cases(df, base)
+        n_ref = sum(ref.values())
+        for c in [c for c in df["controller"].unique() if c.startswith(base + " ")]:
+            other = _cases(df, c)
+            lost, gained = _diff(ref, other)
+            verdict = "changes what flies" if lost or gained else "inert"
+            sub = df[df["controller"] == c]
+            fails = sub[~sub["ok"].astype(bool)]
+            first = ""
+            if not fails.empty:
+                r = fails.sort_values("t_end_s").iloc[0]
+                first = f"; earliest failure: {r['pattern']}, {r['failure_message']}"
+            what = []
+            if lost:
+                what.append(f"lost {len(lost)} ({', '.join(lost[:3])}{', ...' if len(lost) > 3 else ''})")
+            if gained:
+                what.append(f"gained {len(gained)} ({', '.join(gained[:3])}{', ...' if len(gained) > 3 else ''})")
+            out.append([base, c[len(base) + 1:], f"{sum(other.values())}/{len(other)} (base {n_ref}/{len(ref)})",
+                        verdict, ("; ".join(what) or "the same runs fly") + first])  # fmt: skip
+    return out
+
+
+def deviation_table(df: pd.DataFrame, bases: list[str]) -> list[list[Any]]:
+    """Alias of :func:`ablation_table` for ``deviations-v1`` (each deviation reverted alone).
+
+    Parameters
+    ----------
+    df : DataFrame
+        Rows of ``deviations-v1``.
+    bases : list of str
+        The presets.
+
+    Returns
+    -------
+    list of list
+    """
+    return ablation_table(df, bases)
+
+
+def pareto_points(df: pd.DataFrame, plan: Any, climb: str = "climb (Section V)") -> pd.DataFrame:
+    """One point per controller of the altitude-gain sweep.
+
+    Parameters
+    ----------
+    df : DataFrame
+        Rows of ``pareto-altitude-v1``.
+    plan : CampaignPlan
+        Its plan (box widths).
+    climb : str
+        The variant whose IAE_h and tail RMS h~ are reported (the paper's Section V climb).
+
+    Returns
+    -------
+    DataFrame
+        Index: controller; columns ``base``, ``scale``, ``flown``, ``runs``, ``margin`` (smallest box margin over
+        every run, a fraction of the box width; 0 when a run failed), ``IAE_h`` and ``tail_rms_h`` (means over the
+        patterns in which the climb flew), ``climb_flown``.
+    """
+    rows = []
+    for c, sub in df.groupby("controller", sort=False):
+        base, scale = c.split(" altitude x")
+        recs = sub.to_dict("records")
+        climbs = [r for r in recs if split_case(r["pattern"])[1] == climb and r["ok"]]
+        rows.append({"controller": c, "base": base, "scale": float(scale), "runs": len(recs),
+                     "flown": int(sum(bool(r["ok"]) for r in recs)),
+                     "margin": min(margin_fraction(r, plan) for r in recs),
+                     "flown_margin": min((margin_fraction(r, plan) for r in recs if r["ok"]), default=math.nan),
+                     "IAE_h": float(np.mean([r["IAE_h"] for r in climbs])) if climbs else math.nan,
+                     "tail_rms_h": float(np.mean([r["tail_rms_h"] for r in climbs])) if climbs else math.nan,
+                     "climb_flown": len(climbs)})  # fmt: skip
+    return pd.DataFrame(rows).set_index("controller")
+
+
+def choose_point(points: pd.DataFrame, base: str) -> str | None:
+    """The chosen point of ``base``'s sweep (rule in the module docstring); None when no point qualifies.
+
+    Parameters
+    ----------
+    points : DataFrame
+        Of :func:`pareto_points`.
+    base : str
+        The preset.
+
+    Returns
+    -------
+    str or None
+        The chosen controller's name.
+    """
+    p = points[points["base"] == base]
+    ref = p[np.isclose(p["scale"], 1.0)]
+    if ref.empty or ref["flown"].iloc[0] < ref["runs"].iloc[0]:
+        return None
+    ok = p[(p["flown"] == p["runs"]) & (p["margin"] >= ref["margin"].iloc[0] - 1e-12)]
+    return None if ok.empty else str(ok["IAE_h"].idxmin())
+
+
+def plot_pareto(points: pd.DataFrame, chosen: dict[str, str | None], paper_iae_h: float) -> Any:
+    """IAE_h and tail RMS h~ of the Section V climb against the smallest box margin over the manoeuvre suite.
+
+    Parameters
+    ----------
+    points : DataFrame
+        Of :func:`pareto_points`.
+    chosen : dict of str to str or None
+        Base -> chosen controller.
+    paper_iae_h : float
+        The paper's IAE_h (a horizontal line).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .plotting.style import color, new_figure
+
+    fig, axes = new_figure(1, 2, width=10.0, height=3.8)
+    for ax, key, label in ((axes[0, 0], "IAE_h", "IAE of h~ on the climb [ft s]"),
+                           (axes[0, 1], "tail_rms_h", "tail RMS h~ on the climb [ft]")):  # fmt: skip
+        for k, (base, p) in enumerate(points.groupby("base", sort=False)):
+            col = color(base, k)
+            full = p["flown"] == p["runs"]
+            x = np.where(full, p["margin"], p["flown_margin"])
+            ax.plot(x, p[key], "-", color=col, alpha=0.4)
+            ax.scatter(x[full], p[key][full], color=col, marker="o", label=f"{base}: flies all {p['runs'].iloc[0]}")
+            ax.scatter(x[~full], p[key][~full], facecolors="none", edgecolors=col, marker="o",
+                       label=f"{base}: fails some (margin over the runs that flew)")  # fmt: skip
+            for xi, yi, s, f, n in zip(x, p[key], p["scale"], p["flown"], p["runs"], strict=True):
+                if math.isfinite(yi) and math.isfinite(xi):
+                    ax.annotate(f"x{s:g}" + ("" if f == n else f" ({f}/{n})"), (xi, yi), fontsize=7,
+                                xytext=(3, 3), textcoords="offset points")  # fmt: skip
+            c = chosen.get(base)
+            if c is not None:
+                ax.scatter([p.loc[c, "margin"]], [p.loc[c, key]], s=160, facecolors="none", edgecolors="k",
+                           linewidths=1.5, label=f"chosen ({c})")  # fmt: skip
+        if key == "IAE_h":
+            ax.axhline(paper_iae_h, color="0.4", ls="--", lw=1.0, label=f"paper, IAE_h = {paper_iae_h:g}")
+        ax.set_yscale("log")
+        ax.set_xlabel("smallest box margin over the suite [box widths]")
+        ax.set_ylabel(label)
+    axes[0, 0].legend(fontsize=6, loc="best")
+    fig.suptitle("Altitude loop scaled by s (kappa_h s, l_h s^2): tracking against safety", fontsize=9)
+    return fig
+
+
+def plot_windows(df: pd.DataFrame, controllers: list[str]) -> Any:
+    """RMS of h~ and V~ per 50 s window over the 1000 s flights (one line per run).
+
+    Parameters
+    ----------
+    df : DataFrame
+        Rows of ``long-horizon-v1``.
+    controllers : list of str
+        Display order.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from .plotting.style import color, new_figure
+
+    fig, axes = new_figure(2, 2, width=9.0, height=2.6, sharex=True)
+    for j, v in enumerate(("disturbed", "undisturbed")):
+        for i, ch in enumerate(("h", "V")):
+            ax = axes[i, j]
+            for k, c in enumerate(controllers):
+                sub = df[(df["controller"] == c) & (df["pattern"].map(lambda p: split_case(p)[1]) == v)]
+                labelled = False
+                for r in sub.to_dict("records"):
+                    w = json.loads(r[f"window_rms_{ch}"]) if r["ok"] else []
+                    if w:
+                        ax.plot(25.0 + 50.0 * np.arange(len(w)), w, color=color(c, k), alpha=0.8,
+                                label=None if labelled else f"{c} ({int(sub['ok'].sum())}/{len(sub)} flew)")  # fmt: skip
+                        labelled = True
+            ax.set_yscale("log")
+            ax.set_ylabel(f"RMS {ch}~ per 50 s [{'ft' if ch == 'h' else 'ft/s'}]")
+            ax.set_title(f"{v}, 4 fault patterns (runs that flew)", fontsize=8)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    for ax in axes[0]:
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+    return fig

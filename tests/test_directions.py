@@ -1,0 +1,216 @@
+"""The unknown directions: the supervisory sign search, the direction campaigns' rules and the searched presets.
+
+The sign search is checked against what it must do by construction (a flip reverses N_i and, in a virtual
+channel, keeps the command it feeds forward; the threshold doubles; the dwell holds), and by an ablation
+that must change the outcome (without it the elevator's wrong sign leaves the Q box within 0.05 s). The
+report's rules are checked on rows whose verdict is known. The committed presets are re-flown on their
+search plans and must reproduce the recorded history.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from hfvlab.campaigns.builtin import deviations, reverted
+from hfvlab.campaigns.plan import CampaignPlan, _apply
+from hfvlab.control.presets import preset
+from hfvlab.directions_report import ablation_table, choose_point, late_growth, split_case
+from hfvlab.errors import InputError
+from hfvlab.scenarios import scenario
+from hfvlab.sim.closed_loop import ReadableClosedLoop
+from hfvlab.sim.setup import build
+from hfvlab.sim.simulate import run
+
+NEVER = (1e3, 1e3, 1e3, 1e3)
+
+
+def _state(cl):
+    """A state off its commands in every channel, with nonzero fuzzy weights."""
+    rng = np.random.default_rng(3)
+    L = cl.layout
+    x = cl.x0.copy()
+    x[L.slice("plant.V")] += 3.0
+    x[L.slice("plant.gamma")] += 0.0004
+    x[L.slice("plant.alpha")] += 0.0008
+    x[L.slice("plant.Q")] += 0.003
+    sl = L.slice("ctrl.W")
+    x[sl] = rng.uniform(-0.05, 0.05, sl.stop - sl.start)
+    return x
+
+
+def _flip(channel: int):
+    """pca-search whose channel ``channel`` (0..3) flips at any error, the others never."""
+    thr = list(NEVER)
+    thr[channel] = 1e-9
+    cfg = preset("pca-search").with_options(sign_search_threshold=tuple(thr))
+    cl = build("paper-repro-v1", cfg)
+    x = _state(cl)
+    y = x.copy()
+    assert cl.jumps(1.0, y, cl.model)
+    return cl, x, y
+
+
+@pytest.mark.parametrize(("channel", "command"), [(1, "alpha_cmd"), (2, "Q_cmd")])
+def test_a_virtual_channel_flips_its_feedback_and_keeps_its_command(channel, command):
+    cl, x, y = _flip(channel)
+    r = ReadableClosedLoop(cl)
+    _, before = r.signals(1.0, x)
+    _, after = r.signals(1.0, y)
+    n = f"N{channel + 1}"
+    assert after[n] == pytest.approx(-before[n], rel=1e-12)  # N_i odd: omega -> -omega reverses it
+    assert after[command] == pytest.approx(before[command], rel=1e-9, abs=1e-15)  # the command does not jump
+    assert after[command] != 0.0
+
+
+def test_an_actuator_channel_flips_its_whole_command():
+    cl, x, y = _flip(3)
+    r = ReadableClosedLoop(cl)
+    _, before = r.signals(1.0, x)
+    _, after = r.signals(1.0, y)
+    assert after["N4"] == pytest.approx(-before["N4"], rel=1e-12)
+    assert after["de_cmd"] == pytest.approx(-before["de_cmd"], rel=1e-9)  # (49): de_cmd = N_4 delta_d
+
+
+def test_the_threshold_doubles_and_the_dwell_holds():
+    cfg = preset("pca-search")
+    cl = build("paper-repro-v1", cfg)
+    L = cl.layout
+    box = cl.BOX[4]
+    x = cl.x0.copy()
+    iq = L.names.index("Q")
+    qc = x[L.names.index("Q_c")]
+    level = cfg.sign_search_threshold[3] * (box[1] - box[0]) * (1.0 + 1.0 / cfg.sign_search_growth_s[3])
+    flips = L.names.index("flips4")
+    x[iq] = qc + 1.5 * level  # above the first threshold
+    assert cl.jumps(1.0, x, cl.model) and x[flips] == 1.0
+    assert not cl.jumps(1.0 + 0.5 * cfg.sign_search_dwell_s[3], x, cl.model)  # inside the dwell
+    t2 = 1.0 + 1.01 * cfg.sign_search_dwell_s[3]
+    x[iq] = qc + 1.5 * level  # below the doubled threshold
+    assert not cl.jumps(t2, x, cl.model) and x[flips] == 1.0
+    x[iq] = qc + 2.5 * level * (1.0 + t2 / cfg.sign_search_growth_s[3]) / (1.0 + 1.0 / cfg.sign_search_growth_s[3])
+    assert cl.jumps(t2, x, cl.model) and x[flips] == 2.0
+
+
+def test_without_the_search_the_wrong_elevator_sign_leaves_the_q_box():
+    """The ablation: elevator not reversed and N_4(omega_4(0) = 0.05) of the wrong sign."""
+    sc = scenario("paper-repro-v1").with_simulation(horizon_s=5.0)
+    sc = sc.replace(faults=sc.faults.__class__(Phi_reversed=False, de_reversed=False, t_s=sc.faults.t_s))
+    on = run(build(sc, preset("pca-search")))
+    off = run(build(sc, preset("pca-search").with_options(sign_search=False)))
+    assert on.ok and on["flips4"][-1] >= 1.0
+    assert not off.ok and off.failure.channel == "Q" and off.t_end_s < 0.06
+
+
+def test_sign_search_needs_an_odd_nussbaum():
+    with pytest.raises(InputError, match="sign_search"):
+        preset("ccb").with_options(sign_search=True)
+
+
+# ---- the rules of the report -------------------------------------------------------------------------------
+def _row(ok=True, h=(0.1,) * 20, V=(0.01,) * 20):
+    return {"ok": ok, "window_rms_h": json.dumps(list(h)), "window_rms_V": json.dumps(list(V))}
+
+
+def test_late_growth_rule():
+    flat = [0.2] * 20
+    assert late_growth(_row(h=flat)) is False
+    assert late_growth(_row(h=flat[:-1] + [0.41])) is True  # above 2x the 200-500 s windows and the floor
+    assert late_growth(_row(h=flat[:-1] + [0.39])) is False
+    tiny = [0.01] * 19 + [0.04]  # four times larger, but below the 0.05 ft floor
+    assert late_growth(_row(h=tiny)) is False
+    assert late_growth(_row(ok=False)) is None
+
+
+def test_split_case():
+    assert split_case("Phi- de+ omega(0) = -0.05") == ("Phi- de+", "omega(0) = -0.05")
+    assert split_case("s=+-+-") == ("s=+-+-", "")
+    assert split_case("Phi+ de+") == ("Phi+ de+", "")
+
+
+def test_ablation_rule_says_inert_only_when_the_same_runs_fly():
+    rows = []
+    for c, oks in (("p", [1, 1, 0]), ("p frozen", [1, 1, 0]), ("p off", [1, 0, 0])):
+        for k, ok in enumerate(oks):
+            rows.append({"controller": c, "pattern": f"Phi+ de+ v{k}", "ok": bool(ok), "t_end_s": 1.0 + k,
+                         "failure_message": "" if ok else "Q left"})  # fmt: skip
+    out = {r[1]: r[3] for r in ablation_table(pd.DataFrame(rows), ["p"])}
+    assert out == {"frozen": "inert", "off": "changes what flies"}
+
+
+def test_chosen_point_rule():
+    pts = pd.DataFrame({"base": ["p"] * 4, "scale": [0.5, 1.0, 1.41, 2.0], "flown": [40, 40, 40, 39],
+                        "runs": [40] * 4, "margin": [0.05, 0.03, 0.031, 0.0], "IAE_h": [400.0, 200.0, 150.0, 10.0]},
+                       index=["a", "b", "c", "d"])  # fmt: skip
+    assert choose_point(pts, "p") == "c"  # d tracks better but fails a run; a is safer but tracks worse
+    pts.loc["c", "margin"] = 0.029
+    assert choose_point(pts, "p") == "b"
+    pts.loc["b", "flown"] = 39
+    assert choose_point(pts, "p") is None
+
+
+# ---- the deviations and the searched presets ---------------------------------------------------------------
+def test_deviations_revert_exactly_their_keys():
+    assert deviations("pca") == []
+    base = preset("pca-search").to_mapping()
+    printed = preset("pca").to_mapping()
+    labels = [lab for lab, _ in deviations("pca-search")]
+    assert "sign_search" in labels and "l_Q" in labels
+    for lab, keys in deviations("pca-search"):
+        t = reverted("pca-search", keys)
+        cfg = _apply(preset(t.pop("base")), t, "test").to_mapping()
+        moved = {k for k in base if k != "gains" and base[k] != cfg[k]}
+        moved |= {f"gains.{g}" for g in base["gains"] if base["gains"][g] != cfg["gains"][g]}
+        assert moved == set(keys), lab
+        for k in keys:
+            sec, _, g = k.partition(".")
+            assert (cfg[sec][g] if g else cfg[sec]) == (printed[sec][g] if g else printed[sec])
+
+
+def test_search_base_is_found_next_to_the_plan(tmp_path):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "b.toml").write_text('name = "b"\n[gains]\nkappa_Q = 77.0\n')
+    t = {"id": "s", "scenario": "paper-v1", "search": {"base": "b.toml", "parameters": {
+        "gains.kappa_h": {"low": 0.1, "high": 1.0}}, "tail_weight": 0.5}}  # fmt: skip
+    plan = CampaignPlan.from_mapping(t, base_dir=tmp_path / "sub")
+    assert plan.search.base == str(tmp_path / "sub" / "b.toml") and plan.search.tail_weight == 0.5
+    t["search"]["tail_weight"] = -1.0
+    with pytest.raises(InputError, match="tail_weight"):
+        CampaignPlan.from_mapping(t, base_dir=tmp_path / "sub")
+
+
+def test_param_value_reads_every_kind_of_searched_key():
+    """param_value inverts the search's own decoding: a decoded point read back gives the decoded values."""
+    from hfvlab.campaigns.search import _Space, param_value
+    from hfvlab.control.presets import preset
+
+    space = _Space({"gains.kappa_h": {"low": 0.1, "high": 1.0}, "nussbaum_gain[3]": {"low": 1e-3, "high": 10.0},
+                    "barrier": {"choices": ["iblf", "none"]}})  # fmt: skip
+    vals = space.decode(np.array([0.3, 0.7, 0.9]))
+    cfg = _apply(preset("pca"), vals, "test")
+    assert [param_value(cfg, k) for k in vals] == list(vals.values())
+    assert param_value(cfg, "nussbaum_gain[1]") == preset("pca").nussbaum_gain[0]
+
+
+def test_a_preset_outside_its_history_is_refused(tmp_path, monkeypatch):
+    """verify_search compares a preset with its own row; a preset that is no row of the history is an error."""
+    from hfvlab import reproduce
+    from hfvlab.control.presets import preset
+
+    monkeypatch.setattr(reproduce, "preset", lambda name: _apply(preset("pca-search"), {"gains.kappa_h": 0.2}, "test"))
+    with pytest.raises(ValueError, match="none of the configurations"):
+        reproduce.verify_search("pca-search", tmp_path, serial=True)
+
+
+@pytest.mark.slow
+def test_pca_repro_reproduces_its_search_history(tmp_path):
+    """pca-repro's row of the committed history of the search that chose it, flown again (60 runs)."""
+    from hfvlab.reproduce import verify_search
+
+    check = verify_search("pca-repro", tmp_path, serial=True)
+    assert check.runs == 60 and check.rank == 1 and check.verified, check
+    assert math.isfinite(check.J)
