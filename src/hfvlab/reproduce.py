@@ -14,6 +14,7 @@ scenario, configuration and the package version; campaigns resume from ``DIR/cam
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -192,7 +193,7 @@ def _run(spec: RunSpec, cache: Path, force: bool) -> tuple[SimulationResult, boo
 
 
 def _campaign(plan_id: str, out: Path, horizon: float | None, mc_samples: int | None, serial: bool,
-              progress: bool) -> Any:  # fmt: skip
+              progress: bool, scheduler: str | None = None) -> Any:  # fmt: skip
     from .campaigns.plan import CampaignPlan, load_plan
     from .campaigns.run import run_campaign
 
@@ -206,7 +207,8 @@ def _campaign(plan_id: str, out: Path, horizon: float | None, mc_samples: int | 
         plan = CampaignPlan.from_resolved(m)
     tag = hashlib.sha256((plan.fingerprint() + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
     folder = out / f"{plan.id}-{tag}"
-    store = run_campaign(plan, folder, serial=serial or plan.samples <= 16, progress=progress)
+    store = run_campaign(plan, folder, serial=serial or (scheduler is None and plan.samples <= 16),
+                         scheduler=scheduler, progress=progress)  # fmt: skip
     return plan, store
 
 
@@ -243,7 +245,8 @@ class SearchCheck:
         return self.flown == self.recorded_flown and abs(self.J - self.recorded_J) <= 1e-6 * max(1.0, abs(self.J))
 
 
-def verify_search(name: str, out: Path, serial: bool = False, progress: bool = False) -> SearchCheck:
+def verify_search(name: str, out: Path, serial: bool = False, progress: bool = False,
+                  scheduler: str | None = None) -> SearchCheck:  # fmt: skip
     """Fly preset ``name`` on the plan of its last search stage and compare with its row of that stage's history.
 
     The preset's row is the one whose searched parameters (the ``param.*`` columns of ``ranked.csv``) equal
@@ -259,6 +262,8 @@ def verify_search(name: str, out: Path, serial: bool = False, progress: bool = F
         Run in this process instead of on the embedded local Dask cluster.
     progress : bool
         Show a progress bar.
+    scheduler : str, optional
+        Address of a running Dask scheduler (default: an embedded local cluster of its own).
 
     Returns
     -------
@@ -299,7 +304,7 @@ def verify_search(name: str, out: Path, serial: bool = False, progress: bool = F
     weight = plan.search.tail_weight if plan.search is not None else None
     plan = replace(plan, controllers=(ControllerEntry(name, cfg, name),), search=None)
     tag = hashlib.sha256((plan.fingerprint() + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
-    store = run_campaign(plan, out / f"search-{name}-{tag}", serial=serial, progress=progress)
+    store = run_campaign(plan, out / f"search-{name}-{tag}", serial=serial, scheduler=scheduler, progress=progress)
     rows = store.load().to_dict("records")
     J, flown, _, _ = objective(rows, plan, weight)
     return SearchCheck(name, f"data/searches/{name}/{stage.name}", int(row["rank"]), float(row["J"]), J,
@@ -376,11 +381,22 @@ def reproduce(
     timings["runs_s"] = time.perf_counter() - t0
     t1 = time.perf_counter()
     campaigns: dict[str, Any] = {}
-    for conf, plan_ids in CAMPAIGNS.items():
-        for pid in plan_ids:
-            plan, store = _campaign(pid, camp_dir, horizon, mc_samples, serial, progress)
-            campaigns[pid] = (conf, plan, store)
-    checks = [verify_search(name, camp_dir, serial, progress) for name in SEARCHED] if horizon is None else []
+    # one embedded cluster for every campaign: its workers import and load the compiled kernel once, and even
+    # the small plans (the 1000 s flights, the ablations) use both cores
+    with contextlib.ExitStack() as stack:
+        address = None
+        if not serial:
+            from .campaigns.run import DaskExecutor
+
+            cluster = stack.enter_context(DaskExecutor(None, None)).cluster
+            assert cluster is not None  # started here, no scheduler given
+            address = cluster.scheduler_address
+        for conf, plan_ids in CAMPAIGNS.items():
+            for pid in plan_ids:
+                plan, store = _campaign(pid, camp_dir, horizon, mc_samples, serial, progress, address)
+                campaigns[pid] = (conf, plan, store)
+        checks = ([verify_search(name, camp_dir, serial, progress, address) for name in SEARCHED]
+                  if horizon is None else [])  # fmt: skip
     timings["campaigns_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     from .reproduction_report import write_reproduction

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import base64
 import math
 from pathlib import Path
 from typing import Any
@@ -119,7 +120,7 @@ def write_reproduction(
     from .campaigns.builtin import DIRECTION_CONTROLLERS, deviations
     from .control.presets import preset
     from .plotting.figures import plot_failures, plot_indices, plot_nussbaum_cases, plot_states, plot_tracking
-    from .plotting.style import close, png_base64, save
+    from .plotting.style import close, save
 
     paths: dict[str, Path] = {}
     figs: dict[str, tuple[Any, str]] = {}
@@ -130,8 +131,8 @@ def write_reproduction(
     ext = results["extension/pca"]
 
     def fig(name: str, f: Any, caption: str) -> None:
-        save(f, out / name)
-        figs[name] = (png_base64(f), caption)
+        save(f, out / name)  # the HTML embeds the PNG just written rather than drawing the figure a third time
+        figs[name] = (base64.b64encode((out / f"{name}.png").read_bytes()).decode("ascii"), caption)
         paths[name] = out / f"{name}.png"
         close(f)
 

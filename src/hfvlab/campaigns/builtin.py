@@ -190,7 +190,7 @@ def _long_horizon() -> dict[str, Any]:
         "signs": {"mode": "faults"},
         "horizon_s": 1000.0,
         "variants": [{"name": "disturbed"}, {"name": "undisturbed", "disturbance.enabled": False}],
-        "chunk_size": 2,
+        "chunk_size": 1,  # 8 samples of 1000 s flights: one per task keeps both workers busy to the end
     }
 
 
@@ -319,7 +319,7 @@ def _deviations() -> dict[str, Any]:
         "signs": {"mode": "faults"},
         "variants": [{"name": "omega(0) = +0.05", "initial.omega": [0.05] * 4},
                      {"name": "omega(0) = -0.05", "initial.omega": [-0.05] * 4}],
-        "chunk_size": 2,
+        "chunk_size": 1,
     }  # fmt: skip
 
 
