@@ -7,5 +7,6 @@ from hfvlab.scenarios import scenario
 
 
 def flying():
-    """The reproduction configuration: ``pca-repro`` on ``paper-repro-v1`` (flies the whole 400 s)."""
-    return scenario("paper-repro-v1"), preset("pca-repro")
+    """The configuration the speed targets were set on: ``pca-repro-v1`` (the reproduction configuration of
+    hfvlab 0.1) on ``paper-repro-v1``; it flies the whole 400 s."""
+    return scenario("paper-repro-v1"), preset("pca-repro-v1")

@@ -3,7 +3,7 @@
     python benchmarks/bench_campaign.py [--samples N]
 
 Runs the first N samples of ``mc-uncertainty-v1`` (PCA and CCB as printed: most runs end within
-seconds of simulated time) and N samples that are all flown for the whole 400 s (``pca-repro``, twice
+seconds of simulated time) and N samples that are all flown for the whole 400 s (``pca-repro-v1``, twice
 per sample, with both actuators reversed, where it flies), serially and on the embedded local cluster,
 with the campaigns' default integration (``auto``), and prints samples per minute and 400 s runs per
 minute. The baseline is the same runs flown by two plain processes (one per core, each ``simulate`` in a
@@ -75,17 +75,17 @@ def main() -> None:
     flying_plan = printed.with_changes(
         id="mc-flying",
         controllers=(
-            ControllerEntry("pca-repro", cfg),
+            ControllerEntry("pca-repro-v1", cfg),
             ControllerEntry("pca-repro-copy", cfg.with_options(name="copy")),
         ),
         uncertainty="none",
         feasibility=False,
-        patterns=((1, 1),),  # both actuators reversed, on which pca-repro flies all 400 s
+        patterns=((1, 1),),  # both actuators reversed, on which pca-repro-v1 flies all 400 s
     )
     _plain(flying_plan)
     tmp = Path(tempfile.mkdtemp())
     try:
-        for label, plan in (("as printed (PCA, CCB)", printed), ("flying 400 s (2 x pca-repro)", flying_plan)):
+        for label, plan in (("as printed (PCA, CCB)", printed), ("flying 400 s (2 x pca-repro-v1)", flying_plan)):
             for mode in ("serial", "local cluster"):
                 out = tmp / f"{plan.id}-{mode.replace(' ', '-')}"
                 t0 = time.perf_counter()

@@ -4,7 +4,7 @@
 
 Measures
 - cold compilation (fresh Numba cache) and cached start-up, each in a new process;
-- the wall time of a complete 400 s flight (``pca-repro`` on ``paper-repro-v1``, which flies the whole
+- the wall time of a complete 400 s flight (``pca-repro-v1`` on ``paper-repro-v1``, which flies the whole
   horizon), best of five, with the paper's fixed-step RK4 at dt = 1e-3 s and with the accuracy-controlled
   default ``auto``, interleaved, and their ratio (target: auto at least 4.5x faster) and real-time factors.
 

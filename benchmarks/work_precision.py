@@ -4,7 +4,7 @@ the failure times, against an RK4 reference at dt = 1e-4 s, measured in one run 
     python benchmarks/work_precision.py [--quick] [--no-scipy] [--twin] [--out DIR]
 
 Cases
-- the flights: ``pca-repro`` on ``paper-repro-v1`` for 400 s (timed), and the same without the disturbances
+- the flights: ``pca-repro-v1`` on ``paper-repro-v1`` for 400 s (timed), and the same without the disturbances
   and on the unperturbed vehicle; the error is the largest relative error of the ten Table I indices (D22)
   against RK4 at dt = 1e-4 s, over the three flights;
 - the failures: the as-printed PCA (Q box, barrier), CCB (omega_1 overflow), CUB (alpha envelope), the
@@ -77,7 +77,7 @@ def _flight(quick):
     """Wall time of the reproduction flight and the largest index error over the three flights."""
     from hfvlab.control.presets import preset
 
-    cfg = preset("pca-repro")
+    cfg = preset("pca-repro-v1")
     flights = _flights()
     refs, ref_wall = {}, 0.0
     for key, sc in flights.items():
@@ -105,8 +105,8 @@ FAILURES = (
     ("printed PCA", "paper-v1", "pca", None, 1e-5),
     ("printed CCB", "paper-v1", "ccb", None, 1e-5),
     ("printed CUB", "paper-v1", "cub", None, 1e-5),
-    ("repro Case 1", "paper-repro-case1-v1", "pca-repro", None, 1e-5),
-    ("repro without kappa_gamma", "paper-repro-v1", "pca-repro", ("kappa_gamma",), 1e-4),
+    ("repro Case 1", "paper-repro-case1-v1", "pca-repro-v1", None, 1e-5),
+    ("repro without kappa_gamma", "paper-repro-v1", "pca-repro-v1", ("kappa_gamma",), 1e-4),
 )
 
 
@@ -145,7 +145,7 @@ def _scipy(ref, quick):
     from hfvlab.sim.simulate import integration_options
 
     sc = scenario("paper-repro-v1").with_simulation(method="auto")
-    cl = build(sc, preset("pca-repro"))
+    cl = build(sc, preset("pca-repro-v1"))
     loop = ReadableClosedLoop(cl)
     nx = cl.layout.size
     _, atol_x, _ = integration_options(sc.simulation, cl)
@@ -193,7 +193,7 @@ def _twin():
     from hfvlab.sim.setup import build
     from hfvlab.sim.simulate import run
 
-    cl = build(scenario("paper-repro-v1").with_simulation(dt_s=5e-3, record_every=20), preset("pca-repro"))
+    cl = build(scenario("paper-repro-v1").with_simulation(dt_s=5e-3, record_every=20), preset("pca-repro-v1"))
     fast = run(cl)
     t0 = time.perf_counter()
     slow = run(cl, compiled=False)
@@ -220,12 +220,18 @@ def _plot(flight, failures, out):
             ax.annotate(r["setting"].split()[1], (r["wall_s"], max(r["max_index_error"], 1e-9)), fontsize=7,
                         textcoords="offset points", xytext=(3, 3))  # fmt: skip
     for k, r in enumerate(x for x in flight if x["method"].startswith("scipy")):
-        ax.loglog(r["wall_s"], max(r["max_index_error"], 1e-9), "D", color=f"C{3 + k}", label=f"{r['method']} ({r['setting']})")
+        ax.loglog(
+            r["wall_s"],
+            max(r["max_index_error"], 1e-9),
+            "D",
+            color=f"C{3 + k}",
+            label=f"{r['method']} ({r['setting']})",
+        )
     ax.axhline(1e-3, color="0.5", lw=0.8, ls="--")
     ax.text(ax.get_xlim()[0] * 1.1, 1.15e-3, "0.1 %", color="0.4", fontsize=8)
     ax.set_xlabel("wall time of the 400 s flight [s]")
     ax.set_ylabel("largest relative error of the 10 Table I indices [-]")
-    ax.set_title("(a) three flights of pca-repro, vs RK4 dt = 1e-4 s", fontsize=10)
+    ax.set_title("(a) three flights of pca-repro-v1, vs RK4 dt = 1e-4 s", fontsize=10)
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     ax = axes[1]
@@ -259,7 +265,7 @@ def main() -> None:
     sys.path.insert(0, str(HERE))
     from hfvlab.sim.simulate import simulate
 
-    simulate("paper-repro-v1", "pca-repro", horizon=0.01)  # compile or load
+    simulate("paper-repro-v1", "pca-repro-v1", horizon=0.01)  # compile or load
     ref, ref_wall, flight = _flight(args.quick)
     print(f"reference: RK4 dt = 1e-4 s, {ref_wall:.2f} s wall\n")
     if not args.no_scipy:
