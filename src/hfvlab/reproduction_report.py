@@ -365,7 +365,7 @@ def write_reproduction(
             stops = []
             for nxt in bigger.sort_values("scale").index[:2]:
                 f = pdf[(pdf["controller"] == nxt) & ~pdf["ok"].astype(bool)]
-                man = f["pattern"].map(lambda p: p.split(" ", 2)[2] if p.count(" ") >= 2 else p)
+                man = f["pattern"].map(lambda p: dr.split_case(p)[1])
                 by = f.assign(man=man).groupby("failure_channel").agg(n=("t_end_s", "size"), t=("t_end_s", "median"),
                                                                       man=("man", lambda m: ", ".join(sorted(set(m)))))  # fmt: skip
                 stops.append(f"{nxt} loses {len(f)} runs: " + "; ".join(
@@ -478,16 +478,17 @@ def write_reproduction(
 
 def _long_without(df: Any, base: str) -> str:
     """The 1000 s flights of ``base`` with and without its sigma floor: flown per variant and how the others end."""
+    from .directions_report import split_case
+
+    variant = df["pattern"].map(lambda p: split_case(p)[1])
     out = []
-    for variant in ("disturbed", "undisturbed"):
-        parts = []
-        for c in (base, f"{base} without sigma floor"):
-            sub = df[(df["controller"] == c) & df["pattern"].str.endswith(" " + variant)]
-            parts.append(f"{int(sub['ok'].sum())}/{len(sub)}")
-        bad = df[(df["controller"] == f"{base} without sigma floor") & df["pattern"].str.endswith(" " + variant)
-                 & ~df["ok"].astype(bool)]  # fmt: skip
-        how = "" if bad.empty else f", the others end {bad['status'].iloc[0]} near {bad['t_end_s'].median():.0f} s"
-        out.append(f"{variant} {parts[1]} without, {parts[0]} with{how}")
+    for v in ("disturbed", "undisturbed"):
+        with_, without = (df[(df["controller"] == c) & (variant == v)] for c in (base, f"{base} without sigma floor"))
+        bad = without[~without["ok"].astype(bool)]
+        ends = ", ".join(f"{n} {st}" for st, n in bad["status"].value_counts().sort_index().items())
+        how = "" if bad.empty else f", the others end {ends} (median {bad['t_end_s'].median():.0f} s)"
+        out.append(f"{v} {int(without['ok'].sum())}/{len(without)} without, "
+                   f"{int(with_['ok'].sum())}/{len(with_)} with{how}")  # fmt: skip
     return "; ".join(out)
 
 
@@ -504,7 +505,7 @@ def _zero_distance(i: int, w0: float) -> float:
     """Distance from w0 to the nearest sign change of N_i of (15) (to 1e-5; N_i(0) = 0, so at most |w0|)."""
     from .control.blocks.nussbaum import proposed
 
-    d = np.arange(1, 100_001) * 1e-5
+    d = np.arange(1, round(abs(w0) / 1e-5) + 1) * 1e-5  # a sign change farther than |w0| cannot be nearer than 0
     n = np.vectorize(lambda w: proposed(i, w))
     s0 = np.sign(proposed(i, w0))
     out = abs(w0)

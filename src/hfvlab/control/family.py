@@ -286,8 +286,9 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray) ->
     of its box times (1 + t/search_growth[i]) times 2^(flips so far), and at least ``search_dwell[i]`` has passed
     since its last flip (a slow channel's error keeps growing for a while after its feedback turned): the
     threshold doubles at each flip, so a channel whose direction is right (its error then stays bounded)
-    flips finitely often, and between flips the paper's laws and adaptation run unchanged. The supervisor is most sensitive at the start, where a
-    wrong direction shows before any manoeuvre has excited the loops. Called after each accepted step.
+    flips finitely often, and between flips the paper's laws and adaptation run unchanged. The supervisor is most
+    sensitive at the start, where a wrong direction shows before any manoeuvre has excited the loops. Called after
+    each accepted step.
 
     Parameters
     ----------
