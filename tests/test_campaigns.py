@@ -219,10 +219,17 @@ def test_search_ranks_configurations_and_resumes_from_its_cache(tmp_path):
     assert cfg.start == "bumpless"
     df = pd.read_csv(tmp_path / "s" / "ranked.csv")
     assert list(df["rank"][:3]) == [1, 2, 3] and df["J"].is_monotonic_increasing
+    # the history's order of evaluation: each distinct configuration once, the base first, the refinement last
+    assert sorted(df["evaluation"]) == list(range(1, len(df) + 1))
+    assert df.loc[df["evaluation"] == 1, "param.start"].item() == "as_printed"
+    assert df.loc[df["phase"] == "refine", "evaluation"].min() > df.loc[df["phase"] == "initial", "evaluation"].max()
     n_evals = len(list((tmp_path / "s" / "evals").glob("*.parquet")))
+    assert n_evals == len(df)  # every configuration was cached as it finished
+    (tmp_path / "s" / "evals" / sorted(p.name for p in (tmp_path / "s" / "evals").iterdir())[0]).unlink()
     again = run_search(plan, tmp_path / "s", serial=True, progress=False)
-    assert len(list((tmp_path / "s" / "evals").glob("*.parquet"))) == n_evals  # replayed from the cache
+    assert len(list((tmp_path / "s" / "evals").glob("*.parquet"))) == n_evals  # replayed, the lost one flown again
     assert again[0].J == ranked[0].J
+    assert pd.read_csv(tmp_path / "s" / "ranked.csv").equals(df)  # the same history, order included
     t["search"]["initial"] = 3
     with pytest.raises(InputError, match="holds a different search"):
         run_search(CampaignPlan.from_mapping(t), tmp_path / "s", serial=True, progress=False)

@@ -30,6 +30,7 @@ import hashlib
 import json
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -67,6 +68,8 @@ class Candidate:
         Mean tail RMS of h~ [ft].
     phase : {"initial", "refine"}
         Search phase that evaluated it.
+    evaluation : int
+        Its place in the order of evaluation, from 1 (the base is 1): the search's history is J against it.
     """
 
     config: ControllerConfig
@@ -77,6 +80,7 @@ class Candidate:
     worst_margin: float
     tail_rms_h: float
     phase: str
+    evaluation: int = 0
 
 
 def _config_hash(cfg: ControllerConfig) -> str:
@@ -288,19 +292,19 @@ def run_search(
             params = space.decode(u)
             cfg = _apply(base, params, "search").with_options(name=f"{spec.base}-search")
             cfgs.append((cfg, params))
-        results = evaluator.evaluate([c for c, _ in cfgs])
+        results = evaluator.evaluate([c for c, _ in cfgs], on_done=lambda k: bar.update(1) if bar is not None else None)
         cands = []
         for (cfg, params), rows in zip(cfgs, results, strict=True):
             J, flown, worst, tail = objective(rows, plan)
-            c = Candidate(cfg, params, J, len(rows), flown, worst, tail, phase)
             h = _config_hash(cfg)
+            first = candidates[h].evaluation if h in candidates else len(candidates) + 1
+            c = Candidate(cfg, params, J, len(rows), flown, worst, tail, phase, first)
             if h not in candidates or candidates[h].J > J:
                 candidates[h] = c
             cands.append(c)
-            if bar is not None:
-                bar.update(1)
-                best = min(candidates.values(), key=lambda c: c.J)
-                bar.set_postfix(best_J=f"{best.J:.4g}", flown=f"{best.flown}/{best.runs}", refresh=False)
+        if bar is not None:
+            best = min(candidates.values(), key=lambda c: c.J)
+            bar.set_postfix(best_J=f"{best.J:.4g}", flown=f"{best.flown}/{best.runs}", refresh=True)
         return cands
 
     try:
@@ -342,7 +346,8 @@ def _write_ranked(ranked: list[Candidate], keep: int, out: Path, plan: CampaignP
     (out / "configs").mkdir(exist_ok=True)
     for k, c in enumerate(ranked, start=1):
         rows.append({"rank": k, "J": c.J, "flown": c.flown, "runs": c.runs, "worst_margin_fraction": c.worst_margin,
-                     "tail_rms_h_ft": c.tail_rms_h, "phase": c.phase, **{f"param.{p}": v for p, v in c.params.items()}})  # fmt: skip
+                     "tail_rms_h_ft": c.tail_rms_h, "phase": c.phase, "evaluation": c.evaluation,
+                     **{f"param.{p}": v for p, v in c.params.items()}})  # fmt: skip
         if k <= keep:
             cfg = c.config.with_options(
                 name=f"search-{plan.id}-rank{k:02d}",
@@ -365,33 +370,55 @@ class _Evaluator:
     def _path(self, cfg: ControllerConfig) -> Path:
         return self.cache / f"{_config_hash(cfg)}.parquet"
 
-    def evaluate(self, cfgs: list[ControllerConfig]) -> list[list[dict[str, Any]]]:
+    def evaluate(self, cfgs: list[ControllerConfig],
+                 on_done: Callable[[int], None] | None = None) -> list[list[dict[str, Any]]]:  # fmt: skip
+        """The rows of every configuration on every sample: from the cache, or flown and cached.
+
+        Each configuration is written to the cache as soon as its last run is back (an interrupted search loses at
+        most the configurations in flight), and ``on_done(k)`` is called then (progress).
+        """
         results: list[list[dict[str, Any]] | None] = []
         missing = []
         for k, cfg in enumerate(cfgs):
             p = self._path(cfg)
             if p.exists():
                 results.append(pd.read_parquet(p).to_dict("records"))
+                if on_done is not None:
+                    on_done(k)
             else:
                 results.append(None)
                 missing.append(k)
-        if missing:
-            jobs = [(k, i) for k in missing for i in range(self.plan.samples)]
-            if self.executor is None:
-                done = [_one(self.plan, cfgs[k], i) for k, i in jobs]
-            else:
-                client = self.executor.client
-                done = client.gather([client.submit(_one, self.plan, cfgs[k], i, pure=False, retries=2)
-                                      for k, i in jobs])  # fmt: skip
-            per: dict[int, list[dict[str, Any]]] = {k: [] for k in missing}
-            for (k, _i), rows in zip(jobs, done, strict=True):
-                per[k].extend(rows)
-            for k in missing:
+        if not missing:
+            return [r for r in results if r is not None]
+        n = self.plan.samples
+        per: dict[int, list[list[dict[str, Any]] | None]] = {k: [None] * n for k in missing}
+        left = {k: n for k in missing}
+
+        def finished(k: int, i: int, rows: list[dict[str, Any]]) -> None:
+            per[k][i] = rows
+            left[k] -= 1
+            if left[k] == 0:
+                flat = [row for part in per[k] for row in (part or [])]  # in sample order, whatever finished first
                 p = self._path(cfgs[k])
                 tmp = p.with_suffix(f".tmp-{os.getpid()}")
-                pd.DataFrame(per[k]).to_parquet(tmp, index=False)
+                pd.DataFrame(flat).to_parquet(tmp, index=False)
                 os.replace(tmp, p)
-                results[k] = per[k]
+                results[k] = flat
+                if on_done is not None:
+                    on_done(k)
+
+        jobs = [(k, i) for k in missing for i in range(n)]
+        if self.executor is None:
+            for k, i in jobs:
+                finished(k, i, _one(self.plan, cfgs[k], i))
+        else:
+            from dask.distributed import as_completed
+
+            client = self.executor.client
+            futures = {client.submit(_one, self.plan, cfgs[k], i, pure=False, retries=2): (k, i) for k, i in jobs}
+            for fut in as_completed(futures):
+                k, i = futures[fut]
+                finished(k, i, fut.result())
         return [r for r in results if r is not None]
 
     def close(self) -> None:
