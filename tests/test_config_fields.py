@@ -140,6 +140,8 @@ RULES: dict[str, tuple] = {
 for _i, _ch in enumerate(NUSSBAUM_CHANNEL):
     RULES[f"omega0[{_i}]"] = (_element("omega0", _i, 0.01), [(_ch, "initial", f"omega{_i + 1}")])
     RULES[f"nussbaum_gain[{_i}]"] = (_element("nussbaum_gain", _i, 0.5), [(_ch, "only", f"omega{_i + 1}")])
+    RULES[f"nussbaum_magnitude[{_i}]"] = (_element("nussbaum_magnitude", _i, 0.3, {"nussbaum_magnitude": (0.2, 0.4, 0.8, 1.3)}),
+                                          [(_ch, "sig", f"N{_i + 1}")])  # fmt: skip
     # the supervisory sign search: the jump after a step moves channel i's own states only
     RULES[f"sign_search_threshold[{_i}]"] = (_search_only(_i), [(_ch, "jump", f"omega{_i + 1}")])
     RULES[f"sign_search_growth_s[{_i}]"] = (_search("sign_search_growth_s", _i, 1e-3), None)  # thresholds x 600
@@ -166,6 +168,7 @@ def _all_fields() -> list[str]:
         elif f.name in (
             "omega0",
             "nussbaum_gain",
+            "nussbaum_magnitude",
             "nominal_signs",
             "sign_search_threshold",
             "sign_search_growth_s",

@@ -203,6 +203,12 @@ class ControllerConfig:
         Which of the functions N_1..N_4 of (15) (frequencies 2, 4, 8, 16) the channels V, gamma, alpha,
         Q use: a permutation of 1..4 ((1, 2, 3, 4) as printed). Lemmas 1-2 and the proof need the four
         frequencies, one per channel, not which channel gets which.
+    nussbaum_magnitude : None or 4 floats
+        Off (None) as printed. Given, channel i applies c_i N_i(omega_i) with the constant
+        c_i = nussbaum_magnitude[i] / |N_i(omega_i(0))|, so the magnitude of its initial gain is the one given
+        wherever omega_i(0) sits on N_i (|N_i(0.2)| is 2.6-3.5 times |N_i(0.05)|); > 0. A positive constant
+        factor keeps every property of Lemma 1 that the proof uses (odd, even integral, the ratio of 4)
+        up to that constant (D33). omega_i(0) at a zero of N_i (c_i > 1e3) is refused.
     sign_search : bool
         The supervisory sign search, an extension beyond the paper (off as printed): a channel whose error
         exceeds its threshold flips its Nussbaum argument, omega_i -> -omega_i, and doubles the threshold
@@ -215,9 +221,11 @@ class ControllerConfig:
         Time after a flip before the channel (V, gamma, alpha, Q) may flip again [s], >= 0.
     omega_max : float
         A run whose |omega_i| exceeds this ends with NUSSBAUM_OVERFLOW (D20).
-    nominal_signs : "auto" or 4 ints
+    nominal_signs : "auto", "true" or 4 ints
         Signs assumed by ``nussbaum = "none"``; "auto" takes s_1..s_4 of the unfaulted nominal model
-        at the initial trim.
+        at the initial trim (CUB); "true" the signs of the plant as flown (its uncertainty draw,
+        design-model signs and reverse faults applied; known-direction control, a reference for the price
+        of unknown directions, not a design for them).
     gains : Gains
         Design gains (D16).
     fuzzy : FuzzyConfig
@@ -238,6 +246,7 @@ class ControllerConfig:
     omega0: tuple[float, float, float, float] = (0.05, 0.05, 0.05, 0.05)
     nussbaum_gain: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
     nussbaum_order: tuple[int, int, int, int] = (1, 2, 3, 4)
+    nussbaum_magnitude: tuple[float, float, float, float] | None = None
     sign_search: bool = False
     sign_search_threshold: tuple[float, float, float, float] = (0.02, 0.034, 0.12, 0.15)
     sign_search_growth_s: tuple[float, float, float, float] = (1e3, 5.0, 50.0, 1e3)
@@ -267,6 +276,9 @@ class ControllerConfig:
             raise InputError(f"controller.nussbaum_order = {list(order)}: accepted a permutation of 1, 2, 3, 4 "
                              "(one function (15) per channel)")  # fmt: skip
         object.__setattr__(self, "nussbaum_order", tuple(int(i) for i in order))
+        if self.nussbaum_magnitude is not None:
+            object.__setattr__(self, "nussbaum_magnitude",
+                               v.vector("controller.nussbaum_magnitude", self.nussbaum_magnitude, 4, v.positive))  # fmt: skip
         v.boolean("controller.sign_search", self.sign_search)
         object.__setattr__(self, "sign_search_threshold",
                            v.vector("controller.sign_search_threshold", self.sign_search_threshold, 4, v.positive))  # fmt: skip
@@ -280,7 +292,7 @@ class ControllerConfig:
         v.number("controller.omega_max", self.omega_max, 0.0, 26.0, lo_open=True)
         if any(abs(w) >= self.omega_max for w in self.omega0):
             raise InputError(f"controller.omega0 = {list(self.omega0)}: each |omega_i(0)| must be below omega_max")
-        if self.nominal_signs != "auto":
+        if self.nominal_signs not in ("auto", "true"):
             signs = v.vector(
                 "controller.nominal_signs",
                 self.nominal_signs,
@@ -338,6 +350,8 @@ class ControllerConfig:
             val = getattr(self, f.name)
             if f.name in ("gains", "fuzzy"):
                 out[f.name] = asdict(val)
+            elif val is None:
+                continue  # an option that is off (nussbaum_magnitude): TOML has no null
             elif isinstance(val, tuple):
                 out[f.name] = list(val)
             else:
@@ -375,6 +389,7 @@ class ControllerConfig:
             "omega0",
             "nussbaum_gain",
             "nussbaum_order",
+            "nussbaum_magnitude",
             "sign_search_threshold",
             "sign_search_dwell_s",
             "sign_search_growth_s",

@@ -75,6 +75,13 @@ PARAMS = FlatLayout(
             tuple(f"nussbaum_order[{i}]" for i in range(1, 5)),
             "which function N_1..N_4 of (15) each channel uses",
         ),
+        Block(
+            "nussbaum_scale",
+            4,
+            "-",
+            tuple(f"nussbaum_scale[{i}]" for i in range(1, 5)),
+            "constant c_i of c_i N_i (1 as printed; nussbaum_magnitude / |N_i(omega_i(0))|)",
+        ),
         Block("sign_search", 1, "-", (), "1: the supervisory sign search (an extension beyond the paper)"),
         Block(
             "search_threshold",
@@ -393,10 +400,11 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     kind = int(cp[CP.nussbaum])
     om = co + CS.omega
     no = CP.nussbaum_order  # the channel's function of (15): N_1..N_4 as printed, any permutation
-    N1 = nussbaum(kind, int(cp[no]), x[om], cp[CP.signs])
-    N2 = nussbaum(kind, int(cp[no + 1]), x[om + 1], cp[CP.signs + 1])
-    N3 = nussbaum(kind, int(cp[no + 2]), x[om + 2], cp[CP.signs + 2])
-    N4 = nussbaum(kind, int(cp[no + 3]), x[om + 3], cp[CP.signs + 3])
+    sc = CP.nussbaum_scale  # c_i: 1 as printed (nussbaum_magnitude)
+    N1 = cp[sc] * nussbaum(kind, int(cp[no]), x[om], cp[CP.signs])
+    N2 = cp[sc + 1] * nussbaum(kind, int(cp[no + 1]), x[om + 1], cp[CP.signs + 1])
+    N3 = cp[sc + 2] * nussbaum(kind, int(cp[no + 2]), x[om + 2], cp[CP.signs + 2])
+    N4 = cp[sc + 3] * nussbaum(kind, int(cp[no + 3]), x[om + 3], cp[CP.signs + 3])
 
     # ---- A. Velocity channel, (20)-(27): V -> Phi -------------------------------------------------------
     e_V = V - V_r

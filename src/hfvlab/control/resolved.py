@@ -10,6 +10,7 @@ virtual commands.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,10 @@ class ControllerContext:
         s_1..s_4 of the unfaulted nominal model at the initial trim (used by ``nussbaum = "none"``).
     omega0 : 4 floats or None
         Scenario override of the initial Nussbaum arguments (Fig. 7 cases).
+    true_signs : 4 ints or None
+        s_1..s_4 of the plant as flown at the initial trim (uncertainty, design-model signs and reverse faults
+        applied: :func:`hfvlab.plant.design_model.control_signs`), for ``nominal_signs = "true"``; None: not
+        known (the nominal signs are used).
     """
 
     bounds: np.ndarray
@@ -44,6 +49,7 @@ class ControllerContext:
     h_rate_max: float
     nominal_signs: tuple[int, int, int, int] = (1, 1, 1, -1)
     omega0: tuple[float, float, float, float] | None = None
+    true_signs: tuple[int, int, int, int] | None = None
 
 
 @dataclass(frozen=True)
@@ -60,6 +66,9 @@ class ResolvedController:
         Signs assumed by ``nussbaum = "none"`` (+1 or -1).
     omega0 : ndarray, shape (4,)
         Initial omega_1..omega_4.
+    nussbaum_scale : ndarray, shape (4,)
+        The constants c_i of c_i N_i(omega_i): 1 as printed, ``nussbaum_magnitude[i] / |N_i(omega_i(0))|``
+        with that option.
     fz_center, fz_half : ndarray, shape (5, 6)
         Centre and half-width of each approximator's inputs (rows V, h, gamma, alpha, Q; the inputs of
         :data:`~hfvlab.control.family.FUZZY_INPUTS` in order), in the inputs' units.
@@ -74,6 +83,7 @@ class ResolvedController:
     fz_center: np.ndarray
     fz_half: np.ndarray
     rules: np.ndarray
+    nussbaum_scale: np.ndarray
 
     @property
     def n_rules(self) -> int:
@@ -123,13 +133,35 @@ def resolve(config: ControllerConfig, ctx: ControllerContext) -> ResolvedControl
     for c, ch in enumerate(CHANNELS):
         for j, inp in enumerate(FUZZY_INPUTS[ch]):
             center[c, j], hw[c, j] = ranges[inp]
-    signs_src = ctx.nominal_signs if config.nominal_signs == "auto" else config.nominal_signs
+    signs_src: Any = config.nominal_signs  # 4 signs, or "auto" (the nominal model's) or "true" (the plant's as flown)
+    if config.nominal_signs == "auto":
+        signs_src = ctx.nominal_signs
+    elif config.nominal_signs == "true":
+        signs_src = ctx.true_signs if ctx.true_signs is not None else ctx.nominal_signs
     signs = np.array(signs_src, dtype=float)
     omega0 = np.array(ctx.omega0 if ctx.omega0 is not None else config.omega0, dtype=float)
     if np.any(np.abs(omega0) >= config.omega_max):
         raise InputError(f"initial omega = {omega0.tolist()}: each |omega_i(0)| must be below omega_max")
     rules = rule_centers(config.fuzzy.layout, MAX_FUZZY_INPUTS, config.fuzzy.rules)
-    return ResolvedController(config, b, signs, omega0, center, hw, rules)
+    return ResolvedController(config, b, signs, omega0, center, hw, rules, _nussbaum_scale(config, omega0, signs))
+
+
+def _nussbaum_scale(config: ControllerConfig, omega0: np.ndarray, signs: np.ndarray) -> np.ndarray:
+    """c_i of c_i N_i(omega_i): 1, or ``nussbaum_magnitude[i] / |N_i(omega_i(0))|`` (refused above 1e3)."""
+    if config.nussbaum_magnitude is None:
+        return np.ones(4)
+    kind = NUSSBAUM_KINDS[config.nussbaum]
+    scale = np.ones(4)
+    for i in range(4):
+        n0 = abs(nussbaum(kind, config.nussbaum_order[i], float(omega0[i]), float(signs[i])))
+        if n0 * 1e3 < config.nussbaum_magnitude[i]:
+            raise InputError(
+                f"controller.nussbaum_magnitude[{i + 1}]: |N(omega_{i + 1}(0) = {omega0[i]:.6g})| = {n0:.3g} is at "
+                f"or near a zero of the channel's Nussbaum function; accepted c = magnitude/|N(omega(0))| <= 1e3; "
+                "choose omega0 away from the zero"
+            )
+        scale[i] = config.nussbaum_magnitude[i] / n0
+    return scale
 
 
 def pack_parameters(rc: ResolvedController) -> np.ndarray:
@@ -158,6 +190,7 @@ def pack_parameters(rc: ResolvedController) -> np.ndarray:
             "tau": [g.channel("tau", z) for z in FILTERED],
             "nussbaum_gain": cfg.nussbaum_gain,
             "nussbaum_order": cfg.nussbaum_order,
+            "nussbaum_scale": rc.nussbaum_scale,
             "sign_search": 1.0 if cfg.sign_search else 0.0,
             "search_threshold": cfg.sign_search_threshold,
             "search_growth": cfg.sign_search_growth_s,
@@ -243,8 +276,8 @@ def initial_state(rc: ResolvedController, x_plant: np.ndarray, ref: np.ndarray) 
             "the initial virtual commands"
         )
     kind = NUSSBAUM_KINDS[cfg.nussbaum]
-    N2 = nussbaum(kind, cfg.nussbaum_order[1], rc.omega0[1], rc.signs[1])
-    N3 = nussbaum(kind, cfg.nussbaum_order[2], rc.omega0[2], rc.signs[2])
+    N2 = rc.nussbaum_scale[1] * nussbaum(kind, cfg.nussbaum_order[1], rc.omega0[1], rc.signs[1])
+    N3 = rc.nussbaum_scale[2] * nussbaum(kind, cfg.nussbaum_order[2], rc.omega0[2], rc.signs[2])
     if abs(N2) < 1e-12 or abs(N3) < 1e-12:
         raise InputError(
             "controller.start = 'bumpless' needs N_2(omega_2(0)) and N_3(omega_3(0)) nonzero; "

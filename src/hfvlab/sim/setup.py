@@ -262,6 +262,7 @@ def scenario_parts(scenario: Scenario | str | Path) -> ScenarioParts:
         h_rate_max=_rate_peak(refs.h),
         nominal_signs=nominal_signs,  # type: ignore[arg-type]
         omega0=sc.initial.omega,
+        true_signs=tuple(int(s) for s in control_signs(plant, tr.x)),  # type: ignore[arg-type]
     )
     return ScenarioParts(sc, params, tr, plant, x_plant, nominal_signs, ctx)  # type: ignore[arg-type]
 
