@@ -17,7 +17,7 @@ import pandas as pd
 import pytest
 
 from hfvlab.campaigns.builtin import deviations, reverted
-from hfvlab.campaigns.plan import CampaignPlan, _apply
+from hfvlab.campaigns.plan import CampaignPlan, _apply, scenario_with
 from hfvlab.control.presets import preset
 from hfvlab.directions_report import ablation_table, choose_point, late_growth, split_case
 from hfvlab.errors import InputError
@@ -111,6 +111,65 @@ def test_sign_search_needs_an_odd_nussbaum():
         preset("ccb").with_options(sign_search=True)
 
 
+# ---- the Nussbaum magnitudes normalised at omega(0) -------------------------------------------------------------
+def _magnitudes(cfg):
+    """|N_i(0.05)| of each channel's function: the magnitudes at which nussbaum_magnitude is a no-op for 0.05."""
+    from hfvlab.control.blocks.nussbaum import proposed
+
+    return tuple(abs(proposed(o, 0.05)) for o in cfg.nussbaum_order)
+
+
+def _at_omega(w, pattern=(False, False), horizon=5.0):
+    sc = scenario_with(scenario("paper-repro-v1").with_simulation(horizon_s=horizon), {"initial.omega": [w] * 4})
+    return sc.replace(faults=sc.faults.__class__(Phi_reversed=pattern[0], de_reversed=pattern[1], t_s=sc.faults.t_s))
+
+
+@pytest.mark.parametrize("w", [-0.3, -0.2, -0.1, 0.1, 0.3])
+def test_the_magnitude_is_the_initial_gain_wherever_omega0_sits(w):
+    """|c_i N_i(omega_i(0))| = nussbaum_magnitude[i] and its sign is N_i(omega_i(0))'s, for any omega(0)."""
+    from hfvlab.control.blocks.nussbaum import proposed
+
+    mags = (0.3, 0.6, 0.9, 1.2)
+    cfg = preset("pca-search").with_options(nussbaum_magnitude=mags)
+    cl = build(_at_omega(w), cfg)
+    _, sig = ReadableClosedLoop(cl).signals(0.0, cl.x0)
+    for i, o in enumerate(cfg.nussbaum_order):
+        assert sig[f"N{i + 1}"] == pytest.approx(math.copysign(mags[i], proposed(o, w)), rel=1e-13)
+
+
+def test_the_magnitude_at_its_reference_point_leaves_the_law_unchanged():
+    """With nussbaum_magnitude = |N_i(0.05)| and omega(0) = 0.05, c_i = 1 exactly: the same flight to the bit."""
+    base = preset("pca-search").with_options(nussbaum_magnitude=None)
+    a = run(build(_at_omega(0.05, (True, True), 3.0), base))
+    b = run(build(_at_omega(0.05, (True, True), 3.0), base.with_options(nussbaum_magnitude=_magnitudes(base))))
+    assert a.ok and np.array_equal(a.t, b.t) and np.array_equal(a.states, b.states)
+
+
+def test_a_magnitude_at_a_zero_of_n_is_refused():
+    from scipy.optimize import brentq
+
+    from hfvlab.control.blocks.nussbaum import proposed
+
+    cfg = preset("pca-search").with_options(nussbaum_magnitude=_magnitudes(preset("pca-search")))
+    zero = brentq(lambda w: proposed(cfg.nussbaum_order[3], w), 0.11, 0.15)
+    sc = scenario_with(scenario("paper-repro-v1"), {"initial.omega": [0.05, 0.05, 0.05, zero]})
+    with pytest.raises(InputError, match=r"controller\.nussbaum_magnitude\[4\].*zero"):
+        build(sc, cfg)
+    with pytest.raises(InputError, match="nussbaum_magnitude"):
+        preset("pca").with_options(nussbaum_magnitude=(1.0, 1.0, 0.0, 1.0))
+
+
+def test_without_the_normalisation_omega0_minus_0_2_leaves_the_alpha_box():
+    """The ablation: every omega_i(0) = -0.2 on the unfaulted vehicle. |N_2(-0.2)| is 3.5 times |N_2(0.05)|:
+    unnormalised, the wrong-sign flight-path channel drives alpha to its bound before its search flips it."""
+    sc = _at_omega(-0.2)
+    off = preset("pca-search").with_options(nussbaum_magnitude=None)
+    on = run(build(sc, off.with_options(nussbaum_magnitude=_magnitudes(off))))
+    off = run(build(sc, off))
+    assert on.ok and on["flips2"][-1] >= 1.0
+    assert not off.ok and off.failure.channel == "alpha" and off.t_end_s < 2.0
+
+
 # ---- the rules of the report -------------------------------------------------------------------------------
 def _row(ok=True, h=(0.1,) * 20, V=(0.01,) * 20):
     return {"ok": ok, "window_rms_h": json.dumps(list(h)), "window_rms_V": json.dumps(list(V))}
@@ -163,12 +222,12 @@ def test_deviations_revert_exactly_their_keys():
     for lab, keys in deviations("pca-search"):
         t = reverted("pca-search", keys)
         cfg = _apply(preset(t.pop("base")), t, "test").to_mapping()
-        moved = {k for k in base if k != "gains" and base[k] != cfg[k]}
+        moved = {k for k in base.keys() | cfg.keys() if k != "gains" and base.get(k) != cfg.get(k)}
         moved |= {f"gains.{g}" for g in base["gains"] if base["gains"][g] != cfg["gains"][g]}
         assert moved == set(keys), lab
-        for k in keys:
+        for k in keys:  # an option that is off as printed (nussbaum_magnitude) is absent from both mappings
             sec, _, g = k.partition(".")
-            assert (cfg[sec][g] if g else cfg[sec]) == (printed[sec][g] if g else printed[sec])
+            assert (cfg[sec][g] if g else cfg.get(sec)) == (printed[sec][g] if g else printed.get(sec))
 
 
 def test_search_base_is_found_next_to_the_plan(tmp_path):
@@ -208,9 +267,18 @@ def test_a_preset_outside_its_history_is_refused(tmp_path, monkeypatch):
 
 @pytest.mark.slow
 def test_pca_repro_reproduces_its_search_history(tmp_path):
-    """pca-repro's row of the committed history of the search that chose it, flown again (60 runs)."""
+    """pca-repro's row of the committed history of the search that chose it, flown again (68 runs)."""
     from hfvlab.reproduce import verify_search
 
     check = verify_search("pca-repro", tmp_path, serial=True)
-    assert check.runs == 60 and check.rank == 1 and check.verified, check
+    assert check.runs == 68 and check.rank == 1 and check.verified, check
     assert math.isfinite(check.J)
+
+
+@pytest.mark.parametrize(("name", "runs", "flown"), [("cub-known", 8, 8), ("ccb-repro", 12, 3)])
+def test_the_tuned_baselines_reproduce_their_search_histories(tmp_path, name, runs, flown):
+    """The baselines' rank-1 rows of their committed histories, flown again."""
+    from hfvlab.reproduce import verify_search
+
+    check = verify_search(name, tmp_path, serial=True)
+    assert (check.runs, check.flown, check.rank) == (runs, flown, 1) and check.verified, check

@@ -63,6 +63,10 @@ def test_cub_effort_fig7_and_sign_verdicts():
     assert verdict_cub_fails(cub_fail, run()).level == REPRODUCED
     assert verdict_cub_fails(cub_fail, run(status="CONSTRAINT_VIOLATED", t_end=0.2)).level == PARTLY
     assert verdict_cub_fails(run("cub"), run()).level == NOT_REPRODUCED
+    # a CUB that fails where its nominal signs are right says nothing about the directions
+    v = verdict_cub_fails(cub_fail, run(), cub_unfaulted=run("cub unfaulted", status="DIVERGED", t_end=3.2))
+    assert v.level == PARTLY and "unfaulted vehicle too" in v.evidence
+    assert verdict_cub_fails(cub_fail, run(), cub_unfaulted=run("cub unfaulted")).level == REPRODUCED
     less = {k: v * 0.5 for k, v in EFFORT.items()}
     assert verdict_effort(run(metrics=less), run("ccb")).level == REPRODUCED
     mixed = dict(less, MACA_Phi=1.0)
@@ -70,6 +74,12 @@ def test_cub_effort_fig7_and_sign_verdicts():
     assert verdict_effort(run(), run("ccb", status="NUSSBAUM_OVERFLOW", t_end=1.5)).level == NOT_REPRODUCED
     more = {k: v * 2 for k, v in EFFORT.items()}
     assert verdict_effort(run(metrics=more), run("ccb")).level == NOT_REPRODUCED
+    # no common flight on the paper's scenario: the suite's common flights decide, by their median ratios
+    ccb_fail = run("ccb", status="NUSSBAUM_OVERFLOW", t_end=1.5)
+    below = {"common": 6, "median": {k: 0.5 for k in EFFORT}}
+    assert verdict_effort(run(), ccb_fail, below).level == REPRODUCED
+    assert verdict_effort(run(), ccb_fail, {"common": 6, "median": dict(below["median"], MACA_Phi=2.0)}).level == PARTLY
+    assert verdict_effort(run(), ccb_fail, {"common": 0, "median": {}}).level == NOT_REPRODUCED
     fail = run("case1", status="CONSTRAINT_VIOLATED", t_end=0.04)
     assert verdict_fig7(run("case1"), run("case2")).level == REPRODUCED
     assert verdict_fig7(fail, run("case2")).level == PARTLY
@@ -117,6 +127,7 @@ def test_reproduce_writes_every_artefact(tmp_path):
         "fig7_extension",
         "directions_pareto",
         "directions_windows",
+        "search_histories",
     ):
         assert (out / f"{name}.png").stat().st_size > 10_000 and (out / f"{name}.pdf").exists()
     for name in ("table1.csv", "table1.md", "report.md", "report.html", "timings.json"):

@@ -264,48 +264,72 @@ def verdict_bounded(run: RunSummary, settle_tol: float = 0.05) -> Verdict:
     return Verdict(PARTLY, f"{run.label}: {peak}; still moving over the last quarter: {what} of their peaks")
 
 
-def verdict_cub_fails(cub: RunSummary, pca: RunSummary) -> Verdict:
+def verdict_cub_fails(cub: RunSummary, pca: RunSummary, cub_unfaulted: RunSummary | None = None) -> Verdict:
     """Claim: CUB diverges under the unknown (reversed) control directions while PCA does not.
+
+    A failure of CUB says something about the directions only if CUB flies where its assumption (the nominal
+    signs) holds: ``cub_unfaulted``, the same controller on the unfaulted vehicle.
 
     Parameters
     ----------
     cub, pca : RunSummary
-        The two runs on the same scenario.
+        The two runs on the same (faulted) scenario.
+    cub_unfaulted : RunSummary, optional
+        CUB on the same scenario without the faults.
 
     Returns
     -------
     Verdict
-        reproduced when CUB fails and PCA flies; partly when both fail.
+        reproduced when CUB flies the unfaulted vehicle, fails under the reversal, and PCA flies it; partly when
+        CUB fails under the reversal but also where its assumption holds, or PCA fails too; not reproduced when
+        CUB flies under the reversal.
     """
     if cub.flew:
         return Verdict(NOT_REPRODUCED, f"{cub.label} flew the horizon")
+    how = f"{cub.label}: {cub.failure or cub.status}"
+    if cub_unfaulted is not None and not cub_unfaulted.flew:
+        return Verdict(PARTLY, f"{how}; but it fails on the unfaulted vehicle too, where its signs are right "
+                               f"({cub_unfaulted.failure or cub_unfaulted.status}): the failure does not isolate the "
+                               "directions")  # fmt: skip
+    held = "" if cub_unfaulted is None else "; on the unfaulted vehicle it flies the horizon"
     if pca.flew:
-        return Verdict(REPRODUCED, f"{cub.label}: {cub.failure or cub.status}; {pca.label} flew the horizon")
-    return Verdict(PARTLY, f"{cub.label} fails ({cub.failure or cub.status}), but so does {pca.label} "
-                           f"({pca.failure or pca.status}): the contrast is not shown")  # fmt: skip
+        return Verdict(REPRODUCED, f"{how}{held}; {pca.label} flew the horizon")
+    return Verdict(PARTLY, f"{how}{held}, but {pca.label} fails too ({pca.failure or pca.status}): the contrast is "
+                           "not shown")  # fmt: skip
 
 
 _EFFORT = ("MACA_Phi", "MACA_Phi_rate", "MACA_de_deg", "MACA_de_rate_deg")
 
 
-def verdict_effort(pca: RunSummary, ccb: RunSummary) -> Verdict:
-    """Claim: PCA needs less control effort than CCB (Fig. 6, Table I MACA indices), over the same flight.
+def verdict_effort(pca: RunSummary, ccb: RunSummary, common: Mapping[str, Any] | None = None) -> Verdict:
+    """Claim: PCA needs less control effort than CCB (Fig. 6, Table I MACA indices), over flights of equal length.
 
     Parameters
     ----------
     pca, ccb : RunSummary
-        The two runs on the same scenario (both must fly the horizon).
+        The two runs on the paper's scenario (compared when both fly the horizon).
+    common : mapping, optional
+        Otherwise, :func:`hfvlab.baselines_report.effort_ratios` over other flights both flew to the horizon:
+        ``common`` (their number) and ``median`` (index -> median ratio PCA/CCB).
 
     Returns
     -------
     Verdict
-        reproduced when PCA's four MACA indices are all <= CCB's, partly when some are.
+        reproduced when PCA's four MACA indices are all <= CCB's (on the paper's scenario, or as medians of the
+        ratios over the common flights), partly when some are, not reproduced when none is or no flight is common.
     """
-    if not (pca.flew and ccb.flew):
+    if pca.flew and ccb.flew:
+        less = [k for k in _EFFORT if pca.metrics[k] <= ccb.metrics[k]]
+        txt = "; ".join(f"{k} {pca.metrics[k]:.4g} vs {ccb.metrics[k]:.4g}" for k in _EFFORT)
+    elif common is not None and common.get("common", 0) > 0:
+        med = common["median"]
+        less = [k for k in _EFFORT if med[k] <= 1.0]
+        who = ", ".join(f"{r.label} {r.status} at {r.t_end_s:.3g} s" for r in (pca, ccb) if not r.flew)
+        txt = (f"on the paper's scenario no common flight ({who}); over the {common['common']} flights of the manoeuvre "
+               "suite both flew, median PCA/CCB " + "; ".join(f"{k} {med[k]:.3g}" for k in _EFFORT))  # fmt: skip
+    else:
         who = ", ".join(f"{r.label} {r.status} at {r.t_end_s:.3g} s" for r in (pca, ccb) if not r.flew)
         return Verdict(NOT_REPRODUCED, f"no common flight to compare ({who})")
-    less = [k for k in _EFFORT if pca.metrics[k] <= ccb.metrics[k]]
-    txt = "; ".join(f"{k} {pca.metrics[k]:.4g} vs {ccb.metrics[k]:.4g}" for k in _EFFORT)
     if len(less) == len(_EFFORT):
         return Verdict(REPRODUCED, txt)
     if less:
@@ -411,9 +435,12 @@ VERDICT_RULES: dict[str, str] = {
     "bounded": "reproduced: the run flew and every adaptive group (omega, Psi^, ||W^||, Upsilon^) changed by at most "
     "5 % of its peak over the last quarter; partly: it flew with some group still moving; not reproduced: "
     "it did not fly",
-    "cub": "reproduced: CUB fails and PCA flies on the same scenario; partly: both fail; not reproduced: CUB flies",
-    "effort": "reproduced: both fly and PCA's four MACA indices are all at most CCB's; partly: some are; not "
-    "reproduced: none is, or there is no common flight",
+    "cub": "reproduced: CUB flies the unfaulted vehicle (where its nominal signs are right), fails under the "
+    "reversed directions, and PCA flies them; partly: CUB fails under the reversal but also on the unfaulted vehicle "
+    "(its failure does not isolate the directions), or PCA fails too; not reproduced: CUB flies under the reversal",
+    "effort": "compared only between flights of the whole horizon: on the paper's scenario when both fly it, otherwise "
+    "over the manoeuvre-suite flights both flew (median ratio PCA/CCB per index); reproduced: all four MACA indices "
+    "of PCA at most CCB's; partly: some; not reproduced: none, or no common flight",
     "fig7": "reproduced: both cases (every omega_i(0) = -0.05 and +0.05) fly the horizon; partly: one does; not "
     "reproduced: neither",
     "signs": "reproduced: PCA flies every design-model sign pattern a perfect tracker can fly; partly: some; not "
@@ -446,8 +473,10 @@ def write_table1(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> tupl
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    cols = ["source", "configuration", "controller", "status", "t_end_s", *METRIC_KEYS]
+    cols = ["source", "configuration", "controller", "status", "t_end_s", "whole_horizon", *METRIC_KEYS]
     table: list[dict[str, Any]] = [{"source": "hfvlab", **{k: r.get(k, "") for k in cols[1:]}} for r in rows]
+    for r in table:  # an early end is marked: its indices cover a shorter flight and are left out of effort comparisons
+        r["whole_horizon"] = r.get("whole_horizon", "") if r.get("whole_horizon", "") != "" else (r["status"] == "OK")
     for ctrl, vals in PAPER_TABLE_I.items():
         table.append({"source": "paper", "configuration": "paper (Table I)", "controller": ctrl.lower(),
                       "status": "", "t_end_s": "", **vals})  # fmt: skip
@@ -457,18 +486,21 @@ def write_table1(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> tupl
         w.writeheader()
         for r in table:
             w.writerow({k: r.get(k, "") for k in cols})
-    head = ["source", "configuration", "controller", "status", "flown [s]", "IAE V~", "ITAE V~", "RMSE V~",
+    head = ["source", "configuration", "controller", "status", "flown [s]", "whole horizon", "IAE V~", "ITAE V~", "RMSE V~",
             "IAE h~", "ITAE h~", "RMSE h~", "MACA Phi", "MACA Phi'", "MACA de [deg]", "MACA de' [deg/s]"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     for r in table:
         cells: list[str] = [str(r["source"]), str(r["configuration"]), str(r["controller"]), str(r["status"]),
-                            _cell(r["t_end_s"])]  # fmt: skip
+                            _cell(r["t_end_s"]),
+                            "" if r["source"] == "paper" else "yes" if r["whole_horizon"] else "**no: ended early**"]  # fmt: skip
         cells += [_cell(r[k]) for k in METRIC_KEYS]
         lines.append("| " + " | ".join(cells) + " |")
     md_path = out / "table1.md"
     md_path.write_text(
         "Table I: IAE, ITAE, RMSE of V~ [ft/s] and h~ [ft], MACA of Phi, Phi', de, de' (D22), over the time each "
-        "run flew; the paper's values as printed (D21).\n\n" + "\n".join(lines) + "\n"
+        "run flew; the paper's values as printed (D21). A run that ended before the horizon (*whole horizon: no*) "
+        "has indices over a shorter flight: they are not comparable with the others and are left out of every effort "
+        "comparison.\n\n" + "\n".join(lines) + "\n"
     )
     return csv_path, md_path
 

@@ -45,6 +45,7 @@ CAMPAIGNS = {
     DIRECTIONS: (
         "directions-v1",
         "omega-grid-v1",
+        "omega-grid-magnitude-v1",
         "signs-design-directions-v1",
         "manoeuvres-v1",
         "mc-directions-v1",
@@ -52,6 +53,7 @@ CAMPAIGNS = {
         "ablation-directions-v1",
         "deviations-v1",
         "pareto-altitude-v1",
+        "baselines-v1",
     ),
 }
 """Plan ids by group: the as-printed and reproduction configurations (PCA, CCB, CUB), and the cases every
@@ -59,7 +61,7 @@ configuration must fly with the directions unknown (``pca-repro-v1``, ``pca-repr
 ELEVATOR_GAINS = (1e-3, 1e-2, 0.1, 1.0, 3.0, 10.0, 30.0, 100.0, 1e3)
 """gamma_4 of the elevator sweep (the paper's Nussbaum adaptation of the elevator channel, pca-repro otherwise)."""
 ELEVATOR_HORIZON_S = 10.0
-SEARCHED = ("pca-repro", "pca-search")
+SEARCHED = ("pca-repro", "pca-search", "cub-known", "ccb-repro")
 """Presets chosen by ``hfvlab search`` (``data/searches``): ``reproduce`` re-verifies them, it does not search."""
 
 

@@ -8,8 +8,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 
 from . import __version__
+from . import baselines_report as bl
 from .campaigns.report import summary_tables
 from .document import Document
 from .metrics import METRIC_KEYS
@@ -59,7 +61,22 @@ def _why(results: dict[str, SimulationResult]) -> dict[str, str]:
         "kappa_gamma": f"dgamma'/dalpha = g_2 = {g2:.4f} 1/s at the initial trim: kappa_gamma = 2 gives a flight-path loop "
                        f"of {2 * g2:.3f} 1/s, {1.5 / (2 * g2):.0f}x slower than the altitude loop (kappa_h = 1.5 1/s) "
                        "that commands it",
+        "nussbaum magnitude": _magnitude_why(),
     }  # fmt: skip
+
+
+def _magnitude_why() -> str:
+    """|N_i(0.2)| against |N_i(0.05)| for the channels of pca-search: why the magnitudes are normalised."""
+    from .control.blocks.nussbaum import proposed
+    from .control.presets import preset
+
+    order = preset("pca-search").nussbaum_order
+    ratios = ", ".join(f"{abs(proposed(o, 0.2)) / abs(proposed(o, 0.05)):.2g}" for o in order)
+    return (
+        f"|N_i(0.2)| / |N_i(0.05)| = {ratios} for V, gamma, alpha, Q: without the normalisation the same gains are a "
+        "different controller at every omega(0), and at omega_i(0) = -0.2 the wrong-sign flight-path channel drives "
+        "alpha to its bound before its search flips it"
+    )
 
 
 CLAIMS = (
@@ -153,10 +170,14 @@ def write_reproduction(
     ours = {n: dict(r.metrics) for n, r in main["repro"].items()}
     ours["pca-search"] = dict(ext.metrics)
     ours.update({n: dict(r.metrics) for n, r in main["printed"].items()})
+    runs6 = {**main["repro"], "pca-search": ext, **main["printed"]}
+    ended = {n: r.t_end_s for n, r in runs6.items() if not r.ok}
     fig("fig6", plot_indices(ours, PAPER_TABLE_I, title="Table I indices: reproduction (-repro), extension "
                                                           "(pca-search), as printed, and the paper (hatched); each over "
-                                                          "the time the run flew"),
-        "Fig. 6: the Table I indices as grouped bars (log scale)")  # fmt: skip
+                                                          "the time the run flew", ended=ended),
+        "Fig. 6: the Table I indices as grouped bars (log scale). Cross-hatched, hollow bars are runs that ended before "
+        "the horizon (" + (", ".join(f"{n} at {t:.3g} s" for n, t in ended.items()) or "none") + "): their indices "
+        "cover a shorter flight and are not compared")  # fmt: skip
     fig("fig7", plot_nussbaum_cases(results["repro/case1"], results["repro/case2"],
                                     title="Fig. 7, reproduction configuration (pca-repro on paper-repro-case1/2-v1)"),
         "Fig. 7 (reproduction configuration): omega_i and N_i for omega_i(0) = -0.05 (Case 1) and +0.05 (Case 2)")  # fmt: skip
@@ -209,10 +230,19 @@ def write_reproduction(
         signs["extension"] = (succ, signs["directions"][1])
     full = frames.get("signs-full-v1")
     verdicts: dict[str, dict[str, Verdict]] = {}
+    suite = (pd.concat([frames[k] for k in ("manoeuvres-v1", "baselines-v1") if k in frames], ignore_index=True)
+             if "baselines-v1" in frames else None)  # fmt: skip
     for conf, pref, pca, ccb in (("as printed", "printed", "pca", "ccb"), ("reproduction", "repro", "pca-repro", "ccb-repro"),
                                  ("extension", "extension", "pca-search", "ccb-repro")):  # fmt: skip
         p = S[f"{pref}/pca"]
         c, u = (S["printed/ccb"], S["printed/cub"]) if pref == "printed" else (S["repro/ccb"], S["repro/cub"])
+        full_id = "signs-full-v1" if pref == "printed" else "signs-full-repro-v1"
+        cub_name = "cub" if pref == "printed" else "cub-repro"
+        u0 = _unfaulted(frames.get(full_id), cub_name)
+        if pref == "printed":
+            common = bl.effort_ratios(frames["signs-full-v1"], "pca", "ccb") if "signs-full-v1" in frames else None
+        else:
+            common = bl.effort_ratios(suite, pca, ccb) if suite is not None else None
         und = S.get(f"{pref}/pca-undisturbed")
         if pref == "printed":
             ok = full[full["controller"] == "pca"]["ok"].astype(bool) if full is not None else None
@@ -224,8 +254,8 @@ def write_reproduction(
             "zero": verdict_zero_error(p, und),
             "box": verdict_constraints(p),
             "bounded": verdict_bounded(p),
-            "cub": verdict_cub_fails(u, p),
-            "effort": verdict_effort(p, c),
+            "cub": verdict_cub_fails(u, p, u0),
+            "effort": verdict_effort(p, c, common),
             "fig7": verdict_fig7(S[f"{pref}/case1"], S[f"{pref}/case2"]),
             "signs": verdict_signs(signs.get(conf, ({}, None))[0], pca, ccb, signs.get(conf, ({}, None))[1]),
             "directions": verdict_directions(
@@ -246,9 +276,11 @@ def write_reproduction(
         "exactly as Section V and docs/decisions.md state); **reproduction** (scenario `paper-repro-v1`, presets "
         "`pca-repro`, `ccb-repro`, `cub-repro`): the paper's mechanism, nothing added, with gains chosen by "
         "`hfvlab search` over every fault pattern and omega(0) at once; and the **extension** `pca-search`: the same "
-        "laws with a supervisory sign search (an extension beyond the paper, docs/controllers.md), tuned with the same "
-        "search budget. CCB and CUB are stand-ins for the paper's references [43] and [17], which are not available; "
-        "`ccb-repro` and `cub-repro` still carry the non-Nussbaum deviations of `pca-repro-v1` (hfvlab 0.1)."
+        "laws with a supervisory sign search and Nussbaum magnitudes normalised at omega(0) (extensions beyond the "
+        "paper, docs/controllers.md), tuned with the same search budget. CCB and CUB are stand-ins for the paper's "
+        "references [43] and [17], which are not available; `ccb-repro` and `cub-repro` are tuned with the same budget "
+        "and objective as PCA, each where its assumptions hold (Baselines, below); hfvlab 0.1's, which failed even "
+        "there, are kept as `ccb-repro-v1`, `cub-repro-v1`."
     )
     doc.heading("Verdicts")
     doc.table(["claim", *CONFS], [[text, *[verdicts[c][key].level for c in CONFS]] for key, text in CLAIMS])
@@ -325,6 +357,10 @@ def write_reproduction(
                 cell = "-" if dev is None else f"{dev[2].split(' (')[0]} ({dev[3]})"
                 if dev is not None and lab == "sigma floor" and "long-horizon-v1" in frames:
                     cell += "; 1000 s: " + _long_without(frames["long-horizon-v1"], who)
+                if dev is not None and lab == "nussbaum magnitude" and "omega-grid-magnitude-v1" in frames:
+                    cell += " (a no-op at +-0.05 by construction); omega(0) grid, all four equal: " + _grid_without(
+                        frames["omega-grid-v1"], frames["omega-grid-magnitude-v1"], who
+                    )
                 cells.append(cell)
             cells.append(why.get(lab, ""))
             dev_rows.append(cells)
@@ -389,9 +425,12 @@ def write_reproduction(
                   [[c, f"{r.flown}/{r.runs}", r.margin, r.IAE_h, r.tail_rms_h] for c, r in pts.iterrows()])  # fmt: skip
         doc.image("directions_pareto.png", *figs["directions_pareto"])
 
+    if "baselines-v1" in frames and suite is not None:
+        _baselines_section(doc, fig, figs, suite, out)
+
     if checks:
         doc.heading("Searches re-verified", 3)
-        doc.para("`pca-repro` and `pca-search` were chosen by `hfvlab search` (`src/hfvlab/data/searches`); the "
+        doc.para(", ".join(f"`{c.preset}`" for c in checks) + " were chosen by `hfvlab search` (`src/hfvlab/data/searches`); the "
                  "reproduction does not search again: it flies each on its last stage's plan and compares the "
                  "objective with the preset's row of the recorded history, the row with the preset's parameters "
                  "(verified: the same runs flown and J within 1e-6).")  # fmt: skip
@@ -429,7 +468,7 @@ def write_reproduction(
 
     doc.heading("Figures")
     for name, (b64, caption) in figs.items():
-        if not name.startswith("directions_"):
+        if not name.startswith(("directions_", "search_")):  # those are shown in their sections
             doc.image(f"{name}.png", b64, caption)
 
     doc.heading("Numerics and the undisturbed flight")
@@ -492,10 +531,118 @@ def _long_without(df: Any, base: str) -> str:
     return "; ".join(out)
 
 
+def _baselines_section(doc: Document, fig: Any, figs: dict[str, tuple[Any, str]], suite: Any, out: Path) -> None:
+    """The baselines tuned as well as PCA, where each flies, and the price of unknown directions."""
+    from . import directions_report as dr
+    from .campaigns.builtin import BASELINES
+
+    doc.heading("Baselines tuned as well as PCA")
+    doc.para("Each compared preset was chosen by `hfvlab search` with the same budget (distinct configurations "
+             "evaluated) and the same objective J = 10 x (runs not flown) + (horizon not flown) - (worst margin) + "
+             "0.01 x (tail RMS h~ in ft); each on the cases where its assumptions hold: known-direction CUB "
+             "(`cub-known`, told the vehicle's signs as flown) on the paper's fault pattern (with its directions known, "
+             "every pattern flies the same closed loop, to the last bit), CCB on the unfaulted vehicle and the single "
+             "reversals (Remark 3: with a conventional Nussbaum function the proof is open when the s_i differ). "
+             "`cub-repro` is `cub-known` with the nominal signs: on the unfaulted vehicle the same controller. "
+             "`pca-known` is not searched: it is `pca-search` told the signs. The plans, bases and histories are in "
+             "`src/hfvlab/data/searches`.")  # fmt: skip
+    doc.table(["preset", "stages", "configurations", "runs per configuration (last stage)", "seeds",
+               "best J of the last stage"], bl.budget_rows())  # fmt: skip
+    fig("search_histories", bl.plot_search_histories(),
+        "The searches as evidence: J of each configuration in the order evaluated (stages in sequence, numbered; each "
+        "stage has its own plan, so J compares within a stage), and the best so far")  # fmt: skip
+    doc.image("search_histories.png", *figs["search_histories"])
+    for name in bl.SEARCHED_PRESETS:
+        bl.history_csv(name, out)
+    ctrls = ["pca-repro", "pca-search", *BASELINES]  # pca-known, cub-known, cub-repro, ccb-repro
+    pats = list(dict.fromkeys(suite["pattern"].map(lambda p: dr.split_case(p)[0])))
+    doc.heading("Where each flies: the manoeuvre suite", 3)
+    doc.para("Runs flown to the horizon inside every box, out of the 10 manoeuvres of `manoeuvres-v1`, per fault "
+             "pattern (`manoeuvres-v1`, `baselines-v1`).")  # fmt: skip
+    doc.table(["controller", *pats, "all"], bl.where_flies(suite, ctrls))
+    missing = bl.uncovered(suite, "pca-repro")
+    doc.para("Known-direction CUB " + ("flies every (pattern, manoeuvre) that `pca-repro` flies." if not missing else
+             f"does **not** fly {len(missing)} of the flights `pca-repro` flies: " + ", ".join(missing) + ".")
+             + (" It does not fly every one `pca-search` flies either: " + ", ".join(bl.uncovered(suite, "pca-search"))
+                + "." if bl.uncovered(suite, "pca-search") else " It also flies every one `pca-search` flies."))  # fmt: skip
+    doc.heading("CCB against Remark 3", 3)
+    doc.para("Remark 3: with conventional Nussbaum functions, boundedness is unproven when the signs s_i differ, since "
+             "two Nussbaum integrals can cancel. The signs each fault pattern presents, and how much of the suite the "
+             "tuned CCB flies there:")  # fmt: skip
+    rows3 = _remark3_rows(suite)
+    doc.table(["pattern", "s_1..s_4 as flown", "all equal", "ccb-repro flies", "pca-repro flies", "pca-search flies"],
+              rows3)  # fmt: skip
+    by_s4 = {sign: sum(int(r[3].split("/")[0]) for r in rows3 if r[1].split()[3] == sign) for sign in ("+1", "-1")}
+    doc.para(f"What separates the patterns CCB flies is s_4, not whether the signs are equal: {by_s4['+1']} flights with "
+             f"the elevator reversed (s_4 = +1), {by_s4['-1']} with it not (s_4 = -1). w^2 cos w is even and positive "
+             "near omega = +-0.05, so CCB starts with the right elevator sign exactly when s_4 = +1; otherwise its "
+             "adaptation must find the direction before Q leaves its box, which on this statically unstable airframe "
+             "it cannot (omega_4 overflows), as the paper's own adaptation cannot (above). The cancellation Remark 3 "
+             "warns of is not what is measured here.")  # fmt: skip
+    doc.heading("The price of unknown directions", 3)
+    doc.para("The Section V climb in each fault pattern: each PCA's index and, in brackets, its ratio to "
+             "known-direction CUB's on the same flight (only between flights of the whole horizon; a run that ended "
+             "early is shown as such).")  # fmt: skip
+    doc.table(["pattern", "controller", "flight", *bl.PRICE_KEYS], bl.price_rows(suite, ["pca-repro", "pca-search"]))
+    doc.para("Known-direction CUB differs from PCA in structure too (no barrier, no integral terms, constant sigma), so "
+             "the ratios above mix what the directions cost with what the structure gives. `pca-known` is `pca-search` "
+             "itself told the signs as flown (no Nussbaum function, no sign search; the same gains and initial "
+             "magnitudes): against it, the ratio is what finding the directions costs and nothing else.")  # fmt: skip
+    doc.table(["pattern", "controller", "flight", *bl.PRICE_KEYS],
+              bl.price_rows(suite, ["pca-search"], known="pca-known"))  # fmt: skip
+
+
+def _remark3_rows(suite: Any) -> list[list[Any]]:
+    """Per fault pattern: the control directions as flown, and the suite flown by CCB and the PCA presets."""
+    from . import directions_report as dr
+    from .scenarios.registry import scenario
+    from .sim.setup import scenario_parts
+
+    pat = suite["pattern"].map(lambda p: dr.split_case(p)[0])
+    rows = []
+    for p in dict.fromkeys(pat):
+        sc = scenario("paper-repro-v1")
+        sc = sc.replace(faults=sc.faults.__class__(Phi_reversed=p.startswith("Phi-"), de_reversed="de-" in p,
+                                                   t_s=sc.faults.t_s))  # fmt: skip
+        s = scenario_parts(sc).context.true_signs or ()
+        cells = []
+        for c in ("ccb-repro", "pca-repro", "pca-search"):
+            g = suite[(suite["controller"] == c) & (pat == p)]
+            cells.append(f"{int(g['ok'].sum())}/{len(g)}")
+        rows.append([p, " ".join(f"{v:+d}" for v in s), "yes" if len(set(s)) == 1 else "no", *cells])
+    return rows
+
+
+def _unfaulted(df: Any, controller: str) -> RunSummary | None:
+    """``controller``'s run on the unfaulted vehicle (pattern ``Phi+ de+``) of a four-pattern campaign."""
+    if df is None:
+        return None
+    r = df[(df["controller"] == controller) & df["pattern"].str.startswith("Phi+ de+")]
+    if r.empty:
+        return None
+    row = r.iloc[0]
+    return RunSummary(f"{controller} (unfaulted)", str(row["status"]), float(row["t_end_s"]),
+                      float(row["t_end_s"] / row["flown_fraction"]) if row["flown_fraction"] > 0 else math.inf,
+                      str(row.get("failure_message", "") or ""))  # fmt: skip
+
+
+def _grid_without(grid: Any, without: Any, base: str) -> str:
+    """Runs of the all-equal omega(0) grid flown by ``base`` with (``omega-grid-v1``) and without its Nussbaum
+    magnitudes (``omega-grid-magnitude-v1``)."""
+    from .directions_report import split_case
+
+    equal = grid[(grid["controller"] == base) & grid["pattern"].map(lambda p: split_case(p)[1].startswith("all"))]
+    off = without[without["controller"] == f"{base} without nussbaum magnitude"]
+    return f"{int(off['ok'].sum())}/{len(off)} without, {int(equal['ok'].sum())}/{len(equal)} with"
+
+
 def _value(cfg: Any, keys: tuple[str, ...]) -> str:
     vals = []
     for k in keys:
         v = getattr(cfg.gains, k[6:]) if k.startswith("gains.") else getattr(cfg, k)
+        if v is None:
+            vals.append("off")
+            continue
         vals.append(", ".join(f"{x:.3g}" for x in v) if isinstance(v, tuple) and not isinstance(v[0], int)
                     else str(list(v)) if isinstance(v, tuple) else f"{v:.3g}" if isinstance(v, float) else str(v))  # fmt: skip
     return "; ".join(vals) if len(set(vals)) > 1 else vals[0]

@@ -49,6 +49,7 @@ def _mc() -> dict[str, Any]:
         "samples": 200,
         "root_seed": 20240601,
         "feasibility": True,
+        "stop_on_violation": "always",  # it counts successes: a run that leaves a box has failed, flying on adds nothing
         "chunk_size": 5,
     }
 
@@ -160,6 +161,21 @@ def _omega_grid() -> dict[str, Any]:
     }
 
 
+def _omega_grid_magnitude() -> dict[str, Any]:
+    return {
+        "id": "omega-grid-magnitude-v1",
+        "description": "pca-search with its Nussbaum magnitudes as printed (nussbaum_magnitude off) on omega-grid-v1's "
+        "all-equal omega_i(0), the four fault patterns: at +-0.05 the normalisation is a no-op (deviations-v1 cannot "
+        "show it); with one omega_i(0) moved at a time it flew every run before it existed",
+        "scenario": "paper-repro-v1",
+        "controllers": [{"name": "pca-search without nussbaum magnitude",
+                         **reverted("pca-search", ("nussbaum_magnitude",))}],
+        "signs": {"mode": "faults"},
+        "variants": [{"name": f"all omega(0) = {w:+.2f}", "initial.omega": [w] * 4} for w in OMEGA_GRID],
+        "chunk_size": 4,
+    }  # fmt: skip
+
+
 def _manoeuvres() -> dict[str, Any]:
     return {
         "id": "manoeuvres-v1",
@@ -249,6 +265,7 @@ _GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("nussbaum_gain", ("nussbaum_gain",)),
     ("nussbaum_order", ("nussbaum_order",)),
     ("sign_search", ("sign_search",)),
+    ("nussbaum magnitude", ("nussbaum_magnitude",)),
     ("sigma floor", ("leakage", "leakage_floor")),
 )
 
@@ -349,6 +366,29 @@ def _pareto() -> dict[str, Any]:
     }  # fmt: skip
 
 
+# ---- the baselines, tuned with PCA's budget: the comparisons between real flights ---------------------------------
+BASELINES = ["pca-known", "cub-known", "cub-repro", "ccb-repro"]
+"""Known-direction PCA (pca-search's gains, told the signs), known-direction CUB (told the vehicle's signs as flown),
+CUB with the nominal signs, CCB: the last three tuned by ``hfvlab search`` with PCA's budget (``data/searches``)."""
+
+
+def _baselines() -> dict[str, Any]:
+    return {
+        "id": "baselines-v1",
+        "description": "The tuned baselines ("
+        + ", ".join(BASELINES)
+        + ") over the manoeuvre suite of manoeuvres-v1 and "
+        "the four fault patterns of paper-repro-v1: where each flies, and the price of unknown directions against "
+        "known-direction CUB",
+        "scenario": "paper-repro-v1",
+        "controllers": list(BASELINES),
+        "signs": {"mode": "faults"},
+        "stop_on_violation": "always",  # the suite counts flights inside the boxes; indices only of whole flights
+        "variants": [{"name": n, "reference.V.target": V, "reference.h.target": h} for n, V, h in MANOEUVRES],
+        "chunk_size": 4,
+    }
+
+
 BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "signs-full-v1": _signs_full,
     "signs-design-v1": _signs_design,
@@ -360,6 +400,7 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "ablation-repro-v1": _repro(_ablation),
     "directions-v1": _directions,
     "omega-grid-v1": _omega_grid,
+    "omega-grid-magnitude-v1": _omega_grid_magnitude,
     "manoeuvres-v1": _manoeuvres,
     "long-horizon-v1": _long_horizon,
     "ablation-directions-v1": _ablation_directions,
@@ -367,4 +408,5 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "mc-directions-v1": _mc_directions,
     "deviations-v1": _deviations,
     "pareto-altitude-v1": _pareto,
+    "baselines-v1": _baselines,
 }

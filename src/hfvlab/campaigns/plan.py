@@ -213,6 +213,9 @@ class CampaignPlan:
         Tolerance of the accuracy-controlled methods (None: the method's default).
     record_dt_s : float
         Recording grid of the accuracy-controlled methods [s] (default 0.1: campaigns keep indices, not traces).
+    stop_on_violation : {"always", "never", "auto"} or None
+        Override of the scenario's ``simulation.stop_on_violation`` (None: the scenario's). A plan that counts
+        successes (a Monte Carlo) stops a run that leaves a box: flying on adds nothing to what it counts.
     variants : tuple of (name, ((dotted scenario key, value), ...))
         Scenario variants (a manoeuvre, an initial omega, a horizon, ...): sample i flies variant
         ``(i // P) % len(variants)``, P the number of sign patterns (1 without).
@@ -242,6 +245,7 @@ class CampaignPlan:
     method: str = "auto"
     tolerance: float | None = None
     record_dt_s: float = 0.1
+    stop_on_violation: str | None = None
     variants: tuple[tuple[str, tuple[tuple[str, Any], ...]], ...] = ()
     chunk_size: int = 4
     feasibility: bool = False
@@ -302,6 +306,8 @@ class CampaignPlan:
             changes["horizon_s"] = self.horizon_s
         if self.dt_s is not None:
             changes["dt_s"] = self.dt_s
+        if self.stop_on_violation is not None:
+            changes["stop_on_violation"] = self.stop_on_violation
         sc = sc.with_simulation(**changes)
         sc = sc.replace(id=f"{self.scenario.id}@{self.id}#{i}")
         if variant:
@@ -369,6 +375,7 @@ class CampaignPlan:
             "method": self.method,
             "tolerance": self.tolerance,
             "record_dt_s": self.record_dt_s,
+            **({} if self.stop_on_violation is None else {"stop_on_violation": self.stop_on_violation}),
             "variants": [{"name": n, **dict(o)} for n, o in self.variants],
             "chunk_size": self.chunk_size,
             "feasibility": self.feasibility,
@@ -412,7 +419,7 @@ class CampaignPlan:
         t = dict(v.table(where, t))
         known = {"id", "description", "scenario", "controllers", "grid", "samples", "root_seed", "signs",
                  "uncertainty", "horizon_s", "dt_s", "method", "tolerance", "record_dt_s", "variants", "chunk_size",
-                 "feasibility", "search"}  # fmt: skip
+                 "feasibility", "search", "stop_on_violation"}  # fmt: skip
         v.no_unknown(where, t, known)
         pid = v.string(f"{where}.id", t.get("id", "campaign"))
         scen = t.get("scenario", "paper-v1")
@@ -536,6 +543,7 @@ class CampaignPlan:
             method=v.choice(f"{where}.method", t.get("method", "auto"), ("auto", "dopri5", "bs3", "rk4")),
             tolerance=None if tol is None else v.number(f"{where}.tolerance", tol, 1e-14, 1e-2),
             record_dt_s=v.positive(f"{where}.record_dt_s", t.get("record_dt_s", 0.1), "s"),
+            stop_on_violation=_stop_on_violation(t.get("stop_on_violation"), where),
             variants=variants,
             chunk_size=v.integer(f"{where}.chunk_size", t.get("chunk_size", 4), 1),
             feasibility=v.boolean(f"{where}.feasibility", t.get("feasibility", False)),
@@ -562,7 +570,7 @@ class CampaignPlan:
         t: dict[str, Any] = {
             k: r[k] for k in ("id", "description", "samples", "root_seed", "chunk_size", "feasibility") if k in r
         }
-        for k in ("horizon_s", "dt_s", "method", "tolerance", "record_dt_s"):
+        for k in ("horizon_s", "dt_s", "method", "tolerance", "record_dt_s", "stop_on_violation"):
             if r.get(k) is not None:
                 t[k] = r[k]
         if r.get("variants"):
@@ -589,6 +597,11 @@ class CampaignPlan:
         CampaignPlan
         """
         return replace(self, **changes)
+
+
+def _stop_on_violation(value: Any, where: str) -> str | None:
+    """A plan's override of ``simulation.stop_on_violation`` (None: the scenario's)."""
+    return None if value is None else v.choice(f"{where}.stop_on_violation", value, ("always", "never", "auto"))
 
 
 def scenario_with(sc: Scenario, overrides: dict[str, Any], where: str = "variant") -> Scenario:

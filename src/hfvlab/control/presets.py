@@ -19,7 +19,17 @@ docs/reproduction.md):
   paper, tuned with the same search budget;
 - ``pca-repro-v1``: the reproduction configuration of hfvlab 0.1 (seven deviations from the printed gains;
   it flies only when omega_4(0) happens to give the elevator its sign), kept for the record;
-- ``ccb-repro``, ``cub-repro``: CCB and CUB with the non-Nussbaum deviations of ``pca-repro-v1``.
+- ``pca-known``: ``pca-search`` told the vehicle's signs as flown (no Nussbaum function: N_i = s_i times the same
+  initial magnitudes, no sign search), not searched: against ``pca-search`` it isolates what finding the
+  directions costs, the gains being the same;
+- ``cub-known``: CUB told the vehicle's signs as flown (``nominal_signs = "true"``), i.e. known-direction
+  control, tuned by ``hfvlab search`` with PCA's budget and objective (``data/presets/cub-known.toml``);
+- ``cub-repro``: the same gains with the nominal signs (CUB as the paper means it: on the unfaulted vehicle it
+  is ``cub-known``; on a faulted one it shows what not knowing the directions costs);
+- ``ccb-repro``: CCB tuned with PCA's budget and objective on the unfaulted vehicle and the single reversals
+  (``data/presets/ccb-repro.toml``);
+- ``ccb-repro-v1``, ``cub-repro-v1``: CCB and CUB with the non-Nussbaum deviations of ``pca-repro-v1`` (hfvlab
+  0.1's baselines, which failed even where their assumptions hold), kept for the record.
 """
 
 from __future__ import annotations
@@ -131,6 +141,21 @@ def _from_data(name: str) -> Callable[[], ControllerConfig]:
     return make
 
 
+def _pca_known() -> ControllerConfig:
+    return _from_data("pca-search")().with_options(
+        name="pca-known", nussbaum="none", nominal_signs="true", sign_search=False,
+        description="pca-search told the vehicle's directions as flown (known-direction PCA): its gains, N_i replaced "
+        "by s_i times the same initial magnitudes; the reference for what finding the directions costs",
+    )  # fmt: skip
+
+
+def _cub_repro() -> ControllerConfig:
+    return _from_data("cub-known")().with_options(
+        name="cub-repro", nominal_signs="auto",
+        description="CUB (nominal signs assumed) with the gains of cub-known, tuned with PCA's budget",
+    )  # fmt: skip
+
+
 PRESETS: dict[str, Callable[[], ControllerConfig]] = {
     "pca": _pca,
     "ccb": _ccb,
@@ -138,8 +163,12 @@ PRESETS: dict[str, Callable[[], ControllerConfig]] = {
     "pca-repro": _from_data("pca-repro"),
     "pca-search": _from_data("pca-search"),
     "pca-repro-v1": _repro(_pca, "pca-repro-v1", "PCA (the reproduction configuration of hfvlab 0.1)"),
-    "ccb-repro": _repro(_ccb, "ccb-repro", "CCB"),
-    "cub-repro": _repro(_cub, "cub-repro", "CUB"),
+    "pca-known": _pca_known,
+    "cub-known": _from_data("cub-known"),
+    "cub-repro": _cub_repro,
+    "ccb-repro": _from_data("ccb-repro"),
+    "ccb-repro-v1": _repro(_ccb, "ccb-repro-v1", "CCB (hfvlab 0.1's baseline)"),
+    "cub-repro-v1": _repro(_cub, "cub-repro-v1", "CUB (hfvlab 0.1's baseline)"),
 }
 
 
@@ -149,7 +178,8 @@ def preset_names() -> tuple[str, ...]:
     Returns
     -------
     tuple of str
-        ``("pca", "ccb", "cub", "pca-repro", "pca-search", "pca-repro-v1", "ccb-repro", "cub-repro")``.
+        ``("pca", "ccb", "cub", "pca-repro", "pca-search", "pca-repro-v1", "pca-known", "cub-known", "cub-repro",
+        "ccb-repro", "ccb-repro-v1", "cub-repro-v1")``.
     """
     return tuple(PRESETS)
 

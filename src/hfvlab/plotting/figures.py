@@ -76,7 +76,8 @@ def plot_tracking(results: Mapping[str, SimulationResult], axes: Sequence[Any] |
         c = color(label, k)
         for ax, name, scale in ((axes[0], "V", 1.0), (axes[1], "h", 1.0), (axes[2], "Phi", 1.0), (axes[3], "de", DEG)):
             y = res[name] * scale
-            ax.plot(res.t, y, color=c, label=f"{label} ({res.status.name})" if name == "V" else None)
+            state = res.status.name if res.ok else f"{res.status.name} at {res.t_end_s:.3g} s"
+            ax.plot(res.t, y, color=c, label=f"{label} ({state})" if name == "V" else None)
             _end_marker(ax, res, y, c)
         for ins, name in zip(insets, ("V", "h"), strict=False):
             m = res.t <= zoom_s
@@ -170,10 +171,13 @@ PAPER_LABELS = {"IAE_V": "IAE V~", "ITAE_V": "ITAE V~", "RMSE_V": "RMSE V~", "MA
 
 
 def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Mapping[str, float]] | None = None,
-                 axes: Sequence[Any] | None = None, title: str = "") -> Any:  # fmt: skip
+                 axes: Sequence[Any] | None = None, title: str = "",
+                 ended: Mapping[str, float] | None = None) -> Any:  # fmt: skip
     """Fig. 6: each index of Table I as grouped bars (log scale), ours solid and the paper's hatched.
 
-    ``ours`` and ``paper`` map a controller label to its indices (keys of :data:`METRIC_KEYS`).
+    ``ours`` and ``paper`` map a controller label to its indices (keys of :data:`METRIC_KEYS`). A run that ended
+    before the horizon (``ended``: label -> its end [s]) is drawn hollow, cross-hatched and labelled with its end, so
+    that it is not read beside the flights of the whole horizon; a zero index is marked on the axis.
 
     Parameters
     ----------
@@ -185,11 +189,14 @@ def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Ma
         One per index (default: a new figure).
     title : str
         Figure title.
+    ended : mapping of str to float, optional
+        Labels of ``ours`` whose run ended early, with the time it ended [s].
 
     Returns
     -------
     matplotlib.figure.Figure
     """
+    ended = dict(ended or {})
     order = ("IAE_V", "ITAE_V", "RMSE_V", "MACA_Phi", "MACA_Phi_rate", "IAE_h", "ITAE_h", "RMSE_h", "MACA_de_deg",
              "MACA_de_rate_deg")  # fmt: skip
     assert set(order) == set(METRIC_KEYS)
@@ -203,9 +210,16 @@ def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Ma
         ticks, names = [], []
         for k, lab in enumerate(labels):
             v = ours[lab].get(key, math.nan)
-            ax.bar(x, v if math.isfinite(v) and v > 0 else np.nan, color=color(lab, k))
+            drawn = v if math.isfinite(v) and v > 0 else np.nan
+            if lab in ended:
+                ax.bar(x, drawn, color="white", edgecolor=color(lab, k), hatch="xx", linewidth=0.8)
+                names.append(f"{lab} (ended {ended[lab]:.3g} s)")
+            else:
+                ax.bar(x, drawn, color=color(lab, k))
+                names.append(lab)
+            if math.isfinite(v) and v <= 0:
+                ax.annotate("0", (x, 0), xycoords=("data", "axes fraction"), ha="center", va="bottom", fontsize=6)
             ticks.append(x)
-            names.append(lab)
             x += 1
         if paper:
             for k, lab in enumerate(paper):
