@@ -80,6 +80,12 @@ def test_cub_effort_fig7_and_sign_verdicts():
     assert verdict_effort(run(), ccb_fail, below).level == REPRODUCED
     assert verdict_effort(run(), ccb_fail, {"common": 6, "median": dict(below["median"], MACA_Phi=2.0)}).level == PARTLY
     assert verdict_effort(run(), ccb_fail, {"common": 0, "median": {}}).level == NOT_REPRODUCED
+    # amplitudes at the trim (equal within 1 %, as in the paper's own Table I) and lower rates: less effort
+    trim = {"common": 13, "median": {"MACA_Phi": 1.00004, "MACA_Phi_rate": 0.39, "MACA_de_deg": 0.9999,
+                                     "MACA_de_rate_deg": 0.28}}  # fmt: skip
+    assert verdict_effort(run(), ccb_fail, trim).level == REPRODUCED
+    equal = {"common": 13, "median": {k: 1.005 for k in EFFORT}}
+    assert verdict_effort(run(), ccb_fail, equal).level == NOT_REPRODUCED
     fail = run("case1", status="CONSTRAINT_VIOLATED", t_end=0.04)
     assert verdict_fig7(run("case1"), run("case2")).level == REPRODUCED
     assert verdict_fig7(fail, run("case2")).level == PARTLY

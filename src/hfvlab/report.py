@@ -301,6 +301,11 @@ def verdict_cub_fails(cub: RunSummary, pca: RunSummary, cub_unfaulted: RunSummar
 _EFFORT = ("MACA_Phi", "MACA_Phi_rate", "MACA_de_deg", "MACA_de_rate_deg")
 
 
+EFFORT_TOLERANCE = 0.01
+"""Two effort indices within 1 % of each other count as equal (amplitudes sit at the trim a manoeuvre needs: the
+paper's own Table I gives PCA and CCB the same MACA of de, 12.55 deg)."""
+
+
 def verdict_effort(pca: RunSummary, ccb: RunSummary, common: Mapping[str, Any] | None = None) -> Verdict:
     """Claim: PCA needs less control effort than CCB (Fig. 6, Table I MACA indices), over flights of equal length.
 
@@ -315,26 +320,29 @@ def verdict_effort(pca: RunSummary, ccb: RunSummary, common: Mapping[str, Any] |
     Returns
     -------
     Verdict
-        reproduced when PCA's four MACA indices are all <= CCB's (on the paper's scenario, or as medians of the
-        ratios over the common flights), partly when some are, not reproduced when none is or no flight is common.
+        Each MACA index is lower, equal (within :data:`EFFORT_TOLERANCE`) or higher for PCA (on the paper's scenario,
+        or as the median ratio over the common flights): reproduced when none is higher and some is lower, partly
+        when some are lower and some higher, not reproduced when none is lower or no flight is common.
     """
     if pca.flew and ccb.flew:
-        less = [k for k in _EFFORT if pca.metrics[k] <= ccb.metrics[k]]
+        ratio = {k: pca.metrics[k] / ccb.metrics[k] if ccb.metrics[k] > 0 else math.inf for k in _EFFORT}
         txt = "; ".join(f"{k} {pca.metrics[k]:.4g} vs {ccb.metrics[k]:.4g}" for k in _EFFORT)
     elif common is not None and common.get("common", 0) > 0:
-        med = common["median"]
-        less = [k for k in _EFFORT if med[k] <= 1.0]
+        ratio = dict(common["median"])
         who = ", ".join(f"{r.label} {r.status} at {r.t_end_s:.3g} s" for r in (pca, ccb) if not r.flew)
         txt = (f"on the paper's scenario no common flight ({who}); over the {common['common']} flights of the manoeuvre "
-               "suite both flew, median PCA/CCB " + "; ".join(f"{k} {med[k]:.3g}" for k in _EFFORT))  # fmt: skip
+               "suite both flew, median PCA/CCB " + "; ".join(f"{k} {ratio[k]:.4g}" for k in _EFFORT))  # fmt: skip
     else:
         who = ", ".join(f"{r.label} {r.status} at {r.t_end_s:.3g} s" for r in (pca, ccb) if not r.flew)
         return Verdict(NOT_REPRODUCED, f"no common flight to compare ({who})")
-    if len(less) == len(_EFFORT):
-        return Verdict(REPRODUCED, txt)
-    if less:
-        return Verdict(PARTLY, f"lower on {len(less)} of 4: {txt}")
-    return Verdict(NOT_REPRODUCED, txt)
+    lower = [k for k in _EFFORT if ratio[k] < 1.0 - EFFORT_TOLERANCE]
+    higher = [k for k in _EFFORT if ratio[k] > 1.0 + EFFORT_TOLERANCE]
+    tally = f"lower on {len(lower)}, higher on {len(higher)}, equal within 1 % on {4 - len(lower) - len(higher)} of 4"
+    if lower and not higher:
+        return Verdict(REPRODUCED, f"{tally}: {txt}")
+    if lower:
+        return Verdict(PARTLY, f"{tally}: {txt}")
+    return Verdict(NOT_REPRODUCED, f"{tally}: {txt}")
 
 
 def verdict_fig7(case1: RunSummary, case2: RunSummary) -> Verdict:
@@ -438,9 +446,10 @@ VERDICT_RULES: dict[str, str] = {
     "cub": "reproduced: CUB flies the unfaulted vehicle (where its nominal signs are right), fails under the "
     "reversed directions, and PCA flies them; partly: CUB fails under the reversal but also on the unfaulted vehicle "
     "(its failure does not isolate the directions), or PCA fails too; not reproduced: CUB flies under the reversal",
-    "effort": "compared only between flights of the whole horizon: on the paper's scenario when both fly it, otherwise "
-    "over the manoeuvre-suite flights both flew (median ratio PCA/CCB per index); reproduced: all four MACA indices "
-    "of PCA at most CCB's; partly: some; not reproduced: none, or no common flight",
+    "effort": "compared only between flights of the whole horizon inside the boxes: on the paper's scenario when both "
+    "fly it, otherwise over the manoeuvre-suite flights both flew (median ratio PCA/CCB per index); an index within "
+    "1 % counts as equal; reproduced: no MACA index of PCA higher and some lower; partly: some lower, some higher; "
+    "not reproduced: none lower, or no common flight",
     "fig7": "reproduced: both cases (every omega_i(0) = -0.05 and +0.05) fly the horizon; partly: one does; not "
     "reproduced: neither",
     "signs": "reproduced: PCA flies every design-model sign pattern a perfect tracker can fly; partly: some; not "
@@ -473,10 +482,11 @@ def write_table1(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> tupl
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    cols = ["source", "configuration", "controller", "status", "t_end_s", "whole_horizon", *METRIC_KEYS]
-    table: list[dict[str, Any]] = [{"source": "hfvlab", **{k: r.get(k, "") for k in cols[1:]}} for r in rows]
-    for r in table:  # an early end is marked: its indices cover a shorter flight and are left out of effort comparisons
-        r["whole_horizon"] = r.get("whole_horizon", "") if r.get("whole_horizon", "") != "" else (r["status"] == "OK")
+    cols = ["source", "configuration", "controller", "status", "t_end_s", "flew_inside_boxes", *METRIC_KEYS]
+    table: list[dict[str, Any]] = [{"source": "hfvlab", "horizon_s": r.get("horizon_s", ""),
+                                    **{k: r.get(k, "") for k in cols[1:]}} for r in rows]  # fmt: skip
+    for r in table:  # a run that did not fly inside the boxes to the horizon is marked and left out of comparisons
+        r["flew_inside_boxes"] = r["status"] == "OK"
     for ctrl, vals in PAPER_TABLE_I.items():
         table.append({"source": "paper", "configuration": "paper (Table I)", "controller": ctrl.lower(),
                       "status": "", "t_end_s": "", **vals})  # fmt: skip
@@ -486,23 +496,37 @@ def write_table1(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> tupl
         w.writeheader()
         for r in table:
             w.writerow({k: r.get(k, "") for k in cols})
-    head = ["source", "configuration", "controller", "status", "flown [s]", "whole horizon", "IAE V~", "ITAE V~", "RMSE V~",
+    head = ["source", "configuration", "controller", "status", "flown [s]", "flew the horizon inside the boxes", "IAE V~", "ITAE V~", "RMSE V~",
             "IAE h~", "ITAE h~", "RMSE h~", "MACA Phi", "MACA Phi'", "MACA de [deg]", "MACA de' [deg/s]"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     for r in table:
         cells: list[str] = [str(r["source"]), str(r["configuration"]), str(r["controller"]), str(r["status"]),
                             _cell(r["t_end_s"]),
-                            "" if r["source"] == "paper" else "yes" if r["whole_horizon"] else "**no: ended early**"]  # fmt: skip
+                            _flight_cell(r)]  # fmt: skip
         cells += [_cell(r[k]) for k in METRIC_KEYS]
         lines.append("| " + " | ".join(cells) + " |")
     md_path = out / "table1.md"
     md_path.write_text(
         "Table I: IAE, ITAE, RMSE of V~ [ft/s] and h~ [ft], MACA of Phi, Phi', de, de' (D22), over the time each "
-        "run flew; the paper's values as printed (D21). A run that ended before the horizon (*whole horizon: no*) "
-        "has indices over a shorter flight: they are not comparable with the others and are left out of every effort "
-        "comparison.\n\n" + "\n".join(lines) + "\n"
+        "run flew; the paper's values as printed (D21). A run that did not fly the horizon inside the boxes is marked "
+        "(*no*: it ended early, so its indices cover a shorter flight, or it left a box and flew on without a "
+        "barrier): it is not comparable with the others and is left out of every effort comparison.\n\n"
+        + "\n".join(lines)
+        + "\n"
     )
     return csv_path, md_path
+
+
+def _flight_cell(r: Mapping[str, Any]) -> str:
+    """Whether a row's run flew its horizon inside the boxes, and if not how it ended."""
+    if r["source"] == "paper":
+        return ""
+    if r["flew_inside_boxes"]:
+        return "yes"
+    horizon = r.get("horizon_s", "")
+    if isinstance(horizon, float) and isinstance(r["t_end_s"], float) and r["t_end_s"] >= horizon - 1e-9:
+        return "**no: left a box, flew on**"
+    return f"**no: ended at {_cell(r['t_end_s'])} s**"
 
 
 def _cell(v: Any) -> str:

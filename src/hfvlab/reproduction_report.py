@@ -171,13 +171,14 @@ def write_reproduction(
     ours["pca-search"] = dict(ext.metrics)
     ours.update({n: dict(r.metrics) for n, r in main["printed"].items()})
     runs6 = {**main["repro"], "pca-search": ext, **main["printed"]}
-    ended = {n: r.t_end_s for n, r in runs6.items() if not r.ok}
+    ended = {n: (f"ended {r.t_end_s:.3g} s" if r.t_end_s < r.meta["horizon_s"] - 1e-9 else "left a box")
+             for n, r in runs6.items() if not r.ok}  # fmt: skip
     fig("fig6", plot_indices(ours, PAPER_TABLE_I, title="Table I indices: reproduction (-repro), extension "
                                                           "(pca-search), as printed, and the paper (hatched); each over "
                                                           "the time the run flew", ended=ended),
-        "Fig. 6: the Table I indices as grouped bars (log scale). Cross-hatched, hollow bars are runs that ended before "
-        "the horizon (" + (", ".join(f"{n} at {t:.3g} s" for n, t in ended.items()) or "none") + "): their indices "
-        "cover a shorter flight and are not compared")  # fmt: skip
+        "Fig. 6: the Table I indices as grouped bars (log scale). Cross-hatched, hollow bars are runs that did not fly "
+        "the horizon inside the boxes (" + (", ".join(f"{n}: {t}" for n, t in ended.items()) or "none") + "): their "
+        "indices are not comparable and are not compared")  # fmt: skip
     fig("fig7", plot_nussbaum_cases(results["repro/case1"], results["repro/case2"],
                                     title="Fig. 7, reproduction configuration (pca-repro on paper-repro-case1/2-v1)"),
         "Fig. 7 (reproduction configuration): omega_i and N_i for omega_i(0) = -0.05 (Case 1) and +0.05 (Case 2)")  # fmt: skip
@@ -203,10 +204,10 @@ def write_reproduction(
         for name in ("ccb", "cub", "pca"):
             key = name if conf == "printed" else f"{name}-repro"
             r = main[conf][key]
-            rows.append({"configuration": label, "controller": key,
-                         "status": r.status.name, "t_end_s": r.t_end_s, **r.metrics})  # fmt: skip
+            rows.append({"configuration": label, "controller": key, "status": r.status.name, "t_end_s": r.t_end_s,
+                         "horizon_s": float(r.meta["horizon_s"]), **r.metrics})  # fmt: skip
     rows.append({"configuration": "extension", "controller": "pca-search", "status": ext.status.name,
-                 "t_end_s": ext.t_end_s, **ext.metrics})  # fmt: skip
+                 "t_end_s": ext.t_end_s, "horizon_s": float(ext.meta["horizon_s"]), **ext.metrics})  # fmt: skip
     csv_path, md_path = write_table1(rows, out)
     paths["table1.csv"], paths["table1.md"] = csv_path, md_path
 

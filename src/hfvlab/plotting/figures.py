@@ -172,12 +172,13 @@ PAPER_LABELS = {"IAE_V": "IAE V~", "ITAE_V": "ITAE V~", "RMSE_V": "RMSE V~", "MA
 
 def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Mapping[str, float]] | None = None,
                  axes: Sequence[Any] | None = None, title: str = "",
-                 ended: Mapping[str, float] | None = None) -> Any:  # fmt: skip
+                 ended: Mapping[str, str] | None = None) -> Any:  # fmt: skip
     """Fig. 6: each index of Table I as grouped bars (log scale), ours solid and the paper's hatched.
 
-    ``ours`` and ``paper`` map a controller label to its indices (keys of :data:`METRIC_KEYS`). A run that ended
-    before the horizon (``ended``: label -> its end [s]) is drawn hollow, cross-hatched and labelled with its end, so
-    that it is not read beside the flights of the whole horizon; a zero index is marked on the axis.
+    ``ours`` and ``paper`` map a controller label to its indices (keys of :data:`METRIC_KEYS`), so that a run that
+    did not fly the horizon inside the boxes is not read beside those that did; a zero index is marked on the axis.
+    ``ended`` maps such a label to how it ended (``"ended 0.18 s"``, ``"left a box"``): it is drawn faded and
+    cross-hatched, its label carries a dagger and the note under the figure says how it ended.
 
     Parameters
     ----------
@@ -189,8 +190,8 @@ def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Ma
         One per index (default: a new figure).
     title : str
         Figure title.
-    ended : mapping of str to float, optional
-        Labels of ``ours`` whose run ended early, with the time it ended [s].
+    ended : mapping of str to str, optional
+        Labels of ``ours`` whose run did not fly the horizon inside the boxes, with how it ended.
 
     Returns
     -------
@@ -211,9 +212,9 @@ def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Ma
         for k, lab in enumerate(labels):
             v = ours[lab].get(key, math.nan)
             drawn = v if math.isfinite(v) and v > 0 else np.nan
-            if lab in ended:
-                ax.bar(x, drawn, color="white", edgecolor=color(lab, k), hatch="xx", linewidth=0.8)
-                names.append(f"{lab} (ended {ended[lab]:.3g} s)")
+            if lab in ended:  # faded and cross-hatched, a dagger on the label; how it ended goes in the note below
+                ax.bar(x, drawn, color=color(lab, k), alpha=0.3, edgecolor=color(lab, k), hatch="xx", linewidth=0.8)
+                names.append(f"{lab} \u2020")
             else:
                 ax.bar(x, drawn, color=color(lab, k))
                 names.append(lab)
@@ -233,7 +234,19 @@ def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Ma
         ax.set_title(f"({letter}) {PAPER_LABELS[key]}")
     if title:
         fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
+    if ended:
+        fig.text(
+            0.5,
+            0.005,
+            "\u2020 did not fly the horizon inside the boxes, not compared: "
+            + "; ".join(f"{lab} {how}" for lab, how in ended.items()),
+            ha="center",
+            va="bottom",
+            fontsize=7,
+        )
+        fig.tight_layout(rect=(0, 0.04, 1, 1))
+    else:
+        fig.tight_layout()
     return fig
 
 
