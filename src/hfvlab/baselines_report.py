@@ -112,7 +112,7 @@ def plot_search_histories(names: tuple[str, ...] = SEARCHED_PRESETS) -> Any:
     """
     from .plotting.style import color, new_figure
 
-    fig, axes = new_figure(len(names), 1, width=9.0, height=2.5)
+    fig, axes = new_figure(len(names), 1, width=9.0, height=2.7)
     for k, (ax, name) in enumerate(zip(np.ravel(axes), names, strict=True)):
         h = search_history(name)
         c = color(name, k)
@@ -132,12 +132,14 @@ def plot_search_histories(names: tuple[str, ...] = SEARCHED_PRESETS) -> Any:
         unordered = sorted(h.loc[h["evaluation"].isna(), "stage"].unique())
         note = (f"; stage {', '.join(map(str, unordered))} predates the recorded order (grey, in rank order)"
                 if unordered else "")  # fmt: skip
-        ax.set_title(f"({'abcdefgh'[k]}) {name}: {len(h)} configurations in {h['stage'].nunique()} stages "
+        n = h["stage"].nunique()
+        ax.set_title(f"({'abcdefgh'[k]}) {name}: {len(h)} configurations in {n} stage{'s' if n > 1 else ''} "
                      f"(numbered){note}", fontsize=8)  # fmt: skip
     np.ravel(axes)[0].plot([], [], ".", color="0.3", label="a configuration evaluated")
     np.ravel(axes)[0].plot([], [], "-", color="black", label="best so far in its stage")
     np.ravel(axes)[0].legend(fontsize=6, loc="lower right")
     np.ravel(axes)[-1].set_xlabel("configuration, in evaluation order (stages in sequence)")
+    fig.tight_layout(h_pad=1.2)
     return fig
 
 

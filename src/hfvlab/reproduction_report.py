@@ -136,7 +136,14 @@ def write_reproduction(
     from . import directions_report as dr
     from .campaigns.builtin import DIRECTION_CONTROLLERS, deviations
     from .control.presets import preset
-    from .plotting.figures import plot_failures, plot_indices, plot_nussbaum_cases, plot_states, plot_tracking
+    from .plotting.figures import (
+        how_it_ended,
+        plot_failures,
+        plot_indices,
+        plot_nussbaum_cases,
+        plot_states,
+        plot_tracking,
+    )
     from .plotting.style import close, save
 
     paths: dict[str, Path] = {}
@@ -171,8 +178,7 @@ def write_reproduction(
     ours["pca-search"] = dict(ext.metrics)
     ours.update({n: dict(r.metrics) for n, r in main["printed"].items()})
     runs6 = {**main["repro"], "pca-search": ext, **main["printed"]}
-    ended = {n: (f"ended {r.t_end_s:.3g} s" if r.t_end_s < r.meta["horizon_s"] - 1e-9 else "left a box")
-             for n, r in runs6.items() if not r.ok}  # fmt: skip
+    ended = {n: how_it_ended(r) for n, r in runs6.items() if not r.ok}
     fig("fig6", plot_indices(ours, PAPER_TABLE_I, title="Table I indices: reproduction (-repro), extension "
                                                           "(pca-search), as printed, and the paper (hatched); each over "
                                                           "the time the run flew", ended=ended),

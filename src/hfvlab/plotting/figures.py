@@ -76,7 +76,7 @@ def plot_tracking(results: Mapping[str, SimulationResult], axes: Sequence[Any] |
         c = color(label, k)
         for ax, name, scale in ((axes[0], "V", 1.0), (axes[1], "h", 1.0), (axes[2], "Phi", 1.0), (axes[3], "de", DEG)):
             y = res[name] * scale
-            state = res.status.name if res.ok else f"{res.status.name} at {res.t_end_s:.3g} s"
+            state = how_it_ended(res)
             ax.plot(res.t, y, color=c, label=f"{label} ({state})" if name == "V" else None)
             _end_marker(ax, res, y, c)
         for ins, name in zip(insets, ("V", "h"), strict=False):
@@ -168,6 +168,15 @@ def plot_states(results: Mapping[str, SimulationResult], adaptive: str | None = 
 PAPER_LABELS = {"IAE_V": "IAE V~", "ITAE_V": "ITAE V~", "RMSE_V": "RMSE V~", "MACA_Phi": "MACA Phi",
                 "MACA_Phi_rate": "MACA Phi'", "IAE_h": "IAE h~", "ITAE_h": "ITAE h~", "RMSE_h": "RMSE h~",
                 "MACA_de_deg": "MACA de", "MACA_de_rate_deg": "MACA de'"}  # fmt: skip
+
+
+def how_it_ended(res: SimulationResult) -> str:
+    """``OK``, ``STATUS at t s`` for a run that ended early, or when it first left a box for one that flew on."""
+    if res.ok:
+        return res.status.name
+    if res.t_end_s >= res.meta["horizon_s"] - 1e-9 and res.first_violation is not None:
+        return f"left a box at {res.first_violation.time_s:.3g} s, flew on"
+    return f"{res.status.name} at {res.t_end_s:.3g} s"
 
 
 def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Mapping[str, float]] | None = None,
