@@ -59,7 +59,7 @@ def test_cub_repro_is_known_direction_cub_with_the_nominal_signs():
 
 
 def test_nominal_signs_accepts_auto_true_or_four_signs():
-    with pytest.raises(InputError, match="nominal_signs"):
+    with pytest.raises(InputError, match=r"nominal_signs = 'known': accepted \"auto\", \"true\""):
         preset("cub").with_options(nominal_signs="known")
     with pytest.raises(InputError, match="nominal_signs"):
         preset("cub").with_options(nominal_signs=(1, 1, 2, -1))

@@ -292,6 +292,9 @@ class ControllerConfig:
         v.number("controller.omega_max", self.omega_max, 0.0, 26.0, lo_open=True)
         if any(abs(w) >= self.omega_max for w in self.omega0):
             raise InputError(f"controller.omega0 = {list(self.omega0)}: each |omega_i(0)| must be below omega_max")
+        if isinstance(self.nominal_signs, str) and self.nominal_signs not in ("auto", "true"):
+            raise InputError(f"controller.nominal_signs = {self.nominal_signs!r}: accepted \"auto\", \"true\" or 4 "
+                             "values, each +1 or -1")  # fmt: skip
         if self.nominal_signs not in ("auto", "true"):
             signs = v.vector(
                 "controller.nominal_signs",
