@@ -179,6 +179,8 @@ def test_report_and_replay(tmp_path, capsys):
     assert "data:image/png;base64," in page and "http" not in page.replace("http-equiv", "")
     df = CampaignStore(out).load()
     assert set(df["status"]) <= {"CONSTRAINT_VIOLATED", "DIVERGED", "NUSSBAUM_OVERFLOW"}  # nothing flies as printed
+    longest = max(df["failure_message"], key=len)
+    assert longest in text  # failure messages whole in the worst-samples table, never cut mid-number
     row = df[(df["sample"] == 3) & (df["controller"] == "pca")].iloc[0]
     assert main(["campaign", "replay", str(out), "3", "--controller", "pca", "--out", str(tmp_path / "r")]) == 0
     import json

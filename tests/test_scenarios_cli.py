@@ -208,3 +208,42 @@ def test_simulate_bad_input_exits_2(capsys, argv, message):
 def test_scenario_defaults_are_paper_v1():
     assert Scenario().constraints == scenario("paper-v1").constraints
     assert scenario("paper-v1").constraints.h_ft == (84500.0, 91500.0)  # D9's widened altitude box
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "paper-v1", "--controller", "pca", "--out", "{file}"],
+        ["simulate", "paper-v1", "--controller", "pca", "--out", "{file}/sub"],
+        ["reproduce", "--out", "{file}"],
+        ["campaign", "run", "signs-full-v1", "--out", "{file}"],
+        ["search", "examples/search_elevator.toml", "--out", "{file}"],
+    ],
+)
+def test_out_is_checked_before_any_work(tmp_path, capsys, monkeypatch, argv):
+    """A --out that names a file is one line and exit 2, before anything is flown (nothing is lost after a flight)."""
+    import hfvlab.campaigns.run as run_mod
+    import hfvlab.campaigns.search as search_mod
+    import hfvlab.reproduce as repro_mod
+    import hfvlab.sim.simulate as sim_mod
+
+    def boom(*a, **k):
+        raise AssertionError("work started before --out was checked")
+
+    for mod, name in ((sim_mod, "simulate"), (run_mod, "run_campaign"), (search_mod, "run_search"),
+                      (repro_mod, "reproduce")):  # fmt: skip
+        monkeypatch.setattr(mod, name, boom)
+    f = tmp_path / "a-file"
+    f.write_text("x")
+    assert main([a.format(file=f) for a in argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--out" in err[0] and str(f) in err[0]
+
+
+def test_run_folder_names_carry_no_commas_or_spaces():
+    from hfvlab.cli import folder_name
+
+    assert folder_name("paper-repro-v1@omega-grid-v1#3", "pca-search without nussbaum magnitude") == (
+        "paper-repro-v1_omega-grid-v1_3__pca-search_without_nussbaum_magnitude"
+    )
+    assert folder_name("sample00001", "a, b (c)") == "sample00001__a_b_c"

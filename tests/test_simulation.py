@@ -290,3 +290,12 @@ def test_bumpless_start_needs_a_nonzero_nussbaum_gain():
     cfg = preset("pca").with_options(start="bumpless", omega0=(0.05, 0.0, 0.05, 0.05))
     with pytest.raises(InputError, match="bumpless.*nonzero"):
         build("paper-v1", cfg)
+
+
+def test_a_result_prints_as_one_line():
+    from hfvlab.sim.simulate import simulate
+
+    res = simulate("paper-v1", "pca", horizon=0.3)
+    text = repr(res)
+    assert "\n" not in text and len(text) < 200 and "CONSTRAINT_VIOLATED" in text and "paper-v1" in text
+    assert str(res) == text

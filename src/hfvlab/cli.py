@@ -196,18 +196,66 @@ def _summary_text(res: Any, out: Any) -> str:
     return "\n".join(lines)
 
 
+def output_folder(value: Any, flag: str = "--out") -> Any:
+    """``value`` as a folder to write into, checked and made before any work: not an existing file, and creatable.
+
+    Parameters
+    ----------
+    value : str or Path
+        The folder (it need not exist yet).
+    flag : str
+        The option named in the message.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    InputError
+        The path is an existing file, or its nearest existing parent is a file or not writable.
+    """
+    import os
+    from pathlib import Path
+
+    from .errors import InputError
+
+    p = Path(value)
+    if p.exists() and not p.is_dir():
+        raise InputError(f"{flag} {p}: is an existing file; accepted a folder (new or existing)")
+    anc = p
+    while not anc.exists() and anc != anc.parent:
+        anc = anc.parent
+    if not anc.is_dir():
+        raise InputError(f"{flag} {p}: {anc} is a file, so the folder cannot be created")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise InputError(f"{flag} {p}: {anc} is not writable")
+    try:  # made now, so that a folder that cannot be made is said before the work, not after it
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"{flag} {p}: cannot be created ({exc.strerror})") from None
+    return p
+
+
+def folder_name(*parts: str) -> str:
+    """A run folder's name from its scenario and controller names: letters, digits, '.', '-', '_' only."""
+    import re
+
+    return "__".join(re.sub(r"[^A-Za-z0-9._-]+", "_", p).strip("_") for p in parts)
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .sim.simulate import simulate
 
+    out = output_folder(args.out) if args.out else None  # checked before the flight, which may be long
+    if out is None:
+        output_folder("hfvlab-runs")
     res = simulate(args.scenario, args.controller, dt=args.dt, horizon=args.horizon, record_every=args.record_every,
                    method=args.method, tolerance=args.tolerance)  # fmt: skip
-    out = (
-        Path(args.out)
-        if args.out
-        else Path("hfvlab-runs") / f"{res.meta['scenario_id']}__{res.meta['controller_name']}"
-    )
+    if out is None:
+        out = Path("hfvlab-runs") / folder_name(res.meta["scenario_id"], res.meta["controller_name"])
     res.write(out)
     print(_summary_text(res, out))
     return 0
@@ -315,7 +363,7 @@ def _cmd_campaign_run(args: argparse.Namespace) -> int:
     from .campaigns.run import run_campaign
 
     plan = _load_plan_with(args)
-    out = args.out or f"hfvlab-campaigns/{plan.id}"
+    out = output_folder(args.out or f"hfvlab-campaigns/{plan.id}")
     store = run_campaign(plan, out, serial=args.serial, scheduler=args.scheduler, n_workers=args.workers,
                          progress=not args.no_progress)  # fmt: skip
     df = store.load()
@@ -345,7 +393,8 @@ def _cmd_campaign_replay(args: argparse.Namespace) -> int:
     plan = CampaignPlan.from_resolved(CampaignStore(args.dir).manifest()["plan"])
     sample = plan.sample(args.sample)
     entry = plan.controller(args.controller)
-    out = Path(args.out) if args.out else Path(args.dir) / "replays" / f"sample{args.sample:05d}__{entry.name}"
+    out = output_folder(args.out) if args.out else Path(args.dir) / "replays" / folder_name(f"sample{args.sample:05d}",
+                                                                                        entry.name)  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)
     from .control.plugin import ControllerPlugin
 
@@ -367,7 +416,7 @@ def _cmd_search(args: argparse.Namespace) -> int:
     from .campaigns.search import run_search
 
     plan = _load_plan_with(args)
-    out = args.out or f"hfvlab-search/{plan.id}"
+    out = output_folder(args.out or f"hfvlab-search/{plan.id}")
     ranked = run_search(plan, out, serial=args.serial, scheduler=args.scheduler, n_workers=args.workers,
                         progress=not args.no_progress)  # fmt: skip
     print(f"search {plan.id}: {len(ranked)} configurations evaluated; ranking in {out}/ranked.csv")
@@ -423,6 +472,7 @@ def _register_campaigns(sub: Any) -> None:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
+    output_folder(args.out)
     paths = reproduce(args.out, force=args.force, horizon=args.horizon, mc_samples=args.mc_samples,
                       serial=args.serial, progress=not args.no_progress)  # fmt: skip
     print(f"wrote {args.out}/: " + ", ".join(sorted(p.name for p in paths.values())))

@@ -508,6 +508,10 @@ def write_reproduction(
         if "feasible" in df.columns:
             feas = df.drop_duplicates("sample")["feasible"].astype(bool)
             sub = df[df["feasible"].astype(bool)]
+            if feas.all():
+                doc.para("Every sample can be flown inside the boxes by a perfect tracker (plant inversion): the table "
+                         "above is the success on the feasible samples.")  # fmt: skip
+                continue
             doc.para(f"{int((~feas).sum())} of {len(feas)} samples cannot be flown inside the boxes even by a perfect "
                      "tracker (plant inversion); " + ("success on the feasible samples only:" if not sub.empty else
                                                       "no sample is left to fly."))  # fmt: skip

@@ -182,7 +182,7 @@ def campaign_report(out_dir: str | Path) -> tuple[Path, Path]:
         worst = sub.sort_values(["ok", "_key"], ascending=[True, False]).head(3)
         for _, r in worst.iterrows():
             why = r["failure_message"] or f"IAE_h = {r['IAE_h']:.4g}"
-            rows.append([name, int(r["sample"]), r["pattern"], r["status"], why[:90],
+            rows.append([name, int(r["sample"]), r["pattern"], r["status"], why,  # whole: a cut message misreads
                          _replay_cmd(store.root, int(r["sample"]), name)])  # fmt: skip
     doc.table(["configuration", "sample", "pattern", "status", "why", "replay"], rows)
     return doc.write(store.root)

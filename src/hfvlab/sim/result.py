@@ -232,6 +232,11 @@ class SimulationResult:
         return df
 
     # ---- files ------------------------------------------------------------------------------------------
+    def __repr__(self) -> str:
+        """One line: scenario, controller, status, time flown, samples recorded (never the arrays)."""
+        return (f"SimulationResult({self.meta.get('scenario_id', '?')!s} with {self.meta.get('controller_name', '?')!s}: "
+                f"{self.status.name}, {self.t_end_s:.6g} s flown, {self.t.size} samples x {len(self.names())} signals)")  # fmt: skip
+
     def summary(self) -> dict[str, Any]:
         """The content of ``metrics.json``.
 
