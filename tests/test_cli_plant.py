@@ -40,7 +40,7 @@ def test_params_check_reports_validity_and_trim(capsys):
         (["trim", "--params", "rigid", "--V", "nan", "--h", "88000"], "expected a finite number"),
         (["trim", "--params", "rigid", "--V", "-5", "--h", "88000"], "trim.V = -5.0 is out of range"),
         (["trim", "--params", "rigid", "--V", "3000", "--h", "88000"], "no trim inside the actuator limits"),
-        (["params", "show", "/no/such/file.toml"], "unknown parameter set"),
+        (["params", "show", "/no/such/file.toml"], "parameter file '/no/such/file.toml' not found"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(capsys, argv, message):

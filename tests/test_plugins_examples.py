@@ -154,3 +154,12 @@ def test_every_example_is_covered():
     covered = {"pi_baseline.py", "compare_with_pca.py", "campaign_pi.toml", "my_vehicle.toml", "search_elevator.toml"}
     present = {p.name for p in EXAMPLES.iterdir() if p.is_file() and p.suffix in (".py", ".toml")}
     assert present <= covered, f"examples without a test: {present - covered}"
+
+
+def test_a_plugin_without_step_is_refused_by_name(tmp_path, capsys):
+    f = tmp_path / "nostep.py"
+    f.write_text("from hfvlab.control.plugin import ControllerPlugin\n\n\nclass NoStep(ControllerPlugin):\n"
+                 "    name = 'nostep'\n    state_names = ()\n")  # fmt: skip
+    assert main(["simulate", "paper-v1", "--controller", f"{f}:NoStep", "--horizon", "0.1"]) == 2
+    err = capsys.readouterr().err
+    assert "NoStep defines no step(t, xc, y, ref, p, xc_dot)" in err and len(err.strip().splitlines()) == 1

@@ -116,11 +116,13 @@ def test_table1_writer(tmp_path):
 
 
 @pytest.mark.slow
-def test_reproduce_writes_every_artefact(tmp_path):
+def test_reproduce_writes_every_artefact(tmp_path, capsys):
     from hfvlab.cli import main
 
     out = tmp_path / "tmp"
     assert main(["reproduce", "--horizon", "20", "--out", str(out), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "verdicts (as printed, reproduction, extension)" in printed and "| Zero-error tracking" in printed
     for name in (
         "fig4",
         "fig5",

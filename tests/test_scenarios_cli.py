@@ -247,3 +247,25 @@ def test_run_folder_names_carry_no_commas_or_spaces():
         "paper-repro-v1_omega-grid-v1_3__pca-search_without_nussbaum_magnitude"
     )
     assert folder_name("sample00001", "a, b (c)") == "sample00001__a_b_c"
+
+
+def test_a_scenario_reads_its_parameter_file_from_its_own_folder(tmp_path, monkeypatch, capsys):
+    from hfvlab.scenarios.scenario import load_scenario_file
+    from hfvlab.sim.setup import scenario_parts
+
+    folder = tmp_path / "study"
+    folder.mkdir()
+    assert main(["params", "show", "flexible"]) == 0
+    (folder / "heavy.toml").write_text(capsys.readouterr().out)
+    table = scenario("paper-repro-v1").to_mapping()
+    table["params"] = "heavy.toml"
+    (folder / "s.toml").write_text(tomli_w.dumps(table))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    sc = load_scenario_file(folder / "s.toml")
+    assert scenario_parts(sc).params.origin.endswith("heavy.toml")
+    table["params"] = "missing.toml"
+    (folder / "s.toml").write_text(tomli_w.dumps(table))
+    with pytest.raises(InputError, match="parameter file .*missing.toml' not found"):
+        scenario_parts(load_scenario_file(folder / "s.toml"))

@@ -476,6 +476,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     paths = reproduce(args.out, force=args.force, horizon=args.horizon, mc_samples=args.mc_samples,
                       serial=args.serial, progress=not args.no_progress)  # fmt: skip
     print(f"wrote {args.out}/: " + ", ".join(sorted(p.name for p in paths.values())))
+    text = paths["report.md"].read_text()
+    if "## Verdicts" in text:  # the verdicts, as the report gives them (its section "How a verdict is decided")
+        table = text.split("## Verdicts", 1)[1].split("\n#", 1)[0].strip()
+        print("\nverdicts (as printed, reproduction, extension):\n" + table + "\n")
     print(f"open {paths['report.html']} (self-contained) or read {paths['report.md']}")
     return 0
 

@@ -256,8 +256,8 @@ def load_plugin(spec: str) -> ControllerPlugin:
     Raises
     ------
     InputError
-        The module or file cannot be imported, has no such attribute, the attribute is not a plug-in, or
-        its ``state_names`` are not unique.
+        The module or file cannot be imported, has no such attribute, the attribute is not a plug-in, its
+        ``state_names`` are not unique, or it defines no ``step``.
     """
     mod_name, _, attr = spec.rpartition(":")
     try:
@@ -289,5 +289,8 @@ def load_plugin(spec: str) -> ControllerPlugin:
         raise InputError(f"controller {spec!r}: {attr} is not a ControllerPlugin subclass")
     if len(set(obj.state_names)) != len(obj.state_names):
         raise InputError(f"controller {spec!r}: state_names must be unique")
+    if type(obj).step is ControllerPlugin.step:
+        raise InputError(f"controller {spec!r}: {attr} defines no step(t, xc, y, ref, p, xc_dot) (a @staticmethod "
+                         "returning (Phi_cmd, de_cmd); docs/plugins.md)")  # fmt: skip
     obj.source = spec
     return obj

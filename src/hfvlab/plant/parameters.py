@@ -768,6 +768,9 @@ def load_parameters(spec: str | Path) -> PlantParameters:
     path_text, _, set_name = text.partition(":") if not Path(text).exists() else (text, "", "")
     path = Path(path_text)
     if not path.exists():
+        if path_text.endswith(".toml") or "/" in path_text:
+            raise ParameterError(f"parameter file {path_text!r} not found (a scenario file's relative path is read "
+                                 "from that file's folder)")  # fmt: skip
         raise ParameterError(
             f"unknown parameter set {text!r}; known sets: {', '.join(builtin_set_names())} "
             "(or give the path of a TOML file)"

@@ -530,4 +530,19 @@ def load_scenario_file(path: str | Path) -> Scenario:
     """
     p = Path(path)
     data = v.read_toml(p, "scenario file")
+    params = data.get("params")
+    if isinstance(params, str):
+        data = {**data, "params": _beside(p, params)}
     return Scenario.from_mapping(data, where=p.name)
+
+
+def _beside(scenario_file: Path, params: str) -> str:
+    """A parameter file named relative to a scenario file is read from that file's folder (as plans read theirs)."""
+    from ..plant.parameters import builtin_set_names
+
+    if params in builtin_set_names():
+        return params
+    path_text, sep, set_name = params.partition(":") if not Path(params).exists() else (params, "", "")
+    if Path(path_text).is_absolute():
+        return params
+    return str(scenario_file.parent / path_text) + sep + set_name
