@@ -299,3 +299,54 @@ def test_a_result_prints_as_one_line():
     text = repr(res)
     assert "\n" not in text and len(text) < 200 and "CONSTRAINT_VIOLATED" in text and "paper-v1" in text
     assert str(res) == text
+
+
+def test_what_simulate_writes_loads_back_with_its_units(tmp_path):
+    """`hfvlab simulate --out` folders load with SimulationResult.load, and the Parquet file carries the units."""
+    import json
+
+    import pyarrow.parquet as pq
+
+    from hfvlab.cli import main
+    from hfvlab.sim.result import SimulationResult
+    from hfvlab.sim.simulate import simulate
+
+    out = tmp_path / "run"
+    assert main(["simulate", "paper-repro-v1", "--controller", "pca-search", "--horizon", "2", "--out", str(out)]) == 0
+    back = SimulationResult.load(out)
+    ref = simulate("paper-repro-v1", "pca-search", horizon=2.0)
+    assert back.status == ref.status and np.array_equal(back.t, ref.t)
+    assert np.array_equal(back.states, ref.states) and np.array_equal(back.signals, ref.signals, equal_nan=True)
+    assert back.metrics == ref.metrics and back.layout.names == ref.layout.names
+    units = json.loads(pq.read_schema(out / "timeseries.parquet").metadata[b"hfvlab.units"])
+    assert (
+        units["t"] == "s"
+        and units["V"] == "ft/s"
+        and units["alpha"] == "rad"
+        and units["margin.Q.lower"] == "box width"
+    )
+    assert not list(out.glob(".*tmp*"))  # written through temporary names, none left behind
+
+
+@pytest.mark.parametrize("fmt", ["csv", "mat"])
+def test_csv_and_mat_keep_the_units_and_the_values(tmp_path, fmt):
+    import pandas as pd
+    from scipy.io import loadmat
+
+    from hfvlab.cli import main
+    from hfvlab.sim.simulate import simulate
+
+    out = tmp_path / fmt
+    assert (
+        main(["simulate", "paper-v1", "--controller", "pca", "--horizon", "0.3", "--format", fmt, "--out", str(out)])
+        == 0
+    )
+    ref = simulate("paper-v1", "pca", horizon=0.3)
+    if fmt == "csv":
+        df = pd.read_csv(out / "timeseries.csv")
+        assert "V [ft/s]" in df.columns and "alpha [rad]" in df.columns
+        assert np.array_equal(df["alpha [rad]"].to_numpy(), ref["alpha"], equal_nan=True)  # 17 digits: the same doubles
+    else:
+        m = loadmat(out / "timeseries.mat", squeeze_me=True)
+        assert m["units"]["V"].item() == "ft/s" and m["names"]["margin_Q_lower"].item() == "margin.Q.lower"
+        assert np.array_equal(m["alpha"], ref["alpha"], equal_nan=True)

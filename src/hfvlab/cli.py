@@ -167,7 +167,7 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
     return 0
 
 
-def _summary_text(res: Any, out: Any) -> str:
+def _summary_text(res: Any, out: Any, fmt: str = "parquet") -> str:
     m = res.metrics
     ig = res.meta["integration"]
     how = f"rk4, dt = {ig['dt_s']:g} s" if ig["method"] == "rk4" else f"{ig['method']}, tolerance {ig['tolerance']:g}"
@@ -192,7 +192,7 @@ def _summary_text(res: Any, out: Any) -> str:
     marg = ", ".join(f"{k} {v['lower']:.3g}/{v['upper']:.3g} {v['unit']}" for k, v in res.margins.items())
     lines.append(f"  closest approach to lower/upper bounds: {marg}")
     if out is not None:
-        lines.append(f"  wrote {out}/timeseries.parquet and {out}/metrics.json")
+        lines.append(f"  wrote {out}/timeseries.{fmt} and {out}/metrics.json")
     return "\n".join(lines)
 
 
@@ -256,8 +256,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
                    method=args.method, tolerance=args.tolerance)  # fmt: skip
     if out is None:
         out = Path("hfvlab-runs") / folder_name(res.meta["scenario_id"], res.meta["controller_name"])
-    res.write(out)
-    print(_summary_text(res, out))
+    res.write(out, fmt=args.format)
+    print(_summary_text(res, out, args.format))
     return 0
 
 
@@ -293,6 +293,9 @@ def _register_sim(sub: Any) -> None:
                     help="a preset (hfvlab controllers), a configuration TOML file, or a plug-in module:Class / "
                     "file.py:Class")  # fmt: skip
     si.add_argument("--out", metavar="DIR", help="output folder (default hfvlab-runs/SCENARIO__CONTROLLER)")
+    si.add_argument("--format", choices=("parquet", "csv", "mat"), default="parquet",
+                    help="time series as Parquet (units in its schema metadata; loads back with SimulationResult.load), "
+                    "CSV (units in the header, 'V [ft/s]') or MATLAB .mat (a units struct); default parquet")  # fmt: skip
     si.add_argument("--dt", type=_finite, help="override the scenario's step [s]")
     si.add_argument("--horizon", type=_finite, help="override the scenario's horizon [s]")
     si.add_argument("--record-every", type=int, help="record every k-th step")

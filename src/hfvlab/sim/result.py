@@ -5,6 +5,7 @@ from __future__ import annotations
 import enum
 import json
 import math
+import re
 from collections import namedtuple
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -256,25 +257,62 @@ class SimulationResult:
             **self.meta,
         }
 
-    def write(self, out_dir: str | Path) -> Path:
-        """Write ``timeseries.parquet`` and ``metrics.json`` into ``out_dir``; returns the folder.
+    def write(self, out_dir: str | Path, fmt: str = "parquet") -> Path:
+        """Write ``timeseries.<fmt>`` and ``metrics.json`` into ``out_dir`` (each atomically); returns the folder.
+
+        Every format keeps the units: Parquet in its schema metadata (key ``hfvlab.units``, a JSON object column ->
+        unit), CSV in its header (``V [ft/s]``), MAT in a ``units`` struct beside one variable per column (names
+        with ``.``, ``[``, ``]`` replaced by ``_``; ``names`` maps them back). ``metrics.json`` also holds the layout,
+        so that :meth:`load` reads a Parquet folder back.
 
         Parameters
         ----------
         out_dir : str or Path
             Folder (created if needed; existing files of the same names are replaced).
+        fmt : {"parquet", "csv", "mat"}
+            Format of the time series.
 
         Returns
         -------
         Path
             ``out_dir``.
         """
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         df = self.to_pandas()
+        units = df.attrs.pop("units")
         df.attrs = {}
-        df.to_parquet(out / "timeseries.parquet", index=False)
-        (out / "metrics.json").write_text(json.dumps(_jsonable(self.summary()), indent=2) + "\n")
+        if fmt == "parquet":
+            table = pa.Table.from_pandas(df, preserve_index=False)
+            table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                                   b"hfvlab.units": json.dumps(units).encode()})  # fmt: skip
+            _atomic(out / "timeseries.parquet", lambda tmp: pq.write_table(table, tmp))
+        elif fmt == "csv":
+            named = df.rename(columns={c: f"{c} [{units[c]}]" for c in df.columns})
+            _atomic(out / "timeseries.csv", lambda tmp: named.to_csv(tmp, index=False, float_format="%.17g"))
+        elif fmt == "mat":
+            from scipy.io import savemat
+
+            key = {c: re.sub(r"[^A-Za-z0-9_]", "_", c) for c in df.columns}
+            data: dict[str, Any] = {key[c]: df[c].to_numpy() for c in df.columns}
+            data["units"] = {key[c]: units[c] for c in df.columns}
+            data["names"] = {key[c]: c for c in df.columns}
+
+            def save_mat(tmp: Path) -> None:
+                with tmp.open("wb") as fh:
+                    savemat(fh, data, do_compression=True)
+
+            _atomic(out / "timeseries.mat", save_mat)
+        else:
+            from ..errors import InputError
+
+            raise InputError(f"format = {fmt!r}: accepted 'parquet', 'csv', 'mat'")
+        doc = {**self.summary(), "layout": self.layout.to_record()}
+        text = json.dumps(_jsonable(doc), indent=2) + "\n"
+        _atomic(out / "metrics.json", lambda tmp: tmp.write_text(text))
         return out
 
     def save(self, out_dir: str | Path) -> Path:
@@ -303,12 +341,12 @@ class SimulationResult:
 
     @classmethod
     def load(cls, out_dir: str | Path) -> SimulationResult:
-        """Read a result written by :meth:`save`.
+        """Read a result written by :meth:`save` or by :meth:`write` (``hfvlab simulate --out``).
 
         Parameters
         ----------
         out_dir : str or Path
-            The folder holding ``result.npz`` and ``result.json``.
+            The folder holding ``result.npz`` and ``result.json``, or ``timeseries.parquet`` and ``metrics.json``.
 
         Returns
         -------
@@ -316,6 +354,8 @@ class SimulationResult:
             Non-finite metrics (stored as null) come back as NaN.
         """
         d = Path(out_dir)
+        if not (d / "result.npz").exists() and (d / "timeseries.parquet").exists():
+            return cls._load_written(d)
         doc = json.loads((d / "result.json").read_text())
         arr = np.load(d / "result.npz")
         layout = layout_from_record(doc.pop("layout"))
@@ -330,6 +370,45 @@ class SimulationResult:
         if failure is not None and first is not None and first == failure:
             first = failure
         return cls(arr["t"], arr["states"], arr["signals"], layout, status, failure, first, metrics, margins, doc)
+
+    @classmethod
+    def _load_written(cls, d: Path) -> SimulationResult:
+        """A folder written by :meth:`write`: the arrays from the Parquet columns, the rest from ``metrics.json``."""
+        import pandas as pd
+
+        from ..errors import InputError
+
+        doc = json.loads((d / "metrics.json").read_text())
+        if "layout" not in doc:
+            raise InputError(f"{d}: written by an earlier hfvlab without its layout; simulate it again to load it")
+        layout = layout_from_record(doc.pop("layout"))
+        df = pd.read_parquet(d / "timeseries.parquet")
+        names = list(layout.names)
+        sig = [f"sig.{n}" if n in names else n for n in SIGNAL_NAMES]
+        fail, viol = doc.pop("failure"), doc.pop("first_violation")
+        status = Status[doc.pop("status")]
+        doc.pop("t_end_s")
+        metrics = {k: (math.nan if v is None else v) for k, v in doc.pop("metrics").items()}
+        margins = doc.pop("margins")
+        failure = Failure(**fail) if fail else None
+        first = Failure(**viol) if viol else None
+        if failure is not None and first is not None and first == failure:
+            first = failure
+        return cls(df["t"].to_numpy(), df[names].to_numpy(), df[sig].to_numpy(), layout, status, failure, first,
+                   metrics, margins, doc)  # fmt: skip
+
+
+def _atomic(path: Path, write: Any) -> None:
+    """Write ``path`` through a temporary name in the same folder, then rename (a reader never sees half a file)."""
+    import os
+
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
 
 
 def _jsonable(obj: Any) -> Any:
