@@ -241,3 +241,11 @@ def test_perturbed_canard_set_keeps_its_nominal_ganging_through_toml(canard):
     assert pert.k_ec != pytest.approx(-pert.lift.CL_de / pert.lift.CL_dc)
     again = parameters_from_mapping("c", tomllib.loads(tomli_w.dumps(pert.to_toml_dict())))
     assert again.k_ec == pytest.approx(canard.k_ec)
+
+
+def test_a_partial_reference_trim_of_a_derived_set_is_refused_naming_the_field(tmp_path):
+    """docs/parameters.md: a derived set's [reference_trim] takes nothing from the base's."""
+    f = tmp_path / "heavy.toml"
+    f.write_text('[heavy]\nbase = "rigid"\n[heavy.reference_trim]\nV = 7700.0\n')
+    with pytest.raises(ParameterError, match=r"heavy\.reference_trim\.h: missing required value"):
+        load_parameters(f"{f}:heavy")

@@ -350,3 +350,15 @@ def test_csv_and_mat_keep_the_units_and_the_values(tmp_path, fmt):
         m = loadmat(out / "timeseries.mat", squeeze_me=True)
         assert m["units"]["V"].item() == "ft/s" and m["names"]["margin_Q_lower"].item() == "margin.Q.lower"
         assert np.array_equal(m["alpha"], ref["alpha"], equal_nan=True)
+
+
+def test_summary_is_the_text_the_command_line_prints(tmp_path, capsys):
+    from hfvlab.cli import main
+    from hfvlab.sim.result import SimulationResult
+
+    assert main(["simulate", "paper-v1", "--controller", "pca", "--horizon", "0.3", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out.strip()
+    res = SimulationResult.load(tmp_path)
+    text = res.summary(tmp_path)
+    assert text.split("wall")[1] == printed.split("wall")[1]  # the same lines (the wall time is the run's own)
+    assert "failure: Q left its constraint box" in text and res.record()["status"] == "CONSTRAINT_VIOLATED"

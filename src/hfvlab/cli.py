@@ -168,32 +168,7 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
 
 
 def _summary_text(res: Any, out: Any, fmt: str = "parquet") -> str:
-    m = res.metrics
-    ig = res.meta["integration"]
-    how = f"rk4, dt = {ig['dt_s']:g} s" if ig["method"] == "rk4" else f"{ig['method']}, tolerance {ig['tolerance']:g}"
-    lines = [
-        f"{res.meta['scenario_id']} / {res.meta['controller_name']} (set '{res.meta['parameter_set']}', "
-        f"{how}): {res.status.name}, flown to t = {res.t_end_s:.3f} s in {res.meta['wall_time_s']:.2f} s wall "
-        f"({ig['steps']} steps, {ig['rejected']} rejected, {ig['rhs_evaluations'] + ig['output_evaluations']} "
-        "evaluations)",
-    ]
-    if res.failure is not None:
-        lines.append(f"  failure: {res.failure.message}")
-    if res.first_violation is not None and res.first_violation is not res.failure:
-        lines.append(f"  first violation: {res.first_violation.message}")
-    lines.append(
-        f"  IAE_V {m['IAE_V']:.4g}  ITAE_V {m['ITAE_V']:.4g}  RMSE_V {m['RMSE_V']:.4g}   "
-        f"IAE_h {m['IAE_h']:.4g}  ITAE_h {m['ITAE_h']:.4g}  RMSE_h {m['RMSE_h']:.4g}"
-    )
-    lines.append(
-        f"  MACA Phi {m['MACA_Phi']:.4g}  Phi' {m['MACA_Phi_rate']:.4g}  de {m['MACA_de_deg']:.4g} deg  "
-        f"de' {m['MACA_de_rate_deg']:.4g} deg/s"
-    )
-    marg = ", ".join(f"{k} {v['lower']:.3g}/{v['upper']:.3g} {v['unit']}" for k, v in res.margins.items())
-    lines.append(f"  closest approach to lower/upper bounds: {marg}")
-    if out is not None:
-        lines.append(f"  wrote {out}/timeseries.{fmt} and {out}/metrics.json")
-    return "\n".join(lines)
+    return str(res.summary(out, fmt))
 
 
 def output_folder(value: Any, flag: str = "--out") -> Any:

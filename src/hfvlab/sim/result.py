@@ -238,8 +238,53 @@ class SimulationResult:
         return (f"SimulationResult({self.meta.get('scenario_id', '?')!s} with {self.meta.get('controller_name', '?')!s}: "
                 f"{self.status.name}, {self.t_end_s:.6g} s flown, {self.t.size} samples x {len(self.names())} signals)")  # fmt: skip
 
-    def summary(self) -> dict[str, Any]:
-        """The content of ``metrics.json``.
+    def summary(self, out: str | Path | None = None, fmt: str = "parquet") -> str:
+        """What ``hfvlab simulate`` prints: status, time flown, cost, failure, the indices and the box margins.
+
+        Parameters
+        ----------
+        out : str or Path, optional
+            A folder the result was written to (named on the last line).
+        fmt : str
+            Its time-series format.
+
+        Returns
+        -------
+        str
+            Some lines of text (the dict of ``metrics.json`` is :meth:`record`).
+        """
+        res = self
+        m = res.metrics
+        ig = res.meta["integration"]
+        how = (
+            f"rk4, dt = {ig['dt_s']:g} s" if ig["method"] == "rk4" else f"{ig['method']}, tolerance {ig['tolerance']:g}"
+        )
+        lines = [
+            f"{res.meta['scenario_id']} / {res.meta['controller_name']} (set '{res.meta['parameter_set']}', "
+            f"{how}): {res.status.name}, flown to t = {res.t_end_s:.3f} s in {res.meta['wall_time_s']:.2f} s wall "
+            f"({ig['steps']} steps, {ig['rejected']} rejected, {ig['rhs_evaluations'] + ig['output_evaluations']} "
+            "evaluations)",
+        ]
+        if res.failure is not None:
+            lines.append(f"  failure: {res.failure.message}")
+        if res.first_violation is not None and res.first_violation is not res.failure:
+            lines.append(f"  first violation: {res.first_violation.message}")
+        lines.append(
+            f"  IAE_V {m['IAE_V']:.4g}  ITAE_V {m['ITAE_V']:.4g}  RMSE_V {m['RMSE_V']:.4g}   "
+            f"IAE_h {m['IAE_h']:.4g}  ITAE_h {m['ITAE_h']:.4g}  RMSE_h {m['RMSE_h']:.4g}"
+        )
+        lines.append(
+            f"  MACA Phi {m['MACA_Phi']:.4g}  Phi' {m['MACA_Phi_rate']:.4g}  de {m['MACA_de_deg']:.4g} deg  "
+            f"de' {m['MACA_de_rate_deg']:.4g} deg/s"
+        )
+        marg = ", ".join(f"{k} {v['lower']:.3g}/{v['upper']:.3g} {v['unit']}" for k, v in res.margins.items())
+        lines.append(f"  closest approach to lower/upper bounds: {marg}")
+        if out is not None:
+            lines.append(f"  wrote {out}/timeseries.{fmt} and {out}/metrics.json")
+        return "\n".join(lines)
+
+    def record(self) -> dict[str, Any]:
+        """The content of ``metrics.json`` (without the layout).
 
         Returns
         -------
@@ -310,7 +355,7 @@ class SimulationResult:
             from ..errors import InputError
 
             raise InputError(f"format = {fmt!r}: accepted 'parquet', 'csv', 'mat'")
-        doc = {**self.summary(), "layout": self.layout.to_record()}
+        doc = {**self.record(), "layout": self.layout.to_record()}
         text = json.dumps(_jsonable(doc), indent=2) + "\n"
         _atomic(out / "metrics.json", lambda tmp: tmp.write_text(text))
         return out
@@ -334,7 +379,7 @@ class SimulationResult:
         doc = {
             "layout": self.layout.to_record(),
             "first_violation": self.first_violation.as_dict() if self.first_violation else None,
-            **self.summary(),
+            **self.record(),
         }
         (out / "result.json").write_text(json.dumps(_jsonable(doc), indent=1) + "\n")
         return out
