@@ -120,9 +120,11 @@ def test_reproduce_writes_every_artefact(tmp_path, capsys):
     from hfvlab.cli import main
 
     out = tmp_path / "tmp"
-    assert main(["reproduce", "--horizon", "20", "--out", str(out), "--no-progress"]) == 0
-    printed = capsys.readouterr().out
-    assert "verdicts (as printed, reproduction, extension)" in printed and "| Zero-error tracking" in printed
+    assert main(["reproduce", "--horizon", "20", "--out", str(out)]) == 0
+    cap = capsys.readouterr()
+    assert "verdicts (as printed, reproduction, extension)" in cap.out and "| Zero-error tracking" in cap.out
+    # the progress output says which failures are expected before the bars count them
+    assert "campaigns, as printed: failed_runs counts" in cap.err and "compiling" not in cap.out
     for name in (
         "fig4",
         "fig5",

@@ -19,6 +19,7 @@ import hashlib
 import json
 import math
 import shutil
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -61,6 +62,15 @@ configuration must fly with the directions unknown (``pca-repro-v1``, ``pca-repr
 ELEVATOR_GAINS = (1e-3, 1e-2, 0.1, 1.0, 3.0, 10.0, 30.0, 100.0, 1e3)
 """gamma_4 of the elevator sweep (the paper's Nussbaum adaptation of the elevator channel, pca-repro otherwise)."""
 ELEVATOR_HORIZON_S = 10.0
+_EXPECTED = {
+    PRINTED: "failed_runs counts the runs that leave a box or diverge; as printed nearly all do (the printed design "
+    "fails its own scenario within 2 s, the report says why)",
+    REPRO: "the paper's mechanism re-tuned and the tuned baselines: runs with the elevator's direction wrong fail, and "
+    "CUB fails with a reversed actuator, as expected",
+    DIRECTIONS: "every case with the directions unknown, the ablations and the sweeps: the ablations and sweeps fail "
+    "by design, pca-repro-v1 and pca-repro where the elevator's direction is wrong",
+}
+"""One line per campaign group for the progress output: which failures to expect (the report has the numbers)."""
 SEARCHED = ("pca-repro", "pca-search", "cub-known", "ccb-repro")
 """Presets chosen by ``hfvlab search`` (``data/searches``): ``reproduce`` re-verifies them, it does not search."""
 
@@ -394,6 +404,8 @@ def reproduce(
             assert cluster is not None  # started here, no scheduler given
             address = cluster.scheduler_address
         for conf, plan_ids in CAMPAIGNS.items():
+            if progress:  # what failed_runs means in the bars that follow
+                print(f"hfvlab: campaigns, {conf}: {_EXPECTED[conf]}", file=sys.stderr, flush=True)
             for pid in plan_ids:
                 plan, store = _campaign(pid, camp_dir, horizon, mc_samples, serial, progress, address)
                 campaigns[pid] = (conf, plan, store)
