@@ -362,3 +362,16 @@ def test_summary_is_the_text_the_command_line_prints(tmp_path, capsys):
     text = res.summary(tmp_path)
     assert text.split("wall")[1] == printed.split("wall")[1]  # the same lines (the wall time is the run's own)
     assert "failure: Q left its constraint box" in text and res.record()["status"] == "CONSTRAINT_VIOLATED"
+
+
+def test_plot_draws_a_saved_run(tmp_path, capsys):
+    from hfvlab.cli import main
+
+    run = tmp_path / "run"
+    assert main(["simulate", "paper-repro-v1", "--controller", "pca-search", "--horizon", "2", "--out", str(run)]) == 0
+    assert main(["plot", str(run), "--what", "tracking", "states", "failures", "--out", str(tmp_path / "fig")]) == 0
+    for what in ("tracking", "states", "failures"):
+        assert (tmp_path / "fig" / f"plot_{what}.png").stat().st_size > 10_000
+    capsys.readouterr()
+    assert main(["plot", str(tmp_path / "nothing-here")]) == 2
+    assert "no timeseries.parquet" in capsys.readouterr().err

@@ -236,6 +236,34 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from .errors import InputError
+    from .plotting.figures import plot_failures, plot_states, plot_tracking
+    from .plotting.style import close, save
+    from .sim.result import SimulationResult
+
+    d = Path(args.run)
+    if not ((d / "timeseries.parquet").exists() or (d / "result.npz").exists()):
+        raise InputError(f"run {d}: no timeseries.parquet (hfvlab simulate --out) or result.npz (result.save) in it")
+    res = SimulationResult.load(d)
+    label = str(res.meta.get("controller_name", d.name))
+    out = output_folder(args.out) if args.out else d
+    written = []
+    for what in args.what:
+        if what == "tracking":
+            fig = plot_tracking({label: res})
+        elif what == "states":
+            fig = plot_states({label: res}, adaptive=label if res.layout.is_family else None)
+        else:
+            fig = plot_failures({label: res})
+        written += save(fig, out / f"plot_{what}")
+        close(fig)
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
 def _register_sim(sub: Any) -> None:
     sc = _add(sub, "scenarios", "list the registered scenarios", "hfvlab scenarios")
     sc.set_defaults(func=_cmd_scenarios)
@@ -267,6 +295,15 @@ def _register_sim(sub: Any) -> None:
     si.add_argument("--controller", required=True, metavar="NAME|FILE|SPEC",
                     help="a preset (hfvlab controllers), a configuration TOML file, or a plug-in module:Class / "
                     "file.py:Class")  # fmt: skip
+    pl = _add(sub, "plot", "draw a saved run: tracking and inputs, states and adaptive signals, or box margins",
+              "hfvlab plot hfvlab-runs/paper-repro-v1__pca-search --what tracking states")  # fmt: skip
+    pl.add_argument("run", metavar="RUN_DIR", help="a folder written by hfvlab simulate --out (or result.save)")
+    pl.add_argument("--what", nargs="+", choices=("tracking", "states", "failures"), default=["tracking"],
+                    help="tracking: V, h with references and the applied inputs; states: gamma, alpha, Q with their "
+                    "bounds, the modes and (built-in family) omega, N, the estimates; failures: each state over its "
+                    "box (default tracking)")  # fmt: skip
+    pl.add_argument("--out", metavar="DIR", help="folder for the figures (default the run's folder)")
+    pl.set_defaults(func=_cmd_plot)
     si.add_argument("--out", metavar="DIR", help="output folder (default hfvlab-runs/SCENARIO__CONTROLLER)")
     si.add_argument("--format", choices=("parquet", "csv", "mat"), default="parquet",
                     help="time series as Parquet (units in its schema metadata; loads back with SimulationResult.load), "
