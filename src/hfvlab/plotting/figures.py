@@ -14,6 +14,7 @@ never calls ``plt.show()``. Results are passed as ``{label: SimulationResult}`` 
 from __future__ import annotations
 
 import math
+import textwrap
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -335,7 +336,8 @@ def plot_failures(results: Mapping[str, SimulationResult], axes: Sequence[Any] |
         ax.axhspan(0, 1, color="#eeeeee", zorder=0)
         ax.set_ylim(-0.5, 1.5)
         msg = res.failure.message if res.failure else "flew the horizon"
-        ax.set_title(f"{label}: {res.status.name} - {msg}"[:150], fontsize=7)
+        # whole, wrapped to the panel: a title cut at the edge loses the number that matters
+        ax.set_title(textwrap.fill(f"{label}: {res.status.name} - {msg}", 110), fontsize=7)
         ax.set_ylabel("(x - lo)/(hi - lo)")
         ax.legend(fontsize=6, ncol=5, loc="upper left")
     axes[-1].set_xlabel("t [s]")
