@@ -23,6 +23,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from .directions_report import split_case
+
 __all__ = ["SEARCHED_PRESETS", "search_history", "budget_rows", "plot_search_histories", "where_flies",
            "uncovered", "price_rows", "effort_ratios", "PRICE_KEYS"]  # fmt: skip
 
@@ -143,12 +145,6 @@ def plot_search_histories(names: tuple[str, ...] = SEARCHED_PRESETS) -> Any:
     return fig
 
 
-def _manoeuvre(pattern: str) -> tuple[str, str]:
-    from .directions_report import split_case
-
-    return split_case(pattern)
-
-
 def where_flies(df: pd.DataFrame, controllers: list[str]) -> list[list[Any]]:
     """Per controller and fault pattern: manoeuvres flown to the horizon out of the suite.
 
@@ -164,7 +160,7 @@ def where_flies(df: pd.DataFrame, controllers: list[str]) -> list[list[Any]]:
     list of list
         ``[controller, flown in pattern 1, ..., total]`` with patterns in the order of the rows.
     """
-    pat = df["pattern"].map(lambda p: _manoeuvre(p)[0])
+    pat = df["pattern"].map(lambda p: split_case(p)[0])
     patterns = list(dict.fromkeys(pat))
     rows = []
     for c in controllers:
@@ -219,10 +215,10 @@ def price_rows(df: pd.DataFrame, pcas: list[str], known: str = "cub-known",
     list of list
         ``[pattern, controller, status, *index values (ratio to known)]``; the reference's own row first.
     """
-    man = df["pattern"].map(lambda p: _manoeuvre(p)[1])
+    man = df["pattern"].map(lambda p: split_case(p)[1])
     sub = df[man == manoeuvre]
     rows = []
-    for pattern, g in sub.groupby(sub["pattern"].map(lambda p: _manoeuvre(p)[0]), sort=False):
+    for pattern, g in sub.groupby(sub["pattern"].map(lambda p: split_case(p)[0]), sort=False):
         ref = g[g["controller"] == known]
         ref_r = ref.iloc[0] if len(ref) else None
         ref_ok = ref_r is not None and bool(ref_r["ok"])
@@ -274,8 +270,8 @@ def effort_ratios(df: pd.DataFrame, pca: str, ccb: str) -> dict[str, Any]:
 
 def history_csv(name: str, out: Path) -> Path:
     """Write ``name``'s search history (:func:`search_history`) as CSV next to the report's figures."""
+    from .files import atomic_write
+
     path = out / f"search_history_{name}.csv"
-    tmp = path.with_suffix(".tmp")
-    search_history(name).to_csv(tmp, index=False, quoting=csv.QUOTE_MINIMAL)
-    tmp.replace(path)
+    atomic_write(path, lambda tmp: search_history(name).to_csv(tmp, index=False, quoting=csv.QUOTE_MINIMAL))
     return path

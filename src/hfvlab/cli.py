@@ -167,10 +167,6 @@ def _cmd_feasibility(args: argparse.Namespace) -> int:
     return 0
 
 
-def _summary_text(res: Any, out: Any, fmt: str = "parquet") -> str:
-    return str(res.summary(out, fmt))
-
-
 def output_folder(value: Any, flag: str = "--out") -> Any:
     """``value`` as a folder to write into, checked and made before any work: not an existing file, and creatable.
 
@@ -232,7 +228,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if out is None:
         out = Path("hfvlab-runs") / folder_name(res.meta["scenario_id"], res.meta["controller_name"])
     res.write(out, fmt=args.format)
-    print(_summary_text(res, out, args.format))
+    print(res.summary(out, args.format))
     return 0
 
 
@@ -422,7 +418,7 @@ def _cmd_campaign_replay(args: argparse.Namespace) -> int:
     res = simulate(sample.scenario, entry.config)
     res.write(out)
     print(f"sample {args.sample} ({sample.pattern}, uncertainty seed {sample.uncertainty_seed})")
-    print(_summary_text(res, out))
+    print(res.summary(out))
     print(f"  the same run alone: hfvlab simulate {out}/scenario.toml --controller {ctrl_arg}")
     return 0
 

@@ -119,6 +119,11 @@ several sizes, each feasible for a perfect tracker on paper-repro-v1 (``hfvlab f
 1500 ft or more need gamma below the box's -0.05 deg and are left out)."""
 
 
+def _manoeuvre_variants() -> list[dict[str, Any]]:
+    """The manoeuvre suite as plan variants (one V and h target each)."""
+    return [{"name": n, "reference.V.target": V, "reference.h.target": h} for n, V, h in MANOEUVRES]
+
+
 def _directions() -> dict[str, Any]:
     variants = []
     for unc in (True, False):
@@ -184,7 +189,7 @@ def _manoeuvres() -> dict[str, Any]:
         "scenario": "paper-repro-v1",
         "controllers": list(DIRECTION_CONTROLLERS),
         "signs": {"mode": "faults"},
-        "variants": [{"name": n, "reference.V.target": V, "reference.h.target": h} for n, V, h in MANOEUVRES],
+        "variants": _manoeuvre_variants(),
         "feasibility": True,
         "chunk_size": 4,
     }
@@ -361,7 +366,7 @@ def _pareto() -> dict[str, Any]:
         "scenario": "paper-repro-v1",
         "controllers": ctrl,
         "signs": {"mode": "faults"},
-        "variants": [{"name": n, "reference.V.target": V, "reference.h.target": h} for n, V, h in MANOEUVRES],
+        "variants": _manoeuvre_variants(),
         "chunk_size": 4,
     }  # fmt: skip
 
@@ -384,7 +389,7 @@ def _baselines() -> dict[str, Any]:
         "controllers": list(BASELINES),
         "signs": {"mode": "faults"},
         "stop_on_violation": "always",  # the suite counts flights inside the boxes; indices only of whole flights
-        "variants": [{"name": n, "reference.V.target": V, "reference.h.target": h} for n, V, h in MANOEUVRES],
+        "variants": _manoeuvre_variants(),
         "chunk_size": 4,
     }
 

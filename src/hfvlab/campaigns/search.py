@@ -29,7 +29,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +41,7 @@ import tomli_w
 from ..control.config import ControllerConfig
 from ..control.presets import resolve_controller
 from ..errors import InputError
+from ..files import atomic_write
 from .plan import CampaignPlan, ControllerEntry, _apply
 from .run import DaskExecutor, sample_rows
 
@@ -399,10 +399,7 @@ class _Evaluator:
             left[k] -= 1
             if left[k] == 0:
                 flat = [row for part in per[k] for row in (part or [])]  # in sample order, whatever finished first
-                p = self._path(cfgs[k])
-                tmp = p.with_suffix(f".tmp-{os.getpid()}")
-                pd.DataFrame(flat).to_parquet(tmp, index=False)
-                os.replace(tmp, p)
+                atomic_write(self._path(cfgs[k]), lambda tmp: pd.DataFrame(flat).to_parquet(tmp, index=False))
                 results[k] = flat
                 if on_done is not None:
                     on_done(k)

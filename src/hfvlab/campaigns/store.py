@@ -13,7 +13,6 @@ replaces its own part: a rerun never duplicates or loses a row.
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -22,6 +21,7 @@ import pandas as pd
 
 from .. import __version__
 from ..errors import InputError
+from ..files import atomic_write, atomic_write_text
 from .plan import CampaignPlan
 
 __all__ = ["CampaignStore", "KEY"]
@@ -82,7 +82,7 @@ class CampaignStore:
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "plan": plan.resolved_mapping(),
         }
-        _atomic_write_text(self.plan_file, json.dumps(meta, indent=2, default=str) + "\n")
+        atomic_write_text(self.plan_file, json.dumps(meta, indent=2, default=str) + "\n")
 
     def manifest(self) -> dict[str, Any]:
         """The content of ``plan.json``.
@@ -151,9 +151,7 @@ class CampaignStore:
         """
         self.parts.mkdir(parents=True, exist_ok=True)
         path = self.part_path(chunk)
-        tmp = path.with_suffix(f".tmp-{os.getpid()}")
-        pd.DataFrame(rows).to_parquet(tmp, index=False)
-        os.replace(tmp, path)
+        atomic_write(path, lambda tmp: pd.DataFrame(rows).to_parquet(tmp, index=False))
         return path
 
     def load(self) -> pd.DataFrame:
@@ -170,9 +168,3 @@ class CampaignStore:
         df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
         df = df.drop_duplicates(subset=list(KEY), keep="last")
         return df.sort_values(["sample", "controller_index"]).reset_index(drop=True)
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_suffix(f".tmp-{os.getpid()}")
-    tmp.write_text(text)
-    os.replace(tmp, path)

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from ..files import atomic_write, atomic_write_text
 from .layout import SIGNAL_NAMES, SIGNAL_UNITS, ClosedLoopLayout, layout_from_record
 
 __all__ = ["Status", "STATUS", "Failure", "SimulationResult", "CHANNEL_NAMES", "channel_name"]
@@ -334,10 +335,10 @@ class SimulationResult:
             table = pa.Table.from_pandas(df, preserve_index=False)
             table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                    b"hfvlab.units": json.dumps(units).encode()})  # fmt: skip
-            _atomic(out / "timeseries.parquet", lambda tmp: pq.write_table(table, tmp))
+            atomic_write(out / "timeseries.parquet", lambda tmp: pq.write_table(table, tmp))
         elif fmt == "csv":
             named = df.rename(columns={c: f"{c} [{units[c]}]" for c in df.columns})
-            _atomic(out / "timeseries.csv", lambda tmp: named.to_csv(tmp, index=False, float_format="%.17g"))
+            atomic_write(out / "timeseries.csv", lambda tmp: named.to_csv(tmp, index=False, float_format="%.17g"))
         elif fmt == "mat":
             from scipy.io import savemat
 
@@ -350,14 +351,13 @@ class SimulationResult:
                 with tmp.open("wb") as fh:
                     savemat(fh, data, do_compression=True)
 
-            _atomic(out / "timeseries.mat", save_mat)
+            atomic_write(out / "timeseries.mat", save_mat)
         else:
             from ..errors import InputError
 
             raise InputError(f"format = {fmt!r}: accepted 'parquet', 'csv', 'mat'")
         doc = {**self.record(), "layout": self.layout.to_record()}
-        text = json.dumps(_jsonable(doc), indent=2) + "\n"
-        _atomic(out / "metrics.json", lambda tmp: tmp.write_text(text))
+        atomic_write_text(out / "metrics.json", json.dumps(_jsonable(doc), indent=2) + "\n")
         return out
 
     def save(self, out_dir: str | Path) -> Path:
@@ -403,9 +403,13 @@ class SimulationResult:
             return cls._load_written(d)
         doc = json.loads((d / "result.json").read_text())
         arr = np.load(d / "result.npz")
-        layout = layout_from_record(doc.pop("layout"))
-        fail = doc.pop("failure")
-        viol = doc.pop("first_violation")
+        return cls._from_record(doc, layout_from_record(doc.pop("layout")), arr["t"], arr["states"], arr["signals"])
+
+    @classmethod
+    def _from_record(cls, doc: dict[str, Any], layout: ClosedLoopLayout, t: np.ndarray, states: np.ndarray,
+                     signals: np.ndarray) -> SimulationResult:  # fmt: skip
+        """A result from its arrays and the dict of :meth:`record` (what is left of it becomes ``meta``)."""
+        fail, viol = doc.pop("failure"), doc.pop("first_violation")
         status = Status[doc.pop("status")]
         doc.pop("t_end_s")
         metrics = {k: (math.nan if v is None else v) for k, v in doc.pop("metrics").items()}
@@ -414,7 +418,7 @@ class SimulationResult:
         first = Failure(**viol) if viol else None
         if failure is not None and first is not None and first == failure:
             first = failure
-        return cls(arr["t"], arr["states"], arr["signals"], layout, status, failure, first, metrics, margins, doc)
+        return cls(t, states, signals, layout, status, failure, first, metrics, margins, doc)
 
     @classmethod
     def _load_written(cls, d: Path) -> SimulationResult:
@@ -429,31 +433,8 @@ class SimulationResult:
         layout = layout_from_record(doc.pop("layout"))
         df = pd.read_parquet(d / "timeseries.parquet")
         names = list(layout.names)
-        sig = [f"sig.{n}" if n in names else n for n in SIGNAL_NAMES]
-        fail, viol = doc.pop("failure"), doc.pop("first_violation")
-        status = Status[doc.pop("status")]
-        doc.pop("t_end_s")
-        metrics = {k: (math.nan if v is None else v) for k, v in doc.pop("metrics").items()}
-        margins = doc.pop("margins")
-        failure = Failure(**fail) if fail else None
-        first = Failure(**viol) if viol else None
-        if failure is not None and first is not None and first == failure:
-            first = failure
-        return cls(df["t"].to_numpy(), df[names].to_numpy(), df[sig].to_numpy(), layout, status, failure, first,
-                   metrics, margins, doc)  # fmt: skip
-
-
-def _atomic(path: Path, write: Any) -> None:
-    """Write ``path`` through a temporary name in the same folder, then rename (a reader never sees half a file)."""
-    import os
-
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+        sig = [f"sig.{n}" if n in names else n for n in SIGNAL_NAMES]  # as to_pandas names them
+        return cls._from_record(doc, layout, df["t"].to_numpy(), df[names].to_numpy(), df[sig].to_numpy())
 
 
 def _jsonable(obj: Any) -> Any:
