@@ -93,6 +93,26 @@ def _cmd_trim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_linearize(args: argparse.Namespace) -> int:
+    from .linear import linearize
+    from .plant import load_parameters
+
+    out = output_folder(args.plot, '--plot') if args.plot else None  # checked before any work
+    lin = linearize(load_parameters(args.params), args.V, args.h, outputs=tuple(args.outputs))
+    print(json.dumps(lin.as_dict(), indent=2) if args.json else lin.summary())
+    if out is not None:
+        from .plotting.linear import plot_bode, plot_pole_zero
+        from .plotting.style import close, save
+
+        written = []
+        for stem, draw in (("pole_zero", plot_pole_zero), ("bode", plot_bode)):
+            fig = draw(lin)
+            written += save(fig, out / f"{lin.params_name}_{stem}")
+            close(fig)
+        print("wrote " + ", ".join(str(p) for p in written), file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
 def _help_of(parser: argparse.ArgumentParser) -> Handler:
     """A handler that prints ``parser``'s help (a command given without its action) and exits 2."""
 
@@ -552,6 +572,17 @@ def build_parser() -> argparse.ArgumentParser:
     pt.add_argument("--h", type=_finite, required=True, help="altitude [ft]")
     pt.add_argument("--json", action="store_true", help="print JSON (alpha_deg, de_deg, Phi, eta, residual)")
     pt.set_defaults(func=_cmd_trim)
+
+    pz = _add(sub, "linearize", "linearise the full model at its trim: A, B, C, D with named states, poles, modes, "
+              "transmission zeros", "hfvlab linearize --params flexible --V 7700 --h 88000 --plot lin")  # fmt: skip
+    pz.add_argument("--params", required=True, metavar="NAME|FILE", help="parameter set name or TOML path")
+    pz.add_argument("--V", type=_finite, required=True, help="speed [ft/s]")
+    pz.add_argument("--h", type=_finite, required=True, help="altitude [ft]")
+    pz.add_argument("--outputs", nargs="+", default=["V", "h"], metavar="STATE",
+                    help="states taken as outputs (default V h; zeros need as many outputs as inputs)")  # fmt: skip
+    pz.add_argument("--json", action="store_true", help="print JSON: trim, named A, B, C, D, poles, modes, zeros")
+    pz.add_argument("--plot", metavar="DIR", help="also write the pole-zero map and the Bode diagram into DIR")
+    pz.set_defaults(func=_cmd_linearize)
 
     for register in _EXTRA_COMMANDS:
         register(sub)

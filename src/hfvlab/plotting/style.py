@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import base64
 import io
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,8 @@ matplotlib.use("Agg", force=False)
 
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+
+from ..files import atomic_write  # noqa: E402
 
 __all__ = ["COLORS", "color", "new_figure", "save", "png_base64", "apply_style", "DEG"]
 
@@ -108,7 +111,7 @@ def new_figure(
 
 
 def save(fig: Figure, path_stem: str | Path, formats: tuple[str, ...] = ("png", "pdf")) -> list[Path]:
-    """Save ``fig`` as ``stem.png`` and ``stem.pdf``; returns the paths.
+    """Save ``fig`` as ``stem.png`` and ``stem.pdf`` (each written whole, then renamed); returns the paths.
 
     Parameters
     ----------
@@ -129,7 +132,7 @@ def save(fig: Figure, path_stem: str | Path, formats: tuple[str, ...] = ("png", 
     out = []
     for ext in formats:
         p = stem.with_suffix(f".{ext}")
-        fig.savefig(p, bbox_inches="tight")
+        atomic_write(p, partial(fig.savefig, format=ext, bbox_inches="tight"))
         out.append(p)
     return out
 
