@@ -4,6 +4,7 @@ metrics, recording."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -369,9 +370,17 @@ def test_plot_draws_a_saved_run(tmp_path, capsys):
 
     run = tmp_path / "run"
     assert main(["simulate", "paper-repro-v1", "--controller", "pca-search", "--horizon", "2", "--out", str(run)]) == 0
-    assert main(["plot", str(run), "--what", "tracking", "states", "failures", "--out", str(tmp_path / "fig")]) == 0
-    for what in ("tracking", "states", "failures"):
+    kinds = ("tracking", "states", "adaptive", "inputs", "failures")
+    assert main(["plot", str(run), "--what", *kinds, "--out", str(tmp_path / "fig")]) == 0
+    for what in kinds:
         assert (tmp_path / "fig" / f"plot_{what}.png").stat().st_size > 10_000
     capsys.readouterr()
     assert main(["plot", str(tmp_path / "nothing-here")]) == 2
     assert "no timeseries.parquet" in capsys.readouterr().err
+    pi = tmp_path / "pi"
+    plugin = f"{Path(__file__).parent.parent / 'examples' / 'pi_baseline.py'}:PIBaseline"
+    assert main(["simulate", "paper-nominal-v1", "--controller", plugin, "--horizon", "1", "--out", str(pi)]) == 0
+    capsys.readouterr()
+    assert main(["plot", str(pi), "--what", "adaptive", "--out", str(tmp_path / "fig2")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no omega_i, N_i or estimates" in err and not (tmp_path / "fig2").exists()

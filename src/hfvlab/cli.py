@@ -97,7 +97,7 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
     from .linear import linearize
     from .plant import load_parameters
 
-    out = output_folder(args.plot, '--plot') if args.plot else None  # checked before any work
+    out = output_folder(args.plot, "--plot") if args.plot else None  # checked before any work
     lin = linearize(load_parameters(args.params), args.V, args.h, outputs=tuple(args.outputs))
     print(json.dumps(lin.as_dict(), indent=2) if args.json else lin.summary())
     if out is not None:
@@ -256,7 +256,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .errors import InputError
-    from .plotting.figures import plot_failures, plot_states, plot_tracking
+    from .plotting.figures import plot_adaptive, plot_failures, plot_inputs, plot_states, plot_tracking
     from .plotting.style import close, save
     from .sim.result import SimulationResult
 
@@ -265,15 +265,16 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         raise InputError(f"run {d}: no timeseries.parquet (hfvlab simulate --out) or result.npz (result.save) in it")
     res = SimulationResult.load(d)
     label = str(res.meta.get("controller_name", d.name))
+    if "adaptive" in args.what and not res.layout.is_family:  # refused before anything is made or drawn
+        raise InputError(f"plot --what adaptive: run {d} is of plug-in {label!r}, which has no omega_i, N_i or "
+                         "estimates; accepted for it: tracking, states, inputs, failures")  # fmt: skip
     out = output_folder(args.out) if args.out else d
+    draw = {"tracking": lambda: plot_tracking({label: res}), "states": lambda: plot_states({label: res}),
+            "adaptive": lambda: plot_adaptive(res, label), "inputs": lambda: plot_inputs({label: res}),
+            "failures": lambda: plot_failures({label: res})}  # fmt: skip
     written = []
-    for what in args.what:
-        if what == "tracking":
-            fig = plot_tracking({label: res})
-        elif what == "states":
-            fig = plot_states({label: res}, adaptive=label if res.layout.is_family else None)
-        else:
-            fig = plot_failures({label: res})
+    for what in dict.fromkeys(args.what):
+        fig = draw[what]()
         written += save(fig, out / f"plot_{what}")
         close(fig)
     print("wrote " + ", ".join(str(p) for p in written))
@@ -311,13 +312,15 @@ def _register_sim(sub: Any) -> None:
     si.add_argument("--controller", required=True, metavar="NAME|FILE|SPEC",
                     help="a preset (hfvlab controllers), a configuration TOML file, or a plug-in module:Class / "
                     "file.py:Class")  # fmt: skip
-    pl = _add(sub, "plot", "draw a saved run: tracking and inputs, states and adaptive signals, or box margins",
+    pl = _add(sub, "plot", "draw a saved run: tracking, states, adaptive signals, inputs, or box margins",
               "hfvlab plot hfvlab-runs/paper-repro-v1__pca-search --what tracking states")  # fmt: skip
     pl.add_argument("run", metavar="RUN_DIR", help="a folder written by hfvlab simulate --out (or result.save)")
-    pl.add_argument("--what", nargs="+", choices=("tracking", "states", "failures"), default=["tracking"],
-                    help="tracking: V, h with references and the applied inputs; states: gamma, alpha, Q with their "
-                    "bounds, the modes and (built-in family) omega, N, the estimates; failures: each state over its "
-                    "box (default tracking)")  # fmt: skip
+    pl.add_argument("--what", nargs="+", choices=("tracking", "states", "adaptive", "inputs", "failures"),
+                    default=["tracking"],
+                    help="tracking: V, h with references and boxes, their errors, the applied inputs with their limits "
+                    "(Fig. 4); states: gamma, alpha, Q with their bounds, the modes, with zooms, and (built-in family) "
+                    "omega_i, N_i, the estimates (Fig. 5); adaptive: those adaptive signals alone; inputs: commanded "
+                    "and applied inputs and their rates; failures: each state over its box (default tracking)")  # fmt: skip
     pl.add_argument("--out", metavar="DIR", help="folder for the figures (default the run's folder)")
     pl.set_defaults(func=_cmd_plot)
     si.add_argument("--out", metavar="DIR", help="output folder (default hfvlab-runs/SCENARIO__CONTROLLER)")

@@ -194,7 +194,9 @@ class LinearModel:
         try:
             import control
         except ImportError:
-            raise InputError("python-control is not installed: pip install 'hfvlab[linear]' (or pip install control)") from None
+            raise InputError(
+                "python-control is not installed: pip install 'hfvlab[linear]' (or pip install control)"
+            ) from None
         return control.ss(self.A, self.B, self.C, self.D, states=list(self.state_names),
                           inputs=list(self.input_names), outputs=list(self.output_names),
                           name=f"hfv_{self.params_name}")  # fmt: skip
@@ -217,9 +219,17 @@ class LinearModel:
             "C": self.C.tolist(),
             "D": self.D.tolist(),
             "poles": cx(self.poles()),
-            "modes": [{"name": m.name, "poles": cx(m.poles), "unstable": m.unstable,
-                       "natural_frequency_rad_s": m.natural_frequency, "damping": m.damping,
-                       "participation": m.participation} for m in self.modes()],  # fmt: skip
+            "modes": [
+                {
+                    "name": m.name,
+                    "poles": cx(m.poles),
+                    "unstable": m.unstable,
+                    "natural_frequency_rad_s": m.natural_frequency,
+                    "damping": m.damping,
+                    "participation": m.participation,
+                }
+                for m in self.modes()
+            ],  # fmt: skip
             "transmission_zeros": cx(self.zeros()) if self.square else None,
             "channel_zeros": {k: cx(v) for k, v in self.channel_zeros().items()},
         }
@@ -321,7 +331,9 @@ def _modes(A: np.ndarray, names: tuple[str, ...]) -> list[Mode]:
     return sorted(out, key=lambda m: (round(m.natural_frequency, 9), m.poles[0].real))
 
 
-def linearize(params: PlantParameters, V_ft_s: float, h_ft: float, outputs: tuple[str, ...] = ("V", "h")) -> LinearModel:
+def linearize(
+    params: PlantParameters, V_ft_s: float, h_ft: float, outputs: tuple[str, ...] = ("V", "h")
+) -> LinearModel:
     """Linearise the full model (eqs. 1-12) at its trim at (V, h), gamma = 0, Q = 0.
 
     Parameters

@@ -97,7 +97,9 @@ def plot_bode(lin: LinearModel, omega: np.ndarray | None = None) -> Any:
     w = np.logspace(-3, 3, 600) if omega is None else np.asarray(omega, dtype=float)
     G = lin.frequency_response(w)
     per = [1.0 if u != "de" else 1.0 / DEG for u in lin.input_names]  # the elevator per degree
-    unit_in = ["" if u == "-" else ("deg" if n == "de" else u) for n, u in zip(lin.input_names, lin.input_units, strict=True)]
+    unit_in = [
+        "" if u == "-" else ("deg" if n == "de" else u) for n, u in zip(lin.input_names, lin.input_units, strict=True)
+    ]
     fig, axes = new_figure(2, len(lin.input_names), width=9.0, height=2.8, sharex=True)
     letters = iter("abcdefgh")
     for j, name_in in enumerate(lin.input_names):
