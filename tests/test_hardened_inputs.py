@@ -2,8 +2,9 @@
 
 Each example takes a valid file, breaks one field (wrong type, NaN, infinity, negative, zero, absurd
 magnitude, or missing) and loads it. Either the file is still valid (then the objects built from it hold
-only finite numbers), or loading raises ``InputError`` whose message names the broken field; the command
-line then exits with status 2 and one line, never a traceback.
+only finite numbers and stay within the stated limits), or loading raises ``InputError`` whose message
+names the broken field; the command line then exits with status 2 and exactly that line, and with status 0
+for a file the library accepts.
 """
 
 from __future__ import annotations
@@ -16,11 +17,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hfvlab.campaigns.builtin import BUILTIN_PLANS
-from hfvlab.campaigns.plan import CampaignPlan
+from hfvlab.campaigns.plan import MAX_SAMPLES, CampaignPlan
 from hfvlab.cli import main
 from hfvlab.errors import InputError
 from hfvlab.plant import load_parameters
 from hfvlab.scenarios import Scenario, scenario
+from hfvlab.scenarios.scenario import MAX_HORIZON_S, MAX_RECORDS
 from hfvlab.sim.setup import build
 
 BAD = st.sampled_from([math.nan, math.inf, -math.inf, -1.0, 0.0, 1e12, -1e12, "text", True, [1, 2], {"a": 1}, "DELETE"])
@@ -84,12 +86,14 @@ SCEN_LEAVES = [p for p in _leaves(SCEN_BASE) if p[0] not in ("description",)]
 def test_malformed_scenario_files(path, value):
     t = _mutate(SCEN_BASE, path, value)
     try:
-        sc = Scenario.from_mapping(t)
-        cl = build(sc.with_simulation(horizon_s=min(sc.simulation.horizon_s, 1.0)), "pca")
+        sc = Scenario.from_mapping(t)  # a horizon or step too large to fly is refused here, not when allocating
+        cl = build(sc, "pca")
     except InputError as exc:
         _assert_names_field(exc, path)
         return
     assert np.all(np.isfinite(cl.x0)) and np.all(np.isfinite(cl.P))
+    sim = sc.simulation
+    assert sim.horizon_s <= MAX_HORIZON_S and sim.n_records <= MAX_RECORDS
 
 
 PLAN_BASE = {**BUILTIN_PLANS["mc-uncertainty-v1"](), "samples": 3}
@@ -105,7 +109,13 @@ def test_malformed_campaign_plans(path, value):
     except InputError as exc:
         _assert_names_field(exc, path)
         return
-    assert plan.samples >= 1 and len(plan.chunks()) >= 1
+    assert 1 <= plan.samples <= MAX_SAMPLES
+    chunks = plan.chunks()
+    assert [i for c in chunks for i in c] == list(range(plan.samples))  # every sample once, in order
+    assert all(1 <= len(c) <= plan.chunk_size for c in chunks)
+    for i in {0, plan.samples - 1}:
+        sim = plan.sample(i).scenario.simulation  # a sample of a valid plan is a valid scenario
+        assert sim.horizon_s <= MAX_HORIZON_S and sim.n_records <= MAX_RECORDS
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -115,8 +125,15 @@ def test_the_command_line_exits_2_with_one_line(tmp_path_factory, capsys, path, 
     f = tmp_path_factory.mktemp("s") / "s.toml"
     f.write_text(tomli_w.dumps(t))
     out = tmp_path_factory.mktemp("o")
+    try:  # what the library says of the file decides what the command line must do
+        Scenario.from_mapping(t).with_simulation(horizon_s=0.05)
+        refused = None
+    except InputError as exc:
+        refused = exc
     rc = main(["simulate", str(f), "--controller", "cub", "--horizon", "0.05", "--out", str(out)])
     err = capsys.readouterr().err
-    assert rc in (0, 2)
-    if rc == 2:
-        assert err.startswith("hfvlab: error:") and "Traceback" not in err and err.count("\n") == 1
+    if refused is None:
+        assert rc == 0 and (out / "metrics.json").exists(), err
+    else:
+        assert rc == 2 and err == f"hfvlab: error: {refused}\n"
+        _assert_names_field(refused, path)

@@ -20,11 +20,10 @@ Handler = Callable[[argparse.Namespace], int]
 
 
 class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose usage errors follow the package's one-line format (exit status 2)."""
+    """ArgumentParser whose usage errors follow the package's one-line format (exit status 2), naming the help."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.print_usage(sys.stderr)
-        self.exit(2, f"hfvlab: error: {message}\n")
+        self.exit(2, f"hfvlab: error: {message} (usage: {self.prog} --help)\n")
 
 
 def _add(sub: Any, name: str, help_text: str, example: str) -> argparse.ArgumentParser:
@@ -133,6 +132,44 @@ def _finite(text: str) -> float:
     return v
 
 
+def _int_in(lo: int, hi: int) -> Callable[[str], int]:
+    """An argparse type: an integer in [lo, hi] (the usage error names the flag and the range)."""
+
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer in [{lo}, {hi}], got {text!r}") from None
+        if not lo <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{v} is out of range: accepted integers in [{lo}, {hi:,}]")
+        return v
+
+    return parse
+
+
+def _positive_up_to(hi: float, unit: str) -> Callable[[str], float]:
+    """An argparse type: a finite number in (0, hi]."""
+
+    def parse(text: str) -> float:
+        v = _finite(text)
+        if not 0 < v <= hi:
+            raise argparse.ArgumentTypeError(f"{v:g} is out of range: accepted (0, {hi:g}] {unit}")
+        return v
+
+    return parse
+
+
+def _address(text: str) -> str:
+    """An argparse type: a Dask scheduler address, ``tcp://host:port`` or ``host:port``."""
+    import re
+
+    if not re.fullmatch(r"((tcp|tls|ucx|ws|wss)://)?[A-Za-z0-9_.\-\[\]:]*[A-Za-z0-9_.\-\]]:\d{1,5}", text):
+        raise argparse.ArgumentTypeError(f"expected a scheduler address like tcp://HOST:PORT, got {text!r}")
+    if not 0 < int(text.rsplit(":", 1)[1]) < 65536:
+        raise argparse.ArgumentTypeError(f"port {text.rsplit(':', 1)[1]} is out of range: accepted 1 .. 65535")
+    return text
+
+
 # ---------------------------------------------------------------------------------------------
 # scenarios, controllers, feasibility, simulate
 # ---------------------------------------------------------------------------------------------
@@ -238,13 +275,21 @@ def folder_name(*parts: str) -> str:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from .sim.simulate import simulate
+    from .sim.simulate import prepare, run
 
+    cl = prepare(
+        args.scenario,
+        args.controller,
+        dt=args.dt,
+        horizon=args.horizon,
+        record_every=args.record_every,
+        method=args.method,
+        tolerance=args.tolerance,
+    )  # every input checked; nothing written yet
     out = output_folder(args.out) if args.out else None  # checked before the flight, which may be long
     if out is None:
         output_folder("hfvlab-runs")
-    res = simulate(args.scenario, args.controller, dt=args.dt, horizon=args.horizon, record_every=args.record_every,
-                   method=args.method, tolerance=args.tolerance)  # fmt: skip
+    res = run(cl)
     if out is None:
         out = Path("hfvlab-runs") / folder_name(res.meta["scenario_id"], res.meta["controller_name"])
     res.write(out, fmt=args.format)
@@ -373,19 +418,11 @@ def _load_plan_with(args: argparse.Namespace) -> Any:
     from .campaigns.plan import load_plan
 
     plan = load_plan(args.plan)
-    changes: dict[str, Any] = {}
+    changes: dict[str, Any] = {}  # --samples and --horizon are range-checked by the parser
     if getattr(args, "samples", None) is not None:
-        if args.samples < 1:
-            from .errors import InputError
-
-            raise InputError(f"--samples = {args.samples} is out of range: accepted integers >= 1")
         changes["samples"] = args.samples
     if getattr(args, "horizon", None) is not None:
         changes["horizon_s"] = args.horizon
-    if getattr(args, "horizon", None) is not None and args.horizon <= 0:
-        from .errors import InputError
-
-        raise InputError(f"--horizon = {args.horizon} is out of range: accepted (0, inf) s")
     if changes:
         plan = plan.with_changes(**changes)
         plan.sample(0)  # the overridden plan is valid
@@ -462,10 +499,18 @@ def _cmd_search(args: argparse.Namespace) -> int:
 
 def _executor_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--serial", action="store_true", help="run in this process (no Dask)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (default: a local cluster)")
-    p.add_argument("--workers", type=int, help="workers of the local cluster (default: one per CPU)")
-    p.add_argument("--samples", type=int, help="override the plan's number of samples")
-    p.add_argument("--horizon", type=_finite, help="override the horizon of every sample [s]")
+    from .campaigns.plan import MAX_SAMPLES
+    from .scenarios.scenario import MAX_HORIZON_S
+
+    p.add_argument("--scheduler", metavar="ADDRESS", type=_address,
+                   help="an existing Dask scheduler, tcp://HOST:PORT (default: a local cluster)")  # fmt: skip
+    p.add_argument(
+        "--workers", type=_int_in(1, 256), help="workers of the local cluster, 1 .. 256 (default: one per CPU)"
+    )
+    p.add_argument("--samples", type=_int_in(1, MAX_SAMPLES), help="override the plan's number of samples")
+    p.add_argument(
+        "--horizon", type=_positive_up_to(MAX_HORIZON_S, "s"), help="override the horizon of every sample [s]"
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 

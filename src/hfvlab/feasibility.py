@@ -34,6 +34,9 @@ from .sim.setup import plant_for
 
 __all__ = ["FeasibilityReport", "check_feasibility"]
 
+MAX_GRID_POINTS = 1_000_000
+"""Most points of a feasibility grid (each is one Newton solve of the plant inversion)."""
+
 _SIGNALS = ("alpha_deg", "gamma_deg", "Q_deg_s", "Phi", "de_deg")
 
 
@@ -200,10 +203,13 @@ def check_feasibility(scenario: Scenario | str | Path, grid_dt: float = 0.1) -> 
     if not (isinstance(grid_dt, int | float) and 0 < grid_dt <= 10):
         raise InputError(f"feasibility.grid_dt = {grid_dt!r} is out of range: accepted (0, 10] s")
     sc = resolve_scenario(scenario)
+    T = sc.simulation.horizon_s
+    if T / grid_dt > MAX_GRID_POINTS:  # checked before allocating: one plant inversion per point
+        raise InputError(f"feasibility.grid_dt = {grid_dt:g} s over the {T:g} s horizon is {T / grid_dt:.3g} points; "
+                         f"accepted at most {MAX_GRID_POINTS:,}: grid_dt >= {T / MAX_GRID_POINTS:.3g} s")  # fmt: skip
     params = load_parameters(sc.params)
     plant = plant_for(sc, params)
     p = plant.pack()
-    T = sc.simulation.horizon_s
     t = np.arange(0.0, T + 0.5 * grid_dt, grid_dt)
     rv = step_response(sc.references.V, t)
     rh = step_response(sc.references.h, t)

@@ -366,3 +366,5 @@ def read_toml(path: Any, what: str, error: type[InputError] = InputError) -> dic
         raise error(f"{p}: cannot read {what}: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{p}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise error(f"{p}: not a {what} hfvlab can read: its arrays or tables are nested too deeply") from None

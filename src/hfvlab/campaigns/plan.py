@@ -45,7 +45,10 @@ from ..scenarios.registry import resolve_scenario
 from ..scenarios.scenario import Faults, Scenario, Uncertainty
 
 __all__ = ["ControllerEntry", "SearchSpec", "CampaignPlan", "Sample", "load_plan", "scenario_with", "FAULT_PATTERNS",
-           "DESIGN_PATTERNS"]  # fmt: skip
+           "DESIGN_PATTERNS", "MAX_SAMPLES"]  # fmt: skip
+
+MAX_SAMPLES = 1_000_000
+"""Most samples a plan may hold (its chunks are listed when it runs)."""
 
 # (Phi reversed, de reversed); and the 16 imposed design-model sign patterns s_1..s_4.
 FAULT_PATTERNS: tuple[tuple[int, int], ...] = ((0, 0), (1, 0), (0, 1), (1, 1))
@@ -322,8 +325,8 @@ class CampaignPlan:
         list of tuple of int
             Consecutive sample indices; the last chunk may be shorter.
         """
-        idx = list(range(self.samples))
-        return [tuple(idx[k : k + self.chunk_size]) for k in range(0, self.samples, self.chunk_size)]
+        n, size = self.samples, self.chunk_size
+        return [tuple(range(k, min(k + size, n))) for k in range(0, n, size)]
 
     def controller(self, name: str) -> ControllerEntry:
         """The entry of a controller by name.
@@ -523,7 +526,7 @@ class CampaignPlan:
         bound = v.number(f"{where}.uncertainty.bound", unc.get("bound", 0.2), 0.0, 1.0, hi_open=True)
         variants = _parse_variants(t.get("variants", []), sc, f"{where}.variants")
         default_samples = max(1, len(patterns)) * max(1, len(variants))
-        samples = v.integer(f"{where}.samples", t.get("samples", default_samples), 1)
+        samples = v.integer(f"{where}.samples", t.get("samples", default_samples), 1, MAX_SAMPLES)
         horizon = t.get("horizon_s")
         dt = t.get("dt_s")
         tol = t.get("tolerance")

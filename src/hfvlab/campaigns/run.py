@@ -29,6 +29,9 @@ from .store import CampaignStore
 
 __all__ = ["DaskExecutor", "run_campaign", "run_chunk", "sample_rows"]
 
+CONNECT_TIMEOUT_S = 10
+"""How long a client waits for an external scheduler before giving up [s]."""
+
 _STATES = ("V", "h", "gamma", "alpha", "Q")
 
 
@@ -232,10 +235,10 @@ def run_campaign(
     store.open_for(plan)
     chunks = plan.chunks()
     todo = [k for k in range(len(chunks)) if k not in store.done_chunks()]
-    bar = _Progress(plan, store, len(chunks) - len(todo), enabled=progress)
     if not todo:
-        bar.close()
         return store
+    executor = None if serial else DaskExecutor(scheduler, n_workers)  # an unreachable scheduler fails here, first
+    bar = _Progress(plan, store, len(chunks) - len(todo), enabled=progress)
     _prewarm(plan)
 
     def finished(k: int, rows: list[dict[str, Any]]) -> None:
@@ -245,13 +248,15 @@ def run_campaign(
             on_part(k)
 
     try:
-        if serial:
+        if executor is None:
             for k in todo:
                 finished(k, run_chunk(plan, k))
         else:
-            _run_dask(plan, todo, finished, scheduler, n_workers)
+            _run_dask(plan, todo, finished, executor)
     finally:
         bar.close()
+        if executor is not None:
+            executor.close()
     return store
 
 
@@ -284,7 +289,11 @@ class DaskExecutor:
             logging.getLogger(name).setLevel(logging.ERROR)
         self.cluster = None
         if scheduler:
-            self.client = Client(scheduler, timeout="30s")
+            try:
+                self.client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+            except (OSError, ValueError, TimeoutError) as exc:
+                raise InputError(f"--scheduler {scheduler}: no Dask scheduler answered within {CONNECT_TIMEOUT_S} s "
+                                 f"({type(exc).__name__}: {str(exc).splitlines()[0][:120]})") from None  # fmt: skip
         else:
             self.cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
                                         processes=True, dashboard_address=":0", silence_logs=logging.ERROR)  # fmt: skip
@@ -307,18 +316,16 @@ def _run_dask(
     plan: CampaignPlan,
     todo: list[int],
     finished: Callable[[int, list[dict[str, Any]]], None],
-    scheduler: str | None,
-    n_workers: int | None,
+    ex: DaskExecutor,
 ) -> None:
     from dask.distributed import as_completed
 
-    with DaskExecutor(scheduler, n_workers) as ex:
-        # The plan (a few kB) travels with each task rather than being scattered once: scattered data lives
-        # only on workers, and a lost worker would cancel every task depending on it.
-        fp = plan.fingerprint()
-        futures = {ex.client.submit(run_chunk, plan, k, key=f"{plan.id}-{fp}-chunk-{k}", retries=2): k for k in todo}
-        for fut in as_completed(list(futures)):
-            finished(futures[fut], fut.result())
+    # The plan (a few kB) travels with each task rather than being scattered once: scattered data lives
+    # only on workers, and a lost worker would cancel every task depending on it.
+    fp = plan.fingerprint()
+    futures = {ex.client.submit(run_chunk, plan, k, key=f"{plan.id}-{fp}-chunk-{k}", retries=2): k for k in todo}
+    for fut in as_completed(list(futures)):
+        finished(futures[fut], fut.result())
 
 
 class _Progress:

@@ -294,20 +294,20 @@ _SECTIONS: dict[str, tuple[type, tuple[_Spec, ...]]] = {
     "vehicle": (
         Vehicle,
         (
-            _Spec("mass", "mass_slug_per_ft", "slug/ft", lo=0.0),
-            _Spec("Iyy", "Iyy_slug_ft2_per_ft", "slug ft^2/ft", lo=0.0),
-            _Spec("S", "S_ft2_per_ft", "ft^2/ft", lo=0.0),
-            _Spec("cbar", "cbar_ft", "ft", lo=0.0),
-            _Spec("z_T", "z_T_ft", "ft"),
-            _Spec("g", "g_ft_s2", "ft/s^2", lo=0.0),
+            _Spec("mass", "mass_slug_per_ft", "slug/ft", lo=0.0, hi=1e6, hi_open=False),
+            _Spec("Iyy", "Iyy_slug_ft2_per_ft", "slug ft^2/ft", lo=0.0, hi=1e10, hi_open=False),
+            _Spec("S", "S_ft2_per_ft", "ft^2/ft", lo=0.0, hi=1e4, hi_open=False),
+            _Spec("cbar", "cbar_ft", "ft", lo=0.0, hi=1e4, hi_open=False),
+            _Spec("z_T", "z_T_ft", "ft", lo=-1e4, hi=1e4, lo_open=False, hi_open=False),
+            _Spec("g", "g_ft_s2", "ft/s^2", lo=0.0, hi=1e3, hi_open=False),
         ),
     ),
     "atmosphere": (
         Atmosphere,
         (
-            _Spec("rho0", "rho0_slug_ft3", "slug/ft^3", lo=0.0),
-            _Spec("h0", "h0_ft", "ft"),
-            _Spec("hs", "hs_ft", "ft", lo=0.0),
+            _Spec("rho0", "rho0_slug_ft3", "slug/ft^3", lo=0.0, hi=1.0, hi_open=False),
+            _Spec("h0", "h0_ft", "ft", lo=-1e5, hi=1e6, lo_open=False, hi_open=False),
+            _Spec("hs", "hs_ft", "ft", lo=0.0, hi=1e7, hi_open=False),
         ),
     ),
     "lift": (
@@ -667,6 +667,11 @@ def _resolve(name: str, tables: Mapping[str, Any], seen: tuple[str, ...] = ()) -
         return dict(table)
     if not isinstance(base, str):
         raise ParameterError(f"{name}.base: expected the name of another set, got {base!r}")
+    if base not in tables and base not in _builtin_tables():
+        here = [k for k in tables if k != name and isinstance(tables[k], Mapping)]
+        raise ParameterError(f"{name}.base = {base!r}: no such parameter set; accepted: "
+                             + (f"a set of the same file ({', '.join(here)}) or " if here else "")
+                             + f"a built-in set ({', '.join(builtin_set_names())})")  # fmt: skip
     return _merge(_resolve(base, tables, (*seen, name)), table)
 
 

@@ -541,12 +541,12 @@ def plot_nussbaum_cases(case1: SimulationResult, case2: SimulationResult, axes: 
         axes = list(ax.ravel())
     fig = axes[0].figure
     for col, (res, case) in enumerate(((case1, "Case 1"), (case2, "Case 2"))):
-        for i in range(1, 5):
-            axes[col * 2].plot(res.t, res[f"omega{i}"], label=f"omega{i}")
-            axes[col * 2 + 1].plot(res.t, res[f"N{i}"], label=f"N{i}")
+        for i in range(1, 5):  # styles keep coinciding lines apart (several omega_i often stay at omega_i(0))
+            for ax, name in ((axes[col * 2], f"omega{i}"), (axes[col * 2 + 1], f"N{i}")):
+                ax.plot(res.t, res[name], _STYLES[i - 1], color=f"C{i - 1}", lw=1.6 - 0.25 * (i - 1), label=name)
         end = f" - {res.status.name} at {res.t_end_s:.3g} s" if not res.ok else ""
-        axes[col * 2].set_title(f"({'ac'[col]}) omega_i, {case}{end}", fontsize=8)
-        axes[col * 2 + 1].set_title(f"({'bd'[col]}) N_i, {case}{end}", fontsize=8)
+        axes[col * 2].set_title(f"({'ac'[col]}) omega_i [-], {case}{end}", fontsize=8)
+        axes[col * 2 + 1].set_title(f"({'bd'[col]}) N_i [-], {case}{end}", fontsize=8)
     for ax in axes:
         ax.legend(fontsize=6, ncol=2)
         ax.set_xlabel("t [s]" + (" (symmetric log: linear below 0.1 s)" if log_time else ""))

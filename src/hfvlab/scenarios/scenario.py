@@ -210,6 +210,12 @@ class References:
 
 
 METHODS = ("rk4", "dopri5", "bs3", "auto")
+MAX_HORIZON_S = 1.0e5
+"""Longest horizon [s] a scenario accepts (27.8 h; the longest built-in flight is 1000 s)."""
+MAX_RK4_STEPS = 10**9
+"""Most fixed steps a run may take (about 20 min of the compiled loop)."""
+MAX_RECORDS = 2_000_000
+"""Most rows a run may record (about 1 kB each: every state and signal in float64)."""
 
 
 @dataclass(frozen=True)
@@ -255,7 +261,7 @@ class SimulationSettings:
     record_dt_s: float | None = None
 
     def __post_init__(self) -> None:
-        v.positive("simulation.horizon_s", self.horizon_s, "s")
+        v.number("simulation.horizon_s", self.horizon_s, 0.0, MAX_HORIZON_S, lo_open=True, unit="s")
         v.number("simulation.dt_s", self.dt_s, 0.0, 0.1, lo_open=True, unit="s")
         v.integer("simulation.record_every", self.record_every, 1)
         v.choice("simulation.stop_on_violation", self.stop_on_violation, ("auto", "always", "never"))
@@ -266,11 +272,31 @@ class SimulationSettings:
             v.positive("simulation.record_dt_s", self.record_dt_s, "s")
         if self.dt_s > self.horizon_s:
             raise InputError(f"simulation.dt_s = {self.dt_s} must not exceed horizon_s = {self.horizon_s}")
+        # limits checked before anything is allocated or integrated
+        if self.method == "rk4" and self.horizon_s / self.dt_s > MAX_RK4_STEPS:
+            raise InputError(f"simulation.dt_s = {self.dt_s:g} s over horizon_s = {self.horizon_s:g} s is "
+                             f"{self.horizon_s / self.dt_s:.3g} RK4 steps; accepted at most {MAX_RK4_STEPS:.0e}: a "
+                             "larger dt_s, a shorter horizon, or an accuracy-controlled method")  # fmt: skip
+        if self.n_records > MAX_RECORDS:
+            raise InputError(f"simulation: horizon_s = {self.horizon_s:g} s recorded every {self.record_interval_s:g} s "
+                             f"is {self.n_records:.3g} records (about {self.n_records / 1e6:.3g} GB); accepted at most "
+                             f"{MAX_RECORDS:,} (about {MAX_RECORDS / 1e6:g} GB): raise record_every (or record_dt_s) "
+                             "or shorten horizon_s")  # fmt: skip
 
     @property
     def n_steps(self) -> int:
         """Number of RK4 steps, round(horizon_s / dt_s)."""
         return int(round(self.horizon_s / self.dt_s))
+
+    @property
+    def record_interval_s(self) -> float:
+        """The time between two records [s]: ``dt_s * record_every`` (RK4) or :attr:`record_grid_s`."""
+        return self.dt_s * self.record_every if self.method == "rk4" else self.record_grid_s
+
+    @property
+    def n_records(self) -> int:
+        """Rows the run will record (about 1 kB each): horizon over the record interval."""
+        return int(self.horizon_s / self.record_interval_s) + 1
 
     @property
     def record_grid_s(self) -> float:
@@ -333,6 +359,14 @@ class Scenario:
         object.__setattr__(self, "design_signs", tuple(int(s) for s in signs))
         if self.model == "full" and self.design_signs != (1, 1, 1, 1):
             raise InputError("scenario.design_signs: signs can only be imposed with model = 'design'")
+        for ch, key, unit in (("V", "V_ft_s", "ft/s"), ("h", "h_ft", "ft")):
+            ref, box = getattr(self.references, ch), getattr(self.envelope, key)
+            for end in ("start", "target"):
+                val = getattr(ref, end)
+                if not box[0] < val < box[1]:  # a command no flight can follow: refused before anything runs
+                    raise InputError(f"reference.{ch}.{end} = {val:g} {unit} is outside envelope.{key} = "
+                                     f"({box[0]:g}, {box[1]:g}) {unit}: accepted a command inside the envelope "
+                                     "(a run that leaves it has DIVERGED)")  # fmt: skip
         ic = self.initial
         x5 = np.array([ic.V_ft_s, ic.h_ft, math.radians(ic.gamma_deg), math.nan, math.radians(ic.Q_deg_s)])
         for name in self.constraints.contains_internal(x5):

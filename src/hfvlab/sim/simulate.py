@@ -28,7 +28,7 @@ from .layout import SIGNALS_SIZE
 from .result import Failure, SimulationResult, Status, channel_name
 from .setup import ClosedLoop, build
 
-__all__ = ["simulate", "simulate_closed_loop", "run", "AUTO", "integration_options"]
+__all__ = ["simulate", "prepare", "simulate_closed_loop", "run", "AUTO", "integration_options"]
 
 AUTO: dict[str, Any] = {"method": "dopri5", "tolerance": 1e-9}
 """What ``method = "auto"`` means: the accuracy-controlled default, chosen by ``benchmarks/work_precision.py``
@@ -159,6 +159,33 @@ def simulate(
     InputError
         Invalid scenario, controller or settings (not a failed flight).
     """
+    cl = prepare(scenario, controller, dt=dt, horizon=horizon, record_every=record_every, method=method,
+                 tolerance=tolerance)  # fmt: skip
+    return run(cl, compiled=compiled)
+
+
+def prepare(
+    scenario: Scenario | str | Path,
+    controller: ControllerConfig | ControllerPlugin | str | Path,
+    *,
+    dt: float | None = None,
+    horizon: float | None = None,
+    record_every: int | None = None,
+    method: str | None = None,
+    tolerance: float | None = None,
+) -> ClosedLoop:
+    """The closed loop :func:`simulate` flies, built and checked but not flown (every input error raised here).
+
+    Parameters
+    ----------
+    scenario, controller, dt, horizon, record_every, method, tolerance
+        As :func:`simulate`.
+
+    Returns
+    -------
+    ClosedLoop
+        For :func:`run`.
+    """
     from ..scenarios.registry import resolve_scenario
 
     sc = resolve_scenario(scenario)
@@ -169,7 +196,7 @@ def simulate(
             changes[key] = val
     if changes:
         sc = sc.with_simulation(**changes)
-    return run(build(sc, controller), compiled=compiled)
+    return build(sc, controller)
 
 
 def simulate_closed_loop(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
