@@ -144,7 +144,7 @@ def test_worker_killed_mid_run_loses_and_duplicates_nothing(tmp_path):
         ({"controllers": ["pca", "nonexistent"]}, r"unknown controller 'nonexistent'"),
         ({"uncertainty": {"distribution": "uniform", "bound": 1.5}}, r"uncertainty\.bound = 1\.5 is out of range"),
         ({"uncertainty": {"distribution": "gaussian"}}, r"uncertainty\.distribution = 'gaussian'"),
-        ({"samples": 0}, r"samples = 0 is out of range: accepted integers in \[1, inf\]"),
+        ({"samples": 0}, r"samples = 0 is out of range: accepted integers in \[1, 1000000\]"),
         ({"controllers": []}, r"the plan lists no controller"),
         ({"signs": {"mode": "faults", "patterns": [[0, 2]]}}, r"signs\.patterns\[0\]\[1\] = 2"),
         ({"horizon_s": -5}, r"horizon_s = -5\.0 is out of range"),

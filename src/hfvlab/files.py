@@ -6,7 +6,7 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
-__all__ = ["atomic_write", "atomic_write_text"]
+__all__ = ["atomic_write", "atomic_write_text", "local_copy"]
 
 
 def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
@@ -31,3 +31,37 @@ def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
 def atomic_write_text(path: Path, text: str) -> None:
     """:func:`atomic_write` of a text."""
     atomic_write(path, lambda tmp: tmp.write_text(text))
+
+
+def local_copy(path: str, text: str) -> str:
+    """``path`` when it holds ``text`` on this machine, else a copy of ``text`` in the local cache, same file name.
+
+    A worker of a cluster without a shared filesystem reads the files of a plan (a vehicle, a plug-in) from the
+    copy the plan carried: ``TMPDIR/hfvlab-files/<sha256 of text>/<name>``, written once, atomically.
+
+    Parameters
+    ----------
+    path : str
+        Where the file was read when the plan was made.
+    text : str
+        Its contents.
+
+    Returns
+    -------
+    str
+        A path holding ``text``.
+    """
+    import hashlib
+    import tempfile
+
+    p = Path(path)
+    try:
+        if p.is_file() and p.read_text(encoding="utf-8") == text:
+            return path
+    except (OSError, UnicodeDecodeError):
+        pass
+    cached = Path(tempfile.gettempdir()) / "hfvlab-files" / hashlib.sha256(text.encode()).hexdigest()[:16] / p.name
+    if not cached.is_file():
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(cached, text)
+    return str(cached)

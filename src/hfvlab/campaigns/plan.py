@@ -45,7 +45,7 @@ from ..scenarios.registry import resolve_scenario
 from ..scenarios.scenario import Faults, Scenario, Uncertainty
 
 __all__ = ["ControllerEntry", "SearchSpec", "CampaignPlan", "Sample", "load_plan", "scenario_with", "FAULT_PATTERNS",
-           "DESIGN_PATTERNS", "MAX_SAMPLES"]  # fmt: skip
+           "DESIGN_PATTERNS", "MAX_SAMPLES", "CarriedFile"]  # fmt: skip
 
 MAX_SAMPLES = 1_000_000
 """Most samples a plan may hold (its chunks are listed when it runs)."""
@@ -254,6 +254,40 @@ class CampaignPlan:
     feasibility: bool = False
     search: SearchSpec | None = None
     source: dict[str, Any] = field(default_factory=dict)
+    files: tuple[CarriedFile, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.files:  # read once where the plan is made; the copy a worker unpickles keeps them
+            object.__setattr__(self, "files", _carried_files(self))
+
+    # ---- files --------------------------------------------------------------------------------
+    def on_this_machine(self) -> CampaignPlan:
+        """The plan with every carried parameter file available here: where the file at its path is missing or
+        differs from what the plan carries, the carried contents are written to a local cache and read from there.
+
+        A worker of a cluster without a shared filesystem flies exactly the files the plan was made with.
+
+        Returns
+        -------
+        CampaignPlan
+            ``self`` when every file is here as carried.
+        """
+        remap = {f.path: f.local_path() for f in self.files if f.role.endswith("params")}
+        remap = {a: b for a, b in remap.items() if a != b}
+        if not remap:
+            return self
+
+        def moved(spec: Any) -> Any:
+            if not isinstance(spec, str):
+                return spec
+            path, sep, name = spec.partition(":") if not Path(spec).exists() else (spec, "", "")
+            return remap[path] + sep + name if path in remap else spec
+
+        sc = self.scenario.replace(params=moved(self.scenario.params))
+        variants = tuple(
+            (n, tuple((k, moved(val) if k == "params" else val) for k, val in o)) for n, o in self.variants
+        )
+        return replace(self, scenario=sc, variants=variants, files=self.files)
 
     # ---- samples ------------------------------------------------------------------------------
     def sample(self, i: int) -> Sample:
@@ -387,14 +421,19 @@ class CampaignPlan:
         }
 
     def fingerprint(self) -> str:
-        """Hash of the resolved plan: an output folder belongs to exactly one plan.
+        """Hash of the resolved plan and of the contents of the files it reads (parameter files, plug-in sources):
+        an output folder belongs to exactly one plan, and editing a vehicle file makes a different plan.
 
         Returns
         -------
         str
-            16 hex digits of the SHA-256 of :meth:`resolved_mapping`.
+            16 hex digits of the SHA-256 of :meth:`resolved_mapping` (plus, if the plan reads files, their roles
+            and content hashes; not their paths, so a moved folder still resumes).
         """
-        text = json.dumps(self.resolved_mapping(), sort_keys=True, default=str)
+        r = self.resolved_mapping()
+        if self.files:
+            r["files"] = {f.role: f.sha256 for f in self.files}
+        text = json.dumps(r, sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     @classmethod
@@ -600,6 +639,73 @@ class CampaignPlan:
         CampaignPlan
         """
         return replace(self, **changes)
+
+
+@dataclass(frozen=True)
+class CarriedFile:
+    """A file a plan's runs read, carried with the plan (so that a worker needs no shared filesystem).
+
+    Attributes
+    ----------
+    role : str
+        What reads it: ``scenario.params``, ``variants[NAME].params`` or ``controllers[NAME]`` (a plug-in).
+    path : str
+        The path as the plan names it (a relative path is read from the working folder).
+    sha256 : str
+        16 hex digits of the SHA-256 of its bytes.
+    text : str
+        Its contents.
+    """
+
+    role: str
+    path: str
+    sha256: str
+    text: str
+
+    def local_path(self) -> str:
+        """``path`` when it holds these contents here, else a copy in the local cache (written once)."""
+        from ..files import local_copy
+
+        return local_copy(self.path, self.text)
+
+
+def _sha(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()[:16]
+
+
+def _param_file(spec: Any) -> str | None:
+    """The file of a parameter-set spec (``PATH``, ``PATH:NAME``) as written, or None for a built-in name."""
+    if not isinstance(spec, str):
+        return None
+    path = spec if Path(spec).exists() else spec.partition(":")[0]
+    return path if Path(path).is_file() else None
+
+
+def _carried_files(plan: CampaignPlan) -> tuple[CarriedFile, ...]:
+    """The parameter files and plug-in sources the runs of ``plan`` read, with their contents."""
+    from ..control.plugin import ControllerPlugin
+
+    found: list[tuple[str, str]] = []
+    f = _param_file(plan.scenario.params)
+    if f is not None:
+        found.append(("scenario.params", f))
+    for name, overrides in plan.variants:
+        f = _param_file(dict(overrides).get("params"))
+        if f is not None:
+            found.append((f"variants[{name}].params", f))
+    out = []
+    for role, path in found:
+        data = Path(path).read_bytes()
+        try:
+            text = data.decode("utf-8")
+        except UnicodeDecodeError:
+            raise InputError(f"{role}: {path} is not a UTF-8 text file") from None
+        out.append(CarriedFile(role, path, _sha(data), text))
+    for c in plan.controllers:  # a plug-in carries its own source (read when it was loaded); listed for the hash
+        carried = c.config.carried_source() if isinstance(c.config, ControllerPlugin) else None
+        if carried is not None:
+            out.append(CarriedFile(f"controllers[{c.name}]", carried[0], _sha(carried[1].encode()), carried[1]))
+    return tuple(out)
 
 
 def _stop_on_violation(value: Any, where: str) -> str | None:

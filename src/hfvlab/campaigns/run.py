@@ -160,7 +160,18 @@ def run_chunk(plan: CampaignPlan, chunk: int) -> list[dict[str, Any]]:
     -------
     list of dict
         The rows of :func:`sample_rows` for each sample of the chunk.
+
+    Raises
+    ------
+    PluginUnavailable
+        A plug-in of the plan could not be loaded in this process (its rows would say nothing of the controller).
     """
+    from ..control.plugin import PluginUnavailable, UnavailablePlugin
+
+    for c in plan.controllers:  # a worker that cannot load a plug-in stores nothing and says why
+        if isinstance(c.config, UnavailablePlugin):
+            raise PluginUnavailable(c.config.message)
+    plan = plan.on_this_machine()  # parameter files read from the copies the plan carries where they are not here
     rows: list[dict[str, Any]] = []
     for i in plan.chunks()[chunk]:
         rows.extend(sample_rows(plan, i))

@@ -184,11 +184,18 @@ class ControllerPlugin:
             "options": self.options(),
         }
 
+    def carried_source(self) -> tuple[str, str] | None:
+        """(absolute path, source text) of the Python file the plug-in was loaded from, read when it was loaded;
+        None for a plug-in from an installed module."""
+        carried: tuple[str, str] | None = getattr(self, "_carried", None)
+        return carried
+
     def __reduce__(self) -> Any:
         """Plug-ins loaded from a spec travel (e.g. to Dask workers) as that spec, plus any attributes set with
-        :meth:`with_options`, and are loaded again there."""
+        :meth:`with_options`, and are loaded again there. A plug-in from a file also carries the file's source,
+        so that a worker that cannot see the file (another folder, another machine) loads the same code."""
         if self.source:
-            return (_reload, (self.source, dict(getattr(self, "_overrides", {}))))
+            return (_reload, (self.source, dict(getattr(self, "_overrides", {})), self.carried_source()))
         return super().__reduce__()
 
     def with_options(self, **changes: Any) -> ControllerPlugin:
@@ -215,9 +222,39 @@ class ControllerPlugin:
         return new
 
 
-def _reload(spec: str, overrides: dict[str, Any]) -> ControllerPlugin:
-    plugin = load_plugin(spec)
-    return plugin.with_options(**overrides) if overrides else plugin
+class UnavailablePlugin:
+    """What a worker holds in place of a plug-in it could not load: the campaign fails with ``message``.
+
+    Unpickling never raises (an exception there would take the worker down and leave the client waiting);
+    the task that uses it raises :class:`PluginUnavailable` instead, which names the plug-in and the cause.
+    """
+
+    def __init__(self, source: str, message: str) -> None:
+        self.source = source
+        self.message = message
+
+
+class PluginUnavailable(InputError):
+    """A worker cannot load a plug-in of the plan (the campaign stops; no row is stored for it)."""
+
+
+def _reload(spec: str, overrides: dict[str, Any], carried: tuple[str, str] | None = None) -> Any:
+    try:
+        load_spec = spec
+        if carried is not None:
+            path, text = carried
+            from ..files import local_copy
+
+            local = local_copy(path, text)
+            load_spec = f"{local}:{spec.rpartition(':')[2]}"
+        plugin = load_plugin(load_spec)
+        plugin.source = spec
+        plugin._carried = carried  # type: ignore[attr-defined]  # a copy sent on carries the same source
+        return plugin.with_options(**overrides) if overrides else plugin
+    except Exception as exc:  # noqa: BLE001 - reported by the task that needs the plug-in, not by unpickling
+        import socket
+
+        return UnavailablePlugin(spec, f"controller {spec!r} cannot be loaded on {socket.gethostname()}: {exc}")
 
 
 def is_plugin_spec(text: str) -> bool:
@@ -260,11 +297,13 @@ def load_plugin(spec: str) -> ControllerPlugin:
         ``state_names`` are not unique, or it defines no ``step``.
     """
     mod_name, _, attr = spec.rpartition(":")
+    carried = None
     try:
         if mod_name.endswith(".py") or "/" in mod_name or Path(mod_name).exists():
             path = Path(mod_name).resolve()
             if not path.exists():
                 raise InputError(f"controller {spec!r}: no file {path}")
+            carried = (str(path), path.read_text(encoding="utf-8"))
             # a stable module name (Numba's cache of the user's compiled functions refers to it)
             name = "hfvlab_plugin_" + hashlib.sha1(str(path).encode()).hexdigest()[:12]
             module = sys.modules.get(name)
@@ -293,4 +332,5 @@ def load_plugin(spec: str) -> ControllerPlugin:
         raise InputError(f"controller {spec!r}: {attr} defines no step(t, xc, y, ref, p, xc_dot) (a @staticmethod "
                          "returning (Phi_cmd, de_cmd); docs/plugins.md)")  # fmt: skip
     obj.source = spec
+    obj._carried = carried  # type: ignore[attr-defined]
     return obj
