@@ -9,6 +9,7 @@ flown is a row with its status and message.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
@@ -237,17 +238,25 @@ def run_campaign(
     Raises
     ------
     InputError
-        A plan without controllers, or a folder holding something else.
+        A plan without controllers, a folder holding something else, or a folder another run holds.
     """
     if not plan.controllers:
         raise InputError(f"plan {plan.id} lists no controller to fly (a plan with only a [search] table runs with "
                          "`hfvlab search`)")  # fmt: skip
     store = CampaignStore(out_dir)
-    store.open_for(plan)
+    with store.lock():
+        store.open_for(plan)
+        _fly(plan, store, serial, scheduler, n_workers, progress, on_part)
+    return store
+
+
+def _fly(plan: CampaignPlan, store: CampaignStore, serial: bool, scheduler: str | None, n_workers: int | None,
+         progress: bool, on_part: Callable[[int], None] | None) -> None:  # fmt: skip
+    """Run the chunks of ``plan`` that ``store`` does not hold yet."""
     chunks = plan.chunks()
     todo = [k for k in range(len(chunks)) if k not in store.done_chunks()]
     if not todo:
-        return store
+        return
     executor = None if serial else DaskExecutor(scheduler, n_workers)  # an unreachable scheduler fails here, first
     bar = _Progress(plan, store, len(chunks) - len(todo), enabled=progress)
     _prewarm(plan)
@@ -258,17 +267,20 @@ def run_campaign(
         if on_part is not None:
             on_part(k)
 
+    interrupted = False
     try:
         if executor is None:
             for k in todo:
                 finished(k, run_chunk(plan, k))
         else:
             _run_dask(plan, todo, finished, executor)
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
         bar.close()
         if executor is not None:
-            executor.close()
-    return store
+            executor.close(fast=interrupted)
 
 
 class DaskExecutor:
@@ -310,8 +322,28 @@ class DaskExecutor:
                                         processes=True, dashboard_address=":0", silence_logs=logging.ERROR)  # fmt: skip
             self.client = Client(self.cluster)
 
-    def close(self) -> None:
-        """Close the client and the cluster it started."""
+    def close(self, fast: bool = False) -> None:
+        """Close the client and the cluster it started.
+
+        Parameters
+        ----------
+        fast : bool
+            On an interruption: do not wait for running tasks or for the workers to finish (each part is written
+            whole or not at all, so nothing is lost; the next run resumes).
+        """
+        if fast:
+            for name in ("distributed", "distributed.scheduler", "distributed.client", "distributed.nanny"):
+                logging.getLogger(name).setLevel(logging.CRITICAL)  # the cancelled tasks are no news
+            with contextlib.suppress(Exception):
+                self.client.close(timeout=0.5)
+            if self.cluster is not None:
+                with contextlib.suppress(Exception):
+                    for w in list(getattr(self.cluster, "workers", {}).values()):
+                        proc = getattr(getattr(w, "process", None), "process", None)  # the worker's OS process
+                        if proc is not None:
+                            proc.kill()
+                    self.cluster.close(timeout=0.5)
+            return
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()

@@ -4,6 +4,10 @@ Layout of a campaign folder::
 
     DIR/plan.json        the resolved plan, its fingerprint and the package version (written first)
     DIR/parts/chunk-00012.parquet   rows of one task (samples of chunk 12 x every controller)
+    DIR/.lock            held (flock) by the run that writes the folder; a second run is refused
+
+A folder left by a run killed before ``plan.json`` was written is taken as new; a part that cannot be read
+is removed (and said so) and its samples run again.
 
 A part is written to a temporary name and renamed, so a killed process leaves either the whole part
 or nothing. The part name is a function of the plan (chunk index), so a retried or repeated task
@@ -27,6 +31,7 @@ from .plan import CampaignPlan
 __all__ = ["CampaignStore", "KEY"]
 
 KEY = ("campaign", "sample", "controller")
+LOCK_NAME = ".lock"
 
 
 class CampaignStore:
@@ -63,6 +68,7 @@ class CampaignStore:
         """
         fp = plan.fingerprint()
         if self.plan_file.exists():
+            self._drop_unreadable_parts()
             try:
                 meta = json.loads(self.plan_file.read_text())
             except (OSError, json.JSONDecodeError) as exc:
@@ -73,16 +79,85 @@ class CampaignStore:
                     f"fingerprint {meta.get('fingerprint')}) than {plan.id} (fingerprint {fp}); choose another --out"
                 )
             return
-        if self.root.exists() and any(self.root.iterdir()):
+        if self.root.exists() and any(p for p in self.root.iterdir() if not self._half_made(p)):
             raise InputError(f"output folder {self.root} is not empty and holds no campaign; choose another --out")
-        self.parts.mkdir(parents=True, exist_ok=True)
+        self.root.mkdir(parents=True, exist_ok=True)
         meta = {
             "fingerprint": fp,
             "package_version": __version__,
             "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
             "plan": plan.resolved_mapping(),
         }
-        atomic_write_text(self.plan_file, json.dumps(meta, indent=2, default=str) + "\n")
+        atomic_write_text(self.plan_file, json.dumps(meta, indent=2, default=str) + "\n")  # first: it names the folder
+        self.parts.mkdir(exist_ok=True)
+
+    def _half_made(self, p: Path) -> bool:
+        """What a run killed before writing ``plan.json`` leaves: the lock, an empty ``parts/``, temporary files."""
+        if p.name == LOCK_NAME or (p.name.startswith(".") and ".tmp-" in p.name):
+            return True
+        return p == self.parts and p.is_dir() and not any(p.iterdir())
+
+    def _drop_unreadable_parts(self) -> None:
+        """Remove parts that cannot be read (a disk that filled up, a file damaged by hand): they run again."""
+        import sys
+
+        import pyarrow.parquet as pq
+
+        for f in sorted(self.parts.glob("chunk-*.parquet")) if self.parts.exists() else []:
+            try:
+                pq.read_metadata(f)
+            except Exception as exc:  # noqa: BLE001 - any unreadable part is recomputed
+                f.unlink()
+                print(f"hfvlab: {f} was unreadable ({type(exc).__name__}: {str(exc).splitlines()[0][:100]}); "
+                      "its samples run again", file=sys.stderr)  # fmt: skip
+
+    def lock(self) -> Any:
+        """Hold the folder for this process: a second run on the same folder is refused while this one lives.
+
+        The lock is an exclusive ``flock`` on ``DIR/.lock`` (released by the system when the process ends, also
+        when it is killed); the file names the holder for the message.
+
+        Returns
+        -------
+        context manager
+            Releases the lock on exit.
+
+        Raises
+        ------
+        InputError
+            Another process holds the folder.
+        """
+        import contextlib
+        import fcntl
+        import os
+        import socket
+
+        self.root.mkdir(parents=True, exist_ok=True)
+        path = self.root / LOCK_NAME
+        fh = path.open("a+")
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.seek(0)
+            holder = fh.read().strip() or "another process"
+            fh.close()
+            raise InputError(f"output folder {self.root} is in use by {holder}: wait for that run to end, or choose "
+                             "another --out") from None  # fmt: skip
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"hfvlab campaign run (pid {os.getpid()} on {socket.gethostname()}, since "
+                 f"{time.strftime('%Y-%m-%d %H:%M:%S')})")  # fmt: skip
+        fh.flush()
+
+        @contextlib.contextmanager
+        def held() -> Any:
+            try:
+                yield self
+            finally:
+                fcntl.flock(fh, fcntl.LOCK_UN)
+                fh.close()
+
+        return held()
 
     def manifest(self) -> dict[str, Any]:
         """The content of ``plan.json``.
@@ -165,6 +240,13 @@ class CampaignStore:
         files = sorted(self.parts.glob("chunk-*.parquet")) if self.parts.exists() else []
         if not files:
             return pd.DataFrame(columns=list(KEY))
-        df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+        frames = []
+        for f in files:
+            try:
+                frames.append(pd.read_parquet(f))
+            except Exception as exc:  # noqa: BLE001 - named, with the way out
+                raise InputError(f"{f}: unreadable part ({type(exc).__name__}); run the campaign again on this folder "
+                                 "to recompute it") from None  # fmt: skip
+        df = pd.concat(frames, ignore_index=True)
         df = df.drop_duplicates(subset=list(KEY), keep="last")
         return df.sort_values(["sample", "controller_index"]).reset_index(drop=True)
