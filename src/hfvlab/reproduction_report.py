@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -96,6 +97,75 @@ CLAIMS = (
 CONFS = ("as printed", "reproduction", "extension")
 
 
+TITLE = ("Reproduction of Lv, De Schutter, Wang, Shen: fuzzy adaptive zero-error-constrained tracking control for HFVs "
+         "with multiple unknown control directions")  # fmt: skip
+
+
+@dataclass
+class ReportContext:
+    """What the steps and sections of the report share: the inputs, the campaigns loaded once, and what is built.
+
+    ``figs`` holds every figure drawn, in the order drawn (name -> base64 PNG, caption); ``paths`` every file
+    written (the return value of :func:`write_reproduction`); ``verdicts`` is filled by :func:`_verdicts`.
+    """
+
+    out: Path
+    specs: list[Any]
+    results: dict[str, SimulationResult]
+    campaigns: dict[str, Any]
+    timings: dict[str, float]
+    cached: int
+    horizon: float | None
+    checks: list[Any] | None
+    frames: dict[str, pd.DataFrame]  # plan id -> the rows of its store
+    S: dict[str, RunSummary]  # run key -> summary
+    main: dict[str, dict[str, SimulationResult]]  # "printed", "repro" -> controller -> result on Section V
+    ext: SimulationResult  # the extension pca-search on Section V
+    suite: pd.DataFrame | None  # manoeuvres-v1 and baselines-v1 together, when baselines-v1 was flown
+    ctrls: list[str]  # the controllers of the direction campaigns
+    cases: list[Any]  # their cases (directions_report.CaseRow)
+    paths: dict[str, Path] = field(default_factory=dict)
+    figs: dict[str, tuple[str, str]] = field(default_factory=dict)
+    verdicts: dict[str, dict[str, Verdict]] = field(default_factory=dict)
+
+    def fig(self, name: str, f: Any, caption: str) -> None:
+        """Save figure ``f`` as ``name``, keep its PNG (base64) and caption for the report, and close it."""
+        from .plotting.style import close, save
+
+        save(f, self.out / name)  # the HTML embeds the PNG just written rather than drawing the figure a third time
+        self.figs[name] = (base64.b64encode((self.out / f"{name}.png").read_bytes()).decode("ascii"), caption)
+        self.paths[name] = self.out / f"{name}.png"
+        close(f)
+
+
+def _context(
+    out: Path,
+    specs: list[Any],
+    results: dict[str, SimulationResult],
+    campaigns: dict[str, Any],
+    timings: dict[str, float],
+    cached: int,
+    horizon: float | None,
+    checks: list[Any] | None,
+) -> ReportContext:
+    """The :class:`ReportContext` of a reproduction: its campaigns loaded, its runs summarised."""
+    from . import directions_report as dr
+    from .campaigns.builtin import DIRECTION_CONTROLLERS
+
+    frames = {pid: store.load() for pid, (_, _, store) in campaigns.items()}
+    ctrls = list(DIRECTION_CONTROLLERS)
+    suite = (pd.concat([frames[k] for k in ("manoeuvres-v1", "baselines-v1") if k in frames], ignore_index=True)
+             if "baselines-v1" in frames else None)  # fmt: skip
+    return ReportContext(
+        out=out, specs=specs, results=results, campaigns=campaigns, timings=timings, cached=cached, horizon=horizon,
+        checks=checks, frames=frames, S={k: summarize(k, r) for k, r in results.items()},
+        main={"printed": {n: results[f"printed/{n}"] for n in ("pca", "ccb", "cub")},
+              "repro": {f"{n}-repro": results[f"repro/{n}"] for n in ("pca", "ccb", "cub")}},
+        ext=results["extension/pca"], suite=suite, ctrls=ctrls,
+        cases=dr.case_table({k: frames[k] for k in DIRECTION_PLANS if k in frames}, ctrls),
+    )  # fmt: skip
+
+
 def write_reproduction(
     out: Path,
     specs: list[Any],
@@ -133,151 +203,216 @@ def write_reproduction(
         ``fig4`` ... ``failures``, ``directions_*`` (PNG paths), ``table1.csv``, ``table1.md``, ``report.md``,
         ``report.html``.
     """
-    from . import directions_report as dr
-    from .campaigns.builtin import DIRECTION_CONTROLLERS, deviations
-    from .control.presets import preset
-    from .plotting.figures import (
-        how_it_ended,
-        plot_failures,
-        plot_indices,
-        plot_nussbaum_cases,
-        plot_states,
-        plot_tracking,
-    )
-    from .plotting.style import close, save
+    ctx = _context(out, specs, results, campaigns, timings, cached, horizon, checks)
+    for draw in FIGURES:
+        draw(ctx)
+    _table1(ctx)
+    ctx.verdicts = _verdicts(ctx)
+    doc = Document(TITLE)
+    for section in SECTIONS:
+        section(doc, ctx)
+    ctx.paths["report.md"], ctx.paths["report.html"] = doc.write(out, "report")
+    return ctx.paths
 
-    paths: dict[str, Path] = {}
-    figs: dict[str, tuple[Any, str]] = {}
-    main = {
-        "printed": {n: results[f"printed/{n}"] for n in ("pca", "ccb", "cub")},
-        "repro": {f"{n}-repro": results[f"repro/{n}"] for n in ("pca", "ccb", "cub")},
-    }
-    ext = results["extension/pca"]
 
-    def fig(name: str, f: Any, caption: str) -> None:
-        save(f, out / name)  # the HTML embeds the PNG just written rather than drawing the figure a third time
-        figs[name] = (base64.b64encode((out / f"{name}.png").read_bytes()).decode("ascii"), caption)
-        paths[name] = out / f"{name}.png"
-        close(f)
+# ---- figures of the paper (in this order in the Figures section) --------------------------------------------------
 
-    # ---- figures --------------------------------------------------------------------------------------
-    fig("fig4", plot_tracking({**main["repro"], "pca-search": ext}),
-        "Fig. 4 (reproduction configuration and the extension pca-search): V and h with their references, applied "
-        "Phi and de; x marks the end of a run that failed")  # fmt: skip
-    longest = max(r.t_end_s for r in main["printed"].values())
-    fig("fig4_as_printed", plot_tracking(main["printed"]),
-        f"Fig. 4 as printed: the longest flight ends at {longest:.3g} s")  # fmt: skip
-    fig("fig5", plot_states(main["repro"], adaptive="pca-repro"),
-        "Fig. 5 (reproduction configuration): gamma, alpha, Q with their bounds, eta_1, eta_2; omega_i, N_i, Psi^, "
-        "||W^||, Upsilon^ of pca-repro")  # fmt: skip
-    fig("fig5_extension", plot_states({"pca-search": ext}, adaptive="pca-search"),
-        "Fig. 5 (extension pca-search): the states with their bounds and its adaptive estimates; each flip of the "
-        "sign search shows as omega_i -> -omega_i")  # fmt: skip
-    fig("fig5_as_printed", plot_states(main["printed"], adaptive="pca"), "Fig. 5 as printed")
+
+def _fig4(ctx: ReportContext) -> None:
+    """Fig. 4, tracking: the reproduction with the extension, and as printed."""
+    from .plotting.figures import plot_tracking
+
+    ctx.fig("fig4", plot_tracking({**ctx.main["repro"], "pca-search": ctx.ext}),
+            "Fig. 4 (reproduction configuration and the extension pca-search): (a) V and (c) h with their references "
+            "and boxes, (b), (d) their tracking errors (inset: the second half of the flight, the residual), (e) Phi "
+            "and (f) de applied, with the actuator limits (insets: the first 5 s); x marks the end of a run that "
+            "ended, o where a run that flew on first left a box")  # fmt: skip
+    longest = max(r.t_end_s for r in ctx.main["printed"].values())
+    ctx.fig("fig4_as_printed", plot_tracking(ctx.main["printed"]),
+            f"Fig. 4 as printed: the longest flight ends at {longest:.3g} s")  # fmt: skip
+
+
+def _fig5(ctx: ReportContext) -> None:
+    """Fig. 5, states and adaptive estimates: the reproduction, the extension, as printed."""
+    from .plotting.figures import plot_states
+
+    ctx.fig("fig5", plot_states(ctx.main["repro"], adaptive="pca-repro"),
+            "Fig. 5 (reproduction configuration): (a)-(c) gamma, alpha, Q with their bounds, (d), (e) eta_1, eta_2, "
+            "each with a zoom over the first 5 s (scaled by the runs that flew; a diverging run leaves it); (f)-(j) "
+            "omega_i, N_i, Psi^, ||W^||, Upsilon^ of pca-repro, each legend entry with its first and last value")  # fmt: skip
+    ctx.fig("fig5_extension", plot_states({"pca-search": ctx.ext}, adaptive="pca-search"),
+            "Fig. 5 (extension pca-search): the states with their bounds and its adaptive estimates; each flip of the "
+            "sign search shows as omega_i -> -omega_i")  # fmt: skip
+    ctx.fig("fig5_as_printed", plot_states(ctx.main["printed"], adaptive="pca"), "Fig. 5 as printed")
+
+
+def _fig6(ctx: ReportContext) -> None:
+    """Fig. 6, the Table I indices of the six Section V runs against the paper's."""
+    from .plotting.figures import how_it_ended, plot_indices
+
+    main = ctx.main
     ours = {n: dict(r.metrics) for n, r in main["repro"].items()}
-    ours["pca-search"] = dict(ext.metrics)
+    ours["pca-search"] = dict(ctx.ext.metrics)
     ours.update({n: dict(r.metrics) for n, r in main["printed"].items()})
-    runs6 = {**main["repro"], "pca-search": ext, **main["printed"]}
+    runs6 = {**main["repro"], "pca-search": ctx.ext, **main["printed"]}
     ended = {n: how_it_ended(r) for n, r in runs6.items() if not r.ok}
-    fig("fig6", plot_indices(ours, PAPER_TABLE_I, title="Table I indices: reproduction (-repro), extension "
-                                                          "(pca-search), as printed, and the paper (hatched); each over "
-                                                          "the time the run flew", ended=ended),
-        "Fig. 6: the Table I indices as grouped bars (log scale). Cross-hatched, hollow bars are runs that did not fly "
-        "the horizon inside the boxes (" + (", ".join(f"{n}: {t}" for n, t in ended.items()) or "none") + "): their "
-        "indices are not comparable and are not compared")  # fmt: skip
-    fig("fig7", plot_nussbaum_cases(results["repro/case1"], results["repro/case2"],
-                                    title="Fig. 7, reproduction configuration (pca-repro on paper-repro-case1/2-v1)"),
-        "Fig. 7 (reproduction configuration): omega_i and N_i for omega_i(0) = -0.05 (Case 1) and +0.05 (Case 2)")  # fmt: skip
-    fig("fig7_extension", plot_nussbaum_cases(results["extension/case1"], results["extension/case2"],
-                                              title="Fig. 7, extension (pca-search on paper-repro-case1/2-v1)",
-                                              log_time=True),
-        "Fig. 7 (extension pca-search): omega_i and N_i for omega_i(0) = -0.05 (Case 1) and +0.05 (Case 2), time on a "
-        "symmetric-log axis; a jump of omega_i between +-0.05 is a flip of the sign search")  # fmt: skip
-    fig("fig7_as_printed", plot_nussbaum_cases(results["printed/case1"], results["printed/case2"],
-                                               title="Fig. 7 as printed (pca on paper-case1/2-v1)"),
-        "Fig. 7 as printed")  # fmt: skip
+    ctx.fig("fig6", plot_indices(ours, PAPER_TABLE_I, title="Table I indices: reproduction (-repro), extension "
+                                                              "(pca-search), as printed, and the paper (hatched); each "
+                                                              "over the time the run flew", ended=ended),
+            "Fig. 6: the Table I indices as grouped bars (log scale). Cross-hatched, hollow bars are runs that did not "
+            "fly the horizon inside the boxes (" + (", ".join(f"{n}: {t}" for n, t in ended.items()) or "none") + "): "
+            "their indices are not comparable and are not compared")  # fmt: skip
+
+
+def _fig7(ctx: ReportContext) -> None:
+    """Fig. 7, omega_i and N_i from omega_i(0) = -0.05 and +0.05: the reproduction, the extension, as printed."""
+    from .plotting.figures import plot_nussbaum_cases
+
+    results = ctx.results
+    ctx.fig("fig7", plot_nussbaum_cases(results["repro/case1"], results["repro/case2"],
+                                        title="Fig. 7, reproduction configuration (pca-repro on paper-repro-case1/2-v1)"),
+            "Fig. 7 (reproduction configuration): omega_i and N_i for omega_i(0) = -0.05 (Case 1) and +0.05 (Case 2)")  # fmt: skip
+    ctx.fig("fig7_extension", plot_nussbaum_cases(results["extension/case1"], results["extension/case2"],
+                                                  title="Fig. 7, extension (pca-search on paper-repro-case1/2-v1)",
+                                                  log_time=True),
+            "Fig. 7 (extension pca-search): omega_i and N_i for omega_i(0) = -0.05 (Case 1) and +0.05 (Case 2), time on "
+            "a symmetric-log axis; a jump of omega_i between +-0.05 is a flip of the sign search")  # fmt: skip
+    ctx.fig("fig7_as_printed", plot_nussbaum_cases(results["printed/case1"], results["printed/case2"],
+                                                   title="Fig. 7 as printed (pca on paper-case1/2-v1)"),
+            "Fig. 7 as printed")  # fmt: skip
+
+
+def _fig_failures(ctx: ReportContext) -> None:
+    """The failed runs of the paper's cases, each state normalised by its box (drawn only if a run failed)."""
+    from .plotting.figures import plot_failures
+
+    results = ctx.results
     fails = {f"{k} on {results[k].meta['scenario_id']}": results[k] for k in
              ("printed/pca", "printed/ccb", "printed/cub", "printed/case1", "repro/pca", "repro/ccb", "repro/cub",
               "repro/case1", "extension/case1") if not results[k].ok}  # fmt: skip
     if fails:
-        fig("failures", plot_failures(fails),
-            "Failures: each state normalised by its box, (x - lo)/(hi - lo) (inside = grey band); the state that "
-            "ended the run is thick")  # fmt: skip
+        ctx.fig("failures", plot_failures(fails),
+                "Failures: each state normalised by its box, (x - lo)/(hi - lo) (inside = grey band); the state that "
+                "ended the run is thick")  # fmt: skip
 
-    # ---- Table I ---------------------------------------------------------------------------------------
+
+def _fig_inputs(ctx: ReportContext) -> None:
+    """The inputs as commanded and as applied: the reverse faults of Section V made visible."""
+    from .plotting.figures import plot_inputs
+
+    ctx.fig("inputs", plot_inputs({**ctx.main["repro"], "pca-search": ctx.ext}),
+            "Inputs (reproduction configuration and extension): (a) Phi and (b) de as commanded (thin) and applied "
+            "(thick) with the actuator limits; with both actuators reversed the applied elevator is the command's "
+            "mirror image; (c), (d) the rates of the applied inputs (Table I's MACA of Phi' and de')")  # fmt: skip
+
+
+def _fig_linear(ctx: ReportContext) -> None:
+    """Poles and zeros of the vehicle at the Section V trim: why a wrong elevator sign leaves no time."""
+    from .linear import linearize
+    from .plant import load_parameters
+    from .plotting.linear import plot_pole_zero
+
+    first = ctx.results["printed/pca"].meta
+    lin = linearize(load_parameters(first["parameter_set"]), 7700.0, 88000.0)
+    sp = max(p.real for m in lin.modes() if m.name == "short period" for p in m.poles)
+    rhp = [z.real for z in lin.zeros(("h",), ("de",)) if z.real > 1.0 and abs(z.imag) < 1e-9]
+    ctx.fig("linear", plot_pole_zero(lin),
+            f"The {lin.params_name} vehicle linearised at the Section V trim (7700 ft/s, 88 000 ft; `hfvlab linearize`): "
+            f"the short period has an unstable real root at +{sp:.3g} 1/s (it doubles in {0.693 / sp:.2g} s), and h "
+            f"responds to de through a right-half-plane zero at +{rhp[0]:.3g} 1/s; with the elevator's direction wrong, "
+            "a controller pushes this root instead of holding it")  # fmt: skip
+
+
+FIGURES = (_fig4, _fig5, _fig6, _fig7, _fig_inputs, _fig_linear, _fig_failures)
+
+
+# ---- Table I and the verdicts --------------------------------------------------------------------------------------
+
+
+def _table1(ctx: ReportContext) -> None:
+    """Write ``table1.csv`` and ``table1.md``: the Section V runs of the three configurations."""
     rows = []
     for conf, label in (("printed", "as printed"), ("repro", "reproduction")):
         for name in ("ccb", "cub", "pca"):
             key = name if conf == "printed" else f"{name}-repro"
-            r = main[conf][key]
+            r = ctx.main[conf][key]
             rows.append({"configuration": label, "controller": key, "status": r.status.name, "t_end_s": r.t_end_s,
                          "horizon_s": float(r.meta["horizon_s"]), **r.metrics})  # fmt: skip
+    ext = ctx.ext
     rows.append({"configuration": "extension", "controller": "pca-search", "status": ext.status.name,
                  "t_end_s": ext.t_end_s, "horizon_s": float(ext.meta["horizon_s"]), **ext.metrics})  # fmt: skip
-    csv_path, md_path = write_table1(rows, out)
-    paths["table1.csv"], paths["table1.md"] = csv_path, md_path
+    ctx.paths["table1.csv"], ctx.paths["table1.md"] = write_table1(rows, ctx.out)
 
-    # ---- the direction campaigns -------------------------------------------------------------------------
-    frames = {pid: store.load() for pid, (_, _, store) in campaigns.items()}
-    ctrls = list(DIRECTION_CONTROLLERS)
-    cases = dr.case_table({k: frames[k] for k in DIRECTION_PLANS if k in frames}, ctrls)
 
-    # ---- verdicts -----------------------------------------------------------------------------------------
-    S = {k: summarize(k, r) for k, r in results.items()}
+def _sign_success(ctx: ReportContext) -> dict[str, tuple[dict[str, dict[str, float]], dict[str, bool] | None]]:
+    """Per configuration: the success [%] of each controller per fault pattern of its signs-design plan, and which
+    patterns a perfect tracker can fly (``None`` if the plan does not say)."""
     signs: dict[str, Any] = {}
     for pid, conf in (("signs-design-v1", "as printed"), ("signs-design-repro-v1", "reproduction"),
                       ("signs-design-directions-v1", "directions")):  # fmt: skip
-        if pid in frames:
-            df = frames[pid]
-            t = summary_tables(df, list(campaigns[pid][1].names)).get("success")
+        if pid in ctx.frames:
+            df = ctx.frames[pid]
+            t = summary_tables(df, list(ctx.campaigns[pid][1].names)).get("success")
             feas = dict(df.drop_duplicates("sample").set_index("pattern")["feasible"]) if "feasible" in df else None
             signs[conf] = ({c: dict(t[c]) for c in t.columns} if t is not None else {}, feas)
     if "directions" in signs and "reproduction" in signs:  # the extension against the same CCB as the reproduction
         succ = {**signs["reproduction"][0], "pca-search": signs["directions"][0].get("pca-search", {})}
         signs["extension"] = (succ, signs["directions"][1])
-    full = frames.get("signs-full-v1")
+    return signs
+
+
+def _direction_cases(ctx: ReportContext, pref: str) -> list[Any]:
+    """The cases of the title claim: the direction campaigns, or for the printed design its four fault patterns."""
+    from . import directions_report as dr
+
+    if pref != "printed":
+        return ctx.cases
+    full = ctx.frames.get("signs-full-v1")
+    if full is None:
+        return []
+    ok = full[full["controller"] == "pca"]["ok"].astype(bool)
+    return [dr.CaseRow("4 fault patterns of paper-v1", {"pca": bool(ok.all())}, {"pca": f"{int(ok.sum())}/{len(ok)}"})]
+
+
+def _verdicts(ctx: ReportContext) -> dict[str, dict[str, Verdict]]:
+    """The verdict on each claim of ``CLAIMS`` in each configuration of ``CONFS``."""
+    S, frames = ctx.S, ctx.frames
+    signs = _sign_success(ctx)
     verdicts: dict[str, dict[str, Verdict]] = {}
-    suite = (pd.concat([frames[k] for k in ("manoeuvres-v1", "baselines-v1") if k in frames], ignore_index=True)
-             if "baselines-v1" in frames else None)  # fmt: skip
     for conf, pref, pca, ccb in (("as printed", "printed", "pca", "ccb"), ("reproduction", "repro", "pca-repro", "ccb-repro"),
                                  ("extension", "extension", "pca-search", "ccb-repro")):  # fmt: skip
         p = S[f"{pref}/pca"]
         c, u = (S["printed/ccb"], S["printed/cub"]) if pref == "printed" else (S["repro/ccb"], S["repro/cub"])
         full_id = "signs-full-v1" if pref == "printed" else "signs-full-repro-v1"
-        cub_name = "cub" if pref == "printed" else "cub-repro"
-        u0 = _unfaulted(frames.get(full_id), cub_name)
+        u0 = _unfaulted(frames.get(full_id), "cub" if pref == "printed" else "cub-repro")
         if pref == "printed":
             common = bl.effort_ratios(frames["signs-full-v1"], "pca", "ccb") if "signs-full-v1" in frames else None
         else:
-            common = bl.effort_ratios(suite, pca, ccb) if suite is not None else None
-        und = S.get(f"{pref}/pca-undisturbed")
-        if pref == "printed":
-            ok = full[full["controller"] == "pca"]["ok"].astype(bool) if full is not None else None
-            cases_conf = ([dr.CaseRow("4 fault patterns of paper-v1", {"pca": bool(ok.all())},
-                                      {"pca": f"{int(ok.sum())}/{len(ok)}"})] if ok is not None else [])  # fmt: skip
-        else:
-            cases_conf = cases
+            common = bl.effort_ratios(ctx.suite, pca, ccb) if ctx.suite is not None else None
+        cases = _direction_cases(ctx, pref)
+        succ, feas = signs.get(conf, ({}, None))
         verdicts[conf] = {
-            "zero": verdict_zero_error(p, und),
+            "zero": verdict_zero_error(p, S.get(f"{pref}/pca-undisturbed")),
             "box": verdict_constraints(p),
             "bounded": verdict_bounded(p),
             "cub": verdict_cub_fails(u, p, u0),
             "effort": verdict_effort(p, c, common),
             "fig7": verdict_fig7(S[f"{pref}/case1"], S[f"{pref}/case2"]),
-            "signs": verdict_signs(signs.get(conf, ({}, None))[0], pca, ccb, signs.get(conf, ({}, None))[1]),
-            "directions": verdict_directions(
-                {r.case: r.passed.get(pca, False) for r in cases_conf},
-                {r.case: r.text.get(pca, "") for r in cases_conf},
-                pca,
-            ),  # fmt: skip
-        }
+            "signs": verdict_signs(succ, pca, ccb, feas),
+            "directions": verdict_directions({r.case: r.passed.get(pca, False) for r in cases},
+                                             {r.case: r.text.get(pca, "") for r in cases}, pca),
+        }  # fmt: skip
+    return verdicts
 
-    # ---- document --------------------------------------------------------------------------------------
-    doc = Document("Reproduction of Lv, De Schutter, Wang, Shen: fuzzy adaptive zero-error-constrained tracking "
-                   "control for HFVs with multiple unknown control directions")  # fmt: skip
-    if horizon is not None:
-        doc.para(f"**Shortened run**: every flight and campaign was cut to {horizon:g} s (`--horizon`); the verdicts "
-                 "below speak of these shortened flights, not of the paper's 400 s.")  # fmt: skip
+
+# ---- the sections of the report, in order (SECTIONS) ---------------------------------------------------------------
+
+
+def _section_intro(doc: Document, ctx: ReportContext) -> None:
+    """The shortened-run warning, if any, and the three configurations reported."""
+    if ctx.horizon is not None:
+        doc.para(f"**Shortened run**: every flight and campaign was cut to {ctx.horizon:g} s (`--horizon`); the "
+                 "verdicts below speak of these shortened flights, not of the paper's 400 s.")  # fmt: skip
     doc.para(
         "Three configurations are reported (D24): **as printed** (scenario `paper-v1`, presets `pca`, `ccb`, `cub`, "
         "exactly as Section V and docs/decisions.md state); **reproduction** (scenario `paper-repro-v1`, presets "
@@ -289,6 +424,11 @@ def write_reproduction(
         "and objective as PCA, each where its assumptions hold (Baselines, below); hfvlab 0.1's, which failed even "
         "there, are kept as `ccb-repro-v1`, `cub-repro-v1`."
     )
+
+
+def _section_verdicts(doc: Document, ctx: ReportContext) -> None:
+    """Verdicts: the claim x configuration table, the evidence of each, and how a verdict is decided."""
+    verdicts = ctx.verdicts
     doc.heading("Verdicts")
     doc.table(["claim", *CONFS], [[text, *[verdicts[c][key].level for c in CONFS]] for key, text in CLAIMS])
     doc.heading("Evidence", 3)
@@ -300,6 +440,12 @@ def write_reproduction(
     doc.heading("How a verdict is decided", 3)
     doc.bullets([f"{text}: {VERDICT_RULES[key]}" for key, text in CLAIMS])
 
+
+def _section_directions(doc: Document, ctx: ReportContext) -> None:
+    """The unknown directions: every case of the direction campaigns per controller, and the 1000 s windows."""
+    from . import directions_report as dr
+
+    ctrls, cases = ctx.ctrls, ctx.cases
     doc.heading("The unknown directions: every case, one configuration")
     doc.para("Each configuration flies every case below with no per-case change. A case passes when every run of it "
              "flew its horizon inside every box (Monte Carlo: at least 95 % of the draws a perfect tracker can fly, in "
@@ -311,242 +457,177 @@ def write_reproduction(
               [[r.case, *[("pass " if r.passed[c] else "FAIL ") + r.text[c] for c in ctrls]] for r in cases]
               + [["every case", *[("yes" if all(r.passed[c] for r in cases) else
                                    f"no ({sum(r.passed[c] for r in cases)}/{len(cases)} cases)") for c in ctrls]]])  # fmt: skip
-    if "long-horizon-v1" in frames:
-        fig("directions_windows", dr.plot_windows(frames["long-horizon-v1"], ctrls),
-            "1000 s flights: RMS of h~ and V~ per 50 s window, with and without the disturbances, one line per fault "
-            "pattern that flew; a rising tail is late growth")  # fmt: skip
-        doc.image("directions_windows.png", *figs["directions_windows"])
+    if "long-horizon-v1" in ctx.frames:
+        ctx.fig("directions_windows", dr.plot_windows(ctx.frames["long-horizon-v1"], ctrls),
+                "1000 s flights: RMS of h~ and V~ per 50 s window, with and without the disturbances, one line per "
+                "fault pattern that flew; a rising tail is late growth")  # fmt: skip
+        doc.image("directions_windows.png", *ctx.figs["directions_windows"])
 
-    if "ablation-directions-v1" in frames:
-        doc.heading("Is the adaptation the mechanism? Each adaptive part frozen or off", 3)
-        doc.para("On the four fault patterns with every omega_i(0) = +0.05 and -0.05 (8 runs): each Nussbaum adaptation "
-                 "frozen at omega_i(0) (gamma_i = 0), each channel's sign search off, each of Gamma, rho, upsilon "
-                 "switched off in every channel. A part whose removal changes the set of runs that fly *changes what "
-                 "flies*; otherwise it is *inert* here. A Nussbaum whose freezing changes nothing has found no direction.")  # fmt: skip
-        doc.table(["preset", "part removed", "flown", "verdict", "what changed"],
-                  dr.ablation_table(frames["ablation-directions-v1"], ["pca-repro", "pca-search"]))  # fmt: skip
 
+def _section_ablation(doc: Document, ctx: ReportContext) -> None:
+    """Each adaptive part frozen or off (``ablation-directions-v1``): does it change what flies?"""
+    from . import directions_report as dr
+
+    if "ablation-directions-v1" not in ctx.frames:
+        return
+    doc.heading("Is the adaptation the mechanism? Each adaptive part frozen or off", 3)
+    doc.para("On the four fault patterns with every omega_i(0) = +0.05 and -0.05 (8 runs): each Nussbaum adaptation "
+             "frozen at omega_i(0) (gamma_i = 0), each channel's sign search off, each of Gamma, rho, upsilon "
+             "switched off in every channel. A part whose removal changes the set of runs that fly *changes what "
+             "flies*; otherwise it is *inert* here. A Nussbaum whose freezing changes nothing has found no direction.")  # fmt: skip
+    doc.table(["preset", "part removed", "flown", "verdict", "what changed"],
+              dr.ablation_table(ctx.frames["ablation-directions-v1"], ["pca-repro", "pca-search"]))  # fmt: skip
+
+
+def _section_elevator(doc: Document, ctx: ReportContext) -> None:
+    """The elevator's Nussbaum adaptation gain swept: can it find the elevator's direction in time?"""
+    results = ctx.results
     elev = sorted({k.split("gamma4=")[1] for k in results if k.startswith("elevator/")}, key=float)
-    if elev:
-        doc.heading("Can the paper's adaptation find the elevator's direction in time?", 3)
-        w0 = float(results[f"elevator/wrong gamma4={elev[0]}"]["omega4"][0])
-        dist = _zero_distance(4, w0)
-        rows_e = []
-        for g in elev:
-            right, wrong = results[f"elevator/right gamma4={g}"], results[f"elevator/wrong gamma4={g}"]
-            w4 = wrong["omega4"]
-            moved = float(np.nanmax(np.abs(w4[np.isfinite(w4)] - w0)))
-            rows_e.append([g, "flies" if right.ok else f"{right.status.name} at {right.t_end_s:.3g} s ({_channel(right)})",
-                           "flies" if wrong.ok else f"{wrong.status.name} at {wrong.t_end_s:.3g} s ({_channel(wrong)})",
-                           moved, moved / dist])  # fmt: skip
-        T = results[f"elevator/right gamma4={elev[0]}"].meta["horizon_s"]
-        doc.para(f"pca-repro with the elevator's Nussbaum adaptation gain gamma_4 swept, {T:g} s of paper-repro-v1 with "
-                 "the throttle reversed and the elevator reversed (N_4(omega_4(0)) has the right sign) or not (the wrong "
-                 f"sign). From omega_4(0) = {w0:g} the nearest zero of N_4 is {dist:.3g} away: to find the elevator's "
-                 "direction the adaptation (15) must move omega_4 that far before Q leaves its box. The largest move it "
-                 "makes before the wrong-sign run ends is below; a gamma_4 large enough to move it further also upsets "
-                 "the right-sign flight (or still loses Q).")  # fmt: skip
-        doc.table(["gamma_4", "elevator reversed (right sign)", "not reversed (wrong sign)", "largest |omega_4 - omega_4(0)|",
-                   "fraction of the distance to a zero"], rows_e)  # fmt: skip
+    if not elev:
+        return
+    doc.heading("Can the paper's adaptation find the elevator's direction in time?", 3)
+    w0 = float(results[f"elevator/wrong gamma4={elev[0]}"]["omega4"][0])
+    dist = _zero_distance(4, w0)
+    rows_e = []
+    for g in elev:
+        right, wrong = results[f"elevator/right gamma4={g}"], results[f"elevator/wrong gamma4={g}"]
+        w4 = wrong["omega4"]
+        moved = float(np.nanmax(np.abs(w4[np.isfinite(w4)] - w0)))
+        rows_e.append([g, "flies" if right.ok else f"{right.status.name} at {right.t_end_s:.3g} s ({_channel(right)})",
+                       "flies" if wrong.ok else f"{wrong.status.name} at {wrong.t_end_s:.3g} s ({_channel(wrong)})",
+                       moved, moved / dist])  # fmt: skip
+    T = results[f"elevator/right gamma4={elev[0]}"].meta["horizon_s"]
+    doc.para(f"pca-repro with the elevator's Nussbaum adaptation gain gamma_4 swept, {T:g} s of paper-repro-v1 with "
+             "the throttle reversed and the elevator reversed (N_4(omega_4(0)) has the right sign) or not (the wrong "
+             f"sign). From omega_4(0) = {w0:g} the nearest zero of N_4 is {dist:.3g} away: to find the elevator's "
+             "direction the adaptation (15) must move omega_4 that far before Q leaves its box. The largest move it "
+             "makes before the wrong-sign run ends is below; a gamma_4 large enough to move it further also upsets "
+             "the right-sign flight (or still loses Q).")  # fmt: skip
+    doc.table(["gamma_4", "elevator reversed (right sign)", "not reversed (wrong sign)", "largest |omega_4 - omega_4(0)|",
+               "fraction of the distance to a zero"], rows_e)  # fmt: skip
 
-    if "deviations-v1" in frames:
-        doc.heading("Deviations from the printed design, each reverted alone", 3)
-        why = _why(results)
-        pr, ps, pp = preset("pca-repro"), preset("pca-search"), preset("pca")
-        tab = {(r[0], r[1]): r for r in dr.deviation_table(frames["deviations-v1"], ["pca-repro", "pca-search"])}
-        labels = list(dict.fromkeys([lab for b in ("pca-repro", "pca-search") for lab, _ in deviations(b)]))
-        dev_rows = []
-        for lab in labels:
-            keys = dict(deviations("pca-search")).get(lab) or dict(deviations("pca-repro"))[lab]
-            cells = [lab, _value(pp, keys), _value(pr, keys), _value(ps, keys)]
-            for who in ("pca-repro", "pca-search"):
-                dev = tab.get((who, f"without {lab}"))
-                cell = "-" if dev is None else f"{dev[2].split(' (')[0]} ({dev[3]})"
-                if dev is not None and lab == "sigma floor" and "long-horizon-v1" in frames:
-                    cell += "; 1000 s: " + _long_without(frames["long-horizon-v1"], who)
-                if dev is not None and lab == "nussbaum magnitude" and "omega-grid-magnitude-v1" in frames:
-                    cell += " (a no-op at +-0.05 by construction); omega(0) grid, all four equal: " + _grid_without(
-                        frames["omega-grid-v1"], frames["omega-grid-magnitude-v1"], who
-                    )
-                cells.append(cell)
-            cells.append(why.get(lab, ""))
-            dev_rows.append(cells)
-        seed = [f"without seed: {S[k].status} at {S[k].t_end_s:.3g} s" for k in ("ablation/without seed",
-                                                                                  "extension/without seed")]  # fmt: skip
-        dev_rows.append(["seed", "0 (D12)", "1 (`paper-repro-v1`)", "1", *seed, why["seed"]])
-        doc.para("Each deviation of `pca-repro` and `pca-search` from Section V's printed values, the configuration with "
-                 "only that deviation reverted, flown on the 8 runs above (the seed row flies the preset on `paper-v1`, "
-                 "seed 0): runs flown without it, and whether that changes what flies (base: "
-                 f"{_flown(frames['deviations-v1'], 'pca-repro')} for pca-repro, "
-                 f"{_flown(frames['deviations-v1'], 'pca-search')} for pca-search).")  # fmt: skip
-        doc.table(["deviation", "paper", "pca-repro", "pca-search", "without it: pca-repro", "without it: pca-search",
-                   "measurement"], dev_rows)  # fmt: skip
 
-    if "pareto-altitude-v1" in frames:
-        doc.heading("Better tracking at the same safety: the altitude loop's gain", 3)
-        pts = dr.pareto_points(frames["pareto-altitude-v1"], campaigns["pareto-altitude-v1"][1])
-        chosen = {b: dr.choose_point(pts, b) for b in ("pca-repro", "pca-search")}
-        fig("directions_pareto", dr.plot_pareto(pts, chosen, PAPER_TABLE_I["PCA"]["IAE_h"]),
+def _deviation_rows(ctx: ReportContext) -> list[list[Any]]:
+    """One row per deviation from the printed design: its values, the runs flown without it, and why it is there."""
+    from . import directions_report as dr
+    from .campaigns.builtin import deviations
+    from .control.presets import preset
+
+    frames, S = ctx.frames, ctx.S
+    why = _why(ctx.results)
+    pr, ps, pp = preset("pca-repro"), preset("pca-search"), preset("pca")
+    tab = {(r[0], r[1]): r for r in dr.deviation_table(frames["deviations-v1"], ["pca-repro", "pca-search"])}
+    labels = list(dict.fromkeys([lab for b in ("pca-repro", "pca-search") for lab, _ in deviations(b)]))
+    dev_rows = []
+    for lab in labels:
+        keys = dict(deviations("pca-search")).get(lab) or dict(deviations("pca-repro"))[lab]
+        cells = [lab, _value(pp, keys), _value(pr, keys), _value(ps, keys)]
+        for who in ("pca-repro", "pca-search"):
+            dev = tab.get((who, f"without {lab}"))
+            cell = "-" if dev is None else f"{dev[2].split(' (')[0]} ({dev[3]})"
+            if dev is not None and lab == "sigma floor" and "long-horizon-v1" in frames:
+                cell += "; 1000 s: " + _long_without(frames["long-horizon-v1"], who)
+            if dev is not None and lab == "nussbaum magnitude" and "omega-grid-magnitude-v1" in frames:
+                cell += " (a no-op at +-0.05 by construction); omega(0) grid, all four equal: " + _grid_without(
+                    frames["omega-grid-v1"], frames["omega-grid-magnitude-v1"], who
+                )
+            cells.append(cell)
+        cells.append(why.get(lab, ""))
+        dev_rows.append(cells)
+    seed = [f"without seed: {S[k].status} at {S[k].t_end_s:.3g} s" for k in ("ablation/without seed",
+                                                                              "extension/without seed")]  # fmt: skip
+    dev_rows.append(["seed", "0 (D12)", "1 (`paper-repro-v1`)", "1", *seed, why["seed"]])
+    return dev_rows
+
+
+def _section_deviations(doc: Document, ctx: ReportContext) -> None:
+    """Each deviation from the printed design reverted alone (``deviations-v1``)."""
+    if "deviations-v1" not in ctx.frames:
+        return
+    doc.heading("Deviations from the printed design, each reverted alone", 3)
+    dev_rows = _deviation_rows(ctx)
+    df = ctx.frames["deviations-v1"]
+    doc.para("Each deviation of `pca-repro` and `pca-search` from Section V's printed values, the configuration with "
+             "only that deviation reverted, flown on the 8 runs above (the seed row flies the preset on `paper-v1`, "
+             "seed 0): runs flown without it, and whether that changes what flies (base: "
+             f"{_flown(df, 'pca-repro')} for pca-repro, {_flown(df, 'pca-search')} for pca-search).")  # fmt: skip
+    doc.table(["deviation", "paper", "pca-repro", "pca-search", "without it: pca-repro", "without it: pca-search",
+               "measurement"], dev_rows)  # fmt: skip
+
+
+def _pareto_best(pts: Any, pdf: Any, pb: str) -> str | None:
+    """The best point of ``pb`` that flies the whole suite, and what the next points up lose (``None``: no point
+    flies it)."""
+    from . import directions_report as dr
+
+    p_b = pts[pts["base"] == pb]
+    full = p_b[p_b["flown"] == p_b["runs"]]
+    if full.empty:
+        return None
+    best = full["IAE_h"].idxmin()
+    bigger = p_b[(p_b["scale"] > full.loc[best, "scale"]) & (p_b["flown"] < p_b["runs"])]
+    txt = (f"{pb}: the lowest IAE_h among the points that fly all {int(full.loc[best, 'runs'])} runs is "
+           f"{full.loc[best, 'IAE_h']:.4g} ft s ({best}), {full.loc[best, 'IAE_h'] / PAPER_TABLE_I['PCA']['IAE_h']:.0f}x "
+           "the paper's 18.19.")  # fmt: skip
+    stops = []
+    for nxt in bigger.sort_values("scale").index[:2]:
+        f = pdf[(pdf["controller"] == nxt) & ~pdf["ok"].astype(bool)]
+        man = f["pattern"].map(lambda p: dr.split_case(p)[1])
+        by = f.assign(man=man).groupby("failure_channel").agg(n=("t_end_s", "size"), t=("t_end_s", "median"),
+                                                              man=("man", lambda m: ", ".join(sorted(set(m)))))  # fmt: skip
+        stops.append(f"{nxt} loses {len(f)} runs: " + "; ".join(
+            f"{int(r.n)} leave the {ch} box (median t = {r.t:.3g} s; {r.man})" for ch, r in by.iterrows()))  # fmt: skip
+    if stops:
+        txt += " The next points up: " + ". ".join(stops) + "."
+    return txt
+
+
+def _section_pareto(doc: Document, ctx: ReportContext) -> None:
+    """The altitude loop's gain scaled (``pareto-altitude-v1``): tracking against the smallest box margin."""
+    from . import directions_report as dr
+    from .feasibility import check_feasibility
+    from .scenarios.registry import scenario
+
+    if "pareto-altitude-v1" not in ctx.frames:
+        return
+    doc.heading("Better tracking at the same safety: the altitude loop's gain", 3)
+    pdf = ctx.frames["pareto-altitude-v1"]
+    pts = dr.pareto_points(pdf, ctx.campaigns["pareto-altitude-v1"][1])
+    chosen = {b: dr.choose_point(pts, b) for b in ("pca-repro", "pca-search")}
+    ctx.fig("directions_pareto", dr.plot_pareto(pts, chosen, PAPER_TABLE_I["PCA"]["IAE_h"]),
             "The altitude loop of each preset scaled by s over the manoeuvre suite (10 manoeuvres x 4 fault patterns): "
             "IAE_h and tail RMS h~ on the Section V climb (mean over the patterns that flew it) against the smallest "
             "box margin over the suite; filled: flies all 40 runs; circled: the chosen point")  # fmt: skip
-        doc.para("Rule: the chosen point is the lowest IAE_h on the climb among the points that fly all 40 runs with a "
-                 "smallest box margin at least that of the preset itself (s = 1). "
-                 + " ".join(f"{b}: {'chosen ' + c if c else 'no point qualifies (the preset does not fly the suite)'}."
-                            for b, c in chosen.items()))  # fmt: skip
-        pdf = frames["pareto-altitude-v1"]
-        for pb in ("pca-repro", "pca-search"):
-            p_b = pts[pts["base"] == pb]
-            full = p_b[p_b["flown"] == p_b["runs"]]
-            if full.empty:
-                continue
-            best = full["IAE_h"].idxmin()
-            bigger = p_b[(p_b["scale"] > full.loc[best, "scale"]) & (p_b["flown"] < p_b["runs"])]
-            txt = (f"{pb}: the lowest IAE_h among the points that fly all {int(full.loc[best, 'runs'])} runs is "
-                   f"{full.loc[best, 'IAE_h']:.4g} ft s ({best}), {full.loc[best, 'IAE_h'] / PAPER_TABLE_I['PCA']['IAE_h']:.0f}x "
-                   "the paper's 18.19.")  # fmt: skip
-            stops = []
-            for nxt in bigger.sort_values("scale").index[:2]:
-                f = pdf[(pdf["controller"] == nxt) & ~pdf["ok"].astype(bool)]
-                man = f["pattern"].map(lambda p: dr.split_case(p)[1])
-                by = f.assign(man=man).groupby("failure_channel").agg(n=("t_end_s", "size"), t=("t_end_s", "median"),
-                                                                      man=("man", lambda m: ", ".join(sorted(set(m)))))  # fmt: skip
-                stops.append(f"{nxt} loses {len(f)} runs: " + "; ".join(
-                    f"{int(r.n)} leave the {ch} box (median t = {r.t:.3g} s; {r.man})" for ch, r in by.iterrows()))  # fmt: skip
-            if stops:
-                txt += " The next points up: " + ". ".join(stops) + "."
+    doc.para("Rule: the chosen point is the lowest IAE_h on the climb among the points that fly all 40 runs with a "
+             "smallest box margin at least that of the preset itself (s = 1). "
+             + " ".join(f"{b}: {'chosen ' + c if c else 'no point qualifies (the preset does not fly the suite)'}."
+                        for b, c in chosen.items()))  # fmt: skip
+    for pb in ("pca-repro", "pca-search"):
+        txt = _pareto_best(pts, pdf, pb)
+        if txt is not None:
             doc.para(txt)
-        from .feasibility import check_feasibility
-        from .scenarios.registry import scenario as _scenario
-
-        f1 = check_feasibility(_scenario("paper-repro-v1"), grid_dt=1.0)
-        box = _scenario("paper-repro-v1").constraints
-        doc.para("What stops a closer approach is the boxes, not the altitude loop: a perfect tracker of the climb "
-                 f"already needs alpha up to {f1.peak('alpha_deg')[1]:.3f} deg ({box.alpha_deg[1] - f1.peak('alpha_deg')[1]:.3f} "
-                 f"deg below its {box.alpha_deg[1]:g} deg bound) and gamma from {f1.peak('gamma_deg')[0]:.3f} to "
-                 f"{f1.peak('gamma_deg')[1]:.3f} deg (box {box.gamma_deg[0]:g} .. {box.gamma_deg[1]:g} deg; "
-                 "`hfvlab feasibility paper-repro-v1`). A faster altitude loop adds its own transient to what the "
-                 "manoeuvre needs, on top of the flight-path and angle-of-attack loops' lags, and the first runs it "
-                 "loses leave the boxes named above.")  # fmt: skip
-        doc.table(["controller", "flown", "smallest margin", "IAE_h climb [ft s]", "tail RMS h~ [ft]"],
-                  [[c, f"{r.flown}/{r.runs}", r.margin, r.IAE_h, r.tail_rms_h] for c, r in pts.iterrows()])  # fmt: skip
-        doc.image("directions_pareto.png", *figs["directions_pareto"])
-
-    if "baselines-v1" in frames and suite is not None:
-        _baselines_section(doc, fig, figs, suite, out)
-
-    if checks:
-        doc.heading("Searches re-verified", 3)
-        doc.para(", ".join(f"`{c.preset}`" for c in checks) + " were chosen by `hfvlab search` (`src/hfvlab/data/searches`); the "
-                 "reproduction does not search again: it flies each on its last stage's plan and compares the "
-                 "objective with the preset's row of the recorded history, the row with the preset's parameters "
-                 "(verified: the same runs flown and J within 1e-6).")  # fmt: skip
-        doc.table(["preset", "stage", "row", "flown (recorded)", "flown (now)", "J (recorded)", "J (now)", "verified"],
-                  [[c.preset, c.stage, c.rank, f"{c.recorded_flown}/{c.runs}", f"{c.flown}/{c.runs}", c.recorded_J,
-                    c.J, "yes" if c.verified else "NO"] for c in checks])  # fmt: skip
-
-    doc.heading("What ran")
-    first = results["printed/pca"].meta
-    doc.bullets([
-        f"package version {__version__}; parameter set `{first['parameter_set']}` (the `flexible` set: the `rigid` "
-        "control-design coefficients plus three bending modes with illustrative couplings, docs/model.md); "
-        f"full nonlinear model; integrator `{first.get('method', 'rk4')}`, horizon {first['horizon_s']:g} s",
-        f"initial trim of the unperturbed set at (7700 ft/s, 88000 ft): alpha = {first['initial_trim']['alpha_deg']:.4f} "
-        "deg (paper: 1.6325 deg, from its own coefficient set; D6)",
-        f"{len(specs)} runs ({cached} from the cache) in {timings['runs_s']:.1f} s; campaigns in "
-        f"{timings['campaigns_s']:.1f} s",
-    ])  # fmt: skip
-    doc.table(["run", "scenario", "controller", "status", "flown [s]", "wall [s]", "failure"],
-              [[s.key, s.scenario.id, s.controller.name, results[s.key].status.name, results[s.key].t_end_s,
-                results[s.key].meta.get("wall_time_s", math.nan),
-                _msg(results[s.key])[:110]] for s in specs])  # fmt: skip
-
-    doc.heading("Table I: ours and the paper's")
-    doc.para("Indices over the time each run flew (D22); a run that failed early is not comparable with the "
-             "paper's 400 s values. The paper's Table I is itself inconsistent (D21: CUB, said to diverge, has the "
-             "lowest velocity IAE).")  # fmt: skip
-    import csv as _csv
-
-    with csv_path.open() as fh:
-        t1 = list(_csv.DictReader(fh))
-    doc.table(["source", "configuration", "controller", "status", "flown [s]", *METRIC_KEYS],
-              [[r["source"], r["configuration"], r["controller"], r["status"], _num(r["t_end_s"]),
-                *[_num(r[k]) for k in METRIC_KEYS]] for r in t1])  # fmt: skip
-
-    doc.heading("Figures")
-    for name, (b64, caption) in figs.items():
-        if not name.startswith(("directions_", "search_")):  # those are shown in their sections
-            doc.image(f"{name}.png", b64, caption)
-
-    doc.heading("Numerics and the undisturbed flight")
-    a, b = results["repro/pca"], results["repro/pca-dt-half"]
-    num_rows = []
-    for k in METRIC_KEYS:
-        x, y = a.metrics[k], b.metrics[k]
-        num_rows.append([k, x, y, (y - x) / x * 100 if x else math.nan])
-    doc.para(f"pca-repro on paper-repro-v1 as run ({a.meta.get('method', 'rk4')}) and with dt = 5e-4 s (D8): tracking "
-             "indices should agree within 1 %; rate indices depend on the step once robust terms chatter.")  # fmt: skip
-    doc.table(["index", "as run", "dt = 5e-4 s", "difference [%]"], num_rows)
-    for key in ("repro", "extension"):
-        u, d = S[f"{key}/pca-undisturbed"], S[f"{key}/pca"]
-        doc.para(f"Without the disturbances of D13 ({u.label}, {u.status}): RMS V~ {u.tail_early['V']:.3g} -> "
-                 f"{u.tail_late['V']:.3g} ft/s, RMS h~ {u.tail_early['h']:.3g} -> {u.tail_late['h']:.3g} ft (middle vs "
-                 f"last eighth). With them ({d.label}): RMS V~ {d.tail_early['V']:.3g} -> {d.tail_late['V']:.3g} ft/s, "
-                 f"RMS h~ {d.tail_early['h']:.3g} -> {d.tail_late['h']:.3g} ft.")  # fmt: skip
-
-    doc.heading("Campaigns")
-    for pid, (conf, plan, store) in campaigns.items():
-        df = frames[pid]
-        doc.heading(f"{pid} ({conf})", 3)
-        doc.para(f"{plan.description}. {df['sample'].nunique()} samples, {len(df)} runs; success rate [%] "
-                 f"(flew the horizon inside every box); full report: `hfvlab campaign report {store.root}`.")  # fmt: skip
-        if len(plan.names) > 4:
-            continue  # the ablations and the sweep: their tables are above
-        tables = summary_tables(df, list(plan.names))
-        if "success" in tables:
-            doc.dataframe(tables["success"])
-        if "feasible" in df.columns:
-            feas = df.drop_duplicates("sample")["feasible"].astype(bool)
-            sub = df[df["feasible"].astype(bool)]
-            if feas.all():
-                doc.para("Every sample can be flown inside the boxes by a perfect tracker (plant inversion): the table "
-                         "above is the success on the feasible samples.")  # fmt: skip
-                continue
-            doc.para(f"{int((~feas).sum())} of {len(feas)} samples cannot be flown inside the boxes even by a perfect "
-                     "tracker (plant inversion); " + ("success on the feasible samples only:" if not sub.empty else
-                                                      "no sample is left to fly."))  # fmt: skip
-            if not sub.empty:
-                t = sub.pivot_table(index="pattern", columns="controller", values="ok", aggfunc="mean") * 100
-                doc.dataframe(t.reindex(columns=[c for c in plan.names if c in t.columns]).round(1))
-
-    doc.heading("Largest differences from the paper")
-    doc.bullets(_differences(results, S))
-    md, html = doc.write(out, "report")
-    paths["report.md"], paths["report.html"] = md, html
-    return paths
+    f1 = check_feasibility(scenario("paper-repro-v1"), grid_dt=1.0)
+    box = scenario("paper-repro-v1").constraints
+    doc.para("What stops a closer approach is the boxes, not the altitude loop: a perfect tracker of the climb "
+             f"already needs alpha up to {f1.peak('alpha_deg')[1]:.3f} deg ({box.alpha_deg[1] - f1.peak('alpha_deg')[1]:.3f} "
+             f"deg below its {box.alpha_deg[1]:g} deg bound) and gamma from {f1.peak('gamma_deg')[0]:.3f} to "
+             f"{f1.peak('gamma_deg')[1]:.3f} deg (box {box.gamma_deg[0]:g} .. {box.gamma_deg[1]:g} deg; "
+             "`hfvlab feasibility paper-repro-v1`). A faster altitude loop adds its own transient to what the "
+             "manoeuvre needs, on top of the flight-path and angle-of-attack loops' lags, and the first runs it "
+             "loses leave the boxes named above.")  # fmt: skip
+    doc.table(["controller", "flown", "smallest margin", "IAE_h climb [ft s]", "tail RMS h~ [ft]"],
+              [[c, f"{r.flown}/{r.runs}", r.margin, r.IAE_h, r.tail_rms_h] for c, r in pts.iterrows()])  # fmt: skip
+    doc.image("directions_pareto.png", *ctx.figs["directions_pareto"])
 
 
-def _long_without(df: Any, base: str) -> str:
-    """The 1000 s flights of ``base`` with and without its sigma floor: flown per variant and how the others end."""
-    from .directions_report import split_case
-
-    variant = df["pattern"].map(lambda p: split_case(p)[1])
-    out = []
-    for v in ("disturbed", "undisturbed"):
-        with_, without = (df[(df["controller"] == c) & (variant == v)] for c in (base, f"{base} without sigma floor"))
-        bad = without[~without["ok"].astype(bool)]
-        ends = ", ".join(f"{n} {st}" for st, n in bad["status"].value_counts().sort_index().items())
-        how = "" if bad.empty else f", the others end {ends} (median {bad['t_end_s'].median():.0f} s)"
-        out.append(f"{v} {int(without['ok'].sum())}/{len(without)} without, "
-                   f"{int(with_['ok'].sum())}/{len(with_)} with{how}")  # fmt: skip
-    return "; ".join(out)
-
-
-def _baselines_section(doc: Document, fig: Any, figs: dict[str, tuple[Any, str]], suite: Any, out: Path) -> None:
+def _section_baselines(doc: Document, ctx: ReportContext) -> None:
     """The baselines tuned as well as PCA, where each flies, and the price of unknown directions."""
     from . import directions_report as dr
     from .campaigns.builtin import BASELINES
 
+    suite = ctx.suite
+    if "baselines-v1" not in ctx.frames or suite is None:
+        return
     doc.heading("Baselines tuned as well as PCA")
     doc.para("Each compared preset was chosen by `hfvlab search` with the same budget (distinct configurations "
              "evaluated) and the same objective J = 10 x (runs not flown) + (horizon not flown) - (worst margin) + "
@@ -559,12 +640,12 @@ def _baselines_section(doc: Document, fig: Any, figs: dict[str, tuple[Any, str]]
              "`src/hfvlab/data/searches`.")  # fmt: skip
     doc.table(["preset", "stages", "configurations", "runs per configuration (last stage)", "seeds",
                "best J of the last stage"], bl.budget_rows())  # fmt: skip
-    fig("search_histories", bl.plot_search_histories(),
-        "The searches as evidence: J of each configuration in the order evaluated (stages in sequence, numbered; each "
-        "stage has its own plan, so J compares within a stage), and the best so far")  # fmt: skip
-    doc.image("search_histories.png", *figs["search_histories"])
+    ctx.fig("search_histories", bl.plot_search_histories(),
+            "The searches as evidence: J of each configuration in the order evaluated (stages in sequence, numbered; "
+            "each stage has its own plan, so J compares within a stage), and the best so far")  # fmt: skip
+    doc.image("search_histories.png", *ctx.figs["search_histories"])
     for name in bl.SEARCHED_PRESETS:
-        bl.history_csv(name, out)
+        bl.history_csv(name, ctx.out)
     ctrls = ["pca-repro", "pca-search", *BASELINES]  # pca-known, cub-known, cub-repro, ccb-repro
     pats = list(dict.fromkeys(suite["pattern"].map(lambda p: dr.split_case(p)[0])))
     doc.heading("Where each flies: the manoeuvre suite", 3)
@@ -601,6 +682,144 @@ def _baselines_section(doc: Document, fig: Any, figs: dict[str, tuple[Any, str]]
              "magnitudes): against it, the ratio is what finding the directions costs and nothing else.")  # fmt: skip
     doc.table(["pattern", "controller", "flight", *bl.PRICE_KEYS],
               bl.price_rows(suite, ["pca-search"], known="pca-known"))  # fmt: skip
+
+
+def _section_checks(doc: Document, ctx: ReportContext) -> None:
+    """The searched presets flown again on their last search stage, against the recorded history."""
+    checks = ctx.checks
+    if not checks:
+        return
+    doc.heading("Searches re-verified", 3)
+    doc.para(", ".join(f"`{c.preset}`" for c in checks) + " were chosen by `hfvlab search` (`src/hfvlab/data/searches`); the "
+             "reproduction does not search again: it flies each on its last stage's plan and compares the "
+             "objective with the preset's row of the recorded history, the row with the preset's parameters "
+             "(verified: the same runs flown and J within 1e-6).")  # fmt: skip
+    doc.table(["preset", "stage", "row", "flown (recorded)", "flown (now)", "J (recorded)", "J (now)", "verified"],
+              [[c.preset, c.stage, c.rank, f"{c.recorded_flown}/{c.runs}", f"{c.flown}/{c.runs}", c.recorded_J,
+                c.J, "yes" if c.verified else "NO"] for c in checks])  # fmt: skip
+
+
+def _section_what_ran(doc: Document, ctx: ReportContext) -> None:
+    """What ran: version, model, trim, timings, and the table of the single runs."""
+    results, specs, timings = ctx.results, ctx.specs, ctx.timings
+    doc.heading("What ran")
+    first = results["printed/pca"].meta
+    doc.bullets([
+        f"package version {__version__}; parameter set `{first['parameter_set']}` (the `flexible` set: the `rigid` "
+        "control-design coefficients plus three bending modes with illustrative couplings, docs/model.md); "
+        f"full nonlinear model; integrator `{first.get('method', 'rk4')}`, horizon {first['horizon_s']:g} s",
+        f"initial trim of the unperturbed set at (7700 ft/s, 88000 ft): alpha = {first['initial_trim']['alpha_deg']:.4f} "
+        "deg (paper: 1.6325 deg, from its own coefficient set; D6)",
+        f"{len(specs)} runs ({ctx.cached} from the cache) in {timings['runs_s']:.1f} s; campaigns in "
+        f"{timings['campaigns_s']:.1f} s",
+    ])  # fmt: skip
+    doc.table(["run", "scenario", "controller", "status", "flown [s]", "wall [s]", "failure"],
+              [[s.key, s.scenario.id, s.controller.name, results[s.key].status.name, results[s.key].t_end_s,
+                results[s.key].meta.get("wall_time_s", math.nan),
+                _msg(results[s.key])[:110]] for s in specs])  # fmt: skip
+
+
+def _section_table1(doc: Document, ctx: ReportContext) -> None:
+    """Table I, ours and the paper's, as written to ``table1.csv``."""
+    import csv as _csv
+
+    doc.heading("Table I: ours and the paper's")
+    doc.para("Indices over the time each run flew (D22); a run that failed early is not comparable with the "
+             "paper's 400 s values. The paper's Table I is itself inconsistent (D21: CUB, said to diverge, has the "
+             "lowest velocity IAE).")  # fmt: skip
+    with ctx.paths["table1.csv"].open() as fh:
+        t1 = list(_csv.DictReader(fh))
+    doc.table(["source", "configuration", "controller", "status", "flown [s]", *METRIC_KEYS],
+              [[r["source"], r["configuration"], r["controller"], r["status"], _num(r["t_end_s"]),
+                *[_num(r[k]) for k in METRIC_KEYS]] for r in t1])  # fmt: skip
+
+
+def _section_figures(doc: Document, ctx: ReportContext) -> None:
+    """Every figure not already shown in its own section, in the order drawn."""
+    doc.heading("Figures")
+    for name, (b64, caption) in ctx.figs.items():
+        if not name.startswith(("directions_", "search_")):  # those are shown in their sections
+            doc.image(f"{name}.png", b64, caption)
+
+
+def _section_numerics(doc: Document, ctx: ReportContext) -> None:
+    """The indices with half the step, and the tracking error with and without the disturbances."""
+    results, S = ctx.results, ctx.S
+    doc.heading("Numerics and the undisturbed flight")
+    a, b = results["repro/pca"], results["repro/pca-dt-half"]
+    num_rows = []
+    for k in METRIC_KEYS:
+        x, y = a.metrics[k], b.metrics[k]
+        num_rows.append([k, x, y, (y - x) / x * 100 if x else math.nan])
+    doc.para(f"pca-repro on paper-repro-v1 as run ({a.meta.get('method', 'rk4')}) and with dt = 5e-4 s (D8): tracking "
+             "indices should agree within 1 %; rate indices depend on the step once robust terms chatter.")  # fmt: skip
+    doc.table(["index", "as run", "dt = 5e-4 s", "difference [%]"], num_rows)
+    for key in ("repro", "extension"):
+        u, d = S[f"{key}/pca-undisturbed"], S[f"{key}/pca"]
+        doc.para(f"Without the disturbances of D13 ({u.label}, {u.status}): RMS V~ {u.tail_early['V']:.3g} -> "
+                 f"{u.tail_late['V']:.3g} ft/s, RMS h~ {u.tail_early['h']:.3g} -> {u.tail_late['h']:.3g} ft (middle vs "
+                 f"last eighth). With them ({d.label}): RMS V~ {d.tail_early['V']:.3g} -> {d.tail_late['V']:.3g} ft/s, "
+                 f"RMS h~ {d.tail_early['h']:.3g} -> {d.tail_late['h']:.3g} ft.")  # fmt: skip
+
+
+def _campaign(doc: Document, pid: str, conf: str, plan: Any, store: Any, df: pd.DataFrame) -> None:
+    """One campaign: what it flew and, for the small ones, its success per pattern (on the feasible samples)."""
+    doc.heading(f"{pid} ({conf})", 3)
+    doc.para(f"{plan.description}. {df['sample'].nunique()} samples, {len(df)} runs; success rate [%] "
+             f"(flew the horizon inside every box); full report: `hfvlab campaign report {store.root}`.")  # fmt: skip
+    if len(plan.names) > 4:
+        return  # the ablations and the sweep: their tables are above
+    tables = summary_tables(df, list(plan.names))
+    if "success" in tables:
+        doc.dataframe(tables["success"])
+    if "feasible" not in df.columns:
+        return
+    feas = df.drop_duplicates("sample")["feasible"].astype(bool)
+    sub = df[df["feasible"].astype(bool)]
+    if feas.all():
+        doc.para("Every sample can be flown inside the boxes by a perfect tracker (plant inversion): the table "
+                 "above is the success on the feasible samples.")  # fmt: skip
+        return
+    doc.para(f"{int((~feas).sum())} of {len(feas)} samples cannot be flown inside the boxes even by a perfect "
+             "tracker (plant inversion); " + ("success on the feasible samples only:" if not sub.empty else
+                                              "no sample is left to fly."))  # fmt: skip
+    if not sub.empty:
+        t = sub.pivot_table(index="pattern", columns="controller", values="ok", aggfunc="mean") * 100
+        doc.dataframe(t.reindex(columns=[c for c in plan.names if c in t.columns]).round(1))
+
+
+def _section_campaigns(doc: Document, ctx: ReportContext) -> None:
+    """Every campaign flown, in the order flown."""
+    doc.heading("Campaigns")
+    for pid, (conf, plan, store) in ctx.campaigns.items():
+        _campaign(doc, pid, conf, plan, store, ctx.frames[pid])
+
+
+def _section_differences(doc: Document, ctx: ReportContext) -> None:
+    """The largest differences from the paper."""
+    doc.heading("Largest differences from the paper")
+    doc.bullets(_differences(ctx.results, ctx.S))
+
+
+SECTIONS = (_section_intro, _section_verdicts, _section_directions, _section_ablation, _section_elevator,
+            _section_deviations, _section_pareto, _section_baselines, _section_checks, _section_what_ran,
+            _section_table1, _section_figures, _section_numerics, _section_campaigns, _section_differences)  # fmt: skip
+
+
+def _long_without(df: Any, base: str) -> str:
+    """The 1000 s flights of ``base`` with and without its sigma floor: flown per variant and how the others end."""
+    from .directions_report import split_case
+
+    variant = df["pattern"].map(lambda p: split_case(p)[1])
+    out = []
+    for v in ("disturbed", "undisturbed"):
+        with_, without = (df[(df["controller"] == c) & (variant == v)] for c in (base, f"{base} without sigma floor"))
+        bad = without[~without["ok"].astype(bool)]
+        ends = ", ".join(f"{n} {st}" for st, n in bad["status"].value_counts().sort_index().items())
+        how = "" if bad.empty else f", the others end {ends} (median {bad['t_end_s'].median():.0f} s)"
+        out.append(f"{v} {int(without['ok'].sum())}/{len(without)} without, "
+                   f"{int(with_['ok'].sum())}/{len(with_)} with{how}")  # fmt: skip
+    return "; ".join(out)
 
 
 def _remark3_rows(suite: Any) -> list[list[Any]]:
