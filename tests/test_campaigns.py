@@ -116,22 +116,27 @@ def test_worker_killed_mid_run_loses_and_duplicates_nothing(tmp_path):
 
     plan = _plan(tmp_path, samples=6, horizon=150.0)
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
-    killed = []
+    killed: list[tuple[int, list[str]]] = []
     try:
         with Client(cluster) as client:
-            pids = list(client.run(os.getpid).values())
+            pids = client.run(os.getpid)  # worker address -> pid
 
-        def kill_a_worker(k):
-            # after the first part both workers are busy (six tasks, two workers): kill one mid-task
-            if not killed:
-                os.kill(pids[0], signal.SIGKILL)
-                killed.append(pids[0])
+            def kill_a_worker(k):
+                # after the first part both workers are busy (six tasks, two workers): kill one that holds a task
+                if killed:
+                    return
+                busy = {w: keys for w, keys in client.processing().items() if keys}
+                if busy:
+                    w, keys = next(iter(busy.items()))
+                    os.kill(pids[w], signal.SIGKILL)
+                    killed.append((pids[w], [str(key) for key in keys]))
 
-        store = run_campaign(plan, tmp_path / "lost", scheduler=cluster.scheduler_address, progress=False,
-                             on_part=kill_a_worker)  # fmt: skip
+            store = run_campaign(plan, tmp_path / "lost", scheduler=cluster.scheduler_address, progress=False,
+                                 on_part=kill_a_worker)  # fmt: skip
     finally:
         cluster.close()
-    assert killed
+    assert killed and killed[0][1], "a worker holding a task was killed"
+    assert all("-chunk-" in key for key in killed[0][1])
     full = _table(run_campaign(plan, tmp_path / "ref", serial=True, progress=False))
     got = _table(store)
     assert len(got) == 12 and not got.duplicated(list(KEY)).any()

@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
 from pathlib import Path
-
-import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -16,9 +13,9 @@ def _run(*cmd: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
 
 
-@pytest.mark.skipif(shutil.which("ruff") is None, reason="ruff is installed with the test extra")
 def test_ruff_is_clean():
-    proc = _run("ruff", "check", "src", "tests", "benchmarks", "examples")
+    # ruff is in the test extra: run it from this interpreter's environment (it need not be on PATH)
+    proc = _run(sys.executable, "-m", "ruff", "check", "src", "tests", "benchmarks", "examples")
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 

@@ -109,3 +109,31 @@ def test_ctrl_c_on_a_dask_run_is_one_line_and_status_130_and_loses_nothing(tmp_p
     ref = run_campaign(CampaignPlan.from_mapping(dict(plan)), tmp_path / "ref", serial=True, progress=False)
     pd.testing.assert_frame_equal(_table(CampaignStore(out)), _table(ref))
     assert os.path.exists(out / "plan.json")
+
+
+def test_a_task_that_kills_its_workers_ends_the_campaign_with_one_line(tmp_path):
+    import shutil
+    from pathlib import Path
+
+    from dask.distributed import LocalCluster
+
+    src = (Path(__file__).parent.parent / "examples" / "pi_baseline.py").read_text()
+    crash = src + '''
+
+class Crash(PIBaseline):
+    name = "crash"
+
+    def parameters(self, setup):
+        import os
+        os._exit(1)  # the worker process dies in the task
+'''
+    (tmp_path / "crash.py").write_text(crash)
+    plan = CampaignPlan.from_mapping({**PLAN, "samples": 1, "controllers": [f"{tmp_path / 'crash.py'}:Crash"]})
+    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0")
+    try:
+        with pytest.raises(InputError, match=r"chunk 0 of store-check: every worker that ran it died"):
+            run_campaign(plan, tmp_path / "c", scheduler=cluster.scheduler_address, progress=False)
+    finally:
+        cluster.close()
+    assert CampaignStore(tmp_path / "c").load().empty
+    shutil.rmtree(tmp_path / "c")

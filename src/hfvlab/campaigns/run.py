@@ -367,8 +367,15 @@ def _run_dask(
     # only on workers, and a lost worker would cancel every task depending on it.
     fp = plan.fingerprint()
     futures = {ex.client.submit(run_chunk, plan, k, key=f"{plan.id}-{fp}-chunk-{k}", retries=2): k for k in todo}
+    from distributed import KilledWorker
+
     for fut in as_completed(list(futures)):
-        finished(futures[fut], fut.result())
+        try:
+            rows = fut.result()
+        except KilledWorker as exc:  # a task that takes its workers down: say which, keep what was written
+            raise InputError(f"chunk {futures[fut]} of {plan.id}: every worker that ran it died ({exc}); the parts "
+                             "written so far stay (rerun to resume)") from None  # fmt: skip
+        finished(futures[fut], rows)
 
 
 class _Progress:
