@@ -66,7 +66,7 @@ def test_a_reference_outside_the_envelope_is_refused_with_the_box(tmp_path, caps
     [
         ({"simulation.horizon_s": 1e7}, ("simulation.horizon_s = 10000000.0", "(0, 100000] s")),
         ({"simulation.dt_s": 1e-7}, ("simulation.dt_s = 1e-07 s", "4e+09 RK4 steps", "at most 1e+09")),
-        ({"simulation.horizon_s": 9e4, "simulation.record_every": 1}, ("9e+07 records", "at most 2,000,000")),
+        ({"simulation.horizon_s": 9e4, "simulation.record_every": 1}, ("9e+07 records", "at most 5,000,000")),
     ],
 )
 def test_runs_too_long_or_too_fine_are_refused_before_allocating(tmp_path, capsys, edits, needles):

@@ -107,7 +107,7 @@ def test_negative_mass_names_field_and_range(tmp_path, rigid):
     t = rigid.to_toml_dict()
     t["vehicle"]["mass"] = -300.0
     with pytest.raises(
-        ParameterError, match=r"bad\.vehicle\.mass = -300\.0 is out of range: accepted \(0, inf\) slug/ft"
+        ParameterError, match=r"bad\.vehicle\.mass = -300\.0 is out of range: accepted \(0, 1e\+06\] slug/ft"
     ):
         load_parameters(_write(tmp_path, t))
 

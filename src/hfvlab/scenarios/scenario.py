@@ -214,8 +214,8 @@ MAX_HORIZON_S = 1.0e5
 """Longest horizon [s] a scenario accepts (27.8 h; the longest built-in flight is 1000 s)."""
 MAX_RK4_STEPS = 10**9
 """Most fixed steps a run may take (about 20 min of the compiled loop)."""
-MAX_RECORDS = 2_000_000
-"""Most rows a run may record (about 1 kB each: every state and signal in float64)."""
+MAX_RECORDS = 5_000_000
+"""Most rows a run may record (about 1 kB each: every state and signal in float64; about 5 GB in all)."""
 
 
 @dataclass(frozen=True)
