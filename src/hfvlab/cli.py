@@ -468,12 +468,13 @@ def _cmd_campaign_replay(args: argparse.Namespace) -> int:
                                                                                         entry.name)  # fmt: skip
     out.mkdir(parents=True, exist_ok=True)
     from .control.plugin import ControllerPlugin
+    from .files import atomic_write_text
 
-    (out / "scenario.toml").write_text(tomli_w.dumps(sample.scenario.to_mapping()))
+    atomic_write_text(out / "scenario.toml", tomli_w.dumps(sample.scenario.to_mapping()))
     if isinstance(entry.config, ControllerPlugin):
         ctrl_arg = f"'{entry.config.source}'"
     else:
-        (out / "controller.toml").write_text(tomli_w.dumps(entry.config.to_mapping()))
+        atomic_write_text(out / "controller.toml", tomli_w.dumps(entry.config.to_mapping()))
         ctrl_arg = f"{out}/controller.toml"
     res = simulate(sample.scenario, entry.config)
     res.write(out)

@@ -9,8 +9,11 @@ from __future__ import annotations
 import html
 import re
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
+
+from .files import atomic_write, atomic_write_text
 
 __all__ = ["Document"]
 
@@ -201,7 +204,7 @@ class Document:
                 ht.append(f"<table><thead><tr>{th}</tr></thead><tbody>{trs}</tbody></table>")
             elif kind == "fig":
                 fig, name, caption, b64 = val
-                fig.savefig(out / f"{name}.png", bbox_inches="tight")
+                atomic_write(out / f"{name}.png", partial(fig.savefig, format="png", bbox_inches="tight"))
                 md += [f"![{caption or name}]({name}.png)", "", f"*{caption}*" if caption else "", ""]
                 ht.append(f'<figure><img alt="{html.escape(caption or name)}" src="data:image/png;base64,{b64}"/>'
                           f"<figcaption>{_inline_html(caption)}</figcaption></figure>")  # fmt: skip
@@ -212,12 +215,12 @@ class Document:
                           f"<figcaption>{_inline_html(caption)}</figcaption></figure>")  # fmt: skip
         md_path = out / f"{stem}.md"
         html_path = out / f"{stem}.html"
-        md_path.write_text("\n".join(md).rstrip() + "\n", encoding="utf-8")
+        atomic_write_text(md_path, "\n".join(md).rstrip() + "\n")
         page = (
             "<!DOCTYPE html><html><head><meta charset='utf-8'>"
             f"<title>{html.escape(self.title)}</title><style>{_CSS}</style></head><body>"
             + "\n".join(ht)
             + "</body></html>\n"
         )
-        html_path.write_text(page, encoding="utf-8")
+        atomic_write_text(html_path, page)
         return md_path, html_path

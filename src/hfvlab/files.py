@@ -29,8 +29,8 @@ def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
 
 
 def atomic_write_text(path: Path, text: str) -> None:
-    """:func:`atomic_write` of a text."""
-    atomic_write(path, lambda tmp: tmp.write_text(text))
+    """:func:`atomic_write` of a text (UTF-8)."""
+    atomic_write(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
 
 
 def local_copy(path: str, text: str) -> str:

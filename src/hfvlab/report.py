@@ -8,6 +8,7 @@ configuration: ``reproduced``, ``partly`` or ``not reproduced``, with the measur
 from __future__ import annotations
 
 import csv
+import io
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -16,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from .files import atomic_write, atomic_write_text
 from .metrics import METRIC_KEYS, tail_rms
 
 __all__ = [
@@ -491,11 +493,12 @@ def write_table1(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> tupl
         table.append({"source": "paper", "configuration": "paper (Table I)", "controller": ctrl.lower(),
                       "status": "", "t_end_s": "", **vals})  # fmt: skip
     csv_path = out / "table1.csv"
-    with csv_path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=cols)
-        w.writeheader()
-        for r in table:
-            w.writerow({k: r.get(k, "") for k in cols})
+    buf = io.StringIO(newline="")
+    w = csv.DictWriter(buf, fieldnames=cols)
+    w.writeheader()
+    for r in table:
+        w.writerow({k: r.get(k, "") for k in cols})
+    atomic_write(csv_path, lambda tmp: tmp.write_text(buf.getvalue(), encoding="utf-8", newline=""))
     head = ["source", "configuration", "controller", "status", "flown [s]", "flew the horizon inside the boxes", "IAE V~", "ITAE V~", "RMSE V~",
             "IAE h~", "ITAE h~", "RMSE h~", "MACA Phi", "MACA Phi'", "MACA de [deg]", "MACA de' [deg/s]"]  # fmt: skip
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
@@ -506,13 +509,14 @@ def write_table1(rows: Sequence[Mapping[str, Any]], out_dir: str | Path) -> tupl
         cells += [_cell(r[k]) for k in METRIC_KEYS]
         lines.append("| " + " | ".join(cells) + " |")
     md_path = out / "table1.md"
-    md_path.write_text(
+    atomic_write_text(
+        md_path,
         "Table I: IAE, ITAE, RMSE of V~ [ft/s] and h~ [ft], MACA of Phi, Phi', de, de' (D22), over the time each "
         "run flew; the paper's values as printed (D21). A run that did not fly the horizon inside the boxes is marked "
         "(*no*: it ended early, so its indices cover a shorter flight, or it left a box and flew on without a "
         "barrier): it is not comparable with the others and is left out of every effort comparison.\n\n"
         + "\n".join(lines)
-        + "\n"
+        + "\n",
     )
     return csv_path, md_path
 

@@ -29,6 +29,7 @@ from . import __version__
 from .control.config import ControllerConfig
 from .control.presets import preset
 from .errors import InputError
+from .files import atomic_write_text
 from .plant.perturbations import Disturbance
 from .scenarios.registry import scenario
 from .scenarios.scenario import Scenario
@@ -417,6 +418,6 @@ def reproduce(
 
     paths = write_reproduction(out, specs, results, campaigns, timings, cached, horizon, checks)
     timings["report_s"] = time.perf_counter() - t2
-    (out / "timings.json").write_text(json.dumps({**timings, "cached_runs": cached, "runs": len(specs),
-                                                  "package_version": __version__}, indent=2) + "\n")  # fmt: skip
+    atomic_write_text(out / "timings.json", json.dumps({**timings, "cached_runs": cached, "runs": len(specs),
+                                                        "package_version": __version__}, indent=2) + "\n")  # fmt: skip
     return paths

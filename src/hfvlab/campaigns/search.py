@@ -41,7 +41,7 @@ import tomli_w
 from ..control.config import ControllerConfig
 from ..control.presets import resolve_controller
 from ..errors import InputError
-from ..files import atomic_write
+from ..files import atomic_write, atomic_write_text
 from .plan import CampaignPlan, ControllerEntry, _apply
 from .run import DaskExecutor, sample_rows
 
@@ -270,8 +270,8 @@ def run_search(
     fp = hashlib.sha256(fp.encode()).hexdigest()[:16]
     if meta_path.exists() and json.loads(meta_path.read_text()).get("fingerprint") != fp:
         raise InputError(f"output folder {out} holds a different search; choose another --out")
-    meta_path.write_text(json.dumps({"fingerprint": fp, "plan": plan.id, "search": spec.__dict__}, indent=2,
-                                    default=str) + "\n")  # fmt: skip
+    atomic_write_text(meta_path, json.dumps({"fingerprint": fp, "plan": plan.id, "search": spec.__dict__}, indent=2,
+                                            default=str) + "\n")  # fmt: skip
     space = _Space(spec.parameters)
     evaluator = _Evaluator(plan, out, serial, scheduler, n_workers)
     candidates: dict[str, Candidate] = {}
@@ -354,8 +354,8 @@ def _write_ranked(ranked: list[Candidate], keep: int, out: Path, plan: CampaignP
                 description=f"rank {k} of the search of plan {plan.id}: J = {c.J:.6g}, flew {c.flown}/{c.runs} runs, "
                 f"worst margin {c.worst_margin:.4g} of a box width",
             )
-            (out / "configs" / f"rank-{k:02d}.toml").write_text(tomli_w.dumps(cfg.to_mapping()))
-    pd.DataFrame(rows).to_csv(out / "ranked.csv", index=False)
+            atomic_write_text(out / "configs" / f"rank-{k:02d}.toml", tomli_w.dumps(cfg.to_mapping()))
+    atomic_write(out / "ranked.csv", lambda tmp: pd.DataFrame(rows).to_csv(tmp, index=False))
 
 
 class _Evaluator:

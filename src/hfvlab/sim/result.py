@@ -375,13 +375,18 @@ class SimulationResult:
         """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(out / "result.npz", t=self.t, states=self.states, signals=self.signals)
+
+        def save_npz(tmp: Path) -> None:
+            with tmp.open("wb") as fh:  # a file object: numpy would append ".npz" to a path
+                np.savez_compressed(fh, t=self.t, states=self.states, signals=self.signals)
+
+        atomic_write(out / "result.npz", save_npz)
         doc = {
             "layout": self.layout.to_record(),
             "first_violation": self.first_violation.as_dict() if self.first_violation else None,
             **self.record(),
         }
-        (out / "result.json").write_text(json.dumps(_jsonable(doc), indent=1) + "\n")
+        atomic_write_text(out / "result.json", json.dumps(_jsonable(doc), indent=1) + "\n")
         return out
 
     @classmethod
