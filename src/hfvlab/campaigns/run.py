@@ -318,8 +318,10 @@ class DaskExecutor:
                 raise InputError(f"--scheduler {scheduler}: no Dask scheduler answered within {CONNECT_TIMEOUT_S} s "
                                  f"({type(exc).__name__}: {str(exc).splitlines()[0][:120]})") from None  # fmt: skip
         else:
+            # the embedded workers' own log stays quiet (a heartbeat racing the cluster's shutdown is no news): a
+            # task's error reaches the client as its exception, a lost worker as a retry or KilledWorker
             self.cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
-                                        processes=True, dashboard_address=":0", silence_logs=logging.ERROR)  # fmt: skip
+                                        processes=True, dashboard_address=":0", silence_logs=logging.CRITICAL)  # fmt: skip
             self.client = Client(self.cluster)
 
     def close(self, fast: bool = False) -> None:
