@@ -16,8 +16,10 @@ replaces its own part: a rerun never duplicates or loses a row.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -111,53 +113,45 @@ class CampaignStore:
                 print(f"hfvlab: {f} was unreadable ({type(exc).__name__}: {str(exc).splitlines()[0][:100]}); "
                       "its samples run again", file=sys.stderr)  # fmt: skip
 
-    def lock(self) -> Any:
+    @contextlib.contextmanager
+    def lock(self) -> Iterator[CampaignStore]:
         """Hold the folder for this process: a second run on the same folder is refused while this one lives.
 
         The lock is an exclusive ``flock`` on ``DIR/.lock`` (released by the system when the process ends, also
         when it is killed); the file names the holder for the message.
 
-        Returns
-        -------
-        context manager
-            Releases the lock on exit.
+        Yields
+        ------
+        CampaignStore
+            This store, held until the ``with`` block ends.
 
         Raises
         ------
         InputError
             Another process holds the folder.
         """
-        import contextlib
         import fcntl
         import os
         import socket
 
         self.root.mkdir(parents=True, exist_ok=True)
-        path = self.root / LOCK_NAME
-        fh = path.open("a+")
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+        with (self.root / LOCK_NAME).open("a+") as fh:
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                fh.seek(0)
+                holder = fh.read().strip() or "another process"
+                raise InputError(f"output folder {self.root} is in use by {holder}: wait for that run to end, or "
+                                 "choose another --out") from None  # fmt: skip
             fh.seek(0)
-            holder = fh.read().strip() or "another process"
-            fh.close()
-            raise InputError(f"output folder {self.root} is in use by {holder}: wait for that run to end, or choose "
-                             "another --out") from None  # fmt: skip
-        fh.seek(0)
-        fh.truncate()
-        fh.write(f"hfvlab campaign run (pid {os.getpid()} on {socket.gethostname()}, since "
-                 f"{time.strftime('%Y-%m-%d %H:%M:%S')})")  # fmt: skip
-        fh.flush()
-
-        @contextlib.contextmanager
-        def held() -> Any:
+            fh.truncate()
+            fh.write(f"hfvlab campaign run (pid {os.getpid()} on {socket.gethostname()}, since "
+                     f"{time.strftime('%Y-%m-%d %H:%M:%S')})")  # fmt: skip
+            fh.flush()
             try:
                 yield self
             finally:
                 fcntl.flock(fh, fcntl.LOCK_UN)
-                fh.close()
-
-        return held()
 
     def manifest(self) -> dict[str, Any]:
         """The content of ``plan.json``.

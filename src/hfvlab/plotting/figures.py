@@ -113,6 +113,26 @@ def _marker_handles(results: Mapping[str, SimulationResult]) -> list[Any]:
     return out
 
 
+def _legend_below(fig: Any, sources: Sequence[Any], results: Mapping[str, SimulationResult], ncol: int,
+                  bottom: float) -> None:  # fmt: skip
+    """One legend under the panels: the entries of ``sources`` (axes) and the end markers that appear."""
+    handles: list[Any] = []
+    labels: list[str] = []
+    for ax in sources:
+        h, lab = ax.get_legend_handles_labels()
+        handles += h
+        labels += lab
+    marks = _marker_handles(results)
+    fig.tight_layout(rect=(0, bottom, 1, 1))
+    fig.legend(handles + marks, labels + [m.get_label() for m in marks], loc="lower center",
+               ncol=min(ncol, len(labels) + len(marks)), fontsize=7, frameon=False)  # fmt: skip
+
+
+def _zooms_useful(lengths: Sequence[float], zoom_s: float) -> bool:
+    """A zoom over the first ``zoom_s`` seconds helps unless every run ends inside it (it would repeat the panel)."""
+    return max(lengths, default=0.0) > 4 * zoom_s
+
+
 def _letter(ax: Any, letter: str, text: str) -> None:
     ax.set_title(f"({letter}) {text}", loc="left", fontsize=8)
 
@@ -177,8 +197,7 @@ def plot_tracking(results: Mapping[str, SimulationResult], axes: Sequence[Any] |
         tail = [(r.t, r[name], color(lab, k), "-", True) for k, (lab, r) in enumerate(results.items()) if _flew(r)]
         if tail:
             _zoom(ax, tail, T / 2, T, f"{T / 2:g}-{T:g} s", where=(0.55, 0.6, 0.43, 0.36))
-    longest = max(float(r.t[-1]) if r.t.size else 0.0 for r in results.values())
-    if zoom_s and longest > 4 * zoom_s:  # a zoom on runs that all end within it would repeat the panel
+    if zoom_s and _zooms_useful([float(r.t[-1]) for r in results.values() if r.t.size], zoom_s):
         for ax, name, scale, _ in panels:
             series = [(r.t, r[name] * scale, color(lab, k), "-", True) for k, (lab, r) in enumerate(results.items())]
             if name in ("V", "h"):
@@ -201,12 +220,7 @@ def plot_tracking(results: Mapping[str, SimulationResult], axes: Sequence[Any] |
         _letter(ax, letter, text)
     for ax in axes[4:]:
         ax.set_xlabel("t [s]")
-    handles, labels = axes[0].get_legend_handles_labels()
-    h2, l2 = axes[4].get_legend_handles_labels()
-    marks = _marker_handles(results)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
-    fig.legend(handles + h2 + marks, labels + l2 + [m.get_label() for m in marks], loc="lower center", ncol=4,
-               fontsize=7, frameon=False)  # fmt: skip
+    _legend_below(fig, (axes[0], axes[4]), results, ncol=4, bottom=0.06)
     return fig
 
 
@@ -239,8 +253,7 @@ def _draw_box_states(axes: Sequence[Any], results: Mapping[str, SimulationResult
             if y.size:
                 span = max(float(np.ptp(y)), 1e-6)
                 ax.set_ylim(float(y.min()) - 0.5 * span, float(y.max()) + 0.5 * span)
-        longest = max(float(t[-1]) if t.size else 0.0 for t, *_ in series) if series else 0.0
-        if zoom_s and longest > 4 * zoom_s:
+        if zoom_s and series and _zooms_useful([float(t[-1]) for t, *_ in series if t.size], zoom_s):
             _zoom(ax, series, 0.0, float(zoom_s), f"first {zoom_s:g} s", bounds=bounds, where=(0.58, 0.55, 0.4, 0.4))
 
 
@@ -314,11 +327,7 @@ def plot_states(results: Mapping[str, SimulationResult], adaptive: str | None = 
         _letter(ax, letter, text)
     for ax in (axes[4], axes[-1]):
         ax.set_xlabel("t [s]")
-    handles, lab = axes[0].get_legend_handles_labels()
-    handles += _marker_handles(results)
-    lab += [m.get_label() for m in handles[len(lab) :]]
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    fig.legend(handles, lab, loc="lower center", ncol=min(len(lab), 6), fontsize=7, frameon=False)
+    _legend_below(fig, (axes[0],), results, ncol=6, bottom=0.04)
     return fig
 
 
@@ -394,8 +403,7 @@ def plot_inputs(results: Mapping[str, SimulationResult], zoom_s: float | None = 
             lo, hi = act[key]
             _limits(axes[j], [(lo, hi)], "actuator limits")
             axes[j].set_ylim(lo - 0.3 * (hi - lo), hi + 0.3 * (hi - lo))  # a command beyond the limits leaves the view
-    longest = max(float(r.t[-1]) if r.t.size else 0.0 for r in results.values())
-    if zoom_s and longest > 4 * zoom_s:
+    if zoom_s and _zooms_useful([float(r.t[-1]) for r in results.values() if r.t.size], zoom_s):
         for j in range(4):
             b = tuple(act.get(("Phi", "de_deg")[j], ())) if j < 2 else ()
             _zoom(axes[j], series[j], 0.0, float(zoom_s), f"first {zoom_s:g} s", bounds=b, where=(0.58, 0.5, 0.4, 0.42))
@@ -406,11 +414,7 @@ def plot_inputs(results: Mapping[str, SimulationResult], zoom_s: float | None = 
         a.set_ylabel(unit)
     for a in axes[2:]:
         a.set_xlabel("t [s]")
-    handles, lab = axes[0].get_legend_handles_labels()
-    handles += _marker_handles(results)
-    lab += [m.get_label() for m in handles[len(lab) :]]
-    fig.tight_layout(rect=(0, 0.13, 1, 1))
-    fig.legend(handles, lab, loc="lower center", ncol=3, fontsize=7, frameon=False)
+    _legend_below(fig, (axes[0],), results, ncol=3, bottom=0.13)
     return fig
 
 
