@@ -211,14 +211,14 @@ def test_search_ranks_configurations_and_resumes_from_its_cache(tmp_path):
             "keep": 2,
             "parameters": {
                 "start": {"choices": ["as_printed", "bumpless"]},
-                "gains.kappa_gamma": {"low": 1.0, "high": 100.0, "scale": "log"},
+                "gains.gamma.kappa": {"low": 1.0, "high": 100.0, "scale": "log"},
             },
         },
     }
     plan = CampaignPlan.from_mapping(t)
     ranked = run_search(plan, tmp_path / "s", serial=True, progress=False)
     assert len(ranked) >= 5 and ranked[0].J <= min(c.J for c in ranked)
-    base = next(c for c in ranked if c.params["start"] == "as_printed" and c.params["gains.kappa_gamma"] == 2.0)
+    base = next(c for c in ranked if c.params["start"] == "as_printed" and c.params["gains.gamma.kappa"] == 2.0)
     assert ranked[0].J <= base.J  # the search never ends worse than where it started
     # the as-printed start fails at once; the best found lasts longer
     assert ranked[0].params["start"] == "bumpless" and ranked[0].flown >= base.flown
@@ -244,9 +244,15 @@ def test_search_ranks_configurations_and_resumes_from_its_cache(tmp_path):
 
 def test_malformed_search_tables(tmp_path):
     t = _plan_table(tmp_path)
-    t["search"] = {"parameters": {"gains.kappa_Q": {"low": 0.0, "high": 10.0, "scale": "log"}}}
+    t["search"] = {"parameters": {"gains.Q.kappa": {"low": 0.0, "high": 10.0, "scale": "log"}}}
     with pytest.raises(InputError, match=r"a log-scaled range needs low > 0"):
         CampaignPlan.from_mapping(t)
-    t["search"] = {"parameters": {"gains.kapa_Q": {"low": 1.0, "high": 10.0}}}
-    with pytest.raises(InputError, match=r"unknown field\(s\) kapa_Q"):
+    t["search"] = {"parameters": {"gains.Q.kapa": {"low": 1.0, "high": 10.0}}}
+    with pytest.raises(InputError, match=r"gains\.Q: unknown field\(s\) kapa"):
+        CampaignPlan.from_mapping(t)
+    t["search"] = {"parameters": {"gains.kappa_Q": {"low": 1.0, "high": 10.0}}}  # the flat spelling of before
+    with pytest.raises(InputError, match=r"gains\.kappa_Q: gains are grouped by channel.*\"gains\.Q\.kappa\""):
+        CampaignPlan.from_mapping(t)
+    t["search"] = {"parameters": {"gains.Q.kappa": {"high": 10.0}}}
+    with pytest.raises(InputError, match=r"gains\.Q\.kappa\.low: missing required value"):
         CampaignPlan.from_mapping(t)

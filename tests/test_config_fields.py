@@ -10,17 +10,41 @@ test whose presets use equal gains per channel. Here each field is perturbed alo
 
 Every field of :class:`ControllerConfig`, :class:`Gains` and :class:`FuzzyConfig` must have a rule below:
 a new field without one fails :func:`test_every_field_has_a_perturbation`.
+
+The last section checks the gains as a file gives them: grouped by channel (``[gains.Q] kappa = 50.0``), each
+out-of-range value refused by the command line in one line naming ``gains.<channel>.<gain>`` and its range, the
+flat spelling of before (``kappa_Q``) refused naming the new one, and the TOML round trip.
 """
 
 from __future__ import annotations
 
+import math
+import tomllib
 from dataclasses import fields, replace
 
 import numpy as np
 import pytest
+import tomli_w
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-from hfvlab.control.config import CHANNELS, FILTERED, ControllerConfig, FuzzyConfig, Gains
+from hfvlab.campaigns.plan import CampaignPlan
+from hfvlab.cli import main
+from hfvlab.control.config import (
+    CHANNELS,
+    CONTROLLER_FIELDS,
+    FILTERED,
+    FLAT_GAINS,
+    FUZZY_FIELDS,
+    GAIN_FIELDS,
+    ChannelGains,
+    ControllerConfig,
+    FilteredChannelGains,
+    FuzzyConfig,
+    Gains,
+)
 from hfvlab.control.presets import preset
+from hfvlab.errors import InputError
 from hfvlab.scenarios import scenario
 from hfvlab.sim.closed_loop import ReadableClosedLoop
 from hfvlab.sim.setup import build
@@ -53,10 +77,10 @@ def _base() -> ControllerConfig:
     return preset("pca-repro-v1")  # defined in code, so the rules below do not move with a searched preset
 
 
-def _gain(name: str, factor: float = 1.7):
+def _gain(ch: str, name: str, factor: float = 1.7):
     def make():
         base = _base()
-        return base, base.with_gains(**{name: getattr(base.gains, name) * factor})
+        return base, base.with_gains(**{ch: {name: base.value(f"gains.{ch}.{name}") * factor}})
 
     return make
 
@@ -149,20 +173,20 @@ for _i, _ch in enumerate(NUSSBAUM_CHANNEL):
     RULES[f"nominal_signs[{_i}]"] = (_element("nominal_signs", _i, 0.0, {"nussbaum": "none", "nominal_signs": (1, 1, 1, -1)}),
                                      [(_ch, "sig", f"N{_i + 1}")])  # fmt: skip
 for _ch in CHANNELS:
-    RULES[f"gains.kappa_{_ch}"] = (_gain(f"kappa_{_ch}"), [(_ch, "sig", U_D[_ch])])
-    RULES[f"gains.l_{_ch}"] = (_gain(f"l_{_ch}"), [(_ch, "sig", U_D[_ch])])
-    RULES[f"gains.Gamma_{_ch}"] = (_gain(f"Gamma_{_ch}"), [(_ch, "dot", f"W_{_ch}[0]")])
-    RULES[f"gains.rho_{_ch}"] = (_gain(f"rho_{_ch}"), [(_ch, "dot", f"Psi_{_ch}")])
+    RULES[f"gains.{_ch}.kappa"] = (_gain(_ch, "kappa"), [(_ch, "sig", U_D[_ch])])
+    RULES[f"gains.{_ch}.l"] = (_gain(_ch, "l"), [(_ch, "sig", U_D[_ch])])
+    RULES[f"gains.{_ch}.Gamma"] = (_gain(_ch, "Gamma"), [(_ch, "dot", f"W_{_ch}[0]")])
+    RULES[f"gains.{_ch}.rho"] = (_gain(_ch, "rho"), [(_ch, "dot", f"Psi_{_ch}")])
 for _z in FILTERED:
-    RULES[f"gains.upsilon_{_z}"] = (_gain(f"upsilon_{_z}"), [(_z, "dot", f"Ups_{_z}")])
-    RULES[f"gains.tau_{_z}"] = (_gain(f"tau_{_z}"), [(_z, "sig", f"{_z}_c_dot")])
+    RULES[f"gains.{_z}.upsilon"] = (_gain(_z, "upsilon"), [(_z, "dot", f"Ups_{_z}")])
+    RULES[f"gains.{_z}.tau"] = (_gain(_z, "tau"), [(_z, "sig", f"{_z}_c_dot")])
 
 
 def _all_fields() -> list[str]:
     out = []
     for f in fields(ControllerConfig):
         if f.name == "gains":
-            out += [f"gains.{g.name}" for g in fields(Gains)]
+            out += [f"gains.{ch}.{g.name}" for ch in CHANNELS for g in fields(Gains()[ch])]
         elif f.name == "fuzzy":
             out += [f"fuzzy.{g.name}" for g in fields(FuzzyConfig)]
         elif f.name in (
@@ -287,3 +311,121 @@ def _own_states(ch: str, names) -> set[str]:
 def _own_integral(ch: str) -> set[str]:
     """The integral a bumpless start sets from N_i(omega_i(0)): N_2 sets int_gamma, N_3 sets int_alpha."""
     return {"gamma": {"int_gamma"}, "alpha": {"int_alpha"}}.get(ch, set())
+
+
+# ---- the gains, grouped by channel, as a file gives them ---------------------------------------------------------
+# The accepted range of each gain as the messages print it, units in ft, s, rad (docs/controllers.md, "Units").
+ACCEPTED = {
+    ("V", "kappa"): "[0, inf) s/ft", ("V", "l"): "[0, inf) 1/ft",
+    ("h", "kappa"): "[0, inf) 1/s", ("h", "l"): "[0, inf) 1/s^2",
+    ("gamma", "kappa"): "[0, inf)", ("gamma", "l"): "[0, inf) 1/s",
+    ("alpha", "kappa"): "[0, inf) 1/s", ("alpha", "l"): "[0, inf) 1/s^2",
+    ("Q", "kappa"): "[0, inf) s", ("Q", "l"): "[0, inf)",
+    **{(ch, g): "[0, inf)" for ch in CHANNELS for g in ("Gamma", "rho")},
+    **{(z, "upsilon"): "[0, inf)" for z in FILTERED},
+    **{(z, "tau"): "(0, inf) s" for z in FILTERED},
+}  # fmt: skip
+GAINS = sorted(ACCEPTED)
+_SMALLEST_NEGATIVE = -math.ulp(0.0)
+
+
+def test_the_default_gains_are_section_v():
+    """D16: kappa V, h, gamma, alpha, Q = 2.5, 1.5, 2, 2, 50; l = 3, 2, 2, 2, 2; Gamma = 5; rho = upsilon = tau = 0.5."""
+    g = Gains()
+    assert [g[ch].kappa for ch in CHANNELS] == [2.5, 1.5, 2.0, 2.0, 50.0]
+    assert [g[ch].l for ch in CHANNELS] == [3.0, 2.0, 2.0, 2.0, 2.0]
+    assert [g[ch].Gamma for ch in CHANNELS] == [5.0] * 5 and [g[ch].rho for ch in CHANNELS] == [0.5] * 5
+    assert [g[z].upsilon for z in FILTERED] == [0.5] * 3 and [g[z].tau for z in FILTERED] == [0.5] * 3
+    assert type(g.V) is ChannelGains and type(g.h) is ChannelGains
+    assert all(type(g[z]) is FilteredChannelGains for z in FILTERED)
+    assert g.Q is g["Q"] and Gains() == preset("pca").gains
+    with pytest.raises(KeyError, match="channels: V, h, gamma, alpha, Q"):
+        g["q"]
+
+
+def test_every_gain_has_its_declared_range():
+    assert sorted((ch, f.key) for ch in CHANNELS for f in GAIN_FIELDS[ch]) == GAINS
+    assert {ch: [f.name for f in fields(Gains()[ch])] for ch in CHANNELS} == {
+        ch: [f.key for f in GAIN_FIELDS[ch]] for ch in CHANNELS
+    }
+    assert [f.key for f in CONTROLLER_FIELDS] == [f.name for f in fields(ControllerConfig)][:-2]  # gains, fuzzy apart
+    assert [f.key for f in FUZZY_FIELDS] == [f.name for f in fields(FuzzyConfig)]
+
+
+def _cli(tmp_path_factory, capsys, text: str) -> tuple[int, str]:
+    """``hfvlab simulate paper-v1 --controller FILE`` on a controller file holding ``text``."""
+    folder = tmp_path_factory.mktemp("c")
+    (folder / "c.toml").write_text(text)
+    rc = main(["simulate", "paper-v1", "--controller", str(folder / "c.toml"), "--horizon", "0.05",
+               "--out", str(folder / "out")])  # fmt: skip
+    return rc, capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("ch", "gain"), GAINS)
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(value=st.floats(max_value=_SMALLEST_NEGATIVE, allow_nan=False, allow_infinity=False) | st.just(0.0))
+def test_a_gain_out_of_range_in_a_file_is_one_line_naming_it(tmp_path_factory, capsys, ch, gain, value):
+    """Every gain of every channel: a negative value (and 0 for tau) exits with status 2 and one line."""
+    rc, err = _cli(tmp_path_factory, capsys, tomli_w.dumps({"gains": {ch: {gain: value}}}))
+    if value == 0.0 and gain != "tau":  # 0 is a valid gain (it switches the term off)
+        assert rc == 0, err
+        return
+    assert rc == 2
+    assert err == f"hfvlab: error: gains.{ch}.{gain} = {value!r} is out of range: accepted {ACCEPTED[ch, gain]}\n"
+
+
+@pytest.mark.parametrize("flat", sorted(FLAT_GAINS))
+def test_the_flat_spelling_of_before_is_refused_naming_the_new_one(tmp_path_factory, capsys, flat):
+    ch, gain = FLAT_GAINS[flat]
+    rc, err = _cli(tmp_path_factory, capsys, f"[gains]\n{flat} = 1.25\n")
+    assert rc == 2 and err.count("\n") == 1
+    assert err.startswith(f"hfvlab: error: c.toml.gains.{flat}: gains are grouped by channel")
+    assert f"write [gains.{ch}] {gain} = 1.25" in err and f'"gains.{ch}.{gain}"' in err
+    with pytest.raises(InputError, match=rf"plan\.controllers\[0\]\.gains\.{flat}: gains are grouped by channel"):
+        CampaignPlan.from_mapping({"controllers": [{"name": "x", f"gains.{flat}": 1.25}]})
+
+
+def test_a_campaign_folder_recorded_with_flat_gains_still_reads():
+    """``campaign report`` and ``replay`` rebuild a plan from its folder's plan.json, written by hfvlab itself."""
+    plan = CampaignPlan.from_mapping({"controllers": ["pca-repro", "ccb"], "samples": 1})
+    r = plan.resolved_mapping()
+    for cfg in r["controllers"].values():  # as written before the gains were grouped by channel
+        cfg["gains"] = {f"{g}_{ch}": x for ch, gains in cfg["gains"].items() for g, x in gains.items()}
+    again = CampaignPlan.from_resolved(r)
+    assert [c.config for c in again.controllers] == [c.config for c in plan.controllers]
+    assert again.fingerprint() == plan.fingerprint()
+
+
+_GAIN_VALUE = st.floats(min_value=0.0, max_value=1e6, allow_nan=False)
+
+
+@settings(max_examples=40, deadline=None)
+@given(values=st.fixed_dictionaries({f"{ch}.{g}": _GAIN_VALUE if g != "tau" else _GAIN_VALUE.filter(bool)
+                                     for ch, g in GAINS}))  # fmt: skip
+def test_gains_round_trip_through_to_mapping_and_toml(values):
+    channels: dict[str, dict[str, float]] = {}
+    for key, x in values.items():
+        ch, g = key.split(".")
+        channels.setdefault(ch, {})[g] = x
+    cfg = preset("pca-repro-v1").with_gains(**channels)
+    assert all(cfg.value(f"gains.{k}") == x for k, x in values.items())
+    m = cfg.to_mapping()
+    assert m["gains"] == channels
+    assert ControllerConfig.from_mapping(m) == cfg
+    assert ControllerConfig.from_mapping(tomllib.loads(tomli_w.dumps(m))) == cfg
+
+
+def test_with_gains_changes_one_channel_and_refuses_unknown_names():
+    pca = preset("pca")
+    cfg = pca.with_gains(Q={"kappa": 10.0}, h={"l": 0.02})
+    assert cfg.gains.Q == replace(pca.gains.Q, kappa=10.0) and cfg.gains.h.l == 0.02 and cfg.gains.h.kappa == 1.5
+    assert cfg.gains.V == pca.gains.V and pca.gains.Q.kappa == 50.0  # a copy; the original is unchanged
+    assert pca.with_gains(Q=FilteredChannelGains(kappa=1.0, l=1.0)).gains.Q.tau == 0.5
+    with pytest.raises(InputError, match=r"gains\.Q: unknown field\(s\) kapa; known fields: Gamma, kappa, l, rho"):
+        pca.with_gains(Q={"kapa": 10.0})
+    with pytest.raises(InputError, match=r"gains: unknown field\(s\) q; known fields"):
+        pca.with_gains(q={"kappa": 10.0})
+    with pytest.raises(InputError, match=r"gains\.h\.kappa = -1\.0 is out of range: accepted \[0, inf\) 1/s"):
+        pca.with_gains(h={"kappa": -1.0})
+    with pytest.raises(InputError, match=r"gains\.V: expected ChannelGains\(kappa, l, Gamma, rho\)"):
+        Gains(V=FilteredChannelGains(kappa=1.0, l=1.0))

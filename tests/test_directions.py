@@ -223,18 +223,23 @@ def test_deviations_revert_exactly_their_keys():
         t = reverted("pca-search", keys)
         cfg = _apply(preset(t.pop("base")), t, "test").to_mapping()
         moved = {k for k in base.keys() | cfg.keys() if k != "gains" and base.get(k) != cfg.get(k)}
-        moved |= {f"gains.{g}" for g in base["gains"] if base["gains"][g] != cfg["gains"][g]}
+        moved |= {f"gains.{ch}.{g}" for ch in base["gains"] for g in base["gains"][ch]
+                  if base["gains"][ch][g] != cfg["gains"][ch][g]}  # fmt: skip
         assert moved == set(keys), lab
         for k in keys:  # an option that is off as printed (nussbaum_magnitude) is absent from both mappings
             sec, _, g = k.partition(".")
-            assert (cfg[sec][g] if g else cfg.get(sec)) == (printed[sec][g] if g else printed.get(sec))
+            if g:
+                ch, gain = g.split(".")
+                assert cfg[sec][ch][gain] == printed[sec][ch][gain]
+            else:
+                assert cfg.get(sec) == printed.get(sec)
 
 
 def test_search_base_is_found_next_to_the_plan(tmp_path):
     (tmp_path / "sub").mkdir()
-    (tmp_path / "sub" / "b.toml").write_text('name = "b"\n[gains]\nkappa_Q = 77.0\n')
+    (tmp_path / "sub" / "b.toml").write_text('name = "b"\n[gains.Q]\nkappa = 77.0\n')
     t = {"id": "s", "scenario": "paper-v1", "search": {"base": "b.toml", "parameters": {
-        "gains.kappa_h": {"low": 0.1, "high": 1.0}}, "tail_weight": 0.5}}  # fmt: skip
+        "gains.h.kappa": {"low": 0.1, "high": 1.0}}, "tail_weight": 0.5}}  # fmt: skip
     plan = CampaignPlan.from_mapping(t, base_dir=tmp_path / "sub")
     assert plan.search.base == str(tmp_path / "sub" / "b.toml") and plan.search.tail_weight == 0.5
     t["search"]["tail_weight"] = -1.0
@@ -247,7 +252,7 @@ def test_param_value_reads_every_kind_of_searched_key():
     from hfvlab.campaigns.search import _Space, param_value
     from hfvlab.control.presets import preset
 
-    space = _Space({"gains.kappa_h": {"low": 0.1, "high": 1.0}, "nussbaum_gain[3]": {"low": 1e-3, "high": 10.0},
+    space = _Space({"gains.h.kappa": {"low": 0.1, "high": 1.0}, "nussbaum_gain[3]": {"low": 1e-3, "high": 10.0},
                     "barrier": {"choices": ["iblf", "none"]}})  # fmt: skip
     vals = space.decode(np.array([0.3, 0.7, 0.9]))
     cfg = _apply(preset("pca"), vals, "test")
@@ -260,7 +265,7 @@ def test_a_preset_outside_its_history_is_refused(tmp_path, monkeypatch):
     from hfvlab import reproduce
     from hfvlab.control.presets import preset
 
-    monkeypatch.setattr(reproduce, "preset", lambda name: _apply(preset("pca-search"), {"gains.kappa_h": 0.2}, "test"))
+    monkeypatch.setattr(reproduce, "preset", lambda name: _apply(preset("pca-search"), {"gains.h.kappa": 0.2}, "test"))
     with pytest.raises(ValueError, match="none of the configurations"):
         reproduce.verify_search("pca-search", tmp_path, serial=True)
 

@@ -1,4 +1,4 @@
-"""Property-based tests: a malformed parameter, scenario or plan file gives a clear error naming the field.
+"""Property-based tests: a malformed parameter, scenario, controller or plan file gives a clear error naming the field.
 
 Each example takes a valid file, breaks one field (wrong type, NaN, infinity, negative, zero, absurd
 magnitude, or missing) and loads it. Either the file is still valid (then the objects built from it hold
@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -19,6 +20,8 @@ from hypothesis import strategies as st
 from hfvlab.campaigns.builtin import BUILTIN_PLANS
 from hfvlab.campaigns.plan import MAX_SAMPLES, CampaignPlan
 from hfvlab.cli import main
+from hfvlab.control.config import ControllerConfig
+from hfvlab.control.presets import preset
 from hfvlab.errors import InputError
 from hfvlab.plant import load_parameters
 from hfvlab.scenarios import Scenario, scenario
@@ -94,6 +97,48 @@ def test_malformed_scenario_files(path, value):
     assert np.all(np.isfinite(cl.x0)) and np.all(np.isfinite(cl.P))
     sim = sc.simulation
     assert sim.horizon_s <= MAX_HORIZON_S and sim.n_records <= MAX_RECORDS
+
+
+CTRL_BASE = {**preset("pca-repro-v1").to_mapping(), "nussbaum_magnitude": [0.2, 0.4, 0.8, 1.3]}
+CTRL_LEAVES = [p for p in _leaves(CTRL_BASE) if p[0] not in ("name", "description")]
+
+
+@SETTINGS
+@given(path=st.sampled_from(CTRL_LEAVES), value=BAD)
+def test_malformed_controller_files(path, value):
+    """Every option, every gain of every channel ([gains.Q] kappa) and every fuzzy setting."""
+    t = _mutate(CTRL_BASE, path, value)
+    try:
+        cfg = ControllerConfig.from_mapping(t, where="c.toml")
+    except InputError as exc:
+        _assert_names_field(exc, path)
+        return
+    numbers = [x for p in _leaves(cfg.to_mapping()) for x in np.ravel(cfg.value(".".join(p))) if p[0] != "name"]
+    assert all(math.isfinite(x) for x in numbers if isinstance(x, float))
+    assert ControllerConfig.from_mapping(cfg.to_mapping()) == cfg
+
+
+def test_declared_fields_say_what_they_accept():
+    from hfvlab.validation import Field, validate
+
+    mass = Field("mass", "(0, 1e6]", "slug/ft", attr="mass_slug_per_ft", required=True)
+    spec = (mass, Field("CL_dc", nonzero=True, unit="1/rad"), Field("n", "[1, 64]", kind="integer", default=7))
+    assert validate("v", {"mass": 3, "CL_dc": -0.5}, spec) == {"mass_slug_per_ft": 3.0, "CL_dc": -0.5, "n": 7}
+    for table, message in (
+        ({"mass": 0.0}, "v.mass = 0.0 is out of range: accepted (0, 1e+06] slug/ft"),
+        ({"mass": 2e6}, "v.mass = 2000000.0 is out of range: accepted (0, 1e+06] slug/ft"),
+        ({"mass": True}, "v.mass: expected a number in (0, 1e+06] slug/ft, got True"),
+        ({}, "v.mass: missing required value (accepted (0, 1e+06] slug/ft)"),
+        ({"mass": 1.0, "CL_dc": 0.0}, "v.CL_dc = 0.0 is out of range: accepted (-inf, inf), nonzero 1/rad"),
+        ({"mass": 1.0, "n": 0}, "v.n = 0 is out of range: accepted integers in [1, 64]"),
+        ({"mass": 1.0, "mas": 1.0}, "v: unknown field(s) mas; known fields: CL_dc, mass, n"),
+        (3, "v: expected a table, got 3"),
+    ):
+        with pytest.raises(InputError) as exc:
+            validate("v", table, spec)
+        assert str(exc.value) == message
+    with pytest.raises(ValueError, match="not an interval"):
+        Field("x", "0 < x")
 
 
 PLAN_BASE = {**BUILTIN_PLANS["mc-uncertainty-v1"](), "samples": 3}

@@ -42,25 +42,28 @@ def test_presets_are_the_printed_members():
     assert (ccb.nussbaum, ccb.barrier, ccb.integral, ccb.leakage) == ("conventional", "none", False, "constant")
     assert (cub.nussbaum, cub.barrier, cub.integral) == ("none", "none", False)
     g = pca.gains
-    assert (g.kappa_V, g.l_V, g.kappa_h, g.l_h, g.kappa_Q, g.l_Q, g.Gamma_V, g.rho_Q, g.tau_gamma) == (
+    assert (g.V.kappa, g.V.l, g.h.kappa, g.h.l, g.Q.kappa, g.Q.l, g.V.Gamma, g.Q.rho, g.gamma.tau) == (
         2.5, 3.0, 1.5, 2.0, 50.0, 2.0, 5.0, 0.5, 0.5)  # fmt: skip
     assert pca.omega0 == (0.05,) * 4 and pca.start == "as_printed"
 
 
 def test_partial_controller_file_takes_defaults_and_rejects_typos(tmp_path):
     path = tmp_path / "mine.toml"
-    path.write_text('nussbaum = "conventional"\n[gains]\nkappa_Q = 10.0\n')
+    path.write_text('nussbaum = "conventional"\n[gains.Q]\nkappa = 10.0\n')
     cfg = load_controller_config(path)
-    assert cfg.name == "mine" and cfg.nussbaum == "conventional" and cfg.gains.kappa_Q == 10.0
-    assert cfg.gains.kappa_V == 2.5
-    path.write_text("[gains]\nkapa_Q = 10.0\n")
-    with pytest.raises(InputError, match=r"gains: unknown field\(s\) kapa_Q"):
+    assert cfg.name == "mine" and cfg.nussbaum == "conventional" and cfg.gains.Q.kappa == 10.0
+    assert cfg.gains.V.kappa == 2.5 and cfg.gains.Q.l == 2.0  # the other gains of the channel keep Section V's
+    path.write_text("[gains.Q]\nkapa = 10.0\n")
+    with pytest.raises(InputError, match=r"gains\.Q: unknown field\(s\) kapa; known fields: Gamma, kappa, l, rho"):
+        load_controller_config(path)
+    path.write_text("[gains.q]\nkappa = 10.0\n")
+    with pytest.raises(InputError, match=r"gains: unknown field\(s\) q; known fields: Q, V, alpha, gamma, h"):
         load_controller_config(path)
     path.write_text('barrier = "blf"\n')
     with pytest.raises(InputError, match=r"controller\.barrier = 'blf': accepted 'iblf', 'none'"):
         load_controller_config(path)
-    path.write_text("[gains]\ntau_Q = 0.0\n")
-    with pytest.raises(InputError, match=r"gains\.tau_Q = 0\.0 is out of range: accepted \(0, inf\) s"):
+    path.write_text("[gains.Q]\ntau = 0.0\n")
+    with pytest.raises(InputError, match=r"gains\.Q\.tau = 0\.0 is out of range: accepted \(0, inf\) s"):
         load_controller_config(path)
 
 

@@ -869,7 +869,7 @@ def _grid_without(grid: Any, without: Any, base: str) -> str:
 def _value(cfg: Any, keys: tuple[str, ...]) -> str:
     vals = []
     for k in keys:
-        v = getattr(cfg.gains, k[6:]) if k.startswith("gains.") else getattr(cfg, k)
+        v = cfg.value(k)
         if v is None:
             vals.append("off")
             continue

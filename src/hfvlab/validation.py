@@ -1,24 +1,38 @@
-"""Small validators shared by configuration, scenario and campaign files.
+"""Validation of parameter, scenario, controller and campaign files: one mechanism for all of them.
 
-Each raises :class:`hfvlab.errors.InputError` with a message naming the field (``where.key``) and
-the accepted range or values.
+The primitive checkers (:func:`number`, :func:`integer`, :func:`choice`, ...) each raise
+:class:`hfvlab.errors.InputError` with a one-line message naming the field (``where.key``) and the accepted
+range (with its unit) or values. A table of a file is described declaratively by a tuple of :class:`Field`;
+:func:`validate` checks a mapping against it (unknown keys refused, listing the known ones; missing required
+keys named; every value checked) and :func:`check_attributes` checks the attributes of a frozen dataclass
+against the same description::
+
+    VEHICLE = (Field("mass", "(0, 1e6]", "slug/ft", attr="mass_slug_per_ft", required=True), ...)
+    values = validate("rigid.vehicle", table, VEHICLE)      # {"mass_slug_per_ft": ..., ...}
 """
 
 from __future__ import annotations
 
+import copy
 import math
-from collections.abc import Iterable, Mapping
+import re
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from dataclasses import field as _dc_field
 from typing import Any
 
 from .errors import InputError
+
+__all__ = ["Field", "validate", "check_attributes", "keys", "number", "positive", "nonnegative", "integer", "boolean",
+           "choice", "string", "vector", "interval", "table", "no_unknown", "read_toml", "range_text"]  # fmt: skip
 
 
 def _fmt(v: float) -> str:
     return "inf" if v == math.inf else "-inf" if v == -math.inf else f"{v:g}"
 
 
-def range_text(lo: float, hi: float, lo_open: bool, hi_open: bool, unit: str = "") -> str:
-    """An interval as text, e.g. ``"(0, inf) s"``.
+def range_text(lo: float, hi: float, lo_open: bool, hi_open: bool, unit: str = "", nonzero: bool = False) -> str:
+    """An interval as text, e.g. ``"(0, inf) s"`` or ``"(-inf, inf), nonzero 1/rad"``.
 
     Parameters
     ----------
@@ -28,13 +42,15 @@ def range_text(lo: float, hi: float, lo_open: bool, hi_open: bool, unit: str = "
         Open (parenthesis) or closed (bracket) ends.
     unit : str
         Appended after a space when given.
+    nonzero : bool
+        Zero is excluded (``", nonzero"`` follows the interval).
 
     Returns
     -------
     str
     """
     text = f"{'(' if lo_open else '['}{_fmt(lo)}, {_fmt(hi)}{')' if hi_open else ']'}"
-    return text + (f" {unit}" if unit else "")
+    return text + (", nonzero" if nonzero else "") + (f" {unit}" if unit else "")
 
 
 def number(
@@ -46,6 +62,7 @@ def number(
     lo_open: bool = False,
     hi_open: bool = False,
     unit: str = "",
+    nonzero: bool = False,
 ) -> float:
     """A finite real number in the given interval (closed unless ``lo_open``/``hi_open``).
 
@@ -61,6 +78,8 @@ def number(
         Exclude the bound itself.
     unit : str
         Unit quoted in the message.
+    nonzero : bool
+        Also refuse 0.
 
     Returns
     -------
@@ -71,12 +90,12 @@ def number(
     InputError
         Not a number, not finite, or out of range.
     """
-    rt = range_text(lo, hi, lo_open or lo == -math.inf, hi_open or hi == math.inf, unit)
+    rt = range_text(lo, hi, lo_open or lo == -math.inf, hi_open or hi == math.inf, unit, nonzero)
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise InputError(f"{field}: expected a number in {rt}, got {value!r}")
     v = float(value)
     ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
-    if not ok:
+    if not ok or (nonzero and v == 0.0):
         raise InputError(f"{field} = {v!r} is out of range: accepted {rt}")
     return v
 
@@ -368,3 +387,230 @@ def read_toml(path: Any, what: str, error: type[InputError] = InputError) -> dic
         raise error(f"{p}: not valid TOML: {exc}") from None
     except RecursionError:
         raise error(f"{p}: not a {what} hfvlab can read: its arrays or tables are nested too deeply") from None
+
+
+# ---- declarative fields ------------------------------------------------------------------------------------------
+_INTERVAL = re.compile(r"\s*([\[(])\s*([^,\s]+)\s*,\s*([^\])\s]+)\s*([\])])\s*")
+KINDS = ("number", "integer", "boolean", "string", "choice", "vector", "table", "any")
+
+
+@dataclass(frozen=True)
+class Field:
+    """One key of a table: what it accepts, in which unit, whether it must be given, and what it means.
+
+    Attributes
+    ----------
+    key : str
+        The key as written in the file.
+    accepted : str
+        For numbers (and the items of a number vector) the accepted interval, written as the messages print it:
+        ``"(0, inf)"``, ``"[0, 1)"``, ``"(0, 1e6]"`` (a parenthesis excludes the bound; infinite bounds are
+        excluded); for integers the closed range ``"[1, inf)"``. Ignored by the other kinds.
+    unit : str
+        Unit quoted in the messages (``"s"``, ``"slug/ft"``; empty for none).
+    kind : {"number", "integer", "boolean", "string", "choice", "vector", "table", "any"}
+        What the value is; ``"vector"`` is a list of ``length`` numbers in ``accepted``; ``"any"`` is checked by
+        the caller (or by ``check``).
+    options : tuple
+        The accepted values of a ``"choice"``.
+    length : int
+        Number of items of a ``"vector"``.
+    nonzero : bool
+        A number that may not be 0.
+    required : bool
+        :func:`validate` refuses a table without the key.
+    default : Any
+        What :func:`validate` returns for an absent key (as given; not checked).
+    allow_none : bool
+        ``None`` is accepted (an option that is off; TOML has no null, so only Python callers pass it).
+    attr : str
+        Name of the attribute or argument the value goes to (default: ``key``).
+    check : callable, optional
+        ``check(name, value) -> value`` replacing the check of ``kind`` (for values no kind describes).
+    doc : str
+        One line on what the field is.
+    bounds : (float, float, bool, bool)
+        ``accepted`` parsed: lo, hi and whether each end is open (set by the constructor).
+    """
+
+    key: str
+    accepted: str = "(-inf, inf)"
+    unit: str = ""
+    kind: str = "number"
+    options: tuple[Any, ...] = ()
+    length: int = 0
+    nonzero: bool = False
+    required: bool = False
+    default: Any = None
+    allow_none: bool = False
+    attr: str = ""
+    check: Callable[[str, Any], Any] | None = None
+    doc: str = ""
+    bounds: tuple[float, float, bool, bool] = _dc_field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"Field {self.key!r}: kind {self.kind!r} is none of {', '.join(KINDS)}")
+        m = _INTERVAL.fullmatch(self.accepted)
+        if m is None:
+            raise ValueError(f"Field {self.key!r}: accepted = {self.accepted!r} is not an interval like '(0, inf)'")
+        lo, hi = float(m.group(2)), float(m.group(3))
+        if self.kind == "integer" and (m.group(1) == "(" or not math.isfinite(lo)):
+            raise ValueError(f"Field {self.key!r}: an integer range starts with a closed finite bound, '[n, ...'")
+        object.__setattr__(self, "bounds", (lo, hi, m.group(1) == "(" or lo == -math.inf,
+                                            m.group(4) == ")" or hi == math.inf))  # fmt: skip
+        if not self.attr:
+            object.__setattr__(self, "attr", self.key)
+
+    def accepted_text(self) -> str:
+        """What the field accepts, as the messages say it (``"(0, 1e+06] slug/ft"``, ``"true or false"``).
+
+        Returns
+        -------
+        str
+        """
+        lo, hi, lo_open, hi_open = self.bounds
+        if self.kind in ("number", "vector"):
+            text = range_text(lo, hi, lo_open, hi_open, self.unit, self.nonzero)
+            return text if self.kind == "number" else f"{self.length} values, each in {text}"
+        if self.kind == "integer":
+            return f"integers in [{int(lo)}, {'inf' if hi == math.inf else int(hi)}]"
+        if self.kind == "choice":
+            return ", ".join(repr(o) for o in self.options)
+        return {"boolean": "true or false", "string": "a string", "table": "a table"}.get(self.kind, "a value")
+
+    def validated(self, name: str, value: Any, error: type[InputError] = InputError) -> Any:
+        """``value`` checked (and converted: numbers to float, vectors to tuples).
+
+        Parameters
+        ----------
+        name : str
+            Name of the field in the message (``where.key``, or ``where.key[i]`` for one item).
+        value : Any
+            The value.
+        error : type
+            The :class:`InputError` subclass to raise.
+
+        Returns
+        -------
+        Any
+            The value as the field holds it.
+
+        Raises
+        ------
+        InputError
+            (``error``) The value is not accepted; the one-line message names ``name`` and what it accepts.
+        """
+        if value is None and self.allow_none:
+            return None
+        try:
+            return self._validated(name, value)
+        except InputError as exc:
+            if isinstance(exc, error):
+                raise
+            raise error(str(exc)) from None
+
+    def _validated(self, name: str, value: Any) -> Any:
+        if self.check is not None:
+            return self.check(name, value)
+        lo, hi, lo_open, hi_open = self.bounds
+        if self.kind == "number":
+            return number(name, value, lo, hi, lo_open=lo_open, hi_open=hi_open, unit=self.unit, nonzero=self.nonzero)
+        if self.kind == "vector":
+            return vector(name, value, self.length, lambda f, x: number(f, x, lo, hi, lo_open=lo_open, hi_open=hi_open,
+                                                                        unit=self.unit, nonzero=self.nonzero))  # fmt: skip
+        if self.kind == "integer":
+            return integer(name, value, int(lo), None if hi == math.inf else int(hi))
+        if self.kind == "boolean":
+            return boolean(name, value)
+        if self.kind == "string":
+            return string(name, value)
+        if self.kind == "choice":
+            return choice(name, value, self.options)
+        if self.kind == "table":
+            return table(name, value)
+        return value
+
+
+def keys(fields: Iterable[Field]) -> tuple[str, ...]:
+    """The keys of some fields, in order.
+
+    Parameters
+    ----------
+    fields : iterable of Field
+
+    Returns
+    -------
+    tuple of str
+    """
+    return tuple(f.key for f in fields)
+
+
+def validate(where: str, value: Any, fields: Iterable[Field], error: type[InputError] = InputError) -> dict[str, Any]:
+    """Check a table against its fields: no unknown key, every required key given, every value accepted.
+
+    Parameters
+    ----------
+    where : str
+        Name of the table in the messages (``"rigid.vehicle"``; each field is named ``where.key``).
+    value : Any
+        The table (a mapping).
+    fields : iterable of Field
+        Every key the table may hold.
+    error : type
+        The :class:`InputError` subclass to raise.
+
+    Returns
+    -------
+    dict
+        ``attr -> value`` for every field: the validated value, or the field's default when the key is absent.
+
+    Raises
+    ------
+    InputError
+        (``error``) Not a table; unknown keys (the message lists the known ones); a missing required key (the
+        message says what it accepts); a value not accepted.
+    """
+    spec = tuple(fields)
+    try:
+        t = table(where, value)
+        no_unknown(where, t, keys(spec))
+    except InputError as exc:
+        raise (exc if isinstance(exc, error) else error(str(exc))) from None
+    out: dict[str, Any] = {}
+    for f in spec:
+        name = f"{where}.{f.key}" if where else f.key
+        if f.key in t:
+            out[f.attr] = f.validated(name, t[f.key], error)
+        elif f.required:
+            raise error(f"{name}: missing required value (accepted {f.accepted_text()})")
+        else:
+            out[f.attr] = copy.copy(f.default)  # a fresh [] or {} for each table
+    return out
+
+
+def check_attributes(obj: Any, where: str, fields: Iterable[Field]) -> dict[str, Any]:
+    """Check attributes of an object (a dataclass, from its ``__post_init__``) against their fields.
+
+    An object built in Python is so held to what a file may hold.
+
+    Parameters
+    ----------
+    obj : Any
+        The object; attribute ``f.attr`` of each field is checked.
+    where : str
+        Prefix of the names in the messages (``"controller"``, ``"gains.Q"``).
+    fields : iterable of Field
+        The fields to check.
+
+    Returns
+    -------
+    dict
+        ``attr -> validated value`` (floats for numbers, tuples for vectors), for the caller to store.
+
+    Raises
+    ------
+    InputError
+        A value not accepted (the message names ``where.key``).
+    """
+    return {f.attr: f.validated(f"{where}.{f.key}", getattr(obj, f.attr)) for f in fields}

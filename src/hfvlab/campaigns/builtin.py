@@ -227,7 +227,7 @@ def _ablation_directions() -> dict[str, Any]:
                 ctrl.append({"name": f"{base} no search on omega{i}", "base": base, f"sign_search_threshold[{i}]": 1e9})
         for gain, label in (("Gamma", "Gamma = 0"), ("rho", "rho = 0"), ("upsilon", "upsilon = 0")):
             chans = ("gamma", "alpha", "Q") if gain == "upsilon" else ("V", "h", "gamma", "alpha", "Q")
-            ctrl.append({"name": f"{base} {label}", "base": base, "gains": {f"{gain}_{c}": 0.0 for c in chans}})
+            ctrl.append({"name": f"{base} {label}", "base": base, "gains": {c: {gain: 0.0} for c in chans}})
     return {
         "id": "ablation-directions-v1",
         "description": "pca-repro and pca-search with each Nussbaum adaptation frozen at omega_i(0), each channel's sign "
@@ -262,11 +262,11 @@ def _mc_directions() -> dict[str, Any]:
 # ---- what each deviation from the printed design does: reverted alone, on the eight direction cases ----------
 _GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("start", ("start",)),
-    *((f"{g}_{c}", (f"gains.{g}_{c}",)) for c in ("V", "h", "gamma", "alpha", "Q") for g in ("kappa", "l")),
-    *((f"tau_{c}", (f"gains.tau_{c}",)) for c in ("gamma", "alpha", "Q")),
-    ("rho", tuple(f"gains.rho_{c}" for c in ("V", "h", "gamma", "alpha", "Q"))),
-    ("Gamma", tuple(f"gains.Gamma_{c}" for c in ("V", "h", "gamma", "alpha", "Q"))),
-    ("upsilon", tuple(f"gains.upsilon_{c}" for c in ("gamma", "alpha", "Q"))),
+    *((f"{g}_{c}", (f"gains.{c}.{g}",)) for c in ("V", "h", "gamma", "alpha", "Q") for g in ("kappa", "l")),
+    *((f"tau_{c}", (f"gains.{c}.tau",)) for c in ("gamma", "alpha", "Q")),
+    ("rho", tuple(f"gains.{c}.rho" for c in ("V", "h", "gamma", "alpha", "Q"))),
+    ("Gamma", tuple(f"gains.{c}.Gamma" for c in ("V", "h", "gamma", "alpha", "Q"))),
+    ("upsilon", tuple(f"gains.{c}.upsilon" for c in ("gamma", "alpha", "Q"))),
     ("nussbaum_gain", ("nussbaum_gain",)),
     ("nussbaum_order", ("nussbaum_order",)),
     ("sign_search", ("sign_search",)),
@@ -276,7 +276,7 @@ _GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
 
 
 def _get(cfg: Any, key: str) -> Any:
-    return getattr(cfg.gains, key[6:]) if key.startswith("gains.") else getattr(cfg, key)
+    return cfg.value(key)
 
 
 def deviations(name: str) -> list[tuple[str, tuple[str, ...]]]:
@@ -309,7 +309,7 @@ def reverted(name: str, keys: tuple[str, ...]) -> dict[str, Any]:
     name : str
         A preset name.
     keys : tuple of str
-        Configuration keys (``"gains.kappa_h"``, ``"start"``, ...).
+        Configuration keys (``"gains.h.kappa"``, ``"start"``, ...).
 
     Returns
     -------
@@ -358,7 +358,7 @@ def _pareto() -> dict[str, Any]:
         g = preset(base).gains
         for s in PARETO_SCALES:
             ctrl.append({"name": f"{base} altitude x{s:g}", "base": base,
-                         "gains": {"kappa_h": g.kappa_h * s, "l_h": g.l_h * s * s}})  # fmt: skip
+                         "gains": {"h": {"kappa": g.h.kappa * s, "l": g.h.l * s * s}}})  # fmt: skip
     return {
         "id": "pareto-altitude-v1",
         "description": "pca-repro and pca-search with the altitude loop scaled by s (kappa_h s, l_h s^2) over the "

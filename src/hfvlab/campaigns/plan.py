@@ -22,7 +22,7 @@ Option grids expand into one controller per combination::
     [[grid]]
     name = "pca-grid"
     base = "pca"
-    values = { start = ["as_printed", "bumpless"], "gains.kappa_Q" = [10.0, 50.0] }
+    values = { start = ["as_printed", "bumpless"], "gains.Q.kappa" = [10.0, 50.0] }
 """
 
 from __future__ import annotations
@@ -38,11 +38,12 @@ from typing import Any
 import numpy as np
 
 from .. import validation as v
-from ..control.config import ControllerConfig
+from ..control.config import FLAT_GAINS, ControllerConfig
 from ..control.presets import resolve_controller
 from ..errors import InputError
 from ..scenarios.registry import resolve_scenario
 from ..scenarios.scenario import Faults, Scenario, Uncertainty
+from ..validation import Field
 
 __all__ = ["ControllerEntry", "SearchSpec", "CampaignPlan", "Sample", "load_plan", "scenario_with", "FAULT_PATTERNS",
            "DESIGN_PATTERNS", "MAX_SAMPLES", "CarriedFile"]  # fmt: skip
@@ -78,7 +79,7 @@ class ControllerEntry:
 class SearchSpec:
     """The configuration search of a plan (``[search]``).
 
-    ``parameters`` maps a configuration key (``"gains.kappa_Q"``, ``"start"``, ``"nussbaum_gain"``)
+    ``parameters`` maps a configuration key (``"gains.Q.kappa"``, ``"start"``, ``"nussbaum_gain"``)
     to ``{low, high, scale = "log"|"linear"}`` for numbers or ``{choices = [...]}``.
 
     Attributes
@@ -136,9 +137,9 @@ def _entry_from(spec: Any, where: str, base_dir: Path | None) -> ControllerEntry
     from ..control.plugin import is_plugin_spec
 
     if isinstance(spec, str):
-        path = Path(spec)
-        if base_dir is not None and not path.is_absolute() and (base_dir / path).exists():
-            spec = str(base_dir / path)
+        near = _near(base_dir, spec)
+        if near != spec:
+            spec = near
         elif base_dir is not None and is_plugin_spec(spec):
             mod, _, attr = spec.rpartition(":")
             if mod.endswith(".py") and not Path(mod).is_absolute() and (base_dir / mod).exists():
@@ -149,9 +150,7 @@ def _entry_from(spec: Any, where: str, base_dir: Path | None) -> ControllerEntry
     name = v.string(f"{where}.name", t.pop("name", None) or "")
     if not name:
         raise InputError(f"{where}.name: an inline controller needs a name")
-    base_spec = str(t.pop("base", "pca"))
-    if base_dir is not None and not Path(base_spec).is_absolute() and (base_dir / base_spec).exists():
-        base_spec = str(base_dir / base_spec)
+    base_spec = _near(base_dir, str(t.pop("base", "pca")))
     base = resolve_controller(base_spec)
     if not isinstance(base, ControllerConfig):
         raise InputError(f"{where}.base = {base_spec!r}: an inline table changes a configuration of the family (a "
@@ -160,10 +159,12 @@ def _entry_from(spec: Any, where: str, base_dir: Path | None) -> ControllerEntry
 
 
 def _apply(cfg: ControllerConfig, changes: dict[str, Any], where: str) -> ControllerConfig:
-    """Apply ``{"start": ..., "gains.kappa_Q": ..., "gains": {...}, "nussbaum_gain[4]": ...}`` (validated).
+    """Apply ``{"start": ..., "gains.Q.kappa": ..., "gains": {"Q": {...}}, "nussbaum_gain[4]": ...}`` (validated).
 
     ``name[i]`` sets element i (1..4) of a per-channel vector option (``omega0``, ``nussbaum_gain``,
-    ``sign_search_threshold``, ...)."""
+    ``sign_search_threshold``, ...); a dotted key sets one value of the ``gains`` or ``fuzzy`` tables
+    (``"gains.Q.kappa"``, ``"fuzzy.rules"``); a table (``gains = { Q = { kappa = 20.0 } }``) is merged into the
+    base's."""
     m = cfg.to_mapping()
     for key, val in changes.items():
         vec = re.fullmatch(r"([a-z_0-9]+)\[([1-4])\]", key)
@@ -172,16 +173,170 @@ def _apply(cfg: ControllerConfig, changes: dict[str, Any], where: str) -> Contro
             m[vec.group(1)] = list(m[vec.group(1)])
             m[vec.group(1)][int(vec.group(2)) - 1] = val
             continue
-        if "." in key:
-            section, sub = key.split(".", 1)
-            if section not in ("gains", "fuzzy"):
-                raise InputError(f"{where}: unknown key {key!r} (dotted keys go into 'gains.' or 'fuzzy.')")
-            m[section][sub] = val
-        elif key in ("gains", "fuzzy") and isinstance(val, dict):
-            m[key].update(val)
-        else:
-            m[key] = val
+        *tables, last = key.split(".")
+        if tables and tables[0] not in ("gains", "fuzzy"):
+            raise InputError(f"{where}: unknown key {key!r} (dotted keys go into 'gains.' or 'fuzzy.')")
+        node = m
+        for part in tables:  # a table that does not exist is refused by from_mapping, naming the known ones
+            node = node.setdefault(part, {})
+            if not isinstance(node, dict):
+                raise InputError(f"{where}: unknown key {key!r} ({part!r} is a value, not a table)")
+        _merge(node, last, val)
     return ControllerConfig.from_mapping(m, where=where)
+
+
+def _merge(node: dict[str, Any], key: str, val: Any) -> None:
+    """``node[key] = val``, a table merged into the table already there."""
+    if isinstance(val, dict) and isinstance(node.get(key), dict):
+        for k, x in val.items():
+            _merge(node[key], k, x)
+    else:
+        node[key] = val
+
+
+# ---- what a plan file accepts ----------------------------------------------------------------------------------
+def _list(what: str) -> Any:
+    def check(name: str, value: Any) -> list[Any]:
+        if not isinstance(value, list):
+            raise InputError(f"{name}: expected {what}")
+        return value
+
+    return check
+
+
+PLAN_FIELDS: tuple[Field, ...] = (
+    Field("id", kind="string", default="campaign", doc="identifier (campaign folders and sample ids)"),
+    Field("description", kind="string", default=""),
+    Field("scenario", kind="any", default="paper-v1", doc="a scenario id or file, or an inline scenario table"),
+    Field("controllers", kind="any", default=[], doc="preset names, files, plug-ins or inline tables"),
+    Field("grid", kind="any", default=[], doc="option grids [[grid]]"),
+    Field("samples", f"[1, {MAX_SAMPLES}]", kind="integer", doc="default: one per sign pattern and variant"),
+    Field("root_seed", "[0, inf)", kind="integer", default=0, doc="root of the per-sample uncertainty seeds"),
+    Field("signs", kind="any", default={}, doc="[signs]: see SIGNS_FIELDS"),
+    Field("uncertainty", kind="any", default={}, doc="[uncertainty]: see UNCERTAINTY_FIELDS"),
+    Field("horizon_s", "(0, inf)", "s", doc="override of the scenario's horizon"),
+    Field("dt_s", "(0, 0.1]", "s", doc="override of the scenario's RK4 step"),
+    Field("method", kind="choice", options=("auto", "dopri5", "bs3", "rk4"), default="auto"),
+    Field("tolerance", "[1e-14, 1e-2]", doc="tolerance of the accuracy-controlled methods"),
+    Field("record_dt_s", "(0, inf)", "s", default=0.1, doc="recording grid of the accuracy-controlled methods"),
+    Field("variants", kind="any", default=[], doc="[[variants]]: a name and dotted scenario keys each"),
+    Field("chunk_size", "[1, inf)", kind="integer", default=4, doc="samples per task"),
+    Field("feasibility", kind="boolean", default=False, doc="also check each sample's feasibility"),
+    Field("search", kind="any", doc="[search]: see SEARCH_FIELDS"),
+    Field("stop_on_violation", kind="choice", options=("always", "never", "auto"),
+          doc="override of the scenario's simulation.stop_on_violation"),
+)  # fmt: skip
+"""The top-level keys of a plan; the tables are checked by the fields below."""
+
+SIGNS_FIELDS: tuple[Field, ...] = (
+    Field("mode", kind="choice", options=("scenario", "faults", "design"), default="scenario"),
+    Field("patterns", kind="any", check=_list("a list of sign patterns"), doc="default: every pattern of the mode"),
+)
+UNCERTAINTY_FIELDS: tuple[Field, ...] = (
+    Field("distribution", kind="choice", options=("scenario", "none", "uniform"), default="scenario"),
+    Field("bound", "[0, 1)", default=0.2, doc="half-width of the uniform draws"),
+)
+GRID_FIELDS: tuple[Field, ...] = (
+    Field("name", kind="string", doc="default: the base's name"),
+    Field("base", kind="any", default="pca", doc="preset or configuration file"),
+    Field("values", kind="table", default={}, doc="configuration key -> list of values"),
+)
+SEARCH_FIELDS: tuple[Field, ...] = (
+    Field("base", kind="string", default="pca"),
+    Field("parameters", kind="table", default={}, doc="configuration key -> range"),
+    Field("initial", "[1, inf)", kind="integer", default=32, doc="Sobol' points"),
+    Field("refine", "[0, inf)", kind="integer", default=40, doc="Nelder-Mead evaluations"),
+    Field("keep", "[1, inf)", kind="integer", default=5, doc="best configurations written as TOML"),
+    Field("seed", "[0, inf)", kind="integer", default=0, doc="seed of the scrambled Sobol' sequence"),
+    Field("tail_weight", "[0, 1e3]", default=1e-4, doc="weight of the tail RMS of h~ in the objective"),
+)
+RANGE_FIELDS: tuple[Field, ...] = (
+    Field("low", required=True),
+    Field("high", required=True),
+    Field("scale", kind="choice", options=("log", "linear"), default="log"),
+)
+CHOICES_FIELDS: tuple[Field, ...] = (
+    Field("choices", kind="any", required=True, check=_list("a non-empty list")),
+)  # fmt: skip
+
+
+def _regrouped(cfg: dict[str, Any]) -> dict[str, Any]:
+    """A configuration as recorded before the gains were grouped by channel (``plan.json`` of an older campaign
+    folder, which ``campaign report`` and ``replay`` still read), with its gains regrouped; others unchanged."""
+    gains = cfg.get("gains")
+    if not isinstance(gains, dict) or not any(k in FLAT_GAINS for k in gains):
+        return cfg
+    by_channel: dict[str, Any] = {}
+    for key, val in gains.items():
+        ch, gain = FLAT_GAINS.get(key, (key, None))
+        if gain is None:
+            by_channel[key] = val  # not a gain of before: from_mapping refuses it, naming it
+        else:
+            by_channel.setdefault(ch, {})[gain] = val
+    return {**cfg, "gains": by_channel}
+
+
+def _near(base_dir: Path | None, spec: str) -> str:
+    """``spec`` as a path next to the plan file when such a file exists, else unchanged."""
+    if base_dir is not None and not Path(spec).is_absolute() and (base_dir / spec).exists():
+        return str(base_dir / spec)
+    return spec
+
+
+def _scenario_from(scen: Any, where: str, base_dir: Path | None) -> Scenario:
+    if isinstance(scen, dict):
+        return Scenario.from_mapping(scen, where=f"{where}.scenario")
+    return resolve_scenario(_near(base_dir, str(scen)))
+
+
+def _grid_entries(k: int, grid: Any, where: str) -> list[ControllerEntry]:
+    """The controllers of grid ``k``: one per combination of its values."""
+    g = v.validate(where, grid, GRID_FIELDS)
+    base = resolve_controller(g["base"])
+    values = dict(g["values"])
+    if not values:
+        raise InputError(f"{where}.values: give at least one key with a list of values")
+    keys = sorted(values)
+    for key in keys:
+        if not isinstance(values[key], list) or not values[key]:
+            raise InputError(f"{where}.values.{key}: expected a non-empty list")
+    out = []
+    for combo in itertools.product(*(values[key] for key in keys)):
+        point = dict(zip(keys, combo, strict=True))
+        # "gains.Q.kappa" is labelled Q.kappa, "fuzzy.rules" rules, an option by its name
+        label = ",".join(f"{key.partition('.')[2] or key}={val}" for key, val in point.items())
+        name = f"{g['name'] or base.name}[{label}]"
+        out.append(
+            ControllerEntry(name, _apply(base, point, where).with_options(name=name), {"grid": k, "values": point})
+        )
+    return out
+
+
+def _search_from(table: Any, where: str, base_dir: Path | None) -> SearchSpec:
+    s = v.validate(where, table, SEARCH_FIELDS)
+    params = dict(s["parameters"])
+    base_spec = _near(base_dir, s["base"])  # a configuration file next to the plan
+    if not params:
+        raise InputError(f"{where}.parameters: give at least one parameter to search")
+    for key, rng in params.items():
+        pw = f"{where}.parameters.{key}"
+        if isinstance(rng, dict) and "choices" in rng:
+            choices = v.validate(pw, rng, CHOICES_FIELDS)["choices"]
+            if not choices:
+                raise InputError(f"{pw}.choices: expected a non-empty list")
+            first = choices[0]
+        else:
+            r = v.validate(pw, rng, RANGE_FIELDS)
+            if not r["low"] < r["high"]:
+                raise InputError(f"{pw}: low = {r['low']:g} must be below high = {r['high']:g}")
+            if r["scale"] == "log" and r["low"] <= 0:
+                raise InputError(f"{pw}.low = {r['low']:g}: a log-scaled range needs low > 0")
+            first = r["low"]
+        _apply(resolve_controller(base_spec), {key: first}, pw)  # the key names a field of the configuration
+    spec = SearchSpec(base=base_spec, parameters=params, initial=s["initial"], refine=s["refine"], keep=s["keep"],
+                      seed=s["seed"], tail_weight=s["tail_weight"])  # fmt: skip
+    resolve_controller(spec.base)
+    return spec
 
 
 @dataclass(frozen=True)
@@ -458,139 +613,60 @@ class CampaignPlan:
         InputError
             Unknown fields, invalid values or names, duplicate controller names, or no controller.
         """
-        t = dict(v.table(where, t))
-        known = {"id", "description", "scenario", "controllers", "grid", "samples", "root_seed", "signs",
-                 "uncertainty", "horizon_s", "dt_s", "method", "tolerance", "record_dt_s", "variants", "chunk_size",
-                 "feasibility", "search", "stop_on_violation"}  # fmt: skip
-        v.no_unknown(where, t, known)
-        pid = v.string(f"{where}.id", t.get("id", "campaign"))
-        scen = t.get("scenario", "paper-v1")
-        if isinstance(scen, dict):
-            sc = Scenario.from_mapping(scen, where=f"{where}.scenario")
-        else:
-            path = Path(str(scen))
-            if base_dir is not None and not path.is_absolute() and (base_dir / path).exists():
-                scen = str(base_dir / path)
-            sc = resolve_scenario(str(scen))
-        entries: list[ControllerEntry] = []
-        ctrl = t.get("controllers", [])
-        if not isinstance(ctrl, list):
+        source = dict(v.table(where, t))
+        t = v.validate(where, source, PLAN_FIELDS)
+        sc = _scenario_from(t["scenario"], where, base_dir)
+        if not isinstance(t["controllers"], list):
             raise InputError(f"{where}.controllers: expected a list of preset names, files or tables")
-        for k, spec in enumerate(ctrl):
-            entries.append(_entry_from(spec, f"{where}.controllers[{k}]", base_dir))
-        grids = t.get("grid", [])
-        if not isinstance(grids, list):
+        entries = [_entry_from(spec, f"{where}.controllers[{k}]", base_dir) for k, spec in enumerate(t["controllers"])]
+        if not isinstance(t["grid"], list):
             raise InputError(f"{where}.grid: expected an array of tables [[grid]]")
-        for k, g in enumerate(grids):
-            gw = f"{where}.grid[{k}]"
-            g = dict(v.table(gw, g))
-            v.no_unknown(gw, g, {"name", "base", "values"})
-            base = resolve_controller(g.get("base", "pca"))
-            values = dict(v.table(f"{gw}.values", g.get("values", {})))
-            if not values:
-                raise InputError(f"{gw}.values: give at least one key with a list of values")
-            keys = sorted(values)
-            for key in keys:
-                if not isinstance(values[key], list) or not values[key]:
-                    raise InputError(f"{gw}.values.{key}: expected a non-empty list")
-            for combo in itertools.product(*(values[k2] for k2 in keys)):
-                label = ",".join(f"{k2.split('.')[-1]}={val}" for k2, val in zip(keys, combo, strict=True))
-                name = f"{g.get('name', base.name)}[{label}]"
-                cfg = _apply(base, dict(zip(keys, combo, strict=True)), gw).with_options(name=name)
-                entries.append(ControllerEntry(name, cfg, {"grid": k, "values": dict(zip(keys, combo, strict=True))}))
+        for k, g in enumerate(t["grid"]):
+            entries += _grid_entries(k, g, f"{where}.grid[{k}]")
         names = [e.name for e in entries]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise InputError(f"{where}.controllers: names must be unique; repeated: {', '.join(dup)}")
-        search = None
-        if "search" in t:
-            s = dict(v.table(f"{where}.search", t["search"]))
-            v.no_unknown(
-                f"{where}.search", s, {"base", "parameters", "initial", "refine", "keep", "seed", "tail_weight"}
-            )
-            params = dict(v.table(f"{where}.search.parameters", s.get("parameters", {})))
-            base_spec = v.string(f"{where}.search.base", s.get("base", "pca"))
-            if base_dir is not None and not Path(base_spec).is_absolute() and (base_dir / base_spec).exists():
-                base_spec = str(base_dir / base_spec)  # a configuration file next to the plan
-            if not params:
-                raise InputError(f"{where}.search.parameters: give at least one parameter to search")
-            for key, rng in params.items():
-                pw = f"{where}.search.parameters.{key}"
-                rng = v.table(pw, rng)
-                if "choices" in rng:
-                    v.no_unknown(pw, rng, {"choices"})
-                    if not isinstance(rng["choices"], list) or not rng["choices"]:
-                        raise InputError(f"{pw}.choices: expected a non-empty list")
-                else:
-                    v.no_unknown(pw, rng, {"low", "high", "scale"})
-                    lo = v.number(f"{pw}.low", rng.get("low"))
-                    hi = v.number(f"{pw}.high", rng.get("high"))
-                    scale = v.choice(f"{pw}.scale", rng.get("scale", "log"), ("log", "linear"))
-                    if not lo < hi:
-                        raise InputError(f"{pw}: low = {lo:g} must be below high = {hi:g}")
-                    if scale == "log" and lo <= 0:
-                        raise InputError(f"{pw}.low = {lo:g}: a log-scaled range needs low > 0")
-                _apply(resolve_controller(base_spec), {key: rng["choices"][0] if "choices" in rng else rng["low"]},
-                       pw)  # fmt: skip
-            search = SearchSpec(
-                base=base_spec,
-                parameters=params,
-                initial=v.integer(f"{where}.search.initial", s.get("initial", 32), 1),
-                refine=v.integer(f"{where}.search.refine", s.get("refine", 40), 0),
-                keep=v.integer(f"{where}.search.keep", s.get("keep", 5), 1),
-                seed=v.integer(f"{where}.search.seed", s.get("seed", 0), 0),
-                tail_weight=v.number(f"{where}.search.tail_weight", s.get("tail_weight", 1e-4), 0.0, 1e3),
-            )
-            resolve_controller(search.base)
+        search = None if t["search"] is None else _search_from(t["search"], f"{where}.search", base_dir)
         if not entries and search is None:
             raise InputError(f"{where}.controllers: the plan lists no controller")
-        signs = dict(v.table(f"{where}.signs", t.get("signs", {})))
-        v.no_unknown(f"{where}.signs", signs, {"mode", "patterns"})
-        mode = v.choice(f"{where}.signs.mode", signs.get("mode", "scenario"), ("scenario", "faults", "design"))
+        signs = v.validate(f"{where}.signs", t["signs"], SIGNS_FIELDS)
+        mode = signs["mode"]
         patterns: tuple[tuple[int, ...], ...] = ()
-        if mode == "faults":
-            raw = signs.get("patterns", [list(p) for p in FAULT_PATTERNS])
-            patterns = tuple(tuple(v.vector(f"{where}.signs.patterns[{k}]", p, 2, lambda f, x: v.choice(f, x, (0, 1))))
+        if mode != "scenario":
+            n, accepted = (2, (0, 1)) if mode == "faults" else (4, (1, -1))
+            raw = signs["patterns"]
+            if raw is None:
+                raw = [list(p) for p in (FAULT_PATTERNS if mode == "faults" else DESIGN_PATTERNS)]
+            patterns = tuple(tuple(v.vector(f"{where}.signs.patterns[{k}]", p, n, lambda f, x: v.choice(f, x, accepted)))
                              for k, p in enumerate(raw))  # fmt: skip
-        elif mode == "design":
-            raw = signs.get("patterns", [list(p) for p in DESIGN_PATTERNS])
-            patterns = tuple(tuple(v.vector(f"{where}.signs.patterns[{k}]", p, 4, lambda f, x: v.choice(f, x, (1, -1))))
-                             for k, p in enumerate(raw))  # fmt: skip
-        if mode != "scenario" and not patterns:
-            raise InputError(f"{where}.signs.patterns: give at least one pattern")
-        unc = dict(v.table(f"{where}.uncertainty", t.get("uncertainty", {})))
-        v.no_unknown(f"{where}.uncertainty", unc, {"distribution", "bound"})
-        dist = v.choice(f"{where}.uncertainty.distribution", unc.get("distribution", "scenario"),
-                        ("scenario", "none", "uniform"))  # fmt: skip
-        bound = v.number(f"{where}.uncertainty.bound", unc.get("bound", 0.2), 0.0, 1.0, hi_open=True)
-        variants = _parse_variants(t.get("variants", []), sc, f"{where}.variants")
-        default_samples = max(1, len(patterns)) * max(1, len(variants))
-        samples = v.integer(f"{where}.samples", t.get("samples", default_samples), 1, MAX_SAMPLES)
-        horizon = t.get("horizon_s")
-        dt = t.get("dt_s")
-        tol = t.get("tolerance")
+            if not patterns:
+                raise InputError(f"{where}.signs.patterns: give at least one pattern")
+        unc = v.validate(f"{where}.uncertainty", t["uncertainty"], UNCERTAINTY_FIELDS)
+        variants = _parse_variants(t["variants"], sc, f"{where}.variants")
+        samples = t["samples"] if t["samples"] is not None else max(1, len(patterns)) * max(1, len(variants))
         plan = cls(
-            id=pid,
-            description=v.string(f"{where}.description", t.get("description", "")),
+            id=t["id"],
+            description=t["description"],
             scenario=sc,
             controllers=tuple(entries),
             samples=samples,
-            root_seed=v.integer(f"{where}.root_seed", t.get("root_seed", 0), 0),
+            root_seed=t["root_seed"],
             sign_mode=mode,
             patterns=patterns,
-            uncertainty=dist,
-            bound=bound,
-            horizon_s=None if horizon is None else v.positive(f"{where}.horizon_s", horizon, "s"),
-            dt_s=None if dt is None else v.number(f"{where}.dt_s", dt, 0.0, 0.1, lo_open=True, unit="s"),
-            method=v.choice(f"{where}.method", t.get("method", "auto"), ("auto", "dopri5", "bs3", "rk4")),
-            tolerance=None if tol is None else v.number(f"{where}.tolerance", tol, 1e-14, 1e-2),
-            record_dt_s=v.positive(f"{where}.record_dt_s", t.get("record_dt_s", 0.1), "s"),
-            stop_on_violation=_stop_on_violation(t.get("stop_on_violation"), where),
+            uncertainty=unc["distribution"],
+            bound=unc["bound"],
+            horizon_s=t["horizon_s"],
+            dt_s=t["dt_s"],
+            method=t["method"],
+            tolerance=t["tolerance"],
+            record_dt_s=t["record_dt_s"],
+            stop_on_violation=t["stop_on_violation"],
             variants=variants,
-            chunk_size=v.integer(f"{where}.chunk_size", t.get("chunk_size", 4), 1),
-            feasibility=v.boolean(f"{where}.feasibility", t.get("feasibility", False)),
+            chunk_size=t["chunk_size"],
+            feasibility=t["feasibility"],
             search=search,
-            source=t,
+            source=source,
         )
         plan.sample(0)  # validates the per-sample scenario (e.g. the horizon override)
         return plan
@@ -622,7 +698,7 @@ class CampaignPlan:
             t["signs"]["patterns"] = r["signs"]["patterns"]
         t["uncertainty"] = dict(r["uncertainty"])
         t["scenario"] = r["scenario"]
-        t["controllers"] = [cfg["plugin"] if "plugin" in cfg else {**cfg, "name": name, "base": "pca"}
+        t["controllers"] = [cfg["plugin"] if "plugin" in cfg else {**_regrouped(cfg), "name": name, "base": "pca"}
                             for name, cfg in r["controllers"].items()]  # fmt: skip
         return cls.from_mapping(t, where=f"{r.get('id', 'plan')} (resolved)")
 
@@ -706,11 +782,6 @@ def _carried_files(plan: CampaignPlan) -> tuple[CarriedFile, ...]:
         if carried is not None:
             out.append(CarriedFile(f"controllers[{c.name}]", carried[0], _sha(carried[1].encode()), carried[1]))
     return tuple(out)
-
-
-def _stop_on_violation(value: Any, where: str) -> str | None:
-    """A plan's override of ``simulation.stop_on_violation`` (None: the scenario's)."""
-    return None if value is None else v.choice(f"{where}.stop_on_violation", value, ("always", "never", "auto"))
 
 
 def scenario_with(sc: Scenario, overrides: dict[str, Any], where: str = "variant") -> Scenario:

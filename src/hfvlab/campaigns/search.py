@@ -8,7 +8,7 @@ A plan with a ``[search]`` table names a base configuration and the parameters t
     refine = 40           # Nelder-Mead evaluations from the best point (scipy.optimize.minimize)
     keep = 5              # configurations written as TOML
     [search.parameters]
-    "gains.kappa_gamma" = { low = 1.0, high = 100.0, scale = "log" }
+    "gains.gamma.kappa" = { low = 1.0, high = 100.0, scale = "log" }
     start = { choices = ["as_printed", "bumpless"] }
 
 Every candidate flies every sample of the plan (its scenario, sign patterns and uncertainty draws).
@@ -165,21 +165,22 @@ def param_value(cfg: ControllerConfig, key: str) -> Any:
     cfg : ControllerConfig
         The configuration.
     key : str
-        A key of ``[search.parameters]``: an option (``"barrier"``), a gain (``"gains.kappa_h"``) or one
-        channel of a per-channel option, counted from 1 (``"nussbaum_gain[2]"``).
+        A key of ``[search.parameters]``: an option (``"barrier"``), a gain (``"gains.h.kappa"``), a fuzzy
+        setting (``"fuzzy.rules"``) or one channel of a per-channel option, counted from 1 (``"nussbaum_gain[2]"``).
 
     Returns
     -------
     Any
+        As the configuration's mapping holds it (lists, not tuples).
     """
     m = cfg.to_mapping()
     if "[" in key:
         name, idx = key.rstrip("]").split("[")
         return m[name][int(idx) - 1]
-    if "." in key:
-        group, field = key.split(".", 1)
-        return m[group][field]
-    return m[key]
+    node: Any = m
+    for part in key.split("."):
+        node = node[part]
+    return node
 
 
 class _Space:

@@ -1,8 +1,9 @@
 """Controller configuration: every gain and option of the controller family, validated, TOML round trip.
 
 The defaults are the proposed controller (PCA) exactly as printed in Section V (D14, D16-D18, D23).
-A configuration file holds the top-level options and the tables ``[gains]`` and ``[fuzzy]``; any
-field may be omitted (it takes the default) and unknown fields are errors::
+A configuration file holds the top-level options, one table of gains per channel (``[gains.V]``,
+``[gains.h]``, ``[gains.gamma]``, ``[gains.alpha]``, ``[gains.Q]``) and ``[fuzzy]``; any field may be
+omitted (it takes the default) and unknown fields are errors::
 
     name = "my-pca"
     nussbaum = "proposed"        # proposed | conventional | none
@@ -11,23 +12,29 @@ field may be omitted (it takes the default) and unknown fields are errors::
     leakage = "integrable"       # integrable | constant | integrable_floor
     start = "as_printed"         # as_printed | bumpless
     omega0 = [0.05, 0.05, 0.05, 0.05]
-    [gains]
-    kappa_Q = 50.0
+    [gains.Q]
+    kappa = 50.0
     [fuzzy]
     rules = 7
+
+What each field accepts is declared once, as :class:`hfvlab.validation.Field` tuples (:data:`CONTROLLER_FIELDS`,
+:data:`GAIN_FIELDS`, :data:`FUZZY_FIELDS`); the dataclasses check themselves against them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from .. import validation as v
 from ..errors import InputError
+from ..validation import Field
 from .blocks.fuzzy import RULE_LAYOUTS
 
-__all__ = ["Gains", "FuzzyConfig", "ControllerConfig", "load_controller_config"]
+__all__ = ["ChannelGains", "FilteredChannelGains", "Gains", "FuzzyConfig", "ControllerConfig",
+           "load_controller_config", "CONTROLLER_FIELDS", "GAIN_FIELDS", "FUZZY_FIELDS", "FLAT_GAINS"]  # fmt: skip
 
 NUSSBAUM_OPTIONS = ("proposed", "conventional", "none")
 BARRIER_OPTIONS = ("iblf", "none")
@@ -37,111 +44,183 @@ CHANNELS = ("V", "h", "gamma", "alpha", "Q")
 FILTERED = ("gamma", "alpha", "Q")
 
 
+# ---- the gains, grouped by channel ---------------------------------------------------------------------------
 @dataclass(frozen=True)
-class Gains:
-    """Design gains of Section III, in hfvlab's internal units (ft, s, rad; D5). Defaults: Section V (D16).
+class ChannelGains:
+    """The design gains of one channel x of Section III, in hfvlab's internal units (ft, s, rad; D5).
 
-    ``kappa_*``/``l_*``: proportional and integral gains of (25), (36), (41), (45), (49);
-    ``Gamma_*``: fuzzy adaptation gains (Gamma_x = Gamma I); ``rho_*``: Psi^ adaptation gains;
-    ``upsilon_*``: Upsilon^ adaptation gains of the filters; ``tau_*``: filter time constants [s].
+    Checked where the channels are grouped, in :class:`Gains` (the messages name ``gains.<channel>.<gain>``).
 
     Attributes
     ----------
-    kappa_V, kappa_h, kappa_gamma, kappa_alpha, kappa_Q : float
-        Proportional gains kappa_x, >= 0 (Section V: 2.5, 1.5, 2, 2, 50).
-    l_V, l_h, l_gamma, l_alpha, l_Q : float
-        Integral gains l_x, >= 0 (Section V: 3, 2, 2, 2, 2).
-    Gamma_V, Gamma_h, Gamma_gamma, Gamma_alpha, Gamma_Q : float
-        Fuzzy adaptation gains, Gamma_x = Gamma I, >= 0 (Section V: 5).
-    rho_V, rho_h, rho_gamma, rho_alpha, rho_Q : float
-        Psi^_x adaptation gains, >= 0 (Section V: 0.5).
-    upsilon_gamma, upsilon_alpha, upsilon_Q : float
-        Upsilon^_z adaptation gains, >= 0 (Section V: 0.5).
-    tau_gamma, tau_alpha, tau_Q : float
-        DSC filter time constants [s], > 0 (Section V: 0.5).
+    kappa : float
+        Proportional gain kappa_x of (25), (36), (41), (45), (49), >= 0 (the weight of the error x~).
+    l : float
+        Integral gain l_x, >= 0 (the weight of int x~ dt).
+    Gamma : float
+        Fuzzy adaptation gain, Gamma_x = Gamma I, >= 0.
+    rho : float
+        Psi^_x adaptation gain, >= 0.
     """
 
-    kappa_V: float = 2.5
-    l_V: float = 3.0
-    kappa_h: float = 1.5
-    l_h: float = 2.0
-    kappa_gamma: float = 2.0
-    l_gamma: float = 2.0
-    kappa_alpha: float = 2.0
-    l_alpha: float = 2.0
-    kappa_Q: float = 50.0
-    l_Q: float = 2.0
-    Gamma_V: float = 5.0
-    Gamma_h: float = 5.0
-    Gamma_gamma: float = 5.0
-    Gamma_alpha: float = 5.0
-    Gamma_Q: float = 5.0
-    rho_V: float = 0.5
-    rho_h: float = 0.5
-    rho_gamma: float = 0.5
-    rho_alpha: float = 0.5
-    rho_Q: float = 0.5
-    upsilon_gamma: float = 0.5
-    upsilon_alpha: float = 0.5
-    upsilon_Q: float = 0.5
-    tau_gamma: float = 0.5
-    tau_alpha: float = 0.5
-    tau_Q: float = 0.5
+    kappa: float
+    l: float
+    Gamma: float = 5.0
+    rho: float = 0.5
+
+
+@dataclass(frozen=True)
+class FilteredChannelGains(ChannelGains):
+    """The gains of a channel z whose virtual command passes a DSC filter (gamma, alpha, Q): those of
+    :class:`ChannelGains` and the filter's.
+
+    Attributes
+    ----------
+    upsilon : float
+        Upsilon^_z adaptation gain of the filter, >= 0.
+    tau : float
+        DSC filter time constant tau_z [s], > 0.
+    """
+
+    upsilon: float = 0.5
+    tau: float = 0.5
+
+
+# units of kappa_x and l_x in ft, s, rad (docs/controllers.md, "Units"); Gamma, rho, upsilon are per unit
+_GAIN_UNITS = {"V": ("s/ft", "1/ft"), "h": ("1/s", "1/s^2"), "gamma": ("", "1/s"), "alpha": ("1/s", "1/s^2"),
+               "Q": ("s", "")}  # fmt: skip
+
+
+def _gain_fields(ch: str) -> tuple[Field, ...]:
+    kappa_unit, l_unit = _GAIN_UNITS[ch]
+    loop = (
+        Field("kappa", "[0, inf)", kappa_unit, doc=f"proportional gain kappa_{ch}"),
+        Field("l", "[0, inf)", l_unit, doc=f"integral gain l_{ch}"),
+        Field("Gamma", "[0, inf)", doc=f"fuzzy adaptation gain, Gamma_{ch} = Gamma I"),
+        Field("rho", "[0, inf)", doc=f"adaptation gain of Psi^_{ch}"),
+    )
+    if ch not in FILTERED:
+        return loop
+    return (*loop, Field("upsilon", "[0, inf)", doc=f"adaptation gain of Upsilon^_{ch}"),
+            Field("tau", "(0, inf)", "s", doc=f"DSC filter time constant tau_{ch}"))  # fmt: skip
+
+
+GAIN_FIELDS: dict[str, tuple[Field, ...]] = {ch: _gain_fields(ch) for ch in CHANNELS}
+"""What each gain of each channel accepts (the keys of ``[gains.<channel>]``)."""
+
+FLAT_GAINS: dict[str, tuple[str, str]] = {f"{f.key}_{ch}": (ch, f.key) for ch in CHANNELS for f in GAIN_FIELDS[ch]}
+"""The flat spelling of the gains before they were grouped by channel (``kappa_Q`` -> ``("Q", "kappa")``): files
+that use it are refused with a message naming the new spelling."""
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Design gains of Section III, one :class:`ChannelGains` per channel. Defaults: Section V (D16).
+
+    ``gains.Q.kappa`` or ``gains["Q"].kappa``; in TOML ``[gains.Q] kappa = 50.0``.
+
+    Attributes
+    ----------
+    V, h : ChannelGains
+        Velocity and altitude channels: kappa, l, Gamma, rho (Section V: kappa 2.5 and 1.5, l 3 and 2).
+    gamma, alpha, Q : FilteredChannelGains
+        The filtered steps of the altitude cascade, also upsilon and tau (Section V: kappa 2, 2, 50; l 2).
+
+    Every channel: Gamma = 5 (Gamma_x = 5 I), rho = 0.5; the filtered ones upsilon = 0.5, tau = 0.5 s.
+    """
+
+    V: ChannelGains = ChannelGains(kappa=2.5, l=3.0)
+    h: ChannelGains = ChannelGains(kappa=1.5, l=2.0)
+    gamma: FilteredChannelGains = FilteredChannelGains(kappa=2.0, l=2.0)
+    alpha: FilteredChannelGains = FilteredChannelGains(kappa=2.0, l=2.0)
+    Q: FilteredChannelGains = FilteredChannelGains(kappa=50.0, l=2.0)
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            val = getattr(self, f.name)
-            if f.name.startswith("tau_"):
-                v.positive(f"gains.{f.name}", val, "s")
-            else:
-                v.nonnegative(f"gains.{f.name}", val)
+        for ch in CHANNELS:
+            g = self[ch]
+            kind = FilteredChannelGains if ch in FILTERED else ChannelGains
+            if type(g) is not kind:
+                raise InputError(f"gains.{ch}: expected {kind.__name__}({', '.join(v.keys(GAIN_FIELDS[ch]))}), "
+                                 f"got {g!r}")  # fmt: skip
+            object.__setattr__(self, ch, replace(g, **v.check_attributes(g, f"gains.{ch}", GAIN_FIELDS[ch])))
 
-    def channel(self, gain: str, ch: str) -> float:
-        """The gain ``gain`` (``"kappa"``, ``"l"``, ``"Gamma"``, ``"rho"``, ``"upsilon"``, ``"tau"``) of channel ``ch``.
-
-        Parameters
-        ----------
-        gain : str
-            The gain's name without its channel.
-        ch : {"V", "h", "gamma", "alpha", "Q"}
-            Channel name (``"gamma"``, ``"alpha"``, ``"Q"`` only for ``upsilon`` and ``tau``).
-
-        Returns
-        -------
-        float
-            ``<gain>_<ch>``.
-        """
-        return float(getattr(self, f"{gain}_{ch}"))
-
-    def kappa(self, ch: str) -> float:
-        """The proportional gain kappa of a channel.
+    def __getitem__(self, ch: str) -> ChannelGains:
+        """The gains of channel ``ch`` (``"V"``, ``"h"``, ``"gamma"``, ``"alpha"``, ``"Q"``).
 
         Parameters
         ----------
-        ch : {"V", "h", "gamma", "alpha", "Q"}
+        ch : str
             Channel name.
 
         Returns
         -------
-        float
-            ``kappa_<ch>``, the weight of the error x~ (ft/s, ft, rad, rad, rad/s; D5) in the channel's law.
-        """
-        return float(getattr(self, f"kappa_{ch}"))
+        ChannelGains
+            A :class:`FilteredChannelGains` for gamma, alpha and Q.
 
-    def l_gain(self, ch: str) -> float:
-        """The integral gain l of a channel.
+        Raises
+        ------
+        KeyError
+            Not a channel.
+        """
+        by_channel = {"V": self.V, "h": self.h, "gamma": self.gamma, "alpha": self.alpha, "Q": self.Q}
+        if ch not in by_channel:
+            raise KeyError(f"no channel {ch!r}; channels: {', '.join(CHANNELS)}")
+        return by_channel[ch]
+
+    def changed(self, **channels: Mapping[str, float] | ChannelGains) -> Gains:
+        """A copy with some gains changed: ``changed(Q={"kappa": 10.0}, h={"kappa": 0.3, "l": 0.02})``.
 
         Parameters
         ----------
-        ch : {"V", "h", "gamma", "alpha", "Q"}
-            Channel name.
+        **channels : mapping or ChannelGains
+            Per channel, the gains to change (the others keep their values), or the channel's gains whole.
 
         Returns
         -------
-        float
-            ``l_<ch>``, the weight of int x~ dt in the channel's law.
+        Gains
+            The validated copy.
+
+        Raises
+        ------
+        InputError
+            An unknown channel or gain, or a value out of range.
         """
-        return float(getattr(self, f"l_{ch}"))
+        v.no_unknown("gains", channels, CHANNELS)
+        new: dict[str, ChannelGains] = {}
+        for ch, change in channels.items():
+            if isinstance(change, ChannelGains):
+                new[ch] = change
+                continue
+            v.no_unknown(f"gains.{ch}", v.table(f"gains.{ch}", change), v.keys(GAIN_FIELDS[ch]))
+            new[ch] = replace(self[ch], **change)
+        return replace(self, **new)  # type: ignore[arg-type]
+
+
+def _gains_from_mapping(where: str, table: Any) -> Gains:
+    """:class:`Gains` from ``{channel: {gain: value}}``; omitted gains take the Section V values."""
+    t = v.table(where, table)
+    for key, val in t.items():
+        if key in FLAT_GAINS:
+            ch, gain = FLAT_GAINS[key]
+            raise InputError(f"{where}.{key}: gains are grouped by channel (the flat name {key} is no longer read); "
+                             f"write [gains.{ch}] {gain} = {val!r} (a plan's dotted key: \"gains.{ch}.{gain}\")")  # fmt: skip
+    v.no_unknown(where, t, CHANNELS)
+    channels = {}
+    for ch, sub in t.items():
+        sub = v.table(f"{where}.{ch}", sub)
+        v.no_unknown(f"{where}.{ch}", sub, v.keys(GAIN_FIELDS[ch]))
+        channels[ch] = sub
+    return Gains().changed(**channels)
+
+
+# ---- fuzzy rule bases ----------------------------------------------------------------------------------------
+FUZZY_FIELDS: tuple[Field, ...] = (
+    Field("rules", "[1, 64]", kind="integer", doc="rules per approximator"),
+    Field("width", "(0, inf)", doc="Gaussian width in normalised input units"),
+    Field("layout", kind="choice", options=RULE_LAYOUTS, doc="placement of the rule centres"),
+    Field("rate_scale_s", "(0, inf)", "s", doc="operating range of the filter-output rates"),
+)
+"""What each field of ``[fuzzy]`` accepts."""
 
 
 @dataclass(frozen=True)
@@ -166,10 +245,58 @@ class FuzzyConfig:
     rate_scale_s: float = 1.0
 
     def __post_init__(self) -> None:
-        v.integer("fuzzy.rules", self.rules, 1, 64)
-        v.positive("fuzzy.width", self.width)
-        v.choice("fuzzy.layout", self.layout, RULE_LAYOUTS)
-        v.positive("fuzzy.rate_scale_s", self.rate_scale_s, "s")
+        _store(self, v.check_attributes(self, "fuzzy", FUZZY_FIELDS))
+
+
+# ---- the top-level options -----------------------------------------------------------------------------------
+def _nussbaum_order(name: str, value: Any) -> tuple[int, ...]:
+    order = v.vector(name, value, 4, lambda f, x: v.integer(f, x, 1, 4))
+    if sorted(order) != [1, 2, 3, 4]:
+        raise InputError(
+            f"{name} = {list(order)}: accepted a permutation of 1, 2, 3, 4 (one function (15) per channel)"
+        )
+    return tuple(int(i) for i in order)
+
+
+def _nominal_signs(name: str, value: Any) -> str | tuple[int, ...]:
+    if isinstance(value, str):
+        if value not in ("auto", "true"):
+            raise InputError(f'{name} = {value!r}: accepted "auto", "true" or 4 values, each +1 or -1')
+        return value
+    return tuple(int(s) for s in v.vector(name, value, 4, lambda f, s: v.choice(f, s, (1, -1))))
+
+
+CONTROLLER_FIELDS: tuple[Field, ...] = (
+    Field("name", kind="string", doc="label in results and plots"),
+    Field("description", kind="string", doc="one-line description"),
+    Field("nussbaum", kind="choice", options=NUSSBAUM_OPTIONS, doc="Nussbaum functions N_i"),
+    Field("barrier", kind="choice", options=BARRIER_OPTIONS, doc="asymmetric IBLFs or quadratic errors"),
+    Field("integral", kind="boolean", doc="the integral terms l_x int x~"),
+    Field("leakage", kind="choice", options=LEAKAGE_OPTIONS, doc="the form of sigma(t)"),
+    Field("leakage_a", "(0, inf)", "s^2", doc="a of c/(a + t^2)"),
+    Field("leakage_c", "(0, inf)", doc="c of c/(a + t^2)"),
+    Field("leakage_constant", "(0, inf)", doc="sigma of leakage = constant"),
+    Field("leakage_floor", "[0, inf)", doc="floor of leakage = integrable_floor"),
+    Field("start", kind="choice", options=START_OPTIONS, doc="initial filter and integral states (D23)"),
+    Field("omega0", kind="vector", length=4, doc="initial Nussbaum arguments omega_1..omega_4"),
+    Field("nussbaum_gain", "[0, inf)", kind="vector", length=4, doc="gamma_i of omega_i' = gamma_i beta x~ u_d"),
+    Field("nussbaum_order", kind="any", check=_nussbaum_order, doc="which N_1..N_4 the channels V, gamma, alpha, Q use"),
+    Field("nussbaum_magnitude", "(0, inf)", kind="vector", length=4, allow_none=True,
+          doc="magnitudes of the initial Nussbaum gains (off: None)"),
+    Field("sign_search", kind="boolean", doc="the supervisory sign search"),
+    Field("sign_search_threshold", "(0, inf)", kind="vector", length=4, doc="first thresholds, in box widths"),
+    Field("sign_search_growth_s", "(0, inf)", "s", kind="vector", length=4, doc="growth time of the thresholds"),
+    Field("sign_search_dwell_s", "[0, inf)", "s", kind="vector", length=4, doc="time between flips of a channel"),
+    Field("omega_max", "(0, 26]", doc="|omega_i| above which a run ends with NUSSBAUM_OVERFLOW"),
+    Field("nominal_signs", kind="any", check=_nominal_signs, doc='signs of nussbaum = "none": "auto", "true" or 4'),
+)  # fmt: skip
+"""What each top-level option of a configuration accepts (the tables ``gains`` and ``fuzzy`` apart)."""
+
+
+def _store(obj: Any, values: dict[str, Any]) -> None:
+    """Set validated values on a frozen dataclass (from its ``__post_init__``)."""
+    for name, val in values.items():
+        object.__setattr__(obj, name, val)
 
 
 @dataclass(frozen=True)
@@ -257,72 +384,33 @@ class ControllerConfig:
     fuzzy: FuzzyConfig = field(default_factory=FuzzyConfig)
 
     def __post_init__(self) -> None:
-        v.string("controller.name", self.name)
-        v.choice("controller.nussbaum", self.nussbaum, NUSSBAUM_OPTIONS)
-        v.choice("controller.barrier", self.barrier, BARRIER_OPTIONS)
-        v.boolean("controller.integral", self.integral)
-        v.choice("controller.leakage", self.leakage, LEAKAGE_OPTIONS)
-        v.positive("controller.leakage_a", self.leakage_a, "s^2")
-        v.positive("controller.leakage_c", self.leakage_c)
-        v.positive("controller.leakage_constant", self.leakage_constant)
-        v.nonnegative("controller.leakage_floor", self.leakage_floor)
-        v.choice("controller.start", self.start, START_OPTIONS)
-        object.__setattr__(self, "omega0", v.vector("controller.omega0", self.omega0, 4, v.number))
-        object.__setattr__(
-            self, "nussbaum_gain", v.vector("controller.nussbaum_gain", self.nussbaum_gain, 4, v.nonnegative)
-        )
-        order = v.vector("controller.nussbaum_order", self.nussbaum_order, 4, lambda f, x: v.integer(f, x, 1, 4))
-        if sorted(order) != [1, 2, 3, 4]:
-            raise InputError(f"controller.nussbaum_order = {list(order)}: accepted a permutation of 1, 2, 3, 4 "
-                             "(one function (15) per channel)")  # fmt: skip
-        object.__setattr__(self, "nussbaum_order", tuple(int(i) for i in order))
-        if self.nussbaum_magnitude is not None:
-            object.__setattr__(self, "nussbaum_magnitude",
-                               v.vector("controller.nussbaum_magnitude", self.nussbaum_magnitude, 4, v.positive))  # fmt: skip
-        v.boolean("controller.sign_search", self.sign_search)
-        object.__setattr__(self, "sign_search_threshold",
-                           v.vector("controller.sign_search_threshold", self.sign_search_threshold, 4, v.positive))  # fmt: skip
-        object.__setattr__(self, "sign_search_growth_s",
-                           v.vector("controller.sign_search_growth_s", self.sign_search_growth_s, 4, v.positive))  # fmt: skip
-        object.__setattr__(self, "sign_search_dwell_s",
-                           v.vector("controller.sign_search_dwell_s", self.sign_search_dwell_s, 4, v.nonnegative))  # fmt: skip
+        _store(self, v.check_attributes(self, "controller", CONTROLLER_FIELDS))
         if self.sign_search and self.nussbaum != "proposed":
             raise InputError("controller.sign_search = true needs nussbaum = 'proposed' (its flip omega -> -omega "
                              "reverses an odd N_i; the conventional w^2 cos w is even)")  # fmt: skip
-        v.number("controller.omega_max", self.omega_max, 0.0, 26.0, lo_open=True)
         if any(abs(w) >= self.omega_max for w in self.omega0):
             raise InputError(f"controller.omega0 = {list(self.omega0)}: each |omega_i(0)| must be below omega_max")
-        if isinstance(self.nominal_signs, str) and self.nominal_signs not in ("auto", "true"):
-            raise InputError(f"controller.nominal_signs = {self.nominal_signs!r}: accepted \"auto\", \"true\" or 4 "
-                             "values, each +1 or -1")  # fmt: skip
-        if self.nominal_signs not in ("auto", "true"):
-            signs = v.vector(
-                "controller.nominal_signs",
-                self.nominal_signs,
-                4,
-                lambda f, s: v.choice(f, s, (1, -1)),
-            )
-            object.__setattr__(self, "nominal_signs", tuple(int(s) for s in signs))
         if not isinstance(self.gains, Gains):
             raise InputError("controller.gains: expected a Gains table")
         if not isinstance(self.fuzzy, FuzzyConfig):
             raise InputError("controller.fuzzy: expected a FuzzyConfig table")
 
     # ---- convenience ---------------------------------------------------------------------------------
-    def with_gains(self, **changes: float) -> ControllerConfig:
-        """A copy with some gains changed.
+    def with_gains(self, **channels: Mapping[str, float] | ChannelGains) -> ControllerConfig:
+        """A copy with some gains changed, per channel: ``with_gains(Q={"kappa": 10.0})``.
 
         Parameters
         ----------
-        **changes : float
-            Fields of :class:`Gains` (e.g. ``kappa_Q=10.0``), in the internal units of D5.
+        **channels : mapping or ChannelGains
+            Per channel (``V``, ``h``, ``gamma``, ``alpha``, ``Q``), the gains to change (``{"kappa": 10.0,
+            "l": 200.0}``; the others keep their values), in the internal units of D5.
 
         Returns
         -------
         ControllerConfig
             The validated copy.
         """
-        return replace(self, gains=replace(self.gains, **changes))
+        return replace(self, gains=self.gains.changed(**channels))
 
     def with_options(self, **changes: Any) -> ControllerConfig:
         """A copy with some top-level options changed (``fuzzy=FuzzyConfig(...)`` also works).
@@ -339,6 +427,32 @@ class ControllerConfig:
         """
         return replace(self, **changes)
 
+    def value(self, key: str) -> Any:
+        """The value of a configuration key as a plan writes it.
+
+        Parameters
+        ----------
+        key : str
+            An option (``"start"``), a gain (``"gains.Q.kappa"``) or a fuzzy setting (``"fuzzy.rules"``).
+
+        Returns
+        -------
+        Any
+            The value as the configuration holds it (tuples for the per-channel options, None for an option
+            that is off).
+
+        Raises
+        ------
+        InputError
+            ``key`` names no field of the configuration.
+        """
+        node: Any = asdict(self)
+        for part in key.split("."):
+            if not isinstance(node, dict) or part not in node:
+                raise InputError(f"{key!r} is not a key of a controller configuration")
+            node = node[part]
+        return node
+
     # ---- TOML ------------------------------------------------------------------------------------
     def to_mapping(self) -> dict[str, Any]:
         """TOML-ready mapping (round-trips through :meth:`from_mapping`).
@@ -346,7 +460,7 @@ class ControllerConfig:
         Returns
         -------
         dict
-            Every top-level field (tuples as lists) and the tables ``gains`` and ``fuzzy``.
+            Every top-level field (tuples as lists), ``gains`` (one table per channel) and ``fuzzy``.
         """
         out: dict[str, Any] = {}
         for f in fields(self):
@@ -368,7 +482,8 @@ class ControllerConfig:
         Parameters
         ----------
         table : mapping
-            Top-level options and optional tables ``gains`` and ``fuzzy`` (see the module docstring).
+            Top-level options and optional tables ``gains`` (``{"Q": {"kappa": 50.0}, ...}``) and ``fuzzy`` (see
+            the module docstring).
         where : str
             Name of the mapping in error messages.
 
@@ -379,32 +494,15 @@ class ControllerConfig:
         Raises
         ------
         InputError
-            Unknown fields or invalid values (the message names the field).
+            Unknown fields, gains in the flat spelling of before (``kappa_Q``), or invalid values (the message
+            names the field).
         """
         t = dict(v.table(where, table))
-        top = {f.name for f in fields(cls)}
-        v.no_unknown(where, t, top)
-        gains_t = dict(v.table(f"{where}.gains", t.pop("gains", {})))
+        v.no_unknown(where, t, (*v.keys(CONTROLLER_FIELDS), "gains", "fuzzy"))
+        gains = _gains_from_mapping(f"{where}.gains", t.pop("gains", {}))
         fuzzy_t = dict(v.table(f"{where}.fuzzy", t.pop("fuzzy", {})))
-        v.no_unknown(f"{where}.gains", gains_t, {f.name for f in fields(Gains)})
-        v.no_unknown(f"{where}.fuzzy", fuzzy_t, {f.name for f in fields(FuzzyConfig)})
-        for key in (
-            "omega0",
-            "nussbaum_gain",
-            "nussbaum_order",
-            "nussbaum_magnitude",
-            "sign_search_threshold",
-            "sign_search_dwell_s",
-            "sign_search_growth_s",
-        ):
-            if key in t and isinstance(t[key], list):
-                t[key] = tuple(t[key])
-        if isinstance(t.get("nominal_signs"), list):
-            t["nominal_signs"] = tuple(t["nominal_signs"])
-        try:
-            return cls(gains=Gains(**gains_t), fuzzy=FuzzyConfig(**fuzzy_t), **t)
-        except TypeError as exc:  # pragma: no cover - guarded by no_unknown
-            raise InputError(f"{where}: {exc}") from None
+        v.no_unknown(f"{where}.fuzzy", fuzzy_t, v.keys(FUZZY_FIELDS))
+        return cls(gains=gains, fuzzy=FuzzyConfig(**fuzzy_t), **t)
 
 
 def load_controller_config(path: str | Path) -> ControllerConfig:

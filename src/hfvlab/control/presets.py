@@ -77,15 +77,16 @@ def _cub() -> ControllerConfig:
 # justifies it and what the ablation shows without it.
 REPRO_DEVIATIONS: dict[str, dict[str, object]] = {
     "start": {"start": "bumpless"},  # as printed: filters at their commands (Q_c(0) outside the Q box)
-    "kappa_gamma": {"gains.kappa_gamma": 40.0},  # 2
-    "kappa_h, l_h": {"gains.kappa_h": 0.3, "gains.l_h": 0.02},  # 1.5, 2
-    "tau": {"gains.tau_gamma": 0.05, "gains.tau_alpha": 0.05, "gains.tau_Q": 0.05},  # 0.5
-    "l_Q": {"gains.l_Q": 200.0},  # 2
-    "rho": {"gains.rho_V": 1e-3, "gains.rho_h": 1e-6, "gains.rho_gamma": 1e-4, "gains.rho_alpha": 1e-4,
-            "gains.rho_Q": 1e-3},  # 0.5 each
-    "Gamma": {"gains.Gamma_V": 1e-3, "gains.Gamma_h": 1e-3, "gains.Gamma_gamma": 1e-3, "gains.Gamma_alpha": 1e-3,
-              "gains.Gamma_Q": 1e-3},  # 5 I each
+    "kappa_gamma": {"gains.gamma.kappa": 40.0},  # 2
+    "kappa_h, l_h": {"gains.h.kappa": 0.3, "gains.h.l": 0.02},  # 1.5, 2
+    "tau": {"gains.gamma.tau": 0.05, "gains.alpha.tau": 0.05, "gains.Q.tau": 0.05},  # 0.5
+    "l_Q": {"gains.Q.l": 200.0},  # 2
+    "rho": {"gains.V.rho": 1e-3, "gains.h.rho": 1e-6, "gains.gamma.rho": 1e-4, "gains.alpha.rho": 1e-4,
+            "gains.Q.rho": 1e-3},  # 0.5 each
+    "Gamma": {"gains.V.Gamma": 1e-3, "gains.h.Gamma": 1e-3, "gains.gamma.Gamma": 1e-3, "gains.alpha.Gamma": 1e-3,
+              "gains.Q.Gamma": 1e-3},  # 5 I each
 }  # fmt: skip
+"""Each deviation (named by the paper's symbols) -> the configuration keys it sets, as a plan writes them."""
 
 
 def with_deviations(cfg: ControllerConfig, names: tuple[str, ...] | None = None) -> ControllerConfig:
@@ -114,7 +115,8 @@ def with_deviations(cfg: ControllerConfig, names: tuple[str, ...] | None = None)
     for name in REPRO_DEVIATIONS if names is None else names:
         for key, val in REPRO_DEVIATIONS[name].items():
             if key.startswith("gains."):
-                cfg = cfg.with_gains(**{key[6:]: float(val)})  # type: ignore[arg-type]
+                _, ch, gain = key.split(".")
+                cfg = cfg.with_gains(**{ch: {gain: float(val)}})  # type: ignore[arg-type]
             else:
                 cfg = cfg.with_options(**{key: val})
     return cfg

@@ -179,15 +179,16 @@ def pack_parameters(rc: ResolvedController) -> np.ndarray:
         options as small integers, the boxes in ft/s, ft, rad, rad, rad/s, and the fuzzy normalisation.
     """
     cfg = rc.config
-    g = cfg.gains
+    loops = [cfg.gains[c] for c in CHANNELS]
+    filters = [cfg.gains.gamma, cfg.gains.alpha, cfg.gains.Q]  # FILTERED
     return PARAMS.pack(
         {
-            "kappa": [g.kappa(c) for c in CHANNELS],
-            "l": [g.l_gain(c) for c in CHANNELS],
-            "Gamma": [g.channel("Gamma", c) for c in CHANNELS],
-            "rho": [g.channel("rho", c) for c in CHANNELS],
-            "upsilon": [g.channel("upsilon", z) for z in FILTERED],
-            "tau": [g.channel("tau", z) for z in FILTERED],
+            "kappa": [x.kappa for x in loops],
+            "l": [x.l for x in loops],
+            "Gamma": [x.Gamma for x in loops],
+            "rho": [x.rho for x in loops],
+            "upsilon": [z.upsilon for z in filters],
+            "tau": [z.tau for z in filters],
             "nussbaum_gain": cfg.nussbaum_gain,
             "nussbaum_order": cfg.nussbaum_order,
             "nussbaum_scale": rc.nussbaum_scale,
@@ -253,7 +254,8 @@ def initial_state(rc: ResolvedController, x_plant: np.ndarray, ref: np.ndarray) 
     Raises
     ------
     InputError
-        ``bumpless`` with integral terms but l_h, l_gamma or l_alpha <= 0, or N_2 or N_3 zero at omega(0).
+        ``bumpless`` with integral terms but gains.h.l, gains.gamma.l or gains.alpha.l <= 0, or N_2 or N_3 zero
+        at omega(0).
     """
     cfg = rc.config
     g = cfg.gains
@@ -270,10 +272,10 @@ def initial_state(rc: ResolvedController, x_plant: np.ndarray, ref: np.ndarray) 
     if not cfg.integral:
         # without integral terms only the filters can start bumpless (CCB, CUB with the D24 changes)
         return xc
-    if min(g.l_h, g.l_gamma, g.l_alpha) <= 0.0:
+    if min(g.h.l, g.gamma.l, g.alpha.l) <= 0.0:
         raise InputError(
-            "controller.start = 'bumpless' with integral terms needs l_h, l_gamma, l_alpha > 0 to set "
-            "the initial virtual commands"
+            "controller.start = 'bumpless' with integral terms needs gains.h.l, gains.gamma.l, gains.alpha.l > 0 "
+            "to set the initial virtual commands"
         )
     kind = NUSSBAUM_KINDS[cfg.nussbaum]
     N2 = rc.nussbaum_scale[1] * nussbaum(kind, cfg.nussbaum_order[1], rc.omega0[1], rc.signs[1])
@@ -284,7 +286,7 @@ def initial_state(rc: ResolvedController, x_plant: np.ndarray, ref: np.ndarray) 
             "choose omega0 away from a zero of N"
         )
     e_h = h - ref[3]
-    xc[CS.integral + 1] = (-g.kappa_h * e_h - V * gamma) / g.l_h  # gamma_cmd(0) = gamma(0), W^ = Psi^ = 0
-    xc[CS.integral + 2] = -(alpha / N2) / g.l_gamma  # gamma~(0) = 0, alpha_cmd(0) = N_2 alpha_d = alpha(0)
-    xc[CS.integral + 3] = -(Q / N3) / g.l_alpha  # alpha~(0) = 0, Q_cmd(0) = N_3 Q_d = Q(0)
+    xc[CS.integral + 1] = (-g.h.kappa * e_h - V * gamma) / g.h.l  # gamma_cmd(0) = gamma(0), W^ = Psi^ = 0
+    xc[CS.integral + 2] = -(alpha / N2) / g.gamma.l  # gamma~(0) = 0, alpha_cmd(0) = N_2 alpha_d = alpha(0)
+    xc[CS.integral + 3] = -(Q / N3) / g.alpha.l  # alpha~(0) = 0, Q_cmd(0) = N_3 Q_d = Q(0)
     return xc

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InputError
+from ..validation import Field, keys, no_unknown, validate
 
 __all__ = [
     "ParameterError",
@@ -51,46 +52,10 @@ class ParameterError(InputError):
     """A parameter set is missing a value, holds a non-finite or non-physical one, or is unknown."""
 
 
-INF = math.inf
-
-
-@dataclass(frozen=True)
-class _Spec:
-    """How one TOML key maps onto a dataclass field, with its unit and accepted range."""
-
-    key: str
-    attr: str
-    unit: str
-    lo: float = -INF
-    hi: float = INF
-    lo_open: bool = True
-    hi_open: bool = True
-    required: bool = True
-    nonzero: bool = False
-
-    def range_text(self) -> str:
-        left = "(" if self.lo_open else "["
-        right = ")" if self.hi_open else "]"
-        lo = "-inf" if self.lo == -INF else f"{self.lo:g}"
-        hi = "inf" if self.hi == INF else f"{self.hi:g}"
-        text = f"{left}{lo}, {hi}{right}"
-        if self.nonzero:
-            text += ", nonzero"
-        return text + (f" {self.unit}" if self.unit else "")
-
-
-def _check_number(where: str, spec: _Spec, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ParameterError(f"{where}.{spec.key}: expected a number in {spec.range_text()}, got {value!r}")
-    v = float(value)
-    ok = math.isfinite(v)
-    if ok:
-        ok = (v > spec.lo if spec.lo_open else v >= spec.lo) and (v < spec.hi if spec.hi_open else v <= spec.hi)
-    if ok and spec.nonzero:
-        ok = v != 0.0
-    if not ok:
-        raise ParameterError(f"{where}.{spec.key} = {v!r} is out of range: accepted {spec.range_text()}")
-    return v
+def _number(key: str, unit: str, accepted: str = "(-inf, inf)", attr: str = "", *, required: bool = True,
+            nonzero: bool = False) -> Field:  # fmt: skip
+    """A number of a parameter set: its key, unit, accepted interval and attribute (default: the key)."""
+    return Field(key, accepted, unit, attr=attr, required=required, nonzero=nonzero)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -290,61 +255,61 @@ class ReferenceTrim:
     Phi: float
 
 
-_SECTIONS: dict[str, tuple[type, tuple[_Spec, ...]]] = {
+_SECTIONS: dict[str, tuple[type, tuple[Field, ...]]] = {
     "vehicle": (
         Vehicle,
         (
-            _Spec("mass", "mass_slug_per_ft", "slug/ft", lo=0.0, hi=1e6, hi_open=False),
-            _Spec("Iyy", "Iyy_slug_ft2_per_ft", "slug ft^2/ft", lo=0.0, hi=1e10, hi_open=False),
-            _Spec("S", "S_ft2_per_ft", "ft^2/ft", lo=0.0, hi=1e4, hi_open=False),
-            _Spec("cbar", "cbar_ft", "ft", lo=0.0, hi=1e4, hi_open=False),
-            _Spec("z_T", "z_T_ft", "ft", lo=-1e4, hi=1e4, lo_open=False, hi_open=False),
-            _Spec("g", "g_ft_s2", "ft/s^2", lo=0.0, hi=1e3, hi_open=False),
+            _number("mass", "slug/ft", "(0, 1e6]", "mass_slug_per_ft"),
+            _number("Iyy", "slug ft^2/ft", "(0, 1e10]", "Iyy_slug_ft2_per_ft"),
+            _number("S", "ft^2/ft", "(0, 1e4]", "S_ft2_per_ft"),
+            _number("cbar", "ft", "(0, 1e4]", "cbar_ft"),
+            _number("z_T", "ft", "[-1e4, 1e4]", "z_T_ft"),
+            _number("g", "ft/s^2", "(0, 1e3]", "g_ft_s2"),
         ),
     ),
     "atmosphere": (
         Atmosphere,
         (
-            _Spec("rho0", "rho0_slug_ft3", "slug/ft^3", lo=0.0, hi=1.0, hi_open=False),
-            _Spec("h0", "h0_ft", "ft", lo=-1e5, hi=1e6, lo_open=False, hi_open=False),
-            _Spec("hs", "hs_ft", "ft", lo=0.0, hi=1e7, hi_open=False),
+            _number("rho0", "slug/ft^3", "(0, 1]", "rho0_slug_ft3"),
+            _number("h0", "ft", "[-1e5, 1e6]", "h0_ft"),
+            _number("hs", "ft", "(0, 1e7]", "hs_ft"),
         ),
     ),
     "lift": (
         Lift,
         (
-            _Spec("CL_alpha", "CL_alpha", "1/rad"),
-            _Spec("CL_de", "CL_de", "1/rad"),
-            _Spec("CL_0", "CL_0", ""),
-            _Spec("CL_dc", "CL_dc", "1/rad", required=False, nonzero=True),
+            _number("CL_alpha", "1/rad"),
+            _number("CL_de", "1/rad"),
+            _number("CL_0", ""),
+            _number("CL_dc", "1/rad", required=False, nonzero=True),
         ),
     ),
     "drag": (
         Drag,
         (
-            _Spec("CD_alpha2", "CD_alpha2", "1/rad^2"),
-            _Spec("CD_alpha", "CD_alpha", "1/rad"),
-            _Spec("CD_de2", "CD_de2", "1/rad^2"),
-            _Spec("CD_de", "CD_de", "1/rad"),
-            _Spec("CD_0", "CD_0", ""),
-            _Spec("CD_dc2", "CD_dc2", "1/rad^2", required=False),
-            _Spec("CD_dc", "CD_dc", "1/rad", required=False),
+            _number("CD_alpha2", "1/rad^2"),
+            _number("CD_alpha", "1/rad"),
+            _number("CD_de2", "1/rad^2"),
+            _number("CD_de", "1/rad"),
+            _number("CD_0", ""),
+            _number("CD_dc2", "1/rad^2", required=False),
+            _number("CD_dc", "1/rad", required=False),
         ),
     ),
     "moment": (
         Moment,
         (
-            _Spec("CM_alpha2", "CM_alpha2", "1/rad^2"),
-            _Spec("CM_alpha", "CM_alpha", "1/rad"),
-            _Spec("CM_de", "CM_de", "1/rad"),
-            _Spec("CM_0", "CM_0", ""),
-            _Spec("CM_dc", "CM_dc", "1/rad", required=False),
+            _number("CM_alpha2", "1/rad^2"),
+            _number("CM_alpha", "1/rad"),
+            _number("CM_de", "1/rad"),
+            _number("CM_0", ""),
+            _number("CM_dc", "1/rad", required=False),
         ),
     ),
     "thrust": (
         Thrust,
         tuple(
-            _Spec(k, k, u)
+            _number(k, u)
             for k, u in (
                 ("CTphi_alpha3", "1/rad^3"),
                 ("CTphi_alpha2", "1/rad^2"),
@@ -361,68 +326,54 @@ _SECTIONS: dict[str, tuple[type, tuple[_Spec, ...]]] = {
 
 _CANARD_KEYS = (("lift", "CL_dc"), ("drag", "CD_dc2"), ("drag", "CD_dc"), ("moment", "CM_dc"))
 
-_MODE_VECTORS: tuple[_Spec, ...] = (
-    _Spec("zeta", "zeta", "", lo=0.0, lo_open=False),
-    _Spec("omega", "omega_rad_s", "rad/s", lo=0.0),
-    _Spec("N_alpha2", "N_alpha2", "1/rad^2"),
-    _Spec("N_alpha", "N_alpha", "1/rad"),
-    _Spec("N_de", "N_de", "1/rad"),
-    _Spec("N_0", "N_0", ""),
-    _Spec("CL_eta", "CL_eta", "per unit eta"),
-    _Spec("CD_eta", "CD_eta", "per unit eta"),
-    _Spec("CM_eta", "CM_eta", "per unit eta"),
-    _Spec("CT_eta", "CT_eta", "per unit eta"),
-    _Spec("N_dc", "N_dc", "1/rad", required=False),
+_MODE_VECTORS: tuple[Field, ...] = (
+    _number("zeta", "", "[0, inf)"),
+    _number("omega", "rad/s", "(0, inf)", "omega_rad_s"),
+    _number("N_alpha2", "1/rad^2"),
+    _number("N_alpha", "1/rad"),
+    _number("N_de", "1/rad"),
+    _number("N_0", ""),
+    _number("CL_eta", "per unit eta"),
+    _number("CD_eta", "per unit eta"),
+    _number("CM_eta", "per unit eta"),
+    _number("CT_eta", "per unit eta"),
+    _number("N_dc", "1/rad", required=False),
 )
+_N_ETA = _number("N_eta", "per unit eta")
 
-_TRIM_SPECS: tuple[_Spec, ...] = (
-    _Spec("V", "V_ft_s", "ft/s", lo=0.0),
-    _Spec("h", "h_ft", "ft"),
-    _Spec("alpha_deg", "alpha_deg", "deg", lo=-90.0, hi=90.0),
-    _Spec("de_deg", "de_deg", "deg", lo=-90.0, hi=90.0),
-    _Spec("Phi", "Phi", "", lo=0.0, lo_open=False),
+_TRIM_SPECS: tuple[Field, ...] = (
+    _number("V", "ft/s", "(0, inf)", "V_ft_s"),
+    _number("h", "ft", attr="h_ft"),
+    _number("alpha_deg", "deg", "(-90, 90)"),
+    _number("de_deg", "deg", "(-90, 90)"),
+    _number("Phi", "", "[0, inf)"),
 )
 
 _TOP_KEYS = {"description", "source", "base", "reference_trim", "modes", "canard_gang_ratio", *_SECTIONS}
 
 
-def _parse_section(where: str, cls: type, specs: tuple[_Spec, ...], table: Any) -> Any:
+def _parse_section(where: str, cls: type, specs: tuple[Field, ...], table: Any) -> Any:
     if not isinstance(table, Mapping):
         raise ParameterError(f"{where}: expected a table of numbers, got {type(table).__name__}")
-    known = {s.key for s in specs}
-    unknown = sorted(set(table) - known)
-    if unknown:
-        raise ParameterError(
-            f"{where}: unknown field(s) {', '.join(unknown)}; known fields: {', '.join(sorted(known))}"
-        )
-    values: dict[str, float | None] = {}
-    for s in specs:
-        if s.key not in table:
-            if s.required:
-                raise ParameterError(f"{where}.{s.key}: missing required value (accepted {s.range_text()})")
-            values[s.attr] = None
-            continue
-        values[s.attr] = _check_number(where, s, table[s.key])
-    return cls(**values)
+    return cls(**validate(where, table, specs, ParameterError))
 
 
-def _parse_vector(where: str, spec: _Spec, value: Any, n: int | None) -> tuple[float, ...]:
+def _parse_vector(where: str, spec: Field, value: Any, n: int | None) -> tuple[float, ...]:
     if not isinstance(value, list | tuple) or len(value) == 0:
         raise ParameterError(f"{where}.{spec.key}: expected a non-empty list of numbers, got {value!r}")
     if n is not None and len(value) != n:
         raise ParameterError(f"{where}.{spec.key}: expected {n} values (one per mode, as in 'omega'), got {len(value)}")
-    return tuple(_check_number(where, replace(spec, key=f"{spec.key}[{i}]"), v) for i, v in enumerate(value))
+    return tuple(spec.validated(f"{where}.{spec.key}[{i}]", x, ParameterError) for i, x in enumerate(value))
 
 
 def _parse_modes(where: str, table: Any, canard: bool) -> Modes:
     if not isinstance(table, Mapping):
         raise ParameterError(f"{where}: expected a table, got {type(table).__name__}")
-    known = {s.key for s in _MODE_VECTORS} | {"N_eta"}
-    unknown = sorted(set(table) - known)
-    if unknown:
-        raise ParameterError(
-            f"{where}: unknown field(s) {', '.join(unknown)}; known fields: {', '.join(sorted(known))}"
-        )
+    known = (*keys(_MODE_VECTORS), _N_ETA.key)
+    try:
+        no_unknown(where, table, known)
+    except InputError as exc:
+        raise ParameterError(str(exc)) from None
     if "omega" not in table:
         raise ParameterError(f"{where}.omega: missing required value (one frequency per mode, > 0 rad/s)")
     omega_spec = next(s for s in _MODE_VECTORS if s.key == "omega")
@@ -442,9 +393,8 @@ def _parse_modes(where: str, table: Any, canard: bool) -> Modes:
     rows = table["N_eta"]
     if not isinstance(rows, list | tuple) or len(rows) != n:
         raise ParameterError(f"{where}.N_eta: expected {n} rows of {n} numbers, got {rows!r}")
-    spec = _Spec("N_eta", "N_eta", "per unit eta")
     values["N_eta"] = tuple(
-        _parse_vector(where, replace(spec, key=f"N_eta[{i}]"), row, n) for i, row in enumerate(rows)
+        _parse_vector(where, replace(_N_ETA, key=f"N_eta[{i}]"), row, n) for i, row in enumerate(rows)
     )
     return Modes(**values)
 
@@ -724,7 +674,7 @@ def parameters_from_mapping(name: str, table: Mapping[str, Any], origin: str = "
     if gang is not None:
         if not canard:
             raise ParameterError(f"{name}.canard_gang_ratio: given, but the set has no canard coefficients")
-        gang = _check_number(name, _Spec("canard_gang_ratio", "gang_ratio", ""), gang)
+        gang = Field("canard_gang_ratio").validated(f"{name}.canard_gang_ratio", gang, ParameterError)
     desc = table.get("description", "")
     src = table.get("source", "")
     if not isinstance(desc, str) or not isinstance(src, str):
