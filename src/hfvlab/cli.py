@@ -549,6 +549,59 @@ def _register_campaigns(sub: Any) -> None:
     se.set_defaults(func=_cmd_search)
 
 
+def _cmd_robustness_run(args: argparse.Namespace) -> int:
+    from .errors import InputError
+    from .robustness import AXES, CONTROLLERS, margins_table, run_study, verdict
+
+    axes = args.axes or list(AXES)
+    for a in axes:
+        if a not in AXES:
+            raise InputError(f"--axes: unknown axis {a!r}; accepted {', '.join(AXES)}")
+    out = output_folder(args.out or "hfvlab-robustness")
+    _hist, margins = run_study(out, controllers=args.controllers or CONTROLLERS, axes=axes, serial=args.serial,
+                               scheduler=args.scheduler, n_workers=args.workers, progress=not args.no_progress,
+                               combinations=not args.no_combinations)  # fmt: skip
+    print(margins_table(margins).to_string(index=False))
+    word, detail = verdict(margins)
+    print(f"verdict (pca-repro against the known-sign PI): {word}: {detail}")
+    return 0
+
+
+def _cmd_robustness_show(args: argparse.Namespace) -> int:
+    from .robustness import DATA_DIR, load_study, margins_table, verdict
+
+    _hist, margins, definition = load_study(args.dir or DATA_DIR)
+    print(f"robustness study {definition.get('hash', '?')} ({args.dir or 'committed'}):")
+    print(margins_table(margins).to_string(index=False))
+    word, detail = verdict(margins)
+    print(f"verdict (pca-repro against the known-sign PI): {word}: {detail}")
+    return 0
+
+
+def _register_robustness(sub: Any) -> None:
+    ro = _add(sub, "robustness", "margins to input delay, actuator bandwidth and sensor noise (beyond the paper)",
+              "hfvlab robustness run --out runs/robust")  # fmt: skip
+    rsub = ro.add_subparsers(dest="robustness_command", metavar="ACTION", parser_class=_Parser)
+    rr = _add(rsub, "run", "find each controller's margins by bisection over the manoeuvre suite (resumable)",
+              "hfvlab robustness run --out runs/robust --axes delay")  # fmt: skip
+    rr.add_argument("--out", metavar="DIR", help="result folder (default hfvlab-robustness)")
+    rr.add_argument("--controllers", nargs="+", metavar="NAME", help="presets or plug-in specs (default: the four "
+                    "compared in the report)")  # fmt: skip
+    rr.add_argument("--axes", nargs="+", metavar="AXIS", help="delay, bandwidth, noise (default: all)")
+    rr.add_argument("--no-combinations", action="store_true", help="skip the half-margin combinations")
+    rr.add_argument("--serial", action="store_true", help="run in this process (no Dask)")
+    rr.add_argument("--scheduler", metavar="ADDRESS", type=_address,
+                    help="an existing Dask scheduler, tcp://HOST:PORT (default: a local cluster)")  # fmt: skip
+    rr.add_argument("--workers", type=_int_in(1, 256), help="workers of the local cluster, 1 .. 256")
+    rr.add_argument("--no-progress", action="store_true", help="no progress lines")
+    rr.set_defaults(func=_cmd_robustness_run)
+    rs = _add(rsub, "show", "print the margin table and verdict of a study (default: the committed one)",
+              "hfvlab robustness show")  # fmt: skip
+    rs.add_argument("dir", metavar="DIR", nargs="?")
+    rs.set_defaults(func=_cmd_robustness_show)
+    ro.set_defaults(func=_help_of(ro))
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
@@ -639,7 +692,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Other modules add their sub-commands here (kept as a list so that the parser is built in one place).
-_EXTRA_COMMANDS: list[Callable[[Any], None]] = [_register_reproduce, _register_sim, _register_campaigns]
+_EXTRA_COMMANDS: list[Callable[[Any], None]] = [_register_reproduce, _register_sim, _register_campaigns,
+                                                _register_robustness]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

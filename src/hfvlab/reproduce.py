@@ -258,6 +258,18 @@ class SearchCheck:
         return self.flown == self.recorded_flown and abs(self.J - self.recorded_J) <= 1e-6 * max(1.0, abs(self.J))
 
 
+def _verify_robustness(out: Path, serial: bool, progress: bool, scheduler: str | None) -> Any:
+    """The committed robustness margins flown again (:func:`hfvlab.robustness.verify_study`), cached like a campaign."""
+    from .robustness import DATA_DIR, load_study, verify_study
+
+    if not (DATA_DIR / "margins.csv").exists():
+        return None  # no study committed
+    definition = load_study(DATA_DIR)[2]
+    tag = hashlib.sha256((definition["hash"] + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
+    return verify_study(DATA_DIR, out / f"robustness-verify-{tag}", serial=serial, scheduler=scheduler,
+                        progress=progress)  # fmt: skip
+
+
 def verify_search(name: str, out: Path, serial: bool = False, progress: bool = False,
                   scheduler: str | None = None) -> SearchCheck:  # fmt: skip
     """Fly preset ``name`` on the plan of its last search stage and compare with its row of that stage's history.
@@ -412,11 +424,12 @@ def reproduce(
                 campaigns[pid] = (conf, plan, store)
         checks = ([verify_search(name, camp_dir, serial, progress, address) for name in SEARCHED]
                   if horizon is None else [])  # fmt: skip
+        robust = _verify_robustness(camp_dir, serial, progress, address) if horizon is None else None
     timings["campaigns_s"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     from .reproduction_report import write_reproduction
 
-    paths = write_reproduction(out, specs, results, campaigns, timings, cached, horizon, checks)
+    paths = write_reproduction(out, specs, results, campaigns, timings, cached, horizon, checks, robust)
     timings["report_s"] = time.perf_counter() - t2
     atomic_write_text(out / "timings.json", json.dumps({**timings, "cached_runs": cached, "runs": len(specs),
                                                         "package_version": __version__}, indent=2) + "\n")  # fmt: skip

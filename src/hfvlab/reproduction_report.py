@@ -124,6 +124,7 @@ class ReportContext:
     suite: pd.DataFrame | None  # manoeuvres-v1 and baselines-v1 together, when baselines-v1 was flown
     ctrls: list[str]  # the controllers of the direction campaigns
     cases: list[Any]  # their cases (directions_report.CaseRow)
+    robustness: pd.DataFrame | None = None  # the committed robustness margins flown again (verify_study)
     paths: dict[str, Path] = field(default_factory=dict)
     figs: dict[str, tuple[str, str]] = field(default_factory=dict)
     verdicts: dict[str, dict[str, Verdict]] = field(default_factory=dict)
@@ -147,6 +148,7 @@ def _context(
     cached: int,
     horizon: float | None,
     checks: list[Any] | None,
+    robustness: pd.DataFrame | None = None,
 ) -> ReportContext:
     """The :class:`ReportContext` of a reproduction: its campaigns loaded, its runs summarised."""
     from . import directions_report as dr
@@ -162,7 +164,7 @@ def _context(
         main={"printed": {n: results[f"printed/{n}"] for n in ("pca", "ccb", "cub")},
               "repro": {f"{n}-repro": results[f"repro/{n}"] for n in ("pca", "ccb", "cub")}},
         ext=results["extension/pca"], suite=suite, ctrls=ctrls,
-        cases=dr.case_table({k: frames[k] for k in DIRECTION_PLANS if k in frames}, ctrls),
+        cases=dr.case_table({k: frames[k] for k in DIRECTION_PLANS if k in frames}, ctrls), robustness=robustness,
     )  # fmt: skip
 
 
@@ -175,6 +177,7 @@ def write_reproduction(
     cached: int,
     horizon: float | None,
     checks: list[Any] | None = None,
+    robustness: pd.DataFrame | None = None,
 ) -> dict[str, Path]:
     """Write the figures, Table I and ``report.md``/``report.html`` of a reproduction into ``out``.
 
@@ -196,6 +199,8 @@ def write_reproduction(
         The shortened horizon [s], if any (the report says so).
     checks : list of SearchCheck, optional
         The searched presets flown again on their search plans (:func:`hfvlab.reproduce.verify_search`).
+    robustness : DataFrame, optional
+        The committed robustness margins flown again (:func:`hfvlab.robustness.verify_study`).
 
     Returns
     -------
@@ -203,7 +208,7 @@ def write_reproduction(
         ``fig4`` ... ``failures``, ``directions_*`` (PNG paths), ``table1.csv``, ``table1.md``, ``report.md``,
         ``report.html``.
     """
-    ctx = _context(out, specs, results, campaigns, timings, cached, horizon, checks)
+    ctx = _context(out, specs, results, campaigns, timings, cached, horizon, checks, robustness)
     for draw in FIGURES:
         draw(ctx)
     _table1(ctx)
@@ -699,6 +704,61 @@ def _section_checks(doc: Document, ctx: ReportContext) -> None:
                 c.J, "yes" if c.verified else "NO"] for c in checks])  # fmt: skip
 
 
+def _section_robustness(doc: Document, ctx: ReportContext) -> None:
+    """Margins to input delay, actuator bandwidth and sensor noise (the committed study, re-verified)."""
+    from . import robustness as rb
+    from .campaigns.builtin import MANOEUVRES
+    from .errors import InputError
+    from .plotting.robustness import plot_margins
+
+    try:
+        hist, margins, definition = rb.load_study()
+    except InputError:
+        return
+    doc.heading("Robustness to what a real vehicle adds (beyond the paper)")
+    doc.para("The paper's plant moves its actuators instantly, measures every state exactly and has no delay. The "
+             "scenario options `[actuators] order, omega_rad_s, zeta, de_rate_deg_s, Phi_rate_per_s, delay_s` and "
+             "`[sensors] noise, bias, bandwidth_hz, seed, delay_s` add them (docs/simulation.md). Here each controller "
+             f"is flown on the manoeuvre suite ({len(MANOEUVRES)} holds, climbs and descents, the Section V climb among "
+             "them) on the paper's fault pattern (`paper-repro-v1`: both actuators reversed, its uncertainty draw and "
+             "disturbance), and each axis is pushed until a run it flies with the paper's hardware fails: a pure delay "
+             "on both inputs; second-order actuators (zeta 0.7) of decreasing natural frequency on both inputs; "
+             f"band-limited ({rb.NOISE_BANDWIDTH_HZ:g} Hz) noise of k times a unit level (V {rb.UNIT_NOISE[0]:g} ft/s, "
+             f"h {rb.UNIT_NOISE[1]:g} ft, gamma and alpha {rb.UNIT_NOISE[2]:g} deg, Q {rb.UNIT_NOISE[4]:g} deg/s, one "
+             "seed per manoeuvre) on the five measured states. Rule: a doubling ladder from the easiest level up to the "
+             f"first failing level, then {rb.REFINE} geometric bisection steps; the margin is the last level at which "
+             "every run flown with the paper's hardware still flies inside every box (each axis assumed monotone). "
+             f"`pi-known` is the known-sign cascaded PI plug-in (`hfvlab.control.pi`) told the directions as flown; "
+             "`cub-known` is known-direction CUB. Study `hfvlab robustness run` (committed in "
+             f"`src/hfvlab/data/robustness`, definition {definition.get('hash', '?')}), flights at tolerance "
+             f"{rb.TOLERANCE:g}.")  # fmt: skip
+    table = rb.margins_table(margins)
+    doc.table(list(table.columns), table.values.tolist())
+    ctx.fig("robustness", plot_margins(margins),
+            "Robustness margins on the manoeuvre suite, paper's fault pattern: bars from the easiest level to each "
+            "controller's margin (harder to the right on every panel), x at the first level where a run it flew "
+            "with the paper's hardware fails")  # fmt: skip
+    doc.image("robustness.png", *ctx.figs["robustness"])
+    combos = hist[hist["phase"] == "combination"]
+    if not combos.empty:
+        doc.para("The margins together: each controller at half its margin (half the delay and noise, twice the "
+                 "natural frequency) on every pair of axes and on all three.")  # fmt: skip
+        doc.table(["controller", "levels", "flew", "first failure"],
+                  [[r.controller, r.label, f"{r.flown}/{r.runs}", r.first_failure or ""] for r in combos.itertuples()])
+    for base in (rb.KNOWN_SIGN, "cub-known"):
+        word, detail = rb.verdict(margins, baseline=base)
+        doc.para(f"**Verdict: `{rb.PROPOSED}` is {word} than `{base}`** ({detail}). Rule: per axis, margins within one "
+                 "bisection step are equal; more fragile if smaller on some axis and larger on none, more robust "
+                 "symmetrically, mixed otherwise.")  # fmt: skip
+    ver = ctx.robustness
+    if ver is not None and not ver.empty:
+        doc.para("Re-verified now: each margin flown again (every run must fly) and each first failure's failing run "
+                 "flown again (it must fail).")  # fmt: skip
+        doc.table(["controller", "axis", "margin flies", "failure fails", "verified"],
+                  [[r["controller"], r["axis"], r["margin flies"], r["failure fails"], "yes" if r["verified"] else "NO"]
+                   for _, r in ver.iterrows()])  # fmt: skip
+
+
 def _section_what_ran(doc: Document, ctx: ReportContext) -> None:
     """What ran: version, model, trim, timings, and the table of the single runs."""
     results, specs, timings = ctx.results, ctx.specs, ctx.timings
@@ -802,7 +862,8 @@ def _section_differences(doc: Document, ctx: ReportContext) -> None:
 
 
 SECTIONS = (_section_intro, _section_verdicts, _section_directions, _section_ablation, _section_elevator,
-            _section_deviations, _section_pareto, _section_baselines, _section_checks, _section_what_ran,
+            _section_deviations, _section_pareto, _section_baselines, _section_checks, _section_robustness,
+            _section_what_ran,
             _section_table1, _section_figures, _section_numerics, _section_campaigns, _section_differences)  # fmt: skip
 
 

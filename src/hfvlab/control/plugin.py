@@ -63,6 +63,9 @@ class PluginSetup:
         The constraint box (V, h, gamma, alpha, Q) in ft/s, ft, rad, rad, rad/s.
     dt_s : float
         Integration step.
+    true_signs : 4 ints or None
+        s_1..s_4 of the vehicle as flown at the initial trim (uncertainty and reverse faults applied), for
+        a known-direction controller (what the unknown-direction designs are not told); None: unknown.
     """
 
     x0: np.ndarray
@@ -73,6 +76,7 @@ class PluginSetup:
     nominal_signs: tuple[int, int, int, int]
     bounds: np.ndarray
     dt_s: float
+    true_signs: tuple[int, int, int, int] | None = None
 
 
 class ControllerPlugin:

@@ -7,6 +7,7 @@ from .scenario import (
     InitialCondition,
     References,
     Scenario,
+    Sensors,
     SimulationSettings,
     StateBox,
     Uncertainty,
@@ -16,6 +17,7 @@ from .scenario import (
 __all__ = [
     "SCENARIOS",
     "ActuatorLimits",
+    "Sensors",
     "Faults",
     "InitialCondition",
     "References",

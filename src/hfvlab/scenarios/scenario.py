@@ -23,6 +23,7 @@ from ..reference import ReferenceFilter
 
 __all__ = [
     "StateBox",
+    "Sensors",
     "InitialCondition",
     "Uncertainty",
     "Faults",
@@ -169,9 +170,17 @@ class Faults:
         v.nonnegative("faults.t_s", self.t_s, "s")
 
 
+ACTUATOR_ORDERS = (0, 1, 2)
+
+
 @dataclass(frozen=True)
 class ActuatorLimits:
-    """Saturation limits (D10), applied after the faults.
+    """Saturation limits (D10), applied after the faults; actuator dynamics, rate limits and an input delay.
+
+    The paper's actuators are ideal (``order = 0``, no delay): the applied input is the command after
+    the faults and saturation. With ``order`` 1 or 2 the applied input follows that command through a
+    first-order lag of bandwidth omega, or a second-order system of natural frequency omega and damping
+    zeta, whose rate is limited (:mod:`hfvlab.sim.hardware`); the actuators start at the trim.
 
     Attributes
     ----------
@@ -181,16 +190,99 @@ class ActuatorLimits:
         Elevator limits [deg].
     saturate : bool
         Apply the limits.
+    order : {0, 1, 2}
+        Actuator dynamics: 0 none (the paper), 1 first order, 2 second order.
+    omega_rad_s : (float, float)
+        Bandwidth (order 1) or natural frequency (order 2) of the Phi and de actuators [rad/s], in (0, 1e4].
+    zeta : (float, float)
+        Damping of the Phi and de actuators (order 2), in (0, 10].
+    Phi_rate_per_s : float or None
+        Rate limit of Phi [1/s] (None: none; order 1 or 2).
+    de_rate_deg_s : float or None
+        Rate limit of the elevator [deg/s] (None: none; order 1 or 2).
+    delay_s : float
+        Pure delay between the controller's commands and the actuators [s], in [0, 10].
     """
 
     Phi: tuple[float, float] = (0.05, 1.2)
     de_deg: tuple[float, float] = (-20.0, 20.0)
     saturate: bool = True
+    order: int = 0
+    omega_rad_s: tuple[float, float] = (20.0, 50.0)
+    zeta: tuple[float, float] = (0.7, 0.7)
+    Phi_rate_per_s: float | None = None
+    de_rate_deg_s: float | None = None
+    delay_s: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "Phi", v.interval("actuators.Phi", self.Phi))
         object.__setattr__(self, "de_deg", v.interval("actuators.de_deg", self.de_deg, "deg"))
         v.boolean("actuators.saturate", self.saturate)
+        v.choice("actuators.order", self.order, ACTUATOR_ORDERS)
+        w = v.vector("actuators.omega_rad_s", self.omega_rad_s, 2,
+                     lambda f, x: v.number(f, x, 0.0, 1e4, lo_open=True, unit="rad/s"))  # fmt: skip
+        object.__setattr__(self, "omega_rad_s", tuple(float(x) for x in w))
+        z = v.vector("actuators.zeta", self.zeta, 2, lambda f, x: v.number(f, x, 0.0, 10.0, lo_open=True))
+        object.__setattr__(self, "zeta", tuple(float(x) for x in z))
+        if self.Phi_rate_per_s is not None:
+            v.positive("actuators.Phi_rate_per_s", self.Phi_rate_per_s, "1/s")
+        if self.de_rate_deg_s is not None:
+            v.positive("actuators.de_rate_deg_s", self.de_rate_deg_s, "deg/s")
+        if self.order == 0 and (self.Phi_rate_per_s is not None or self.de_rate_deg_s is not None):
+            raise InputError("actuators: a rate limit needs actuator dynamics: accepted order = 1 or 2 with "
+                             "Phi_rate_per_s or de_rate_deg_s")  # fmt: skip
+        v.number("actuators.delay_s", self.delay_s, 0.0, 10.0, unit="s")
+
+    DEFAULT_HARDWARE = ("order", "omega_rad_s", "zeta", "Phi_rate_per_s", "de_rate_deg_s", "delay_s")
+    """Fields beyond the paper: left out of the scenario's mapping while they hold their defaults (so the
+    paper's scenarios, their fingerprints and stored campaigns are unchanged)."""
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """What the controller measures of V, h, gamma, alpha, Q: a delay, a bias and band-limited noise.
+
+    The paper measures every state exactly (all zero here). Noise: seeded Gaussian samples of the given
+    standard deviations at twice ``bandwidth_hz``, interpolated linearly (:mod:`hfvlab.sim.hardware`).
+
+    Attributes
+    ----------
+    noise : 5 floats
+        Standard deviations of the noise on V [ft/s], h [ft], gamma [deg], alpha [deg], Q [deg/s], >= 0.
+    bias : 5 floats
+        Constant offsets of V [ft/s], h [ft], gamma [deg], alpha [deg], Q [deg/s].
+    bandwidth_hz : float
+        Noise bandwidth [Hz], in (0, 1000].
+    seed : int
+        Seed of the noise (>= 0): the same noise on every machine, serial or on a cluster.
+    delay_s : float
+        Pure delay of the measurements [s], in [0, 10].
+    """
+
+    noise: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    bias: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
+    bandwidth_hz: float = 20.0
+    seed: int = 0
+    delay_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        n = v.vector("sensors.noise", self.noise, 5, lambda f, x: v.nonnegative(f, x))
+        object.__setattr__(self, "noise", tuple(float(x) for x in n))
+        b = v.vector("sensors.bias", self.bias, 5, lambda f, x: v.number(f, x, -1e4, 1e4))
+        object.__setattr__(self, "bias", tuple(float(x) for x in b))
+        v.number("sensors.bandwidth_hz", self.bandwidth_hz, 0.0, 1000.0, lo_open=True, unit="Hz")
+        v.integer("sensors.seed", self.seed, 0)
+        v.number("sensors.delay_s", self.delay_s, 0.0, 10.0, unit="s")
+
+    @property
+    def is_ideal(self) -> bool:
+        """True when the controller measures the true state (the paper)."""
+        return self == Sensors()
+
+    def internal(self) -> tuple[np.ndarray, np.ndarray]:
+        """(noise standard deviations, biases) in internal units (ft/s, ft, rad, rad, rad/s)."""
+        k = np.array([1.0, 1.0, math.pi / 180.0, math.pi / 180.0, math.pi / 180.0])
+        return np.array(self.noise) * k, np.array(self.bias) * k
 
 
 @dataclass(frozen=True)
@@ -328,8 +420,8 @@ class Scenario:
         Free text.
     design_signs : 4 ints
         Signs imposed on the design model's gains (``model = "design"`` only).
-    uncertainty, faults, actuators, disturbance, initial, references, simulation
-        The sections (:class:`Uncertainty`, :class:`Faults`, :class:`ActuatorLimits`,
+    uncertainty, faults, actuators, sensors, disturbance, initial, references, simulation
+        The sections (:class:`Uncertainty`, :class:`Faults`, :class:`ActuatorLimits`, :class:`Sensors`,
         :class:`~hfvlab.plant.Disturbance`, :class:`InitialCondition`, :class:`References`,
         :class:`SimulationSettings`).
     """
@@ -342,6 +434,7 @@ class Scenario:
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
     faults: Faults = field(default_factory=Faults)
     actuators: ActuatorLimits = field(default_factory=ActuatorLimits)
+    sensors: Sensors = field(default_factory=Sensors)
     disturbance: Disturbance = field(default_factory=Disturbance.paper)
     initial: InitialCondition = field(default_factory=InitialCondition)
     references: References = field(default_factory=References)
@@ -367,6 +460,7 @@ class Scenario:
                     raise InputError(f"reference.{ch}.{end} = {val:g} {unit} is outside envelope.{key} = "
                                      f"({box[0]:g}, {box[1]:g}) {unit}: accepted a command inside the envelope "
                                      "(a run that leaves it has DIVERGED)")  # fmt: skip
+        self._check_hardware()
         ic = self.initial
         x5 = np.array([ic.V_ft_s, ic.h_ft, math.radians(ic.gamma_deg), math.nan, math.radians(ic.Q_deg_s)])
         for name in self.constraints.contains_internal(x5):
@@ -378,6 +472,31 @@ class Scenario:
                 f"initial.{field_name} = {getattr(ic, field_name):g} is outside the constraint box: "
                 f"accepted ({lo:g}, {hi:g})"
             )
+
+    def _check_hardware(self) -> None:
+        """Limits of the hardware options that depend on the simulation settings (before any allocation)."""
+        from ..sim.hardware import MAX_NOISE_SAMPLES
+
+        sim, sen = self.simulation, self.sensors
+        if any(x > 0.0 for x in sen.noise):
+            n = 5 * (sim.horizon_s * 2.0 * sen.bandwidth_hz + 3)
+            if n > MAX_NOISE_SAMPLES:
+                raise InputError(f"sensors.bandwidth_hz = {sen.bandwidth_hz:g} Hz over simulation.horizon_s = "
+                                 f"{sim.horizon_s:g} s is {n:.3g} noise samples; accepted at most "
+                                 f"{MAX_NOISE_SAMPLES:.0e} (bandwidth_hz x horizon_s <= "
+                                 f"{MAX_NOISE_SAMPLES / 10:.0e})")  # fmt: skip
+        if sim.method == "rk4":
+            for name, d in (("actuators.delay_s", self.actuators.delay_s), ("sensors.delay_s", sen.delay_s)):
+                if 0.0 < d < sim.dt_s:
+                    raise InputError(f"{name} = {d:g} s is shorter than the RK4 step simulation.dt_s = "
+                                     f"{sim.dt_s:g} s: accepted a delay of 0 or >= dt_s (or an "
+                                     "accuracy-controlled method)")  # fmt: skip
+
+    @property
+    def is_ideal_hardware(self) -> bool:
+        """True when actuators, sensors and delays are the paper's (instant, exact, none)."""
+        a = self.actuators
+        return self.sensors.is_ideal and a.order == 0 and a.delay_s == 0.0
 
     # ---- derived --------------------------------------------------------------------------------
     def replace(self, **changes: Any) -> Scenario:
@@ -420,15 +539,17 @@ class Scenario:
             tuples as lists, unset optional values omitted.
         """
 
-        def plain(obj: Any) -> Any:
+        def plain(obj: Any, quiet: tuple[str, ...] = ()) -> Any:
             out = {}
+            default = type(obj)() if quiet else None
             for f in fields(obj):
                 val = getattr(obj, f.name)
-                if val is None:
+                if val is None or (f.name in quiet and val == getattr(default, f.name)):
                     continue
                 out[f.name] = list(val) if isinstance(val, tuple) else val
             return out
 
+        hardware = {"sensors": plain(self.sensors)} if not self.sensors.is_ideal else {}
         return {
             "id": self.id,
             "description": self.description,
@@ -437,7 +558,8 @@ class Scenario:
             "design_signs": list(self.design_signs),
             "uncertainty": plain(self.uncertainty),
             "faults": plain(self.faults),
-            "actuators": plain(self.actuators),
+            "actuators": plain(self.actuators, ActuatorLimits.DEFAULT_HARDWARE),
+            **hardware,
             "disturbance": plain(self.disturbance),
             "initial": plain(self.initial),
             "reference": {"V": plain(self.references.V), "h": plain(self.references.h)},
@@ -478,6 +600,7 @@ class Scenario:
             "uncertainty",
             "faults",
             "actuators",
+            "sensors",
             "disturbance",
             "initial",
             "reference",
@@ -535,6 +658,7 @@ class Scenario:
             uncertainty=sub("uncertainty", Uncertainty, base.uncertainty),
             faults=sub("faults", Faults, base.faults),
             actuators=sub("actuators", ActuatorLimits, base.actuators),
+            sensors=sub("sensors", Sensors, base.sensors),
             disturbance=sub("disturbance", Disturbance, base.disturbance),
             initial=sub("initial", InitialCondition, base.initial),
             references=refs,

@@ -1,18 +1,22 @@
 """The closed loop, composed once: reference filters, controller, actuators and plant.
 
 :func:`family_rhs` is the right-hand side of the closed loop with the controller family of
-Section III: the reference filters (D7), :func:`hfvlab.control.family.family_law`, the actuator chain
-(reverse faults, then saturation; D10, D11) and the plant (1)-(12). :func:`plugin_rhs` makes the same
+Section III: the reference filters (D7), the sensors, :func:`hfvlab.control.family.family_law`, the
+actuator chain (input delay, reverse faults, saturation (D10, D11), actuator dynamics) and the plant
+(1)-(12); the sensors, delays and actuator dynamics (:mod:`hfvlab.sim.hardware`) are off in the paper's
+scenarios. :func:`plugin_rhs` makes the same
 composition around a plug-in's ``step``. Both are plain Python that Numba compiles: the simulator runs
 them compiled (:func:`run_family`, :func:`plugin_runner`) and, for checking and reading, interpreted
 (:class:`ReadableClosedLoop`, ``simulate(..., compiled=False)``) - the same source either way.
 
 The model tuples they read are built by :mod:`hfvlab.sim.setup`:
 
-- family: ``(P, A, RV, RH, KL, CP, RULES, ref, fin, phi)``, the plant, actuator and reference vectors,
-  the layout offsets, the controller parameters and rule centres, and scratch for the references,
-  the fuzzy inputs and the fuzzy basis;
-- plug-in: ``(P, A, RV, RH, KL, p, ref)``, with the plug-in's parameter vector ``p``.
+- family: ``(P, A, RV, RH, HW, NOISE, HIST, HPTR, XM, KL, CP, RULES, ref, fin, phi)``, the plant,
+  actuator and reference vectors, the hardware arrays (:class:`hfvlab.sim.hardware.Hardware`), the
+  layout offsets, the controller parameters and rule centres, and scratch for the references, the
+  fuzzy inputs and the fuzzy basis;
+- plug-in: ``(P, A, RV, RH, HW, NOISE, HIST, HPTR, XM, KL, p, ref)``, with the plug-in's parameter
+  vector ``p``.
 """
 
 from __future__ import annotations
@@ -28,13 +32,13 @@ from numba.extending import register_jitable
 
 from ..control.family import family_law, sign_search
 from ..plant.dynamics import rhs_into
-from ..plant.perturbations import actuate
 from ..reference import reference_rhs
+from .hardware import actuators, history_clear, history_push, measure
 from .integrate import integrate, no_jumps
 from .layout import FAMILY_SIGNALS, KL, LS, SIGNAL_NAMES, SIGNALS_SIZE
 
-__all__ = ["family_rhs", "family_jumps", "plugin_rhs", "run_family", "plugin_runner", "ReadableClosedLoop",
-           "JIT_OPTIONS"]  # fmt: skip
+__all__ = ["family_rhs", "family_jumps", "history", "plugin_rhs", "run_family", "plugin_runner",
+           "ReadableClosedLoop", "JIT_OPTIONS"]  # fmt: skip
 
 # Inlining the law's small helpers (``inline="always"`` in hfvlab.control.family) trips one of Numba's internal
 # "pedantic" SSA checks (a variable reported out of scope); the generated code is correct (it is tested against the
@@ -65,10 +69,12 @@ def _references(x: np.ndarray, kl: np.ndarray, RV: np.ndarray, RH: np.ndarray, x
 
 
 @register_jitable
-def _actuators_and_plant(t: float, x: np.ndarray, Phi_cmd: float, de_cmd: float, P: np.ndarray, A: np.ndarray,
-                         ref: np.ndarray, xdot: np.ndarray, sig: np.ndarray) -> None:  # fmt: skip
-    """Faults and saturation on the commands (D10, D11), the plant (1)-(12), the closed loop's signals."""
-    Phi, de = actuate(t, Phi_cmd, de_cmd, A)
+def _actuators_and_plant(t: float, x: np.ndarray, Phi_cmd: float, de_cmd: float, model: tuple, ref: np.ndarray,
+                         xdot: np.ndarray, sig: np.ndarray) -> None:  # fmt: skip
+    """Input delay, faults and saturation (D10, D11) and actuator dynamics on the commands, the plant
+    (1)-(12), the closed loop's signals."""
+    P, A, hw, hist, hptr, kl = model[0], model[1], model[4], model[6], model[7], model[9]
+    Phi, de, _Phi_t, _de_t = actuators(t, x, kl[KL.ac], Phi_cmd, de_cmd, hw, A, hist, hptr, xdot)
     rhs_into(t, x, Phi, de, P, xdot)  # the plant occupies x[:n_plant] and reads/writes only those
     sig[LS.Phi_cmd] = Phi_cmd
     sig[LS.de_cmd] = de_cmd
@@ -91,7 +97,7 @@ def family_rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.
     x : ndarray, shape (nx,)
         Closed-loop state (:class:`~hfvlab.sim.layout.ClosedLoopLayout`).
     model : tuple
-        ``(P, A, RV, RH, KL, CP, RULES, ref, fin, phi)`` (see the module docstring).
+        ``(P, A, RV, RH, HW, NOISE, HIST, HPTR, XM, KL, CP, RULES, ref, fin, phi)`` (see the module docstring).
     xdot : ndarray, shape (nx,)
         Output: x'.
     sig : ndarray, shape (SIGNALS_SIZE,)
@@ -101,17 +107,29 @@ def family_rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.
     ----------
     Lv et al., references (Section V), control laws (25)-(51), plant (1)-(12).
     """
-    P, A, RV, RH, kl, cp, rules, ref, fin, phi = model
+    RV, RH, hw, noise, hist, hptr, xm, kl, cp, rules, ref, fin, phi = model[2:]
     _references(x, kl, RV, RH, xdot, ref)
-    Phi_cmd, de_cmd = family_law(t, x, xdot, kl[KL.co], ref, cp, rules, sig, FAMILY_SIGNALS, fin, phi)
-    _actuators_and_plant(t, x, Phi_cmd, de_cmd, P, A, ref, xdot, sig)
+    y = measure(t, x, hw, noise, hist, hptr, xm)  # x itself when no sensor option is on
+    Phi_cmd, de_cmd = family_law(t, y, xdot, kl[KL.co], ref, cp, rules, sig, FAMILY_SIGNALS, fin, phi)
+    _actuators_and_plant(t, x, Phi_cmd, de_cmd, model, ref, xdot, sig)
 
 
 @register_jitable
 def family_jumps(t: float, x: np.ndarray, model: tuple) -> bool:
     """The family's discrete events after an accepted step: the supervisory sign search, when it is on."""
-    kl, cp = model[4], model[5]
+    kl, cp = model[9], model[10]
     return sign_search(t, x, kl[KL.co], x[kl[KL.rv]], cp)
+
+
+@register_jitable
+def history(t: float, x: np.ndarray, sig: np.ndarray, model: tuple, clear: bool) -> None:
+    """Keep the commands and the rigid state at an accepted point for the delays (nothing when there are
+    none); ``clear`` instead forgets the history (the start of a run, before the first evaluation)."""
+    hw, hist, hptr = model[4], model[6], model[7]
+    if clear:
+        history_clear(hptr)
+    else:
+        history_push(t, x, sig[LS.Phi_cmd], sig[LS.de_cmd], hw, hist, hptr)
 
 
 @njit(**JIT_OPTIONS)
@@ -119,7 +137,7 @@ def run_family(model: tuple, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray,
                box: np.ndarray, env: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray, rec_sig: np.ndarray,
                acc: np.ndarray, ev: np.ndarray, ws: tuple) -> int:  # fmt: skip
     """:func:`hfvlab.sim.integrate.integrate` of :func:`family_rhs`, compiled (once, cached on disk)."""
-    return integrate(family_rhs, family_jumps, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev,
+    return integrate(family_rhs, family_jumps, history, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev,
                      ws)  # fmt: skip
 
 
@@ -134,19 +152,20 @@ def plugin_rhs(step: Any) -> Any:
     Returns
     -------
     function
-        ``rhs(t, x, model, xdot, sig)`` for the model ``(P, A, RV, RH, KL, p, ref)``; the family's signals
-        (N_i, beta, ...) are NaN.
+        ``rhs(t, x, model, xdot, sig)`` for the model ``(P, A, RV, RH, HW, NOISE, HIST, HPTR, XM, KL, p, ref)``;
+        the family's signals (N_i, beta, ...) are NaN.
     """
 
     def rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.ndarray) -> None:
-        P, A, RV, RH, kl, p, ref = model
+        RV, RH, hw, noise, hist, hptr, xm, kl, p, ref = model[2:]
         _references(x, kl, RV, RH, xdot, ref)
         co = kl[KL.co]
-        n = kl[KL.size]
-        Phi_cmd, de_cmd = step(t, x[co:n], x[: kl[KL.n_plant]], ref, p, xdot[co:n])
+        n = kl[KL.ac]
+        y = measure(t, x, hw, noise, hist, hptr, xm)
+        Phi_cmd, de_cmd = step(t, x[co:n], y[: kl[KL.n_plant]], ref, p, xdot[co:n])
         for j in range(FAMILY_SIGNALS, SIGNALS_SIZE):
             sig[j] = math.nan
-        _actuators_and_plant(t, x, float(Phi_cmd), float(de_cmd), P, A, ref, xdot, sig)
+        _actuators_and_plant(t, x, float(Phi_cmd), float(de_cmd), model, ref, xdot, sig)
 
     return register_jitable(rhs)
 
@@ -156,7 +175,7 @@ def plugin_runner(step: Any) -> Any:
     rhs = plugin_rhs(step)
 
     def run(model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
-        return integrate(rhs, no_jumps, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+        return integrate(rhs, no_jumps, history, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
 
     return njit(error_model="numpy")(run)
 

@@ -362,7 +362,7 @@ def _dense_coefficients(method: int, h: float, x: np.ndarray, xn: np.ndarray, K:
 
 # ---- the loop ------------------------------------------------------------------------------------------
 @register_jitable
-def integrate(rhs, jumps, model, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray, xmax: np.ndarray,
+def integrate(rhs, jumps, history, model, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray, xmax: np.ndarray,
               box: np.ndarray, env: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray, rec_sig: np.ndarray,
               acc: np.ndarray, ev: np.ndarray, ws: tuple) -> int:  # fmt: skip
     """Integrate ``x' = rhs(t, x)`` from ``opts.t0`` to ``opts.t_end``, recording, accumulating and checking.
@@ -374,6 +374,10 @@ def integrate(rhs, jumps, model, x0: np.ndarray, opts: np.ndarray, atol: np.ndar
     jumps : function
         ``jumps(t, x, model) -> bool`` may change the state after an accepted step (a discrete event of the
         controller, such as a supervisory sign flip) and says whether it did; :func:`no_jumps` for none.
+    history : function
+        ``history(t, x, sig, model, False)`` is told every accepted point (after its jumps) and its signals
+        (the delays of :mod:`hfvlab.sim.hardware` keep them); ``history(t0, x0, sig, model, True)`` before the
+        first evaluation forgets an earlier run's.
     model : tuple
         Passed to ``rhs`` unchanged (the closed loop's arrays).
     x0 : ndarray, shape (nx,)
@@ -401,8 +405,8 @@ def integrate(rhs, jumps, model, x0: np.ndarray, opts: np.ndarray, atol: np.ndar
         The status code (:class:`hfvlab.sim.result.Status`).
     """
     if int(opts[_O.method]) == _RK4:
-        return _rk4(rhs, jumps, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
-    return _adaptive(rhs, jumps, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+        return _rk4(rhs, jumps, history, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+    return _adaptive(rhs, jumps, history, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
 
 
 @register_jitable
@@ -424,7 +428,7 @@ def _finish(ev: np.ndarray, status: int, fail_t: float, fail_j: int, viol_t: flo
 
 
 @register_jitable
-def _rk4(rhs, jumps, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
+def _rk4(rhs, jumps, history, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
     """Classical RK4 at the fixed step ``opts.dt``, recording every ``opts.record_every`` steps (D8).
 
     A step whose new state fails a check ends the run there (time t0 + (k + 1) dt); the last good state
@@ -457,8 +461,11 @@ def _rk4(rhs, jumps, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc
         done = False
         for stage in range(4):
             if stage == 0:
+                if k == 0:
+                    history(t, x, sig, model, True)  # forget an earlier run's history before the first evaluation
                 rhs(t, x, model, K[0], sig)
                 nfev += 1
+                history(t, x, sig, model, False)
                 if not failed:
                     accumulate(acc, k == 0, t, sig[LS.e_V], sig[LS.e_h], sig[LS.Phi], sig[LS.de], x, box)
                 if k % every == 0 or k == n_steps or failed:
@@ -505,7 +512,7 @@ def _rk4(rhs, jumps, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc
 
 
 @register_jitable
-def _adaptive(rhs, jumps, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
+def _adaptive(rhs, jumps, history, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
     """An embedded pair (DOPRI5 or BS3) with error control per state, PI step control, breakpoints, dense output
     and events."""
     x, xn, xs, K, R, sig, sig_n, sig_s = ws
@@ -534,7 +541,9 @@ def _adaptive(rhs, jumps, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, r
     for j in range(nx):
         x[j] = x0[j]
     t = t0
+    history(t, x, sig, model, True)  # forget an earlier run's history before the first evaluation
     rhs(t, x, model, K[0], sig)
+    history(t, x, sig, model, False)
     nfev = 1
     nout = 0
     accumulate(acc, True, t, sig[LS.e_V], sig[LS.e_h], sig[LS.Phi], sig[LS.de], x, box)
@@ -656,6 +665,7 @@ def _adaptive(rhs, jumps, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, r
         if jumps(t, x, model):  # a discrete event of the controller: the derivative there is new
             rhs(t, x, model, K[0], sig)
             nfev += 1
+        history(t, x, sig, model, False)
         # ---- the next step: PI control (Hairer's DOPRI5, Lund stabilisation)
         fac = fac11 / facold**beta
         fac = max(facc2, min(facc1, fac / safe))

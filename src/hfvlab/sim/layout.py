@@ -1,6 +1,6 @@
 """The closed loop's layout, declared once: its state, its recorded signals and the offsets compiled code reads.
 
-The closed-loop state is x = [plant | reference V | reference h | controller]; each block's elements,
+The closed-loop state is x = [plant | reference V | reference h | controller | actuators]; each block's elements,
 units and typical sizes come from the block's own declaration (:func:`hfvlab.plant.flat.state_names`,
 :data:`hfvlab.control.family.STATE`, a plug-in's ``state_names``). The recorded signals are the closed
 loop's own (:data:`LOOP_SIGNALS`: commands, applied inputs, references, tracking errors) followed by
@@ -56,18 +56,22 @@ SIGNALS_SIZE = len(SIGNAL_NAMES)
 
 OFFSETS = FlatLayout(
     "closed-loop offsets",
-    [("n_plant", 1), ("rv", 1), ("rv_order", 1), ("rh", 1), ("rh_order", 1), ("co", 1), ("size", 1)],
+    [("n_plant", 1), ("rv", 1), ("rv_order", 1), ("rh", 1), ("rh_order", 1), ("co", 1), ("ac", 1), ("size", 1)],
 )
 """Positions in the integer vector of block offsets that compiled code reads (:meth:`ClosedLoopLayout.offsets`)."""
 KL = OFFSETS.at
 
 _PLANT_SCALES = (1.0, 1.0, 1e-3, 1e-3, 1e-3)  # ft/s, ft, rad, rad, rad/s: the resolution tracking cares about
 _MODE_SCALES = (1e-3, 1e-2)
+_ACTUATOR_BLOCKS = (("act_Phi", "-", 1e-3, "applied fuel equivalence ratio (actuator position)"),
+                    ("act_de", "rad", 1e-3, "applied elevator (actuator position)"),
+                    ("act_Phi_rate", "1/s", 1e-2, "fuel equivalence ratio rate (second-order actuator)"),
+                    ("act_de_rate", "rad/s", 1e-2, "elevator rate (second-order actuator)"))  # fmt: skip
 
 
 @dataclass(frozen=True)
 class ClosedLoopLayout:
-    """Slices, names and units of a closed-loop state x = [plant | reference V | reference h | controller].
+    """Slices, names and units of a closed-loop state x = [plant | reference V | reference h | controller | actuators].
 
     Parameters
     ----------
@@ -80,6 +84,9 @@ class ClosedLoopLayout:
         plug-in's ``state_names``).
     n_rules : int
         Rules per fuzzy approximator of the family; 0 for a plug-in.
+    n_act : {0, 2, 4}
+        Actuator states (:mod:`hfvlab.sim.hardware`): none (the paper's instant actuators), the two positions
+        of first-order actuators, or positions and rates of second-order ones.
     """
 
     n_modes: int
@@ -87,16 +94,19 @@ class ClosedLoopLayout:
     ref_h_order: int
     controller: tuple[str, ...]
     n_rules: int = 0
+    n_act: int = 0
 
     @classmethod
-    def for_family(cls, n_modes: int, ref_V_order: int, ref_h_order: int, n_rules: int) -> ClosedLoopLayout:
+    def for_family(cls, n_modes: int, ref_V_order: int, ref_h_order: int, n_rules: int,
+                   n_act: int = 0) -> ClosedLoopLayout:  # fmt: skip
         """The layout of a closed loop with the controller family."""
-        return cls(n_modes, ref_V_order, ref_h_order, family.state_names(n_rules), n_rules)
+        return cls(n_modes, ref_V_order, ref_h_order, family.state_names(n_rules), n_rules, n_act)
 
     @classmethod
-    def for_plugin(cls, n_modes: int, ref_V_order: int, ref_h_order: int, names: tuple[str, ...]) -> ClosedLoopLayout:
+    def for_plugin(cls, n_modes: int, ref_V_order: int, ref_h_order: int, names: tuple[str, ...],
+                   n_act: int = 0) -> ClosedLoopLayout:  # fmt: skip
         """The layout of a closed loop with a plug-in controller of states ``names``."""
-        return cls(n_modes, ref_V_order, ref_h_order, tuple(names), 0)
+        return cls(n_modes, ref_V_order, ref_h_order, tuple(names), 0, n_act)
 
     @property
     def is_family(self) -> bool:
@@ -124,6 +134,8 @@ class ClosedLoopLayout:
         else:
             for n in self.controller:
                 blocks.append(Block(f"ctrl_{len(blocks)}", 1, "-", (f"ctrl.{n}",), "plug-in state"))
+        for name, unit, scale, doc in _ACTUATOR_BLOCKS[: self.n_act]:
+            blocks.append(Block(name, 1, unit, (f"act.{name[4:]}",), doc, scale))
         return FlatLayout("closed-loop state", blocks)
 
     # ---- blocks --------------------------------------------------------------------------------------------
@@ -149,9 +161,14 @@ class ClosedLoopLayout:
         return self.ref_h.stop
 
     @property
+    def act_offset(self) -> int:
+        """Index of the first actuator state (the end of the controller's)."""
+        return self.ctrl_offset + len(self.controller)
+
+    @property
     def size(self) -> int:
         """Length of the closed-loop state."""
-        return self.ctrl_offset + len(self.controller)
+        return self.act_offset + self.n_act
 
     @cached_property
     def names(self) -> tuple[str, ...]:
@@ -175,7 +192,10 @@ class ClosedLoopLayout:
         for i, name in enumerate(state_names(self.n_modes)):
             out[f"plant.{name}"] = slice(i, i + 1)
         out["ref.V"], out["ref.h"] = self.ref_V, self.ref_h
-        out["ctrl"] = slice(self.ctrl_offset, self.size)
+        out["ctrl"] = slice(self.ctrl_offset, self.act_offset)
+        out["act"] = slice(self.act_offset, self.size)
+        for k, (name, *_rest) in enumerate(_ACTUATOR_BLOCKS[: self.n_act]):
+            out[f"act.{name[4:]}"] = slice(self.act_offset + k, self.act_offset + k + 1)
         c = self.ctrl_offset
         if self.is_family:
             for b in family.STATE.blocks:
@@ -232,7 +252,7 @@ class ClosedLoopLayout:
         """
         v = OFFSETS.pack({"n_plant": self.n_plant, "rv": self.ref_V.start, "rv_order": self.ref_V_order,
                           "rh": self.ref_h.start, "rh_order": self.ref_h_order, "co": self.ctrl_offset,
-                          "size": self.size})  # fmt: skip
+                          "ac": self.act_offset, "size": self.size})  # fmt: skip
         return v.astype(np.int64)
 
     def to_record(self) -> list[Any]:
@@ -242,11 +262,12 @@ class ClosedLoopLayout:
         -------
         list
             ["family", n_modes, ref_V_order, ref_h_order, n_rules] or
-            ["plugin", n_modes, ref_V_order, ref_h_order, state names].
+            ["plugin", n_modes, ref_V_order, ref_h_order, state names], then the number of actuator
+            states when there are any.
         """
-        if self.is_family:
-            return ["family", self.n_modes, self.ref_V_order, self.ref_h_order, self.n_rules]
-        return ["plugin", self.n_modes, self.ref_V_order, self.ref_h_order, list(self.controller)]
+        last: Any = self.n_rules if self.is_family else list(self.controller)
+        rec = ["family" if self.is_family else "plugin", self.n_modes, self.ref_V_order, self.ref_h_order, last]
+        return rec + [self.n_act] if self.n_act else rec
 
 
 def layout_from_record(rec: list[Any]) -> ClosedLoopLayout:
@@ -261,7 +282,8 @@ def layout_from_record(rec: list[Any]) -> ClosedLoopLayout:
     -------
     ClosedLoopLayout
     """
-    kind, n_modes, rv, rh, last = rec
+    kind, n_modes, rv, rh, last = rec[:5]
+    n_act = int(rec[5]) if len(rec) > 5 else 0
     if kind == "plugin":
-        return ClosedLoopLayout.for_plugin(int(n_modes), int(rv), int(rh), tuple(last))
-    return ClosedLoopLayout.for_family(int(n_modes), int(rv), int(rh), int(last))
+        return ClosedLoopLayout.for_plugin(int(n_modes), int(rv), int(rh), tuple(last), n_act)
+    return ClosedLoopLayout.for_family(int(n_modes), int(rv), int(rh), int(last), n_act)

@@ -27,6 +27,7 @@ from ..plant.perturbations import draw_uncertainty
 from ..reference import ReferenceFilter, step_response
 from ..scenarios.registry import resolve_scenario
 from ..scenarios.scenario import Scenario
+from . import hardware
 from .closed_loop import family_jumps, family_rhs, plugin_rhs
 from .integrate import no_jumps
 from .layout import ClosedLoopLayout
@@ -88,6 +89,7 @@ class ClosedLoop:
     BOX: np.ndarray
     ENV: np.ndarray
     nominal_signs: tuple[int, int, int, int]
+    hardware: hardware.Hardware | None = None
 
     @property
     def P(self) -> np.ndarray:
@@ -118,6 +120,19 @@ def _actuators(sc: Scenario) -> Actuators:
         de_reversed=f.de_reversed,
         fault_time_s=f.t_s,
     )
+
+
+def _hardware(sc: Scenario, tr: TrimResult, x_plant: np.ndarray, nx: int) -> hardware.Hardware:
+    """The actuator, delay and sensor arrays of scenario ``sc`` (all off in the paper's scenarios)."""
+    a, sen, f = sc.actuators, sc.sensors, sc.faults
+    sigma, bias = sen.internal()
+    rate = (a.Phi_rate_per_s if a.Phi_rate_per_s is not None else math.inf,
+            math.radians(a.de_rate_deg_s) if a.de_rate_deg_s is not None else math.inf)  # fmt: skip
+    # before the run the vehicle flew at the trim: the commands that gave it (reversed where a fault acts from t = 0)
+    pre = (-tr.Phi if f.Phi_reversed and f.t_s <= 0.0 else tr.Phi, -tr.de_rad if f.de_reversed and f.t_s <= 0.0
+           else tr.de_rad)  # fmt: skip
+    return hardware.pack(a.order, a.omega_rad_s, a.zeta, rate, a.delay_s, sen.delay_s, bias, sigma, sen.bandwidth_hz,
+                         sen.seed, sc.simulation.horizon_s, pre, x_plant[:5], nx)  # fmt: skip
 
 
 def plant_for(sc: Scenario, params: PlantParameters | None = None) -> Plant:
@@ -294,12 +309,15 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
     refs = sc.references
     ref0 = np.array([refs.V.start, 0.0, 0.0, refs.h.start, 0.0, 0.0])
     box = np.ascontiguousarray(sc.constraints.internal())
-    common = (plant.pack(), plant.pack_actuators(), refs.V.pack(), refs.h.pack())
+    n_act = {0: 0, 1: 2, 2: 4}[sc.actuators.order]
     if isinstance(ctrl, ControllerPlugin):
-        layout = ClosedLoopLayout.for_plugin(parts.params.n_modes, refs.V.order, refs.h.order, tuple(ctrl.state_names))
+        layout = ClosedLoopLayout.for_plugin(parts.params.n_modes, refs.V.order, refs.h.order, tuple(ctrl.state_names),
+                                             n_act)  # fmt: skip
+        hw = _hardware(sc, tr, x_plant, layout.size)
+        common = (plant.pack(), plant.pack_actuators(), refs.V.pack(), refs.h.pack(), *hw.arrays())
         setup = PluginSetup(x0=x_plant.copy(), ref0=ref0, trim_alpha_rad=tr.alpha_rad, trim_de_rad=tr.de_rad,
                             trim_Phi=tr.Phi, nominal_signs=parts.nominal_signs, bounds=box.copy(),
-                            dt_s=sc.simulation.dt_s)  # fmt: skip
+                            dt_s=sc.simulation.dt_s, true_signs=parts.context.true_signs)  # fmt: skip
         xc0 = np.asarray(ctrl.initial_state(setup), dtype=float)
         if xc0.shape != (len(ctrl.state_names),) or not np.all(np.isfinite(xc0)):
             raise InputError(f"controller {ctrl.name}: initial_state must return {len(ctrl.state_names)} finite "
@@ -313,7 +331,9 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
         xmax = np.full(layout.size, math.inf)
     else:
         rc = resolve(ctrl, parts.context)
-        layout = ClosedLoopLayout.for_family(parts.params.n_modes, refs.V.order, refs.h.order, rc.n_rules)
+        layout = ClosedLoopLayout.for_family(parts.params.n_modes, refs.V.order, refs.h.order, rc.n_rules, n_act)
+        hw = _hardware(sc, tr, x_plant, layout.size)
+        common = (plant.pack(), plant.pack_actuators(), refs.V.pack(), refs.h.pack(), *hw.arrays())
         xc0 = initial_state(rc, x_plant, ref0)
         model = (*common, layout.offsets(), pack_parameters(rc), np.ascontiguousarray(rc.rules), np.empty(6),
                  np.empty(MAX_FUZZY_INPUTS), np.empty(rc.n_rules))  # fmt: skip
@@ -335,6 +355,7 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
     x0[layout.ref_V] = refs.V.initial_state()
     x0[layout.ref_h] = refs.h.initial_state()
     x0[layout.slice("ctrl")] = xc0
+    x0[layout.slice("act")] = np.array([tr.Phi, tr.de_rad, 0.0, 0.0])[:n_act]  # the actuators start at the trim
     return ClosedLoop(
         scenario=sc,
         config=ctrl,
@@ -352,4 +373,5 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
         BOX=box,
         ENV=np.ascontiguousarray(sc.envelope.internal()),
         nominal_signs=parts.nominal_signs,
+        hardware=hw,
     )

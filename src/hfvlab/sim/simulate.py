@@ -22,7 +22,7 @@ from ..control.plugin import ControllerPlugin
 from ..errors import InputError
 from ..metrics import ACCUMULATORS, indices_from_accumulators, margins_from_accumulators
 from ..scenarios.scenario import Scenario, SimulationSettings
-from .closed_loop import plugin_runner, run_family
+from .closed_loop import history, plugin_runner, run_family
 from .integrate import EVENTS, METHODS, OPTIONS, integrate, record_capacity, workspace
 from .layout import SIGNALS_SIZE
 from .result import Failure, SimulationResult, Status, channel_name
@@ -77,12 +77,14 @@ def integration_options(sim: SimulationSettings, cl: ClosedLoop) -> tuple[np.nda
     if sc.disturbance.enabled:
         breaks[1] = sc.disturbance.t_start_s
     record_dt = sim.record_grid_s
+    # the step never exceeds the shortest delay (the delayed values are then known) nor the noise spacing
+    h_max = min(0.1, cl.hardware.max_step_s) if cl.hardware is not None else 0.1
     # the stiffness budget grows with the work a tighter tolerance implies (steps ~ tol^(-1/(q+1)))
     order = {"dopri5": 5, "bs3": 3}.get(method, 1)
     rate = MAX_STEP_RATE * max(1.0, (1e-8 / tol) ** (1.0 / order)) if method != "rk4" else math.inf
     opts = OPTIONS.pack({
         "method": METHODS[method], "t0": 0.0, "t_end": sim.horizon_s, "dt": sim.dt_s if method == "rk4" else 1e-4,
-        "record_every": sim.record_every, "record_dt": record_dt, "rtol": 0.0, "h_max": 0.1, "h_min": 1e-10,
+        "record_every": sim.record_every, "record_dt": record_dt, "rtol": 0.0, "h_max": h_max, "h_min": 1e-10,
         "event_tol": 1e-5, "safety": 0.9, "pi_beta": 0.04, "max_steps": 5e7, "max_step_rate": rate, "stiff_window": 5.0,
         "stop_on_violation": 1.0 if cl.stop_on_violation else 0.0, "breaks": breaks,
     })  # fmt: skip
@@ -241,7 +243,7 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
         if not compiled_step:
             wall = time.perf_counter()
             with np.errstate(all="ignore"):  # IEEE results, as in the compiled loop
-                integrate(cl.rhs, cl.jumps, *args)
+                integrate(cl.rhs, cl.jumps, history, *args)
         elif cl.is_plugin:
             runner = _plugin_runner(cl.config.step)  # type: ignore[union-attr]
             if not runner.signatures:  # compile before timing
