@@ -27,6 +27,7 @@ from hfvlab.plant import load_parameters
 from hfvlab.scenarios import Scenario, scenario
 from hfvlab.scenarios.scenario import MAX_HORIZON_S, MAX_RECORDS
 from hfvlab.sim.setup import build
+from hfvlab.sim.simulate import prepare
 
 BAD = st.sampled_from([math.nan, math.inf, -math.inf, -1.0, 0.0, 1e12, -1e12, "text", True, [1, 2], {"a": 1}, "DELETE"])
 SETTINGS = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -170,8 +171,8 @@ def test_the_command_line_exits_2_with_one_line(tmp_path_factory, capsys, path, 
     f = tmp_path_factory.mktemp("s") / "s.toml"
     f.write_text(tomli_w.dumps(t))
     out = tmp_path_factory.mktemp("o")
-    try:  # what the library says of the file decides what the command line must do
-        Scenario.from_mapping(t).with_simulation(horizon_s=0.05)
+    try:  # what the library says of the file decides what the command line must do (the closed loop built, as
+        prepare(Scenario.from_mapping(t), "cub", horizon=0.05)  # simulate builds it: the trim inside the box)
         refused = None
     except InputError as exc:
         refused = exc

@@ -427,6 +427,10 @@ def _load_plan_with(args: argparse.Namespace) -> Any:
         plan = plan.with_changes(**changes)
         plan.sample(0)  # the overridden plan is valid
         plan = plan.with_changes(id=f"{plan.id}-{plan.fingerprint()[:8]}")
+    if plan.controllers:  # the first sample's vehicle is found and trims, before any folder is made
+        from .sim.setup import scenario_parts
+
+        scenario_parts(plan.sample(0).scenario)
     return plan
 
 
