@@ -338,6 +338,14 @@ def test_bisection_finds_a_known_threshold_and_respects_the_nominal_suite(tmp_pa
     assert len(combos) == 4 and combos["passed"].all()  # half of each margin, combined, is inside every threshold
 
 
+def test_a_run_is_the_same_flight_in_any_evaluation():
+    # the failing run of an evaluation, flown alone to verify it, must meet the same noise
+    full = robustness.level_plan("cub-known", {"noise": 1.0}, ["hold", "h+1500", "climb (Section V)"])
+    alone = robustness.level_plan("cub-known", {"noise": 1.0}, ["climb (Section V)"])
+    assert full.sample(2).scenario.replace(id="x") == alone.sample(0).scenario.replace(id="x")  # ids name the sample
+    assert full.sample(0).scenario.sensors.seed != full.sample(1).scenario.sensors.seed
+
+
 def _margins(p: dict[str, float], b: dict[str, float]) -> pd.DataFrame:
     rows = []
     for c, vals in (("pca-repro", p), ("pi-known", b)):

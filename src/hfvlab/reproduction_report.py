@@ -743,8 +743,9 @@ def _section_robustness(doc: Document, ctx: ReportContext) -> None:
     if not combos.empty:
         doc.para("The margins together: each controller at half its margin (half the delay and noise, twice the "
                  "natural frequency) on every pair of axes and on all three.")  # fmt: skip
-        doc.table(["controller", "levels", "flew", "first failure"],
-                  [[r.controller, r.label, f"{r.flown}/{r.runs}", r.first_failure or ""] for r in combos.itertuples()])
+        doc.table(["controller", "levels", "verdict", "first failure"],
+                  [[r.controller, r.label, f"all {r.runs} fly" if r.passed else f"fails ({r.flown} flew before it)",
+                    r.first_failure if isinstance(r.first_failure, str) else ""] for r in combos.itertuples()])  # fmt: skip
     for base in (rb.KNOWN_SIGN, "cub-known"):
         word, detail = rb.verdict(margins, baseline=base)
         doc.para(f"**Verdict: `{rb.PROPOSED}` is {word} than `{base}`** ({detail}). Rule: per axis, margins within one "

@@ -78,7 +78,7 @@ class Axis:
     ladder : tuple of float
         Levels in order of increasing difficulty.
     overrides : callable
-        ``overrides(level, k)`` -> dotted scenario keys for the k-th run of the suite.
+        ``overrides(level, k)`` -> dotted scenario keys for manoeuvre ``k`` of :data:`MANOEUVRES`.
     harder_is_higher : bool
         True when a higher level is harder (delay, noise).
     """
@@ -134,10 +134,11 @@ def level_plan(controller: str, levels: dict[str, float], suite: Iterable[str]) 
         One sample per manoeuvre, the scenario's fault pattern and uncertainty draw, accuracy-controlled.
     """
     names = list(suite)
-    known = {n: (V, h) for n, V, h in MANOEUVRES}
+    known = {n: (k, V, h) for k, (n, V, h) in enumerate(MANOEUVRES)}
     variants = []
-    for k, n in enumerate(names):
-        over: dict[str, Any] = {"reference.V.target": known[n][0], "reference.h.target": known[n][1]}
+    for n in names:
+        k, V, h = known[n]  # the manoeuvre's own index (its noise seed): the same flight in any plan
+        over: dict[str, Any] = {"reference.V.target": V, "reference.h.target": h}
         for axis, level in sorted(levels.items()):
             over.update(AXES[axis].overrides(level, k))
         variants.append({"name": n, **over})
