@@ -756,8 +756,8 @@ def _section_robustness(doc: Document, ctx: ReportContext) -> None:
         doc.para("Re-verified now: each margin flown again (every run must fly) and each first failure's failing run "
                  "flown again (it must fail).")  # fmt: skip
         doc.table(["controller", "axis", "margin flies", "failure fails", "verified"],
-                  [[r["controller"], r["axis"], r["margin flies"], r["failure fails"], "yes" if r["verified"] else "NO"]
-                   for _, r in ver.iterrows()])  # fmt: skip
+                  [[r["controller"], r["axis"], r["margin flies"] or "no margin (fails at the easiest level)",
+                    r["failure fails"], "yes" if r["verified"] else "NO"] for _, r in ver.iterrows()])  # fmt: skip
 
 
 def _section_what_ran(doc: Document, ctx: ReportContext) -> None:
@@ -799,7 +799,7 @@ def _section_figures(doc: Document, ctx: ReportContext) -> None:
     """Every figure not already shown in its own section, in the order drawn."""
     doc.heading("Figures")
     for name, (b64, caption) in ctx.figs.items():
-        if not name.startswith(("directions_", "search_")):  # those are shown in their sections
+        if not name.startswith(("directions_", "search_", "robustness")):  # those are shown in their sections
             doc.image(f"{name}.png", b64, caption)
 
 
