@@ -502,21 +502,26 @@ def _cmd_search(args: argparse.Namespace) -> int:
     return 0
 
 
-def _executor_args(p: argparse.ArgumentParser) -> None:
+def _where_args(p: argparse.ArgumentParser) -> None:
+    """Where the flights run: --serial, --scheduler, --workers, and --no-progress."""
     p.add_argument("--serial", action="store_true", help="run in this process (no Dask)")
-    from .campaigns.plan import MAX_SAMPLES
-    from .scenarios.scenario import MAX_HORIZON_S
-
     p.add_argument("--scheduler", metavar="ADDRESS", type=_address,
                    help="an existing Dask scheduler, tcp://HOST:PORT (default: a local cluster)")  # fmt: skip
     p.add_argument(
         "--workers", type=_int_in(1, 256), help="workers of the local cluster, 1 .. 256 (default: one per CPU)"
     )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _executor_args(p: argparse.ArgumentParser) -> None:
+    from .campaigns.plan import MAX_SAMPLES
+    from .scenarios.scenario import MAX_HORIZON_S
+
+    _where_args(p)
     p.add_argument("--samples", type=_int_in(1, MAX_SAMPLES), help="override the plan's number of samples")
     p.add_argument(
         "--horizon", type=_positive_up_to(MAX_HORIZON_S, "s"), help="override the horizon of every sample [s]"
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def _register_campaigns(sub: Any) -> None:
@@ -554,13 +559,9 @@ def _register_campaigns(sub: Any) -> None:
 
 
 def _cmd_robustness_run(args: argparse.Namespace) -> int:
-    from .errors import InputError
-    from .robustness import AXES, CONTROLLERS, margins_table, run_study, verdict
+    from .robustness import AXES, CONTROLLERS, check_axes, margins_table, run_study, verdict
 
-    axes = args.axes or list(AXES)
-    for a in axes:
-        if a not in AXES:
-            raise InputError(f"--axes: unknown axis {a!r}; accepted {', '.join(AXES)}")
+    axes = check_axes(args.axes or list(AXES))  # before the output folder is made
     out = output_folder(args.out or "hfvlab-robustness")
     _hist, margins = run_study(out, controllers=args.controllers or CONTROLLERS, axes=axes, serial=args.serial,
                                scheduler=args.scheduler, n_workers=args.workers, progress=not args.no_progress,
@@ -593,11 +594,7 @@ def _register_robustness(sub: Any) -> None:
                     "compared in the report)")  # fmt: skip
     rr.add_argument("--axes", nargs="+", metavar="AXIS", help="delay, bandwidth, noise (default: all)")
     rr.add_argument("--no-combinations", action="store_true", help="skip the half-margin combinations")
-    rr.add_argument("--serial", action="store_true", help="run in this process (no Dask)")
-    rr.add_argument("--scheduler", metavar="ADDRESS", type=_address,
-                    help="an existing Dask scheduler, tcp://HOST:PORT (default: a local cluster)")  # fmt: skip
-    rr.add_argument("--workers", type=_int_in(1, 256), help="workers of the local cluster, 1 .. 256")
-    rr.add_argument("--no-progress", action="store_true", help="no progress lines")
+    _where_args(rr)
     rr.set_defaults(func=_cmd_robustness_run)
     rs = _add(rsub, "show", "print the margin table and verdict of a study (default: the committed one)",
               "hfvlab robustness show")  # fmt: skip

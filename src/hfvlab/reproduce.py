@@ -33,6 +33,7 @@ from .files import atomic_write_text
 from .plant.perturbations import Disturbance
 from .scenarios.registry import scenario
 from .scenarios.scenario import Scenario
+from .sim.cache import code_fingerprint
 from .sim.result import SimulationResult
 
 __all__ = ["RunSpec", "reproduction_runs", "reproduce", "verify_search", "PRINTED", "REPRO", "EXTENSION", "DIRECTIONS"]
@@ -111,30 +112,6 @@ class RunSpec:
         text = json.dumps([self.scenario.to_mapping(), self.controller.to_mapping(), __version__, code_fingerprint()],
                           sort_keys=True)  # fmt: skip
         return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-_CODE_FP: list[str] = []
-
-
-def code_fingerprint() -> str:
-    """Hash of the package's Python sources and data: cached results are reused only by the same code.
-
-    Computed once per process.
-
-    Returns
-    -------
-    str
-        16 hex digits of the SHA-256 over every ``.py`` and ``.toml`` file of the package.
-    """
-    if not _CODE_FP:
-        root = Path(__file__).resolve().parent
-        h = hashlib.sha256()
-        for f in sorted(root.rglob("*")):
-            if f.suffix in (".py", ".toml") and "__pycache__" not in f.parts:
-                h.update(f.relative_to(root).as_posix().encode())
-                h.update(f.read_bytes())
-        _CODE_FP.append(h.hexdigest()[:16])
-    return _CODE_FP[0]
 
 
 def reproduction_runs(horizon: float | None = None) -> list[RunSpec]:
@@ -264,8 +241,9 @@ def _verify_robustness(out: Path, serial: bool, progress: bool, scheduler: str |
 
     if not (DATA_DIR / "margins.csv").exists():
         return None  # no study committed
-    definition = load_study(DATA_DIR)[2]
-    tag = hashlib.sha256((definition["hash"] + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
+    load_study(DATA_DIR)  # a readable study, or a named error
+    study = b"".join((DATA_DIR / n).read_bytes() for n in ("study.json", "margins.csv", "history.csv"))
+    tag = hashlib.sha256(study + (__version__ + code_fingerprint()).encode()).hexdigest()[:12]
     return verify_study(DATA_DIR, out / f"robustness-verify-{tag}", serial=serial, scheduler=scheduler,
                         progress=progress)  # fmt: skip
 

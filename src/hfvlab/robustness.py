@@ -43,7 +43,7 @@ from .errors import InputError
 from .files import atomic_write, atomic_write_text
 
 __all__ = ["AXES", "CONTROLLERS", "KNOWN_SIGN", "PROPOSED", "UNIT_NOISE", "REFINE", "Axis", "Evaluator", "level_plan",
-           "run_study", "margins_table", "verdict", "DATA_DIR", "load_study", "verify_study"]  # fmt: skip
+           "run_study", "check_axes", "margins_table", "verdict", "DATA_DIR", "load_study", "verify_study"]  # fmt: skip
 
 SCENARIO = "paper-repro-v1"
 CONTROLLERS = ("pca-repro", "ccb-repro", "cub-known", "hfvlab.control.pi:PIKnown")
@@ -258,19 +258,15 @@ _KEEP = ("sample", "controller", "scenario_id", "status", "ok", "t_end_s", "fail
          "failure_message", "wall_time_s", "decided_by")  # fmt: skip
 
 
-def _suite_of(frame: pd.DataFrame, plan: CampaignPlan) -> list[str]:
+def _runs(frame: pd.DataFrame, plan: CampaignPlan, flown: bool) -> list[str]:
+    """The manoeuvres of ``plan`` that flew (``flown``) or failed, by name."""
     names = [n for n, _ in plan.variants]
-    return [names[int(i)] for i, ok in zip(frame["sample"], frame["ok"], strict=True) if bool(ok)]
-
-
-def _failed_runs(frame: pd.DataFrame, plan: CampaignPlan) -> list[str]:
-    names = [n for n, _ in plan.variants]
-    return [names[int(i)] for i, ok in zip(frame["sample"], frame["ok"], strict=True) if not bool(ok)]
+    return [names[int(i)] for i, ok in zip(frame["sample"], frame["ok"], strict=True) if bool(ok) == flown]
 
 
 def _step_record(controller: str, name: str, phase: str, levels: dict[str, float], plan: CampaignPlan,
                  frame: pd.DataFrame) -> dict[str, Any]:  # fmt: skip
-    failed = _failed_runs(frame, plan)
+    failed = _runs(frame, plan, flown=False)
     first = frame.loc[~frame["ok"].astype(bool)].head(1)
     return {
         "controller": controller, "label": name, "phase": phase, "levels": json.dumps(levels, sort_keys=True),
@@ -282,7 +278,19 @@ def _step_record(controller: str, name: str, phase: str, levels: dict[str, float
 
 
 def _label(spec: str) -> str:
-    return "pi-known" if spec.endswith(":PIKnown") else spec
+    """A controller's name (a plug-in spec's is its class's ``name``, e.g. ``pi-known``)."""
+    from .control.presets import resolve_controller
+
+    return resolve_controller(spec).name
+
+
+def check_axes(axes: Iterable[str]) -> list[str]:
+    """The axes asked for, each one of :data:`AXES` (InputError naming ``--axes`` otherwise)."""
+    axes = list(axes)
+    for a in axes:
+        if a not in AXES:
+            raise InputError(f"--axes: unknown axis {a!r}; accepted {', '.join(AXES)}")
+    return axes
 
 
 def run_study(out: str | Path, *, controllers: Iterable[str] = CONTROLLERS, axes: Iterable[str] = tuple(AXES),
@@ -313,10 +321,7 @@ def run_study(out: str | Path, *, controllers: Iterable[str] = CONTROLLERS, axes
     import sys
 
     out = Path(out)
-    axes = list(axes)
-    for a in axes:
-        if a not in AXES:
-            raise InputError(f"--axes: unknown axis {a!r}; accepted {', '.join(AXES)}")
+    axes = check_axes(axes)
     all_runs = [n for n, _V, _h in MANOEUVRES]
     history: list[dict[str, Any]] = []
     margin_rows: list[dict[str, Any]] = []
@@ -329,13 +334,14 @@ def run_study(out: str | Path, *, controllers: Iterable[str] = CONTROLLERS, axes
 
     try:
         ctrls = list(controllers)
+        labels = {c: _label(c) for c in ctrls}
         nominal_plans = [level_plan(c, {}, all_runs) for c in ctrls]
         nominal = dict(zip(ctrls, ev.rows(nominal_plans), strict=True))
         suites = {}
         for c, plan in zip(ctrls, nominal_plans, strict=True):
-            suites[c] = _suite_of(nominal[c], plan)
-            history.append(_step_record(_label(c), "nominal", "nominal", {}, plan, nominal[c]))
-            say(f"{_label(c)}: flies {len(suites[c])}/{len(all_runs)} runs with the paper's hardware")
+            suites[c] = _runs(nominal[c], plan, flown=True)
+            history.append(_step_record(labels[c], "nominal", "nominal", {}, plan, nominal[c]))
+            say(f"{labels[c]}: flies {len(suites[c])}/{len(all_runs)} runs with the paper's hardware")
         # the ladders of every (controller, axis) advance together, one level each per round, all flown at once
         state = {(c, a): _Bracket() for c in ctrls for a in axes if suites[c]}
         while True:
@@ -351,7 +357,7 @@ def run_study(out: str | Path, *, controllers: Iterable[str] = CONTROLLERS, axes
                 break
             plans = [level_plan(c, {a: lv}, suites[c]) for (c, a), lv, _ in todo]
             for ((c, a), lv, phase), plan, frame in zip(todo, plans, ev.rows(plans), strict=True):
-                rec = _step_record(_label(c), f"{a} = {lv:g}", phase, {a: lv}, plan, frame)
+                rec = _step_record(labels[c], f"{a} = {lv:g}", phase, {a: lv}, plan, frame)
                 history.append(rec)
                 st = state[(c, a)]
                 if phase == "ladder":
@@ -362,12 +368,12 @@ def run_study(out: str | Path, *, controllers: Iterable[str] = CONTROLLERS, axes
                     st.passed = lv
                 else:
                     st.failed = lv
-                say(f"{_label(c)}: {a} = {lv:g} ({phase}): {rec['flown']}/{rec['runs']} flew"
+                say(f"{labels[c]}: {a} = {lv:g} ({phase}): {rec['flown']}/{rec['runs']} flew"
                     + ("" if rec["passed"] else f"; first failure {rec['first_failure'][:100]}"))  # fmt: skip
         for c in ctrls:
             for a in axes:
                 br = state.get((c, a))
-                row = {"controller": _label(c), "spec": c, "axis": a, "label": AXES[a].label,
+                row = {"controller": labels[c], "spec": c, "axis": a, "label": AXES[a].label,
                        "nominal_flown": len(suites[c]), "suite": ";".join(suites[c])}  # fmt: skip
                 if br is None:
                     row.update(margin=math.nan, first_failure=math.nan, note="flies no run with the paper's hardware")
@@ -390,10 +396,10 @@ def run_study(out: str | Path, *, controllers: Iterable[str] = CONTROLLERS, axes
                     combo_plans.append(level_plan(c, levels, suites[c]))
                     combo_meta.append((c, levels))
             for (c, levels), plan, frame in zip(combo_meta, combo_plans, ev.rows(combo_plans), strict=True):
-                rec = _step_record(_label(c), " + ".join(f"{a} = {lv:g}" for a, lv in sorted(levels.items())),
+                rec = _step_record(labels[c], " + ".join(f"{a} = {lv:g}" for a, lv in sorted(levels.items())),
                                    "combination", levels, plan, frame)  # fmt: skip
                 history.append(rec)
-                say(f"{_label(c)}: half margins {rec['label']}: {rec['flown']}/{rec['runs']} flew")
+                say(f"{labels[c]}: half margins {rec['label']}: {rec['flown']}/{rec['runs']} flew")
     except KeyboardInterrupt:
         interrupted = True  # every evaluation finished so far is cached under out/evals: rerun to resume
         raise
@@ -402,7 +408,7 @@ def run_study(out: str | Path, *, controllers: Iterable[str] = CONTROLLERS, axes
     hist = pd.DataFrame(history)
     atomic_write(out / "history.csv", lambda tmp: hist.to_csv(tmp, index=False))
     atomic_write(out / "margins.csv", lambda tmp: margins.to_csv(tmp, index=False))
-    from .reproduce import code_fingerprint
+    from .sim.cache import code_fingerprint
 
     # the evaluations cached under out/evals belong to this code: a change to the simulator needs a new folder
     atomic_write_text(out / "study.json", json.dumps({**study_definition(), "package_version": __version__,

@@ -806,13 +806,11 @@ def scenario_with(sc: Scenario, overrides: dict[str, Any], where: str = "variant
     InputError
         A key that is not a field of the scenario, or a value it does not accept.
     """
-    m = sc.to_mapping()
+    m = sc.to_mapping(complete=True)  # every table, so that any field can be overridden
     for key, val in overrides.items():
         parts = key.split(".")
         node = m
         for part in parts[:-1]:
-            if node is m and part == "sensors" and part not in m:
-                m["sensors"] = {}  # left out of the mapping while the sensors are the paper's (exact)
             if not isinstance(node.get(part), dict):
                 raise InputError(f"{where}: {key!r} is not a field of the scenario (no table {part!r})")
             node = node[part]

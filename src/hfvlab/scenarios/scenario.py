@@ -529,8 +529,15 @@ class Scenario:
         return replace(self, simulation=replace(self.simulation, **changes))
 
     # ---- TOML -------------------------------------------------------------------------------------
-    def to_mapping(self) -> dict[str, Any]:
+    def to_mapping(self, complete: bool = False) -> dict[str, Any]:
         """TOML-ready mapping (round-trips through :meth:`from_mapping`).
+
+        Parameters
+        ----------
+        complete : bool
+            Also write the options beyond the paper (``[sensors]``, the actuator dynamics and delay) while
+            they hold their defaults; otherwise they are left out, so that the paper's scenarios keep their
+            mappings and fingerprints.
 
         Returns
         -------
@@ -549,7 +556,8 @@ class Scenario:
                 out[f.name] = list(val) if isinstance(val, tuple) else val
             return out
 
-        hardware = {"sensors": plain(self.sensors)} if not self.sensors.is_ideal else {}
+        quiet = () if complete else ActuatorLimits.DEFAULT_HARDWARE
+        hardware = {"sensors": plain(self.sensors)} if complete or not self.sensors.is_ideal else {}
         return {
             "id": self.id,
             "description": self.description,
@@ -558,7 +566,7 @@ class Scenario:
             "design_signs": list(self.design_signs),
             "uncertainty": plain(self.uncertainty),
             "faults": plain(self.faults),
-            "actuators": plain(self.actuators, ActuatorLimits.DEFAULT_HARDWARE),
+            "actuators": plain(self.actuators, quiet),
             **hardware,
             "disturbance": plain(self.disturbance),
             "initial": plain(self.initial),

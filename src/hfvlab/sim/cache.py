@@ -12,7 +12,7 @@ import hashlib
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SOURCES", "source_fingerprint", "ensure_fresh", "is_cached"]
+__all__ = ["SOURCES", "source_fingerprint", "code_fingerprint", "ensure_fresh", "is_cached"]
 
 _ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ("flat.py", "metrics.py", "reference.py", "plant", "control", "sim")
@@ -35,6 +35,30 @@ def source_fingerprint() -> str:
             h.update(str(f.relative_to(_ROOT)).encode())
             h.update(f.read_bytes())
     return h.hexdigest()[:16]
+
+
+_CODE_FP: list[str] = []
+
+
+def code_fingerprint() -> str:
+    """Hash of the package's Python sources and data: cached results are reused only by the same code.
+
+    Computed once per process.
+
+    Returns
+    -------
+    str
+        16 hex digits of the SHA-256 over every ``.py`` and ``.toml`` file of the package.
+    """
+    if not _CODE_FP:
+        root = _ROOT
+        h = hashlib.sha256()
+        for f in sorted(root.rglob("*")):
+            if f.suffix in (".py", ".toml") and "__pycache__" not in f.parts:
+                h.update(f.relative_to(root).as_posix().encode())
+                h.update(f.read_bytes())
+        _CODE_FP.append(h.hexdigest()[:16])
+    return _CODE_FP[0]
 
 
 def _locate(dispatcher: Any) -> tuple[Path, str] | None:

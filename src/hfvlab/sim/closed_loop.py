@@ -74,7 +74,7 @@ def _actuators_and_plant(t: float, x: np.ndarray, Phi_cmd: float, de_cmd: float,
     """Input delay, faults and saturation (D10, D11) and actuator dynamics on the commands, the plant
     (1)-(12), the closed loop's signals."""
     P, A, hw, hist, hptr, kl = model[0], model[1], model[4], model[6], model[7], model[9]
-    Phi, de, _Phi_t, _de_t = actuators(t, x, kl[KL.ac], Phi_cmd, de_cmd, hw, A, hist, hptr, xdot)
+    Phi, de = actuators(t, x, kl[KL.ac], Phi_cmd, de_cmd, hw, A, hist, hptr, xdot)
     rhs_into(t, x, Phi, de, P, xdot)  # the plant occupies x[:n_plant] and reads/writes only those
     sig[LS.Phi_cmd] = Phi_cmd
     sig[LS.de_cmd] = de_cmd

@@ -29,6 +29,7 @@ Everything here is plain Python compiled by Numba inside the loop (:mod:`hfvlab.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numba.extending import register_jitable
@@ -72,10 +73,11 @@ MAX_NOISE_SAMPLES = 20_000_000
 """Largest noise table (samples over all five states) a scenario may ask for (160 MB)."""
 
 
+@dataclass(frozen=True, eq=False)
 class Hardware:
     """The arrays the compiled loop reads: the hardware vector, noise table, history ring and scratch.
 
-    Parameters
+    Attributes
     ----------
     hw : ndarray
         :data:`HARDWARE` vector.
@@ -89,8 +91,11 @@ class Hardware:
         Scratch: the state as the controller sees it.
     """
 
-    def __init__(self, hw: np.ndarray, noise: np.ndarray, hist: np.ndarray, hptr: np.ndarray, xm: np.ndarray) -> None:
-        self.hw, self.noise, self.hist, self.hptr, self.xm = hw, noise, hist, hptr, xm
+    hw: np.ndarray
+    noise: np.ndarray
+    hist: np.ndarray
+    hptr: np.ndarray
+    xm: np.ndarray
 
     def arrays(self) -> tuple[np.ndarray, ...]:
         """``(hw, noise, hist, hptr, xm)``, as placed in the closed loop's model tuple."""
@@ -282,7 +287,7 @@ def _clip(v: float, lim: float) -> float:
 
 @register_jitable
 def actuators(t: float, x: np.ndarray, ac: int, Phi_c: float, de_c: float, hw: np.ndarray, A: np.ndarray,
-              hist: np.ndarray, hptr: np.ndarray, xdot: np.ndarray) -> tuple[float, float, float, float]:  # fmt: skip
+              hist: np.ndarray, hptr: np.ndarray, xdot: np.ndarray) -> tuple[float, float]:  # fmt: skip
     """Commands to applied inputs: input delay, faults and saturation (D10, D11), actuator dynamics.
 
     Parameters
@@ -306,8 +311,6 @@ def actuators(t: float, x: np.ndarray, ac: int, Phi_c: float, de_c: float, hw: n
     -------
     Phi, de : float
         Applied inputs.
-    Phi_t, de_t : float
-        The actuators' targets (delayed commands after faults and saturation).
     """
     d = hw[_H.u_delay]
     if d > 0.0:
@@ -316,7 +319,7 @@ def actuators(t: float, x: np.ndarray, ac: int, Phi_c: float, de_c: float, hw: n
     Phi_t, de_t = actuate(t, Phi_c, de_c, A)
     order = hw[_H.order]
     if order == 0.0:
-        return Phi_t, de_t, Phi_t, de_t
+        return Phi_t, de_t
     for c in range(2):
         target = Phi_t if c == 0 else de_t
         w = hw[_H.omega + c]
@@ -336,4 +339,4 @@ def actuators(t: float, x: np.ndarray, ac: int, Phi_c: float, de_c: float, hw: n
     if A[_A.sat_on] != 0.0 and order == 2.0:  # a second-order actuator can overshoot: the stops hold it
         Phi = min(max(Phi, A[_A.Phi_min]), A[_A.Phi_max])
         de = min(max(de, A[_A.de_min]), A[_A.de_max])
-    return Phi, de, Phi_t, de_t
+    return Phi, de

@@ -313,8 +313,6 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
     if isinstance(ctrl, ControllerPlugin):
         layout = ClosedLoopLayout.for_plugin(parts.params.n_modes, refs.V.order, refs.h.order, tuple(ctrl.state_names),
                                              n_act)  # fmt: skip
-        hw = _hardware(sc, tr, x_plant, layout.size)
-        common = (plant.pack(), plant.pack_actuators(), refs.V.pack(), refs.h.pack(), *hw.arrays())
         setup = PluginSetup(x0=x_plant.copy(), ref0=ref0, trim_alpha_rad=tr.alpha_rad, trim_de_rad=tr.de_rad,
                             trim_Phi=tr.Phi, nominal_signs=parts.nominal_signs, bounds=box.copy(),
                             dt_s=sc.simulation.dt_s, true_signs=parts.context.true_signs)  # fmt: skip
@@ -323,7 +321,7 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
             raise InputError(f"controller {ctrl.name}: initial_state must return {len(ctrl.state_names)} finite "
                              f"values (one per state_names entry), got {xc0!r}")  # fmt: skip
         p = np.ascontiguousarray(np.asarray(ctrl.parameters(setup), dtype=float))
-        model: tuple[Any, ...] = (*common, layout.offsets(), p, np.empty(6))
+        law: tuple[Any, ...] = (p, np.empty(6))
         rhs = plugin_rhs(ctrl.step)
         jumps = no_jumps
         resolved = None
@@ -332,11 +330,9 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
     else:
         rc = resolve(ctrl, parts.context)
         layout = ClosedLoopLayout.for_family(parts.params.n_modes, refs.V.order, refs.h.order, rc.n_rules, n_act)
-        hw = _hardware(sc, tr, x_plant, layout.size)
-        common = (plant.pack(), plant.pack_actuators(), refs.V.pack(), refs.h.pack(), *hw.arrays())
         xc0 = initial_state(rc, x_plant, ref0)
-        model = (*common, layout.offsets(), pack_parameters(rc), np.ascontiguousarray(rc.rules), np.empty(6),
-                 np.empty(MAX_FUZZY_INPUTS), np.empty(rc.n_rules))  # fmt: skip
+        law = (pack_parameters(rc), np.ascontiguousarray(rc.rules), np.empty(6), np.empty(MAX_FUZZY_INPUTS),
+               np.empty(rc.n_rules))  # fmt: skip
         rhs = family_rhs
         jumps = family_jumps
         resolved = rc
@@ -350,6 +346,9 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
         if ctrl.nussbaum != "none":
             om = layout.slice("ctrl.omega")
             xmax[om] = ctrl.omega_max
+    hw = _hardware(sc, tr, x_plant, layout.size)
+    # the arrays every closed loop reads (:mod:`hfvlab.sim.closed_loop`), then the controller's own
+    model = (plant.pack(), plant.pack_actuators(), refs.V.pack(), refs.h.pack(), *hw.arrays(), layout.offsets(), *law)
     x0 = np.zeros(layout.size)
     x0[layout.slice("plant")] = x_plant
     x0[layout.ref_V] = refs.V.initial_state()
