@@ -131,6 +131,21 @@ def _search_only(i: int):
     return make
 
 
+def _growth_test(i: int):
+    """Channel ``i`` flipping at the first step (``TINY``), then its growth test on: a fresh test has no samples
+    yet, so the jump no longer happens."""
+
+    def make():
+        vals = list(NEVER)
+        vals[i] = TINY[i]
+        base = _base().with_options(sign_search=True, sign_search_threshold=tuple(vals), sign_search_accel_s=(0.0,) * 4)
+        period = [0.0] * 4
+        period[i] = 0.01
+        return base, base.with_options(sign_search_accel_s=tuple(period))
+
+    return make
+
+
 def _fuzzy(**changes):
     def make():
         base = _base()
@@ -170,6 +185,7 @@ for _i, _ch in enumerate(NUSSBAUM_CHANNEL):
     RULES[f"sign_search_threshold[{_i}]"] = (_search_only(_i), [(_ch, "jump", f"omega{_i + 1}")])
     RULES[f"sign_search_growth_s[{_i}]"] = (_search("sign_search_growth_s", _i, 1e-3), None)  # thresholds x 600
     RULES[f"sign_search_dwell_s[{_i}]"] = (_search("sign_search_dwell_s", _i, 0.0), None)  # flips at every step
+    RULES[f"sign_search_accel_s[{_i}]"] = (_growth_test(_i), [(_ch, "jump", f"omega{_i + 1}")])
     RULES[f"nominal_signs[{_i}]"] = (_element("nominal_signs", _i, 0.0, {"nussbaum": "none", "nominal_signs": (1, 1, 1, -1)}),
                                      [(_ch, "sig", f"N{_i + 1}")])  # fmt: skip
 for _ch in CHANNELS:
@@ -197,6 +213,7 @@ def _all_fields() -> list[str]:
             "sign_search_threshold",
             "sign_search_growth_s",
             "sign_search_dwell_s",
+            "sign_search_accel_s",
         ):
             out += [f"{f.name}[{i}]" for i in range(4)]
         else:

@@ -106,6 +106,52 @@ def test_without_the_search_the_wrong_elevator_sign_leaves_the_q_box():
     assert not off.ok and off.failure.channel == "Q" and off.t_end_s < 0.06
 
 
+# ---- the growth test (sign_search_accel_s) ---------------------------------------------------------------------
+def _growth_verdicts(e, times, period=0.01):
+    from hfvlab.control.family import SEARCH_MEMORY, _accelerating
+
+    m = np.zeros(SEARCH_MEMORY)
+    return [_accelerating(t, e(t), period, m) for t in times]
+
+
+def test_the_growth_test_tells_exponential_growth_from_a_slowing_one():
+    times = np.cumsum(np.random.default_rng(5).uniform(0.001, 0.004, 200))  # uneven accepted steps
+    assert _growth_verdicts(lambda t: 1e-3 * math.exp(3.0 * t), times)[-1]  # a wrong direction: e, e', e'' > 0
+    assert _growth_verdicts(lambda t: -1e-3 * math.exp(3.0 * t), times)[-1]  # the same, below zero
+    assert not any(_growth_verdicts(lambda t: 1.0 - math.exp(-2.0 * t), times))  # growing, but slower and slower
+    assert not any(_growth_verdicts(lambda t: math.exp(-3.0 * t), times))  # shrinking
+    first = _growth_verdicts(lambda t: math.exp(3.0 * t), times)
+    k = first.index(True)  # three samples at least a period apart are needed first
+    assert times[k] - times[0] >= 0.02 and not any(first[:k])
+    assert not _growth_verdicts(lambda t: 1.0, [0.0])[0]  # no test without three samples
+
+
+def test_the_growth_test_keeps_a_right_direction_the_initial_imbalance_turns():
+    """The ablation on the draw it was made for: mc-directions-v1 draw 126 (throttle reversed, elevator not), every
+    omega_i(0) = +0.05, so the flight-path channel starts with its right direction. The draw's initial imbalance
+    drives gamma~ over its threshold at 1.28 s while slowing; the plain search flips it there, gamma~ then grows with
+    the wrong direction, the inner channels follow and Q leaves its box at 3.6 s. With the test the channel keeps its
+    direction and flies."""
+    from hfvlab.campaigns.plan import load_plan
+
+    s = load_plan("mc-directions-v1").sample(126).scenario.with_simulation(horizon_s=5.0)
+    plain = preset("pca-search")
+    off = run(build(s, plain))
+    on = run(build(s, plain.with_options(sign_search_accel_s=(0.0, 0.01, 0.01, 0.0))))
+    assert not off.ok and off.failure.channel == "Q" and off["flips2"][-1] >= 1.0
+    assert on.ok and on["flips2"][-1] == 0.0 and on["flips3"][-1] == 0.0
+
+
+def test_the_growth_test_still_finds_wrong_directions():
+    """Every omega_i(0) = -0.05 on paper-repro-v1's draw: the flight-path and angle-of-attack channels start with
+    the wrong direction; with the test they still turn (and the run flies), as without it."""
+    from hfvlab.campaigns.plan import load_plan
+
+    s = load_plan("directions-v1").sample(4).scenario.with_simulation(horizon_s=5.0)
+    on = run(build(s, preset("pca-search").with_options(sign_search_accel_s=(0.0, 0.01, 0.01, 0.0))))
+    assert on.ok and on["flips2"][-1] % 2 == 1 and on["flips3"][-1] % 2 == 1
+
+
 def test_sign_search_needs_an_odd_nussbaum():
     with pytest.raises(InputError, match="sign_search"):
         preset("ccb").with_options(sign_search=True)

@@ -259,6 +259,20 @@ def _mc_directions() -> dict[str, Any]:
     return t
 
 
+GROWTH_TEST = (0.0, 0.01, 0.01, 0.0)
+"""The growth test's sampling periods of ``mc-growth-test-v1`` (the flight-path and angle-of-attack channels)."""
+
+
+def _mc_growth_test() -> dict[str, Any]:
+    t = _mc_directions()
+    t.update(id="mc-growth-test-v1", controllers=[{"name": "pca-search-growth", "base": "pca-search",
+                                                   "sign_search_accel_s": list(GROWTH_TEST)}],
+             description="mc-directions-v1's draws with pca-search plus the sign search's growth test on the "
+             "flight-path and angle-of-attack channels (sign_search_accel_s): what the supervisor's misfires cost "
+             "and what they happened to save")  # fmt: skip
+    return t
+
+
 # ---- what each deviation from the printed design does: reverted alone, on the eight direction cases ----------
 _GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("start", ("start",)),
@@ -411,6 +425,7 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "ablation-directions-v1": _ablation_directions,
     "signs-design-directions-v1": _signs_design_directions,
     "mc-directions-v1": _mc_directions,
+    "mc-growth-test-v1": _mc_growth_test,
     "deviations-v1": _deviations,
     "pareto-altitude-v1": _pareto,
     "baselines-v1": _baselines,

@@ -287,6 +287,8 @@ CONTROLLER_FIELDS: tuple[Field, ...] = (
     Field("sign_search_threshold", "(0, inf)", kind="vector", length=4, doc="first thresholds, in box widths"),
     Field("sign_search_growth_s", "(0, inf)", "s", kind="vector", length=4, doc="growth time of the thresholds"),
     Field("sign_search_dwell_s", "[0, inf)", "s", kind="vector", length=4, doc="time between flips of a channel"),
+    Field("sign_search_accel_s", "[0, inf)", "s", kind="vector", length=4, allow_none=True,
+          doc="sampling period of the growth test (0: a channel without it; off: None)"),
     Field("omega_max", "(0, 26]", doc="|omega_i| above which a run ends with NUSSBAUM_OVERFLOW"),
     Field("nominal_signs", kind="any", check=_nominal_signs, doc='signs of nussbaum = "none": "auto", "true" or 4'),
 )  # fmt: skip
@@ -346,6 +348,12 @@ class ControllerConfig:
         The thresholds of V, gamma, alpha, Q grow as (1 + t/sign_search_growth_s) [s], > 0.
     sign_search_dwell_s : 4 floats
         Time after a flip before the channel (V, gamma, alpha, Q) may flip again [s], >= 0.
+    sign_search_accel_s : None or 4 floats
+        The growth test, a further extension (off: None): channel i with a period T_i > 0 may flip only while
+        its error grows away from zero faster and faster, judged from three samples of the error at least T_i
+        apart while it is above its threshold (:func:`hfvlab.control.family.sign_search`) [s], >= 0 (0: that channel without the test). A wrong
+        direction feeds its own error back and makes it grow exponentially; a transient the right direction
+        meets (the draw's initial imbalance, another channel's turn) slows while it grows.
     omega_max : float
         A run whose |omega_i| exceeds this ends with NUSSBAUM_OVERFLOW (D20).
     nominal_signs : "auto", "true" or 4 ints
@@ -378,6 +386,7 @@ class ControllerConfig:
     sign_search_threshold: tuple[float, float, float, float] = (0.02, 0.034, 0.12, 0.15)
     sign_search_growth_s: tuple[float, float, float, float] = (1e3, 5.0, 50.0, 1e3)
     sign_search_dwell_s: tuple[float, float, float, float] = (5.0, 3.0, 1.0, 0.1)
+    sign_search_accel_s: tuple[float, float, float, float] | None = None
     omega_max: float = 25.0
     nominal_signs: str | tuple[int, int, int, int] = "auto"
     gains: Gains = field(default_factory=Gains)
@@ -468,7 +477,7 @@ class ControllerConfig:
             if f.name in ("gains", "fuzzy"):
                 out[f.name] = asdict(val)
             elif val is None:
-                continue  # an option that is off (nussbaum_magnitude): TOML has no null
+                continue  # an option that is off (nussbaum_magnitude, sign_search_accel_s): TOML has no null
             elif isinstance(val, tuple):
                 out[f.name] = list(val)
             else:

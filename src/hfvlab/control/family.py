@@ -104,6 +104,13 @@ PARAMS = FlatLayout(
             tuple(f"search_dwell[{i}]" for i in range(1, 5)),
             "time after a flip before the channel may flip again",
         ),
+        Block(
+            "search_accel",
+            4,
+            "s",
+            tuple(f"search_accel[{i}]" for i in range(1, 5)),
+            "sampling period of the growth test (0: none)",
+        ),
         Block("signs", 4, "-", tuple(f"signs[{i}]" for i in range(1, 5)), "signs assumed without Nussbaum"),
         Block("lo", 5, _ERR_UNITS, tuple("lo" + c for c in _CH), "lower bounds of the boxes"),
         Block("hi", 5, _ERR_UNITS, tuple("hi" + c for c in _CH), "upper bounds of the boxes"),
@@ -276,12 +283,36 @@ def _integral_rate(cp: np.ndarray, e: float) -> float:
     return e if cp[CP.integral] != 0.0 else 0.0
 
 
+SEARCH_MEMORY = 7
+"""Length of one channel's row of the growth test's samples: ``[t0, e0, t1, e1, t2, e2, n]``."""
+
+
+@register_jitable
+def _accelerating(t: float, e: float, period: float, m: np.ndarray) -> bool:
+    """The growth test of :func:`sign_search` for one channel (True when ``period`` is 0: no test); keeps a sample
+    of ``e`` in ``m`` when ``period`` has passed since the newest one."""
+    if period <= 0.0:
+        return True
+    if m[6] > 0.0 and t <= m[0]:
+        m[6] = 0.0  # a new run on the same model
+    if m[6] == 0.0 or t - m[0] >= period:
+        m[4], m[5] = m[2], m[3]
+        m[2], m[3] = m[0], m[1]
+        m[0], m[1] = t, e
+        m[6] = min(m[6] + 1.0, 3.0)
+    if m[6] < 3.0:
+        return False
+    s01 = (m[1] - m[3]) / (m[0] - m[2])
+    s12 = (m[3] - m[5]) / (m[2] - m[4])
+    return m[1] * s01 > 0.0 and m[1] * (s01 - s12) > 0.0
+
+
 # the state each Nussbaum channel's search watches: V (box row 0), gamma (2), alpha (3), Q (4)
 _SEARCH_ROW = (0, 2, 3, 4)
 
 
 @register_jitable
-def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray) -> bool:
+def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, mem: np.ndarray) -> bool:
     """The supervisory sign search (an extension beyond the paper, off as printed): flip omega_i -> -omega_i.
 
     N_i of (15) is odd, so the flip reverses the sign of the channel's gain and keeps its magnitude; its
@@ -293,9 +324,17 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray) ->
     of its box times (1 + t/search_growth[i]) times 2^(flips so far), and at least ``search_dwell[i]`` has passed
     since its last flip (a slow channel's error keeps growing for a while after its feedback turned): the
     threshold doubles at each flip, so a channel whose direction is right (its error then stays bounded)
-    flips finitely often, and between flips the paper's laws and adaptation run unchanged. The supervisor is most
-    sensitive at the start, where a wrong direction shows before any manoeuvre has excited the loops. Called after
-    each accepted step.
+    flips finitely often, and between flips the paper's laws and adaptation run unchanged.
+
+    With the growth test (``search_accel[i]`` = T_i > 0), channel i also needs its error to grow away from zero
+    faster and faster: of three samples (t0, e0), (t1, e1), (t2, e2), newest first, each at least T_i after
+    the one before (taken at accepted steps where the error is above its threshold and the dwell has passed), e0 (e0 - e1)/(t0 - t1) > 0 and e0 [(e0 - e1)/(t0 - t1) - (e1 - e2)/(t1 - t2)] > 0. A wrong
+    direction feeds its error back, which then grows about exponentially (e, e', e'' of one sign); an error
+    the right direction is working against may still grow, but slower and slower (e' e'' < 0), which is how a
+    draw's initial imbalance or another channel's turn looks. The samples restart after each flip.
+
+    The supervisor is most sensitive at the start, where a wrong direction shows before any manoeuvre has excited
+    the loops. Called after each accepted step.
 
     Parameters
     ----------
@@ -309,6 +348,9 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray) ->
         The velocity reference [ft/s].
     cp : ndarray
         Controller parameters (:data:`PARAMS`).
+    mem : ndarray, shape (4, SEARCH_MEMORY)
+        The growth test's samples per channel, ``[t0, e0, t1, e1, t2, e2, n]`` (n samples kept); changed in place.
+        A time at or before the newest sample is the start of a new run: the samples restart.
 
     Returns
     -------
@@ -327,10 +369,11 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray) ->
         grow = 1.0 + t / cp[CP.search_growth + i]
         level = cp[CP.search_threshold + i] * (cp[CP.hi + r] - cp[CP.lo + r]) * grow * 2.0 ** x[co + CS.flips + i]
         dwelt = x[co + CS.flips + i] == 0.0 or t - x[co + CS.flip_time + i] >= cp[CP.search_dwell + i]
-        if abs(e) > level and dwelt:
+        if abs(e) > level and dwelt and _accelerating(t, e, cp[CP.search_accel + i], mem[i]):
             x[co + CS.omega + i] = -x[co + CS.omega + i]
             x[co + CS.flips + i] += 1.0
             x[co + CS.flip_time + i] = t
+            mem[i, 6] = 0.0  # the growth test's samples restart with the new direction
             flipped = True
             if i == 1 or i == 2:
                 # A virtual command (gamma -> alpha_cmd, alpha -> Q_cmd) is anchored at t = 0 to the measured next

@@ -196,6 +196,7 @@ def pack_parameters(rc: ResolvedController) -> np.ndarray:
             "search_threshold": cfg.sign_search_threshold,
             "search_growth": cfg.sign_search_growth_s,
             "search_dwell": cfg.sign_search_dwell_s,
+            "search_accel": (0.0,) * 4 if cfg.sign_search_accel_s is None else cfg.sign_search_accel_s,
             "signs": rc.signs,
             "lo": rc.bounds[:, 0],
             "hi": rc.bounds[:, 1],

@@ -11,10 +11,11 @@ them compiled (:func:`run_family`, :func:`plugin_runner`) and, for checking and 
 
 The model tuples they read are built by :mod:`hfvlab.sim.setup`:
 
-- family: ``(P, A, RV, RH, HW, NOISE, HIST, HPTR, XM, KL, CP, RULES, ref, fin, phi)``, the plant,
+- family: ``(P, A, RV, RH, HW, NOISE, HIST, HPTR, XM, KL, CP, RULES, ref, fin, phi, mem)``, the plant,
   actuator and reference vectors, the hardware arrays (:class:`hfvlab.sim.hardware.Hardware`), the
   layout offsets, the controller parameters and rule centres, and scratch for the references, the
-  fuzzy inputs and the fuzzy basis;
+  fuzzy inputs and the fuzzy basis, and the sign search's growth-test samples
+  (:func:`hfvlab.control.family.sign_search`);
 - plug-in: ``(P, A, RV, RH, HW, NOISE, HIST, HPTR, XM, KL, p, ref)``, with the plug-in's parameter
   vector ``p``.
 """
@@ -97,7 +98,7 @@ def family_rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.
     x : ndarray, shape (nx,)
         Closed-loop state (:class:`~hfvlab.sim.layout.ClosedLoopLayout`).
     model : tuple
-        ``(P, A, RV, RH, HW, NOISE, HIST, HPTR, XM, KL, CP, RULES, ref, fin, phi)`` (see the module docstring).
+        ``(P, A, RV, RH, HW, NOISE, HIST, HPTR, XM, KL, CP, RULES, ref, fin, phi, mem)`` (the module docstring).
     xdot : ndarray, shape (nx,)
         Output: x'.
     sig : ndarray, shape (SIGNALS_SIZE,)
@@ -107,7 +108,7 @@ def family_rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.
     ----------
     Lv et al., references (Section V), control laws (25)-(51), plant (1)-(12).
     """
-    RV, RH, hw, noise, hist, hptr, xm, kl, cp, rules, ref, fin, phi = model[2:]
+    RV, RH, hw, noise, hist, hptr, xm, kl, cp, rules, ref, fin, phi = model[2:15]
     _references(x, kl, RV, RH, xdot, ref)
     y = measure(t, x, hw, noise, hist, hptr, xm)  # x itself when no sensor option is on
     Phi_cmd, de_cmd = family_law(t, y, xdot, kl[KL.co], ref, cp, rules, sig, FAMILY_SIGNALS, fin, phi)
@@ -118,7 +119,7 @@ def family_rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.
 def family_jumps(t: float, x: np.ndarray, model: tuple) -> bool:
     """The family's discrete events after an accepted step: the supervisory sign search, when it is on."""
     kl, cp = model[9], model[10]
-    return sign_search(t, x, kl[KL.co], x[kl[KL.rv]], cp)
+    return sign_search(t, x, kl[KL.co], x[kl[KL.rv]], cp, model[15])
 
 
 @register_jitable

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..control.config import ControllerConfig
-from ..control.family import MAX_FUZZY_INPUTS
+from ..control.family import MAX_FUZZY_INPUTS, SEARCH_MEMORY
 from ..control.plugin import ControllerPlugin, PluginSetup
 from ..control.presets import resolve_controller
 from ..control.resolved import ControllerContext, ResolvedController, initial_state, pack_parameters, resolve
@@ -332,7 +332,7 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
         layout = ClosedLoopLayout.for_family(parts.params.n_modes, refs.V.order, refs.h.order, rc.n_rules, n_act)
         xc0 = initial_state(rc, x_plant, ref0)
         law = (pack_parameters(rc), np.ascontiguousarray(rc.rules), np.empty(6), np.empty(MAX_FUZZY_INPUTS),
-               np.empty(rc.n_rules))  # fmt: skip
+               np.empty(rc.n_rules), np.zeros((4, SEARCH_MEMORY)))  # fmt: skip
         rhs = family_rhs
         jumps = family_jumps
         resolved = rc
