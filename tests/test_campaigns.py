@@ -114,6 +114,9 @@ def test_killed_process_loses_nothing_on_rerun(tmp_path):
 def test_worker_killed_mid_run_loses_and_duplicates_nothing(tmp_path):
     from dask.distributed import Client, LocalCluster
 
+    """A worker killed while it holds a task, with the caller's own client current (as in a notebook that opened
+    one): the runner's results are awaited on its own client's loop (before, a result lost with the worker was
+    awaited on both loops, and 4 of 9 runs of this test ended in "bound to a different event loop")."""
     plan = _plan(tmp_path, samples=6, horizon=150.0)
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
     killed: list[tuple[int, list[str]]] = []

@@ -371,7 +371,9 @@ def _run_dask(
     futures = {ex.client.submit(run_chunk, plan, k, key=f"{plan.id}-{fp}-chunk-{k}", retries=2): k for k in todo}
     from distributed import KilledWorker
 
-    for fut in as_completed(list(futures)):
+    # the runner's own client's loop: without it as_completed takes the current client's (a caller's own `with
+    # Client(...)`), and a result lost with a killed worker is then awaited on two event loops
+    for fut in as_completed(list(futures), loop=ex.client.loop):
         try:
             rows = fut.result()
         except KilledWorker as exc:  # a task that takes its workers down: say which, keep what was written
