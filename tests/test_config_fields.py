@@ -188,6 +188,8 @@ for _i, _ch in enumerate(NUSSBAUM_CHANNEL):
     RULES[f"sign_search_accel_s[{_i}]"] = (_growth_test(_i), [(_ch, "jump", f"omega{_i + 1}")])
     RULES[f"nominal_signs[{_i}]"] = (_element("nominal_signs", _i, 0.0, {"nussbaum": "none", "nominal_signs": (1, 1, 1, -1)}),
                                      [(_ch, "sig", f"N{_i + 1}")])  # fmt: skip
+for _j in range(3):  # the command limit: one virtual command (gamma, alpha, Q) held near the middle of its box
+    RULES[f"command_margin[{_j}]"] = (_element("command_margin", _j, 0.49, {"command_margin": (0.0, 0.0, 0.0)}), None)
 for _ch in CHANNELS:
     RULES[f"gains.{_ch}.kappa"] = (_gain(_ch, "kappa"), [(_ch, "sig", U_D[_ch])])
     RULES[f"gains.{_ch}.l"] = (_gain(_ch, "l"), [(_ch, "sig", U_D[_ch])])
@@ -216,6 +218,8 @@ def _all_fields() -> list[str]:
             "sign_search_accel_s",
         ):
             out += [f"{f.name}[{i}]" for i in range(4)]
+        elif f.name == "command_margin":
+            out += [f"{f.name}[{j}]" for j in range(3)]
         else:
             out.append(f.name)
     return out

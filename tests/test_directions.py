@@ -152,6 +152,38 @@ def test_the_growth_test_still_finds_wrong_directions():
     assert on.ok and on["flips2"][-1] % 2 == 1 and on["flips3"][-1] % 2 == 1
 
 
+# ---- the command limit (command_margin) -------------------------------------------------------------------------
+def test_the_command_limit_clips_into_the_shrunk_box():
+    from hfvlab.control.family import CP, _limited
+
+    cl = build("paper-repro-v1", preset("pca-guarded"))
+    cp = cl.model[10]
+    for j, r in enumerate((2, 3, 4)):
+        lo, hi = cp[CP.lo + r], cp[CP.hi + r]
+        m = 0.01 * (hi - lo)
+        assert _limited(cp, j, lo - 1.0) == lo + m and _limited(cp, j, hi + 1.0) == hi - m
+        mid = 0.5 * (lo + hi)
+        assert _limited(cp, j, mid) == mid  # inside: untouched
+    off = build("paper-repro-v1", preset("pca-search")).model[10]
+    assert _limited(off, 1, -5.0) == -5.0  # off: the command itself
+
+
+def test_the_command_limit_keeps_the_commanded_alpha_inside():
+    """The ablation on a low-alpha draw (mc-directions-v1 draw 89: a perfect tracker needs alpha down to 1.030 deg):
+    without the limit alpha follows its command within hundredths of a degree and the command crosses the 1 deg
+    bound at 47.1 s; with it (pca-guarded) the command stays 1 % of the box inside and the flight goes on."""
+    from hfvlab.campaigns.plan import load_plan
+
+    s = load_plan("mc-directions-v1").sample(89).scenario.with_simulation(horizon_s=60.0)
+    guarded = preset("pca-guarded")
+    off = run(build(s, guarded.with_options(command_margin=None)))
+    on = run(build(s, guarded))
+    assert not off.ok and off.failure.channel == "alpha" and 45.0 < off.t_end_s < 50.0
+    assert math.degrees(off["alpha_c"].min()) < 1.0 + 0.012  # the command itself left the shrunk box
+    assert on.ok and math.degrees(on["alpha_c"].min()) >= 1.0 + 0.012 - 1e-9
+    assert math.degrees(on["alpha"].min()) > 1.0
+
+
 def test_sign_search_needs_an_odd_nussbaum():
     with pytest.raises(InputError, match="sign_search"):
         preset("ccb").with_options(sign_search=True)

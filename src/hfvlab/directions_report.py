@@ -108,6 +108,57 @@ def _count(df: pd.DataFrame, controllers: list[str], case: str) -> CaseRow:
     return CaseRow(case, passed, text)
 
 
+def _monte_carlo_row(mc: pd.DataFrame, controllers: list[str], what: str) -> CaseRow:
+    """The Monte Carlo case: at least MC_REQUIRED of the feasible draws flown in each of the four fault patterns."""
+    feas = mc["feasible"].astype(bool) if "feasible" in mc else pd.Series(True, index=mc.index)
+    sub = mc[feas]
+    passed, text = {}, {}
+    flown = [c for c in controllers if (mc["controller"] == c).any()]
+    for c in controllers:
+        x = sub[sub["controller"] == c]
+        if c not in flown:
+            passed[c], text[c] = False, "not flown"
+            continue
+        rates = x.groupby("pattern")["ok"].mean()
+        worst = float(rates.min()) if len(rates) else 0.0
+        passed[c] = len(rates) == 4 and worst >= MC_REQUIRED
+        text[c] = f"worst pattern {100 * worst:.0f} % ({int(x['ok'].astype(bool).sum())}/{len(x)})"
+    n_inf = int((~feas).sum() / max(1, len(flown)))
+    return CaseRow(f"Monte Carlo{what}, Delta_i ~ U[-0.2, 0.2], 50 draws per fault pattern ({n_inf} infeasible for a "
+                   f"perfect tracker, left out); >= {MC_REQUIRED:.0%} per pattern", passed, text)  # fmt: skip
+
+
+def monte_carlo_patterns(frames: list[pd.DataFrame], controllers: list[str]) -> list[list[str]]:
+    """Per controller: the feasible draws flown in each fault pattern, the worst pattern and the draws lost.
+
+    Parameters
+    ----------
+    frames : list of DataFrame
+        Monte Carlo campaign rows over the same draws (e.g. ``mc-directions-v1`` and ``mc-guard-ablation-v1``).
+    controllers : list of str
+        The controllers to list, in order (those in no frame are left out).
+
+    Returns
+    -------
+    list of list of str
+        ``[controller, one "k/n" per pattern, worst pattern, lost draws]``.
+    """
+    df = pd.concat(frames, ignore_index=True)
+    df = df[df["feasible"].astype(bool)] if "feasible" in df else df
+    patterns = sorted(df["pattern"].unique())
+    out = []
+    for c in controllers:
+        x = df[df["controller"] == c]
+        if x.empty:
+            continue
+        ok = x["ok"].astype(bool)
+        cells = [f"{int(ok[x['pattern'] == p].sum())}/{int((x['pattern'] == p).sum())}" for p in patterns]
+        worst = min(float(ok[x["pattern"] == p].mean()) for p in patterns)
+        lost = ", ".join(str(int(k)) for k in sorted(x.loc[~ok, "sample"])) or "none"
+        out.append([c, *cells, f"{100 * worst:.0f} %", lost])
+    return out
+
+
 def case_table(stores: dict[str, pd.DataFrame], controllers: list[str]) -> list[CaseRow]:
     """The case x status table of the direction campaigns.
 
@@ -115,7 +166,8 @@ def case_table(stores: dict[str, pd.DataFrame], controllers: list[str]) -> list[
     ----------
     stores : dict of str to DataFrame
         Plan id -> campaign rows, for ``directions-v1``, ``omega-grid-v1``, ``signs-design-directions-v1``,
-        ``manoeuvres-v1``, ``mc-directions-v1``, ``long-horizon-v1`` (missing ones are left out).
+        ``manoeuvres-v1``, ``mc-directions-v1``, ``mc-directions-fresh-v1``, ``long-horizon-v1`` (missing ones are left
+        out).
     controllers : list of str
         The controllers, in display order.
 
@@ -152,20 +204,11 @@ def case_table(stores: dict[str, pd.DataFrame], controllers: list[str]) -> list[
         rows.append(_count(m, controllers, f"manoeuvre suite: 10 holds, climbs and descents x 4 fault patterns "
                                            f"({n_feas} of {len(m) // max(1, len(controllers))} feasible for a perfect "
                                            "tracker)"))  # fmt: skip
-    mc = stores.get("mc-directions-v1")
-    if mc is not None:
-        feas = mc["feasible"].astype(bool) if "feasible" in mc else pd.Series(True, index=mc.index)
-        sub = mc[feas]
-        passed, text = {}, {}
-        for c in controllers:
-            x = sub[sub["controller"] == c]
-            rates = x.groupby("pattern")["ok"].mean()
-            worst = float(rates.min()) if len(rates) else 0.0
-            passed[c] = len(rates) == 4 and worst >= MC_REQUIRED
-            text[c] = f"worst pattern {100 * worst:.0f} % ({int(x['ok'].astype(bool).sum())}/{len(x)})"
-        n_inf = int((~feas).sum() / max(1, len(controllers)))
-        rows.append(CaseRow(f"Monte Carlo, Delta_i ~ U[-0.2, 0.2], 50 draws per fault pattern ({n_inf} infeasible "
-                            f"for a perfect tracker, left out); >= {MC_REQUIRED:.0%} per pattern", passed, text))  # fmt: skip
+    for pid, what in (("mc-directions-v1", ""), ("mc-directions-fresh-v1", ", fresh draws (another root seed, "
+                                                                         "drawn after pca-guarded was set)")):  # fmt: skip
+        mc = stores.get(pid)
+        if mc is not None:
+            rows.append(_monte_carlo_row(mc, controllers, what))
     lh = stores.get("long-horizon-v1")
     if lh is not None:
         var = lh["pattern"].map(lambda p: split_case(p)[1])

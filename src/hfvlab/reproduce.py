@@ -52,6 +52,8 @@ CAMPAIGNS = {
         "signs-design-directions-v1",
         "manoeuvres-v1",
         "mc-directions-v1",
+        "mc-directions-fresh-v1",
+        "mc-guard-ablation-v1",
         "long-horizon-v1",
         "ablation-directions-v1",
         "deviations-v1",
@@ -60,7 +62,8 @@ CAMPAIGNS = {
     ),
 }
 """Plan ids by group: the as-printed and reproduction configurations (PCA, CCB, CUB), and the cases every
-configuration must fly with the directions unknown (``pca-repro-v1``, ``pca-repro``, ``pca-search``)."""
+configuration must fly with the directions unknown (``pca-repro-v1``, ``pca-repro``, ``pca-search``,
+``pca-guarded``)."""
 ELEVATOR_GAINS = (1e-3, 1e-2, 0.1, 1.0, 3.0, 10.0, 30.0, 100.0, 1e3)
 """gamma_4 of the elevator sweep (the paper's Nussbaum adaptation of the elevator channel, pca-repro otherwise)."""
 ELEVATOR_HORIZON_S = 10.0

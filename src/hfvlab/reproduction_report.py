@@ -37,6 +37,7 @@ from .sim.result import SimulationResult
 __all__ = ["write_reproduction"]
 
 DIRECTION_PLANS = ("directions-v1", "omega-grid-v1", "signs-design-directions-v1", "manoeuvres-v1", "mc-directions-v1",
+                   "mc-directions-fresh-v1",
                    "long-horizon-v1")  # fmt: skip
 
 
@@ -436,6 +437,11 @@ def _section_verdicts(doc: Document, ctx: ReportContext) -> None:
     verdicts = ctx.verdicts
     doc.heading("Verdicts")
     doc.table(["claim", *CONFS], [[text, *[verdicts[c][key].level for c in CONFS]] for key, text in CLAIMS])
+    if "pca-guarded" in ctx.ctrls:
+        g = verdict_directions({r.case: r.passed.get("pca-guarded", False) for r in ctx.cases},
+                               {r.case: r.text.get("pca-guarded", "") for r in ctx.cases}, "pca-guarded")  # fmt: skip
+        doc.para(f"The title claim with `pca-guarded` (`pca-search` with the sign search's growth test and the command "
+                 f"limit, two further extensions set by hand; the same rule): **{g.level}**. {g.evidence}.")  # fmt: skip
     doc.heading("Evidence", 3)
     items = []
     for key, text in CLAIMS:
@@ -462,6 +468,17 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
               [[r.case, *[("pass " if r.passed[c] else "FAIL ") + r.text[c] for c in ctrls]] for r in cases]
               + [["every case", *[("yes" if all(r.passed[c] for r in cases) else
                                    f"no ({sum(r.passed[c] for r in cases)}/{len(cases)} cases)") for c in ctrls]]])  # fmt: skip
+    if "mc-guard-ablation-v1" in ctx.frames and "mc-directions-v1" in ctx.frames:
+        mc = [ctx.frames["mc-directions-v1"], ctx.frames["mc-guard-ablation-v1"]]
+        names = [*ctrls, *ctx.frames["mc-guard-ablation-v1"]["controller"].unique()]
+        pats = sorted(pd.concat(mc)["pattern"].unique())
+        doc.para("`pca-guarded` is `pca-search` with two further extensions set by hand: the sign search's growth "
+                 "test (a gamma or alpha channel flips only while its error grows ever faster) and the command limit "
+                 "(the virtual commands clipped 1 % of their box widths inside their boxes). Both were chosen after "
+                 "looking at the draws of mc-directions-v1 that pca-search loses, so that case is not held out for "
+                 "`pca-guarded`; the fresh draws are (another root seed, drawn after the choice). Each extension "
+                 "taken out alone, on mc-directions-v1's feasible draws (`mc-guard-ablation-v1`):")  # fmt: skip
+        doc.table(["controller", *pats, "worst pattern", "draws lost"], dr.monte_carlo_patterns(mc, names))
     if "long-horizon-v1" in ctx.frames:
         ctx.fig("directions_windows", dr.plot_windows(ctx.frames["long-horizon-v1"], ctrls),
                 "1000 s flights: RMS of h~ and V~ per 50 s window, with and without the disturbances, one line per "

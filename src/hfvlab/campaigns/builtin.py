@@ -95,7 +95,7 @@ def _repro(make: Callable[[], dict[str, Any]]) -> Callable[[], dict[str, Any]]:
 
 
 # ---- the unknown directions found, not given: the cases a configuration must fly with no per-case change ----
-DIRECTION_CONTROLLERS = ["pca-repro-v1", "pca-repro", "pca-search"]
+DIRECTION_CONTROLLERS = ["pca-repro-v1", "pca-repro", "pca-search", "pca-guarded"]
 """The reproduction configuration of before (elevator direction supplied by omega_4(0)), the paper's mechanism
 re-tuned, and the paper's mechanism with the supervisory sign search (an extension beyond the paper)."""
 
@@ -259,17 +259,27 @@ def _mc_directions() -> dict[str, Any]:
     return t
 
 
-GROWTH_TEST = (0.0, 0.01, 0.01, 0.0)
-"""The growth test's sampling periods of ``mc-growth-test-v1`` (the flight-path and angle-of-attack channels)."""
+def _guard_ablation() -> dict[str, Any]:
+    from ..control.presets import preset
 
-
-def _mc_growth_test() -> dict[str, Any]:
     t = _mc_directions()
-    t.update(id="mc-growth-test-v1", controllers=[{"name": "pca-search-growth", "base": "pca-search",
-                                                   "sign_search_accel_s": list(GROWTH_TEST)}],
-             description="mc-directions-v1's draws with pca-search plus the sign search's growth test on the "
-             "flight-path and angle-of-attack channels (sign_search_accel_s): what the supervisor's misfires cost "
-             "and what they happened to save")  # fmt: skip
+    g = preset("pca-guarded")
+    t.update(id="mc-guard-ablation-v1",
+             controllers=[{"name": "pca-guarded without the growth test", "base": "pca-search",
+                           "command_margin": list(g.command_margin or ())},
+                          {"name": "pca-guarded without the command limit", "base": "pca-search",
+                           "sign_search_accel_s": list(g.sign_search_accel_s or ())}],
+             description="mc-directions-v1's draws with pca-guarded's two extensions taken out one at a time (each "
+             "row is pca-search with the other one): what each does")  # fmt: skip
+    return t
+
+
+def _mc_fresh() -> dict[str, Any]:
+    t = _mc_directions()
+    # drawn after pca-guarded's two values were chosen on mc-directions-v1's draws: held out for it
+    t.update(id="mc-directions-fresh-v1", root_seed=20261220, controllers=["pca-search", "pca-guarded"],
+             description="Monte Carlo as mc-directions-v1 with another root seed, drawn after pca-guarded was set: "
+             "50 draws in each of the four fault patterns, pca-search and pca-guarded")  # fmt: skip
     return t
 
 
@@ -425,7 +435,8 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "ablation-directions-v1": _ablation_directions,
     "signs-design-directions-v1": _signs_design_directions,
     "mc-directions-v1": _mc_directions,
-    "mc-growth-test-v1": _mc_growth_test,
+    "mc-guard-ablation-v1": _guard_ablation,
+    "mc-directions-fresh-v1": _mc_fresh,
     "deviations-v1": _deviations,
     "pareto-altitude-v1": _pareto,
     "baselines-v1": _baselines,

@@ -289,6 +289,8 @@ CONTROLLER_FIELDS: tuple[Field, ...] = (
     Field("sign_search_dwell_s", "[0, inf)", "s", kind="vector", length=4, doc="time between flips of a channel"),
     Field("sign_search_accel_s", "[0, inf)", "s", kind="vector", length=4, allow_none=True,
           doc="sampling period of the growth test (0: a channel without it; off: None)"),
+    Field("command_margin", "[0, 0.5)", kind="vector", length=3, allow_none=True,
+          doc="virtual commands gamma, alpha, Q kept this far inside their boxes, in box widths (off: None)"),
     Field("omega_max", "(0, 26]", doc="|omega_i| above which a run ends with NUSSBAUM_OVERFLOW"),
     Field("nominal_signs", kind="any", check=_nominal_signs, doc='signs of nussbaum = "none": "auto", "true" or 4'),
 )  # fmt: skip
@@ -354,6 +356,13 @@ class ControllerConfig:
         apart while it is above its threshold (:func:`hfvlab.control.family.sign_search`) [s], >= 0 (0: that channel without the test). A wrong
         direction feeds its own error back and makes it grow exponentially; a transient the right direction
         meets (the draw's initial imbalance, another channel's turn) slows while it grows.
+    command_margin : None or 3 floats
+        The command limit, an extension beyond the paper (off: None): the virtual commands gamma_cmd (36),
+        alpha_cmd (41) and Q_cmd (45) are clipped to their boxes shrunk by this fraction of the box width on each
+        side, in [0, 0.5). Each channel's barrier keeps its state near the command it follows, so a command that
+        leaves its box takes the state with it; clipped, the command stays inside and the channel's own error takes
+        up the difference. The channel's integral is left as it is (a switched anti-windup, the integral stopped
+        while the command is clipped, makes the closed loop chatter on the clip).
     omega_max : float
         A run whose |omega_i| exceeds this ends with NUSSBAUM_OVERFLOW (D20).
     nominal_signs : "auto", "true" or 4 ints
@@ -387,6 +396,7 @@ class ControllerConfig:
     sign_search_growth_s: tuple[float, float, float, float] = (1e3, 5.0, 50.0, 1e3)
     sign_search_dwell_s: tuple[float, float, float, float] = (5.0, 3.0, 1.0, 0.1)
     sign_search_accel_s: tuple[float, float, float, float] | None = None
+    command_margin: tuple[float, float, float] | None = None
     omega_max: float = 25.0
     nominal_signs: str | tuple[int, int, int, int] = "auto"
     gains: Gains = field(default_factory=Gains)
@@ -477,7 +487,7 @@ class ControllerConfig:
             if f.name in ("gains", "fuzzy"):
                 out[f.name] = asdict(val)
             elif val is None:
-                continue  # an option that is off (nussbaum_magnitude, sign_search_accel_s): TOML has no null
+                continue  # an option that is off (nussbaum_magnitude, sign_search_accel_s, ...): TOML has no null
             elif isinstance(val, tuple):
                 out[f.name] = list(val)
             else:

@@ -111,6 +111,14 @@ PARAMS = FlatLayout(
             tuple(f"search_accel[{i}]" for i in range(1, 5)),
             "sampling period of the growth test (0: none)",
         ),
+        Block("command_limit", 1, "-", (), "1: the virtual commands clipped into their boxes (an extension)"),
+        Block(
+            "command_margin",
+            3,
+            "box width",
+            ("command_margin[gamma]", "command_margin[alpha]", "command_margin[Q]"),
+            "margins of the clipped virtual commands gamma_cmd, alpha_cmd, Q_cmd inside their boxes",
+        ),
         Block("signs", 4, "-", tuple(f"signs[{i}]" for i in range(1, 5)), "signs assumed without Nussbaum"),
         Block("lo", 5, _ERR_UNITS, tuple("lo" + c for c in _CH), "lower bounds of the boxes"),
         Block("hi", 5, _ERR_UNITS, tuple("hi" + c for c in _CH), "upper bounds of the boxes"),
@@ -281,6 +289,18 @@ def _nussbaum_rate(cp: np.ndarray, i: int, b: float, e: float, u_d: float) -> fl
 @register_jitable(inline="always")
 def _integral_rate(cp: np.ndarray, e: float) -> float:
     return e if cp[CP.integral] != 0.0 else 0.0
+
+
+@register_jitable(inline="always")
+def _limited(cp: np.ndarray, j: int, cmd: float) -> float:
+    """Virtual command j (0 gamma_cmd, 1 alpha_cmd, 2 Q_cmd) clipped into its box shrunk by its margin (the command
+    limit, an extension beyond the paper; the command itself when it is off)."""
+    if cp[CP.command_limit] == 0.0:
+        return cmd
+    r = 2 + j  # box rows gamma 2, alpha 3, Q 4
+    lo, hi = cp[CP.lo + r], cp[CP.hi + r]
+    m = cp[CP.command_margin + j] * (hi - lo)
+    return min(max(cmd, lo + m), hi - m)
 
 
 SEARCH_MEMORY = 7
@@ -465,7 +485,7 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     b_h = _barrier_weight(cp, K_H, h)
     fin[0], fin[1], fin[2] = h, h_r, h_r_dot  # x_h of (34)
     Wphi = _fuzzy(cp, rules, K_H, 3, fin, x, co + W0 + p, phi)
-    gamma_cmd = _law(cp, K_H, e_h, b_h, x, co, Wphi, sigma) / V  # (36)
+    gamma_cmd = _limited(cp, 0, _law(cp, K_H, e_h, b_h, x, co, Wphi, sigma) / V)  # (36), the command limit
     _adapt(cp, K_H, b_h * e_h, sigma, x, xdot, co, phi)  # (37)
     xdot[co + CS.integral + 1] = _integral_rate(cp, e_h)
 
@@ -478,7 +498,7 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     fin[0], fin[1], fin[2], fin[3] = h, gamma, gamma_c, gamma_c_dot  # x_gamma of (41)
     Wphi = _fuzzy(cp, rules, K_GAMMA, 4, fin, x, co + W0 + 2 * p, phi)
     alpha_d = _law(cp, K_GAMMA, e_gamma, b_gamma, x, co, Wphi, sigma)  # (41)
-    alpha_cmd = N2 * alpha_d  # (41)
+    alpha_cmd = _limited(cp, 1, N2 * alpha_d)  # (41), the command limit
     xdot[om + 1] = _nussbaum_rate(cp, 1, b_gamma, e_gamma, alpha_d)  # (41)
     _adapt(cp, K_GAMMA, b_gamma * e_gamma, sigma, x, xdot, co, phi)  # (42)
     u = cp[CP.upsilon]
@@ -495,7 +515,7 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     fin[0], fin[1], fin[2], fin[3], fin[4] = h, gamma, alpha, alpha_c, alpha_c_dot  # x_alpha of (45)
     Wphi = _fuzzy(cp, rules, K_ALPHA, 5, fin, x, co + W0 + 3 * p, phi)
     Q_d = _law(cp, K_ALPHA, e_alpha, b_alpha, x, co, Wphi, sigma)  # (45)
-    Q_cmd = N3 * Q_d  # (45)
+    Q_cmd = _limited(cp, 2, N3 * Q_d)  # (45), the command limit
     xdot[om + 2] = _nussbaum_rate(cp, 2, b_alpha, e_alpha, Q_d)  # (45)
     _adapt(cp, K_ALPHA, b_alpha * e_alpha, sigma, x, xdot, co, phi)  # (46)
     u = cp[CP.upsilon + 1]

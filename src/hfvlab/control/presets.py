@@ -17,6 +17,8 @@ docs/reproduction.md):
   ``data/searches`` (the file ``data/presets/pca-repro.toml`` says which);
 - ``pca-search``: the same laws with the supervisory sign search (``sign_search``), an extension beyond the
   paper, tuned with the same search budget;
+- ``pca-guarded``: ``pca-search`` with the sign search's growth test and the command limit, two further
+  extensions set by hand, not searched (``data/presets/pca-guarded.toml`` says how and why);
 - ``pca-repro-v1``: the reproduction configuration of hfvlab 0.1 (seven deviations from the printed gains;
   it flies only when omega_4(0) happens to give the elevator its sign), kept for the record;
 - ``pca-known``: ``pca-search`` told the vehicle's signs as flown (no Nussbaum function: N_i = s_i times the same
@@ -164,6 +166,7 @@ PRESETS: dict[str, Callable[[], ControllerConfig]] = {
     "cub": _cub,
     "pca-repro": _from_data("pca-repro"),
     "pca-search": _from_data("pca-search"),
+    "pca-guarded": _from_data("pca-guarded"),
     "pca-repro-v1": _repro(_pca, "pca-repro-v1", "PCA (the reproduction configuration of hfvlab 0.1)"),
     "pca-known": _pca_known,
     "cub-known": _from_data("cub-known"),
@@ -180,8 +183,8 @@ def preset_names() -> tuple[str, ...]:
     Returns
     -------
     tuple of str
-        ``("pca", "ccb", "cub", "pca-repro", "pca-search", "pca-repro-v1", "pca-known", "cub-known", "cub-repro",
-        "ccb-repro", "ccb-repro-v1", "cub-repro-v1")``.
+        ``("pca", "ccb", "cub", "pca-repro", "pca-search", "pca-guarded", "pca-repro-v1", "pca-known", "cub-known",
+        "cub-repro", "ccb-repro", "ccb-repro-v1", "cub-repro-v1")``.
     """
     return tuple(PRESETS)
 
