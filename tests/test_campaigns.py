@@ -112,11 +112,11 @@ def test_killed_process_loses_nothing_on_rerun(tmp_path):
 
 
 def test_worker_killed_mid_run_loses_and_duplicates_nothing(tmp_path):
-    from dask.distributed import Client, LocalCluster
-
     """A worker killed while it holds a task, with the caller's own client current (as in a notebook that opened
     one): the runner's results are awaited on its own client's loop (before, a result lost with the worker was
     awaited on both loops, and 4 of 9 runs of this test ended in "bound to a different event loop")."""
+    from dask.distributed import Client, LocalCluster
+
     plan = _plan(tmp_path, samples=6, horizon=150.0)
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
     killed: list[tuple[int, list[str]]] = []
@@ -157,6 +157,11 @@ def test_worker_killed_mid_run_loses_and_duplicates_nothing(tmp_path):
         ({"signs": {"mode": "faults", "patterns": [[0, 2]]}}, r"signs\.patterns\[0\]\[1\] = 2"),
         ({"horizon_s": -5}, r"horizon_s = -5\.0 is out of range"),
         ({"controlers": ["pca"]}, r"unknown field\(s\) controlers"),
+        ({"controllers": [{"name": "g", "base": "pca-guarded", "command_margin[4]": 0.02}]},
+         r"controllers\[0\]: 'command_margin\[4\]': command_margin has 3 elements; accepted indices 1 \.\. 3"),
+        ({"controllers": [{"name": "g", "base": "pca-search", "command_margin[2]": 0.02}]},
+         r"'command_margin\[2\]': command_margin is off in the base; give the whole vector"),
+        ({"controllers": [{"name": "g", "base": "pca", "omega0[0]": 0.1}]}, r"omega0 has 4 elements; accepted indices 1"),
     ],
 )
 def test_malformed_plans_fail_before_running(tmp_path, change, pattern):

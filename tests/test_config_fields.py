@@ -188,8 +188,10 @@ for _i, _ch in enumerate(NUSSBAUM_CHANNEL):
     RULES[f"sign_search_accel_s[{_i}]"] = (_growth_test(_i), [(_ch, "jump", f"omega{_i + 1}")])
     RULES[f"nominal_signs[{_i}]"] = (_element("nominal_signs", _i, 0.0, {"nussbaum": "none", "nominal_signs": (1, 1, 1, -1)}),
                                      [(_ch, "sig", f"N{_i + 1}")])  # fmt: skip
-for _j in range(3):  # the command limit: one virtual command (gamma, alpha, Q) held near the middle of its box
-    RULES[f"command_margin[{_j}]"] = (_element("command_margin", _j, 0.49, {"command_margin": (0.0, 0.0, 0.0)}), None)
+for _j, (_ch, _cmd) in enumerate((("h", "gamma_cmd"), ("gamma", "alpha_cmd"), ("alpha", "Q_cmd"))):
+    # the command limit: one virtual command held near the middle of its box, by the channel that makes it
+    RULES[f"command_margin[{_j}]"] = (_element("command_margin", _j, 0.49, {"command_margin": (0.0, 0.0, 0.0)}),
+                                      [(_ch, "sig", _cmd)])  # fmt: skip
 for _ch in CHANNELS:
     RULES[f"gains.{_ch}.kappa"] = (_gain(_ch, "kappa"), [(_ch, "sig", U_D[_ch])])
     RULES[f"gains.{_ch}.l"] = (_gain(_ch, "l"), [(_ch, "sig", U_D[_ch])])

@@ -152,15 +152,32 @@ def test_the_growth_test_still_finds_wrong_directions():
     assert on.ok and on["flips2"][-1] % 2 == 1 and on["flips3"][-1] % 2 == 1
 
 
+def test_each_flight_starts_with_the_growth_test_s_samples_empty():
+    """The samples are the loop's only memory outside its state: samples left in the model by an earlier flight
+    (here three of an error growing ever faster, which would pass the test at once) do not reach the next one."""
+    from hfvlab.campaigns.plan import load_plan
+
+    s = load_plan("directions-v1").sample(4).scenario.with_simulation(horizon_s=3.0)
+    cl = build(s, preset("pca-guarded"))
+    first = run(cl)
+    cl.model[-1][:, :6] = [-0.01, 5.0, -0.02, 2.0, -0.03, 1.0]  # (t, e) newest first: e, e', e'' > 0
+    cl.model[-1][:, 6] = 3.0
+    again = run(cl)
+    assert first.ok and again.ok and first["flips2"][-1] >= 1.0
+    np.testing.assert_array_equal(first["flips2"], again["flips2"])
+    np.testing.assert_array_equal(first["alpha"], again["alpha"])
+
+
 # ---- the command limit (command_margin) -------------------------------------------------------------------------
 def test_the_command_limit_clips_into_the_shrunk_box():
     from hfvlab.control.family import CP, _limited
 
-    cl = build("paper-repro-v1", preset("pca-guarded"))
+    margins = (0.01, 0.02, 0.03)  # distinct, so that a channel given another's margin fails
+    cl = build("paper-repro-v1", preset("pca-guarded").with_options(command_margin=margins))
     cp = cl.model[10]
-    for j, r in enumerate((2, 3, 4)):
+    for j, r in enumerate((2, 3, 4)):  # gamma_cmd in the gamma box, alpha_cmd in alpha's, Q_cmd in Q's
         lo, hi = cp[CP.lo + r], cp[CP.hi + r]
-        m = 0.01 * (hi - lo)
+        m = margins[j] * (hi - lo)
         assert _limited(cp, j, lo - 1.0) == lo + m and _limited(cp, j, hi + 1.0) == hi - m
         mid = 0.5 * (lo + hi)
         assert _limited(cp, j, mid) == mid  # inside: untouched
@@ -187,6 +204,45 @@ def test_the_command_limit_keeps_the_commanded_alpha_inside():
 def test_sign_search_needs_an_odd_nussbaum():
     with pytest.raises(InputError, match="sign_search"):
         preset("ccb").with_options(sign_search=True)
+
+
+def test_the_growth_test_needs_the_sign_search():
+    with pytest.raises(InputError, match=r"sign_search_accel_s .* needs sign_search = true"):
+        preset("pca-guarded").with_options(sign_search=False)
+
+
+def _mc_rows(controller, outcomes):
+    """Monte Carlo rows: ``outcomes`` maps a pattern to (sample, feasible, ok) triples."""
+    return [{"controller": controller, "pattern": p, "sample": k, "feasible": f, "ok": ok}
+            for p, runs in outcomes.items() for k, f, ok in runs]  # fmt: skip
+
+
+def test_the_monte_carlo_case_counts_feasible_draws_per_pattern():
+    from hfvlab.directions_report import MC_REQUIRED, _monte_carlo_row
+
+    pats = ("Phi+ de+", "Phi+ de-", "Phi- de+", "Phi- de-")
+    ok20 = [(k, True, True) for k in range(20)]
+    lost = [(k, True, k != 3) for k in range(20)]  # 19/20 = 95 %: just enough
+    infeasible = [(99, False, False)]  # left out: it neither counts nor costs
+    df = pd.DataFrame(_mc_rows("a", {pats[0]: ok20 + infeasible, pats[1]: lost, pats[2]: ok20, pats[3]: ok20})
+                      + _mc_rows("b", {pats[0]: ok20 + infeasible, pats[1]: lost[:10], pats[2]: ok20, pats[3]: ok20}))
+    row = _monte_carlo_row(df, ["a", "b", "c"], "")
+    assert MC_REQUIRED == 0.95 and row.passed == {"a": True, "b": False, "c": False}  # b: 9/10 = 90 %
+    assert row.text["a"] == "worst pattern 95 % (79/80)" and row.text["b"] == "worst pattern 90 % (69/70)"
+    assert row.text["c"] == "not flown" and "(1 infeasible" in row.case
+    three = df[~((df["controller"] == "a") & (df["pattern"] == pats[3]))]
+    assert not _monte_carlo_row(three, ["a"], "").passed["a"]  # a pattern with no draw flown cannot pass
+
+
+def test_the_monte_carlo_pattern_table_aligns_its_columns():
+    from hfvlab.directions_report import monte_carlo_patterns
+
+    a = pd.DataFrame(_mc_rows("a", {"P1": [(1, True, True), (2, True, False)], "P2": [(3, True, True)],
+                                    "P3": [(4, False, False)]}))  # fmt: skip
+    b = pd.DataFrame(_mc_rows("b", {"P2": [(3, True, False)]}))
+    pats, rows = monte_carlo_patterns([a, b], ["a", "b", "c"])
+    assert pats == ["P1", "P2"]  # P3 has no feasible draw
+    assert rows == [["a", "1/2", "1/1", "50 %", "2"], ["b", "-", "0/1", "0 %", "3"]]  # c flew nothing: left out
 
 
 # ---- the Nussbaum magnitudes normalised at omega(0) -------------------------------------------------------------
@@ -291,14 +347,16 @@ def test_chosen_point_rule():
 
 
 # ---- the deviations and the searched presets ---------------------------------------------------------------
-def test_deviations_revert_exactly_their_keys():
+@pytest.mark.parametrize("name", ["pca-search", "pca-guarded"])
+def test_deviations_revert_exactly_their_keys(name):
     assert deviations("pca") == []
-    base = preset("pca-search").to_mapping()
+    base = preset(name).to_mapping()
     printed = preset("pca").to_mapping()
-    labels = [lab for lab, _ in deviations("pca-search")]
+    labels = [lab for lab, _ in deviations(name)]
     assert "sign_search" in labels and "l_Q" in labels
-    for lab, keys in deviations("pca-search"):
-        t = reverted("pca-search", keys)
+    assert ("growth test" in labels and "command limit" in labels) == (name == "pca-guarded")
+    for lab, keys in deviations(name):
+        t = reverted(name, keys)
         cfg = _apply(preset(t.pop("base")), t, "test").to_mapping()
         moved = {k for k in base.keys() | cfg.keys() if k != "gains" and base.get(k) != cfg.get(k)}
         moved |= {f"gains.{ch}.{g}" for ch in base["gains"] for g in base["gains"][ch]

@@ -128,7 +128,7 @@ def _monte_carlo_row(mc: pd.DataFrame, controllers: list[str], what: str) -> Cas
                    f"perfect tracker, left out); >= {MC_REQUIRED:.0%} per pattern", passed, text)  # fmt: skip
 
 
-def monte_carlo_patterns(frames: list[pd.DataFrame], controllers: list[str]) -> list[list[str]]:
+def monte_carlo_patterns(frames: list[pd.DataFrame], controllers: list[str]) -> tuple[list[str], list[list[str]]]:
     """Per controller: the feasible draws flown in each fault pattern, the worst pattern and the draws lost.
 
     Parameters
@@ -140,8 +140,10 @@ def monte_carlo_patterns(frames: list[pd.DataFrame], controllers: list[str]) -> 
 
     Returns
     -------
-    list of list of str
-        ``[controller, one "k/n" per pattern, worst pattern, lost draws]``.
+    patterns : list of str
+        The fault patterns of the columns (every pattern with a feasible draw).
+    rows : list of list of str
+        ``[controller, one "k/n" per pattern ("-" where it flew no feasible draw), worst pattern, lost draws]``.
     """
     df = pd.concat(frames, ignore_index=True)
     df = df[df["feasible"].astype(bool)] if "feasible" in df else df
@@ -152,11 +154,12 @@ def monte_carlo_patterns(frames: list[pd.DataFrame], controllers: list[str]) -> 
         if x.empty:
             continue
         ok = x["ok"].astype(bool)
-        cells = [f"{int(ok[x['pattern'] == p].sum())}/{int((x['pattern'] == p).sum())}" for p in patterns]
-        worst = min(float(ok[x["pattern"] == p].mean()) for p in patterns)
+        n = {p: int((x["pattern"] == p).sum()) for p in patterns}
+        cells = [f"{int(ok[x['pattern'] == p].sum())}/{n[p]}" if n[p] else "-" for p in patterns]
+        worst = min(float(ok[x["pattern"] == p].mean()) for p in patterns if n[p])
         lost = ", ".join(str(int(k)) for k in sorted(x.loc[~ok, "sample"])) or "none"
         out.append([c, *cells, f"{100 * worst:.0f} %", lost])
-    return out
+    return patterns, out
 
 
 def case_table(stores: dict[str, pd.DataFrame], controllers: list[str]) -> list[CaseRow]:

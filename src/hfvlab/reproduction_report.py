@@ -437,7 +437,7 @@ def _section_verdicts(doc: Document, ctx: ReportContext) -> None:
     verdicts = ctx.verdicts
     doc.heading("Verdicts")
     doc.table(["claim", *CONFS], [[text, *[verdicts[c][key].level for c in CONFS]] for key, text in CLAIMS])
-    if "pca-guarded" in ctx.ctrls:
+    if any((f["controller"] == "pca-guarded").any() for f in ctx.frames.values()):
         g = verdict_directions({r.case: r.passed.get("pca-guarded", False) for r in ctx.cases},
                                {r.case: r.text.get("pca-guarded", "") for r in ctx.cases}, "pca-guarded")  # fmt: skip
         doc.para(f"The title claim with `pca-guarded` (`pca-search` with the sign search's growth test and the command "
@@ -455,6 +455,7 @@ def _section_verdicts(doc: Document, ctx: ReportContext) -> None:
 def _section_directions(doc: Document, ctx: ReportContext) -> None:
     """The unknown directions: every case of the direction campaigns per controller, and the 1000 s windows."""
     from . import directions_report as dr
+    from .control.presets import preset
 
     ctrls, cases = ctx.ctrls, ctx.cases
     doc.heading("The unknown directions: every case, one configuration")
@@ -470,15 +471,17 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
                                    f"no ({sum(r.passed[c] for r in cases)}/{len(cases)} cases)") for c in ctrls]]])  # fmt: skip
     if "mc-guard-ablation-v1" in ctx.frames and "mc-directions-v1" in ctx.frames:
         mc = [ctx.frames["mc-directions-v1"], ctx.frames["mc-guard-ablation-v1"]]
-        names = [*ctrls, *ctx.frames["mc-guard-ablation-v1"]["controller"].unique()]
-        pats = sorted(pd.concat(mc)["pattern"].unique())
+        names = ["pca-search", *ctx.frames["mc-guard-ablation-v1"]["controller"].unique(), "pca-guarded"]
+        pats, rows = dr.monte_carlo_patterns(mc, names)
+        margin = ", ".join(f"{100 * m:g} %" for m in preset("pca-guarded").command_margin or ())
         doc.para("`pca-guarded` is `pca-search` with two further extensions set by hand: the sign search's growth "
                  "test (a gamma or alpha channel flips only while its error grows ever faster) and the command limit "
-                 "(the virtual commands clipped 1 % of their box widths inside their boxes). Both were chosen after "
+                 f"(the virtual commands gamma_cmd, alpha_cmd, Q_cmd clipped {margin} of their box widths inside their "
+                 "boxes). Both were chosen after "
                  "looking at the draws of mc-directions-v1 that pca-search loses, so that case is not held out for "
                  "`pca-guarded`; the fresh draws are (another root seed, drawn after the choice). Each extension "
                  "taken out alone, on mc-directions-v1's feasible draws (`mc-guard-ablation-v1`):")  # fmt: skip
-        doc.table(["controller", *pats, "worst pattern", "draws lost"], dr.monte_carlo_patterns(mc, names))
+        doc.table(["controller", *pats, "worst pattern", "draws lost"], rows)
     if "long-horizon-v1" in ctx.frames:
         ctx.fig("directions_windows", dr.plot_windows(ctx.frames["long-horizon-v1"], ctrls),
                 "1000 s flights: RMS of h~ and V~ per 50 s window, with and without the disturbances, one line per "

@@ -97,7 +97,8 @@ def _repro(make: Callable[[], dict[str, Any]]) -> Callable[[], dict[str, Any]]:
 # ---- the unknown directions found, not given: the cases a configuration must fly with no per-case change ----
 DIRECTION_CONTROLLERS = ["pca-repro-v1", "pca-repro", "pca-search", "pca-guarded"]
 """The reproduction configuration of before (elevator direction supplied by omega_4(0)), the paper's mechanism
-re-tuned, and the paper's mechanism with the supervisory sign search (an extension beyond the paper)."""
+re-tuned, the paper's mechanism with the supervisory sign search (an extension beyond the paper), and that with the
+search's growth test and the command limit (two further extensions, set by hand)."""
 
 OMEGA_GRID = (-0.3, -0.2, -0.1, -0.05, 0.05, 0.1, 0.2, 0.3)
 """omega_i(0) of the grid (0 is left out: N_i(0) = 0 is no control at all, D18)."""
@@ -293,7 +294,9 @@ _GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("upsilon", tuple(f"gains.{c}.upsilon" for c in ("gamma", "alpha", "Q"))),
     ("nussbaum_gain", ("nussbaum_gain",)),
     ("nussbaum_order", ("nussbaum_order",)),
-    ("sign_search", ("sign_search",)),
+    ("sign_search", ("sign_search", "sign_search_accel_s")),  # the growth test is part of the search
+    ("growth test", ("sign_search_accel_s",)),
+    ("command limit", ("command_margin",)),
     ("nussbaum magnitude", ("nussbaum_magnitude",)),
     ("sigma floor", ("leakage", "leakage_floor")),
 )
@@ -317,12 +320,17 @@ def deviations(name: str) -> list[tuple[str, tuple[str, ...]]]:
     Returns
     -------
     list of (str, tuple of str)
-        Every group of keys in which the preset differs from ``pca``.
+        Every group in which the preset differs from ``pca``, with the keys of the group that differ.
     """
     from ..control.presets import preset
 
     cfg, printed = preset(name), preset("pca")
-    return [(label, keys) for label, keys in _GROUPS if any(_get(cfg, k) != _get(printed, k) for k in keys)]
+    out = []
+    for label, keys in _GROUPS:
+        moved = tuple(k for k in keys if _get(cfg, k) != _get(printed, k))
+        if moved:
+            out.append((label, moved))
+    return out
 
 
 def reverted(name: str, keys: tuple[str, ...]) -> dict[str, Any]:

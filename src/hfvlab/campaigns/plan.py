@@ -31,7 +31,7 @@ import hashlib
 import itertools
 import json
 import re
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -167,11 +167,19 @@ def _apply(cfg: ControllerConfig, changes: dict[str, Any], where: str) -> Contro
     base's."""
     m = cfg.to_mapping()
     for key, val in changes.items():
-        vec = re.fullmatch(r"([a-z_0-9]+)\[([1-4])\]", key)
-        if vec and isinstance(m.get(vec.group(1)), list | tuple):
-            # one channel of a per-channel option, 1-based as in the paper (omega_1 .. omega_4)
-            m[vec.group(1)] = list(m[vec.group(1)])
-            m[vec.group(1)][int(vec.group(2)) - 1] = val
+        vec = re.fullmatch(r"([a-z_0-9]+)\[([0-9]+)\]", key)
+        if vec:
+            # one element of a vector option, 1-based as in the paper (omega_1 .. omega_4)
+            name, i = vec.group(1), int(vec.group(2))
+            if m.get(name) is None and name in {f.name for f in fields(ControllerConfig)}:
+                raise InputError(f"{where}: {key!r}: {name} is off in the base; give the whole vector, {name} = [...]")
+            if not isinstance(m.get(name), list | tuple):
+                raise InputError(f"{where}: unknown key {key!r} ({name!r} is not a vector option of the base)")
+            if not 1 <= i <= len(m[name]):
+                raise InputError(f"{where}: {key!r}: {name} has {len(m[name])} elements; accepted indices "
+                                 f"1 .. {len(m[name])}")  # fmt: skip
+            m[name] = list(m[name])
+            m[name][i - 1] = val
             continue
         *tables, last = key.split(".")
         if tables and tables[0] not in ("gains", "fuzzy"):

@@ -407,6 +407,9 @@ class ControllerConfig:
         if self.sign_search and self.nussbaum != "proposed":
             raise InputError("controller.sign_search = true needs nussbaum = 'proposed' (its flip omega -> -omega "
                              "reverses an odd N_i; the conventional w^2 cos w is even)")  # fmt: skip
+        if self.sign_search_accel_s is not None and not self.sign_search:
+            raise InputError("controller.sign_search_accel_s is the sign search's growth test: it needs "
+                             "sign_search = true (or leave it out)")  # fmt: skip
         if any(abs(w) >= self.omega_max for w in self.omega0):
             raise InputError(f"controller.omega0 = {list(self.omega0)}: each |omega_i(0)| must be below omega_max")
         if not isinstance(self.gains, Gains):

@@ -134,8 +134,9 @@ def _repro(base: Callable[[], ControllerConfig], name: str, what: str) -> Callab
 
 
 PRESET_DATA = Path(__file__).resolve().parents[1] / "data" / "presets"
-"""Presets found by ``hfvlab search`` live here as configuration files, each naming the search that chose it
-(``data/searches``); ``hfvlab reproduce`` flies them, it does not search again."""
+"""Presets kept as configuration files: those found by ``hfvlab search``, each naming the search that chose it
+(``data/searches``; ``hfvlab reproduce`` flies them, it does not search again), and ``pca-guarded``, a searched
+preset with two options set by hand (its file says which and why)."""
 
 
 def _from_data(name: str) -> Callable[[], ControllerConfig]:

@@ -101,6 +101,12 @@ class ClosedLoop:
         """True when the controller is a plug-in."""
         return isinstance(self.config, ControllerPlugin)
 
+    def restart(self) -> None:
+        """Empty the controller's discrete memory (the sign search's growth-test samples, the model's last array),
+        so that every flight of this loop starts alike, after a warm-up flight or another run included."""
+        if not self.is_plugin:
+            self.model[-1].fill(0.0)
+
     @property
     def uncertainty(self) -> dict[str, float]:
         """Relative coefficient scalings Delta_i of the flown plant (empty without uncertainty)."""

@@ -241,6 +241,7 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
     compiled_step = compiled and (not cl.is_plugin or cl.config.compiled)  # type: ignore[union-attr]
     try:
         if not compiled_step:
+            cl.restart()
             wall = time.perf_counter()
             with np.errstate(all="ignore"):  # IEEE results, as in the compiled loop
                 integrate(cl.rhs, cl.jumps, history, *args)
@@ -252,6 +253,7 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
             runner(*args)
         else:
             _family_ready(cl.model, cl.x0, cl.xmax, cl.BOX, cl.ENV)
+            cl.restart()  # after the warm-up, which flies this very model
             wall = time.perf_counter()
             run_family(*args)
         wall = time.perf_counter() - wall
