@@ -108,8 +108,8 @@ def with_deviations(cfg: ControllerConfig, names: tuple[str, ...] | None = None)
 
     Raises
     ------
-    KeyError
-        A name that is not a key of :data:`REPRO_DEVIATIONS`.
+    InputError
+        A name that is not a key of :data:`REPRO_DEVIATIONS` (the message lists the known ones).
     """
     unknown = [n for n in (names or ()) if n not in REPRO_DEVIATIONS]
     if unknown:
