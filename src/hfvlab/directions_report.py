@@ -401,7 +401,8 @@ def plot_pareto(points: pd.DataFrame, chosen: dict[str, str | None], paper_iae_h
 
 
 def plot_windows(df: pd.DataFrame, controllers: list[str]) -> Any:
-    """RMS of h~ and V~ per 50 s window over the 1000 s flights (one line per run).
+    """RMS of h~ and V~ per 50 s window over the 1000 s flights (one line per run; a controller's lines may
+    coincide with another's, e.g. ``pca-guarded`` with ``pca-search`` where neither of its extensions acts).
 
     Parameters
     ----------
@@ -425,8 +426,9 @@ def plot_windows(df: pd.DataFrame, controllers: list[str]) -> Any:
                 labelled = False
                 for r in sub.to_dict("records"):
                     w = json.loads(r[f"window_rms_{ch}"]) if r["ok"] else []
-                    if w:
-                        ax.plot(25.0 + 50.0 * np.arange(len(w)), w, color=color(c, k), alpha=0.8,
+                    if w:  # later controllers thinner and every other one dashed: coinciding lines stay visible
+                        ax.plot(25.0 + 50.0 * np.arange(len(w)), w, color=color(c, k), alpha=0.85,
+                                lw=1.0 + 0.6 * (len(controllers) - 1 - k), ls="--" if k % 2 else "-",
                                 label=None if labelled else f"{c} ({int(sub['ok'].sum())}/{len(sub)} flew)")  # fmt: skip
                         labelled = True
             ax.set_yscale("log")

@@ -28,6 +28,7 @@ DEG = 180.0 / 3.141592653589793
 COLORS = {
     "pca": "#1f77b4",
     "pca-search": "#ff7f0e",
+    "pca-guarded": "#17becf",
     "pca-repro-v1": "#9467bd",
     "ccb": "#d62728",
     "cub": "#2ca02c",
@@ -61,8 +62,8 @@ def apply_style() -> None:
 def color(name: str, k: int = 0) -> str:
     """The colour of a controller (by its name's family: pca..., ccb..., cub...), else the k-th of the cycle.
 
-    The extension ``pca-search`` and the record ``pca-repro-v1`` have colours of their own, so that they can be
-    told from the other PCA configurations in one figure.
+    The extensions ``pca-search`` and ``pca-guarded`` and the record ``pca-repro-v1`` have colours of their own, so
+    that they can be told from the other PCA configurations in one figure.
 
     Parameters
     ----------
