@@ -310,8 +310,8 @@ SEARCH_MEMORY = 7
 @register_jitable
 def _accelerating(t: float, e: float, period: float, m: np.ndarray) -> bool:
     """The growth test of :func:`sign_search` for one channel (True when ``period`` is 0: no test); keeps a sample
-    of ``e`` in ``m`` when ``period`` has passed since the newest one (``m`` is emptied before each flight,
-    :meth:`hfvlab.sim.setup.ClosedLoop.restart`, and after each flip)."""
+    of ``e`` in ``m`` when ``period`` has passed since the newest one (``m`` is emptied at the start of each run,
+    :func:`hfvlab.sim.closed_loop.family_history`, and after each flip)."""
     if period <= 0.0:
         return True
     if m[6] == 0.0 or t - m[0] >= period:

@@ -38,7 +38,7 @@ from .hardware import actuators, history_clear, history_push, measure
 from .integrate import integrate, no_jumps
 from .layout import FAMILY_SIGNALS, KL, LS, SIGNAL_NAMES, SIGNALS_SIZE
 
-__all__ = ["family_rhs", "family_jumps", "history", "plugin_rhs", "run_family", "plugin_runner",
+__all__ = ["family_rhs", "family_jumps", "family_history", "history", "plugin_rhs", "run_family", "plugin_runner",
            "ReadableClosedLoop", "JIT_OPTIONS"]  # fmt: skip
 
 # Inlining the law's small helpers (``inline="always"`` in hfvlab.control.family) trips one of Numba's internal
@@ -133,12 +133,24 @@ def history(t: float, x: np.ndarray, sig: np.ndarray, model: tuple, clear: bool)
         history_push(t, x, sig[LS.Phi_cmd], sig[LS.de_cmd], hw, hist, hptr)
 
 
+@register_jitable
+def family_history(t: float, x: np.ndarray, sig: np.ndarray, model: tuple, clear: bool) -> None:
+    """:func:`history` of the family's loop; at the start of a run it also empties the sign search's growth-test
+    samples (``model[15]``, the loop's only memory outside its state), so every run starts alike."""
+    if clear:
+        mem = model[15]
+        for i in range(mem.shape[0]):
+            for j in range(mem.shape[1]):
+                mem[i, j] = 0.0
+    history(t, x, sig, model, clear)
+
+
 @njit(**JIT_OPTIONS)
 def run_family(model: tuple, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray, xmax: np.ndarray,
                box: np.ndarray, env: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray, rec_sig: np.ndarray,
                acc: np.ndarray, ev: np.ndarray, ws: tuple) -> int:  # fmt: skip
     """:func:`hfvlab.sim.integrate.integrate` of :func:`family_rhs`, compiled (once, cached on disk)."""
-    return integrate(family_rhs, family_jumps, history, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev,
+    return integrate(family_rhs, family_jumps, family_history, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev,
                      ws)  # fmt: skip
 
 

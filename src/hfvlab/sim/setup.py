@@ -28,7 +28,7 @@ from ..reference import ReferenceFilter, step_response
 from ..scenarios.registry import resolve_scenario
 from ..scenarios.scenario import Scenario
 from . import hardware
-from .closed_loop import family_jumps, family_rhs, plugin_rhs
+from .closed_loop import family_history, family_jumps, family_rhs, history, plugin_rhs
 from .integrate import no_jumps
 from .layout import ClosedLoopLayout
 
@@ -65,6 +65,9 @@ class ClosedLoop:
         The closed loop's right-hand side ``rhs(t, x, model, xdot, sig)`` (plain Python, compilable).
     jumps : function
         The controller's discrete events after an accepted step, ``jumps(t, x, model) -> bool``.
+    history : function
+        ``history(t, x, sig, model, clear)``: keeps what the delays need at each accepted point, and forgets an
+        earlier run's memory at the start of a run (:mod:`hfvlab.sim.closed_loop`).
     xmax : ndarray, shape (layout.size,)
         |x_j| above xmax_j ends the run (the Nussbaum overflow of D20; inf elsewhere).
     BOX, ENV : ndarray, shape (5, 2)
@@ -85,6 +88,7 @@ class ClosedLoop:
     model: tuple[Any, ...]
     rhs: Any
     jumps: Any
+    history: Any
     xmax: np.ndarray
     BOX: np.ndarray
     ENV: np.ndarray
@@ -100,12 +104,6 @@ class ClosedLoop:
     def is_plugin(self) -> bool:
         """True when the controller is a plug-in."""
         return isinstance(self.config, ControllerPlugin)
-
-    def restart(self) -> None:
-        """Empty the controller's discrete memory (the sign search's growth-test samples, the model's last array),
-        so that every flight of this loop starts alike, after a warm-up flight or another run included."""
-        if not self.is_plugin:
-            self.model[-1].fill(0.0)
 
     @property
     def uncertainty(self) -> dict[str, float]:
@@ -329,7 +327,7 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
         p = np.ascontiguousarray(np.asarray(ctrl.parameters(setup), dtype=float))
         law: tuple[Any, ...] = (p, np.empty(6))
         rhs = plugin_rhs(ctrl.step)
-        jumps = no_jumps
+        jumps, hist = no_jumps, history
         resolved = None
         stop = sc.simulation.stop_on_violation == "always"
         xmax = np.full(layout.size, math.inf)
@@ -340,7 +338,7 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
         law = (pack_parameters(rc), np.ascontiguousarray(rc.rules), np.empty(6), np.empty(MAX_FUZZY_INPUTS),
                np.empty(rc.n_rules), np.zeros((4, SEARCH_MEMORY)))  # fmt: skip
         rhs = family_rhs
-        jumps = family_jumps
+        jumps, hist = family_jumps, family_history
         resolved = rc
         stop = {"always": True, "never": False, "auto": ctrl.barrier == "iblf"}[sc.simulation.stop_on_violation]
         if ctrl.barrier == "iblf" and not stop:
@@ -374,6 +372,7 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
         model=model,
         rhs=rhs,
         jumps=jumps,
+        history=hist,
         xmax=xmax,
         BOX=box,
         ENV=np.ascontiguousarray(sc.envelope.internal()),

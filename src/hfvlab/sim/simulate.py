@@ -22,7 +22,7 @@ from ..control.plugin import ControllerPlugin
 from ..errors import InputError
 from ..metrics import ACCUMULATORS, indices_from_accumulators, margins_from_accumulators
 from ..scenarios.scenario import Scenario, SimulationSettings
-from .closed_loop import history, plugin_runner, run_family
+from .closed_loop import plugin_runner, run_family
 from .integrate import EVENTS, METHODS, OPTIONS, integrate, record_capacity, workspace
 from .layout import SIGNALS_SIZE
 from .result import Failure, SimulationResult, Status, channel_name
@@ -241,10 +241,9 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
     compiled_step = compiled and (not cl.is_plugin or cl.config.compiled)  # type: ignore[union-attr]
     try:
         if not compiled_step:
-            cl.restart()
             wall = time.perf_counter()
             with np.errstate(all="ignore"):  # IEEE results, as in the compiled loop
-                integrate(cl.rhs, cl.jumps, history, *args)
+                integrate(cl.rhs, cl.jumps, cl.history, *args)
         elif cl.is_plugin:
             runner = _plugin_runner(cl.config.step)  # type: ignore[union-attr]
             if not runner.signatures:  # compile before timing
@@ -253,7 +252,6 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
             runner(*args)
         else:
             _family_ready(cl.model, cl.x0, cl.xmax, cl.BOX, cl.ENV)
-            cl.restart()  # after the warm-up, which flies this very model
             wall = time.perf_counter()
             run_family(*args)
         wall = time.perf_counter() - wall
