@@ -107,11 +107,11 @@ def test_without_the_search_the_wrong_elevator_sign_leaves_the_q_box():
 
 
 # ---- the growth test (sign_search_accel_s) ---------------------------------------------------------------------
-def _growth_verdicts(e, times, period=0.01):
+def _growth_verdicts(e, times, period=0.01, rate=0.0):
     from hfvlab.control.family import SEARCH_MEMORY, _accelerating
 
     m = np.zeros(SEARCH_MEMORY)
-    return [_accelerating(t, e(t), period, m) for t in times]
+    return [_accelerating(t, e(t), period, rate, m) for t in times]
 
 
 def test_the_growth_test_tells_exponential_growth_from_a_slowing_one():
@@ -124,6 +124,39 @@ def test_the_growth_test_tells_exponential_growth_from_a_slowing_one():
     k = first.index(True)  # three samples at least a period apart are needed first
     assert times[k] - times[0] >= 0.02 and not any(first[:k])
     assert not _growth_verdicts(lambda t: 1.0, [0.0])[0]  # no test without three samples
+
+
+def test_the_growth_test_s_rate_asks_for_a_relative_growth_of_at_least_lambda():
+    """e'/e of e = c exp(3 t) is 3 1/s: it passes a least rate of 1 1/s and fails one of 5 1/s; a lag behind a
+    ramp that creeps up ever faster (e'/e about 0.01 1/s) passes the plain test and fails the rate."""
+    times = np.cumsum(np.random.default_rng(7).uniform(0.001, 0.004, 300))
+    fast = lambda t: 1e-3 * math.exp(3.0 * t)  # noqa: E731
+    assert _growth_verdicts(fast, times, rate=1.0)[-1] and _growth_verdicts(lambda t: -fast(t), times, rate=1.0)[-1]
+    assert not any(_growth_verdicts(fast, times, rate=5.0))
+    creep = lambda t: 0.03 + 1e-4 * t * t  # noqa: E731
+    assert _growth_verdicts(creep, times)[-1] and not any(_growth_verdicts(creep, times, rate=1.0))
+    # 0 is the plain test, verdict for verdict
+    assert _growth_verdicts(fast, times, rate=0.0) == _growth_verdicts(fast, times)
+
+
+def test_the_rate_keeps_a_right_angle_of_attack_direction_through_the_inner_channels_turns():
+    """The ablation on the draw it was made for: mc-directions-v1 draw 117 (throttle reversed, elevator not), every
+    omega_i(0) = +0.05. The elevator turns at 0.1 s and the throttle at 0.2 s; alpha then lags its falling command by
+    a steady 0.034 deg, above its threshold and creeping up (e'/e about 0.02 1/s), which the plain growth test lets
+    through: alpha flips at 0.79 s, gamma at 1.39 s, both turn back within 0.6 s, and the swings that follow take
+    alpha below its 1 deg bound at 16.1 s (command margin 0.4 %). With the rate (alpha: 1 1/s) neither channel
+    flips and the flight goes on inside every box."""
+    from hfvlab.campaigns.plan import load_plan
+
+    s = load_plan("mc-directions-v1").sample(117).scenario.with_simulation(horizon_s=30.0)
+    guarded = preset("pca-guarded")
+    assert guarded.sign_search_rate_per_s is not None and guarded.sign_search_rate_per_s[2] > 0.0
+    plain = run(build(s, guarded.with_options(sign_search_rate_per_s=None)))
+    on = run(build(s, guarded))
+    assert not plain.ok and plain.failure.channel == "alpha" and 15.0 < plain.t_end_s < 17.0
+    assert plain["flips3"][-1] == 2.0 and plain["flips2"][-1] == 2.0  # a misfire each, and back
+    assert on.ok and on["flips3"][-1] == 0.0 and on["flips2"][-1] == 0.0
+    assert on["flips4"][-1] == 1.0 and on["flips1"][-1] == 1.0  # the elevator and the throttle still turn
 
 
 def test_the_growth_test_keeps_a_right_direction_the_initial_imbalance_turns():
@@ -188,7 +221,7 @@ def test_the_command_limit_clips_into_the_shrunk_box():
 def test_the_command_limit_keeps_the_commanded_alpha_inside():
     """The ablation on a low-alpha draw (mc-directions-v1 draw 89: a perfect tracker needs alpha down to 1.030 deg):
     without the limit alpha follows its command within hundredths of a degree and the command crosses the 1 deg
-    bound at 47.1 s; with it (pca-guarded) the command stays 1 % of the box inside and the flight goes on."""
+    bound at 47.1 s; with it (pca-guarded) the command stays its margin of the box inside and the flight goes on."""
     from hfvlab.campaigns.plan import load_plan
 
     s = load_plan("mc-directions-v1").sample(89).scenario.with_simulation(horizon_s=60.0)
@@ -196,8 +229,9 @@ def test_the_command_limit_keeps_the_commanded_alpha_inside():
     off = run(build(s, guarded.with_options(command_margin=None)))
     on = run(build(s, guarded))
     assert not off.ok and off.failure.channel == "alpha" and 45.0 < off.t_end_s < 50.0
-    assert math.degrees(off["alpha_c"].min()) < 1.0 + 0.012  # the command itself left the shrunk box
-    assert on.ok and math.degrees(on["alpha_c"].min()) >= 1.0 + 0.012 - 1e-9
+    inside = 1.0 + guarded.command_margin[1] * 1.2  # deg: the alpha box (1, 2.2) deg shrunk by the margin
+    assert math.degrees(off["alpha_c"].min()) < inside  # the command itself left the shrunk box
+    assert on.ok and math.degrees(on["alpha_c"].min()) >= inside - 1e-9
     assert math.degrees(on["alpha"].min()) > 1.0
 
 
@@ -209,6 +243,14 @@ def test_sign_search_needs_an_odd_nussbaum():
 def test_the_growth_test_needs_the_sign_search():
     with pytest.raises(InputError, match=r"sign_search_accel_s .* needs sign_search = true"):
         preset("pca-guarded").with_options(sign_search=False)
+
+
+def test_the_growth_test_s_rate_needs_the_test_on_its_channel():
+    with pytest.raises(InputError, match=r"sign_search_rate_per_s\[3\] > 0 .* needs sign_search_accel_s\[3\] > 0"):
+        preset("pca-guarded").with_options(sign_search_accel_s=(0.0, 0.01, 0.0, 0.0))
+    with pytest.raises(InputError, match=r"sign_search_rate_per_s\[1\]"):
+        preset("pca-guarded").with_options(sign_search_rate_per_s=(0.5, 0.0, 1.0, 0.0))
+    assert preset("pca-guarded").with_options(sign_search_rate_per_s=(0.0, 0.0, 0.0, 0.0)) is not None
 
 
 def _mc_rows(controller, outcomes):

@@ -37,7 +37,7 @@ from .sim.result import SimulationResult
 __all__ = ["write_reproduction"]
 
 DIRECTION_PLANS = ("directions-v1", "omega-grid-v1", "signs-design-directions-v1", "manoeuvres-v1", "mc-directions-v1",
-                   "mc-directions-fresh-v1",
+                   "mc-directions-fresh-v2",
                    "long-horizon-v1")  # fmt: skip
 
 
@@ -440,8 +440,8 @@ def _section_verdicts(doc: Document, ctx: ReportContext) -> None:
     if any((f["controller"] == "pca-guarded").any() for f in ctx.frames.values()):
         g = verdict_directions({r.case: r.passed.get("pca-guarded", False) for r in ctx.cases},
                                {r.case: r.text.get("pca-guarded", "") for r in ctx.cases}, "pca-guarded")  # fmt: skip
-        doc.para(f"The title claim with `pca-guarded` (`pca-search` with the sign search's growth test and the command "
-                 f"limit, two further extensions set by hand; the same rule): **{g.level}**. {g.evidence}.")  # fmt: skip
+        doc.para(f"The title claim with `pca-guarded` (`pca-search` with the sign search's growth test, its rate and the "
+                 f"command limit, further extensions set by hand; the same rule): **{g.level}**. {g.evidence}.")  # fmt: skip
     doc.heading("Evidence", 3)
     items = []
     for key, text in CLAIMS:
@@ -469,18 +469,22 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
               [[r.case, *[("pass " if r.passed[c] else "FAIL ") + r.text[c] for c in ctrls]] for r in cases]
               + [["every case", *[("yes" if all(r.passed[c] for r in cases) else
                                    f"no ({sum(r.passed[c] for r in cases)}/{len(cases)} cases)") for c in ctrls]]])  # fmt: skip
-    if "mc-guard-ablation-v1" in ctx.frames and "mc-directions-v1" in ctx.frames:
-        mc = [ctx.frames["mc-directions-v1"], ctx.frames["mc-guard-ablation-v1"]]
-        names = ["pca-search", *ctx.frames["mc-guard-ablation-v1"]["controller"].unique(), "pca-guarded"]
+    if "mc-guard-ablation-v2" in ctx.frames and "mc-directions-v1" in ctx.frames:
+        mc = [ctx.frames["mc-directions-v1"], ctx.frames["mc-guard-ablation-v2"]]
+        names = ["pca-search", *ctx.frames["mc-guard-ablation-v2"]["controller"].unique(), "pca-guarded"]
         pats, rows = dr.monte_carlo_patterns(mc, names)
-        margin = ", ".join(f"{100 * m:g} %" for m in preset("pca-guarded").command_margin or ())
-        doc.para("`pca-guarded` is `pca-search` with two further extensions set by hand: the sign search's growth "
-                 "test (a gamma or alpha channel flips only while its error grows ever faster) and the command limit "
+        g = preset("pca-guarded")
+        margin = ", ".join(f"{100 * m:g} %" for m in g.command_margin or ())
+        rate = ", ".join(f"{r:g}" for r in g.sign_search_rate_per_s or ())
+        doc.para("`pca-guarded` is `pca-search` with further extensions set by hand: the sign search's growth "
+                 "test (a gamma or alpha channel flips only while its error grows ever faster), its rate (the "
+                 f"relative growth e'/e of at least [{rate}] 1/s per channel V, gamma, alpha, Q) and the command limit "
                  f"(the virtual commands gamma_cmd, alpha_cmd, Q_cmd clipped {margin} of their box widths inside their "
-                 "boxes). Both were chosen after "
-                 "looking at the draws of mc-directions-v1 that pca-search loses, so that case is not held out for "
-                 "`pca-guarded`; the fresh draws are (another root seed, drawn after the choice). Each extension "
-                 "taken out alone, on mc-directions-v1's feasible draws (`mc-guard-ablation-v1`):")  # fmt: skip
+                 "boxes). They were chosen after looking at the draws of mc-directions-v1 and mc-directions-fresh-v1 "
+                 "that pca-search and `pca-guarded-v1` (the first setting: no rate, a 1 % margin; it lost two of the "
+                 "fresh draws, docs/reproduction.md) lose, so those cases are not held out for `pca-guarded`; the "
+                 "fresh draws of mc-directions-fresh-v2 are (a third root seed, drawn after the choice). Each "
+                 "extension taken out alone, on mc-directions-v1's feasible draws (`mc-guard-ablation-v2`):")  # fmt: skip
         doc.table(["controller", *pats, "worst pattern", "draws lost"], rows)
     if "long-horizon-v1" in ctx.frames:
         ctx.fig("directions_windows", dr.plot_windows(ctx.frames["long-horizon-v1"], ctrls),

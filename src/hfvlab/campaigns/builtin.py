@@ -98,7 +98,7 @@ def _repro(make: Callable[[], dict[str, Any]]) -> Callable[[], dict[str, Any]]:
 DIRECTION_CONTROLLERS = ["pca-repro-v1", "pca-repro", "pca-search", "pca-guarded"]
 """The reproduction configuration of before (elevator direction supplied by omega_4(0)), the paper's mechanism
 re-tuned, the paper's mechanism with the supervisory sign search (an extension beyond the paper), and that with the
-search's growth test and the command limit (two further extensions, set by hand)."""
+search's growth test with its rate and the command limit (further extensions, set by hand)."""
 
 OMEGA_GRID = (-0.3, -0.2, -0.1, -0.05, 0.05, 0.1, 0.2, 0.3)
 """omega_i(0) of the grid (0 is left out: N_i(0) = 0 is no control at all, D18)."""
@@ -260,26 +260,53 @@ def _mc_directions() -> dict[str, Any]:
     return t
 
 
+def _guard_ablation_v1() -> dict[str, Any]:
+    """hfvlab 0.1's ablation of pca-guarded-v1 (the growth test without its rate, a 1 % margin), for the record."""
+    from ..control.presets import preset
+
+    t = _mc_directions()
+    g = preset("pca-guarded-v1")
+    t.update(id="mc-guard-ablation-v1",
+             controllers=[{"name": "pca-guarded-v1 without the growth test", "base": "pca-search",
+                           "command_margin": list(g.command_margin or ())},
+                          {"name": "pca-guarded-v1 without the command limit", "base": "pca-search",
+                           "sign_search_accel_s": list(g.sign_search_accel_s or ())}],
+             description="mc-directions-v1's draws with pca-guarded-v1's two extensions taken out one at a time (each "
+             "row is pca-search with the other one): what each does")  # fmt: skip
+    return t
+
+
 def _guard_ablation() -> dict[str, Any]:
     from ..control.presets import preset
 
     t = _mc_directions()
     g = preset("pca-guarded")
-    t.update(id="mc-guard-ablation-v1",
-             controllers=[{"name": "pca-guarded without the growth test", "base": "pca-search",
-                           "command_margin": list(g.command_margin or ())},
+    margin, periods, rates = (list(v or ()) for v in (g.command_margin, g.sign_search_accel_s, g.sign_search_rate_per_s))
+    t.update(id="mc-guard-ablation-v2",
+             controllers=[{"name": "pca-guarded without the growth test", "base": "pca-search", "command_margin": margin},
+                          {"name": "pca-guarded without the rate", "base": "pca-search", "command_margin": margin,
+                           "sign_search_accel_s": periods},
                           {"name": "pca-guarded without the command limit", "base": "pca-search",
-                           "sign_search_accel_s": list(g.sign_search_accel_s or ())}],
-             description="mc-directions-v1's draws with pca-guarded's two extensions taken out one at a time (each "
-             "row is pca-search with the other one): what each does")  # fmt: skip
+                           "sign_search_accel_s": periods, "sign_search_rate_per_s": rates}],
+             description="mc-directions-v1's draws with pca-guarded's extensions taken out one at a time (each row is "
+             "pca-search with the others): what each does")  # fmt: skip
     return t
 
 
 def _mc_fresh() -> dict[str, Any]:
     t = _mc_directions()
-    # drawn after pca-guarded's two values were chosen on mc-directions-v1's draws: held out for it
-    t.update(id="mc-directions-fresh-v1", root_seed=20261220, controllers=["pca-search", "pca-guarded"],
-             description="Monte Carlo as mc-directions-v1 with another root seed, drawn after pca-guarded was set: "
+    # drawn after pca-guarded-v1's two values were chosen on mc-directions-v1's draws: held out for it
+    t.update(id="mc-directions-fresh-v1", root_seed=20261220, controllers=["pca-search", "pca-guarded-v1"],
+             description="Monte Carlo as mc-directions-v1 with another root seed, drawn after pca-guarded-v1 was set: "
+             "50 draws in each of the four fault patterns, pca-search and pca-guarded-v1")  # fmt: skip
+    return t
+
+
+def _mc_fresh_v2() -> dict[str, Any]:
+    t = _mc_directions()
+    # drawn after pca-guarded's values were chosen on the draws of mc-directions-v1 and -fresh-v1: held out for it
+    t.update(id="mc-directions-fresh-v2", root_seed=20261221, controllers=["pca-search", "pca-guarded"],
+             description="Monte Carlo as mc-directions-v1 with a third root seed, drawn after pca-guarded was set: "
              "50 draws in each of the four fault patterns, pca-search and pca-guarded")  # fmt: skip
     return t
 
@@ -294,8 +321,9 @@ _GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("upsilon", tuple(f"gains.{c}.upsilon" for c in ("gamma", "alpha", "Q"))),
     ("nussbaum_gain", ("nussbaum_gain",)),
     ("nussbaum_order", ("nussbaum_order",)),
-    ("sign_search", ("sign_search", "sign_search_accel_s")),  # the growth test is part of the search
-    ("growth test", ("sign_search_accel_s",)),
+    ("sign_search", ("sign_search", "sign_search_accel_s", "sign_search_rate_per_s")),  # the test is part of it
+    ("growth test", ("sign_search_accel_s", "sign_search_rate_per_s")),  # the rate is part of the test
+    ("growth rate", ("sign_search_rate_per_s",)),
     ("command limit", ("command_margin",)),
     ("nussbaum magnitude", ("nussbaum_magnitude",)),
     ("sigma floor", ("leakage", "leakage_floor")),
@@ -443,8 +471,10 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "ablation-directions-v1": _ablation_directions,
     "signs-design-directions-v1": _signs_design_directions,
     "mc-directions-v1": _mc_directions,
-    "mc-guard-ablation-v1": _guard_ablation,
+    "mc-guard-ablation-v1": _guard_ablation_v1,
+    "mc-guard-ablation-v2": _guard_ablation,
     "mc-directions-fresh-v1": _mc_fresh,
+    "mc-directions-fresh-v2": _mc_fresh_v2,
     "deviations-v1": _deviations,
     "pareto-altitude-v1": _pareto,
     "baselines-v1": _baselines,

@@ -289,6 +289,8 @@ CONTROLLER_FIELDS: tuple[Field, ...] = (
     Field("sign_search_dwell_s", "[0, inf)", "s", kind="vector", length=4, doc="time between flips of a channel"),
     Field("sign_search_accel_s", "[0, inf)", "s", kind="vector", length=4, allow_none=True,
           doc="sampling period of the growth test (0: a channel without it; off: None)"),
+    Field("sign_search_rate_per_s", "[0, inf)", "1/s", kind="vector", length=4, allow_none=True,
+          doc="least relative growth rate e'/e of the growth test (0: any growth; off: None)"),
     Field("command_margin", "[0, 0.5)", kind="vector", length=3, allow_none=True,
           doc="virtual commands gamma, alpha, Q kept this far inside their boxes, in box widths (off: None)"),
     Field("omega_max", "(0, 26]", doc="|omega_i| above which a run ends with NUSSBAUM_OVERFLOW"),
@@ -356,6 +358,12 @@ class ControllerConfig:
         apart while it is above its threshold (:func:`hfvlab.control.family.sign_search`) [s], >= 0 (0: that channel without the test). A wrong
         direction feeds its own error back and makes it grow exponentially; a transient the right direction
         meets (the draw's initial imbalance, another channel's turn) slows while it grows.
+    sign_search_rate_per_s : None or 4 floats
+        The growth test's rate, a further extension (off: None, the same as 0): channel i may flip only while
+        its error's relative growth rate e'/e, from the newest two samples of the growth test, is at least
+        lambda_i [1/s], >= 0. A wrong direction makes the error grow at about the rate of the channel's own
+        feedback; a command the right direction follows with a lag (a ramp) gives e'/e near 0. Needs the
+        growth test on each channel with lambda_i > 0.
     command_margin : None or 3 floats
         The command limit, an extension beyond the paper (off: None): the virtual commands gamma_cmd (36),
         alpha_cmd (41) and Q_cmd (45) are clipped to their boxes shrunk by this fraction of the box width on each
@@ -396,6 +404,7 @@ class ControllerConfig:
     sign_search_growth_s: tuple[float, float, float, float] = (1e3, 5.0, 50.0, 1e3)
     sign_search_dwell_s: tuple[float, float, float, float] = (5.0, 3.0, 1.0, 0.1)
     sign_search_accel_s: tuple[float, float, float, float] | None = None
+    sign_search_rate_per_s: tuple[float, float, float, float] | None = None
     command_margin: tuple[float, float, float] | None = None
     omega_max: float = 25.0
     nominal_signs: str | tuple[int, int, int, int] = "auto"
@@ -410,6 +419,13 @@ class ControllerConfig:
         if self.sign_search_accel_s is not None and not self.sign_search:
             raise InputError("controller.sign_search_accel_s is the sign search's growth test: it needs "
                              "sign_search = true (or leave it out)")  # fmt: skip
+        if self.sign_search_rate_per_s is not None:
+            periods = self.sign_search_accel_s or (0.0,) * 4
+            off = [i + 1 for i, (lam, T) in enumerate(zip(self.sign_search_rate_per_s, periods, strict=True))
+                   if lam > 0.0 and T <= 0.0]  # fmt: skip
+            if off:
+                raise InputError(f"controller.sign_search_rate_per_s[{off[0]}] > 0 is a rate of the growth test: it "
+                                 f"needs sign_search_accel_s[{off[0]}] > 0 (accepted: 0 on a channel without the test)")  # fmt: skip
         if any(abs(w) >= self.omega_max for w in self.omega0):
             raise InputError(f"controller.omega0 = {list(self.omega0)}: each |omega_i(0)| must be below omega_max")
         if not isinstance(self.gains, Gains):

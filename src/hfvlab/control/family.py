@@ -111,6 +111,13 @@ PARAMS = FlatLayout(
             tuple(f"search_accel[{i}]" for i in range(1, 5)),
             "sampling period of the growth test (0: none)",
         ),
+        Block(
+            "search_rate",
+            4,
+            "1/s",
+            tuple(f"search_rate[{i}]" for i in range(1, 5)),
+            "least relative growth rate e'/e of the growth test",
+        ),
         Block("command_limit", 1, "-", (), "1: the virtual commands clipped into their boxes (an extension)"),
         Block(
             "command_margin",
@@ -308,10 +315,10 @@ SEARCH_MEMORY = 7
 
 
 @register_jitable
-def _accelerating(t: float, e: float, period: float, m: np.ndarray) -> bool:
+def _accelerating(t: float, e: float, period: float, rate: float, m: np.ndarray) -> bool:
     """The growth test of :func:`sign_search` for one channel (True when ``period`` is 0: no test); keeps a sample
     of ``e`` in ``m`` when ``period`` has passed since the newest one (``m`` is emptied at the start of each run,
-    :func:`hfvlab.sim.closed_loop.family_history`, and after each flip)."""
+    :func:`hfvlab.sim.closed_loop.family_history`, and after each flip). ``rate`` is the least e'/e [1/s]."""
     if period <= 0.0:
         return True
     if m[6] == 0.0 or t - m[0] >= period:
@@ -323,7 +330,7 @@ def _accelerating(t: float, e: float, period: float, m: np.ndarray) -> bool:
         return False
     s01 = (m[1] - m[3]) / (m[0] - m[2])
     s12 = (m[3] - m[5]) / (m[2] - m[4])
-    return m[1] * s01 > 0.0 and m[1] * (s01 - s12) > 0.0
+    return m[1] * s01 > rate * m[1] * m[1] and m[1] * (s01 - s12) > 0.0
 
 
 # the state each Nussbaum channel's search watches: V (box row 0), gamma (2), alpha (3), Q (4)
@@ -388,7 +395,7 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
         grow = 1.0 + t / cp[CP.search_growth + i]
         level = cp[CP.search_threshold + i] * (cp[CP.hi + r] - cp[CP.lo + r]) * grow * 2.0 ** x[co + CS.flips + i]
         dwelt = x[co + CS.flips + i] == 0.0 or t - x[co + CS.flip_time + i] >= cp[CP.search_dwell + i]
-        if abs(e) > level and dwelt and _accelerating(t, e, cp[CP.search_accel + i], mem[i]):
+        if abs(e) > level and dwelt and _accelerating(t, e, cp[CP.search_accel + i], cp[CP.search_rate + i], mem[i]):
             x[co + CS.omega + i] = -x[co + CS.omega + i]
             x[co + CS.flips + i] += 1.0
             x[co + CS.flip_time + i] = t
