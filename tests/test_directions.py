@@ -272,6 +272,10 @@ def test_the_monte_carlo_case_counts_feasible_draws_per_pattern():
     assert MC_REQUIRED == 0.95 and row.passed == {"a": True, "b": False, "c": False}  # b: 9/10 = 90 %
     assert row.text["a"] == "worst pattern 95 % (79/80)" and row.text["b"] == "worst pattern 90 % (69/70)"
     assert row.text["c"] == "not flown" and "(1 infeasible" in row.case
+    one_short = [(k, True, k != 3) for k in range(19)]  # 18/19 = 94.7 %: rounds to 95 %, and fails
+    d = pd.DataFrame(_mc_rows("d", {pats[0]: ok20, pats[1]: ok20, pats[2]: ok20, pats[3]: one_short}))
+    short = _monte_carlo_row(d, ["d"], "")
+    assert not short.passed["d"] and short.text["d"] == "worst pattern 94.7 % (78/79)"
     three = df[~((df["controller"] == "a") & (df["pattern"] == pats[3]))]
     assert not _monte_carlo_row(three, ["a"], "").passed["a"]  # a pattern with no draw flown cannot pass
 

@@ -221,6 +221,25 @@ def test_compiled_and_interpreted_model_agree(flexible):
         np.testing.assert_allclose(derivatives.py_func(250.0, x, u, p), derivatives(250.0, x, u, p), rtol=1e-13)
 
 
+def test_compiled_and_interpreted_plant_inversion_agree(flexible):
+    """The compiled Newton loop of solve_inputs against the same source run by the interpreter, at inversion points
+    off trim (prescribed V', gamma', Q', warm and cold starts), and the residual the solution leaves."""
+    from hfvlab.plant import solve_inputs
+
+    p = pack_parameters(flexible)
+    guess = None
+    for k, (gd, qd) in enumerate(((0.0, 0.0), (2e-4, 1e-3), (-3e-4, -2e-3), (1e-4, 5e-4))):
+        a = solve_inputs(p, 7700.0 + 100 * k, 88000.0 + 500 * k, 0.001 * k, V_dot=0.5 * k, gamma_dot=gd, Q_dot=qd,
+                         guess=guess)  # fmt: skip
+        b = solve_inputs(p, 7700.0 + 100 * k, 88000.0 + 500 * k, 0.001 * k, V_dot=0.5 * k, gamma_dot=gd, Q_dot=qd,
+                         guess=guess, compiled=False)  # fmt: skip
+        assert a == b  # to the last bit, eta and the iteration count included
+        assert a.residual < 1e-9 and a.iterations >= 1
+        guess = (a.alpha_rad, a.de_rad, a.Phi)
+    with pytest.raises(TrimError, match="Newton did not converge"):
+        solve_inputs(p, 7700.0, 88000.0, V_dot=500.0)  # 15 g of acceleration: no input gives it
+
+
 def test_perturbed_plant_trims_differently_but_validly(flexible):
     r0 = trim(flexible, 7700.0, 88000.0)
     r1 = trim(replace(flexible).perturbed({"moment.CM_0": 0.1}), 7700.0, 88000.0)

@@ -26,7 +26,7 @@ import pandas as pd
 
 from .campaigns.search import margin_fraction
 
-__all__ = ["MC_REQUIRED", "split_case", "case_table", "late_growth", "ablation_table", "deviation_table",
+__all__ = ["MC_REQUIRED", "percent", "split_case", "case_table", "late_growth", "ablation_table", "deviation_table",
            "pareto_points", "choose_point", "plot_pareto", "plot_windows", "CaseRow"]  # fmt: skip
 
 MC_REQUIRED = 0.95
@@ -122,10 +122,27 @@ def _monte_carlo_row(mc: pd.DataFrame, controllers: list[str], what: str) -> Cas
         rates = x.groupby("pattern")["ok"].mean()
         worst = float(rates.min()) if len(rates) else 0.0
         passed[c] = len(rates) == 4 and worst >= MC_REQUIRED
-        text[c] = f"worst pattern {100 * worst:.0f} % ({int(x['ok'].astype(bool).sum())}/{len(x)})"
+        text[c] = f"worst pattern {percent(worst)} ({int(x['ok'].astype(bool).sum())}/{len(x)})"
     n_inf = int((~feas).sum() / max(1, len(flown)))
     return CaseRow(f"Monte Carlo{what}, Delta_i ~ U[-0.2, 0.2], 50 draws per fault pattern ({n_inf} infeasible for a "
                    f"perfect tracker, left out); >= {MC_REQUIRED:.0%} per pattern", passed, text)  # fmt: skip
+
+
+def percent(share: float) -> str:
+    """A share in whole per cent, or with one decimal where the whole number would put it on the other side of
+    :data:`MC_REQUIRED` (18/19 is "94.7 %", not "95 %").
+
+    Parameters
+    ----------
+    share : float
+        In [0, 1].
+
+    Returns
+    -------
+    str
+    """
+    whole = round(100 * share)
+    return f"{100 * share:.1f} %" if (whole >= 100 * MC_REQUIRED) != (share >= MC_REQUIRED) else f"{whole:.0f} %"
 
 
 def monte_carlo_patterns(frames: list[pd.DataFrame], controllers: list[str]) -> tuple[list[str], list[list[str]]]:
@@ -158,7 +175,7 @@ def monte_carlo_patterns(frames: list[pd.DataFrame], controllers: list[str]) -> 
         cells = [f"{int(ok[x['pattern'] == p].sum())}/{n[p]}" if n[p] else "-" for p in patterns]
         worst = min(float(ok[x["pattern"] == p].mean()) for p in patterns if n[p])
         lost = ", ".join(str(int(k)) for k in sorted(x.loc[~ok, "sample"])) or "none"
-        out.append([c, *cells, f"{100 * worst:.0f} %", lost])
+        out.append([c, *cells, percent(worst), lost])
     return patterns, out
 
 

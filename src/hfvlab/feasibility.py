@@ -180,7 +180,7 @@ def _disturbance(sc: Scenario, t: np.ndarray) -> tuple[np.ndarray, ...]:
     )
 
 
-def check_feasibility(scenario: Scenario | str | Path, grid_dt: float = 0.1) -> FeasibilityReport:
+def check_feasibility(scenario: Scenario | str | Path, grid_dt: float = 0.1, compiled: bool = True) -> FeasibilityReport:
     """Invert the scenario's plant along its references and compare with its boxes and limits.
 
     Parameters
@@ -189,6 +189,9 @@ def check_feasibility(scenario: Scenario | str | Path, grid_dt: float = 0.1) -> 
         The scenario (its uncertainty, disturbances, references, boxes, limits and horizon are used).
     grid_dt : float
         Time grid spacing [s] (0 < grid_dt <= 10).
+    compiled : bool
+        Run the compiled Newton loop of :func:`hfvlab.plant.trim.solve_inputs` (default), or the same source by
+        the interpreter (the same report to the last bit, about 7.5x slower).
 
     Returns
     -------
@@ -235,7 +238,7 @@ def check_feasibility(scenario: Scenario | str | Path, grid_dt: float = 0.1) -> 
         for k in range(t.size):
             try:
                 r = solve_inputs(p, V[k], h[k], gamma[k], V_dot=Vd[k] - dV[k], gamma_dot=gamma_dot[k], Q_dot=Qdot[k],
-                                 guess=guess)  # fmt: skip
+                                 guess=guess, compiled=compiled)  # fmt: skip
             except TrimError:
                 if sweep == 1:
                     notes.append(f"the inversion has no solution from t = {t[k]:.2f} s on")
@@ -248,7 +251,7 @@ def check_feasibility(scenario: Scenario | str | Path, grid_dt: float = 0.1) -> 
             Qdot = np.nan_to_num(np.gradient(Q, t))
     Q = np.gradient(alpha, t) + gamma_dot
     try:
-        r0 = solve_inputs(p, V[0], h[0], 0.0)
+        r0 = solve_inputs(p, V[0], h[0], 0.0, compiled=compiled)
         alpha0 = math.degrees(r0.alpha_rad)
     except TrimError:
         alpha0 = math.nan

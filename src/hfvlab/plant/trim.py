@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..errors import InputError
 from .dynamics import derivatives, jacobian
@@ -106,28 +107,6 @@ class TrimResult:
         }
 
 
-def _jac(t: float, x: np.ndarray, u: np.ndarray, p: np.ndarray, compiled: bool) -> tuple[np.ndarray, np.ndarray]:
-    f = derivatives if compiled else derivatives.py_func
-    if p[PP.model] == MODEL_FULL:
-        return jacobian(x, u, p) if compiled else jacobian.py_func(x, u, p)
-    nx = x.shape[0]
-    A = np.zeros((nx, nx))
-    B = np.zeros((nx, 2))
-    for j in range(nx):
-        h = 1e-6 * max(1.0, abs(x[j]))
-        xp, xm = x.copy(), x.copy()
-        xp[j] += h
-        xm[j] -= h
-        A[:, j] = (f(t, xp, u, p) - f(t, xm, u, p)) / (2 * h)
-    for j in range(2):
-        h = 1e-7
-        up, um = u.copy(), u.copy()
-        up[j] += h
-        um[j] -= h
-        B[:, j] = (f(t, x, up, p) - f(t, x, um, p)) / (2 * h)
-    return A, B
-
-
 def solve_inputs(
     p: np.ndarray,
     V_ft_s: float,
@@ -162,8 +141,8 @@ def solve_inputs(
     max_iter : int
         Newton iterations per start.
     compiled : bool
-        Use the compiled model (fast for many solves) or the interpreted one (no compilation, for
-        a single trim).
+        Run the compiled Newton loop (:func:`_newton`) or the same source by the interpreter (the readable
+        reference; the model it calls is compiled either way).
 
     Returns
     -------
@@ -179,7 +158,7 @@ def solve_inputs(
     n = int(p[PP.nmodes])
     x = np.zeros(n_states(n))
     x[X.V], x[X.h], x[X.gamma], x[X.Q] = V_ft_s, h_ft, gamma_rad, Q_rad_s
-    rows = [X.V, X.gamma, X.Q] + [X_MODES + 2 * i + 1 for i in range(n)]
+    rows = np.array([X.V, X.gamma, X.Q] + [X_MODES + 2 * i + 1 for i in range(n)], dtype=np.int64)
     target = np.zeros(len(rows))
     target[0], target[1], target[2] = V_dot, gamma_dot, Q_dot
     # Residual scales: V' in ft/s^2, gamma' in rad/s, Q' in rad/s^2, modal accelerations.
@@ -190,35 +169,39 @@ def solve_inputs(
         (math.radians(4.0), 0.0, 0.6),
         (0.0, math.radians(-5.0), 0.1),
     ]
+    newton = _newton if compiled else _newton.py_func
+    z, res, it, last = newton(p, x, rows, target, scale, np.array(starts, dtype=float), tol, max_iter)
+    if it > 0:
+        return TrimResult(V_ft_s, h_ft, gamma_rad, float(z[0]), float(z[1]), float(z[2]),
+                          tuple(float(e) for e in z[3:]), res, it)  # fmt: skip
+    raise TrimError(
+        f"no solution at V = {V_ft_s:g} ft/s, h = {h_ft:g} ft, gamma = {math.degrees(gamma_rad):g} deg "
+        f"(Newton did not converge; last scaled residual {last:.3g})"
+    )
+
+
+@njit(cache=True)
+def _newton(p: np.ndarray, x: np.ndarray, rows: np.ndarray, target: np.ndarray, scale: np.ndarray,
+            starts: np.ndarray, tol: float, max_iter: int) -> tuple[np.ndarray, float, int, float]:  # fmt: skip
+    """Damped Newton on z = (alpha, de, Phi, eta) for the rows ``rows`` of the state derivative equal to ``target``
+    (scaled by ``scale``), from each start in turn (the loop of :func:`solve_inputs`, compiled once).
+
+    Returns (z, max |x' - target|, iterations, last scaled residual); iterations 0 when no start converged.
+    """
+    n = int(p[PP.nmodes])
+    u = np.zeros(2)
     last = math.inf
-    deriv = derivatives if compiled else derivatives.py_func
-    for start in starts:
+    for s in range(starts.shape[0]):
         z = np.zeros(3 + n)
-        z[0], z[1], z[2] = start
-        u = np.zeros(2)
+        z[0], z[1], z[2] = starts[s, 0], starts[s, 1], starts[s, 2]
         for it in range(1, max_iter + 1):
-            x[X.alpha] = z[0]
-            u[0], u[1] = z[2], z[1]
-            for i in range(n):
-                x[X_MODES + 2 * i] = z[3 + i]
-            f = deriv(0.0, x, u, p)
-            r = f[rows] - target
-            err = float(np.max(np.abs(r / scale)))
+            _set(x, u, z, n)
+            r = derivatives(0.0, x, u, p)[rows] - target
+            err = np.max(np.abs(r / scale))
             if err < tol:
-                res = float(np.max(np.abs(r)))
-                return TrimResult(
-                    V_ft_s,
-                    h_ft,
-                    gamma_rad,
-                    float(z[0]),
-                    float(z[1]),
-                    float(z[2]),
-                    tuple(float(e) for e in z[3:]),
-                    res,
-                    it,
-                )
-            A, B = _jac(0.0, x, u, p, compiled)
-            J = np.empty((len(rows), 3 + n))
+                return z, float(np.max(np.abs(r))), it, err
+            A, B = _jac_core(x, u, p)
+            J = np.empty((rows.size, 3 + n))
             J[:, 0] = A[rows, X.alpha]
             J[:, 1] = B[rows, 1]
             J[:, 2] = B[rows, 0]
@@ -226,28 +209,54 @@ def solve_inputs(
                 J[:, 3 + i] = A[rows, X_MODES + 2 * i]
             try:
                 step = np.linalg.solve(J, -r)
-            except np.linalg.LinAlgError:
+            except Exception:  # noqa: BLE001 - a singular Jacobian (numba raises LinAlgError as a plain error)
                 break
             # Damped Newton: halve the step until the scaled residual decreases.
             lam = 1.0
+            zn = z + step
             for _ in range(30):
                 zn = z + lam * step
-                x[X.alpha] = zn[0]
-                u[0], u[1] = zn[2], zn[1]
-                for i in range(n):
-                    x[X_MODES + 2 * i] = zn[3 + i]
-                rn = deriv(0.0, x, u, p)[rows] - target
+                _set(x, u, zn, n)
+                rn = derivatives(0.0, x, u, p)[rows] - target
                 if np.max(np.abs(rn / scale)) < err or lam < 1e-6:
                     break
                 lam *= 0.5
             z = zn
             last = err
-            if not all(math.isfinite(v) for v in z) or abs(z[0]) > math.radians(30.0):
+            if not np.all(np.isfinite(z)) or abs(z[0]) > math.radians(30.0):
                 break
-    raise TrimError(
-        f"no solution at V = {V_ft_s:g} ft/s, h = {h_ft:g} ft, gamma = {math.degrees(gamma_rad):g} deg "
-        f"(Newton did not converge; last scaled residual {last:.3g})"
-    )
+    return np.zeros(3 + n), math.nan, 0, last
+
+
+@njit(cache=True)
+def _set(x: np.ndarray, u: np.ndarray, z: np.ndarray, n: int) -> None:
+    x[X.alpha] = z[0]
+    u[0], u[1] = z[2], z[1]
+    for i in range(n):
+        x[X_MODES + 2 * i] = z[3 + i]
+
+
+@njit(cache=True)
+def _jac_core(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) at t = 0: the analytic Jacobian of the full model, central differences of the design model."""
+    if p[PP.model] == MODEL_FULL:
+        return jacobian(x, u, p)
+    nx = x.shape[0]
+    A = np.zeros((nx, nx))
+    B = np.zeros((nx, 2))
+    for j in range(nx):
+        h = 1e-6 * max(1.0, abs(x[j]))
+        xp, xm = x.copy(), x.copy()
+        xp[j] += h
+        xm[j] -= h
+        A[:, j] = (derivatives(0.0, xp, u, p) - derivatives(0.0, xm, u, p)) / (2 * h)
+    for j in range(2):
+        h = 1e-7
+        up, um = u.copy(), u.copy()
+        up[j] += h
+        um[j] -= h
+        B[:, j] = (derivatives(0.0, x, up, p) - derivatives(0.0, x, um, p)) / (2 * h)
+    return A, B
 
 
 def trim_flat(p: np.ndarray, V_ft_s: float, h_ft: float, actuators: Actuators | None = None) -> TrimResult:
@@ -267,7 +276,7 @@ def trim_flat(p: np.ndarray, V_ft_s: float, h_ft: float, actuators: Actuators | 
     Returns
     -------
     TrimResult
-        As :func:`solve_inputs` with V' = gamma' = Q' = 0 (the interpreted model is used).
+        As :func:`solve_inputs` with V' = gamma' = Q' = 0.
 
     Raises
     ------
@@ -279,7 +288,7 @@ def trim_flat(p: np.ndarray, V_ft_s: float, h_ft: float, actuators: Actuators | 
     for name, v, lo, hi, unit in (("V", V_ft_s, 0.0, V_MAX_FT_S, "ft/s"), ("h", h_ft, H_MIN_FT, H_MAX_FT, "ft")):
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or not lo < v <= hi:
             raise ParameterError(f"trim.{name} = {v!r} is out of range: accepted ({lo:g}, {hi:g}] {unit}")
-    res = solve_inputs(p, float(V_ft_s), float(h_ft), compiled=False)
+    res = solve_inputs(p, float(V_ft_s), float(h_ft))
     act = actuators if actuators is not None else Actuators()
     problems = []
     if not act.Phi_min <= res.Phi <= act.Phi_max:
