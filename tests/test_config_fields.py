@@ -146,6 +146,24 @@ def _growth_test(i: int):
     return make
 
 
+def _growth_rate(i: int):
+    """Channel ``i`` flipping (``TINY``) under its growth test (10 ms) with a least rate of 0 (any growth ever faster),
+    then with 1 1/s."""
+
+    def make():
+        vals = list(NEVER)
+        vals[i] = TINY[i]
+        period = [0.0] * 4
+        period[i] = 0.01
+        base = _base().with_options(sign_search=True, sign_search_threshold=tuple(vals),
+                                    sign_search_accel_s=tuple(period), sign_search_rate_per_s=(0.0,) * 4)  # fmt: skip
+        rate = [0.0] * 4
+        rate[i] = 1.0
+        return base, base.with_options(sign_search_rate_per_s=tuple(rate))
+
+    return make
+
+
 def _fuzzy(**changes):
     def make():
         base = _base()
@@ -186,6 +204,8 @@ for _i, _ch in enumerate(NUSSBAUM_CHANNEL):
     RULES[f"sign_search_growth_s[{_i}]"] = (_search("sign_search_growth_s", _i, 1e-3), None)  # thresholds x 600
     RULES[f"sign_search_dwell_s[{_i}]"] = (_search("sign_search_dwell_s", _i, 0.0), None)  # flips at every step
     RULES[f"sign_search_accel_s[{_i}]"] = (_growth_test(_i), [(_ch, "jump", f"omega{_i + 1}")])
+    # the rate acts on the growth test's samples: a jump after three of an error growing ever faster, but slowly
+    RULES[f"sign_search_rate_per_s[{_i}]"] = (_growth_rate(_i), [(_ch, "samples", f"omega{_i + 1}")])
     RULES[f"nominal_signs[{_i}]"] = (_element("nominal_signs", _i, 0.0, {"nussbaum": "none", "nominal_signs": (1, 1, 1, -1)}),
                                      [(_ch, "sig", f"N{_i + 1}")])  # fmt: skip
 for _j, (_ch, _cmd) in enumerate((("h", "gamma_cmd"), ("gamma", "alpha_cmd"), ("alpha", "Q_cmd"))):
@@ -218,6 +238,7 @@ def _all_fields() -> list[str]:
             "sign_search_growth_s",
             "sign_search_dwell_s",
             "sign_search_accel_s",
+            "sign_search_rate_per_s",
         ):
             out += [f"{f.name}[{i}]" for i in range(4)]
         elif f.name == "command_margin":
@@ -239,7 +260,12 @@ def _flight(cfg: ControllerConfig):
     return run(build(_SC, cfg))
 
 
-@pytest.mark.parametrize("field", sorted(RULES))
+# the growth test's rate acts on samples a 0.6 s flight may not give every channel (V's error only shrinks there):
+# test_a_per_channel_field_acts_on_its_own_channel_only checks it on planted samples
+FLIGHT_RULES = sorted(k for k, (_, kind) in RULES.items() if not (isinstance(kind, list) and kind[0][1] == "samples"))
+
+
+@pytest.mark.parametrize("field", FLIGHT_RULES)
 def test_each_field_changes_the_flight(field):
     make, kind = RULES[field]
     base, changed = make()
@@ -299,6 +325,18 @@ def test_a_per_channel_field_acts_on_its_own_channel_only(field):
         assert direct in moved and moved <= {direct} | _own_integral(ch), moved
         return
     x = _generic_state(cl)
+    if kind == "samples":  # the growth test holds three samples of an error growing ever faster at e'/e = 0.02 1/s
+        moved = set()
+        for cfg in (base, changed):
+            c = build("paper-repro-v1", cfg)
+            i = int(direct[-1]) - 1
+            c.model[15][i, :] = [0.995, 1.0, 0.985, 0.9998, 0.975, 0.9997, 3.0]  # newest first; 1.0 - 0.995 < 10 ms
+            y = x.copy()
+            c.jumps(1.0, y, c.model)
+            moved.add(frozenset(n for n, a, b in zip(c.layout.names, x, y, strict=True) if a != b))
+        jumped, untouched = (sorted(moved, key=len)[::-1]) if len(moved) == 2 else (set(), set())
+        assert not untouched and direct in jumped and jumped <= _own_states(ch, cl.layout.names), jumped
+        return
     if kind == "jump":  # a discrete event after a step: only channel ch's own states move
         moved = set()
         for cfg in (base, changed):

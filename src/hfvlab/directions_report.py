@@ -419,7 +419,7 @@ def plot_pareto(points: pd.DataFrame, chosen: dict[str, str | None], paper_iae_h
 
 def plot_windows(df: pd.DataFrame, controllers: list[str]) -> Any:
     """RMS of h~ and V~ per 50 s window over the 1000 s flights (one line per run; a controller's lines may
-    coincide with another's, e.g. ``pca-guarded`` with ``pca-search`` where neither of its extensions acts).
+    coincide with another's, e.g. ``pca-guarded`` with ``pca-search`` where none of its extensions acts).
 
     Parameters
     ----------

@@ -490,7 +490,7 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
         ctx.fig("directions_windows", dr.plot_windows(ctx.frames["long-horizon-v1"], ctrls),
                 "1000 s flights: RMS of h~ and V~ per 50 s window, with and without the disturbances, one line per "
                 "fault pattern that flew (every other controller dashed); a rising tail is late growth. pca-guarded's "
-                "lines lie on pca-search's: on these flights neither of its extensions acts (equal window RMS)")  # fmt: skip
+                "lines lie on pca-search's: on these flights none of its extensions acts (equal window RMS)")  # fmt: skip
         doc.image("directions_windows.png", *ctx.figs["directions_windows"])
 
 
