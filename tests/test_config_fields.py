@@ -326,15 +326,15 @@ def test_a_per_channel_field_acts_on_its_own_channel_only(field):
         return
     x = _generic_state(cl)
     if kind == "samples":  # the growth test holds three samples of an error growing ever faster at e'/e = 0.02 1/s
-        moved = set()
+        moved = []
         for cfg in (base, changed):
             c = build("paper-repro-v1", cfg)
             i = int(direct[-1]) - 1
             c.model[15][i, :] = [0.995, 1.0, 0.985, 0.9998, 0.975, 0.9997, 3.0]  # newest first; 1.0 - 0.995 < 10 ms
             y = x.copy()
             c.jumps(1.0, y, c.model)
-            moved.add(frozenset(n for n, a, b in zip(c.layout.names, x, y, strict=True) if a != b))
-        jumped, untouched = (sorted(moved, key=len)[::-1]) if len(moved) == 2 else (set(), set())
+            moved.append({n for n, a, b in zip(c.layout.names, x, y, strict=True) if a != b})
+        jumped, untouched = moved  # rate 0: the channel flips; 1 1/s: it does not
         assert not untouched and direct in jumped and jumped <= _own_states(ch, cl.layout.names), jumped
         return
     if kind == "jump":  # a discrete event after a step: only channel ch's own states move

@@ -135,8 +135,23 @@ def test_the_growth_test_s_rate_asks_for_a_relative_growth_of_at_least_lambda():
     assert not any(_growth_verdicts(fast, times, rate=5.0))
     creep = lambda t: 0.03 + 1e-4 * t * t  # noqa: E731
     assert _growth_verdicts(creep, times)[-1] and not any(_growth_verdicts(creep, times, rate=1.0))
-    # 0 is the plain test, verdict for verdict
-    assert _growth_verdicts(fast, times, rate=0.0) == _growth_verdicts(fast, times)
+    # 0 is the plain test (e e' > 0 and e e'' > 0), verdict for verdict, on errors of both signs
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        c = rng.normal(size=4)
+        e = lambda t, c=c: c[0] + c[1] * t + c[2] * t * t + 0.1 * c[3] * math.sin(40.0 * t)  # noqa: E731
+        got = _growth_verdicts(e, times, rate=0.0)
+        want, kept = [], []
+        for t in times:  # the samples at least a period apart, newest first, and the plain test on them
+            if not kept or t - kept[0][0] >= 0.01:
+                kept = [(t, e(t)), *kept][:3]
+            if len(kept) < 3:
+                want.append(False)
+                continue
+            (t0, e0), (t1, e1), (t2, e2) = kept
+            s01, s12 = (e0 - e1) / (t0 - t1), (e1 - e2) / (t1 - t2)
+            want.append(e0 * s01 > 0.0 and e0 * (s01 - s12) > 0.0)
+        assert got == want
 
 
 def test_the_rate_keeps_a_right_angle_of_attack_direction_through_the_inner_channels_turns():
@@ -246,10 +261,12 @@ def test_the_growth_test_needs_the_sign_search():
 
 
 def test_the_growth_test_s_rate_needs_the_test_on_its_channel():
-    with pytest.raises(InputError, match=r"sign_search_rate_per_s\[3\] > 0 .* needs sign_search_accel_s\[3\] > 0"):
-        preset("pca-guarded").with_options(sign_search_accel_s=(0.0, 0.01, 0.0, 0.0))
-    with pytest.raises(InputError, match=r"sign_search_rate_per_s\[1\]"):
+    with pytest.raises(InputError, match=r"sign_search_rate_per_s\[2\] > 0 .* needs sign_search_accel_s\[2\] > 0"):
+        preset("pca-guarded").with_options(sign_search_accel_s=(0.0, 0.01, 0.0, 0.0))  # alpha (element 2)
+    with pytest.raises(InputError, match=r"sign_search_rate_per_s\[0\]"):
         preset("pca-guarded").with_options(sign_search_rate_per_s=(0.5, 0.0, 1.0, 0.0))
+    with pytest.raises(InputError, match=r"sign_search_rate_per_s is a rate .* needs sign_search = true"):
+        preset("pca-search").with_options(sign_search=False, sign_search_rate_per_s=(0.0, 0.0, 0.0, 0.0))
     assert preset("pca-guarded").with_options(sign_search_rate_per_s=(0.0, 0.0, 0.0, 0.0)) is not None
 
 
@@ -276,6 +293,9 @@ def test_the_monte_carlo_case_counts_feasible_draws_per_pattern():
     d = pd.DataFrame(_mc_rows("d", {pats[0]: ok20, pats[1]: ok20, pats[2]: ok20, pats[3]: one_short}))
     short = _monte_carlo_row(d, ["d"], "")
     assert not short.passed["d"] and short.text["d"] == "worst pattern 94.7 % (78/79)"
+    from hfvlab.directions_report import percent
+
+    assert percent(189 / 199) == "94.9 %" and percent(0.96) == "96 %" and percent(0.95) == "95 %"
     three = df[~((df["controller"] == "a") & (df["pattern"] == pats[3]))]
     assert not _monte_carlo_row(three, ["a"], "").passed["a"]  # a pattern with no draw flown cannot pass
 

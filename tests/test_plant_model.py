@@ -238,6 +238,8 @@ def test_compiled_and_interpreted_plant_inversion_agree(flexible):
         guess = (a.alpha_rad, a.de_rad, a.Phi)
     with pytest.raises(TrimError, match="Newton did not converge"):
         solve_inputs(p, 7700.0, 88000.0, V_dot=500.0)  # 15 g of acceleration: no input gives it
+    with pytest.raises(TrimError, match="undefined there"):  # compiled, 1/V^2 divides by zero: a named error
+        solve_inputs(p, 1e-300, 88000.0)
 
 
 def test_perturbed_plant_trims_differently_but_validly(flexible):

@@ -130,7 +130,7 @@ def _monte_carlo_row(mc: pd.DataFrame, controllers: list[str], what: str) -> Cas
 
 def percent(share: float) -> str:
     """A share in whole per cent, or with one decimal where the whole number would put it on the other side of
-    :data:`MC_REQUIRED` (18/19 is "94.7 %", not "95 %").
+    :data:`MC_REQUIRED`, then rounded away from it (18/19 is "94.7 %", not "95 %").
 
     Parameters
     ----------
@@ -142,7 +142,10 @@ def percent(share: float) -> str:
     str
     """
     whole = round(100 * share)
-    return f"{100 * share:.1f} %" if (whole >= 100 * MC_REQUIRED) != (share >= MC_REQUIRED) else f"{whole:.0f} %"
+    if (whole >= 100 * MC_REQUIRED) == (share >= MC_REQUIRED):
+        return f"{whole:.0f} %"
+    tenth = math.floor(1000 * share) / 10 if share < MC_REQUIRED else math.ceil(1000 * share) / 10
+    return f"{tenth:.1f} %"  # rounded away from the requirement: 189/199 is 94.9 %, not 95.0 %
 
 
 def monte_carlo_patterns(frames: list[pd.DataFrame], controllers: list[str]) -> tuple[list[str], list[list[str]]]:

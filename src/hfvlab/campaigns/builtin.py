@@ -261,7 +261,7 @@ def _mc_directions() -> dict[str, Any]:
 
 
 def _guard_ablation_v1() -> dict[str, Any]:
-    """hfvlab 0.1's ablation of pca-guarded-v1 (the growth test without its rate, a 1 % margin), for the record."""
+    """The first ablation, of pca-guarded-v1 (the growth test without its rate, a 1 % margin), for the record."""
     from ..control.presets import preset
 
     t = _mc_directions()

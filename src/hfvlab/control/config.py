@@ -419,9 +419,12 @@ class ControllerConfig:
         if self.sign_search_accel_s is not None and not self.sign_search:
             raise InputError("controller.sign_search_accel_s is the sign search's growth test: it needs "
                              "sign_search = true (or leave it out)")  # fmt: skip
+        if self.sign_search_rate_per_s is not None and not self.sign_search:
+            raise InputError("controller.sign_search_rate_per_s is a rate of the sign search's growth test: it needs "
+                             "sign_search = true (or leave it out)")  # fmt: skip
         if self.sign_search_rate_per_s is not None:
             periods = self.sign_search_accel_s or (0.0,) * 4
-            off = [i + 1 for i, (lam, T) in enumerate(zip(self.sign_search_rate_per_s, periods, strict=True))
+            off = [i for i, (lam, T) in enumerate(zip(self.sign_search_rate_per_s, periods, strict=True))
                    if lam > 0.0 and T <= 0.0]  # fmt: skip
             if off:
                 raise InputError(f"controller.sign_search_rate_per_s[{off[0]}] > 0 is a rate of the growth test: it "

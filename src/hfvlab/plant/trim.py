@@ -170,7 +170,11 @@ def solve_inputs(
         (0.0, math.radians(-5.0), 0.1),
     ]
     newton = _newton if compiled else _newton.py_func
-    z, res, it, last = newton(p, x, rows, target, scale, np.array(starts, dtype=float), tol, max_iter)
+    try:
+        z, res, it, last = newton(p, x, rows, target, scale, np.array(starts, dtype=float), tol, max_iter)
+    except ArithmeticError as exc:  # compiled code raises where NumPy gives inf (e.g. V near 0 divides by zero)
+        raise TrimError(f"no solution at V = {V_ft_s:g} ft/s, h = {h_ft:g} ft, gamma = {math.degrees(gamma_rad):g} deg "
+                        f"(the model is undefined there: {exc})") from None  # fmt: skip
     if it > 0:
         return TrimResult(V_ft_s, h_ft, gamma_rad, float(z[0]), float(z[1]), float(z[2]),
                           tuple(float(e) for e in z[3:]), res, it)  # fmt: skip
@@ -207,9 +211,12 @@ def _newton(p: np.ndarray, x: np.ndarray, rows: np.ndarray, target: np.ndarray, 
             J[:, 2] = B[rows, 0]
             for i in range(n):
                 J[:, 3 + i] = A[rows, X_MODES + 2 * i]
+            if not (np.all(np.isfinite(J)) and np.all(np.isfinite(r))):
+                last = err
+                break  # what a NaN step ends in: a non-finite z
             try:
                 step = np.linalg.solve(J, -r)
-            except Exception:  # noqa: BLE001 - a singular Jacobian (numba raises LinAlgError as a plain error)
+            except Exception:  # noqa: BLE001 - a singular Jacobian (LinAlgError; compiled, a plain error)
                 break
             # Damped Newton: halve the step until the scaled residual decreases.
             lam = 1.0
