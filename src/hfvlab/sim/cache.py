@@ -12,7 +12,7 @@ import hashlib
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SOURCES", "source_fingerprint", "code_fingerprint", "ensure_fresh", "is_cached"]
+__all__ = ["SOURCES", "source_fingerprint", "code_fingerprint", "ensure_fresh", "ensure_plant_fresh", "is_cached"]
 
 _ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ("flat.py", "metrics.py", "reference.py", "plant", "control", "sim")
@@ -116,3 +116,21 @@ def ensure_fresh(dispatcher: Any) -> None:
         marker.write_text(stamp)
     except OSError:  # pragma: no cover - read-only install: Numba falls back to its own locator
         return
+
+
+_plant_checked = False
+
+
+def ensure_plant_fresh() -> None:
+    """:func:`ensure_fresh` for the plant's own compiled functions (the model and its Jacobian, the trim's Newton
+    loop), once per process: they are cached apart from the closed loop and called before it (trims, the
+    feasibility check)."""
+    global _plant_checked
+    if _plant_checked:
+        return
+    from ..plant.dynamics import derivatives
+    from ..plant.trim import _newton
+
+    for dispatcher in (derivatives, _newton):  # one per cached module: dynamics.*, trim.*
+        ensure_fresh(dispatcher)
+    _plant_checked = True

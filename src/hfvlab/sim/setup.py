@@ -154,6 +154,9 @@ def plant_for(sc: Scenario, params: PlantParameters | None = None) -> Plant:
     Plant
         Full or design model (with ``sc.design_signs``) as the scenario says.
     """
+    from .cache import ensure_plant_fresh
+
+    ensure_plant_fresh()  # no stale machine code for the trims and inversions of this plant
     nominal = params if params is not None else load_parameters(sc.params)
     flown = nominal
     if sc.uncertainty.enabled:
