@@ -293,22 +293,18 @@ def _guard_ablation() -> dict[str, Any]:
     return t
 
 
-def _mc_fresh() -> dict[str, Any]:
-    t = _mc_directions()
-    # drawn after pca-guarded-v1's two values were chosen on mc-directions-v1's draws: held out for it
-    t.update(id="mc-directions-fresh-v1", root_seed=20261220, controllers=["pca-search", "pca-guarded-v1"],
-             description="Monte Carlo as mc-directions-v1 with another root seed, drawn after pca-guarded-v1 was set: "
-             "50 draws in each of the four fault patterns, pca-search and pca-guarded-v1")  # fmt: skip
-    return t
+def _mc_fresh(version: int, root_seed: int, guarded: str, which: str) -> Callable[[], dict[str, Any]]:
+    """Monte Carlo as mc-directions-v1 on draws of another root seed, drawn after ``guarded`` was set: held out
+    for it (``which`` names the seed in the description)."""
 
+    def plan() -> dict[str, Any]:
+        t = _mc_directions()
+        t.update(id=f"mc-directions-fresh-v{version}", root_seed=root_seed, controllers=["pca-search", guarded],
+                 description=f"Monte Carlo as mc-directions-v1 with {which} root seed, drawn after {guarded} was set: "
+                 f"50 draws in each of the four fault patterns, pca-search and {guarded}")  # fmt: skip
+        return t
 
-def _mc_fresh_v2() -> dict[str, Any]:
-    t = _mc_directions()
-    # drawn after pca-guarded's values were chosen on the draws of mc-directions-v1 and -fresh-v1: held out for it
-    t.update(id="mc-directions-fresh-v2", root_seed=20261221, controllers=["pca-search", "pca-guarded"],
-             description="Monte Carlo as mc-directions-v1 with a third root seed, drawn after pca-guarded was set: "
-             "50 draws in each of the four fault patterns, pca-search and pca-guarded")  # fmt: skip
-    return t
+    return plan
 
 
 # ---- what each deviation from the printed design does: reverted alone, on the eight direction cases ----------
@@ -473,8 +469,9 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "mc-directions-v1": _mc_directions,
     "mc-guard-ablation-v1": _guard_ablation_v1,
     "mc-guard-ablation-v2": _guard_ablation,
-    "mc-directions-fresh-v1": _mc_fresh,
-    "mc-directions-fresh-v2": _mc_fresh_v2,
+    # each drawn after its preset's values were chosen on the draws before it
+    "mc-directions-fresh-v1": _mc_fresh(1, 20261220, "pca-guarded-v1", "another"),
+    "mc-directions-fresh-v2": _mc_fresh(2, 20261221, "pca-guarded", "a third"),
     "deviations-v1": _deviations,
     "pareto-altitude-v1": _pareto,
     "baselines-v1": _baselines,
