@@ -164,6 +164,20 @@ def _growth_rate(i: int):
     return make
 
 
+def _hold(i: int):
+    """Every channel flipping at every step (``TINY``, no dwell) without the hold, then channel ``i`` holding 1 s
+    after another channel's flip."""
+
+    def make():
+        base = _base().with_options(sign_search=True, sign_search_threshold=TINY, sign_search_dwell_s=(0.0,) * 4,
+                                    sign_search_hold_s=(0.0,) * 4)  # fmt: skip
+        hold = [0.0] * 4
+        hold[i] = 1.0
+        return base, base.with_options(sign_search_hold_s=tuple(hold))
+
+    return make
+
+
 def _fuzzy(**changes):
     def make():
         base = _base()
@@ -206,6 +220,8 @@ for _i, _ch in enumerate(NUSSBAUM_CHANNEL):
     RULES[f"sign_search_accel_s[{_i}]"] = (_growth_test(_i), [(_ch, "jump", f"omega{_i + 1}")])
     # the rate acts on the growth test's samples: a jump after three of an error growing ever faster, but slowly
     RULES[f"sign_search_rate_per_s[{_i}]"] = (_growth_rate(_i), [(_ch, "samples", f"omega{_i + 1}")])
+    # the hold: channel i waits after another channel's flip (planted 10 ms before), the others flip as before
+    RULES[f"sign_search_hold_s[{_i}]"] = (_hold(_i), [(_ch, "hold", f"omega{_i + 1}")])
     RULES[f"nominal_signs[{_i}]"] = (_element("nominal_signs", _i, 0.0, {"nussbaum": "none", "nominal_signs": (1, 1, 1, -1)}),
                                      [(_ch, "sig", f"N{_i + 1}")])  # fmt: skip
 for _j, (_ch, _cmd) in enumerate((("h", "gamma_cmd"), ("gamma", "alpha_cmd"), ("alpha", "Q_cmd"))):
@@ -239,6 +255,7 @@ def _all_fields() -> list[str]:
             "sign_search_dwell_s",
             "sign_search_accel_s",
             "sign_search_rate_per_s",
+            "sign_search_hold_s",
         ):
             out += [f"{f.name}[{i}]" for i in range(4)]
         elif f.name == "command_margin":
@@ -336,6 +353,21 @@ def test_a_per_channel_field_acts_on_its_own_channel_only(field):
             moved.append({n for n, a, b in zip(c.layout.names, x, y, strict=True) if a != b})
         jumped, untouched = moved  # rate 0: the channel flips; 1 1/s: it does not
         assert not untouched and direct in jumped and jumped <= _own_states(ch, cl.layout.names), jumped
+        return
+    if kind == "hold":  # another channel flipped 10 ms ago: the hold stops channel ch's flip and nothing else
+        i = int(direct[-1]) - 1
+        j = (i + 1) % 4
+        names = cl.layout.names
+        x[names.index(f"flips{j + 1}")], x[names.index(f"flip_time{j + 1}")] = 1.0, 0.99
+        after = []
+        for cfg in (base, changed):
+            c = build("paper-repro-v1", cfg)
+            y = x.copy()
+            c.jumps(1.0, y, c.model)
+            after.append(y)
+        differ = {n for n, a, b in zip(names, *after, strict=True) if a != b}
+        assert direct in differ and differ <= _own_states(ch, names), differ
+        assert all(after[1][names.index(n)] == x[names.index(n)] for n in _own_states(ch, names))  # held: untouched
         return
     if kind == "jump":  # a discrete event after a step: only channel ch's own states move
         moved = set()

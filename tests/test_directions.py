@@ -174,6 +174,27 @@ def test_the_rate_keeps_a_right_angle_of_attack_direction_through_the_inner_chan
     assert on["flips4"][-1] == 1.0 and on["flips1"][-1] == 1.0  # the elevator and the throttle still turn
 
 
+def test_the_hold_keeps_a_right_elevator_direction_through_the_throttle_s_turn():
+    """The ablation on the draw it was made for: mc-directions-fresh-v2 draw 147 (both actuators reversed), every
+    omega_i(0) = +0.05, so the elevator starts with its right direction, at 16 deg. The throttle turns at 0.147 s
+    (Phi 0.05 -> 1.1), its thrust pitches the vehicle and saturates the elevator; Q~ then passes Q's threshold at
+    0.25 s. Without the hold (pca-guarded-v2) Q flips there, the wrong way, and leaves its box at 0.30 s; with it
+    (0.5 s) the elevator keeps its direction and the flight goes on inside every box."""
+    from hfvlab.campaigns.plan import load_plan
+
+    s = load_plan("mc-directions-fresh-v2").sample(147).scenario
+    s = s.with_simulation(horizon_s=1.0)
+    guarded = preset("pca-guarded")
+    assert guarded.sign_search_hold_s == (0.0, 0.0, 0.0, 0.5)
+    v2 = preset("pca-guarded-v2")  # the second setting is this one without the hold
+    assert guarded.with_options(sign_search_hold_s=None, name=v2.name, description=v2.description) == v2
+    plain = run(build(s, guarded.with_options(sign_search_hold_s=None)))
+    on = run(build(s, guarded))
+    assert not plain.ok and plain.failure.channel == "Q" and 0.29 < plain.t_end_s < 0.31
+    assert plain["flips4"][-1] == 1.0 and plain["flips1"][-1] == 1.0  # the throttle's turn, then the elevator's misfire
+    assert on.ok and on["flips4"][-1] == 0.0 and on["flips1"][-1] == 1.0
+
+
 def test_the_growth_test_keeps_a_right_direction_the_initial_imbalance_turns():
     """The ablation on the draw it was made for: mc-directions-v1 draw 126 (throttle reversed, elevator not), every
     omega_i(0) = +0.05, so the flight-path channel starts with its right direction. The draw's initial imbalance
@@ -268,6 +289,13 @@ def test_the_growth_test_s_rate_needs_the_test_on_its_channel():
     with pytest.raises(InputError, match=r"sign_search_rate_per_s is a rate .* needs sign_search = true"):
         preset("pca-search").with_options(sign_search=False, sign_search_rate_per_s=(0.0, 0.0, 0.0, 0.0))
     assert preset("pca-guarded").with_options(sign_search_rate_per_s=(0.0, 0.0, 0.0, 0.0)) is not None
+
+
+def test_the_hold_needs_the_sign_search():
+    with pytest.raises(InputError, match=r"sign_search_hold_s is a wait of the sign search: it needs sign_search = true"):
+        preset("pca-search").with_options(sign_search=False, sign_search_hold_s=(0.0, 0.0, 0.0, 0.5))
+    with pytest.raises(InputError, match=r"sign_search_hold_s.*\[0, inf\)"):
+        preset("pca-guarded").with_options(sign_search_hold_s=(0.0, 0.0, 0.0, -0.5))
 
 
 def _mc_rows(controller, outcomes):

@@ -98,7 +98,7 @@ def _repro(make: Callable[[], dict[str, Any]]) -> Callable[[], dict[str, Any]]:
 DIRECTION_CONTROLLERS = ["pca-repro-v1", "pca-repro", "pca-search", "pca-guarded"]
 """The reproduction configuration of before (elevator direction supplied by omega_4(0)), the paper's mechanism
 re-tuned, the paper's mechanism with the supervisory sign search (an extension beyond the paper), and that with the
-search's growth test with its rate and the command limit (further extensions, set by hand)."""
+search's growth test with its rate, the hold and the command limit (further extensions, set by hand)."""
 
 OMEGA_GRID = (-0.3, -0.2, -0.1, -0.05, 0.05, 0.1, 0.2, 0.3)
 """omega_i(0) of the grid (0 is left out: N_i(0) = 0 is no control at all, D18)."""
@@ -277,19 +277,43 @@ def _guard_ablation_v1() -> dict[str, Any]:
 
 
 def _guard_ablation() -> dict[str, Any]:
+    """The second ablation, of pca-guarded-v2 (without the hold), for the record."""
     from ..control.presets import preset
 
     t = _mc_directions()
-    g = preset("pca-guarded")
+    g = preset("pca-guarded-v2")
     margin, periods, rates = (list(v or ()) for v in (g.command_margin, g.sign_search_accel_s, g.sign_search_rate_per_s))
     t.update(id="mc-guard-ablation-v2",
-             controllers=[{"name": "pca-guarded without the growth test", "base": "pca-search", "command_margin": margin},
-                          {"name": "pca-guarded without the rate", "base": "pca-search", "command_margin": margin,
+             controllers=[{"name": "pca-guarded-v2 without the growth test", "base": "pca-search", "command_margin": margin},
+                          {"name": "pca-guarded-v2 without the rate", "base": "pca-search", "command_margin": margin,
                            "sign_search_accel_s": periods},
-                          {"name": "pca-guarded without the command limit", "base": "pca-search",
+                          {"name": "pca-guarded-v2 without the command limit", "base": "pca-search",
                            "sign_search_accel_s": periods, "sign_search_rate_per_s": rates}],
-             description="mc-directions-v1's draws with pca-guarded's extensions taken out one at a time (each row is "
-             "pca-search with the others): what each does")  # fmt: skip
+             description="mc-directions-v1's draws with pca-guarded-v2's extensions taken out one at a time (each row "
+             "is pca-search with the others): what each does")  # fmt: skip
+    return t
+
+
+def _guard_ablation_v3() -> dict[str, Any]:
+    """pca-guarded's extensions taken out one at a time, on the draws where the hold matters (mc-directions-fresh-v2's,
+    which that plan flies with pca-search and pca-guarded-v2, i.e. without the hold)."""
+    from ..control.presets import preset
+
+    t = _mc_fresh(2, 20261221, "pca-guarded-v2", "a third")()
+    g = preset("pca-guarded")
+    margin, periods, rates, hold = (list(v or ()) for v in (g.command_margin, g.sign_search_accel_s,
+                                                             g.sign_search_rate_per_s, g.sign_search_hold_s))  # fmt: skip
+    t.update(id="mc-guard-ablation-v3",
+             controllers=["pca-guarded",
+                          {"name": "pca-guarded without the growth test", "base": "pca-search", "command_margin": margin,
+                           "sign_search_hold_s": hold},
+                          {"name": "pca-guarded without the rate", "base": "pca-search", "command_margin": margin,
+                           "sign_search_accel_s": periods, "sign_search_hold_s": hold},
+                          {"name": "pca-guarded without the command limit", "base": "pca-search",
+                           "sign_search_accel_s": periods, "sign_search_rate_per_s": rates, "sign_search_hold_s": hold}],
+             description="mc-directions-fresh-v2's draws (where the hold matters) with pca-guarded, and with its "
+             "extensions taken out one at a time (each row is pca-search with the others; without the hold it is "
+             "pca-guarded-v2, which mc-directions-fresh-v2 flies)")  # fmt: skip
     return t
 
 
@@ -469,9 +493,11 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "mc-directions-v1": _mc_directions,
     "mc-guard-ablation-v1": _guard_ablation_v1,
     "mc-guard-ablation-v2": _guard_ablation,
+    "mc-guard-ablation-v3": _guard_ablation_v3,
     # each drawn after its preset's values were chosen on the draws before it
     "mc-directions-fresh-v1": _mc_fresh(1, 20261220, "pca-guarded-v1", "another"),
-    "mc-directions-fresh-v2": _mc_fresh(2, 20261221, "pca-guarded", "a third"),
+    "mc-directions-fresh-v2": _mc_fresh(2, 20261221, "pca-guarded-v2", "a third"),
+    "mc-directions-fresh-v3": _mc_fresh(3, 20261222, "pca-guarded", "a fourth"),
     "deviations-v1": _deviations,
     "pareto-altitude-v1": _pareto,
     "baselines-v1": _baselines,

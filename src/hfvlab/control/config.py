@@ -291,6 +291,8 @@ CONTROLLER_FIELDS: tuple[Field, ...] = (
           doc="sampling period of the growth test (0: a channel without it; off: None)"),
     Field("sign_search_rate_per_s", "[0, inf)", "1/s", kind="vector", length=4, allow_none=True,
           doc="least relative growth rate e'/e of the growth test (0: any growth; off: None)"),
+    Field("sign_search_hold_s", "[0, inf)", "s", kind="vector", length=4, allow_none=True,
+          doc="time a channel's search waits after another channel's flip (0: no wait; off: None)"),
     Field("command_margin", "[0, 0.5)", kind="vector", length=3, allow_none=True,
           doc="virtual commands gamma, alpha, Q kept this far inside their boxes, in box widths (off: None)"),
     Field("omega_max", "(0, 26]", doc="|omega_i| above which a run ends with NUSSBAUM_OVERFLOW"),
@@ -364,6 +366,12 @@ class ControllerConfig:
         lambda_i [1/s], >= 0. A wrong direction makes the error grow at about the rate of the channel's own
         feedback; a command the right direction follows with a lag (a ramp) gives e'/e near 0. Needs the
         growth test on each channel with lambda_i > 0.
+    sign_search_hold_s : None or 4 floats
+        The hold, a further extension (off: None, the same as 0): channel i's search waits hold_i [s], >= 0, after a
+        flip of any other channel. A flip steps that channel's command (the throttle's, by up to Phi's whole range),
+        and the other channels' errors answer the step whatever their directions: with a right direction too, an
+        elevator the step saturates lets Q~ grow for a while. A wrong direction shows from the start, before any
+        other channel has flipped, which the hold leaves alone.
     command_margin : None or 3 floats
         The command limit, an extension beyond the paper (off: None): the virtual commands gamma_cmd (36),
         alpha_cmd (41) and Q_cmd (45) are clipped to their boxes shrunk by this fraction of the box width on each
@@ -405,6 +413,7 @@ class ControllerConfig:
     sign_search_dwell_s: tuple[float, float, float, float] = (5.0, 3.0, 1.0, 0.1)
     sign_search_accel_s: tuple[float, float, float, float] | None = None
     sign_search_rate_per_s: tuple[float, float, float, float] | None = None
+    sign_search_hold_s: tuple[float, float, float, float] | None = None
     command_margin: tuple[float, float, float] | None = None
     omega_max: float = 25.0
     nominal_signs: str | tuple[int, int, int, int] = "auto"
@@ -422,6 +431,9 @@ class ControllerConfig:
         if self.sign_search_rate_per_s is not None and not self.sign_search:
             raise InputError("controller.sign_search_rate_per_s is a rate of the sign search's growth test: it needs "
                              "sign_search = true (or leave it out)")  # fmt: skip
+        if self.sign_search_hold_s is not None and not self.sign_search:
+            raise InputError("controller.sign_search_hold_s is a wait of the sign search: it needs sign_search = true "
+                             "(or leave it out)")  # fmt: skip
         if self.sign_search_rate_per_s is not None:
             periods = self.sign_search_accel_s or (0.0,) * 4
             off = [i for i, (lam, T) in enumerate(zip(self.sign_search_rate_per_s, periods, strict=True))

@@ -118,6 +118,13 @@ PARAMS = FlatLayout(
             tuple(f"search_rate[{i}]" for i in range(1, 5)),
             "least relative growth rate e'/e of the growth test",
         ),
+        Block(
+            "search_hold",
+            4,
+            "s",
+            tuple(f"search_hold[{i}]" for i in range(1, 5)),
+            "time a channel's search waits after another channel's flip",
+        ),
         Block("command_limit", 1, "-", (), "1: the virtual commands clipped into their boxes (an extension)"),
         Block(
             "command_margin",
@@ -359,6 +366,10 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
     the right direction is working against may still grow, but slower and slower (e' e'' < 0), which is how a
     draw's initial imbalance or another channel's turn looks. The samples restart after each flip.
 
+    With the hold (``search_hold[i]`` > 0), channel i does not flip within ``search_hold[i]`` after a flip of any
+    other channel: that flip steps the other channel's command, and the errors that answer the step say nothing of
+    channel i's direction.
+
     The supervisor is most sensitive at the start, where a wrong direction shows before any manoeuvre has excited
     the loops. Called after each accepted step.
 
@@ -395,6 +406,9 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
         grow = 1.0 + t / cp[CP.search_growth + i]
         level = cp[CP.search_threshold + i] * (cp[CP.hi + r] - cp[CP.lo + r]) * grow * 2.0 ** x[co + CS.flips + i]
         dwelt = x[co + CS.flips + i] == 0.0 or t - x[co + CS.flip_time + i] >= cp[CP.search_dwell + i]
+        for j in range(4):  # the hold: another channel's flip is a step the channel's error answers, not its direction
+            if j != i and x[co + CS.flips + j] > 0.0 and t - x[co + CS.flip_time + j] < cp[CP.search_hold + i]:
+                dwelt = False
         if abs(e) > level and dwelt and _accelerating(t, e, cp[CP.search_accel + i], cp[CP.search_rate + i], mem[i]):
             x[co + CS.omega + i] = -x[co + CS.omega + i]
             x[co + CS.flips + i] += 1.0

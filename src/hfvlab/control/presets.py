@@ -18,10 +18,12 @@ docs/reproduction.md):
 - ``pca-search``: the same laws with the supervisory sign search (``sign_search``), an extension beyond the
   paper, tuned with the same search budget;
 - ``pca-guarded``: ``pca-search`` with the sign search's growth test (and its rate on the angle-of-attack
-  channel) and the command limit, further extensions set by hand, not searched (``data/presets/pca-guarded.toml``
-  says how and why);
-- ``pca-guarded-v1``: ``pca-guarded`` as first set (the growth test without its rate, a 1 % command margin), which
-  fails its held-out Monte Carlo case, kept for the record;
+  channel), the hold on the elevator's channel and the command limit, further extensions set by hand, not searched
+  (``data/presets/pca-guarded.toml`` says how and why);
+- ``pca-guarded-v1``: ``pca-guarded`` as first set (the growth test without its rate, a 1 % command margin, no
+  hold), which fails its held-out Monte Carlo case, kept for the record;
+- ``pca-guarded-v2``: ``pca-guarded`` as second set (without the hold), which fails its held-out Monte Carlo case
+  by one draw, kept for the record;
 - ``pca-repro-v1``: the reproduction configuration of hfvlab 0.1 (seven deviations from the printed gains;
   it flies only when omega_4(0) happens to give the elevator its sign), kept for the record;
 - ``pca-known``: ``pca-search`` told the vehicle's signs as flown (no Nussbaum function: N_i = s_i times the same
@@ -139,7 +141,7 @@ def _repro(base: Callable[[], ControllerConfig], name: str, what: str) -> Callab
 PRESET_DATA = Path(__file__).resolve().parents[1] / "data" / "presets"
 """Presets kept as configuration files: those found by ``hfvlab search``, each naming the search that chose it
 (``data/searches``; ``hfvlab reproduce`` flies them, it does not search again), and ``pca-guarded`` (with
-``pca-guarded-v1``, its first setting), a searched preset with options set by hand (its file says which and why)."""
+``pca-guarded-v1`` and ``pca-guarded-v2``, its first settings), a searched preset with options set by hand (its file says which and why)."""
 
 
 def _from_data(name: str) -> Callable[[], ControllerConfig]:
@@ -172,6 +174,7 @@ PRESETS: dict[str, Callable[[], ControllerConfig]] = {
     "pca-search": _from_data("pca-search"),
     "pca-guarded": _from_data("pca-guarded"),
     "pca-guarded-v1": _from_data("pca-guarded-v1"),
+    "pca-guarded-v2": _from_data("pca-guarded-v2"),
     "pca-repro-v1": _repro(_pca, "pca-repro-v1", "PCA (the reproduction configuration of hfvlab 0.1)"),
     "pca-known": _pca_known,
     "cub-known": _from_data("cub-known"),
@@ -188,7 +191,8 @@ def preset_names() -> tuple[str, ...]:
     Returns
     -------
     tuple of str
-        ``("pca", "ccb", "cub", "pca-repro", "pca-search", "pca-guarded", "pca-guarded-v1", "pca-repro-v1",
+        ``("pca", "ccb", "cub", "pca-repro", "pca-search", "pca-guarded", "pca-guarded-v1", "pca-guarded-v2",
+        "pca-repro-v1",
         "pca-known", "cub-known", "cub-repro", "ccb-repro", "ccb-repro-v1", "cub-repro-v1")``.
     """
     return tuple(PRESETS)

@@ -198,6 +198,7 @@ def pack_parameters(rc: ResolvedController) -> np.ndarray:
             "search_dwell": cfg.sign_search_dwell_s,
             "search_accel": (0.0,) * 4 if cfg.sign_search_accel_s is None else cfg.sign_search_accel_s,
             "search_rate": (0.0,) * 4 if cfg.sign_search_rate_per_s is None else cfg.sign_search_rate_per_s,
+            "search_hold": (0.0,) * 4 if cfg.sign_search_hold_s is None else cfg.sign_search_hold_s,
             "command_limit": 0.0 if cfg.command_margin is None else 1.0,
             "command_margin": (0.0,) * 3 if cfg.command_margin is None else cfg.command_margin,
             "signs": rc.signs,
