@@ -154,7 +154,7 @@ def monte_carlo_patterns(frames: list[pd.DataFrame], controllers: list[str]) -> 
     Parameters
     ----------
     frames : list of DataFrame
-        Monte Carlo campaign rows over the same draws (e.g. ``mc-directions-v1`` and ``mc-guard-ablation-v2``).
+        Monte Carlo campaign rows over the same draws (e.g. ``mc-directions-fresh-v2`` and ``mc-guard-ablation-v3``).
     controllers : list of str
         The controllers to list, in order (those in no frame are left out).
 
@@ -189,7 +189,7 @@ def case_table(stores: dict[str, pd.DataFrame], controllers: list[str]) -> list[
     ----------
     stores : dict of str to DataFrame
         Plan id -> campaign rows, for ``directions-v1``, ``omega-grid-v1``, ``signs-design-directions-v1``,
-        ``manoeuvres-v1``, ``mc-directions-v1``, ``mc-directions-fresh-v2``, ``long-horizon-v1`` (missing ones are left
+        ``manoeuvres-v1``, ``mc-directions-v1``, ``mc-directions-fresh-v3``, ``long-horizon-v1`` (missing ones are left
         out).
     controllers : list of str
         The controllers, in display order.
@@ -227,7 +227,7 @@ def case_table(stores: dict[str, pd.DataFrame], controllers: list[str]) -> list[
         rows.append(_count(m, controllers, f"manoeuvre suite: 10 holds, climbs and descents x 4 fault patterns "
                                            f"({n_feas} of {len(m) // max(1, len(controllers))} feasible for a perfect "
                                            "tracker)"))  # fmt: skip
-    for pid, what in (("mc-directions-v1", ""), ("mc-directions-fresh-v2", ", fresh draws (another root seed, "
+    for pid, what in (("mc-directions-v1", ""), ("mc-directions-fresh-v3", ", fresh draws (another root seed, "
                                                                          "drawn after pca-guarded was set)")):  # fmt: skip
         mc = stores.get(pid)
         if mc is not None:

@@ -37,7 +37,7 @@ from .sim.result import SimulationResult
 __all__ = ["write_reproduction"]
 
 DIRECTION_PLANS = ("directions-v1", "omega-grid-v1", "signs-design-directions-v1", "manoeuvres-v1", "mc-directions-v1",
-                   "mc-directions-fresh-v2",
+                   "mc-directions-fresh-v3",
                    "long-horizon-v1")  # fmt: skip
 
 
@@ -440,8 +440,8 @@ def _section_verdicts(doc: Document, ctx: ReportContext) -> None:
     if any((f["controller"] == "pca-guarded").any() for f in ctx.frames.values()):
         g = verdict_directions({r.case: r.passed.get("pca-guarded", False) for r in ctx.cases},
                                {r.case: r.text.get("pca-guarded", "") for r in ctx.cases}, "pca-guarded")  # fmt: skip
-        doc.para(f"The title claim with `pca-guarded` (`pca-search` with the sign search's growth test, its rate and the "
-                 f"command limit, further extensions set by hand; the same rule): **{g.level}**. {g.evidence}.")  # fmt: skip
+        doc.para(f"The title claim with `pca-guarded` (`pca-search` with the sign search's growth test, its rate, the "
+                 f"hold and the command limit, further extensions set by hand; the same rule): **{g.level}**. {g.evidence}.")  # fmt: skip
     doc.heading("Evidence", 3)
     items = []
     for key, text in CLAIMS:
@@ -469,23 +469,38 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
               [[r.case, *[("pass " if r.passed[c] else "FAIL ") + r.text[c] for c in ctrls]] for r in cases]
               + [["every case", *[("yes" if all(r.passed[c] for r in cases) else
                                    f"no ({sum(r.passed[c] for r in cases)}/{len(cases)} cases)") for c in ctrls]]])  # fmt: skip
-    if "mc-guard-ablation-v2" in ctx.frames and "mc-directions-v1" in ctx.frames:
-        mc = [ctx.frames["mc-directions-v1"], ctx.frames["mc-guard-ablation-v2"]]
-        names = ["pca-search", *ctx.frames["mc-guard-ablation-v2"]["controller"].unique(), "pca-guarded"]
+    if "mc-guard-ablation-v3" in ctx.frames and "mc-directions-fresh-v2" in ctx.frames:
+        mc = [ctx.frames["mc-directions-fresh-v2"], ctx.frames["mc-guard-ablation-v3"]]
+        names = ["pca-search", *[c for c in ctx.frames["mc-guard-ablation-v3"]["controller"].unique()
+                                 if c != "pca-guarded"], "pca-guarded-v2", "pca-guarded"]  # fmt: skip
         pats, rows = dr.monte_carlo_patterns(mc, names)
+        rows = [[f"{r[0]} (without the hold)" if r[0] == "pca-guarded-v2" else r[0], *r[1:]] for r in rows]
         g = preset("pca-guarded")
         margin = ", ".join(f"{100 * m:g} %" for m in g.command_margin or ())
         rate = ", ".join(f"{r:g}" for r in g.sign_search_rate_per_s or ())
+        hold = ", ".join(f"{h:g}" for h in g.sign_search_hold_s or ())
         doc.para("`pca-guarded` is `pca-search` with further extensions set by hand: the sign search's growth "
                  "test (a gamma or alpha channel flips only while its error grows ever faster), its rate (the "
-                 f"relative growth e'/e of at least [{rate}] 1/s per channel V, gamma, alpha, Q) and the command limit "
-                 f"(the virtual commands gamma_cmd, alpha_cmd, Q_cmd clipped {margin} of their box widths inside their "
-                 "boxes). They were chosen after looking at the draws of mc-directions-v1 and mc-directions-fresh-v1 "
-                 "that pca-search and `pca-guarded-v1` (the first setting: no rate, a 1 % margin; it lost two of the "
-                 "fresh draws, docs/reproduction.md) lose, so those cases are not held out for `pca-guarded`; the "
-                 "fresh draws of mc-directions-fresh-v2 are (a third root seed, drawn after the choice). Each "
-                 "extension taken out alone, on mc-directions-v1's feasible draws (`mc-guard-ablation-v2`):")  # fmt: skip
+                 f"relative growth e'/e of at least [{rate}] 1/s per channel V, gamma, alpha, Q), the hold (a channel's "
+                 f"search waits [{hold}] s after another channel's flip) and the command limit (the virtual commands "
+                 f"gamma_cmd, alpha_cmd, Q_cmd clipped {margin} of their box widths inside their boxes). They were "
+                 "chosen after looking at the draws of mc-directions-v1, mc-directions-fresh-v1 and "
+                 "mc-directions-fresh-v2 that pca-search, `pca-guarded-v1` (the first setting: no rate, a 1 % margin, "
+                 "no hold) and `pca-guarded-v2` (the second: no hold) lose, and each setting before failed the draws "
+                 "held out for it (docs/reproduction.md), so those cases are not held out for `pca-guarded`; the "
+                 "draws of mc-directions-fresh-v3 are (a fourth root seed, drawn after the choice). Each extension "
+                 "taken out alone, on mc-directions-fresh-v2's feasible draws, where the hold matters "
+                 "(`mc-guard-ablation-v3`; `pca-guarded-v2` is `pca-guarded` without the hold; what the other "
+                 "extensions do on mc-directions-v1's draws: `hfvlab campaign run mc-guard-ablation-v2`, "
+                 "docs/reproduction.md):")  # fmt: skip
         doc.table(["controller", *pats, "worst pattern", "draws lost"], rows)
+        lost = {r[0]: r[-1] for r in rows}
+        full = lost.get("pca-guarded")
+        words = [f"{name.replace('pca-guarded ', '').replace(' (without the hold)', ' = without the hold')}: "
+                 + ("**inert** on these draws (the same draws lost)" if lost[name] == full else f"lost {lost[name]}")
+                 for name in lost if name not in ("pca-search", "pca-guarded")]  # fmt: skip
+        if full is not None and words:
+            doc.para(f"Taken out alone, against `pca-guarded` (lost: {full}): " + "; ".join(words) + ".")
     if "long-horizon-v1" in ctx.frames:
         ctx.fig("directions_windows", dr.plot_windows(ctx.frames["long-horizon-v1"], ctrls),
                 "1000 s flights: RMS of h~ and V~ per 50 s window, with and without the disturbances, one line per "

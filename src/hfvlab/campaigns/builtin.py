@@ -341,9 +341,10 @@ _GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("upsilon", tuple(f"gains.{c}.upsilon" for c in ("gamma", "alpha", "Q"))),
     ("nussbaum_gain", ("nussbaum_gain",)),
     ("nussbaum_order", ("nussbaum_order",)),
-    ("sign_search", ("sign_search", "sign_search_accel_s", "sign_search_rate_per_s")),  # the test is part of it
+    ("sign_search", ("sign_search", "sign_search_accel_s", "sign_search_rate_per_s", "sign_search_hold_s")),
     ("growth test", ("sign_search_accel_s", "sign_search_rate_per_s")),  # the rate is part of the test
     ("growth rate", ("sign_search_rate_per_s",)),
+    ("hold", ("sign_search_hold_s",)),
     ("command limit", ("command_margin",)),
     ("nussbaum magnitude", ("nussbaum_magnitude",)),
     ("sigma floor", ("leakage", "leakage_floor")),
