@@ -56,7 +56,7 @@ CAMPAIGNS = {
         "mc-guard-ablation-v3",
         "mc-directions-fresh-v3",
         "long-horizon-v1",
-        "ablation-directions-v1",
+        "ablation-directions-v2",
         "deviations-v1",
         "pareto-altitude-v1",
         "baselines-v1",

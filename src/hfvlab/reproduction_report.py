@@ -510,10 +510,10 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
 
 
 def _section_ablation(doc: Document, ctx: ReportContext) -> None:
-    """Each adaptive part frozen or off (``ablation-directions-v1``): does it change what flies?"""
+    """Each adaptive part frozen or off (``ablation-directions-v2``): does it change what flies?"""
     from . import directions_report as dr
 
-    if "ablation-directions-v1" not in ctx.frames:
+    if "ablation-directions-v2" not in ctx.frames:
         return
     doc.heading("Is the adaptation the mechanism? Each adaptive part frozen or off", 3)
     doc.para("On the four fault patterns with every omega_i(0) = +0.05 and -0.05 (8 runs): each Nussbaum adaptation "
@@ -521,7 +521,7 @@ def _section_ablation(doc: Document, ctx: ReportContext) -> None:
              "switched off in every channel. A part whose removal changes the set of runs that fly *changes what "
              "flies*; otherwise it is *inert* here. A Nussbaum whose freezing changes nothing has found no direction.")  # fmt: skip
     doc.table(["preset", "part removed", "flown", "verdict", "what changed"],
-              dr.ablation_table(ctx.frames["ablation-directions-v1"], ["pca-repro", "pca-search"]))  # fmt: skip
+              dr.ablation_table(ctx.frames["ablation-directions-v2"], ["pca-repro", "pca-search", "pca-guarded"]))  # fmt: skip
 
 
 def _section_elevator(doc: Document, ctx: ReportContext) -> None:
@@ -647,6 +647,15 @@ def _section_pareto(doc: Document, ctx: ReportContext) -> None:
              "smallest box margin at least that of the preset itself (s = 1). "
              + " ".join(f"{b}: {'chosen ' + c if c else 'no point qualifies (the preset does not fly the suite)'}."
                         for b, c in chosen.items()))  # fmt: skip
+    man = ctx.frames.get("manoeuvres-v1")
+    if man is not None and {"pca-search", "pca-guarded"} <= set(man["controller"]):
+        cols = ["ok", "IAE_V", "IAE_h", *[c for c in man.columns if c.startswith("margin_")]]
+        a, b = (man[man["controller"] == c].set_index("pattern")[cols].sort_index() for c in ("pca-search", "pca-guarded"))
+        same = int((a == b).all(axis=1).sum()) if a.index.equals(b.index) else 0
+        doc.para(f"`pca-guarded` on the manoeuvre suite: {same} of {len(a)} runs equal `pca-search`'s to the last digit "
+                 "(status, IAE_V, IAE_h and every box margin)"
+                 + (", so pca-search's points and its chosen point are pca-guarded's too." if same == len(a) else
+                    "; its own points are not swept."))  # fmt: skip
     for pb in ("pca-repro", "pca-search"):
         txt = _pareto_best(pts, pdf, pb)
         if txt is not None:

@@ -216,22 +216,24 @@ def _long_horizon() -> dict[str, Any]:
     }
 
 
-def _ablation_directions() -> dict[str, Any]:
-    """Each adaptive part of pca-repro and pca-search frozen or switched off, one at a time."""
+def _ablation_directions(version: int = 1) -> dict[str, Any]:
+    """Each adaptive part of pca-repro and pca-search (v2: and pca-guarded) frozen or switched off, one at a time."""
     ctrl: list[Any] = []
-    for base in ("pca-repro", "pca-search"):
+    bases = ("pca-repro", "pca-search") if version == 1 else ("pca-repro", "pca-search", "pca-guarded")
+    for base in bases:
         ctrl.append(base)
         for i in range(1, 5):
             ctrl.append({"name": f"{base} omega{i} frozen", "base": base, f"nussbaum_gain[{i}]": 0.0})
-        if base == "pca-search":
+        if base != "pca-repro":
             for i in range(1, 5):
                 ctrl.append({"name": f"{base} no search on omega{i}", "base": base, f"sign_search_threshold[{i}]": 1e9})
         for gain, label in (("Gamma", "Gamma = 0"), ("rho", "rho = 0"), ("upsilon", "upsilon = 0")):
             chans = ("gamma", "alpha", "Q") if gain == "upsilon" else ("V", "h", "gamma", "alpha", "Q")
             ctrl.append({"name": f"{base} {label}", "base": base, "gains": {c: {gain: 0.0} for c in chans}})
     return {
-        "id": "ablation-directions-v1",
-        "description": "pca-repro and pca-search with each Nussbaum adaptation frozen at omega_i(0), each channel's sign "
+        "id": f"ablation-directions-v{version}",
+        "description": ("pca-repro and pca-search" if version == 1 else "pca-repro, pca-search and pca-guarded")
+        + " with each Nussbaum adaptation frozen at omega_i(0), each channel's sign "
         "search off, and each of Gamma, rho, upsilon switched off, one at a time, on the four fault patterns with "
         "omega_i(0) = +0.05 and -0.05",
         "scenario": "paper-repro-v1",
@@ -490,6 +492,7 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "manoeuvres-v1": _manoeuvres,
     "long-horizon-v1": _long_horizon,
     "ablation-directions-v1": _ablation_directions,
+    "ablation-directions-v2": lambda: _ablation_directions(2),
     "signs-design-directions-v1": _signs_design_directions,
     "mc-directions-v1": _mc_directions,
     "mc-guard-ablation-v1": _guard_ablation_v1,
