@@ -474,7 +474,6 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
         names = ["pca-search", *[c for c in ctx.frames["mc-guard-ablation-v3"]["controller"].unique()
                                  if c != "pca-guarded"], "pca-guarded-v2", "pca-guarded"]  # fmt: skip
         pats, rows = dr.monte_carlo_patterns(mc, names)
-        rows = [[f"{r[0]} (without the hold)" if r[0] == "pca-guarded-v2" else r[0], *r[1:]] for r in rows]
         g = preset("pca-guarded")
         margin = ", ".join(f"{100 * m:g} %" for m in g.command_margin or ())
         rate = ", ".join(f"{r:g}" for r in g.sign_search_rate_per_s or ())
@@ -493,12 +492,14 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
                  "(`mc-guard-ablation-v3`; `pca-guarded-v2` is `pca-guarded` without the hold; what the other "
                  "extensions do on mc-directions-v1's draws: `hfvlab campaign run mc-guard-ablation-v2`, "
                  "docs/reproduction.md):")  # fmt: skip
-        doc.table(["controller", *pats, "worst pattern", "draws lost"], rows)
+        doc.table(["controller", *pats, "worst pattern", "draws lost"],
+                  [[f"{r[0]} (without the hold)" if r[0] == "pca-guarded-v2" else r[0], *r[1:]] for r in rows])
         lost = {r[0]: r[-1] for r in rows}
         full = lost.get("pca-guarded")
-        words = [f"{name.replace('pca-guarded ', '').replace(' (without the hold)', ' = without the hold')}: "
-                 + ("**inert** on these draws (the same draws lost)" if lost[name] == full else f"lost {lost[name]}")
-                 for name in lost if name not in ("pca-search", "pca-guarded")]  # fmt: skip
+        label = {n: "pca-guarded-v2 = without the hold" if n == "pca-guarded-v2" else n.removeprefix("pca-guarded ")
+                 for n in lost}  # fmt: skip
+        words = [f"{label[n]}: " + ("**inert** on these draws (the same draws lost)" if lost[n] == full else f"lost {lost[n]}")
+                 for n in lost if n not in ("pca-search", "pca-guarded")]  # fmt: skip
         if full is not None and words:
             doc.para(f"Taken out alone, against `pca-guarded` (lost: {full}): " + "; ".join(words) + ".")
     if "long-horizon-v1" in ctx.frames:

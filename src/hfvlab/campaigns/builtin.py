@@ -262,17 +262,37 @@ def _mc_directions() -> dict[str, Any]:
     return t
 
 
-def _guard_ablation_v1() -> dict[str, Any]:
-    """The first ablation, of pca-guarded-v1 (the growth test without its rate, a 1 % margin), for the record."""
+_GUARD_EXTENSIONS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("growth test", ("sign_search_accel_s", "sign_search_rate_per_s")),  # the rate is part of the test
+    ("rate", ("sign_search_rate_per_s",)),
+    ("hold", ("sign_search_hold_s",)),
+    ("command limit", ("command_margin",)),
+)
+"""The extensions a pca-guarded setting adds to pca-search, by label, with the options each one sets."""
+
+
+def _without(guarded: str, parts: tuple[str, ...]) -> list[dict[str, Any]]:
+    """Plan entries: preset ``guarded`` with each extension of ``parts`` taken out alone, i.e. pca-search with the
+    guarded preset's values of every other extension it sets."""
     from ..control.presets import preset
 
+    g = preset(guarded)
+    keys = dict(_GUARD_EXTENSIONS)
+    rows: list[dict[str, Any]] = []
+    for part in parts:
+        row: dict[str, Any] = {"name": f"{guarded} without the {part}", "base": "pca-search"}
+        for _, opts in _GUARD_EXTENSIONS:
+            for k in opts:
+                if k not in keys[part] and getattr(g, k) is not None:
+                    row[k] = list(getattr(g, k))
+        rows.append(row)
+    return rows
+
+
+def _guard_ablation_v1() -> dict[str, Any]:
+    """The first ablation, of pca-guarded-v1 (the growth test without its rate, a 1 % margin), for the record."""
     t = _mc_directions()
-    g = preset("pca-guarded-v1")
-    t.update(id="mc-guard-ablation-v1",
-             controllers=[{"name": "pca-guarded-v1 without the growth test", "base": "pca-search",
-                           "command_margin": list(g.command_margin or ())},
-                          {"name": "pca-guarded-v1 without the command limit", "base": "pca-search",
-                           "sign_search_accel_s": list(g.sign_search_accel_s or ())}],
+    t.update(id="mc-guard-ablation-v1", controllers=_without("pca-guarded-v1", ("growth test", "command limit")),
              description="mc-directions-v1's draws with pca-guarded-v1's two extensions taken out one at a time (each "
              "row is pca-search with the other one): what each does")  # fmt: skip
     return t
@@ -280,17 +300,8 @@ def _guard_ablation_v1() -> dict[str, Any]:
 
 def _guard_ablation() -> dict[str, Any]:
     """The second ablation, of pca-guarded-v2 (without the hold), for the record."""
-    from ..control.presets import preset
-
     t = _mc_directions()
-    g = preset("pca-guarded-v2")
-    margin, periods, rates = (list(v or ()) for v in (g.command_margin, g.sign_search_accel_s, g.sign_search_rate_per_s))
-    t.update(id="mc-guard-ablation-v2",
-             controllers=[{"name": "pca-guarded-v2 without the growth test", "base": "pca-search", "command_margin": margin},
-                          {"name": "pca-guarded-v2 without the rate", "base": "pca-search", "command_margin": margin,
-                           "sign_search_accel_s": periods},
-                          {"name": "pca-guarded-v2 without the command limit", "base": "pca-search",
-                           "sign_search_accel_s": periods, "sign_search_rate_per_s": rates}],
+    t.update(id="mc-guard-ablation-v2", controllers=_without("pca-guarded-v2", ("growth test", "rate", "command limit")),
              description="mc-directions-v1's draws with pca-guarded-v2's extensions taken out one at a time (each row "
              "is pca-search with the others): what each does")  # fmt: skip
     return t
@@ -299,20 +310,9 @@ def _guard_ablation() -> dict[str, Any]:
 def _guard_ablation_v3() -> dict[str, Any]:
     """pca-guarded's extensions taken out one at a time, on the draws where the hold matters (mc-directions-fresh-v2's,
     which that plan flies with pca-search and pca-guarded-v2, i.e. without the hold)."""
-    from ..control.presets import preset
-
-    t = _mc_fresh(2, 20261221, "pca-guarded-v2", "a third")()
-    g = preset("pca-guarded")
-    margin, periods, rates, hold = (list(v or ()) for v in (g.command_margin, g.sign_search_accel_s,
-                                                             g.sign_search_rate_per_s, g.sign_search_hold_s))  # fmt: skip
+    t = _MC_FRESH_V2()
     t.update(id="mc-guard-ablation-v3",
-             controllers=["pca-guarded",
-                          {"name": "pca-guarded without the growth test", "base": "pca-search", "command_margin": margin,
-                           "sign_search_hold_s": hold},
-                          {"name": "pca-guarded without the rate", "base": "pca-search", "command_margin": margin,
-                           "sign_search_accel_s": periods, "sign_search_hold_s": hold},
-                          {"name": "pca-guarded without the command limit", "base": "pca-search",
-                           "sign_search_accel_s": periods, "sign_search_rate_per_s": rates, "sign_search_hold_s": hold}],
+             controllers=["pca-guarded", *_without("pca-guarded", ("growth test", "rate", "command limit"))],
              description="mc-directions-fresh-v2's draws (where the hold matters) with pca-guarded, and with its "
              "extensions taken out one at a time (each row is pca-search with the others; without the hold it is "
              "pca-guarded-v2, which mc-directions-fresh-v2 flies)")  # fmt: skip
@@ -331,6 +331,10 @@ def _mc_fresh(version: int, root_seed: int, guarded: str, which: str) -> Callabl
         return t
 
     return plan
+
+
+_MC_FRESH_V2 = _mc_fresh(2, 20261221, "pca-guarded-v2", "a third")
+"""The held-out Monte Carlo of pca-guarded-v2 (its draws are mc-guard-ablation-v3's too)."""
 
 
 # ---- what each deviation from the printed design does: reverted alone, on the eight direction cases ----------
@@ -500,7 +504,7 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "mc-guard-ablation-v3": _guard_ablation_v3,
     # each drawn after its preset's values were chosen on the draws before it
     "mc-directions-fresh-v1": _mc_fresh(1, 20261220, "pca-guarded-v1", "another"),
-    "mc-directions-fresh-v2": _mc_fresh(2, 20261221, "pca-guarded-v2", "a third"),
+    "mc-directions-fresh-v2": _MC_FRESH_V2,
     "mc-directions-fresh-v3": _mc_fresh(3, 20261222, "pca-guarded", "a fourth"),
     "deviations-v1": _deviations,
     "pareto-altitude-v1": _pareto,

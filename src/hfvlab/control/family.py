@@ -406,9 +406,11 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
         grow = 1.0 + t / cp[CP.search_growth + i]
         level = cp[CP.search_threshold + i] * (cp[CP.hi + r] - cp[CP.lo + r]) * grow * 2.0 ** x[co + CS.flips + i]
         dwelt = x[co + CS.flips + i] == 0.0 or t - x[co + CS.flip_time + i] >= cp[CP.search_dwell + i]
-        for j in range(4):  # the hold: another channel's flip is a step the channel's error answers, not its direction
-            if j != i and x[co + CS.flips + j] > 0.0 and t - x[co + CS.flip_time + j] < cp[CP.search_hold + i]:
-                dwelt = False
+        hold = cp[CP.search_hold + i]  # another channel's flip is a step the channel's error answers, not its direction
+        if hold > 0.0:
+            for j in range(4):
+                if j != i and x[co + CS.flips + j] > 0.0 and t - x[co + CS.flip_time + j] < hold:
+                    dwelt = False
         if abs(e) > level and dwelt and _accelerating(t, e, cp[CP.search_accel + i], cp[CP.search_rate + i], mem[i]):
             x[co + CS.omega + i] = -x[co + CS.omega + i]
             x[co + CS.flips + i] += 1.0
