@@ -120,7 +120,7 @@ class ReferenceFilter:
         return A.astype(float), np.array([0.0, 0.0, wn * wn * p])
 
 
-@register_jitable(inline="always")
+@register_jitable
 def reference_rhs(x: np.ndarray, k: int, rp: np.ndarray, out: np.ndarray) -> float:
     """Write the derivative of the filter state ``x[k:k+order]`` into ``out[k:k+order]``; return r''.
 

@@ -22,7 +22,7 @@ from .flat import (
 )
 
 
-@register_jitable(inline="always")
+@register_jitable
 def thrust_coefficients(alpha: float, p: np.ndarray) -> tuple[float, float]:
     """C_T,Phi(alpha) and C_T(alpha), the cubic thrust fits of eq. (12).
 
@@ -49,7 +49,7 @@ def thrust_coefficients(alpha: float, p: np.ndarray) -> tuple[float, float]:
     return cphi, c0
 
 
-@register_jitable(inline="always")
+@register_jitable
 def coefficients(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[float, float, float, float]:
     """Total coefficients (C_T, C_L, C_D, C_M) including canard ganging and modal couplings.
 
@@ -97,7 +97,7 @@ def coefficients(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[f
     return ct, cl, cd, cm
 
 
-@register_jitable(inline="always")
+@register_jitable
 def forces(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[float, float, float, float, float]:
     """Thrust T, lift L, drag D [lbf/ft], pitching moment M [ft lbf/ft] and qbar (eqs. 7-10).
 
@@ -132,7 +132,7 @@ def forces(x: np.ndarray, Phi: float, de: float, p: np.ndarray) -> tuple[float, 
     return T, qs * cl, qs * cd, p[PP.zt] * T + qs * p[PP.cbar] * cm, qbar
 
 
-@register_jitable(inline="always")
+@register_jitable
 def modal_force(i: int, x: np.ndarray, de: float, qbar: float, p: np.ndarray) -> float:
     """Generalized elastic force N_i of eq. (11).
 

@@ -10,7 +10,7 @@ from numba.extending import register_jitable
 from .flat import PP
 
 
-@register_jitable(inline="always")
+@register_jitable
 def density(h: float, p: np.ndarray) -> float:
     """Air density rho = rho0 exp(-(h - h0)/hs) [slug/ft^3] at altitude ``h`` [ft].
 
@@ -29,7 +29,7 @@ def density(h: float, p: np.ndarray) -> float:
     return p[PP.rho0] * math.exp(-(h - p[PP.h0]) / p[PP.hs])
 
 
-@register_jitable(inline="always")
+@register_jitable
 def dynamic_pressure(V: float, h: float, p: np.ndarray) -> float:
     """Dynamic pressure qbar = rho V^2 / 2 [lbf/ft^2] at speed ``V`` [ft/s] and altitude ``h`` [ft].
 

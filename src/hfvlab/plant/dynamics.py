@@ -42,7 +42,7 @@ from .flat import (
 )
 
 
-@register_jitable(inline="always")
+@register_jitable
 def disturbance(t: float, p: np.ndarray) -> tuple[float, float]:
     """External disturbances (d_V [ft/s^2], d_h [ft/s]) of D13: a sin(w t) for t > t0, else 0.
 
@@ -66,7 +66,7 @@ def disturbance(t: float, p: np.ndarray) -> tuple[float, float]:
     return p[PP.dist_av] * s, p[PP.dist_ah] * s
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _modes_into(x: np.ndarray, de: float, qbar: float, p: np.ndarray, xdot: np.ndarray) -> None:
     n = int(p[PP.nmodes])
     for i in range(n):
@@ -78,7 +78,7 @@ def _modes_into(x: np.ndarray, de: float, qbar: float, p: np.ndarray, xdot: np.n
         xdot[X_MODES + 2 * i + 1] = -2.0 * zeta * w * eta_d - w * w * eta + modal_force(i, x, de, qbar, p)
 
 
-@register_jitable(inline="always")
+@register_jitable
 def rhs_into(t: float, x: np.ndarray, Phi: float, de: float, p: np.ndarray, xdot: np.ndarray) -> None:
     """Write the state derivative at (t, x, u) into ``xdot`` (no allocation; the kernel's form).
 

@@ -216,7 +216,7 @@ class Actuators:
         return self.Phi_min <= Phi <= self.Phi_max and self.de_min_rad <= de_rad <= self.de_max_rad
 
 
-@register_jitable(inline="always")
+@register_jitable
 def actuate(t: float, Phi_cmd: float, de_cmd: float, a: np.ndarray) -> tuple[float, float]:
     """Applied inputs from commanded ones: reverse fault (from t_fault on), then saturation.
 
