@@ -264,3 +264,68 @@ def test_malformed_search_tables(tmp_path):
     t["search"] = {"parameters": {"gains.Q.kappa": {"high": 10.0}}}
     with pytest.raises(InputError, match=r"gains\.Q\.kappa\.low: missing required value"):
         CampaignPlan.from_mapping(t)
+
+
+def _short(plan_id, horizon, samples=None):
+    m = load_plan(plan_id).resolved_mapping()
+    m["horizon_s"] = horizon
+    if samples is not None:
+        m["samples"] = samples
+    return CampaignPlan.from_resolved(m)
+
+
+def test_a_flight_two_plans_share_is_flown_once_and_copied_bit_identical(tmp_path):
+    """The run cache: ablation-directions-v2's unchanged base rows are directions-v1's flights (same draw, fault
+    pattern and omega(0)); copied from the cache they equal the flights flown, column for column, to the bit."""
+    from hfvlab.campaigns.run import FlightCache
+
+    first, second = _short("directions-v1", 1.0), _short("ablation-directions-v2", 1.0)
+    cache = FlightCache()
+    run_campaign(first, tmp_path / "first", serial=True, progress=False, cache=cache)
+    copied = run_campaign(second, tmp_path / "second", serial=True, progress=False, cache=cache).load()
+    flown = run_campaign(second, tmp_path / "flown", serial=True, progress=False).load()
+    # the bases of directions-v1 (pca-repro, pca-search, pca-guarded) on its 8 draw-1 samples: 3 x 8 copies
+    assert cache.hits == 24 and int(copied["cached"].sum()) == 24 and not flown["cached"].any()
+    assert set(copied.loc[copied["cached"], "controller"]) == {"pca-repro", "pca-search", "pca-guarded"}
+    cols = [c for c in copied.columns if c not in ("cached", "wall_time_s")]
+    pd.testing.assert_frame_equal(copied[cols], flown[cols], check_exact=True)
+    # an ablated configuration is a different flight: its key differs from its base's
+    keys = copied.groupby("controller")["flight_key"].first()
+    assert keys["pca-guarded"] != keys["pca-guarded omega4 frozen"]
+
+
+def test_a_feasibility_check_two_plans_share_is_made_once(tmp_path):
+    """mc-guard-ablation-v3 flies mc-directions-fresh-v2's draws: its feasibility columns, copied, equal the checks
+    made afresh; a plan of another root seed copies none."""
+    from hfvlab.campaigns.run import FEASIBILITY_FIELDS, FlightCache, feasibility_key
+
+    fresh, ablation = _short("mc-directions-fresh-v2", 0.5, 4), _short("mc-guard-ablation-v3", 0.5, 4)
+    other = _short("mc-directions-fresh-v3", 0.5, 4)
+    cache = FlightCache()
+    run_campaign(fresh, tmp_path / "fresh", serial=True, progress=False, cache=cache)
+    assert len(cache.checks) == 4
+    assert all(feasibility_key(ablation.sample(i).scenario) in cache.checks for i in range(4))
+    assert not any(feasibility_key(other.sample(i).scenario) in cache.checks for i in range(4))
+    copied = run_campaign(ablation, tmp_path / "copied", serial=True, progress=False, cache=cache).load()
+    made = run_campaign(ablation, tmp_path / "made", serial=True, progress=False).load()
+    cols = [c for c in FEASIBILITY_FIELDS if c in made.columns]
+    assert "feasible" in cols and "alpha_needed_max_deg" in cols
+    pd.testing.assert_frame_equal(copied[cols], made[cols], check_exact=True)
+
+
+def test_the_flight_cache_key_leaves_out_the_presentation_modules_only():
+    """A report or CLI edit must not invalidate the flights: code_fingerprint skips exactly the modules listed as
+    presentation, each of which exists, and none of the sources the compiled loop is built from."""
+    from pathlib import Path
+
+    import hfvlab
+    from hfvlab.sim.cache import PRESENTATION, SOURCES, _presentation
+
+    root = Path(hfvlab.__file__).parent
+    for rel in PRESENTATION:
+        assert (root / rel).exists(), rel
+    for rel in SOURCES:
+        files = sorted((root / rel).rglob("*.py")) if (root / rel).is_dir() else [root / rel]
+        assert files and not any(_presentation(f.relative_to(root)) for f in files)
+    assert _presentation(Path("plotting/figures.py")) and not _presentation(Path("campaigns/run.py"))
+    assert not _presentation(Path("reproduce_extra.py"))  # a prefix of a name is not the module

@@ -28,15 +28,126 @@ from ..metrics import METRIC_KEYS, tail_rms
 from .plan import CampaignPlan
 from .store import CampaignStore
 
-__all__ = ["DaskExecutor", "run_campaign", "run_chunk", "sample_rows"]
+__all__ = ["DaskExecutor", "FlightCache", "flight_key", "feasibility_key", "run_campaign", "run_chunk", "sample_rows"]
 
 CONNECT_TIMEOUT_S = 10
 """How long a client waits for an external scheduler before giving up [s]."""
 
 _STATES = ("V", "h", "gamma", "alpha", "Q")
+FEASIBILITY_FIELDS = ("feasible", "infeasible_signals", "alpha_needed_min_deg", "alpha_needed_max_deg",
+                      "alpha_trim_start_deg", "feasibility_error")  # fmt: skip
+"""The columns of a row that come from the sample's feasibility check (a function of its scenario alone)."""
 
 
-def sample_rows(plan: CampaignPlan, i: int) -> list[dict[str, Any]]:
+def _content(sc: Any) -> dict[str, Any]:
+    """A scenario's mapping without what names it (its id and description): what the flight depends on."""
+    m = sc.to_mapping()
+    m.pop("id", None)
+    m.pop("description", None)
+    return m
+
+
+def _digest(obj: Any) -> str:
+    import hashlib
+
+    return hashlib.sha256(json.dumps(obj, sort_keys=True, default=str).encode()).hexdigest()[:24]
+
+
+def flight_key(sc: Any, config: Any) -> str:
+    """The content address of one flight: the sample's scenario and the configuration, without their names.
+
+    Two plans that fly the same configuration on the same scenario (the same draw, fault pattern, references,
+    integration settings) give the same key, whatever the plans, samples or controllers are called. A plug-in's key
+    is empty (its code is not part of its mapping), so it is never taken from a cache.
+
+    Parameters
+    ----------
+    sc : Scenario
+        The sample's scenario (:meth:`CampaignPlan.sample`).
+    config : ControllerConfig or ControllerPlugin
+        The controller.
+
+    Returns
+    -------
+    str
+        24 hex digits, or ``""`` for a plug-in.
+    """
+    from ..control.config import ControllerConfig
+
+    if not isinstance(config, ControllerConfig):
+        return ""
+    c = config.to_mapping()
+    c.pop("name", None)
+    return _digest(["flight", _content(sc), c, __version__])
+
+
+def feasibility_key(sc: Any) -> str:
+    """The content address of a sample's feasibility check (its scenario without names or integration settings
+    other than the horizon, which is all the check reads of them).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The sample's scenario.
+
+    Returns
+    -------
+    str
+        24 hex digits.
+    """
+    m = _content(sc)
+    m["simulation"] = {"horizon_s": sc.simulation.horizon_s}
+    return _digest(["feasibility", m, __version__])
+
+
+class FlightCache:
+    """Flights and feasibility checks already made, by content address, for the campaigns of one process.
+
+    :func:`hfvlab.reproduce.reproduce` flies many plans that share flights (the manoeuvre suite at scale 1 of the
+    altitude sweep, the omega(0) grid's +-0.05 rows, the ablations' unchanged base rows) and draws (two plans on
+    one root seed). The client keeps what each finished part holds and sends a chunk the rows it already knows;
+    the worker copies them instead of flying (no shared filesystem needed). A row taken from the cache says so
+    (``cached``), and keeps the wall time of the flight it copies.
+    """
+
+    def __init__(self) -> None:
+        self.flights: dict[str, dict[str, Any]] = {}
+        self.checks: dict[str, dict[str, Any]] = {}
+        self.hits = 0
+
+    def add(self, rows: list[dict[str, Any]]) -> None:
+        """Remember the flights and checks of finished rows (the first copy of each key is kept)."""
+        for r in rows:
+            fk = r.get("flight_key") or ""
+            if fk and fk not in self.flights and r.get("status") not in ("", "INVALID", "ERROR"):
+                self.flights[fk] = {k: r[k] for k in _FLIGHT_FIELDS if k in r}
+            ck = r.get("feasibility_key") or ""
+            if ck and ck not in self.checks and "feasible" in r:
+                self.checks[ck] = {k: r[k] for k in FEASIBILITY_FIELDS if k in r}
+
+    def known(self, plan: CampaignPlan, chunk: int) -> dict[str, dict[str, Any]]:
+        """What chunk ``chunk`` of ``plan`` can copy: flight and feasibility keys of its samples to their fields."""
+        out: dict[str, dict[str, Any]] = {}
+        if not self.flights and not self.checks:
+            return out
+        for i in plan.chunks()[chunk]:
+            sc = plan.sample(i).scenario
+            if plan.feasibility:
+                ck = feasibility_key(sc)
+                if ck in self.checks:
+                    out[ck] = self.checks[ck]
+            for entry in plan.controllers:
+                fk = flight_key(sc, entry.config)
+                if fk and fk in self.flights:
+                    out[fk] = self.flights[fk]
+        return out
+
+    def count(self, rows: list[dict[str, Any]]) -> None:
+        """Count the copies among finished rows."""
+        self.hits += sum(1 for r in rows if r.get("cached"))
+
+
+def sample_rows(plan: CampaignPlan, i: int, known: dict[str, dict[str, Any]] | None = None) -> list[dict[str, Any]]:
     """Fly sample ``i`` of ``plan`` with every controller; one row per controller (never raises).
 
     Parameters
@@ -45,6 +156,9 @@ def sample_rows(plan: CampaignPlan, i: int) -> list[dict[str, Any]]:
         The campaign.
     i : int
         Sample index.
+    known : dict, optional
+        Flights and feasibility checks already made (:class:`FlightCache`), by content address: a controller
+        whose flight is known is not flown again, a known check not made again.
 
     Returns
     -------
@@ -71,7 +185,12 @@ def sample_rows(plan: CampaignPlan, i: int) -> list[dict[str, Any]]:
     if sc.uncertainty.enabled:
         deltas = draw_uncertainty(load_parameters(sc.params), sc.uncertainty.seed, sc.uncertainty.bound)
         common.update({f"delta.{k}": d for k, d in deltas.items()})
-    if plan.feasibility:
+    known = known or {}
+    ck = feasibility_key(sc) if plan.feasibility else ""
+    common["feasibility_key"] = ck
+    if ck and ck in known:
+        common.update(known[ck])
+    elif plan.feasibility:
         try:
             rep = check_feasibility(sc, grid_dt=1.0)
             d = rep.as_dict()["signals"]
@@ -89,8 +208,14 @@ def sample_rows(plan: CampaignPlan, i: int) -> list[dict[str, Any]]:
     rows = []
     horizon = sc.simulation.horizon_s
     for k, entry in enumerate(plan.controllers):
+        fk = flight_key(sc, entry.config)
         row: dict[str, Any] = {**common, "controller": entry.name, "controller_index": k,
-                               "config_json": json.dumps(entry.config.to_mapping(), sort_keys=True)}  # fmt: skip
+                               "config_json": json.dumps(entry.config.to_mapping(), sort_keys=True),
+                               "flight_key": fk, "cached": False}  # fmt: skip
+        if fk and fk in known:
+            row.update(known[fk], cached=True)
+            rows.append(_fill(row))
+            continue
         try:
             res = simulate(sc, entry.config)
         except InputError as exc:
@@ -132,13 +257,20 @@ def sample_rows(plan: CampaignPlan, i: int) -> list[dict[str, Any]]:
     return rows
 
 
+_FLIGHT_FIELDS = ("status", "ok", "t_end_s", "flown_fraction", "failure_time_s", "failure_channel", "failure_message",
+                  "violation_time_s", "violation_channel", "wall_time_s", *METRIC_KEYS,
+                  *(f"margin_{st}_{side}" for st in _STATES for side in ("lower", "upper")), "tail_window_s",
+                  "tail_rms_V", "tail_rms_h", "window_rms_V", "window_rms_h")  # fmt: skip
+"""The columns of a row that come from its flight (a function of the scenario and the configuration alone)."""
+
+
 def _fill(row: dict[str, Any]) -> dict[str, Any]:
     """Give every row the same columns (so that parts concatenate into one table)."""
     defaults: dict[str, Any] = {
         "status": "", "ok": False, "t_end_s": math.nan, "flown_fraction": math.nan, "failure_time_s": math.nan,
         "failure_channel": "", "failure_message": "", "violation_time_s": math.nan, "violation_channel": "",
         "wall_time_s": math.nan, "tail_window_s": math.nan, "tail_rms_V": math.nan, "tail_rms_h": math.nan,
-        "window_rms_V": "[]", "window_rms_h": "[]",
+        "window_rms_V": "[]", "window_rms_h": "[]", "flight_key": "", "cached": False, "feasibility_key": "",
     }  # fmt: skip
     defaults.update({k: math.nan for k in METRIC_KEYS})
     for st in _STATES:
@@ -147,7 +279,7 @@ def _fill(row: dict[str, Any]) -> dict[str, Any]:
     return {**defaults, **row}
 
 
-def run_chunk(plan: CampaignPlan, chunk: int) -> list[dict[str, Any]]:
+def run_chunk(plan: CampaignPlan, chunk: int, known: dict[str, dict[str, Any]] | None = None) -> list[dict[str, Any]]:
     """Rows of every sample of chunk ``chunk`` (the unit of work of a Dask task).
 
     Parameters
@@ -156,6 +288,8 @@ def run_chunk(plan: CampaignPlan, chunk: int) -> list[dict[str, Any]]:
         The campaign.
     chunk : int
         Index into :meth:`CampaignPlan.chunks`.
+    known : dict, optional
+        Flights and checks the chunk copies instead of making (:meth:`FlightCache.known`).
 
     Returns
     -------
@@ -175,7 +309,7 @@ def run_chunk(plan: CampaignPlan, chunk: int) -> list[dict[str, Any]]:
     plan = plan.on_this_machine()  # parameter files read from the copies the plan carries where they are not here
     rows: list[dict[str, Any]] = []
     for i in plan.chunks()[chunk]:
-        rows.extend(sample_rows(plan, i))
+        rows.extend(sample_rows(plan, i, known))
     return rows
 
 
@@ -210,6 +344,7 @@ def run_campaign(
     n_workers: int | None = None,
     progress: bool = True,
     on_part: Callable[[int], None] | None = None,
+    cache: FlightCache | None = None,
 ) -> CampaignStore:
     """Run (or resume) ``plan`` into ``out_dir``.
 
@@ -229,6 +364,9 @@ def run_campaign(
         Show a progress bar (samples done, failures, time left).
     on_part : callable, optional
         Called with the chunk index after each part is written.
+    cache : FlightCache, optional
+        Flights and feasibility checks made before (by other plans): copied, not made again; this plan's rows
+        (those already in the folder and those it flies) are added to it.
 
     Returns
     -------
@@ -246,12 +384,14 @@ def run_campaign(
     store = CampaignStore(out_dir)
     with store.lock():
         store.open_for(plan)
-        _fly(plan, store, serial, scheduler, n_workers, progress, on_part)
+        if cache is not None and store.done_chunks():
+            cache.add(store.load().to_dict("records"))
+        _fly(plan, store, serial, scheduler, n_workers, progress, on_part, cache)
     return store
 
 
 def _fly(plan: CampaignPlan, store: CampaignStore, serial: bool, scheduler: str | None, n_workers: int | None,
-         progress: bool, on_part: Callable[[int], None] | None) -> None:  # fmt: skip
+         progress: bool, on_part: Callable[[int], None] | None, cache: FlightCache | None = None) -> None:  # fmt: skip
     """Run the chunks of ``plan`` that ``store`` does not hold yet."""
     chunks = plan.chunks()
     todo = [k for k in range(len(chunks)) if k not in store.done_chunks()]
@@ -263,6 +403,9 @@ def _fly(plan: CampaignPlan, store: CampaignStore, serial: bool, scheduler: str 
 
     def finished(k: int, rows: list[dict[str, Any]]) -> None:
         store.write_part(k, rows)
+        if cache is not None:
+            cache.add(rows)
+            cache.count(rows)
         bar.update(rows, len(chunks[k]))
         if on_part is not None:
             on_part(k)
@@ -271,9 +414,9 @@ def _fly(plan: CampaignPlan, store: CampaignStore, serial: bool, scheduler: str 
     try:
         if executor is None:
             for k in todo:
-                finished(k, run_chunk(plan, k))
+                finished(k, run_chunk(plan, k, cache.known(plan, k) if cache is not None else None))
         else:
-            _run_dask(plan, todo, finished, executor)
+            _run_dask(plan, todo, finished, executor, cache)
     except KeyboardInterrupt:
         interrupted = True
         raise
@@ -362,13 +505,15 @@ def _run_dask(
     todo: list[int],
     finished: Callable[[int, list[dict[str, Any]]], None],
     ex: DaskExecutor,
+    cache: FlightCache | None = None,
 ) -> None:
     from dask.distributed import as_completed
 
     # The plan (a few kB) travels with each task rather than being scattered once: scattered data lives
     # only on workers, and a lost worker would cancel every task depending on it.
     fp = plan.fingerprint()
-    futures = {ex.client.submit(run_chunk, plan, k, key=f"{plan.id}-{fp}-chunk-{k}", retries=2): k for k in todo}
+    futures = {ex.client.submit(run_chunk, plan, k, cache.known(plan, k) if cache is not None else None,
+                                key=f"{plan.id}-{fp}-chunk-{k}", retries=2): k for k in todo}  # fmt: skip
     from distributed import KilledWorker
 
     # the runner's own client's loop: without it as_completed takes the current client's (a caller's own `with
