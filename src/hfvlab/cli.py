@@ -81,10 +81,19 @@ def _trim_text(r: Any) -> str:
     )
 
 
+def _plant_compiled() -> None:
+    """Load (or compile, saying so and how long it takes) the plant's compiled functions before a trim."""
+    from .sim.cache import ensure_plant_fresh
+
+    ensure_plant_fresh()
+
+
 def _cmd_trim(args: argparse.Namespace) -> int:
     from .plant import load_parameters, trim
 
-    r = trim(load_parameters(args.params), args.V, args.h)
+    params = load_parameters(args.params)  # a bad file is refused before anything compiles
+    _plant_compiled()
+    r = trim(params, args.V, args.h)
     if args.json:
         print(json.dumps(r.as_dict(), indent=2))
     else:
@@ -97,7 +106,9 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
     from .plant import load_parameters
 
     out = output_folder(args.plot, "--plot") if args.plot else None  # checked before any work
-    lin = linearize(load_parameters(args.params), args.V, args.h, outputs=tuple(args.outputs))
+    params = load_parameters(args.params)
+    _plant_compiled()
+    lin = linearize(params, args.V, args.h, outputs=tuple(args.outputs))
     print(json.dumps(lin.as_dict(), indent=2) if args.json else lin.summary())
     if out is not None:
         from .plotting.linear import plot_bode, plot_pole_zero
@@ -215,8 +226,11 @@ def _cmd_controller_show(args: argparse.Namespace) -> int:
 
 def _cmd_feasibility(args: argparse.Namespace) -> int:
     from .feasibility import check_feasibility
+    from .scenarios.registry import resolve_scenario
 
-    rep = check_feasibility(args.scenario, grid_dt=args.grid_dt)
+    sc = resolve_scenario(args.scenario)  # a bad scenario is refused before anything compiles
+    _plant_compiled()
+    rep = check_feasibility(sc, grid_dt=args.grid_dt)
     if args.json:
         print(json.dumps(rep.as_dict(), indent=2))
     else:

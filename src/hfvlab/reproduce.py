@@ -172,22 +172,80 @@ def reproduction_runs(horizon: float | None = None) -> list[RunSpec]:
     return runs
 
 
-def _run(spec: RunSpec, cache: Path, force: bool) -> tuple[SimulationResult, bool]:
-    from .sim.simulate import simulate
+def _folder(spec: RunSpec, cache: Path) -> Path:
+    return cache / f"{spec.key.replace('/', '__').replace(' ', '_')}-{spec.content_hash()}"
 
-    folder = cache / f"{spec.key.replace('/', '__').replace(' ', '_')}-{spec.content_hash()}"
-    if folder.exists() and not force:
+
+def _load(spec: RunSpec, cache: Path) -> SimulationResult | None:
+    """The saved result of ``spec``, or None (an unreadable one is removed)."""
+    folder = _folder(spec, cache)
+    if folder.exists():
         try:
-            return SimulationResult.load(folder), True
+            return SimulationResult.load(folder)
         except (OSError, KeyError, ValueError):
             shutil.rmtree(folder, ignore_errors=True)
+    return None
+
+
+def _fly_and_save(spec: RunSpec, cache: Path) -> str:
+    """Fly ``spec`` and save its result under ``cache`` (a task of the embedded cluster: its workers share this
+    machine's disk); returns the status."""
+    from .sim.simulate import simulate
+
     res = simulate(spec.scenario, spec.controller)
-    res.save(folder)
-    return res, False
+    res.save(_folder(spec, cache))
+    return res.status.name
+
+
+def _individual_runs(specs: list[RunSpec], cache: Path, force: bool, results: dict[str, SimulationResult],
+                     client: Any, progress: bool) -> int:  # fmt: skip
+    """Fly (or load) every individual run into ``results``, on the embedded cluster's workers when there is one;
+    returns how many came from the cache."""
+    todo: list[RunSpec] = []
+    for spec in specs:
+        res = None if force else _load(spec, cache)
+        if res is None:
+            todo.append(spec)
+        else:
+            results[spec.key] = res
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="run", desc="reproduce: runs",
+                   dynamic_ncols=True)  # fmt: skip
+    if todo:
+        from .sim.simulate import ensure_compiled
+
+        ensure_compiled()  # once here (announced), so the workers load the compiled loop from the disk cache
+    if client is None:
+        for spec in todo:
+            status = _fly_and_save(spec, cache)
+            if bar is not None:
+                bar.set_postfix_str(f"{spec.key}: {status}", refresh=False)
+                bar.update(1)
+    else:
+        from dask.distributed import as_completed
+
+        futures = {client.submit(_fly_and_save, spec, cache, key=f"run-{spec.content_hash()}", pure=False): spec
+                   for spec in todo}  # fmt: skip
+        for fut in as_completed(list(futures), loop=client.loop):
+            status = fut.result()
+            if bar is not None:
+                bar.set_postfix_str(f"{futures[fut].key}: {status}", refresh=False)
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    for spec in todo:
+        res = _load(spec, cache)
+        if res is None:  # pragma: no cover - written just now
+            raise OSError(f"{_folder(spec, cache)}: the run's result was not saved")
+        results[spec.key] = res
+    return len(specs) - len(todo)
 
 
 def _campaign(plan_id: str, out: Path, horizon: float | None, mc_samples: int | None, serial: bool,
-              progress: bool, scheduler: str | None = None) -> Any:  # fmt: skip
+              progress: bool, scheduler: str | None = None, cache: Any = None) -> Any:  # fmt: skip
     from .campaigns.plan import CampaignPlan, load_plan
     from .campaigns.run import run_campaign
 
@@ -202,7 +260,7 @@ def _campaign(plan_id: str, out: Path, horizon: float | None, mc_samples: int | 
     tag = hashlib.sha256((plan.fingerprint() + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
     folder = out / f"{plan.id}-{tag}"
     store = run_campaign(plan, folder, serial=serial or (scheduler is None and plan.samples <= 16),
-                         scheduler=scheduler, progress=progress)  # fmt: skip
+                         scheduler=scheduler, progress=progress, cache=cache)  # fmt: skip
     return plan, store
 
 
@@ -253,7 +311,7 @@ def _verify_robustness(out: Path, serial: bool, progress: bool, scheduler: str |
 
 
 def verify_search(name: str, out: Path, serial: bool = False, progress: bool = False,
-                  scheduler: str | None = None) -> SearchCheck:  # fmt: skip
+                  scheduler: str | None = None, cache: Any = None) -> SearchCheck:  # fmt: skip
     """Fly preset ``name`` on the plan of its last search stage and compare with its row of that stage's history.
 
     The preset's row is the one whose searched parameters (the ``param.*`` columns of ``ranked.csv``) equal
@@ -271,6 +329,8 @@ def verify_search(name: str, out: Path, serial: bool = False, progress: bool = F
         Show a progress bar.
     scheduler : str, optional
         Address of a running Dask scheduler (default: an embedded local cluster of its own).
+    cache : FlightCache, optional
+        Flights made before (:class:`hfvlab.campaigns.run.FlightCache`), copied rather than flown again.
 
     Returns
     -------
@@ -311,7 +371,8 @@ def verify_search(name: str, out: Path, serial: bool = False, progress: bool = F
     weight = plan.search.tail_weight if plan.search is not None else None
     plan = replace(plan, controllers=(ControllerEntry(name, cfg, name),), search=None)
     tag = hashlib.sha256((plan.fingerprint() + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
-    store = run_campaign(plan, out / f"search-{name}-{tag}", serial=serial, scheduler=scheduler, progress=progress)
+    store = run_campaign(plan, out / f"search-{name}-{tag}", serial=serial, scheduler=scheduler, progress=progress,
+                         cache=cache)  # fmt: skip
     rows = store.load().to_dict("records")
     J, flown, _, _ = objective(rows, plan, weight)
     return SearchCheck(name, f"data/searches/{name}/{stage.name}", int(row["rank"]), float(row["J"]), J,
@@ -370,44 +431,36 @@ def reproduce(
     t0 = time.perf_counter()
     specs = reproduction_runs(horizon)
     results: dict[str, SimulationResult] = {}
-    cached = 0
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(specs), unit="run", desc="reproduce: runs", dynamic_ncols=True)
-    for spec in specs:
-        res, hit = _run(spec, cache, force)
-        results[spec.key] = res
-        cached += hit
-        if bar is not None:
-            bar.set_postfix_str(f"{spec.key}: {res.status.name}", refresh=False)
-            bar.update(1)
-    if bar is not None:
-        bar.close()
-    timings["runs_s"] = time.perf_counter() - t0
-    t1 = time.perf_counter()
     campaigns: dict[str, Any] = {}
-    # one embedded cluster for every campaign: its workers import and load the compiled kernel once, and even
-    # the small plans (the 1000 s flights, the ablations) use both cores
+    from .campaigns.run import FlightCache
+
+    flights = FlightCache()  # a flight or feasibility check two plans share is made once
+    # one embedded cluster for the runs and every campaign: its workers import and load the compiled kernel once,
+    # and even the small plans (the 1000 s flights, the ablations) use both cores
     with contextlib.ExitStack() as stack:
         address = None
+        client = None
         if not serial:
             from .campaigns.run import DaskExecutor
 
-            cluster = stack.enter_context(DaskExecutor(None, None)).cluster
-            assert cluster is not None  # started here, no scheduler given
-            address = cluster.scheduler_address
+            executor = stack.enter_context(DaskExecutor(None, None))
+            assert executor.cluster is not None  # started here, no scheduler given
+            address = executor.cluster.scheduler_address
+            client = executor.client
+        cached = _individual_runs(specs, cache, force, results, client, progress)
+        timings["runs_s"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
         for conf, plan_ids in CAMPAIGNS.items():
             if progress:  # what failed_runs means in the bars that follow
                 print(f"hfvlab: campaigns, {conf}: {_EXPECTED[conf]}", file=sys.stderr, flush=True)
             for pid in plan_ids:
-                plan, store = _campaign(pid, camp_dir, horizon, mc_samples, serial, progress, address)
+                plan, store = _campaign(pid, camp_dir, horizon, mc_samples, serial, progress, address, flights)
                 campaigns[pid] = (conf, plan, store)
-        checks = ([verify_search(name, camp_dir, serial, progress, address) for name in SEARCHED]
+        checks = ([verify_search(name, camp_dir, serial, progress, address, flights) for name in SEARCHED]
                   if horizon is None else [])  # fmt: skip
         robust = _verify_robustness(camp_dir, serial, progress, address) if horizon is None else None
     timings["campaigns_s"] = time.perf_counter() - t1
+    timings["flights_copied"] = flights.hits
     t2 = time.perf_counter()
     from .reproduction_report import write_reproduction
 

@@ -12,7 +12,7 @@ import hashlib
 from pathlib import Path
 from typing import Any
 
-__all__ = ["SOURCES", "source_fingerprint", "code_fingerprint", "ensure_fresh", "ensure_plant_fresh", "is_cached"]
+__all__ = ["SOURCES", "PRESENTATION", "source_fingerprint", "code_fingerprint", "ensure_fresh", "ensure_plant_fresh", "is_cached"]
 
 _ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ("flat.py", "metrics.py", "reference.py", "plant", "control", "sim")
@@ -40,21 +40,35 @@ def source_fingerprint() -> str:
 _CODE_FP: list[str] = []
 
 
-def code_fingerprint() -> str:
-    """Hash of the package's Python sources and data: cached results are reused only by the same code.
+PRESENTATION = ("cli.py", "reproduce.py", "reproduction_report.py", "report.py", "baselines_report.py",
+                "directions_report.py", "document.py", "plotting", "campaigns/report.py")
+"""Modules that only present results (the command line, the report, the figures): a change to them changes no
+flight, so :func:`code_fingerprint` leaves them out and an edited report reuses the flights already made."""
 
-    Computed once per process.
+
+def _presentation(rel: Path) -> bool:
+    text = rel.as_posix()
+    return any(text == p or text.startswith(p + "/") for p in PRESENTATION)
+
+
+def code_fingerprint() -> str:
+    """Hash of the package's Python sources and data that flights depend on: cached flights are reused only by
+    the same code.
+
+    Every ``.py`` and ``.toml`` file of the package counts except the presentation modules of
+    :data:`PRESENTATION` (a new module counts until it is listed there). Computed once per process.
 
     Returns
     -------
     str
-        16 hex digits of the SHA-256 over every ``.py`` and ``.toml`` file of the package.
+        16 hex digits of the SHA-256 over those files' names and contents.
     """
     if not _CODE_FP:
         root = _ROOT
         h = hashlib.sha256()
         for f in sorted(root.rglob("*")):
-            if f.suffix in (".py", ".toml") and "__pycache__" not in f.parts:
+            if (f.suffix in (".py", ".toml") and "__pycache__" not in f.parts
+                    and not _presentation(f.relative_to(root))):  # fmt: skip
                 h.update(f.relative_to(root).as_posix().encode())
                 h.update(f.read_bytes())
         _CODE_FP.append(h.hexdigest()[:16])
@@ -119,6 +133,8 @@ def ensure_fresh(dispatcher: Any) -> None:
 
 
 _plant_checked = False
+PLANT_COMPILE_S = 40
+"""What compiling the plant's functions takes from cold on a 2-core machine [s] (quoted when it happens)."""
 
 
 def ensure_plant_fresh() -> None:
@@ -128,9 +144,14 @@ def ensure_plant_fresh() -> None:
     global _plant_checked
     if _plant_checked:
         return
+    import sys
+
     from ..plant.dynamics import derivatives
     from ..plant.trim import _newton
 
     for dispatcher in (derivatives, _newton):  # one per cached module: dynamics.*, trim.*
         ensure_fresh(dispatcher)
+    if not all(is_cached(d) for d in (derivatives, _newton)):
+        print("hfvlab: compiling the plant model and its trim (once per installation and source change; about "
+              f"{PLANT_COMPILE_S} s on a 2-core machine)", file=sys.stderr, flush=True)  # fmt: skip
     _plant_checked = True

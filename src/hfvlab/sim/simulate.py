@@ -28,7 +28,7 @@ from .layout import SIGNALS_SIZE
 from .result import Failure, SimulationResult, Status, channel_name
 from .setup import ClosedLoop, build
 
-__all__ = ["simulate", "prepare", "simulate_closed_loop", "run", "AUTO", "integration_options"]
+__all__ = ["simulate", "prepare", "simulate_closed_loop", "run", "AUTO", "integration_options", "ensure_compiled"]
 
 AUTO: dict[str, Any] = {"method": "dopri5", "tolerance": 1e-9}
 """What ``method = "auto"`` means: the accuracy-controlled default, chosen by ``benchmarks/work_precision.py``
@@ -106,10 +106,20 @@ def _family_ready(model: tuple[Any, ...], x0: np.ndarray, xmax: np.ndarray, box:
 
     cache.ensure_fresh(run_family)
     if not cache.is_cached(run_family):
-        print("hfvlab: compiling the closed loop (once per installation and source change; about half a minute)",
-              file=sys.stderr, flush=True)  # fmt: skip
+        print("hfvlab: compiling the closed loop (once per installation and source change; about a minute on a "
+              "2-core machine)", file=sys.stderr, flush=True)  # fmt: skip
     _warm_up(run_family, model, x0, xmax, box, env)
     _fresh = True
+
+
+def ensure_compiled() -> None:
+    """Compile the family's loop in this process, or load it from Numba's disk cache (announced when it compiles).
+
+    A process that fans flights out to workers on this machine calls it first, so the workers load the machine
+    code instead of each compiling it.
+    """
+    cl = prepare("paper-v1", "pca", horizon=2e-3)
+    _family_ready(cl.model, cl.x0, cl.xmax, cl.BOX, cl.ENV)
 
 
 def _warm_up(entry: Any, model: tuple[Any, ...], x0: np.ndarray, xmax: np.ndarray, box: np.ndarray,
