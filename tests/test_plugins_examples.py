@@ -163,3 +163,61 @@ def test_a_plugin_without_step_is_refused_by_name(tmp_path, capsys):
     assert main(["simulate", "paper-v1", "--controller", f"{f}:NoStep", "--horizon", "0.1"]) == 2
     err = capsys.readouterr().err
     assert "NoStep defines no step(t, xc, y, ref, p, xc_dot)" in err and len(err.strip().splitlines()) == 1
+
+
+_PLUG = '''
+import numpy as np
+from numba import njit
+from hfvlab.control.plugin import ControllerPlugin
+
+
+class Hold(ControllerPlugin):
+    name = "hold"
+    state_names = ("int_V",)
+    compiled = True
+
+    def parameters(self, setup):
+        return np.array([0.05, setup.trim_Phi, setup.trim_de_rad])
+
+    def initial_state(self, setup):
+        return np.zeros(1)
+
+    @staticmethod
+    @njit
+    def step(t, xc, y, ref, p, xc_dot):
+        xc_dot[0] = y[0] - ref[0]
+        return p[1] - p[0] * xc[0], p[2] * SCALE
+'''
+
+_FLY = '''
+import sys, time
+from hfvlab.sim.simulate import simulate
+r = simulate("paper-nominal-v1", sys.argv[1], horizon=0.3)
+print(repr(float(r["de"][-1])), r.meta["wall_time_s"])
+'''
+
+
+def test_a_plugin_loop_compiles_once_per_plugin_source_not_once_per_process(tmp_path):
+    """The loop around a compiled plug-in step is cached on disk (hfvlab.sim.plugin_cache): a second process loads
+    it without compiling and flies the same bits; an edited plug-in file is a new loop, never the stale one."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "HFVLAB_CACHE_DIR": str(tmp_path / "cache")}
+    plug = tmp_path / "plug.py"
+
+    def fly(scale: str) -> tuple[str, str]:
+        plug.write_text(_PLUG.replace("SCALE", scale))
+        proc = subprocess.run([sys.executable, "-c", _FLY, f"{plug}:Hold"], capture_output=True, text=True, env=env,
+                              timeout=600, check=True)  # fmt: skip
+        return proc.stdout.split()[0], proc.stderr
+
+    de1, err1 = fly("1.0")
+    assert "compiling the closed loop around the plug-in step Hold.step" in err1
+    de2, err2 = fly("1.0")
+    assert "compiling" not in err2 and de2 == de1  # loaded from the disk cache, bit for bit
+    de3, err3 = fly("0.5")
+    assert "compiling the closed loop around the plug-in step" in err3
+    assert float(de3) == pytest.approx(0.5 * float(de1), rel=1e-12)  # the edited step, not the cached loop
+    assert len(list((tmp_path / "cache" / "plugins").glob("hfvlab_loop_*.py"))) == 2

@@ -276,11 +276,26 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
     return result_from_run(cl, rec_t, rec_x, rec_sig, acc, ev, method, wall, compiled_step)
 
 
+PLUGIN_COMPILE_S = 35
+"""What compiling the loop around a plug-in's step takes on a 2-core machine [s] (quoted when it happens)."""
+
+
 def _plugin_runner(step: Any) -> Any:
-    """The compiled loop around a plug-in's step, compiled once per step function and process."""
+    """The compiled loop around a plug-in's step: loaded from its module's disk cache, or compiled (announced) once
+    per plug-in source (:mod:`hfvlab.sim.plugin_cache`); in memory, once per process, where its source is not a
+    readable file."""
     runner = _plugin_runners.get(step)
     if runner is None:
-        runner = _plugin_runners[step] = plugin_runner(step)
+        from .plugin_cache import plugin_loop
+
+        runner, cached = plugin_loop(step)
+        if runner is None:
+            runner = plugin_runner(step)
+        if not cached:
+            name = getattr(getattr(step, "py_func", step), "__qualname__", "step")
+            print(f"hfvlab: compiling the closed loop around the plug-in step {name} (once per plug-in source; "
+                  f"about {PLUGIN_COMPILE_S} s on a 2-core machine)", file=sys.stderr, flush=True)  # fmt: skip
+        _plugin_runners[step] = runner
     return runner
 
 
