@@ -120,7 +120,7 @@ def test_reproduce_writes_every_artefact(tmp_path, capsys):
     from hfvlab.cli import main
 
     out = tmp_path / "tmp"
-    assert main(["reproduce", "--horizon", "20", "--out", str(out)]) == 0
+    assert main(["reproduce", "--horizon", "20", "--mc-samples", "8", "--out", str(out)]) == 0
     cap = capsys.readouterr()
     assert "verdicts (as printed, reproduction, extension)" in cap.out and "| Zero-error tracking" in cap.out
     # the progress output says which failures are expected before the bars count them
@@ -169,8 +169,40 @@ def test_reproduce_writes_every_artefact(tmp_path, capsys):
     ):
         assert section in md
     # a second call reuses the cached runs
-    assert main(["reproduce", "--horizon", "20", "--out", str(out), "--no-progress"]) == 0
+    assert main(["reproduce", "--horizon", "20", "--mc-samples", "8", "--out", str(out), "--no-progress"]) == 0
     import json
 
     t = json.loads((out / "timings.json").read_text())
     assert t["cached_runs"] == t["runs"]
+
+
+def test_superseded_presets_are_committed_rows_checked_on_a_seeded_sample(tmp_path, monkeypatch):
+    """directions-v1 without pca-repro-v1, plus its committed rows checked on a seeded sample, is the table of the
+    whole plan flown (every column but the wall time); a record that differs on a checked row is refused and the
+    whole plan flown instead."""
+    import pandas as pd
+
+    import hfvlab.reproduction_record as rr
+    from hfvlab.reproduce import _campaign
+    from hfvlab.reproduction_record import Merged, check_sample, record_file
+
+    out = tmp_path / "campaigns"
+    plan, whole = _campaign("directions-v1", out, 1.0, None, True, False, full=True)
+    monkeypatch.setattr(rr, "RECORD_DIR", tmp_path / "superseded")
+    rec_path = record_file(plan)
+    assert rec_path.exists() and set(pd.read_parquet(rec_path)["controller"]) == {"pca-repro-v1"}
+    records: list = []
+    plan2, merged = _campaign("directions-v1", out, 1.0, None, True, False, full=False, records=records)
+    assert isinstance(merged, Merged) and records[0].verified and plan2.fingerprint() == plan.fingerprint()
+    assert list(records[0].samples) == check_sample(plan) and records[0].rows == len(check_sample(plan)) == 2
+    a, b = whole.load(), merged.load()
+    cols = [c for c in a.columns if c not in ("wall_time_s", "cached")]
+    pd.testing.assert_frame_equal(a[cols], b[cols], check_exact=True)
+    # tamper with a checked row of the record: it is refused, the whole plan's table is used
+    df = pd.read_parquet(rec_path)
+    df.loc[df["sample"] == check_sample(plan)[0], "IAE_h"] *= 1.001
+    df.to_parquet(rec_path, index=False)
+    records.clear()
+    _, store = _campaign("directions-v1", out, 1.0, None, True, False, full=False, records=records)
+    assert not isinstance(store, Merged) and not records[0].verified
+    assert any(d.endswith(": IAE_h") for d in records[0].differing)

@@ -622,7 +622,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     output_folder(args.out)
     paths = reproduce(args.out, force=args.force, horizon=args.horizon, mc_samples=args.mc_samples,
-                      serial=args.serial, progress=not args.no_progress)  # fmt: skip
+                      serial=args.serial, progress=not args.no_progress, full=args.full)  # fmt: skip
     print(f"wrote {args.out}/: " + ", ".join(sorted(p.name for p in paths.values())))
     text = paths["report.md"].read_text()
     if "## Verdicts" in text:  # the verdicts, as the report gives them (its section "How a verdict is decided")
@@ -640,6 +640,10 @@ def _register_reproduce(sub: Any) -> None:
     rp.add_argument("--horizon", type=_finite, help="shorten every flight to this horizon [s] (a quick look)")
     rp.add_argument("--mc-samples", type=int, help="samples of the Monte Carlo campaigns (default 200)")
     rp.add_argument("--serial", action="store_true", help="run campaigns in this process (no Dask)")
+    rp.add_argument("--full", action="store_true",
+                    help="also fly the superseded presets (pca-repro-v1, pca-guarded-v2) on every sample instead of "
+                    "re-verifying their committed rows on a 10 %% sample, and write those rows to DIR/superseded (about "
+                    "2 min longer)")  # fmt: skip
     rp.add_argument("--no-progress", action="store_true", help="no progress bars")
     rp.set_defaults(func=_cmd_reproduce)
 

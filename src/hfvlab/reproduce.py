@@ -31,6 +31,7 @@ from .control.presets import preset
 from .errors import InputError
 from .files import atomic_write_text
 from .plant.perturbations import Disturbance
+from .reproduction_record import CHECK_SHARE
 from .scenarios.registry import scenario
 from .scenarios.scenario import Scenario
 from .sim.cache import code_fingerprint
@@ -245,9 +246,18 @@ def _individual_runs(specs: list[RunSpec], cache: Path, force: bool, results: di
 
 
 def _campaign(plan_id: str, out: Path, horizon: float | None, mc_samples: int | None, serial: bool,
-              progress: bool, scheduler: str | None = None, cache: Any = None) -> Any:  # fmt: skip
+              progress: bool, scheduler: str | None = None, cache: Any = None, full: bool = False,
+              records: list[Any] | None = None) -> Any:  # fmt: skip
+    """Fly (or resume) one plan; returns (plan, its rows' store).
+
+    Without ``full`` a plan that lists a superseded preset (:data:`hfvlab.reproduction_record.SUPERSEDED`) and has
+    its committed record is flown without it, the record is checked on a seeded sample (the outcome appended to
+    ``records``) and the store returned merges it; with ``full`` the whole plan is flown and its superseded rows are
+    written to ``out/../superseded`` (to commit as the record).
+    """
     from .campaigns.plan import CampaignPlan, load_plan
     from .campaigns.run import run_campaign
+    from .reproduction_record import Merged, check_sample, record_file, say, split, verify_rows, write_record
 
     plan = load_plan(plan_id)
     if horizon is not None or (mc_samples is not None and plan_id.startswith("mc-")):
@@ -257,11 +267,46 @@ def _campaign(plan_id: str, out: Path, horizon: float | None, mc_samples: int | 
         if mc_samples is not None and plan_id.startswith("mc-"):
             m["samples"] = mc_samples
         plan = CampaignPlan.from_resolved(m)
-    tag = hashlib.sha256((plan.fingerprint() + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
-    folder = out / f"{plan.id}-{tag}"
-    store = run_campaign(plan, folder, serial=serial or (scheduler is None and plan.samples <= 16),
-                         scheduler=scheduler, progress=progress, cache=cache)  # fmt: skip
+
+    def fly(p: Any) -> Any:
+        tag = hashlib.sha256((p.fingerprint() + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
+        return run_campaign(p, out / f"{p.id}-{tag}", serial=serial or (scheduler is None and p.samples <= 16),
+                            scheduler=scheduler, progress=progress, cache=cache)  # fmt: skip
+
+    parts = None if full else split(plan)
+    if parts is not None and record_file(plan).exists():
+        kept, old = parts
+        store = fly(kept)
+        import pandas as pd
+
+        committed = pd.read_parquet(record_file(plan))
+        samples = check_sample(plan)
+        rec = verify_rows(plan.id, _fly_samples(old, samples, serial, scheduler), committed)
+        if records is not None:
+            records.append(rec)
+        if rec.verified:
+            return plan, Merged(store, plan, committed)
+        say(f"{plan.id}: the committed rows of {', '.join(rec.controllers)} differ from a new flight on "
+            f"{len(rec.differing)} columns ({rec.differing[0]}): flying the whole plan")  # fmt: skip
+    store = fly(plan)
+    if full:
+        write_record(plan, store.load(), out.parent / "superseded")
     return plan, store
+
+
+def _fly_samples(plan: Any, samples: list[int], serial: bool, scheduler: str | None) -> Any:
+    """The rows of ``samples`` of ``plan`` (on the scheduler's workers unless ``serial``), as a frame."""
+    import pandas as pd
+
+    from .campaigns.run import DaskExecutor, sample_rows
+
+    if serial or scheduler is None:
+        rows = [r for i in samples for r in sample_rows(plan, i)]
+    else:
+        with DaskExecutor(scheduler) as ex:
+            futures = [ex.client.submit(sample_rows, plan, i, pure=False) for i in samples]
+            rows = [r for f in futures for r in f.result()]
+    return pd.DataFrame(rows)
 
 
 @dataclass(frozen=True)
@@ -387,6 +432,7 @@ def reproduce(
     mc_samples: int | None = None,
     serial: bool = False,
     progress: bool = True,
+    full: bool = False,
 ) -> dict[str, Path]:
     """Run the whole reproduction into ``out_dir`` and write its figures, Table I and report.
 
@@ -405,6 +451,9 @@ def reproduce(
         Run the campaigns in this process instead of on the embedded local Dask cluster.
     progress : bool
         Show progress bars.
+    full : bool
+        Fly the superseded presets' rows too (instead of re-verifying their committed record on a sample), and
+        write them to ``out_dir/superseded`` (the record to commit).
 
     Returns
     -------
@@ -427,11 +476,12 @@ def reproduce(
         shutil.rmtree(cache, ignore_errors=True)
         shutil.rmtree(camp_dir, ignore_errors=True)
     cache.mkdir(parents=True, exist_ok=True)
-    timings: dict[str, float] = {}
+    timings: dict[str, Any] = {}
     t0 = time.perf_counter()
     specs = reproduction_runs(horizon)
     results: dict[str, SimulationResult] = {}
     campaigns: dict[str, Any] = {}
+    records: list[Any] = []  # the superseded presets' committed rows, checked on a sample
     from .campaigns.run import FlightCache
 
     flights = FlightCache()  # a flight or feasibility check two plans share is made once
@@ -454,18 +504,33 @@ def reproduce(
             if progress:  # what failed_runs means in the bars that follow
                 print(f"hfvlab: campaigns, {conf}: {_EXPECTED[conf]}", file=sys.stderr, flush=True)
             for pid in plan_ids:
-                plan, store = _campaign(pid, camp_dir, horizon, mc_samples, serial, progress, address, flights)
+                plan, store = _campaign(pid, camp_dir, horizon, mc_samples, serial, progress, address, flights, full,
+                                        records)  # fmt: skip
                 campaigns[pid] = (conf, plan, store)
         checks = ([verify_search(name, camp_dir, serial, progress, address, flights) for name in SEARCHED]
                   if horizon is None else [])  # fmt: skip
         robust = _verify_robustness(camp_dir, serial, progress, address) if horizon is None else None
     timings["campaigns_s"] = time.perf_counter() - t1
     timings["flights_copied"] = flights.hits
+    if records:
+        ok = [r.plan for r in records if r.verified]
+        bad = [r.plan for r in records if not r.verified]
+        timings["superseded_note"] = (
+            f"superseded presets ({', '.join(sorted({c for r in records for c in r.controllers}))}): their committed "
+            f"rows (data/superseded) stand in {len(ok)} plans, checked against {sum(r.rows for r in records)} rows "
+            f"flown again on a seeded {100 * CHECK_SHARE:g} % of their samples (every column equal to 1e-9)"
+            + (f"; in {', '.join(bad)} a row differed and the whole plan was flown" if bad else "")
+            + " (`hfvlab reproduce --full` flies them all)")  # fmt: skip
+        if progress:
+            print(f"hfvlab: {timings['superseded_note']}", file=sys.stderr, flush=True)
     t2 = time.perf_counter()
     from .reproduction_report import write_reproduction
 
     paths = write_reproduction(out, specs, results, campaigns, timings, cached, horizon, checks, robust)
     timings["report_s"] = time.perf_counter() - t2
+    superseded = {r.plan: {"controllers": list(r.controllers), "samples": list(r.samples), "rows": r.rows,
+                           "verified": r.verified, "differing": list(r.differing[:10])} for r in records}  # fmt: skip
     atomic_write_text(out / "timings.json", json.dumps({**timings, "cached_runs": cached, "runs": len(specs),
-                                                        "package_version": __version__}, indent=2) + "\n")  # fmt: skip
+                                                        "package_version": __version__, "superseded": superseded},
+                                                       indent=2) + "\n")  # fmt: skip
     return paths

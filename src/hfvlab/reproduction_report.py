@@ -822,7 +822,9 @@ def _section_what_ran(doc: Document, ctx: ReportContext) -> None:
         f"initial trim of the unperturbed set at (7700 ft/s, 88000 ft): alpha = {first['initial_trim']['alpha_deg']:.4f} "
         "deg (paper: 1.6325 deg, from its own coefficient set; D6)",
         f"{len(specs)} runs ({ctx.cached} from the cache) in {timings['runs_s']:.1f} s; campaigns in "
-        f"{timings['campaigns_s']:.1f} s",
+        f"{timings['campaigns_s']:.1f} s ({int(timings.get('flights_copied', 0))} flights that two plans share flown "
+        "once and copied)",
+        *([str(timings["superseded_note"])] if timings.get("superseded_note") else []),
     ])  # fmt: skip
     doc.table(["run", "scenario", "controller", "status", "flown [s]", "wall [s]", "failure"],
               [[s.key, s.scenario.id, s.controller.name, results[s.key].status.name, results[s.key].t_end_s,
