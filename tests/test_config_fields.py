@@ -347,7 +347,7 @@ def test_a_per_channel_field_acts_on_its_own_channel_only(field):
         for cfg in (base, changed):
             c = build("paper-repro-v1", cfg)
             i = int(direct[-1]) - 1
-            c.model[15][i, :] = [0.995, 1.0, 0.985, 0.9998, 0.975, 0.9997, 3.0]  # newest first; 1.0 - 0.995 < 10 ms
+            c.model.mem[i, :] = [0.995, 1.0, 0.985, 0.9998, 0.975, 0.9997, 3.0]  # newest first; 1.0 - 0.995 < 10 ms
             y = x.copy()
             c.jumps(1.0, y, c.model)
             moved.append({n for n, a, b in zip(c.layout.names, x, y, strict=True) if a != b})

@@ -229,8 +229,8 @@ def test_each_flight_starts_with_the_growth_test_s_samples_empty():
     s = load_plan("directions-v1").sample(4).scenario.with_simulation(horizon_s=3.0)
     cl = build(s, preset("pca-guarded"))
     first = run(cl)
-    cl.model[-1][:, :6] = [-0.01, 5.0, -0.02, 2.0, -0.03, 1.0]  # (t, e) newest first: e, e', e'' > 0
-    cl.model[-1][:, 6] = 3.0
+    cl.model.mem[:, :6] = [-0.01, 5.0, -0.02, 2.0, -0.03, 1.0]  # (t, e) newest first: e, e', e'' > 0
+    cl.model.mem[:, 6] = 3.0
     again = run(cl)
     assert first.ok and again.ok and first["flips2"][-1] >= 1.0
     np.testing.assert_array_equal(first["flips2"], again["flips2"])
@@ -243,14 +243,14 @@ def test_the_command_limit_clips_into_the_shrunk_box():
 
     margins = (0.01, 0.02, 0.03)  # distinct, so that a channel given another's margin fails
     cl = build("paper-repro-v1", preset("pca-guarded").with_options(command_margin=margins))
-    cp = cl.model[10]
+    cp = cl.model.cp
     for j, r in enumerate((2, 3, 4)):  # gamma_cmd in the gamma box, alpha_cmd in alpha's, Q_cmd in Q's
         lo, hi = cp[CP.lo + r], cp[CP.hi + r]
         m = margins[j] * (hi - lo)
         assert _limited(cp, j, lo - 1.0) == lo + m and _limited(cp, j, hi + 1.0) == hi - m
         mid = 0.5 * (lo + hi)
         assert _limited(cp, j, mid) == mid  # inside: untouched
-    off = build("paper-repro-v1", preset("pca-search")).model[10]
+    off = build("paper-repro-v1", preset("pca-search")).model.cp
     assert _limited(off, 1, -5.0) == -5.0  # off: the command itself
 
 

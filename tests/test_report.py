@@ -206,3 +206,23 @@ def test_superseded_presets_are_committed_rows_checked_on_a_seeded_sample(tmp_pa
     _, store = _campaign("directions-v1", out, 1.0, None, True, False, full=False, records=records)
     assert not isinstance(store, Merged) and not records[0].verified
     assert any(d.endswith(": IAE_h") for d in records[0].differing)
+
+
+def test_a_superseded_preset_after_others_in_its_plan_is_checked_by_name_not_position(tmp_path, monkeypatch):
+    """mc-directions-fresh-v2 lists pca-guarded-v2 second: its rows flown alone sit at another position, which is
+    not a difference; the merged table equals the whole plan's."""
+    import pandas as pd
+
+    import hfvlab.reproduction_record as rr
+    from hfvlab.reproduce import _campaign
+    from hfvlab.reproduction_record import Merged
+
+    out = tmp_path / "campaigns"
+    _, whole = _campaign("mc-directions-fresh-v2", out, 0.5, 6, True, False, full=True)
+    monkeypatch.setattr(rr, "RECORD_DIR", tmp_path / "superseded")
+    records: list = []
+    _, merged = _campaign("mc-directions-fresh-v2", out, 0.5, 6, True, False, full=False, records=records)
+    assert isinstance(merged, Merged) and records[0].verified and records[0].controllers == ("pca-guarded-v2",)
+    a, b = whole.load(), merged.load()
+    cols = [c for c in a.columns if c not in ("wall_time_s", "cached")]
+    pd.testing.assert_frame_equal(a[cols], b[cols], check_exact=True)

@@ -29,8 +29,9 @@ SUPERSEDED = ("pca-repro-v1", "pca-guarded-v2")
 RECORD_DIR = Path(__file__).resolve().parent / "data" / "superseded"
 CHECK_SHARE = 0.1
 """Share of a plan's samples on which the superseded rows are flown again (at least 2)."""
-_SKIP = ("wall_time_s", "cached", "package_version")
-"""Columns a re-flown row may differ in (the time it took, whether it was copied, the version label)."""
+_SKIP = ("wall_time_s", "cached", "package_version", "controller_index")
+"""Columns a re-flown row may differ in (the time it took, whether it was copied, the version label, its position
+among the controllers of the plan flown)."""
 
 
 def split(plan: Any) -> tuple[Any, Any] | None:

@@ -10,6 +10,7 @@ flown is a row with its status and message.
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import logging
 import math
@@ -40,11 +41,22 @@ FEASIBILITY_FIELDS = ("feasible", "infeasible_signals", "alpha_needed_min_deg", 
 
 
 def _content(sc: Any) -> dict[str, Any]:
-    """A scenario's mapping without what names it (its id and description): what the flight depends on."""
+    """A scenario's mapping without what names it (its id and description): what the flight depends on; a parameter
+    file is named by its contents (a relative path means different files in different plans' folders)."""
     m = sc.to_mapping()
     m.pop("id", None)
     m.pop("description", None)
+    path = Path(str(sc.params))
+    if path.suffix == ".toml" and path.is_file():
+        m["params"] = _file_sha(str(path.resolve()), path.stat().st_mtime_ns)
     return m
+
+
+@functools.lru_cache(maxsize=64)
+def _file_sha(path: str, mtime_ns: int) -> str:
+    import hashlib
+
+    return "sha256:" + hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def _digest(obj: Any) -> str:
@@ -320,11 +332,14 @@ def _prewarm(plan: CampaignPlan) -> None:
 
     sc = plan.sample(0).scenario.with_simulation(horizon_s=0.002, dt_s=1e-3)
     family = [c.config for c in plan.controllers if isinstance(c.config, ControllerConfig)]
-    try:
-        if family:  # plug-ins compile in each process anyway (their loop is specialised per step function)
-            simulate(sc, family[0])
-    except InputError:
-        pass
+    # a compiled plug-in's loop is cached on disk per plug-in source (hfvlab.sim.plugin_cache): compiled here once,
+    # the workers of this machine load it
+    plugins = [c.config for c in plan.controllers if getattr(c.config, "compiled", False)]
+    for cfg in family[:1] + plugins:
+        try:
+            simulate(sc, cfg)
+        except Exception:  # noqa: BLE001 - a broken configuration or plug-in is its samples' rows to report
+            pass
     if plan.feasibility:
         from ..plant.trim import solve_inputs
         from ..sim.setup import plant_for

@@ -9,15 +9,11 @@ composition around a plug-in's ``step``. Both are plain Python that Numba compil
 them compiled (:func:`run_family`, :func:`plugin_runner`) and, for checking and reading, interpreted
 (:class:`ReadableClosedLoop`, ``simulate(..., compiled=False)``) - the same source either way.
 
-The model tuples they read are built by :mod:`hfvlab.sim.setup`:
-
-- family: ``(P, A, RV, RH, HW, NOISE, HIST, HPTR, XM, KL, CP, RULES, ref, fin, phi, mem)``, the plant,
-  actuator and reference vectors, the hardware arrays (:class:`hfvlab.sim.hardware.Hardware`), the
-  layout offsets, the controller parameters and rule centres, and scratch for the references, the
-  fuzzy inputs and the fuzzy basis, and the sign search's growth-test samples
-  (:func:`hfvlab.control.family.sign_search`);
-- plug-in: ``(P, A, RV, RH, HW, NOISE, HIST, HPTR, XM, KL, p, ref)``, with the plug-in's parameter
-  vector ``p``.
+The arrays they read are built by :mod:`hfvlab.sim.setup` into named bundles read by name
+(:mod:`hfvlab.sim.bundles`): :class:`~hfvlab.sim.bundles.FamilyModel` for the family (the plant, actuator and
+reference vectors, the hardware arrays, the layout offsets, the controller parameters and rule centres, scratch for
+the references, fuzzy inputs and basis, and the sign search's growth-test samples) and
+:class:`~hfvlab.sim.bundles.PluginModel` for a plug-in (the same up to the layout, then the plug-in's parameters).
 """
 
 from __future__ import annotations
@@ -70,11 +66,11 @@ def _references(x: np.ndarray, kl: np.ndarray, RV: np.ndarray, RH: np.ndarray, x
 
 
 @register_jitable
-def _actuators_and_plant(t: float, x: np.ndarray, Phi_cmd: float, de_cmd: float, model: tuple, ref: np.ndarray,
+def _actuators_and_plant(t: float, x: np.ndarray, Phi_cmd: float, de_cmd: float, model: Any, ref: np.ndarray,
                          xdot: np.ndarray, sig: np.ndarray) -> None:  # fmt: skip
     """Input delay, faults and saturation (D10, D11) and actuator dynamics on the commands, the plant
     (1)-(12), the closed loop's signals."""
-    P, A, hw, hist, hptr, kl = model[0], model[1], model[4], model[6], model[7], model[9]
+    P, A, hw, hist, hptr, kl = model.P, model.A, model.hw, model.hist, model.hptr, model.kl
     Phi, de = actuators(t, x, kl[KL.ac], Phi_cmd, de_cmd, hw, A, hist, hptr, xdot)
     rhs_into(t, x, Phi, de, P, xdot)  # the plant occupies x[:n_plant] and reads/writes only those
     sig[LS.Phi_cmd] = Phi_cmd
@@ -88,7 +84,7 @@ def _actuators_and_plant(t: float, x: np.ndarray, Phi_cmd: float, de_cmd: float,
 
 
 @register_jitable
-def family_rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.ndarray) -> None:
+def family_rhs(t: float, x: np.ndarray, model: Any, xdot: np.ndarray, sig: np.ndarray) -> None:
     """x' of the closed loop with the controller family at (t, x); the recorded signals into ``sig``.
 
     Parameters
@@ -97,8 +93,8 @@ def family_rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.
         Time [s].
     x : ndarray, shape (nx,)
         Closed-loop state (:class:`~hfvlab.sim.layout.ClosedLoopLayout`).
-    model : tuple
-        ``(P, A, RV, RH, HW, NOISE, HIST, HPTR, XM, KL, CP, RULES, ref, fin, phi, mem)`` (the module docstring).
+    model : FamilyModel
+        The arrays the closed loop reads, by name (:class:`hfvlab.sim.bundles.FamilyModel`).
     xdot : ndarray, shape (nx,)
         Output: x'.
     sig : ndarray, shape (SIGNALS_SIZE,)
@@ -108,7 +104,8 @@ def family_rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.
     ----------
     Lv et al., references (Section V), control laws (25)-(51), plant (1)-(12).
     """
-    RV, RH, hw, noise, hist, hptr, xm, kl, cp, rules, ref, fin, phi = model[2:15]
+    RV, RH, hw, noise, hist, hptr, xm = model.RV, model.RH, model.hw, model.noise, model.hist, model.hptr, model.xm
+    kl, cp, rules, ref, fin, phi = model.kl, model.cp, model.rules, model.ref, model.fin, model.phi
     _references(x, kl, RV, RH, xdot, ref)
     y = measure(t, x, hw, noise, hist, hptr, xm)  # x itself when no sensor option is on
     Phi_cmd, de_cmd = family_law(t, y, xdot, kl[KL.co], ref, cp, rules, sig, FAMILY_SIGNALS, fin, phi)
@@ -116,17 +113,17 @@ def family_rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.
 
 
 @register_jitable
-def family_jumps(t: float, x: np.ndarray, model: tuple) -> bool:
+def family_jumps(t: float, x: np.ndarray, model: Any) -> bool:
     """The family's discrete events after an accepted step: the supervisory sign search, when it is on."""
-    kl, cp = model[9], model[10]
-    return sign_search(t, x, kl[KL.co], x[kl[KL.rv]], cp, model[15])
+    kl = model.kl
+    return sign_search(t, x, kl[KL.co], x[kl[KL.rv]], model.cp, model.mem)
 
 
 @register_jitable
-def history(t: float, x: np.ndarray, sig: np.ndarray, model: tuple, clear: bool) -> None:
+def history(t: float, x: np.ndarray, sig: np.ndarray, model: Any, clear: bool) -> None:
     """Keep the commands and the rigid state at an accepted point for the delays (nothing when there are
     none); ``clear`` instead forgets the history (the start of a run, before the first evaluation)."""
-    hw, hist, hptr = model[4], model[6], model[7]
+    hw, hist, hptr = model.hw, model.hist, model.hptr
     if clear:
         history_clear(hptr)
     else:
@@ -134,11 +131,11 @@ def history(t: float, x: np.ndarray, sig: np.ndarray, model: tuple, clear: bool)
 
 
 @register_jitable
-def family_history(t: float, x: np.ndarray, sig: np.ndarray, model: tuple, clear: bool) -> None:
+def family_history(t: float, x: np.ndarray, sig: np.ndarray, model: Any, clear: bool) -> None:
     """:func:`history` of the family's loop; at the start of a run it also empties the sign search's growth-test
-    samples (``model[15]``, the loop's only memory outside its state), so every run starts alike."""
+    samples (``model.mem``, the loop's only memory outside its state), so every run starts alike."""
     if clear:
-        mem = model[15]
+        mem = model.mem
         for i in range(mem.shape[0]):
             for j in range(mem.shape[1]):
                 mem[i, j] = 0.0
@@ -146,12 +143,9 @@ def family_history(t: float, x: np.ndarray, sig: np.ndarray, model: tuple, clear
 
 
 @njit(**JIT_OPTIONS)
-def run_family(model: tuple, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray, xmax: np.ndarray,
-               box: np.ndarray, env: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray, rec_sig: np.ndarray,
-               acc: np.ndarray, ev: np.ndarray, ws: tuple) -> int:  # fmt: skip
+def run_family(flight: Any, rec: Any, ws: tuple) -> int:
     """:func:`hfvlab.sim.integrate.integrate` of :func:`family_rhs`, compiled (once, cached on disk)."""
-    return integrate(family_rhs, family_jumps, family_history, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev,
-                     ws)  # fmt: skip
+    return integrate(family_rhs, family_jumps, family_history, flight, rec, ws)
 
 
 def plugin_rhs(step: Any) -> Any:
@@ -169,8 +163,9 @@ def plugin_rhs(step: Any) -> Any:
         the family's signals (N_i, beta, ...) are NaN.
     """
 
-    def rhs(t: float, x: np.ndarray, model: tuple, xdot: np.ndarray, sig: np.ndarray) -> None:
-        RV, RH, hw, noise, hist, hptr, xm, kl, p, ref = model[2:]
+    def rhs(t: float, x: np.ndarray, model: Any, xdot: np.ndarray, sig: np.ndarray) -> None:
+        RV, RH, hw, noise, hist, hptr, xm = model.RV, model.RH, model.hw, model.noise, model.hist, model.hptr, model.xm
+        kl, p, ref = model.kl, model.p, model.ref
         _references(x, kl, RV, RH, xdot, ref)
         co = kl[KL.co]
         n = kl[KL.ac]
@@ -187,8 +182,8 @@ def plugin_runner(step: Any) -> Any:
     """The loop compiled around a compiled plug-in ``step`` (not cached on disk: it belongs to the user's module)."""
     rhs = plugin_rhs(step)
 
-    def run(model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
-        return integrate(rhs, no_jumps, history, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+    def run(flight, rec, ws):
+        return integrate(rhs, no_jumps, history, flight, rec, ws)
 
     return njit(error_model="numpy")(run)
 

@@ -97,9 +97,10 @@ class Hardware:
     hptr: np.ndarray
     xm: np.ndarray
 
-    def arrays(self) -> tuple[np.ndarray, ...]:
-        """``(hw, noise, hist, hptr, xm)``, as placed in the closed loop's model tuple."""
-        return (self.hw, self.noise, self.hist, self.hptr, self.xm)
+    def arrays(self) -> dict[str, np.ndarray]:
+        """``hw``, ``noise``, ``hist``, ``hptr``, ``xm`` by name, the fields of the closed loop's model bundle
+        (:class:`hfvlab.sim.bundles.FamilyModel`)."""
+        return {"hw": self.hw, "noise": self.noise, "hist": self.hist, "hptr": self.hptr, "xm": self.xm}
 
     @property
     def max_step_s(self) -> float:

@@ -267,7 +267,7 @@ def _crossing(R: np.ndarray, st: int, j: int, xmax: np.ndarray, box: np.ndarray,
 
 
 @register_jitable
-def no_jumps(t: float, x: np.ndarray, model: tuple) -> bool:
+def no_jumps(t: float, x: np.ndarray, model: object) -> bool:
     """A closed loop without discrete events."""
     return False
 
@@ -362,9 +362,7 @@ def _dense_coefficients(method: int, h: float, x: np.ndarray, xn: np.ndarray, K:
 
 # ---- the loop ------------------------------------------------------------------------------------------
 @register_jitable
-def integrate(rhs, jumps, history, model, x0: np.ndarray, opts: np.ndarray, atol: np.ndarray, xmax: np.ndarray,
-              box: np.ndarray, env: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray, rec_sig: np.ndarray,
-              acc: np.ndarray, ev: np.ndarray, ws: tuple) -> int:  # fmt: skip
+def integrate(rhs, jumps, history, flight, rec, ws: tuple) -> int:
     """Integrate ``x' = rhs(t, x)`` from ``opts.t0`` to ``opts.t_end``, recording, accumulating and checking.
 
     Parameters
@@ -378,24 +376,14 @@ def integrate(rhs, jumps, history, model, x0: np.ndarray, opts: np.ndarray, atol
         ``history(t, x, sig, model, False)`` is told every accepted point (after its jumps) and its signals
         (the delays of :mod:`hfvlab.sim.hardware` keep them); ``history(t0, x0, sig, model, True)`` before the
         first evaluation forgets an earlier run's.
-    model : tuple
-        Passed to ``rhs`` unchanged (the closed loop's arrays).
-    x0 : ndarray, shape (nx,)
-        Initial state.
-    opts : ndarray
-        Options (:data:`OPTIONS`).
-    atol : ndarray, shape (nx,)
-        DOPRI5 absolute tolerances, in each state's unit.
-    xmax : ndarray, shape (nx,)
-        |x_j| above xmax_j ends the run (NUSSBAUM_OVERFLOW; inf where there is no such limit).
-    box, env : ndarray, shape (5, 2)
-        Constraint box and divergence envelope (lo, hi) of V, h, gamma, alpha, Q [ft/s, ft, rad, rad, rad/s].
-    rec_t, rec_x, rec_sig : ndarray, shapes (n,), (n, nx), (n, n_sig)
-        Output: the recording (n from :func:`record_capacity`).
-    acc : ndarray, shape (ACCUMULATORS.size,)
-        Output (zero on entry): the metric accumulators (:func:`hfvlab.metrics.accumulate`).
-    ev : ndarray, shape (EVENTS.size,)
-        Output: status, failure and first violation (time, state index), rows recorded, steps.
+    flight : Flight
+        The closed loop's arrays (``model``, passed to ``rhs`` unchanged), the initial state ``x0``, the options
+        ``opts`` (:data:`OPTIONS`), the tolerances ``atol`` and the limits ``xmax``, ``box``, ``env``
+        (:class:`hfvlab.sim.bundles.Flight`).
+    rec : Recording
+        Output: the records ``t``, ``x``, ``sig`` (n rows from :func:`record_capacity`), the metric accumulators
+        ``acc`` (zero on entry, :func:`hfvlab.metrics.accumulate`) and the events ``ev`` (:data:`EVENTS`)
+        (:class:`hfvlab.sim.bundles.Recording`).
     ws : tuple
         Scratch arrays from :func:`workspace`.
 
@@ -404,9 +392,9 @@ def integrate(rhs, jumps, history, model, x0: np.ndarray, opts: np.ndarray, atol
     int
         The status code (:class:`hfvlab.sim.result.Status`).
     """
-    if int(opts[_O.method]) == _RK4:
-        return _rk4(rhs, jumps, history, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
-    return _adaptive(rhs, jumps, history, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws)
+    if int(flight.opts[_O.method]) == _RK4:
+        return _rk4(rhs, jumps, history, flight, rec, ws)
+    return _adaptive(rhs, jumps, history, flight, rec, ws)
 
 
 @register_jitable
@@ -428,13 +416,15 @@ def _finish(ev: np.ndarray, status: int, fail_t: float, fail_j: int, viol_t: flo
 
 
 @register_jitable
-def _rk4(rhs, jumps, history, model, x0, opts, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
+def _rk4(rhs, jumps, history, flight, rec, ws):
     """Classical RK4 at the fixed step ``opts.dt``, recording every ``opts.record_every`` steps (D8).
 
     A step whose new state fails a check ends the run there (time t0 + (k + 1) dt); the last good state
     and the state reached are the last two records. A step whose stages left the box and gave NaN is a
     constraint violation when the run stops at violations (the barrier laws are undefined outside).
     """
+    model, x0, opts, xmax, box, env = flight.model, flight.x0, flight.opts, flight.xmax, flight.box, flight.env
+    rec_t, rec_x, rec_sig, acc, ev = rec.t, rec.x, rec.sig, rec.acc, rec.ev
     x, xn, xs, K, _R, sig, _sig_n, sig_s = ws
     nx = x0.shape[0]
     for j in range(nx):
@@ -512,9 +502,12 @@ def _rk4(rhs, jumps, history, model, x0, opts, xmax, box, env, rec_t, rec_x, rec
 
 
 @register_jitable
-def _adaptive(rhs, jumps, history, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
+def _adaptive(rhs, jumps, history, flight, rec, ws):
     """An embedded pair (DOPRI5 or BS3) with error control per state, PI step control, breakpoints, dense output
     and events."""
+    model, x0, opts, atol = flight.model, flight.x0, flight.opts, flight.atol
+    xmax, box, env = flight.xmax, flight.box, flight.env
+    rec_t, rec_x, rec_sig, acc, ev = rec.t, rec.x, rec.sig, rec.acc, rec.ev
     x, xn, xs, K, R, sig, sig_n, sig_s = ws
     nx = x0.shape[0]
     t0 = opts[_O.t0]

@@ -39,9 +39,8 @@ rhs = plugin_rhs(STEPS[{key!r}])
 
 
 @njit(cache=True, error_model="numpy")
-def run(model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev, ws):
-    return integrate(rhs, no_jumps, history, model, x0, opts, atol, xmax, box, env, rec_t, rec_x, rec_sig, acc, ev,
-                     ws)
+def run(flight, rec, ws):
+    return integrate(rhs, no_jumps, history, flight, rec, ws)
 '''
 
 

@@ -28,6 +28,7 @@ from ..reference import ReferenceFilter, step_response
 from ..scenarios.registry import resolve_scenario
 from ..scenarios.scenario import Scenario
 from . import hardware
+from .bundles import FamilyModel, PluginModel
 from .closed_loop import family_history, family_jumps, family_rhs, history, plugin_rhs
 from .integrate import no_jumps
 from .layout import ClosedLoopLayout
@@ -59,8 +60,8 @@ class ClosedLoop:
         Initial closed-loop state.
     stop_on_violation : bool
         End the run at the first constraint violation.
-    model : tuple
-        The arrays the right-hand side reads (:mod:`hfvlab.sim.closed_loop`).
+    model : FamilyModel or PluginModel
+        The arrays the right-hand side reads, by name (:mod:`hfvlab.sim.bundles`).
     rhs : function
         The closed loop's right-hand side ``rhs(t, x, model, xdot, sig)`` (plain Python, compilable).
     jumps : function
@@ -85,7 +86,7 @@ class ClosedLoop:
     layout: ClosedLoopLayout
     x0: np.ndarray
     stop_on_violation: bool
-    model: tuple[Any, ...]
+    model: FamilyModel | PluginModel
     rhs: Any
     jumps: Any
     history: Any
@@ -98,7 +99,7 @@ class ClosedLoop:
     @property
     def P(self) -> np.ndarray:
         """The flat plant vector (:func:`hfvlab.plant.flat.pack_parameters`), the model's first array."""
-        return self.model[0]
+        return self.model.P
 
     @property
     def is_plugin(self) -> bool:
@@ -328,7 +329,7 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
             raise InputError(f"controller {ctrl.name}: initial_state must return {len(ctrl.state_names)} finite "
                              f"values (one per state_names entry), got {xc0!r}")  # fmt: skip
         p = np.ascontiguousarray(np.asarray(ctrl.parameters(setup), dtype=float))
-        law: tuple[Any, ...] = (p, np.empty(6))
+        law: dict[str, Any] = {"p": p, "ref": np.empty(6)}
         rhs = plugin_rhs(ctrl.step)
         jumps, hist = no_jumps, history
         resolved = None
@@ -338,8 +339,8 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
         rc = resolve(ctrl, parts.context)
         layout = ClosedLoopLayout.for_family(parts.params.n_modes, refs.V.order, refs.h.order, rc.n_rules, n_act)
         xc0 = initial_state(rc, x_plant, ref0)
-        law = (pack_parameters(rc), np.ascontiguousarray(rc.rules), np.empty(6), np.empty(MAX_FUZZY_INPUTS),
-               np.empty(rc.n_rules), np.zeros((4, SEARCH_MEMORY)))  # fmt: skip
+        law = {"cp": pack_parameters(rc), "rules": np.ascontiguousarray(rc.rules), "ref": np.empty(6),
+               "fin": np.empty(MAX_FUZZY_INPUTS), "phi": np.empty(rc.n_rules), "mem": np.zeros((4, SEARCH_MEMORY))}  # fmt: skip
         rhs = family_rhs
         jumps, hist = family_jumps, family_history
         resolved = rc
@@ -355,7 +356,9 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
             xmax[om] = ctrl.omega_max
     hw = _hardware(sc, tr, x_plant, layout.size)
     # the arrays every closed loop reads (:mod:`hfvlab.sim.closed_loop`), then the controller's own
-    model = (plant.pack(), plant.pack_actuators(), refs.V.pack(), refs.h.pack(), *hw.arrays(), layout.offsets(), *law)
+    common = {"P": plant.pack(), "A": plant.pack_actuators(), "RV": refs.V.pack(), "RH": refs.h.pack(), **hw.arrays(),
+              "kl": layout.offsets()}  # fmt: skip
+    model = PluginModel(**common, **law) if isinstance(ctrl, ControllerPlugin) else FamilyModel(**common, **law)
     x0 = np.zeros(layout.size)
     x0[layout.slice("plant")] = x_plant
     x0[layout.ref_V] = refs.V.initial_state()

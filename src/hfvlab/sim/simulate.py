@@ -20,8 +20,9 @@ from .. import __version__
 from ..control.config import ControllerConfig
 from ..control.plugin import ControllerPlugin
 from ..errors import InputError
-from ..metrics import ACCUMULATORS, indices_from_accumulators, margins_from_accumulators
+from ..metrics import indices_from_accumulators, margins_from_accumulators
 from ..scenarios.scenario import Scenario, SimulationSettings
+from .bundles import Flight, recording
 from .closed_loop import plugin_runner, run_family
 from .integrate import EVENTS, METHODS, OPTIONS, integrate, record_capacity, workspace
 from .layout import SIGNALS_SIZE
@@ -97,7 +98,7 @@ def integration_options(sim: SimulationSettings, cl: ClosedLoop) -> tuple[np.nda
     return opts, atol, record
 
 
-def _family_ready(model: tuple[Any, ...], x0: np.ndarray, xmax: np.ndarray, box: np.ndarray, env: np.ndarray) -> None:
+def _family_ready(model: Any, x0: np.ndarray, xmax: np.ndarray, box: np.ndarray, env: np.ndarray) -> None:
     """Discard stale machine code, then compile or load the family's loop (so ``wall_time_s`` is the flight alone)."""
     global _fresh
     if _fresh:
@@ -122,7 +123,7 @@ def ensure_compiled() -> None:
     _family_ready(cl.model, cl.x0, cl.xmax, cl.BOX, cl.ENV)
 
 
-def _warm_up(entry: Any, model: tuple[Any, ...], x0: np.ndarray, xmax: np.ndarray, box: np.ndarray,
+def _warm_up(entry: Any, model: Any, x0: np.ndarray, xmax: np.ndarray, box: np.ndarray,
              env: np.ndarray) -> None:  # fmt: skip
     """Compile (or load) a compiled loop with a two-step flight into scratch buffers."""
     nx = x0.size
@@ -130,10 +131,9 @@ def _warm_up(entry: Any, model: tuple[Any, ...], x0: np.ndarray, xmax: np.ndarra
                          "record_dt": 1e-3, "rtol": 0.0, "h_max": 1e-3, "h_min": 1e-12, "event_tol": 1e-5,
                          "safety": 0.9, "pi_beta": 0.04, "max_steps": 100, "max_step_rate": 1e9,
                          "stiff_window": 1.0, "stop_on_violation": 1.0, "breaks": [math.inf, math.inf]})  # fmt: skip
-    n = record_capacity(opts)
+    rec = recording(record_capacity(opts), nx, SIGNALS_SIZE, EVENTS.size)
     with np.errstate(all="ignore"):
-        entry(model, x0, opts, np.ones(nx), xmax, box, env, np.empty(n), np.empty((n, nx)), np.empty((n, SIGNALS_SIZE)),
-              np.zeros(ACCUMULATORS.size), np.zeros(EVENTS.size), workspace(nx, SIGNALS_SIZE))  # fmt: skip
+        entry(Flight(model, x0, opts, np.ones(nx), xmax, box, env), rec, workspace(nx, SIGNALS_SIZE))
 
 
 def simulate(
@@ -240,30 +240,25 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
     if method["method"] == "rk4" and sim.n_steps < 1:
         raise InputError(f"simulation: horizon_s = {sim.horizon_s} is shorter than one step dt_s = {sim.dt_s}")
     nx = cl.layout.size
-    n_rec = record_capacity(opts)
-    rec_t = np.empty(n_rec)
-    rec_x = np.empty((n_rec, nx))
-    rec_sig = np.empty((n_rec, SIGNALS_SIZE))
-    acc = np.zeros(ACCUMULATORS.size)
-    ev = np.zeros(EVENTS.size)
+    rec = recording(record_capacity(opts), nx, SIGNALS_SIZE, EVENTS.size)
+    flight = Flight(cl.model, cl.x0, opts, atol, cl.xmax, cl.BOX, cl.ENV)
     ws = workspace(nx, SIGNALS_SIZE)
-    args = (cl.model, cl.x0, opts, atol, cl.xmax, cl.BOX, cl.ENV, rec_t, rec_x, rec_sig, acc, ev, ws)
     compiled_step = compiled and (not cl.is_plugin or cl.config.compiled)  # type: ignore[union-attr]
     try:
         if not compiled_step:
             wall = time.perf_counter()
             with np.errstate(all="ignore"):  # IEEE results, as in the compiled loop
-                integrate(cl.rhs, cl.jumps, cl.history, *args)
+                integrate(cl.rhs, cl.jumps, cl.history, flight, rec, ws)
         elif cl.is_plugin:
             runner = _plugin_runner(cl.config.step)  # type: ignore[union-attr]
             if not runner.signatures:  # compile before timing
                 _warm_up(runner, cl.model, cl.x0, cl.xmax, cl.BOX, cl.ENV)
             wall = time.perf_counter()
-            runner(*args)
+            runner(flight, rec, ws)
         else:
             _family_ready(cl.model, cl.x0, cl.xmax, cl.BOX, cl.ENV)
             wall = time.perf_counter()
-            run_family(*args)
+            run_family(flight, rec, ws)
         wall = time.perf_counter() - wall
     except InputError:
         raise
@@ -273,7 +268,7 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
         first = str(exc).splitlines()[0] if str(exc) else ""
         raise InputError(f"controller {cl.config.name}: its step function failed: {type(exc).__name__}: "
                          f"{first}") from None  # fmt: skip
-    return result_from_run(cl, rec_t, rec_x, rec_sig, acc, ev, method, wall, compiled_step)
+    return result_from_run(cl, rec.t, rec.x, rec.sig, rec.acc, rec.ev, method, wall, compiled_step)
 
 
 PLUGIN_COMPILE_S = 35
