@@ -332,14 +332,11 @@ def _prewarm(plan: CampaignPlan) -> None:
 
     sc = plan.sample(0).scenario.with_simulation(horizon_s=0.002, dt_s=1e-3)
     family = [c.config for c in plan.controllers if isinstance(c.config, ControllerConfig)]
-    # a compiled plug-in's loop is cached on disk per plug-in source (hfvlab.sim.plugin_cache): compiled here once,
-    # the workers of this machine load it
-    plugins = [c.config for c in plan.controllers if getattr(c.config, "compiled", False)]
-    for cfg in family[:1] + plugins:
-        try:
-            simulate(sc, cfg)
-        except Exception:  # noqa: BLE001 - a broken configuration or plug-in is its samples' rows to report
-            pass
+    try:
+        if family:  # a plug-in's own code never runs in the client (it may be what kills its worker)
+            simulate(sc, family[0])
+    except InputError:
+        pass
     if plan.feasibility:
         from ..plant.trim import solve_inputs
         from ..sim.setup import plant_for
