@@ -172,7 +172,8 @@ def test_the_command_line_exits_2_with_one_line(tmp_path_factory, capsys, path, 
     f.write_text(tomli_w.dumps(t))
     out = tmp_path_factory.mktemp("o")
     try:  # what the library says of the file decides what the command line must do (the closed loop built, as
-        prepare(Scenario.from_mapping(t), "cub", horizon=0.05)  # simulate builds it: the trim inside the box)
+        # simulate builds it: the trim inside the box; a relative parameter path read from the file's folder)
+        prepare(f, "cub", horizon=0.05)
         refused = None
     except InputError as exc:
         refused = exc
