@@ -133,7 +133,7 @@ def ensure_fresh(dispatcher: Any) -> None:
 
 
 _plant_checked = False
-PLANT_COMPILE_S = 40
+PLANT_COMPILE_S = 20
 """What compiling the plant's functions takes from cold on a 2-core machine [s] (quoted when it happens)."""
 
 
