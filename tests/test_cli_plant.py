@@ -49,13 +49,18 @@ def test_bad_input_exits_2_with_one_line(capsys, argv, message):
     assert message in err and "Traceback" not in err
 
 
-def test_installed_entry_point_reports_errors_without_traceback():
-    proc = subprocess.run(
-        [sys.executable, "-m", "hfvlab.cli", "trim", "--params", "rigid", "--V", "7700", "--h", "1e9"],
-        capture_output=True,
-        text=True,
-    )
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr and proc.stderr.startswith("hfvlab: error:")
+def test_installed_entry_point_reports_errors_without_traceback(tmp_path):
+    # from an empty compilation cache (a fresh clone's): the bad trim point is refused before anything compiles,
+    # so the one line is the error, not an announcement of a compilation that is not going to happen
+    import os
+
+    for argv in (["trim", "--params", "rigid", "--V", "7700", "--h", "1e9"],
+                 ["linearize", "--params", "rigid", "--V", "-5", "--h", "88000"],
+                 ["params", "check", "rigid", "--V", "7700", "--h", "1e9"]):  # fmt: skip
+        proc = subprocess.run([sys.executable, "-m", "hfvlab.cli", *argv], capture_output=True, text=True,
+                              env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")})  # fmt: skip
+        assert proc.returncode == 2, proc.stderr
+        assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("hfvlab: error: trim."), proc.stderr
 
 
 def test_every_command_has_help_with_an_example(capsys):

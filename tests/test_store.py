@@ -98,7 +98,9 @@ def test_ctrl_c_on_a_dask_run_is_one_line_and_status_130_and_loses_nothing(tmp_p
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     took = time.time() - t_int
-    assert proc.returncode == 130 and err == "hfvlab: interrupted\n", err
+    # one line for the interruption; before it, only the announcement of a compilation from a cold cache
+    said = [line for line in err.splitlines() if not line.startswith("hfvlab: compiling the closed loop (once per")]
+    assert proc.returncode == 130 and said == ["hfvlab: interrupted"], err
     assert took < 5.0  # not waiting for the running tasks (measured: 0.6 s)
     done = CampaignStore(out).done_chunks()
     assert 2 <= len(done) < 40

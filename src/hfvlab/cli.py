@@ -64,9 +64,12 @@ def _cmd_params_show(args: argparse.Namespace) -> int:
 
 def _cmd_params_check(args: argparse.Namespace) -> int:
     from .plant import load_parameters, trim
+    from .plant.trim import check_trim_point
 
     p = load_parameters(args.set)
+    check_trim_point(args.V, args.h)
     print(f"{p.name}: valid ({p.n_modes} modes, canard: {'yes' if p.has_canard else 'no'}) from {p.origin}")
+    _plant_compiled()
     r = trim(p, args.V, args.h)
     print(_trim_text(r))
     return 0
@@ -85,13 +88,15 @@ def _plant_compiled() -> None:
     """Load (or compile, saying so and how long it takes) the plant's compiled functions before a trim."""
     from .sim.cache import ensure_plant_fresh
 
-    ensure_plant_fresh()
+    ensure_plant_fresh(announce=True)
 
 
 def _cmd_trim(args: argparse.Namespace) -> int:
     from .plant import load_parameters, trim
+    from .plant.trim import check_trim_point
 
-    params = load_parameters(args.params)  # a bad file is refused before anything compiles
+    params = load_parameters(args.params)  # a bad file or trim point is refused before anything compiles
+    check_trim_point(args.V, args.h)
     _plant_compiled()
     r = trim(params, args.V, args.h)
     if args.json:
@@ -106,7 +111,10 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
     from .plant import load_parameters
 
     out = output_folder(args.plot, "--plot") if args.plot else None  # checked before any work
+    from .plant.trim import check_trim_point
+
     params = load_parameters(args.params)
+    check_trim_point(args.V, args.h)
     _plant_compiled()
     lin = linearize(params, args.V, args.h, outputs=tuple(args.outputs))
     print(json.dumps(lin.as_dict(), indent=2) if args.json else lin.summary())

@@ -266,6 +266,26 @@ def _jac_core(x: np.ndarray, u: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, 
     return A, B
 
 
+def check_trim_point(V_ft_s: float, h_ft: float) -> None:
+    """Refuse a trim point outside the model's range, before anything is compiled or solved.
+
+    Parameters
+    ----------
+    V_ft_s : float
+        Speed [ft/s], accepted in (0, 30000].
+    h_ft : float
+        Altitude [ft], accepted in (-10000, 300000].
+
+    Raises
+    ------
+    ParameterError
+        One line naming the field and the accepted range.
+    """
+    for name, v, lo, hi, unit in (("V", V_ft_s, 0.0, V_MAX_FT_S, "ft/s"), ("h", h_ft, H_MIN_FT, H_MAX_FT, "ft")):
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or not lo < v <= hi:
+            raise ParameterError(f"trim.{name} = {v!r} is out of range: accepted ({lo:g}, {hi:g}] {unit}")
+
+
 def trim_flat(p: np.ndarray, V_ft_s: float, h_ft: float, actuators: Actuators | None = None) -> TrimResult:
     """Trim a flat plant vector at (V, h), gamma = 0, and check the actuator limits (D10).
 
@@ -292,9 +312,7 @@ def trim_flat(p: np.ndarray, V_ft_s: float, h_ft: float, actuators: Actuators | 
     TrimError
         No trim exists, or it needs an input outside the actuator limits.
     """
-    for name, v, lo, hi, unit in (("V", V_ft_s, 0.0, V_MAX_FT_S, "ft/s"), ("h", h_ft, H_MIN_FT, H_MAX_FT, "ft")):
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or not lo < v <= hi:
-            raise ParameterError(f"trim.{name} = {v!r} is out of range: accepted ({lo:g}, {hi:g}] {unit}")
+    check_trim_point(V_ft_s, h_ft)
     res = solve_inputs(p, float(V_ft_s), float(h_ft))
     act = actuators if actuators is not None else Actuators()
     problems = []

@@ -137,10 +137,17 @@ PLANT_COMPILE_S = 20
 """What compiling the plant's functions takes from cold on a 2-core machine [s] (quoted when it happens)."""
 
 
-def ensure_plant_fresh() -> None:
+def ensure_plant_fresh(announce: bool = False) -> None:
     """:func:`ensure_fresh` for the plant's own compiled functions (the model and its Jacobian, the trim's Newton
     loop), once per process: they are cached apart from the closed loop and called before it (trims, the
-    feasibility check)."""
+    feasibility check).
+
+    Parameters
+    ----------
+    announce : bool
+        Say on stderr that they compile now, when they are not on disk (the command line's trim, linearize and
+        feasibility do; a flight says so for its closed loop instead, and a campaign's workers stay silent).
+    """
     global _plant_checked
     if _plant_checked:
         return
@@ -151,7 +158,7 @@ def ensure_plant_fresh() -> None:
 
     for dispatcher in (derivatives, _newton):  # one per cached module: dynamics.*, trim.*
         ensure_fresh(dispatcher)
-    if not all(is_cached(d) for d in (derivatives, _newton)):
+    if announce and not all(is_cached(d) for d in (derivatives, _newton)):
         print("hfvlab: compiling the plant model and its trim (once per installation and source change; about "
               f"{PLANT_COMPILE_S} s on a 2-core machine)", file=sys.stderr, flush=True)  # fmt: skip
     _plant_checked = True
