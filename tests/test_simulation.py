@@ -39,7 +39,7 @@ def _case(case):
     return sc, cfg
 
 
-@pytest.mark.parametrize("method", ["rk4", "dopri5"])
+@pytest.mark.parametrize("method", ["rk4", "dopri5", "rosw"])
 @pytest.mark.parametrize(
     ("case", "horizon"),
     [("flying", 0.4), ("pca", 0.2), ("ccb", 0.4), ("cub", 0.3), ("design", 0.25), ("jerk", 0.25)],
@@ -103,6 +103,40 @@ def test_dopri5_meets_its_tolerance_on_the_grid_and_converges():
     assert errs[0] > errs[1] > errs[2]
     assert errs[2] < 1e-6  # ft/s: tolerance 1e-8 on a typical size of 1 ft/s, a few steps' worth
     assert steps[2] / steps[0] < 1.2 * 100 ** (2 / 5)
+
+
+def test_rosw_meets_its_tolerance_on_the_grid_and_converges_with_its_order():
+    # ROS34PW2 is of order 3 (embedded 2) for any matrix in place of the Jacobian: on the linear filter the grid
+    # values are within the tolerance, the error falls with it, and the steps grow no faster than tol^(-1/3)
+    ref = ReferenceFilter(7700.0, 8700.0, omega_n_rad_s=4.0, zeta=0.7)
+    sc = scenario("paper-nominal-v1").replace(params="rigid", references=References(ref, References().h))
+    errs, steps = [], []
+    for tol in (1e-4, 1e-6, 1e-8):
+        res = simulate(sc.with_simulation(record_dt_s=0.0123), "cub", horizon=1.0, method="rosw", tolerance=tol)
+        assert res.t[-1] == pytest.approx(1.0)
+        exact = step_response(ref, res.t)
+        errs.append(np.max(np.abs(res["ref_state.V_r"] - exact[0])))
+        steps.append(res.meta["integration"]["steps"])
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 1e-6
+    assert steps[2] / steps[0] < 1.2 * 100 ** (2 / 3)
+
+
+def test_rosw_is_implicit_where_the_loop_is_stiff(monkeypatch):
+    # cub-known's attitude command filter is a -840 1/s mode from the start (the loop's Jacobian): with the
+    # implicit states the step is set by accuracy; with none (the method's explicit part alone) by stability,
+    # about three times as many steps and hundreds rejected, for the same flight
+    from hfvlab.sim import layout
+
+    def fly():
+        res = simulate("paper-repro-v1", "cub-known", horizon=10.0, method="rosw", tolerance=1e-6)
+        return res.metrics["IAE_V"], res.meta["integration"]
+
+    iae, implicit = fly()
+    monkeypatch.setattr(layout.ClosedLoopLayout, "implicit", property(lambda self: np.zeros(0, dtype=np.int64)))
+    iae_explicit, explicit = fly()
+    assert iae_explicit == pytest.approx(iae, rel=1e-5)
+    assert explicit["steps"] > 2.5 * implicit["steps"] and explicit["rejected"] > 100 > implicit["rejected"]
 
 
 def test_as_printed_pca_fails_as_found_before():

@@ -397,7 +397,7 @@ def _register_sim(sub: Any) -> None:
     si.add_argument("--dt", type=_finite, help="override the scenario's step [s]")
     si.add_argument("--horizon", type=_finite, help="override the scenario's horizon [s]")
     si.add_argument("--record-every", type=int, help="record every k-th step")
-    si.add_argument("--method", choices=("rk4", "dopri5", "bs3", "auto"),
+    si.add_argument("--method", choices=("rk4", "dopri5", "bs3", "rosw", "auto"),
                     help="integration method: rk4 (fixed step, the paper's runs), dopri5 or bs3 (error control per "
                     "state), "
                     "auto (the accuracy-controlled default that campaigns and search use); default: the scenario's")  # fmt: skip

@@ -301,7 +301,7 @@ class References:
     h: ReferenceFilter = ReferenceFilter(88000.0, 91000.0)
 
 
-METHODS = ("rk4", "dopri5", "bs3", "auto")
+METHODS = ("rk4", "dopri5", "bs3", "rosw", "auto")
 MAX_HORIZON_S = 1.0e5
 """Longest horizon [s] a scenario accepts (27.8 h; the longest built-in flight is 1000 s)."""
 MAX_RK4_STEPS = 10**9
@@ -316,7 +316,8 @@ class SimulationSettings:
 
     ``method``: ``"rk4"`` is classical RK4 at the fixed step ``dt_s`` (the paper's runs, D8);
     ``"dopri5"`` the Dormand-Prince 5(4) pair and ``"bs3"`` the Bogacki-Shampine 3(2) pair, both with
-    error control per state; ``"auto"`` the
+    error control per state; ``"rosw"`` the Rosenbrock-W method ROS34PW2, linearly implicit in the closed loop's
+    fast states, with the same error control; ``"auto"`` the
     accuracy-controlled default that campaigns and searches use (:data:`hfvlab.sim.simulate.AUTO`,
     chosen by the work-precision study of ``benchmarks/work_precision.py``).
 
@@ -334,7 +335,7 @@ class SimulationSettings:
         ``dt_s * record_every`` unless ``record_dt_s`` is given.
     stop_on_violation : {"auto", "always", "never"}
         See above.
-    method : {"rk4", "dopri5", "bs3", "auto"}
+    method : {"rk4", "dopri5", "bs3", "rosw", "auto"}
         See above.
     tolerance : float or None
         Accuracy-controlled methods: the absolute tolerance of each state is ``tolerance`` times its

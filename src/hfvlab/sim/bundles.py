@@ -33,6 +33,9 @@ class Flight(NamedTuple):
         |x_j| above xmax_j ends the run (the Nussbaum overflow of D20; inf elsewhere).
     box, env : ndarray, shape (5, 2)
         Constraint box and divergence envelope (lo, hi) of V, h, gamma, alpha, Q [ft/s, ft, rad, rad, rad/s].
+    stiff : ndarray of int64
+        The states the linearly implicit method treats implicitly (:attr:`~hfvlab.sim.layout.ClosedLoopLayout.implicit`;
+        the other methods do not read it).
     """
 
     model: Any
@@ -42,6 +45,7 @@ class Flight(NamedTuple):
     xmax: np.ndarray
     box: np.ndarray
     env: np.ndarray
+    stiff: np.ndarray
 
 
 class Recording(NamedTuple):

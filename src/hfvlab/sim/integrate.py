@@ -13,7 +13,15 @@ it with the right-hand side it is given) or interpreted (the same source run by 
   time grid from the 4th-order dense output, and events located on that output (a box, the
   divergence envelope or an overflow limit crossed inside a step, to ``event_tol``);
 - ``bs3``: the Bogacki-Shampine 3(2) pair (FSAL, 3 evaluations per step) in the same driver, with
-  the cubic Hermite interpolant as its dense output.
+  the cubic Hermite interpolant as its dense output;
+- ``rosw``: the Rosenbrock-W method ROS34PW2 of Rang and Angermann (BIT 45, 2005: 4 stages, order 3 with an
+  embedded order 2, L-stable, of its order for *any* matrix in place of the Jacobian) in the same driver, linearly
+  implicit only in the states ``flight.stiff`` (:attr:`hfvlab.sim.layout.ClosedLoopLayout.implicit`): the matrix is
+  the closed loop's Jacobian columns of those states by finite differences (one evaluation each, every
+  ``jac_every`` accepted steps and after every rejected step or jump), so the linear algebra is one LU of an m x m
+  block (m = 13 for the family) and the other states are integrated by the method's explicit part; the stage
+  point of the last stage is the next step's first (3 new evaluations per step besides the Jacobian's); dense
+  output cubic Hermite.
 
 An accuracy-controlled run that sustains more than ``max_step_rate`` steps per simulated second (an
 exponentially weighted count over the last ``stiff_window`` seconds) is given up with STEP_SIZE: the closed loop has become too stiff for an explicit
@@ -44,8 +52,8 @@ from .result import STATUS
 
 __all__ = ["METHODS", "OPTIONS", "EVENTS", "integrate", "no_jumps", "workspace", "record_capacity"]
 
-METHODS = {"rk4": 0, "dopri5": 1, "bs3": 2}
-_RK4, _DOPRI5, _BS3 = METHODS["rk4"], METHODS["dopri5"], METHODS["bs3"]
+METHODS = {"rk4": 0, "dopri5": 1, "bs3": 2, "rosw": 3}
+_RK4, _DOPRI5, _BS3, _ROSW = METHODS["rk4"], METHODS["dopri5"], METHODS["bs3"], METHODS["rosw"]
 
 OPTIONS = FlatLayout(
     "integration options",
@@ -66,6 +74,8 @@ OPTIONS = FlatLayout(
         ("max_step_rate", 1, "1/s", (), "steps per simulated second, over the window, before the run is given up"),
         ("stiff_window", 1, "s", (), "the window of simulated time over which the step rate is measured"),
         ("stop_on_violation", 1, "-", (), "1: the run ends at the first constraint violation"),
+        ("jac_every", 1, "-", (), "ROSW: accepted steps between refreshes of the implicit states' Jacobian columns"),
+        ("jac_delta", 1, "-", (), "ROSW: relative perturbation of the finite-difference Jacobian columns"),
         ("breaks", 2, "s", ("break[0]", "break[1]"), "times where the right-hand side jumps (inf: none)"),
     ],
 )
@@ -118,6 +128,22 @@ _BS_B1, _BS_B2, _BS_B3 = 2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0
 _BS_E1, _BS_E2, _BS_E3, _BS_E4 = 5.0 / 72.0, -1.0 / 12.0, -1.0 / 9.0, 1.0 / 8.0  # 3rd minus 2nd order
 
 
+# ---- ROS34PW2 (Rang, Angermann, BIT Numer. Math. 45 (2005) 761-787, Table 4.3), in the form
+#   (I - h gamma J) k_i = h f(t + c_i h, x + sum_j a_ij k_j) + h J sum_j g_ij k_j,   x_new = x + sum_i b_i k_i
+RW_GAMMA = 4.3586652150845900e-01
+RW_A = np.array([[0.0, 0.0, 0.0, 0.0],
+                 [8.7173304301691801e-01, 0.0, 0.0, 0.0],
+                 [8.4457060015369423e-01, -1.1299064236484185e-01, 0.0, 0.0],
+                 [0.0, 0.0, 1.0, 0.0]])  # fmt: skip
+RW_G = np.array([[0.0, 0.0, 0.0, 0.0],
+                 [-8.7173304301691801e-01, 0.0, 0.0, 0.0],
+                 [-9.0338057013044082e-01, 5.4180672388095326e-02, 0.0, 0.0],
+                 [2.4212380706095346e-01, -1.2232505839045147e00, 5.4526025533510214e-01, 0.0]])  # fmt: skip
+RW_B = np.array([2.4212380706095346e-01, -1.2232505839045147e00, 1.5452602553351020e00, 4.3586652150845900e-01])
+RW_BHAT = np.array([3.7810903145819369e-01, -9.6042292212423178e-02, 0.5, 2.1793326075422950e-01])
+RW_C = RW_A.sum(axis=1)
+
+
 def record_capacity(opts: np.ndarray) -> int:
     """Rows to allocate for the recording of a run with options ``opts`` (the grid, the end and a failure)."""
     span = opts[_O.t_end] - opts[_O.t0]
@@ -140,10 +166,14 @@ def workspace(nx: int, n_sig: int) -> tuple[np.ndarray, ...]:
     Returns
     -------
     tuple of ndarray
-        ``x``, ``xn``, ``xs`` (nx each), ``K`` (7, nx), ``R`` (5, nx), ``sig``, ``sig_n``, ``sig_s`` (n_sig each).
+        ``x``, ``xn``, ``xs`` (nx each), ``K`` (7, nx), ``R`` (5, nx), ``sig``, ``sig_n``, ``sig_s`` (n_sig each),
+        and for ``rosw`` ``Kw`` (4, nx) (its stage increments), ``Jc`` (nx, nx) (the Jacobian columns of the implicit
+        states), ``W`` (nx, nx) (the LU of their block) and ``js`` (3 nx + 2) (refresh flag, evaluations, pivots,
+        scratch).
     """
     return (np.empty(nx), np.empty(nx), np.empty(nx), np.empty((7, nx)), np.empty((5, nx)), np.empty(n_sig),
-            np.empty(n_sig), np.empty(n_sig))  # fmt: skip
+            np.empty(n_sig), np.empty(n_sig), np.empty((4, nx)), np.empty((nx, nx)), np.empty((nx, nx)),
+            np.empty(3 * nx + 2))  # fmt: skip
 
 
 # ---- checks ------------------------------------------------------------------------------------------------
@@ -342,10 +372,128 @@ def _try_bs3(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, bo
 
 
 @register_jitable
+def _lu_solve(W: np.ndarray, m: int, piv: np.ndarray, b: np.ndarray) -> None:
+    """Solve (LU of :func:`_lu`) x = b in place for the first m elements of ``b``."""
+    for i in range(m):
+        p = int(piv[i])
+        if p != i:
+            b[i], b[p] = b[p], b[i]
+        for k in range(i):
+            b[i] -= W[i, k] * b[k]
+    for i in range(m - 1, -1, -1):
+        for k in range(i + 1, m):
+            b[i] -= W[i, k] * b[k]
+        b[i] /= W[i, i]
+
+
+@register_jitable
+def _lu(W: np.ndarray, m: int, piv: np.ndarray) -> None:
+    """LU with partial pivoting of W[:m, :m] in place (Doolittle, rows swapped as they go; pivots in ``piv``)."""
+    for k in range(m):
+        p = k
+        for i in range(k + 1, m):
+            if abs(W[i, k]) > abs(W[p, k]):
+                p = i
+        piv[k] = p
+        if p != k:
+            for j in range(m):
+                W[k, j], W[p, j] = W[p, j], W[k, j]
+        for i in range(k + 1, m):
+            W[i, k] /= W[k, k]
+            for j in range(k + 1, m):
+                W[i, j] -= W[i, k] * W[k, j]
+
+
+@register_jitable
+def _try_rosw(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box, stiff, Kw, Jc, W, js, delta):  # fmt: skip
+    """One ROS34PW2 step from (t, x) with K[0] = f(t, x), linearly implicit in the states ``stiff``: xn, K[6] =
+    f(t_new, xn) (its signals in ``sig_n``), the increments in ``Kw``; when ``js[0]`` is set, first the Jacobian
+    columns of ``stiff`` by forward differences into ``Jc``. ``js[1]`` gets the evaluations made. Returns as
+    :func:`_try_dopri5`.
+
+    With J the matrix whose columns ``stiff`` are those of ``Jc`` (zero elsewhere), the stage equation
+    (I - h gamma J) k = r splits: k_S = (I - h gamma J_SS)^-1 r_S on the implicit states, then
+    k_N = r_N + h gamma J_NS k_S on the others (J has no columns there).
+    """
+    nx = x.shape[0]
+    m = stiff.shape[0]
+    piv = js[2 : 2 + nx]
+    kS = js[2 + nx : 2 + 2 * nx]
+    gS = js[2 + 2 * nx : 2 + 3 * nx]
+    nf = 0
+    if js[0] != 0.0:
+        for a in range(m):
+            c = stiff[a]
+            d = delta * max(1.0, abs(x[c]))
+            for j in range(nx):
+                xs[j] = x[j]
+            xs[c] = x[c] + d
+            rhs(t, xs, model, K[5], sig_s)
+            nf += 1
+            for j in range(nx):
+                Jc[j, a] = (K[5, j] - K[0, j]) / d
+        js[0] = 0.0
+    hg = h * RW_GAMMA
+    for a in range(m):
+        for b in range(m):
+            W[a, b] = (1.0 if a == b else 0.0) - hg * Jc[stiff[a], b]
+    _lu(W, m, piv)
+    stage_box = -1
+    for i in range(4):
+        if i == 0:
+            for j in range(nx):
+                Kw[0, j] = h * K[0, j]
+        else:
+            for j in range(nx):
+                acc = x[j]
+                for q in range(i):
+                    acc += RW_A[i, q] * Kw[q, j]
+                xs[j] = acc
+            if stage_box < 0:
+                stage_box = _first_outside(xs, box)
+            rhs(t + RW_C[i] * h, xs, model, K[5], sig_s)
+            nf += 1
+            for j in range(nx):
+                Kw[i, j] = h * K[5, j]
+            for a in range(m):  # + h J sum_q g_iq k_q: only the implicit states' columns
+                g = 0.0
+                for q in range(i):
+                    g += RW_G[i, q] * Kw[q, stiff[a]]
+                gS[a] = h * g
+            for a in range(m):
+                if gS[a] != 0.0:
+                    for j in range(nx):
+                        Kw[i, j] += Jc[j, a] * gS[a]
+        for a in range(m):
+            kS[a] = Kw[i, stiff[a]]
+        _lu_solve(W, m, piv, kS)
+        for a in range(m):
+            for j in range(nx):
+                Kw[i, j] += hg * Jc[j, a] * kS[a]
+        for a in range(m):
+            Kw[i, stiff[a]] = kS[a]
+    for j in range(nx):
+        xn[j] = x[j] + RW_B[0] * Kw[0, j] + RW_B[1] * Kw[1, j] + RW_B[2] * Kw[2, j] + RW_B[3] * Kw[3, j]
+    if stage_box < 0:
+        stage_box = _first_outside(xn, box)
+    rhs(t_new, xn, model, K[6], sig_n)
+    nf += 1
+    js[1] = nf
+    s2 = 0.0
+    for j in range(nx):
+        e = 0.0
+        for q in range(4):
+            e += (RW_B[q] - RW_BHAT[q]) * Kw[q, j]
+        sk = atol[j] + rtol * max(abs(x[j]), abs(xn[j]))
+        s2 += (e / sk) * (e / sk)
+    return math.sqrt(s2 / nx), stage_box
+
+
+@register_jitable
 def _dense_coefficients(method: int, h: float, x: np.ndarray, xn: np.ndarray, K: np.ndarray, R: np.ndarray) -> None:
-    """The interpolant of the last step in the form of :func:`_dense`: cubic Hermite (both pairs), plus
+    """The interpolant of the last step in the form of :func:`_dense`: cubic Hermite (every method), plus
     DOPRI5's 4th-order correction (Hairer's CONTD5)."""
-    last = 6 if method == _DOPRI5 else 3
+    last = 3 if method == _BS3 else 6
     for j in range(x.shape[0]):
         ydiff = xn[j] - x[j]
         bspl = h * K[0, j] - ydiff
@@ -425,7 +573,7 @@ def _rk4(rhs, jumps, history, flight, rec, ws):
     """
     model, x0, opts, xmax, box, env = flight.model, flight.x0, flight.opts, flight.xmax, flight.box, flight.env
     rec_t, rec_x, rec_sig, acc, ev = rec.t, rec.x, rec.sig, rec.acc, rec.ev
-    x, xn, xs, K, _R, sig, _sig_n, sig_s = ws
+    x, xn, xs, K, _R, sig, _sig_n, sig_s, _Kw, _Jc, _W, _js = ws
     nx = x0.shape[0]
     for j in range(nx):
         x[j] = x0[j]
@@ -503,12 +651,12 @@ def _rk4(rhs, jumps, history, flight, rec, ws):
 
 @register_jitable
 def _adaptive(rhs, jumps, history, flight, rec, ws):
-    """An embedded pair (DOPRI5 or BS3) with error control per state, PI step control, breakpoints, dense output
-    and events."""
+    """An embedded pair (DOPRI5, BS3 or ROSW) with error control per state, PI step control, breakpoints, dense
+    output and events."""
     model, x0, opts, atol = flight.model, flight.x0, flight.opts, flight.atol
     xmax, box, env = flight.xmax, flight.box, flight.env
     rec_t, rec_x, rec_sig, acc, ev = rec.t, rec.x, rec.sig, rec.acc, rec.ev
-    x, xn, xs, K, R, sig, sig_n, sig_s = ws
+    x, xn, xs, K, R, sig, sig_n, sig_s, Kw, Jc, W, js = ws
     nx = x0.shape[0]
     t0 = opts[_O.t0]
     t_end = opts[_O.t_end]
@@ -523,7 +671,12 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
     stop = opts[_O.stop_on_violation] != 0.0
     method = int(opts[_O.method])
     order = 4 if method == _DOPRI5 else 2  # of the error estimate
-    last = 6 if method == _DOPRI5 else 3  # the stage that is the next step's first (FSAL)
+    last = 3 if method == _BS3 else 6  # the stage that is the next step's first (FSAL)
+    stiff = flight.stiff
+    jac_every = int(opts[_O.jac_every])
+    jac_delta = opts[_O.jac_delta]
+    jac_age = 0
+    js[0] = 1.0  # the implicit method's Jacobian columns are due
     max_rate = opts[_O.max_step_rate]
     stiff_window = opts[_O.stiff_window]
     expo1 = 1.0 / (order + 1) - 0.75 * beta
@@ -572,9 +725,13 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
         if method == _DOPRI5:
             err, stage_box = _try_dopri5(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box)
             nfev += 6
-        else:
+        elif method == _BS3:
             err, stage_box = _try_bs3(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box)
             nfev += 3
+        else:
+            err, stage_box = _try_rosw(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box, stiff,
+                                       Kw, Jc, W, js, jac_delta)  # fmt: skip
+            nfev += int(js[1])
         if not (err <= 1.0):  # rejected (NaN: a stage left the domain of the right-hand side, or overflowed)
             if stop and stage_box >= 0 and not math.isfinite(err) and h <= event_tol:
                 # the laws are undefined outside the box (a barrier controller): the crossing is bracketed
@@ -598,6 +755,7 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
                 h *= 0.25
             rejected += 1
             last_rejected = True
+            js[0] = 1.0  # a rejected step refreshes the implicit method's Jacobian columns
             continue
         fac11 = err**expo1
         # ---- accepted: dense output over [t, t_new]
@@ -655,9 +813,14 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
             K[0, j] = K[last, j]
         for j in range(sig.shape[0]):
             sig[j] = sig_n[j]
+        jac_age += 1
+        if jac_age >= jac_every:
+            js[0] = 1.0
+            jac_age = 0
         if jumps(t, x, model):  # a discrete event of the controller: the derivative there is new
             rhs(t, x, model, K[0], sig)
             nfev += 1
+            js[0] = 1.0
         history(t, x, sig, model, False)
         # ---- the next step: PI control (Hairer's DOPRI5, Lund stabilisation)
         fac = fac11 / facold**beta

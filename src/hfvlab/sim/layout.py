@@ -54,6 +54,9 @@ SIGNAL_NAMES: tuple[str, ...] = LOOP_SIGNALS.names + family.SIGNALS.names
 SIGNAL_UNITS: tuple[str, ...] = LOOP_SIGNALS.units + family.SIGNALS.units
 SIGNALS_SIZE = len(SIGNAL_NAMES)
 
+IMPLICIT_CONTROLLER_STATES = ("gamma_c", "alpha_c", "Q_c")
+"""The family's states among :attr:`ClosedLoopLayout.implicit` (its virtual-command filters)."""
+
 OFFSETS = FlatLayout(
     "closed-loop offsets",
     [("n_plant", 1), ("rv", 1), ("rv_order", 1), ("rh", 1), ("rh_order", 1), ("co", 1), ("ac", 1), ("size", 1)],
@@ -169,6 +172,22 @@ class ClosedLoopLayout:
     def size(self) -> int:
         """Length of the closed-loop state."""
         return self.act_offset + self.n_act
+
+    @cached_property
+    def implicit(self) -> np.ndarray:
+        """The states the linearly implicit method (``rosw``) treats implicitly: the plant's but the altitude, the
+        family's attitude command filters and the actuators' states.
+
+        Their closed-loop modes are the fast ones (measured from the loop's Jacobian on ``paper-repro-v1``:
+        the velocity loop in its robust term's boundary layer, -2 400 to -5 700 1/s, the pitch loop and the
+        command filters, about -270 +- 80j 1/s, the flexible modes, -2 +- 99j 1/s); the adaptive weights, integrals
+        and reference filters are slow (|lambda| < 4 1/s) and stay explicit.
+        """
+        keep = [i for i, n in enumerate(self.names[: self.n_plant]) if n != "h"]
+        if self.is_family:
+            keep += [self.names.index(n) for n in IMPLICIT_CONTROLLER_STATES if n in self.names]
+        keep += list(range(self.act_offset, self.size))
+        return np.asarray(keep, dtype=np.int64)
 
     @cached_property
     def names(self) -> tuple[str, ...]:

@@ -35,7 +35,14 @@ AUTO: dict[str, Any] = {"method": "dopri5", "tolerance": 1e-9}
 """What ``method = "auto"`` means: the accuracy-controlled default, chosen by ``benchmarks/work_precision.py``
 (docs/simulation.md, "Steps sized by accuracy": the fastest setting within 2e-4 on every Table I index whose
 tolerance ten times looser still meets 0.1 %)."""
-_DEFAULT_TOLERANCE = {"dopri5": 1e-8, "bs3": 1e-8}
+_DEFAULT_TOLERANCE = {"dopri5": 1e-8, "bs3": 1e-8, "rosw": 1e-5}
+JAC_EVERY = 20
+"""ROSW: accepted steps between refreshes of the implicit states' Jacobian columns (a W-method keeps its order
+with a stale matrix; rejected steps and jumps refresh it)."""
+JAC_DELTA = 1e-10
+"""ROSW: relative perturbation of the finite-difference columns. The velocity loop's robust term is linear only
+inside a boundary layer of width sigma / Psi (sigma at its 1e-5 floor), about 1e-6 ft/s wide: a perturbation
+of the usual sqrt(eps) |V| ~ 1e-4 ft/s crosses it and misses the -5 000 1/s mode the method must be implicit in."""
 MAX_STEP_RATE = 5e3
 """An accuracy-controlled run at tolerance 1e-8 or looser that sustains more steps per simulated second (over the
 last ~5 s) is given up (STEP_SIZE): a closed loop that stiff (a saturated actuator chattering under a very high
@@ -81,13 +88,14 @@ def integration_options(sim: SimulationSettings, cl: ClosedLoop) -> tuple[np.nda
     # the step never exceeds the shortest delay (the delayed values are then known) nor the noise spacing
     h_max = min(0.1, cl.hardware.max_step_s) if cl.hardware is not None else 0.1
     # the stiffness budget grows with the work a tighter tolerance implies (steps ~ tol^(-1/(q+1)))
-    order = {"dopri5": 5, "bs3": 3}.get(method, 1)
+    order = {"dopri5": 5, "bs3": 3, "rosw": 3}.get(method, 1)
     rate = MAX_STEP_RATE * max(1.0, (1e-8 / tol) ** (1.0 / order)) if method != "rk4" else math.inf
     opts = OPTIONS.pack({
         "method": METHODS[method], "t0": 0.0, "t_end": sim.horizon_s, "dt": sim.dt_s if method == "rk4" else 1e-4,
         "record_every": sim.record_every, "record_dt": record_dt, "rtol": 0.0, "h_max": h_max, "h_min": 1e-10,
         "event_tol": 1e-5, "safety": 0.9, "pi_beta": 0.04, "max_steps": 5e7, "max_step_rate": rate, "stiff_window": 5.0,
-        "stop_on_violation": 1.0 if cl.stop_on_violation else 0.0, "breaks": breaks,
+        "stop_on_violation": 1.0 if cl.stop_on_violation else 0.0, "jac_every": JAC_EVERY, "jac_delta": JAC_DELTA,
+        "breaks": breaks,
     })  # fmt: skip
     atol = np.ascontiguousarray(tol * cl.layout.scales) if method != "rk4" else np.ones(cl.layout.size)
     record: dict[str, Any] = {"method": method, "requested": sim.method}
@@ -130,10 +138,12 @@ def _warm_up(entry: Any, model: Any, x0: np.ndarray, xmax: np.ndarray, box: np.n
     opts = OPTIONS.pack({"method": METHODS["rk4"], "t0": 0.0, "t_end": 2e-3, "dt": 1e-3, "record_every": 1,
                          "record_dt": 1e-3, "rtol": 0.0, "h_max": 1e-3, "h_min": 1e-12, "event_tol": 1e-5,
                          "safety": 0.9, "pi_beta": 0.04, "max_steps": 100, "max_step_rate": 1e9,
-                         "stiff_window": 1.0, "stop_on_violation": 1.0, "breaks": [math.inf, math.inf]})  # fmt: skip
+                         "stiff_window": 1.0, "stop_on_violation": 1.0, "jac_every": 1.0, "jac_delta": 1e-10,
+                         "breaks": [math.inf, math.inf]})  # fmt: skip
     rec = recording(record_capacity(opts), nx, SIGNALS_SIZE, EVENTS.size)
     with np.errstate(all="ignore"):
-        entry(Flight(model, x0, opts, np.ones(nx), xmax, box, env), rec, workspace(nx, SIGNALS_SIZE))
+        flight = Flight(model, x0, opts, np.ones(nx), xmax, box, env, np.zeros(0, dtype=np.int64))
+        entry(flight, rec, workspace(nx, SIGNALS_SIZE))
 
 
 def simulate(
@@ -241,7 +251,7 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
         raise InputError(f"simulation: horizon_s = {sim.horizon_s} is shorter than one step dt_s = {sim.dt_s}")
     nx = cl.layout.size
     rec = recording(record_capacity(opts), nx, SIGNALS_SIZE, EVENTS.size)
-    flight = Flight(cl.model, cl.x0, opts, atol, cl.xmax, cl.BOX, cl.ENV)
+    flight = Flight(cl.model, cl.x0, opts, atol, cl.xmax, cl.BOX, cl.ENV, cl.layout.implicit)
     ws = workspace(nx, SIGNALS_SIZE)
     compiled_step = compiled and (not cl.is_plugin or cl.config.compiled)  # type: ignore[union-attr]
     try:
