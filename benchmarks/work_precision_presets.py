@@ -19,14 +19,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-INDICES = ("IAE_V", "ITAE_V", "RMSE_V", "IAE_h", "ITAE_h", "RMSE_h", "MACA_Phi", "MACA_Phi_rate", "MACA_de_deg",
-           "MACA_de_rate_deg")  # fmt: skip
+sys.path.insert(0, str(HERE))
+from work_precision import INDICES  # noqa: E402  (the ten Table I indices, as the reproduction study has them)
+from work_precision import _timed as _fly  # noqa: E402  (best wall time of a built closed loop over N runs)
+
 PRESETS = ("pca-guarded", "pca-search", "pca-repro", "cub-known", "ccb-repro")
 
 
@@ -38,18 +39,6 @@ def _methods(quick: bool) -> list[tuple[str, dict, str]]:
     out += [("rosw", {"method": "rosw", "tolerance": t}, f"tol {t:g}") for t in ((1e-5, 1e-6) if quick else
                                                                                  (1e-5, 1e-6, 1e-7))]  # fmt: skip
     return out
-
-
-def _fly(sc, cfg, repeats: int):
-    from hfvlab.sim.setup import build
-    from hfvlab.sim.simulate import run
-
-    cl = build(sc, cfg)
-    best, res = math.inf, None
-    for _ in range(repeats):
-        res = run(cl)
-        best = min(best, res.meta["wall_time_s"])
-    return best, res
 
 
 def _error(m: dict, ref: dict) -> tuple[float, str]:

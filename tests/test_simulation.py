@@ -86,14 +86,16 @@ def test_rk4_converges_with_order_four():
     assert all(14.0 < r < 18.0 for r in ratios), ratios
 
 
-def test_dopri5_meets_its_tolerance_on_the_grid_and_converges():
+@pytest.mark.parametrize(("method", "order"), [("dopri5", 5), ("rosw", 3)])
+def test_accuracy_controlled_methods_meet_their_tolerance_on_the_grid_and_converge(method, order):
     # The same linear filter: the recorded (dense-output) values on the grid are within the tolerance of the
-    # exact solution, the error falls with the tolerance, and the step count grows no faster than tol^(-1/5).
+    # exact solution, the error falls with the tolerance, and the step count grows no faster than tol^(-1/order)
+    # (ROS34PW2 is of order 3 for any matrix in place of the Jacobian, so with the implicit states' columns too)
     ref = ReferenceFilter(7700.0, 8700.0, omega_n_rad_s=4.0, zeta=0.7)
     sc = scenario("paper-nominal-v1").replace(params="rigid", references=References(ref, References().h))
     errs, steps = [], []
     for tol in (1e-4, 1e-6, 1e-8):
-        res = simulate(sc.with_simulation(record_dt_s=0.0123), "cub", horizon=1.0, method="dopri5", tolerance=tol)
+        res = simulate(sc.with_simulation(record_dt_s=0.0123), "cub", horizon=1.0, method=method, tolerance=tol)
         assert res.t[-1] == pytest.approx(1.0)  # (CUB leaves the Q box at 0.48 s and flies on)
         grid = res.t[:-1]
         np.testing.assert_allclose(grid, 0.0123 * np.arange(grid.size), rtol=0, atol=1e-12)
@@ -102,24 +104,7 @@ def test_dopri5_meets_its_tolerance_on_the_grid_and_converges():
         steps.append(res.meta["integration"]["steps"])
     assert errs[0] > errs[1] > errs[2]
     assert errs[2] < 1e-6  # ft/s: tolerance 1e-8 on a typical size of 1 ft/s, a few steps' worth
-    assert steps[2] / steps[0] < 1.2 * 100 ** (2 / 5)
-
-
-def test_rosw_meets_its_tolerance_on_the_grid_and_converges_with_its_order():
-    # ROS34PW2 is of order 3 (embedded 2) for any matrix in place of the Jacobian: on the linear filter the grid
-    # values are within the tolerance, the error falls with it, and the steps grow no faster than tol^(-1/3)
-    ref = ReferenceFilter(7700.0, 8700.0, omega_n_rad_s=4.0, zeta=0.7)
-    sc = scenario("paper-nominal-v1").replace(params="rigid", references=References(ref, References().h))
-    errs, steps = [], []
-    for tol in (1e-4, 1e-6, 1e-8):
-        res = simulate(sc.with_simulation(record_dt_s=0.0123), "cub", horizon=1.0, method="rosw", tolerance=tol)
-        assert res.t[-1] == pytest.approx(1.0)
-        exact = step_response(ref, res.t)
-        errs.append(np.max(np.abs(res["ref_state.V_r"] - exact[0])))
-        steps.append(res.meta["integration"]["steps"])
-    assert errs[0] > errs[1] > errs[2]
-    assert errs[2] < 1e-6
-    assert steps[2] / steps[0] < 1.2 * 100 ** (2 / 3)
+    assert steps[2] / steps[0] < 1.2 * 100 ** (2 / order)
 
 
 def test_rosw_is_implicit_where_the_loop_is_stiff(monkeypatch):
