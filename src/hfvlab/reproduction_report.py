@@ -784,7 +784,7 @@ def _section_robustness(doc: Document, ctx: ReportContext) -> None:
              f"{rb.TOLERANCE:g}.")  # fmt: skip
     table = rb.margins_table(margins)
     doc.table(list(table.columns), table.values.tolist())
-    ctx.fig("robustness", plot_margins(margins),
+    ctx.fig("robustness", plot_margins(margins, rb.AXES, len(MANOEUVRES)),
             "Robustness margins on the manoeuvre suite, paper's fault pattern: bars from the easiest level to each "
             "controller's margin (harder to the right on every panel), x at the first level where a run it flew "
             "with the paper's hardware fails")  # fmt: skip

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any
 
 import pandas as pd
@@ -16,7 +17,7 @@ _TITLES = {"delay": "input delay [ms]", "bandwidth": "actuator natural frequency
            "noise": "sensor noise [x unit level]"}  # fmt: skip
 
 
-def plot_margins(margins: pd.DataFrame) -> Any:
+def plot_margins(margins: pd.DataFrame, axes: Mapping[str, Any], suite_size: int) -> Any:
     """One panel per axis: a bar from the easiest level to each controller's margin, x at its first failure.
 
     Harder is to the right on every panel (the natural-frequency axis is reversed), so a longer bar is a
@@ -28,18 +29,21 @@ def plot_margins(margins: pd.DataFrame) -> Any:
     ----------
     margins : DataFrame
         From :func:`hfvlab.robustness.run_study` or :func:`hfvlab.robustness.load_study`.
+    axes : mapping of str to axis
+        The study's axes by name, each with ``ladder``, ``label`` and ``harder_is_higher``
+        (:data:`hfvlab.robustness.AXES`).
+    suite_size : int
+        Runs in the manoeuvre suite (the labels say how many of them each controller flies).
 
     Returns
     -------
     matplotlib.figure.Figure
     """
-    from ..robustness import AXES
-
-    axes_names = [a for a in AXES if a in set(margins["axis"])]
+    axes_names = [a for a in axes if a in set(margins["axis"])]
     ctrls = list(dict.fromkeys(margins["controller"]))
     fig, axs = new_figure(1, len(axes_names), width=3.3 * len(axes_names), height=0.55 * len(ctrls) + 1.6)
     for k, (ax, a) in enumerate(zip(axs[0], axes_names, strict=True)):
-        axis = AXES[a]
+        axis = axes[a]
         easy = axis.ladder[0]
         hard_end = axis.ladder[-1]
         for j, c in enumerate(ctrls):
@@ -65,7 +69,7 @@ def plot_margins(margins: pd.DataFrame) -> Any:
         if not axis.harder_is_higher:
             ax.invert_xaxis()
         ax.set_yticks(range(len(ctrls)))
-        ax.set_yticklabels([_ylabel(margins, c) for c in ctrls] if k == 0 else [""] * len(ctrls))
+        ax.set_yticklabels([_ylabel(margins, c, suite_size) for c in ctrls] if k == 0 else [""] * len(ctrls))
         ax.set_ylim(len(ctrls) - 0.4, -0.6)
         ax.set_title(f"({'abc'[k]}) {_TITLES.get(a, axis.label)}", fontsize=8)
         ax.set_xlabel("harder ->", fontsize=7)
@@ -76,11 +80,9 @@ def plot_margins(margins: pd.DataFrame) -> Any:
     return fig
 
 
-def _ylabel(margins: pd.DataFrame, c: str) -> str:
+def _ylabel(margins: pd.DataFrame, c: str, suite_size: int) -> str:
     """The controller and how many runs of the suite it flies with the paper's hardware."""
     if "nominal_flown" not in margins.columns:
         return c
-    from ..campaigns.builtin import MANOEUVRES
-
     n = int(margins.loc[margins["controller"] == c, "nominal_flown"].iloc[0])
-    return f"{c}\n(flies {n}/{len(MANOEUVRES)})"
+    return f"{c}\n(flies {n}/{suite_size})"

@@ -302,6 +302,9 @@ class References:
 
 
 METHODS = ("rk4", "dopri5", "bs3", "rosw", "auto")
+MAX_NOISE_SAMPLES = 20_000_000
+"""Largest noise table (samples over all five states) a scenario may ask for (160 MB; the table itself is built by
+:func:`hfvlab.sim.hardware.noise_table`)."""
 MAX_HORIZON_S = 1.0e5
 """Longest horizon [s] a scenario accepts (27.8 h; the longest built-in flight is 1000 s)."""
 MAX_RK4_STEPS = 10**9
@@ -476,8 +479,6 @@ class Scenario:
 
     def _check_hardware(self) -> None:
         """Limits of the hardware options that depend on the simulation settings (before any allocation)."""
-        from ..sim.hardware import MAX_NOISE_SAMPLES
-
         sim, sen = self.simulation, self.sensors
         if any(x > 0.0 for x in sen.noise):
             n = 5 * (sim.horizon_s * 2.0 * sen.bandwidth_hz + 3)

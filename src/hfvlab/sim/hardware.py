@@ -36,6 +36,7 @@ from numba.extending import register_jitable
 
 from ..flat import FlatLayout
 from ..plant.perturbations import ACTUATOR_VECTOR, actuate
+from ..scenarios.scenario import MAX_NOISE_SAMPLES  # the limit a scenario is checked against, before any allocation
 
 __all__ = ["HARDWARE", "HISTORY_ROWS", "MAX_NOISE_SAMPLES", "Hardware", "pack", "noise_table", "history_clear",
            "history_push", "delayed", "measure", "actuators", "MEASURED"]  # fmt: skip
@@ -69,8 +70,6 @@ _A = ACTUATOR_VECTOR.at
 HISTORY_ROWS = 512
 """Rows of the delay history ring (t, Phi_c, de_c, V, h, gamma, alpha, Q); rows closer than the spacing
 (shortest delay / 128) are merged, so a delay's window is at most ~130 rows."""
-MAX_NOISE_SAMPLES = 20_000_000
-"""Largest noise table (samples over all five states) a scenario may ask for (160 MB)."""
 
 
 @dataclass(frozen=True, eq=False)
