@@ -13,7 +13,7 @@ import numpy as np
 
 from ..metrics import ACCUMULATORS
 
-__all__ = ["Flight", "Recording", "recording", "FamilyModel", "PluginModel"]
+__all__ = ["Flight", "Recording", "recording", "FamilyModel", "PluginModel", "Workspace"]
 
 
 class Flight(NamedTuple):
@@ -130,3 +130,38 @@ class PluginModel(NamedTuple):
     kl: np.ndarray
     p: np.ndarray
     ref: np.ndarray
+
+
+class Workspace(NamedTuple):
+    """The integration loop's scratch arrays (:func:`hfvlab.sim.integrate.workspace`), by name.
+
+    Attributes
+    ----------
+    x, xn, xs : ndarray, shape (nx,)
+        The state, the step's new state, a stage's state.
+    K : ndarray, shape (7, nx)
+        Stage derivatives (K[0] = f(t, x); the last used is f(t_new, xn), the next step's first).
+    R : ndarray, shape (5, nx)
+        The last step's dense-output coefficients.
+    sig, sig_n, sig_s : ndarray, shape (n_sig,)
+        Signals at x, at xn, at a stage or record.
+    Kw : ndarray, shape (4, nx)
+        ``rosw``: its stage increments.
+    Jc, W : ndarray, shape (nx, nx)
+        ``rosw``: the Jacobian columns of the implicit states; the LU of their block.
+    js : ndarray, shape (3 nx + 2,)
+        ``rosw``: [refresh due, evaluations of the last step, pivots (nx), two vectors of scratch (nx each)].
+    """
+
+    x: np.ndarray
+    xn: np.ndarray
+    xs: np.ndarray
+    K: np.ndarray
+    R: np.ndarray
+    sig: np.ndarray
+    sig_n: np.ndarray
+    sig_s: np.ndarray
+    Kw: np.ndarray
+    Jc: np.ndarray
+    W: np.ndarray
+    js: np.ndarray

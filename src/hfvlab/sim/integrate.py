@@ -41,12 +41,14 @@ the state there is not defined, the last good one).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba.extending import register_jitable
 
 from ..flat import FlatLayout
 from ..metrics import ACCUMULATORS, accumulate
+from .bundles import Workspace
 from .layout import LS
 from .result import STATUS
 
@@ -153,7 +155,7 @@ def record_capacity(opts: np.ndarray) -> int:
     return int(math.floor(span / opts[_O.record_dt] + 1e-9)) + 4
 
 
-def workspace(nx: int, n_sig: int) -> tuple[np.ndarray, ...]:
+def workspace(nx: int, n_sig: int) -> Workspace:
     """The scratch arrays :func:`integrate` takes as ``ws``.
 
     Parameters
@@ -165,15 +167,15 @@ def workspace(nx: int, n_sig: int) -> tuple[np.ndarray, ...]:
 
     Returns
     -------
-    tuple of ndarray
+    Workspace
         ``x``, ``xn``, ``xs`` (nx each), ``K`` (7, nx), ``R`` (5, nx), ``sig``, ``sig_n``, ``sig_s`` (n_sig each),
         and for ``rosw`` ``Kw`` (4, nx) (its stage increments), ``Jc`` (nx, nx) (the Jacobian columns of the implicit
         states), ``W`` (nx, nx) (the LU of their block) and ``js`` (3 nx + 2) (refresh flag, evaluations, pivots,
         scratch).
     """
-    return (np.empty(nx), np.empty(nx), np.empty(nx), np.empty((7, nx)), np.empty((5, nx)), np.empty(n_sig),
-            np.empty(n_sig), np.empty(n_sig), np.empty((4, nx)), np.empty((nx, nx)), np.empty((nx, nx)),
-            np.empty(3 * nx + 2))  # fmt: skip
+    return Workspace(np.empty(nx), np.empty(nx), np.empty(nx), np.empty((7, nx)), np.empty((5, nx)), np.empty(n_sig),
+                     np.empty(n_sig), np.empty(n_sig), np.empty((4, nx)), np.empty((nx, nx)), np.empty((nx, nx)),
+                     np.empty(3 * nx + 2))  # fmt: skip
 
 
 # ---- checks ------------------------------------------------------------------------------------------------
@@ -219,8 +221,9 @@ def _check(x: np.ndarray, xmax: np.ndarray, box: np.ndarray, env: np.ndarray) ->
 
 
 @register_jitable
-def _violated(st: int, j: int, v: float, xmax: np.ndarray, box: np.ndarray, env: np.ndarray) -> bool:
-    """Whether value ``v`` of state ``j`` violates the condition that gave status ``st``."""
+def _violated(st: int, j: int, v: float, flight: Any) -> bool:
+    """Whether value ``v`` of state ``j`` violates the condition that gave status ``st`` (the flight's limits)."""
+    xmax, box, env = flight.xmax, flight.box, flight.env
     if st == _OVERFLOW:
         return abs(v) > xmax[j]
     if st == _DIVERGED:
@@ -229,27 +232,27 @@ def _violated(st: int, j: int, v: float, xmax: np.ndarray, box: np.ndarray, env:
 
 
 @register_jitable
-def _earliest(R: np.ndarray, xn: np.ndarray, xmax: np.ndarray, box: np.ndarray, env: np.ndarray, with_box: bool,
-              rel: float) -> tuple[float, int, int]:  # fmt: skip
-    """(s, status, state index) of the earliest limit the last step crossed (overflow, envelope, box when
-    ``with_box``); (2, OK, -1) when none. Ties go to the check listed first."""
+def _earliest(R: np.ndarray, xn: np.ndarray, flight: Any, with_box: bool, rel: float) -> tuple[float, int, int]:
+    """(s, status, state index) of the earliest limit of the flight the last step crossed (overflow, envelope, box
+    when ``with_box``); (2, OK, -1) when none. Ties go to the check listed first."""
+    xmax, box, env = flight.xmax, flight.box, flight.env
     s_first = 2.0
     st_first = _OK
     j_first = -1
     for j in range(xn.shape[0]):
         if abs(xn[j]) > xmax[j]:
-            s = _crossing(R, _OVERFLOW, j, xmax, box, env, rel)
+            s = _crossing(R, _OVERFLOW, j, flight, rel)
             if s < s_first:
                 s_first, st_first, j_first = s, _OVERFLOW, j
     for c in range(5):
         if not (env[c, 0] < xn[c] < env[c, 1]):
-            s = _crossing(R, _DIVERGED, c, xmax, box, env, rel)
+            s = _crossing(R, _DIVERGED, c, flight, rel)
             if s < s_first:
                 s_first, st_first, j_first = s, _DIVERGED, c
     if with_box:
         for c in range(5):
             if not (box[c, 0] < xn[c] < box[c, 1]):
-                s = _crossing(R, _CONSTRAINT, c, xmax, box, env, rel)
+                s = _crossing(R, _CONSTRAINT, c, flight, rel)
                 if s < s_first:
                     s_first, st_first, j_first = s, _CONSTRAINT, c
     return s_first, st_first, j_first
@@ -257,13 +260,13 @@ def _earliest(R: np.ndarray, xn: np.ndarray, xmax: np.ndarray, box: np.ndarray, 
 
 # ---- recording and dense output -----------------------------------------------------------------------
 @register_jitable
-def _record(i: int, t: float, x: np.ndarray, sig: np.ndarray, rec_t: np.ndarray, rec_x: np.ndarray,
-            rec_sig: np.ndarray) -> None:  # fmt: skip
-    rec_t[i] = t
+def _record(rec: Any, i: int, t: float, x: np.ndarray, sig: np.ndarray) -> None:
+    """Row ``i`` of the recording: time, state and signals."""
+    rec.t[i] = t
     for j in range(x.shape[0]):
-        rec_x[i, j] = x[j]
+        rec.x[i, j] = x[j]
     for j in range(sig.shape[0]):
-        rec_sig[i, j] = sig[j]
+        rec.sig[i, j] = sig[j]
 
 
 @register_jitable
@@ -281,15 +284,14 @@ def _dense_one(R: np.ndarray, s: float, j: int) -> float:
 
 
 @register_jitable
-def _crossing(R: np.ndarray, st: int, j: int, xmax: np.ndarray, box: np.ndarray, env: np.ndarray,
-              rel: float) -> float:  # fmt: skip
+def _crossing(R: np.ndarray, st: int, j: int, flight: Any, rel: float) -> float:
     """The fraction s of the last step where state j first violates the condition of ``st`` (bisection on
     the dense output; inside at s = 0, violated at s = 1), to ``rel``."""
     lo = 0.0
     hi = 1.0
     while hi - lo > rel:
         mid = 0.5 * (lo + hi)
-        if _violated(st, j, _dense_one(R, mid, j), xmax, box, env):
+        if _violated(st, j, _dense_one(R, mid, j), flight):
             hi = mid
         else:
             lo = mid
@@ -304,9 +306,11 @@ def no_jumps(t: float, x: np.ndarray, model: object) -> bool:
 
 # ---- one step of each pair ----------------------------------------------------------------------------
 @register_jitable
-def _try_dopri5(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box):  # fmt: skip
-    """One DOPRI5 step from (t, x) with K[0] = f(t, x): xn, K[1..6] (K[6] = f(t_new, xn), its signals in
-    ``sig_n``); returns (the RMS error over the tolerances, the first state outside the box in a stage or -1)."""
+def _try_dopri5(rhs, flight, t, h, t_new, ws):  # fmt: skip
+    """One DOPRI5 step from (t, ws.x) with ws.K[0] = f(t, x): ws.xn, K[1..6] (K[6] = f(t_new, xn), its signals in
+    ``ws.sig_n``); returns (the RMS error over the tolerances, the first state outside the box in a stage or -1)."""
+    model, atol, rtol, box = flight.model, flight.atol, flight.opts[_O.rtol], flight.box
+    x, K, xs, xn, sig_s, sig_n = ws.x, ws.K, ws.xs, ws.xn, ws.sig_s, ws.sig_n
     nx = x.shape[0]
     for j in range(nx):
         xs[j] = x[j] + h * _A21 * K[0, j]
@@ -346,8 +350,10 @@ def _try_dopri5(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol,
 
 
 @register_jitable
-def _try_bs3(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box):  # fmt: skip
+def _try_bs3(rhs, flight, t, h, t_new, ws):  # fmt: skip
     """One Bogacki-Shampine step, as :func:`_try_dopri5` (K[3] = f(t_new, xn))."""
+    model, atol, rtol, box = flight.model, flight.atol, flight.opts[_O.rtol], flight.box
+    x, K, xs, xn, sig_s, sig_n = ws.x, ws.K, ws.xs, ws.xn, ws.sig_s, ws.sig_n
     nx = x.shape[0]
     for j in range(nx):
         xs[j] = x[j] + h * _BS_C2 * K[0, j]
@@ -405,16 +411,20 @@ def _lu(W: np.ndarray, m: int, piv: np.ndarray) -> None:
 
 
 @register_jitable
-def _try_rosw(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box, stiff, Kw, Jc, W, js, delta):  # fmt: skip
-    """One ROS34PW2 step from (t, x) with K[0] = f(t, x), linearly implicit in the states ``stiff``: xn, K[6] =
-    f(t_new, xn) (its signals in ``sig_n``), the increments in ``Kw``; when ``js[0]`` is set, first the Jacobian
-    columns of ``stiff`` by forward differences into ``Jc``. ``js[1]`` gets the evaluations made. Returns as
-    :func:`_try_dopri5`.
+def _try_rosw(rhs, flight, t, h, t_new, ws):  # fmt: skip
+    """One ROS34PW2 step from (t, ws.x) with ws.K[0] = f(t, x), linearly implicit in the states ``flight.stiff``:
+    ws.xn, K[6] = f(t_new, xn) (its signals in ``ws.sig_n``), the increments in ``ws.Kw``; when ``ws.js[0]`` is set,
+    first the Jacobian columns of the implicit states by forward differences (relative perturbation
+    ``opts.jac_delta``) into ``ws.Jc``. ``js[1]`` gets the evaluations made. Returns as :func:`_try_dopri5`.
 
     With J the matrix whose columns ``stiff`` are those of ``Jc`` (zero elsewhere), the stage equation
     (I - h gamma J) k = r splits: k_S = (I - h gamma J_SS)^-1 r_S on the implicit states, then
     k_N = r_N + h gamma J_NS k_S on the others (J has no columns there).
     """
+    model, atol, rtol, box = flight.model, flight.atol, flight.opts[_O.rtol], flight.box
+    stiff, delta = flight.stiff, flight.opts[_O.jac_delta]
+    x, K, xs, xn, sig_s, sig_n = ws.x, ws.K, ws.xs, ws.xn, ws.sig_s, ws.sig_n
+    Kw, Jc, W, js = ws.Kw, ws.Jc, ws.W, ws.js
     nx = x.shape[0]
     m = stiff.shape[0]
     piv = js[2 : 2 + nx]
@@ -510,7 +520,7 @@ def _dense_coefficients(method: int, h: float, x: np.ndarray, xn: np.ndarray, K:
 
 # ---- the loop ------------------------------------------------------------------------------------------
 @register_jitable
-def integrate(rhs, jumps, history, flight, rec, ws: tuple) -> int:
+def integrate(rhs, jumps, history, flight, rec, ws) -> int:
     """Integrate ``x' = rhs(t, x)`` from ``opts.t0`` to ``opts.t_end``, recording, accumulating and checking.
 
     Parameters
@@ -532,8 +542,8 @@ def integrate(rhs, jumps, history, flight, rec, ws: tuple) -> int:
         Output: the records ``t``, ``x``, ``sig`` (n rows from :func:`record_capacity`), the metric accumulators
         ``acc`` (zero on entry, :func:`hfvlab.metrics.accumulate`) and the events ``ev`` (:data:`EVENTS`)
         (:class:`hfvlab.sim.bundles.Recording`).
-    ws : tuple
-        Scratch arrays from :func:`workspace`.
+    ws : Workspace
+        Scratch arrays by name, from :func:`workspace` (:class:`hfvlab.sim.bundles.Workspace`).
 
     Returns
     -------
@@ -546,8 +556,12 @@ def integrate(rhs, jumps, history, flight, rec, ws: tuple) -> int:
 
 
 @register_jitable
-def _finish(ev: np.ndarray, status: int, fail_t: float, fail_j: int, viol_t: float, viol_j: int, nrec: int,
-            steps: int, rejected: int, nfev: int, nout: int) -> int:  # fmt: skip
+def _finish(ev: np.ndarray, status: int, fail: tuple, viol: tuple, counts: tuple) -> int:
+    """Report into ``ev``: the status, the failure (t, state), the first violation (t, state) and the counts (rows
+    recorded, steps, rejected, evaluations of the steps, evaluations for the output); returns the status."""
+    fail_t, fail_j = fail
+    viol_t, viol_j = viol
+    nrec, steps, rejected, nfev, nout = counts
     if status == _OK and viol_j >= 0:
         status = _CONSTRAINT
     ev[_E.status] = status
@@ -572,8 +586,8 @@ def _rk4(rhs, jumps, history, flight, rec, ws):
     constraint violation when the run stops at violations (the barrier laws are undefined outside).
     """
     model, x0, opts, xmax, box, env = flight.model, flight.x0, flight.opts, flight.xmax, flight.box, flight.env
-    rec_t, rec_x, rec_sig, acc, ev = rec.t, rec.x, rec.sig, rec.acc, rec.ev
-    x, xn, xs, K, _R, sig, _sig_n, sig_s, _Kw, _Jc, _W, _js = ws
+    acc, ev = rec.acc, rec.ev
+    x, xn, xs, K, sig, sig_s = ws.x, ws.xn, ws.xs, ws.K, ws.sig, ws.sig_s
     nx = x0.shape[0]
     for j in range(nx):
         x[j] = x0[j]
@@ -607,7 +621,7 @@ def _rk4(rhs, jumps, history, flight, rec, ws):
                 if not failed:
                     accumulate(acc, k == 0, t, sig[LS.e_V], sig[LS.e_h], sig[LS.Phi], sig[LS.de], x, box)
                 if k % every == 0 or k == n_steps or failed:
-                    _record(nrec, t, x, sig, rec_t, rec_x, rec_sig)
+                    _record(rec, nrec, t, x, sig)
                     nrec += 1
                 if k == n_steps or failed:
                     done = True
@@ -636,7 +650,7 @@ def _rk4(rhs, jumps, history, flight, rec, ws):
         if st != _OK:
             # keep the last good state (x); the state reached is recorded at the next pass, then stop
             if k % every != 0:
-                _record(nrec, t, x, sig, rec_t, rec_x, rec_sig)
+                _record(rec, nrec, t, x, sig)
                 nrec += 1
             status = st
             fail_t = t + dt
@@ -646,21 +660,20 @@ def _rk4(rhs, jumps, history, flight, rec, ws):
             x[j] = xn[j]
         if not failed:
             jumps(t + dt, x, model)  # the controller's discrete events, at the step's end
-    return _finish(ev, status, fail_t, fail_j, viol_t, viol_j, nrec, steps, 0, nfev, 0)
+    return _finish(ev, status, (fail_t, fail_j), (viol_t, viol_j), (nrec, steps, 0, nfev, 0))
 
 
 @register_jitable
 def _adaptive(rhs, jumps, history, flight, rec, ws):
     """An embedded pair (DOPRI5, BS3 or ROSW) with error control per state, PI step control, breakpoints, dense
     output and events."""
-    model, x0, opts, atol = flight.model, flight.x0, flight.opts, flight.atol
+    model, x0, opts = flight.model, flight.x0, flight.opts
     xmax, box, env = flight.xmax, flight.box, flight.env
-    rec_t, rec_x, rec_sig, acc, ev = rec.t, rec.x, rec.sig, rec.acc, rec.ev
-    x, xn, xs, K, R, sig, sig_n, sig_s, Kw, Jc, W, js = ws
+    rec_t, acc, ev = rec.t, rec.acc, rec.ev
+    x, xn, xs, K, R, sig, sig_n, sig_s, js = ws.x, ws.xn, ws.xs, ws.K, ws.R, ws.sig, ws.sig_n, ws.sig_s, ws.js
     nx = x0.shape[0]
     t0 = opts[_O.t0]
     t_end = opts[_O.t_end]
-    rtol = opts[_O.rtol]
     h_max = opts[_O.h_max]
     h_min = opts[_O.h_min]
     event_tol = opts[_O.event_tol]
@@ -672,9 +685,7 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
     method = int(opts[_O.method])
     order = 4 if method == _DOPRI5 else 2  # of the error estimate
     last = 3 if method == _BS3 else 6  # the stage that is the next step's first (FSAL)
-    stiff = flight.stiff
     jac_every = int(opts[_O.jac_every])
-    jac_delta = opts[_O.jac_delta]
     jac_age = 0
     js[0] = 1.0  # the implicit method's Jacobian columns are due
     max_rate = opts[_O.max_step_rate]
@@ -693,7 +704,7 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
     nfev = 1
     nout = 0
     accumulate(acc, True, t, sig[LS.e_V], sig[LS.e_h], sig[LS.Phi], sig[LS.de], x, box)
-    _record(0, t, x, sig, rec_t, rec_x, rec_sig)
+    _record(rec, 0, t, x, sig)
     nrec = 1
     j_rec = 1  # the next record is at t0 + j_rec record_dt
     status = _OK
@@ -723,14 +734,13 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
             h = t_stop - t
         t_new = t_stop if hit else t + h
         if method == _DOPRI5:
-            err, stage_box = _try_dopri5(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box)
+            err, stage_box = _try_dopri5(rhs, flight, t, h, t_new, ws)
             nfev += 6
         elif method == _BS3:
-            err, stage_box = _try_bs3(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box)
+            err, stage_box = _try_bs3(rhs, flight, t, h, t_new, ws)
             nfev += 3
         else:
-            err, stage_box = _try_rosw(rhs, model, t, h, t_new, x, K, xs, xn, sig_s, sig_n, atol, rtol, box, stiff,
-                                       Kw, Jc, W, js, jac_delta)  # fmt: skip
+            err, stage_box = _try_rosw(rhs, flight, t, h, t_new, ws)
             nfev += int(js[1])
         if not (err <= 1.0):  # rejected (NaN: a stage left the domain of the right-hand side, or overflowed)
             if stop and stage_box >= 0 and not math.isfinite(err) and h <= event_tol:
@@ -771,11 +781,11 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
             status, fail_t, fail_j = _NONFINITE, t_new, ch
             break
         if st != _OK:
-            s1, st1, j1 = _earliest(R, xn, xmax, box, env, True, rel)
+            s1, st1, j1 = _earliest(R, xn, flight, True, rel)
             if st1 == _CONSTRAINT and not stop:
                 if viol_j < 0:
                     viol_t, viol_j = t + s1 * h, j1
-                s1, st1, j1 = _earliest(R, xn, xmax, box, env, False, rel)  # only these end the run now
+                s1, st1, j1 = _earliest(R, xn, flight, False, rel)  # only these end the run now
             if st1 != _OK:
                 s_end, end_status, fail_j = s1, st1, j1
         t_fail = t + s_end * h if end_status != _OK else t_new
@@ -785,12 +795,12 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
             if tr > t_fail + t_eps or nrec >= rec_t.shape[0] - 2:
                 break
             if abs(tr - t_new) <= t_eps and end_status == _OK:
-                _record(nrec, t_new, xn, sig_n, rec_t, rec_x, rec_sig)
+                _record(rec, nrec, t_new, xn, sig_n)
             else:
                 _dense(R, (tr - t) / h, xs)
                 rhs(tr, xs, model, K[5], sig_s)
                 nout += 1
-                _record(nrec, tr, xs, sig_s, rec_t, rec_x, rec_sig)
+                _record(rec, nrec, tr, xs, sig_s)
             nrec += 1
             j_rec += 1
         if end_status != _OK:
@@ -800,7 +810,7 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
             nout += 1
             accumulate(acc, False, t_fail, sig_s[LS.e_V], sig_s[LS.e_h], sig_s[LS.Phi], sig_s[LS.de], xs, box)
             if nrec == 0 or rec_t[nrec - 1] < t_fail - t_eps:
-                _record(nrec, t_fail, xs, sig_s, rec_t, rec_x, rec_sig)
+                _record(rec, nrec, t_fail, xs, sig_s)
                 nrec += 1
             status, fail_t = end_status, t_fail
             located = True
@@ -833,6 +843,6 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
         h = min(h_new, h_max)
     if not located and (nrec == 0 or rec_t[nrec - 1] < t - t_eps):
         # the end of the horizon, or the last good state before a failure that was not located on the dense output
-        _record(nrec, t, x, sig, rec_t, rec_x, rec_sig)
+        _record(rec, nrec, t, x, sig)
         nrec += 1
-    return _finish(ev, status, fail_t, fail_j, viol_t, viol_j, nrec, steps, rejected, nfev, nout)
+    return _finish(ev, status, (fail_t, fail_j), (viol_t, viol_j), (nrec, steps, rejected, nfev, nout))
