@@ -149,8 +149,10 @@ class Workspace(NamedTuple):
         ``rosw``: its stage increments.
     Jc, W : ndarray, shape (nx, nx)
         ``rosw``: the Jacobian columns of the implicit states; the LU of their block.
-    js : ndarray, shape (3 nx + 2,)
-        ``rosw``: [refresh due, evaluations of the last step, pivots (nx), two vectors of scratch (nx each)].
+    piv, kS, gS : ndarray, shape (nx,)
+        ``rosw``: the LU's pivots; the stage's right-hand side and its sum of earlier increments on the implicit states.
+    jac_due : ndarray of bool, shape (1,)
+        ``rosw``: the Jacobian columns are to be refreshed before the next step.
     """
 
     x: np.ndarray
@@ -164,4 +166,7 @@ class Workspace(NamedTuple):
     Kw: np.ndarray
     Jc: np.ndarray
     W: np.ndarray
-    js: np.ndarray
+    piv: np.ndarray
+    kS: np.ndarray
+    gS: np.ndarray
+    jac_due: np.ndarray

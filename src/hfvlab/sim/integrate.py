@@ -170,12 +170,12 @@ def workspace(nx: int, n_sig: int) -> Workspace:
     Workspace
         ``x``, ``xn``, ``xs`` (nx each), ``K`` (7, nx), ``R`` (5, nx), ``sig``, ``sig_n``, ``sig_s`` (n_sig each),
         and for ``rosw`` ``Kw`` (4, nx) (its stage increments), ``Jc`` (nx, nx) (the Jacobian columns of the implicit
-        states), ``W`` (nx, nx) (the LU of their block) and ``js`` (3 nx + 2) (refresh flag, evaluations, pivots,
-        scratch).
+        states), ``W`` (nx, nx) (the LU of their block), ``piv``, ``kS``, ``gS`` (nx each: its pivots and two
+        vectors over the implicit states) and ``jac_due`` (1: the columns are to be refreshed).
     """
     return Workspace(np.empty(nx), np.empty(nx), np.empty(nx), np.empty((7, nx)), np.empty((5, nx)), np.empty(n_sig),
                      np.empty(n_sig), np.empty(n_sig), np.empty((4, nx)), np.empty((nx, nx)), np.empty((nx, nx)),
-                     np.empty(3 * nx + 2))  # fmt: skip
+                     np.empty(nx), np.empty(nx), np.empty(nx), np.ones(1, dtype=np.bool_))  # fmt: skip
 
 
 # ---- checks ------------------------------------------------------------------------------------------------
@@ -413,9 +413,9 @@ def _lu(W: np.ndarray, m: int, piv: np.ndarray) -> None:
 @register_jitable
 def _try_rosw(rhs, flight, t, h, t_new, ws):  # fmt: skip
     """One ROS34PW2 step from (t, ws.x) with ws.K[0] = f(t, x), linearly implicit in the states ``flight.stiff``:
-    ws.xn, K[6] = f(t_new, xn) (its signals in ``ws.sig_n``), the increments in ``ws.Kw``; when ``ws.js[0]`` is set,
+    ws.xn, K[6] = f(t_new, xn) (its signals in ``ws.sig_n``), the increments in ``ws.Kw``; when ``ws.jac_due[0]`` is set,
     first the Jacobian columns of the implicit states by forward differences (relative perturbation
-    ``opts.jac_delta``) into ``ws.Jc``. ``js[1]`` gets the evaluations made. Returns as :func:`_try_dopri5`.
+    ``opts.jac_delta``) into ``ws.Jc``. Returns as :func:`_try_dopri5`, and the evaluations it made.
 
     With J the matrix whose columns ``stiff`` are those of ``Jc`` (zero elsewhere), the stage equation
     (I - h gamma J) k = r splits: k_S = (I - h gamma J_SS)^-1 r_S on the implicit states, then
@@ -424,14 +424,11 @@ def _try_rosw(rhs, flight, t, h, t_new, ws):  # fmt: skip
     model, atol, rtol, box = flight.model, flight.atol, flight.opts[_O.rtol], flight.box
     stiff, delta = flight.stiff, flight.opts[_O.jac_delta]
     x, K, xs, xn, sig_s, sig_n = ws.x, ws.K, ws.xs, ws.xn, ws.sig_s, ws.sig_n
-    Kw, Jc, W, js = ws.Kw, ws.Jc, ws.W, ws.js
+    Kw, Jc, W, piv, kS, gS, due = ws.Kw, ws.Jc, ws.W, ws.piv, ws.kS, ws.gS, ws.jac_due
     nx = x.shape[0]
     m = stiff.shape[0]
-    piv = js[2 : 2 + nx]
-    kS = js[2 + nx : 2 + 2 * nx]
-    gS = js[2 + 2 * nx : 2 + 3 * nx]
     nf = 0
-    if js[0] != 0.0:
+    if due[0]:
         for a in range(m):
             c = stiff[a]
             d = delta * max(1.0, abs(x[c]))
@@ -442,7 +439,7 @@ def _try_rosw(rhs, flight, t, h, t_new, ws):  # fmt: skip
             nf += 1
             for j in range(nx):
                 Jc[j, a] = (K[5, j] - K[0, j]) / d
-        js[0] = 0.0
+        due[0] = False
     hg = h * RW_GAMMA
     for a in range(m):
         for b in range(m):
@@ -488,7 +485,6 @@ def _try_rosw(rhs, flight, t, h, t_new, ws):  # fmt: skip
         stage_box = _first_outside(xn, box)
     rhs(t_new, xn, model, K[6], sig_n)
     nf += 1
-    js[1] = nf
     s2 = 0.0
     for j in range(nx):
         e = 0.0
@@ -496,7 +492,7 @@ def _try_rosw(rhs, flight, t, h, t_new, ws):  # fmt: skip
             e += (RW_B[q] - RW_BHAT[q]) * Kw[q, j]
         sk = atol[j] + rtol * max(abs(x[j]), abs(xn[j]))
         s2 += (e / sk) * (e / sk)
-    return math.sqrt(s2 / nx), stage_box
+    return math.sqrt(s2 / nx), stage_box, nf
 
 
 @register_jitable
@@ -670,7 +666,7 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
     model, x0, opts = flight.model, flight.x0, flight.opts
     xmax, box, env = flight.xmax, flight.box, flight.env
     rec_t, acc, ev = rec.t, rec.acc, rec.ev
-    x, xn, xs, K, R, sig, sig_n, sig_s, js = ws.x, ws.xn, ws.xs, ws.K, ws.R, ws.sig, ws.sig_n, ws.sig_s, ws.js
+    x, xn, xs, K, R, sig, sig_n, sig_s, due = ws.x, ws.xn, ws.xs, ws.K, ws.R, ws.sig, ws.sig_n, ws.sig_s, ws.jac_due
     nx = x0.shape[0]
     t0 = opts[_O.t0]
     t_end = opts[_O.t_end]
@@ -687,7 +683,7 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
     last = 3 if method == _BS3 else 6  # the stage that is the next step's first (FSAL)
     jac_every = int(opts[_O.jac_every])
     jac_age = 0
-    js[0] = 1.0  # the implicit method's Jacobian columns are due
+    due[0] = True  # the implicit method's Jacobian columns are due
     max_rate = opts[_O.max_step_rate]
     stiff_window = opts[_O.stiff_window]
     expo1 = 1.0 / (order + 1) - 0.75 * beta
@@ -740,8 +736,8 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
             err, stage_box = _try_bs3(rhs, flight, t, h, t_new, ws)
             nfev += 3
         else:
-            err, stage_box = _try_rosw(rhs, flight, t, h, t_new, ws)
-            nfev += int(js[1])
+            err, stage_box, nf = _try_rosw(rhs, flight, t, h, t_new, ws)
+            nfev += nf
         if not (err <= 1.0):  # rejected (NaN: a stage left the domain of the right-hand side, or overflowed)
             if stop and stage_box >= 0 and not math.isfinite(err) and h <= event_tol:
                 # the laws are undefined outside the box (a barrier controller): the crossing is bracketed
@@ -765,7 +761,7 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
                 h *= 0.25
             rejected += 1
             last_rejected = True
-            js[0] = 1.0  # a rejected step refreshes the implicit method's Jacobian columns
+            due[0] = True  # a rejected step refreshes the implicit method's Jacobian columns
             continue
         fac11 = err**expo1
         # ---- accepted: dense output over [t, t_new]
@@ -825,12 +821,12 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
             sig[j] = sig_n[j]
         jac_age += 1
         if jac_age >= jac_every:
-            js[0] = 1.0
+            due[0] = True
             jac_age = 0
         if jumps(t, x, model):  # a discrete event of the controller: the derivative there is new
             rhs(t, x, model, K[0], sig)
             nfev += 1
-            js[0] = 1.0
+            due[0] = True
         history(t, x, sig, model, False)
         # ---- the next step: PI control (Hairer's DOPRI5, Lund stabilisation)
         fac = fac11 / facold**beta
