@@ -66,6 +66,9 @@ class PluginSetup:
     true_signs : 4 ints or None
         s_1..s_4 of the vehicle as flown at the initial trim (uncertainty and reverse faults applied), for
         a known-direction controller (what the unknown-direction designs are not told); None: unknown.
+    scenario : Scenario or None
+        The scenario as flown (references, uncertainty draw, disturbances, boxes), for a known-model design
+        that inverts it (:class:`hfvlab.control.floor.FloorKnown`); what the adaptive designs do not use.
     """
 
     x0: np.ndarray
@@ -77,6 +80,7 @@ class PluginSetup:
     bounds: np.ndarray
     dt_s: float
     true_signs: tuple[int, int, int, int] | None = None
+    scenario: Any = None
 
 
 class ControllerPlugin:

@@ -323,7 +323,7 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
                                              n_act)  # fmt: skip
         setup = PluginSetup(x0=x_plant.copy(), ref0=ref0, trim_alpha_rad=tr.alpha_rad, trim_de_rad=tr.de_rad,
                             trim_Phi=tr.Phi, nominal_signs=parts.nominal_signs, bounds=box.copy(),
-                            dt_s=sc.simulation.dt_s, true_signs=parts.context.true_signs)  # fmt: skip
+                            dt_s=sc.simulation.dt_s, true_signs=parts.context.true_signs, scenario=sc)  # fmt: skip
         xc0 = np.asarray(ctrl.initial_state(setup), dtype=float)
         if xc0.shape != (len(ctrl.state_names),) or not np.all(np.isfinite(xc0)):
             raise InputError(f"controller {ctrl.name}: initial_state must return {len(ctrl.state_names)} finite "
