@@ -52,6 +52,7 @@ CAMPAIGNS = {
         "omega-grid-magnitude-v1",
         "signs-design-directions-v1",
         "manoeuvres-v1",
+        "floor-v1",
         "mc-directions-v1",
         "mc-directions-fresh-v2",
         "mc-guard-ablation-v3",

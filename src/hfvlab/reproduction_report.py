@@ -739,6 +739,62 @@ def _section_baselines(doc: Document, ctx: ReportContext) -> None:
               bl.price_rows(suite, ["pca-search"], known="pca-known"))  # fmt: skip
 
 
+def _section_floor(doc: Document, ctx: ReportContext) -> None:
+    """The known-model floor on the manoeuvre suite (``floor-v1``) against the adaptive presets (``manoeuvres-v1``)."""
+    from . import directions_report as dr
+    from .campaigns.builtin import MANOEUVRES
+
+    fl, man = ctx.frames.get("floor-v1"), ctx.frames.get("manoeuvres-v1")
+    if fl is None or man is None:
+        return
+
+    def by_manoeuvre(df: pd.DataFrame, ctrl: str) -> dict[str, pd.DataFrame]:
+        d = df[df["controller"] == ctrl]
+        names = d["pattern"].map(lambda p: dr.split_case(p)[1])
+        return {n: d[names == n] for n in dict.fromkeys(names)}
+
+    floor = by_manoeuvre(fl, "floor-known")
+    presets = {c: by_manoeuvre(man, c) for c in ("pca-guarded", "pca-repro")}
+    rows = []
+    for name, *_ in MANOEUVRES:
+        f = floor.get(name)
+        if f is None or f.empty:
+            continue
+        ok = f[f["ok"]]
+        worst = float(ok["IAE_h"].max()) if not ok.empty else math.nan
+        row: list[Any] = [name, f"{len(ok)}/{len(f)}", _fmt(worst), _fmt(float(ok["RMSE_h"].max())) if not ok.empty
+                          else "-"]  # fmt: skip
+        for c in presets:
+            g = presets[c].get(name, pd.DataFrame(columns=man.columns))
+            gok = g[g["ok"]]
+            w = float(gok["IAE_h"].max()) if not gok.empty else math.nan
+            row += [f"{len(gok)}/{len(g)}", _fmt(w), f"{w / worst:.3g}x" if math.isfinite(w) and worst > 0 else "-"]
+        rows.append(row)
+    doc.heading("The floor: what a controller that knows the vehicle reaches (beyond the paper)")
+    doc.para("`floor-known` (`hfvlab.floor:FloorKnown`, docs/controllers.md) is told the model, the uncertainty draw, "
+             "the disturbances and the directions as flown: the exact inversion of the references on the vehicle as "
+             "flown plus LQI feedback. It is not a proposal; it says what tracking this vehicle allows inside these "
+             "boxes, so that a gap to the paper's Table I can be put on the controller or on the vehicle. Per manoeuvre "
+             "of the suite, over the four fault patterns of `paper-repro-v1` (`floor-v1`, `manoeuvres-v1`): runs "
+             "flown inside every box, the largest IAE_h [ft s] of those, and the adaptive presets' against it.")  # fmt: skip
+    head = ["manoeuvre", "floor flies", "floor IAE_h", "floor RMSE_h [ft]"]
+    for c in presets:
+        head += [f"{c} flies", f"{c} IAE_h", "vs floor"]
+    doc.table(head, rows)
+    sec = floor.get("climb (Section V)")
+    if sec is not None and not sec.empty:
+        paper = sec[sec["pattern"].str.startswith("Phi- de-")]
+        if not paper.empty:
+            r = paper.iloc[0]
+            doc.para(f"On the Section V climb with both actuators reversed (the paper's case) the floor reaches IAE_h "
+                     f"{r['IAE_h']:.3g} ft s, RMSE_h {r['RMSE_h']:.3g} ft, IAE_V {r['IAE_V']:.3g} ft ({r['status']}); "
+                     "the paper's PCA row of Table I: 18.19, 0.1049, 0.1958.")  # fmt: skip
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.3g}" if math.isfinite(x) else "-"
+
+
 def _section_checks(doc: Document, ctx: ReportContext) -> None:
     """The searched presets flown again on their last search stage, against the recorded history."""
     checks = ctx.checks
@@ -915,7 +971,8 @@ def _section_differences(doc: Document, ctx: ReportContext) -> None:
 
 
 SECTIONS = (_section_intro, _section_verdicts, _section_directions, _section_ablation, _section_elevator,
-            _section_deviations, _section_pareto, _section_baselines, _section_checks, _section_robustness,
+            _section_deviations, _section_pareto, _section_baselines, _section_floor, _section_checks,
+            _section_robustness,
             _section_what_ran,
             _section_table1, _section_figures, _section_numerics, _section_campaigns, _section_differences)  # fmt: skip
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["BUILTIN_PLANS", "DIRECTION_CONTROLLERS", "OMEGA_GRID", "MANOEUVRES", "PARETO_SCALES", "deviations",
+__all__ = ["BUILTIN_PLANS", "DIRECTION_CONTROLLERS", "FLOOR", "OMEGA_GRID", "MANOEUVRES", "PARETO_SCALES", "deviations",
            "reverted"]  # fmt: skip
 
 
@@ -120,6 +120,10 @@ several sizes, each feasible for a perfect tracker on paper-repro-v1 (``hfvlab f
 1500 ft or more need gamma below the box's -0.05 deg and are left out)."""
 
 
+FLOOR = "hfvlab.floor:FloorKnown"
+"""The known-model floor's plug-in spec (its rows are named ``floor-known``)."""
+
+
 def _manoeuvre_variants() -> list[dict[str, Any]]:
     """The manoeuvre suite as plan variants (one V and h target each)."""
     return [{"name": n, "reference.V.target": V, "reference.h.target": h} for n, V, h in MANOEUVRES]
@@ -192,6 +196,20 @@ def _manoeuvres() -> dict[str, Any]:
         "signs": {"mode": "faults"},
         "variants": _manoeuvre_variants(),
         "feasibility": True,
+        "chunk_size": 4,
+    }
+
+
+def _floor() -> dict[str, Any]:
+    return {
+        "id": "floor-v1",
+        "description": "The known-model floor (hfvlab.floor:FloorKnown: told the model, the uncertainty draw, the "
+        "disturbances and the directions) on the manoeuvre suite of manoeuvres-v1 and the four fault patterns of "
+        "paper-repro-v1: what any controller reaches here",
+        "scenario": "paper-repro-v1",
+        "controllers": [FLOOR],
+        "signs": {"mode": "faults"},
+        "variants": _manoeuvre_variants(),
         "chunk_size": 4,
     }
 
@@ -494,6 +512,7 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "omega-grid-v1": _omega_grid,
     "omega-grid-magnitude-v1": _omega_grid_magnitude,
     "manoeuvres-v1": _manoeuvres,
+    "floor-v1": _floor,
     "long-horizon-v1": _long_horizon,
     "ablation-directions-v1": _ablation_directions,
     "ablation-directions-v2": lambda: _ablation_directions(2),
