@@ -148,7 +148,7 @@ def test_reproduce_writes_every_artefact(tmp_path, capsys):
     assert {(r["configuration"], r["controller"]) for r in ours} == {
         ("as printed", "pca"), ("as printed", "ccb"), ("as printed", "cub"),
         ("reproduction", "pca-repro"), ("reproduction", "ccb-repro"), ("reproduction", "cub-repro"),
-        ("extension", "pca-search")}  # fmt: skip
+        ("extension", "pca-search"), ("floor (known model, beyond the paper)", "floor-known")}  # fmt: skip
     for r in ours:
         for k in PAPER_TABLE_I["PCA"]:
             assert math.isfinite(float(r[k])), (r["controller"], k)
@@ -166,6 +166,7 @@ def test_reproduce_writes_every_artefact(tmp_path, capsys):
         "Deviations from the printed design",
         "Better tracking at the same safety",
         "How a verdict is decided",
+        "The floor: what a controller that knows the vehicle reaches",
     ):
         assert section in md
     # a second call reuses the cached runs

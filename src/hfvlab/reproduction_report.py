@@ -347,6 +347,15 @@ def _table1(ctx: ReportContext) -> None:
     ext = ctx.ext
     rows.append({"configuration": "extension", "controller": "pca-search", "status": ext.status.name,
                  "t_end_s": ext.t_end_s, "horizon_s": float(ext.meta["horizon_s"]), **ext.metrics})  # fmt: skip
+    floor = ctx.frames.get("floor-v1")
+    if floor is not None:  # the known-model floor on the Section V climb, both actuators reversed (the paper's case)
+        sec = floor[floor["pattern"] == "Phi- de- climb (Section V)"]
+        if not sec.empty:
+            r0 = sec.iloc[0]
+            rows.append({"configuration": "floor (known model, beyond the paper)", "controller": "floor-known",
+                         "status": str(r0["status"]), "t_end_s": float(r0["t_end_s"]),
+                         "horizon_s": float(r0["t_end_s"]) / max(float(r0["flown_fraction"]), 1e-12),
+                         **{k: float(r0[k]) for k in METRIC_KEYS}})  # fmt: skip
     ctx.paths["table1.csv"], ctx.paths["table1.md"] = write_table1(rows, ctx.out)
 
 
