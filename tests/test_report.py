@@ -177,53 +177,98 @@ def test_reproduce_writes_every_artefact(tmp_path, capsys):
     assert t["cached_runs"] == t["runs"]
 
 
-def test_superseded_presets_are_committed_rows_checked_on_a_seeded_sample(tmp_path, monkeypatch):
-    """directions-v1 without pca-repro-v1, plus its committed rows checked on a seeded sample, is the table of the
-    whole plan flown (every column but the wall time); a record that differs on a checked row is refused and the
-    whole plan flown instead."""
+def test_a_committed_table_is_reverified_on_a_seeded_sample_and_refused_when_a_checked_row_differs(tmp_path,
+                                                                                                   monkeypatch):
+    """directions-v1 flown whole and written as its record is, read back through the re-verification, the table of
+    the whole plan flown (every column but the wall time); a record that differs on a checked row is refused, with
+    the column named."""
     import pandas as pd
 
     import hfvlab.reproduction_record as rr
-    from hfvlab.reproduce import _campaign
-    from hfvlab.reproduction_record import Merged, check_sample, record_file
+    from hfvlab.reproduce import Flying, _plan, _recheck
+    from hfvlab.reproduction_record import Recorded, check_sample, write_record
 
-    out = tmp_path / "campaigns"
-    plan, whole = _campaign("directions-v1", out, 1.0, None, True, False, full=True)
-    monkeypatch.setattr(rr, "RECORD_DIR", tmp_path / "superseded")
-    rec_path = record_file(plan)
-    assert rec_path.exists() and set(pd.read_parquet(rec_path)["controller"]) == {"pca-repro-v1"}
-    records: list = []
-    plan2, merged = _campaign("directions-v1", out, 1.0, None, True, False, full=False, records=records)
-    assert isinstance(merged, Merged) and records[0].verified and plan2.fingerprint() == plan.fingerprint()
-    assert list(records[0].samples) == check_sample(plan) and records[0].rows == len(check_sample(plan)) == 2
-    a, b = whole.load(), merged.load()
-    cols = [c for c in a.columns if c not in ("wall_time_s", "cached")]
-    pd.testing.assert_frame_equal(a[cols], b[cols], check_exact=True)
-    # tamper with a checked row of the record: it is refused, the whole plan's table is used
-    df = pd.read_parquet(rec_path)
-    df.loc[df["sample"] == check_sample(plan)[0], "IAE_h"] *= 1.001
-    df.to_parquet(rec_path, index=False)
-    records.clear()
-    _, store = _campaign("directions-v1", out, 1.0, None, True, False, full=False, records=records)
-    assert not isinstance(store, Merged) and not records[0].verified
-    assert any(d.endswith(": IAE_h") for d in records[0].differing)
+    monkeypatch.setattr(rr, "RECORD_DIR", tmp_path / "record")
+    plan = _plan("directions-v1", 1.0, None)
+    whole = Flying(tmp_path / "campaigns", serial=True).fly(plan).load()
+    path = write_record(plan, whole, tmp_path / "record")
+    got = _recheck({plan.id: plan}, Flying(tmp_path / "campaigns", serial=True), None)[plan.id]
+    assert isinstance(got, Recorded) and got.record.verified and got.path == path
+    assert list(got.record.samples) == check_sample(plan) and got.record.rows == 2 * len(plan.controllers)
+    cols = [c for c in whole.columns if c not in ("wall_time_s", "cached")]
+    pd.testing.assert_frame_equal(whole[cols], got.load()[cols], check_exact=True)
+    # tamper with a checked row of the record: it is refused
+    df = pd.read_parquet(path)
+    df.loc[(df["sample"] == check_sample(plan)[0]) & (df["controller"] == "pca-guarded"), "IAE_h"] *= 1.001
+    df.to_parquet(path, index=False)
+    got = _recheck({plan.id: plan}, Flying(tmp_path / "campaigns", serial=True), None)[plan.id]
+    assert not isinstance(got, Recorded) and not got.verified
+    assert got.differing == (f"sample {check_sample(plan)[0]}, pca-guarded: IAE_h",)
 
 
-def test_a_superseded_preset_after_others_in_its_plan_is_checked_by_name_not_position(tmp_path, monkeypatch):
-    """mc-directions-fresh-v2 lists pca-guarded-v2 second: its rows flown alone sit at another position, which is
-    not a difference; the merged table equals the whole plan's."""
+def test_a_plan_without_a_committed_table_for_its_fingerprint_is_not_rechecked(tmp_path, monkeypatch):
+    """A table written for the 1 s plan does not stand for the 2 s one: its fingerprint names another file."""
+    import hfvlab.reproduction_record as rr
+    from hfvlab.reproduce import Flying, _plan, _recheck
+    from hfvlab.reproduction_record import write_record
+
+    monkeypatch.setattr(rr, "RECORD_DIR", tmp_path / "record")
+    short = _plan("directions-v1", 1.0, None)
+    write_record(short, Flying(tmp_path / "c", serial=True).fly(short).load(), tmp_path / "record")
+    longer = _plan("directions-v1", 2.0, None)
+    assert _recheck({longer.id: longer}, Flying(tmp_path / "c", serial=True), None) == {}
+
+
+@pytest.mark.parametrize("plan_id", ["mc-directions-fresh-v3", "omega-grid-v1", "manoeuvres-v1", "directions-v1",
+                                     "pareto-altitude-v1", "signs-design-v1", "long-horizon-v1"])
+def test_the_check_sample_covers_every_stratum_before_any_twice(plan_id):
+    """k = max(2, ceil(10 % of the samples)) distinct samples, in range, a function of the plan alone, and spread
+    over the (pattern, variant) strata: each stratum is checked at most once more than any other."""
+    import math
+    from collections import Counter
+
+    from hfvlab.campaigns.plan import load_plan
+    from hfvlab.reproduction_record import CHECK_SHARE, check_sample, strata
+
+    plan = load_plan(plan_id)
+    got = check_sample(plan)
+    k = min(plan.samples, max(2, math.ceil(CHECK_SHARE * plan.samples)))
+    assert len(set(got)) == len(got) == k and all(0 <= i < plan.samples for i in got)
+    assert got == check_sample(load_plan(plan_id))
+    m = strata(plan)
+    per = Counter(i % m for i in got)
+    available = Counter(i % m for i in range(plan.samples))
+    assert all(per.get(s, 0) >= min(available[s], max(per.values()) - 1) for s in available)
+    # the strata match what the plan's samples fly: samples of one stratum share a pattern label
+    labels = {}
+    for i in range(min(plan.samples, 3 * m)):
+        labels.setdefault(i % m, set()).add(plan.sample(i).pattern)
+    assert all(len(v) == 1 for v in labels.values())
+
+
+def test_every_plan_reproduce_flies_has_its_committed_table():
+    """Each plan of reproduce has a committed table for its fingerprint (else a cold run flies it whole), with one
+    row per (sample, controller)."""
     import pandas as pd
 
-    import hfvlab.reproduction_record as rr
-    from hfvlab.reproduce import _campaign
-    from hfvlab.reproduction_record import Merged
+    from hfvlab.reproduce import CAMPAIGNS, _plan
+    from hfvlab.reproduction_record import record_file
 
-    out = tmp_path / "campaigns"
-    _, whole = _campaign("mc-directions-fresh-v2", out, 0.5, 6, True, False, full=True)
-    monkeypatch.setattr(rr, "RECORD_DIR", tmp_path / "superseded")
-    records: list = []
-    _, merged = _campaign("mc-directions-fresh-v2", out, 0.5, 6, True, False, full=False, records=records)
-    assert isinstance(merged, Merged) and records[0].verified and records[0].controllers == ("pca-guarded-v2",)
-    a, b = whole.load(), merged.load()
-    cols = [c for c in a.columns if c not in ("wall_time_s", "cached")]
-    pd.testing.assert_frame_equal(a[cols], b[cols], check_exact=True)
+    for pid in [p for ids in CAMPAIGNS.values() for p in ids]:
+        plan = _plan(pid, None, None)
+        path = record_file(plan)
+        assert path.exists(), f"{pid}: no data/record/{path.name} (hfvlab reproduce --full writes it)"
+        df = pd.read_parquet(path, columns=["sample", "controller"])
+        assert len(df) == plan.samples * len(plan.controllers) and not df.duplicated().any()
+
+
+@pytest.mark.parametrize("plan_id", ["signs-full-v1", "ablation-v1", "directions-v1"])
+def test_a_committed_table_holds_for_the_code_on_its_check_sample(plan_id, tmp_path):
+    """The committed table of a plan equals a new flight of its check sample, column by column: what reproduce
+    reads for it is what the code flies."""
+    from hfvlab.reproduce import Flying, _plan, _recheck
+    from hfvlab.reproduction_record import Recorded
+
+    plan = _plan(plan_id, None, None)
+    got = _recheck({plan_id: plan}, Flying(tmp_path, serial=True), None)[plan_id]
+    assert isinstance(got, Recorded), got.differing[:5]

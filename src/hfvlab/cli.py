@@ -649,9 +649,8 @@ def _register_reproduce(sub: Any) -> None:
     rp.add_argument("--mc-samples", type=int, help="samples of the Monte Carlo campaigns (default 200)")
     rp.add_argument("--serial", action="store_true", help="run campaigns in this process (no Dask)")
     rp.add_argument("--full", action="store_true",
-                    help="also fly the superseded presets (pca-repro-v1, pca-guarded-v2) on every sample instead of "
-                    "re-verifying their committed rows on a 10 %% sample, and write those rows to DIR/superseded (about "
-                    "2 min longer)")  # fmt: skip
+                    help="fly every campaign whole instead of re-verifying its committed table (data/record) on a "
+                    "seeded 10 %% of its samples, and write the tables to DIR/record (about 20 min on 2 cores)")  # fmt: skip
     rp.add_argument("--no-progress", action="store_true", help="no progress bars")
     rp.set_defaults(func=_cmd_reproduce)
 

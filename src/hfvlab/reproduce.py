@@ -31,7 +31,7 @@ from .control.presets import preset
 from .errors import InputError
 from .files import atomic_write_text
 from .plant.perturbations import Disturbance
-from .reproduction_record import CHECK_SHARE
+from .reproduction_record import CHECK_SHARE, Recorded, say, write_record
 from .scenarios.registry import scenario
 from .scenarios.scenario import Scenario
 from .sim.cache import code_fingerprint
@@ -246,19 +246,9 @@ def _individual_runs(specs: list[RunSpec], cache: Path, force: bool, results: di
     return len(specs) - len(todo)
 
 
-def _campaign(plan_id: str, out: Path, horizon: float | None, mc_samples: int | None, serial: bool,
-              progress: bool, scheduler: str | None = None, cache: Any = None, full: bool = False,
-              records: list[Any] | None = None) -> Any:  # fmt: skip
-    """Fly (or resume) one plan; returns (plan, its rows' store).
-
-    Without ``full`` a plan that lists a superseded preset (:data:`hfvlab.reproduction_record.SUPERSEDED`) and has
-    its committed record is flown without it, the record is checked on a seeded sample (the outcome appended to
-    ``records``) and the store returned merges it; with ``full`` the whole plan is flown and its superseded rows are
-    written to ``out/../superseded`` (to commit as the record).
-    """
+def _plan(plan_id: str, horizon: float | None, mc_samples: int | None) -> Any:
+    """The plan ``plan_id``, shortened to ``horizon`` and (a Monte Carlo plan) cut to ``mc_samples``."""
     from .campaigns.plan import CampaignPlan, load_plan
-    from .campaigns.run import run_campaign
-    from .reproduction_record import Merged, check_sample, record_file, say, split, verify_rows, write_record
 
     plan = load_plan(plan_id)
     if horizon is not None or (mc_samples is not None and plan_id.startswith("mc-")):
@@ -268,46 +258,90 @@ def _campaign(plan_id: str, out: Path, horizon: float | None, mc_samples: int | 
         if mc_samples is not None and plan_id.startswith("mc-"):
             m["samples"] = mc_samples
         plan = CampaignPlan.from_resolved(m)
-
-    def fly(p: Any) -> Any:
-        tag = hashlib.sha256((p.fingerprint() + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
-        return run_campaign(p, out / f"{p.id}-{tag}", serial=serial or (scheduler is None and p.samples <= 16),
-                            scheduler=scheduler, progress=progress, cache=cache)  # fmt: skip
-
-    parts = None if full else split(plan)
-    if parts is not None and record_file(plan).exists():
-        kept, old = parts
-        store = fly(kept)
-        import pandas as pd
-
-        committed = pd.read_parquet(record_file(plan))
-        samples = check_sample(plan)
-        rec = verify_rows(plan.id, _fly_samples(old, samples, serial, scheduler), committed)
-        if records is not None:
-            records.append(rec)
-        if rec.verified:
-            return plan, Merged(store, plan, committed)
-        say(f"{plan.id}: the committed rows of {', '.join(rec.controllers)} differ from a new flight on "
-            f"{len(rec.differing)} columns ({rec.differing[0]}): flying the whole plan")  # fmt: skip
-    store = fly(plan)
-    if full:
-        write_record(plan, store.load(), out.parent / "superseded")
-    return plan, store
+    return plan
 
 
-def _fly_samples(plan: Any, samples: list[int], serial: bool, scheduler: str | None) -> Any:
-    """The rows of ``samples`` of ``plan`` (on the scheduler's workers unless ``serial``), as a frame."""
+@dataclass(frozen=True)
+class Flying:
+    """Where and how ``reproduce`` flies its plans.
+
+    Attributes
+    ----------
+    out : Path
+        Campaign folder (each plan resumes from ``out/<id>-<tag>``, the tag a hash of the plan and the code).
+    serial : bool
+        Fly in this process.
+    progress : bool
+        Show progress bars.
+    scheduler : str, optional
+        Address of a running Dask scheduler (None with ``serial``: an embedded local cluster per plan).
+    cache : FlightCache, optional
+        Flights made before, copied rather than flown again.
+    """
+
+    out: Path
+    serial: bool
+    progress: bool = False
+    scheduler: str | None = None
+    cache: Any = None
+
+    def fly(self, plan: Any) -> Any:
+        """Fly (or resume) the whole plan; returns its store."""
+        from .campaigns.run import run_campaign
+
+        tag = hashlib.sha256((plan.fingerprint() + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
+        return run_campaign(plan, self.out / f"{plan.id}-{tag}",
+                            serial=self.serial or (self.scheduler is None and plan.samples <= 16),
+                            scheduler=self.scheduler, progress=self.progress, cache=self.cache)  # fmt: skip
+
+
+def _recheck(plans: dict[str, Any], how: Flying, client: Any) -> dict[str, Any]:
+    """Re-verify the committed table of every plan that has one on its seeded sample (all samples at once, on the
+    embedded cluster's workers when there is one); returns plan id -> :class:`~hfvlab.reproduction_record.Recorded`
+    for the tables that hold and :class:`~hfvlab.reproduction_record.Record` for those that do not."""
     import pandas as pd
 
-    from .campaigns.run import DaskExecutor, sample_rows
+    from .campaigns.run import sample_rows
+    from .reproduction_record import Recorded, check_sample, record_file, verify_rows
 
-    if serial or scheduler is None:
-        rows = [r for i in samples for r in sample_rows(plan, i)]
+    todo = {pid: check_sample(p) for pid, p in plans.items() if record_file(p).exists()}
+    if not todo:
+        return {}
+    jobs = [(pid, i) for pid, samples in todo.items() for i in samples]
+    bar = None
+    if how.progress:
+        from tqdm import tqdm
+
+        print(f"hfvlab: re-verifying the committed tables of {len(todo)} plans (data/record) on a seeded "
+              f"{len(jobs)} of their {sum(plans[p].samples for p in todo)} samples; a table that differs is flown "
+              "whole", file=sys.stderr, flush=True)  # fmt: skip
+        bar = tqdm(total=len(jobs), unit="sample", desc="reproduce: re-verify", dynamic_ncols=True)
+    rows: dict[str, list[dict[str, Any]]] = {pid: [] for pid in todo}
+    if client is None:
+        for pid, i in jobs:
+            rows[pid] += sample_rows(plans[pid], i)
+            if bar is not None:
+                bar.set_postfix_str(f"{pid} #{i}", refresh=False)
+                bar.update(1)
     else:
-        with DaskExecutor(scheduler) as ex:
-            futures = [ex.client.submit(sample_rows, plan, i, pure=False) for i in samples]
-            rows = [r for f in futures for r in f.result()]
-    return pd.DataFrame(rows)
+        from dask.distributed import as_completed
+
+        futures = {client.submit(sample_rows, plans[pid], i, pure=False): (pid, i) for pid, i in jobs}
+        for fut in as_completed(list(futures), loop=client.loop):
+            pid, i = futures[fut]
+            rows[pid] += fut.result()
+            if bar is not None:
+                bar.set_postfix_str(f"{pid} #{i}", refresh=False)
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    out: dict[str, Any] = {}
+    for pid, samples in todo.items():
+        path = record_file(plans[pid])
+        committed = pd.read_parquet(path)
+        rec = verify_rows(pid, pd.DataFrame(rows[pid]), committed)
+        out[pid] = Recorded(plans[pid], committed, path, rec) if rec.verified else rec
+    return out
 
 
 @dataclass(frozen=True)
@@ -453,8 +487,8 @@ def reproduce(
     progress : bool
         Show progress bars.
     full : bool
-        Fly the superseded presets' rows too (instead of re-verifying their committed record on a sample), and
-        write them to ``out_dir/superseded`` (the record to commit).
+        Fly every plan whole (instead of re-verifying its committed table, :mod:`hfvlab.reproduction_record`, on a
+        seeded sample) and write the tables to ``out_dir/record`` (to commit as ``data/record``).
 
     Returns
     -------
@@ -482,7 +516,7 @@ def reproduce(
     specs = reproduction_runs(horizon)
     results: dict[str, SimulationResult] = {}
     campaigns: dict[str, Any] = {}
-    records: list[Any] = []  # the superseded presets' committed rows, checked on a sample
+    records: list[Any] = []  # the committed tables' re-verifications
     from .campaigns.run import FlightCache
 
     flights = FlightCache()  # a flight or feasibility check two plans share is made once
@@ -501,12 +535,28 @@ def reproduce(
         cached = _individual_runs(specs, cache, force, results, client, progress)
         timings["runs_s"] = time.perf_counter() - t0
         t1 = time.perf_counter()
+        how = Flying(camp_dir, serial, progress, address, flights)
+        plans = {pid: _plan(pid, horizon, mc_samples) for ids in CAMPAIGNS.values() for pid in ids}
+        checked = {} if full else _recheck(plans, how, client)
         for conf, plan_ids in CAMPAIGNS.items():
             if progress:  # what failed_runs means in the bars that follow
                 print(f"hfvlab: campaigns, {conf}: {_EXPECTED[conf]}", file=sys.stderr, flush=True)
             for pid in plan_ids:
-                plan, store = _campaign(pid, camp_dir, horizon, mc_samples, serial, progress, address, flights, full,
-                                        records)  # fmt: skip
+                plan = plans[pid]
+                got = checked.get(pid)
+                if isinstance(got, Recorded):
+                    records.append(got.record)
+                    campaigns[pid] = (conf, plan, got)
+                    continue
+                if got is not None:
+                    records.append(got)
+                    say(f"{pid}: the committed table differs from a new flight ({len(got.differing)} differences, "
+                        f"first {got.differing[0]}): flying the whole plan")  # fmt: skip
+                elif not full and horizon is None and mc_samples is None:
+                    say(f"{pid}: no committed table for this plan (data/record): flying it whole")
+                store = how.fly(plan)
+                if full:
+                    write_record(plan, store.load(), out / "record")
                 campaigns[pid] = (conf, plan, store)
         checks = ([verify_search(name, camp_dir, serial, progress, address, flights) for name in SEARCHED]
                   if horizon is None else [])  # fmt: skip
@@ -514,24 +564,24 @@ def reproduce(
     timings["campaigns_s"] = time.perf_counter() - t1
     timings["flights_copied"] = flights.hits
     if records:
-        ok = [r.plan for r in records if r.verified]
+        ok = [r for r in records if r.verified]
         bad = [r.plan for r in records if not r.verified]
-        timings["superseded_note"] = (
-            f"superseded presets ({', '.join(sorted({c for r in records for c in r.controllers}))}): their committed "
-            f"rows (data/superseded) stand in {len(ok)} plans, checked against {sum(r.rows for r in records)} rows "
-            f"flown again on a seeded {100 * CHECK_SHARE:g} % of their samples (every column equal to 1e-9)"
+        timings["record_note"] = (
+            f"{len(ok)} of {len(plans)} plans read from their committed tables (data/record): "
+            f"{sum(r.total for r in ok)} rows, re-verified this run on {sum(r.rows for r in ok)} rows flown again on a "
+            f"seeded, stratified {100 * CHECK_SHARE:g} % of their samples (every column equal to 1e-9)"
             + (f"; in {', '.join(bad)} a row differed and the whole plan was flown" if bad else "")
-            + " (`hfvlab reproduce --full` flies them all)")  # fmt: skip
+            + " (`hfvlab reproduce --full` flies every plan whole)")  # fmt: skip
         if progress:
-            print(f"hfvlab: {timings['superseded_note']}", file=sys.stderr, flush=True)
+            print(f"hfvlab: {timings['record_note']}", file=sys.stderr, flush=True)
     t2 = time.perf_counter()
     from .reproduction_report import write_reproduction
 
     paths = write_reproduction(out, specs, results, campaigns, timings, cached, horizon, checks, robust)
     timings["report_s"] = time.perf_counter() - t2
-    superseded = {r.plan: {"controllers": list(r.controllers), "samples": list(r.samples), "rows": r.rows,
-                           "verified": r.verified, "differing": list(r.differing[:10])} for r in records}  # fmt: skip
+    recorded = {r.plan: {"samples": list(r.samples), "rows": r.rows, "rows_committed": r.total,
+                         "verified": r.verified, "differing": list(r.differing[:10])} for r in records}  # fmt: skip
     atomic_write_text(out / "timings.json", json.dumps({**timings, "cached_runs": cached, "runs": len(specs),
-                                                        "package_version": __version__, "superseded": superseded},
+                                                        "package_version": __version__, "record": recorded},
                                                        indent=2) + "\n")  # fmt: skip
     return paths

@@ -1,12 +1,15 @@
-"""Superseded settings kept as committed results: flown again on a seeded sample, not on every cold run.
+"""The campaigns' tables kept as committed results: re-verified on a seeded sample, flown whole with ``--full``.
 
-Presets kept for the record (``pca-repro-v1``, the reproduction configuration before the search, and
-``pca-guarded-v2``, the second setting of the guards) still stand in the report's tables, but nothing depends on
-them any more. Their rows of every plan ``reproduce`` flies are committed under ``data/superseded`` (one Parquet
-file per plan, written by ``hfvlab reproduce --full``). Without ``--full``, ``reproduce`` flies each plan without
-them and, on a sample of the plan's samples drawn from a seed of the plan's id, flies them again and compares every
-column of the flight with the committed row; the report then shows the committed rows beside the flown ones. A
-row that differs (the code changed what they fly) makes ``reproduce`` fly the whole plan instead, and say so.
+Every plan ``hfvlab reproduce`` flies has its table (every controller's row of every sample) committed under
+``data/record`` as one Parquet file, named by the plan's id and fingerprint (its resolved scenario, controllers,
+samples and horizon), written by ``hfvlab reproduce --full``. Without ``--full``, ``reproduce`` flies a stratified
+sample of each plan's samples (:func:`check_sample`: :data:`CHECK_SHARE` of them, at least 2, spread over its sign
+patterns and variants, drawn from a seed of the plan's id) and compares every column of every row with the
+committed one (floats to 1e-9, relative). When all agree, the report reads the committed table and says so; when a
+row differs (the code changed what the plan flies) or the plan has no committed table for its fingerprint (a
+changed plan, a shortened horizon), the whole plan is flown and ``reproduce`` says which. So a cold
+``reproduce`` re-flies a tenth of the campaigns' flights, and a change that moves any flight of a sampled stratum
+is caught; ``--full`` flies everything and writes the table to commit.
 """
 
 from __future__ import annotations
@@ -21,39 +24,57 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-__all__ = ["SUPERSEDED", "RECORD_DIR", "CHECK_SHARE", "Record", "split", "record_file", "check_sample",
-           "verify_rows", "Merged", "write_record"]  # fmt: skip
+__all__ = ["RECORD_DIR", "CHECK_SHARE", "Record", "record_file", "strata", "check_sample", "verify_rows",
+           "Recorded", "write_record", "say"]  # fmt: skip
 
-SUPERSEDED = ("pca-repro-v1", "pca-guarded-v2")
-"""Presets kept for the record: their campaign rows are committed data, re-verified on a sample."""
-RECORD_DIR = Path(__file__).resolve().parent / "data" / "superseded"
+RECORD_DIR = Path(__file__).resolve().parent / "data" / "record"
 CHECK_SHARE = 0.1
-"""Share of a plan's samples on which the superseded rows are flown again (at least 2)."""
+"""Share of a plan's samples flown again to re-verify its committed table (at least 2)."""
 _SKIP = ("wall_time_s", "cached", "package_version", "controller_index")
 """Columns a re-flown row may differ in (the time it took, whether it was copied, the version label, its position
 among the controllers of the plan flown)."""
 
 
-def split(plan: Any) -> tuple[Any, Any] | None:
-    """(``plan`` without the superseded presets, ``plan`` with only them), or None when it lists none."""
-    kept = tuple(c for c in plan.controllers if c.name not in SUPERSEDED)
-    old = tuple(c for c in plan.controllers if c.name in SUPERSEDED)
-    if not old or not kept:
-        return None
-    return plan.with_changes(controllers=kept), plan.with_changes(controllers=old)
-
-
 def record_file(plan: Any, folder: Path | None = None) -> Path:
-    """Where the superseded rows of ``plan`` are kept (named by its id and fingerprint; default :data:`RECORD_DIR`)."""
+    """Where the table of ``plan`` is kept (named by its id and fingerprint; default :data:`RECORD_DIR`)."""
     return (RECORD_DIR if folder is None else folder) / f"{plan.id}-{plan.fingerprint()}.parquet"
 
 
+def strata(plan: Any) -> int:
+    """How many (sign pattern, variant) combinations ``plan`` cycles through: sample ``i`` is of stratum
+    ``i % strata(plan)`` (:meth:`hfvlab.campaigns.plan.CampaignPlan.sample`)."""
+    n_pat = len(plan.patterns) if plan.sign_mode != "scenario" and plan.patterns else 1
+    return max(1, n_pat * max(1, len(plan.variants)))
+
+
 def check_sample(plan: Any) -> list[int]:
-    """The samples on which the superseded rows of ``plan`` are flown again: a seeded draw, a function of its id."""
+    """The samples flown again to re-verify the table of ``plan``: a seeded, stratified draw.
+
+    ``k = max(2, ceil(CHECK_SHARE * samples))`` samples (all when fewer), taken round-robin over the plan's
+    strata in a seeded order, each stratum's samples in a seeded order too: every pattern and variant is
+    checked once before any is checked twice. The seed is a function of the plan's id alone.
+
+    Parameters
+    ----------
+    plan : CampaignPlan
+
+    Returns
+    -------
+    list of int
+        Sorted sample indices.
+    """
     n = plan.samples
     k = min(n, max(2, math.ceil(CHECK_SHARE * n)))
     seed = int.from_bytes(hashlib.sha256(plan.id.encode()).digest()[:8], "little")
-    return sorted(int(i) for i in np.random.default_rng(seed).choice(n, size=k, replace=False))
+    rng = np.random.default_rng(seed)
+    m = strata(plan)
+    pools = [list(rng.permutation(np.arange(s, n, m))) for s in rng.permutation(m) if s < n]
+    chosen: list[int] = []
+    while len(chosen) < k:
+        for pool in pools:
+            if pool and len(chosen) < k:
+                chosen.append(int(pool.pop(0)))
+    return sorted(chosen)
 
 
 @dataclass(frozen=True)
@@ -65,11 +86,13 @@ class Record:
     plan : str
         Plan id.
     controllers : tuple of str
-        The superseded presets of the plan.
+        The plan's controllers.
     samples : tuple of int
         The samples flown again.
     rows : int
         Rows compared.
+    total : int
+        Rows of the committed table.
     differing : tuple of str
         ``"sample i, controller: column"`` for each difference (empty: verified).
     """
@@ -78,6 +101,7 @@ class Record:
     controllers: tuple[str, ...]
     samples: tuple[int, ...]
     rows: int
+    total: int
     differing: tuple[str, ...]
 
     @property
@@ -109,6 +133,7 @@ def verify_rows(plan_id: str, flown: pd.DataFrame, committed: pd.DataFrame) -> R
     Returns
     -------
     Record
+        A row of ``flown`` missing from ``committed``, or a column of it that differs, is a difference.
     """
     diffs: list[str] = []
     ref = committed.set_index(["sample", "controller"])
@@ -119,50 +144,56 @@ def verify_rows(plan_id: str, flown: pd.DataFrame, committed: pd.DataFrame) -> R
             continue
         old = ref.loc[key].to_dict()
         for col, val in row.items():
-            if col in _SKIP or col in ("sample", "controller") or col not in old:
+            if col in _SKIP or col in ("sample", "controller"):
                 continue
-            if not _same(val, old[col]):
+            if col not in old:
+                diffs.append(f"sample {key[0]}, {key[1]}: {col} (not in the record)")
+            elif not _same(val, old[col]):
                 diffs.append(f"sample {key[0]}, {key[1]}: {col}")
     return Record(plan_id, tuple(sorted(set(flown["controller"]))), tuple(sorted(set(flown["sample"]))), len(flown),
-                  tuple(diffs))  # fmt: skip
+                  len(committed), tuple(diffs))  # fmt: skip
 
 
-class Merged:
-    """A campaign store's rows with the committed rows of its superseded presets (what the report reads).
+class Recorded:
+    """A plan's committed table, re-verified this run (what the report reads in place of a campaign store).
 
     Parameters
     ----------
-    store : CampaignStore
-        The folder of the plan flown without the superseded presets.
     plan : CampaignPlan
-        The whole plan (its controller order numbers the rows).
+        The plan (its controller order numbers the rows).
     committed : DataFrame
         The committed rows.
+    path : Path
+        The committed file.
+    record : Record
+        The re-verification.
     """
 
-    def __init__(self, store: Any, plan: Any, committed: pd.DataFrame) -> None:
-        self.store = store
-        self.root = store.root
+    root = None
+    """No campaign folder: the rows come from :attr:`path`."""
+
+    def __init__(self, plan: Any, committed: pd.DataFrame, path: Path, record: Record) -> None:
+        self.plan = plan
+        self.path = path
+        self.record = record
         self._index = {c.name: k for k, c in enumerate(plan.controllers)}
         self._committed = committed
 
     def load(self) -> pd.DataFrame:
-        """Every row of the whole plan, sorted by sample and controller."""
-        df = pd.concat([self.store.load(), self._committed], ignore_index=True)
+        """Every row of the plan, sorted by sample and controller."""
+        df = self._committed.copy()
         df["controller_index"] = df["controller"].map(self._index)
         return df.sort_values(["sample", "controller_index"]).reset_index(drop=True)
 
 
-def write_record(plan: Any, rows: pd.DataFrame, folder: Path) -> Path | None:
-    """Write the superseded presets' rows of a whole plan's table (``hfvlab reproduce --full``), or None."""
+def write_record(plan: Any, rows: pd.DataFrame, folder: Path) -> Path:
+    """Write the table of a whole plan flown (``hfvlab reproduce --full``) to ``folder``, atomically."""
     from .files import atomic_write
 
-    old = rows[rows["controller"].isin(SUPERSEDED)]
-    if old.empty:
-        return None
     folder.mkdir(parents=True, exist_ok=True)
     path = record_file(plan, folder)
-    atomic_write(path, lambda tmp: old.reset_index(drop=True).to_parquet(tmp, index=False))
+    table = rows.drop(columns=[c for c in ("cached",) if c in rows.columns]).reset_index(drop=True)
+    atomic_write(path, lambda tmp: table.to_parquet(tmp, index=False))
     return path
 
 

@@ -889,7 +889,7 @@ def _section_what_ran(doc: Document, ctx: ReportContext) -> None:
         f"{len(specs)} runs ({ctx.cached} from the cache) in {timings['runs_s']:.1f} s; campaigns in "
         f"{timings['campaigns_s']:.1f} s ({int(timings.get('flights_copied', 0))} flights that two plans share flown "
         "once and copied)",
-        *([str(timings["superseded_note"])] if timings.get("superseded_note") else []),
+        *([str(timings["record_note"])] if timings.get("record_note") else []),
     ])  # fmt: skip
     doc.table(["run", "scenario", "controller", "status", "flown [s]", "wall [s]", "failure"],
               [[s.key, s.scenario.id, s.controller.name, results[s.key].status.name, results[s.key].t_end_s,
@@ -940,11 +940,18 @@ def _section_numerics(doc: Document, ctx: ReportContext) -> None:
                  f"RMS h~ {d.tail_early['h']:.3g} -> {d.tail_late['h']:.3g} ft.")  # fmt: skip
 
 
+def _record_name(store: Any) -> str:
+    return f"data/record/{store.path.name}"
+
+
 def _campaign(doc: Document, pid: str, conf: str, plan: Any, store: Any, df: pd.DataFrame) -> None:
     """One campaign: what it flew and, for the small ones, its success per pattern (on the feasible samples)."""
     doc.heading(f"{pid} ({conf})", 3)
+    where = (f"full report: `hfvlab campaign report {store.root}`" if store.root is not None else
+             f"the committed table `{_record_name(store)}`, re-verified this run on samples "
+             f"{', '.join(map(str, store.record.samples))} (`hfvlab reproduce --full` flies it whole)")  # fmt: skip
     doc.para(f"{plan.description}. {df['sample'].nunique()} samples, {len(df)} runs; success rate [%] "
-             f"(flew the horizon inside every box); full report: `hfvlab campaign report {store.root}`.")  # fmt: skip
+             f"(flew the horizon inside every box); {where}.")  # fmt: skip
     if len(plan.names) > 4:
         return  # the ablations and the sweep: their tables are above
     tables = summary_tables(df, list(plan.names))
