@@ -336,7 +336,7 @@ def _recheck(plans: dict[str, Any], how: Flying, client: Any) -> dict[str, Any]:
     if bar is not None:
         bar.close()
     out: dict[str, Any] = {}
-    for pid, samples in todo.items():
+    for pid in todo:
         path = record_file(plans[pid])
         committed = pd.read_parquet(path)
         rec = verify_rows(pid, pd.DataFrame(rows[pid]), committed)
