@@ -247,15 +247,16 @@ def test_the_check_sample_covers_every_stratum_before_any_twice(plan_id):
 
 
 def test_every_plan_reproduce_flies_has_its_committed_table():
-    """Each plan of reproduce has a committed table for its fingerprint (else a cold run flies it whole), with one
-    row per (sample, controller)."""
+    """Each plan of reproduce and each searched preset's check has a committed table for its fingerprint (else a cold
+    run flies it whole), with one row per (sample, controller)."""
     import pandas as pd
 
-    from hfvlab.reproduce import CAMPAIGNS, _plan
+    from hfvlab.reproduce import CAMPAIGNS, SEARCHED, _plan, search_plan
     from hfvlab.reproduction_record import record_file
 
-    for pid in [p for ids in CAMPAIGNS.values() for p in ids]:
-        plan = _plan(pid, None, None)
+    plans = [_plan(pid, None, None) for ids in CAMPAIGNS.values() for pid in ids]
+    for plan in plans + [search_plan(name)[0] for name in SEARCHED]:
+        pid = plan.id
         path = record_file(plan)
         assert path.exists(), f"{pid}: no data/record/{path.name} (hfvlab reproduce --full writes it)"
         df = pd.read_parquet(path, columns=["sample", "controller"])

@@ -37,7 +37,7 @@ from .scenarios.scenario import Scenario
 from .sim.cache import code_fingerprint
 from .sim.result import SimulationResult
 
-__all__ = ["RunSpec", "reproduction_runs", "reproduce", "verify_search", "PRINTED", "REPRO", "EXTENSION", "DIRECTIONS"]
+__all__ = ["RunSpec", "reproduction_runs", "reproduce", "verify_search", "search_plan", "judge_search", "PRINTED", "REPRO", "EXTENSION", "DIRECTIONS"]
 
 PRINTED = "as printed"
 REPRO = "reproduction"
@@ -199,10 +199,36 @@ def _fly_and_save(spec: RunSpec, cache: Path) -> str:
     return res.status.name
 
 
+def _warm_plugin(controller: Any) -> None:
+    """Compile (or load) the loop around a plug-in's step: a 2 ms flight of ``paper-repro-v1`` (a worker's task)."""
+    from .sim.simulate import simulate
+
+    simulate(scenario("paper-repro-v1"), controller, horizon=2e-3)
+
+
+def _plugins(plans: dict[str, Any]) -> list[Any]:
+    """One plug-in per step function among the plans' controllers and the robustness study's."""
+    from .control.plugin import ControllerPlugin
+    from .robustness import CONTROLLERS as STUDY_CONTROLLERS
+
+    found: dict[Any, Any] = {}
+    for plan in plans.values():
+        for c in plan.controllers:
+            if isinstance(c.config, ControllerPlugin):
+                found.setdefault(type(c.config).step, c.config)
+    from .control.presets import resolve_controller
+
+    for spec in STUDY_CONTROLLERS:
+        c = resolve_controller(spec)
+        if isinstance(c, ControllerPlugin):
+            found.setdefault(type(c).step, c)
+    return list(found.values())
+
+
 def _individual_runs(specs: list[RunSpec], cache: Path, force: bool, results: dict[str, SimulationResult],
-                     client: Any, progress: bool) -> int:  # fmt: skip
-    """Fly (or load) every individual run into ``results``, on the embedded cluster's workers when there is one;
-    returns how many came from the cache."""
+                     client: Any, progress: bool, plugins: list[Any] = ()) -> int:  # fmt: skip
+    """Fly (or load) every individual run into ``results``, on the embedded cluster's workers when there is one
+    (compiling ``plugins``' loops on them meanwhile); returns how many came from the cache."""
     todo: list[RunSpec] = []
     for spec in specs:
         res = None if force else _load(spec, cache)
@@ -219,7 +245,11 @@ def _individual_runs(specs: list[RunSpec], cache: Path, force: bool, results: di
     if todo:
         from .sim.simulate import ensure_compiled
 
+        # the plug-ins' loops compile on the workers while this process compiles the family's
+        warming = [client.submit(_warm_plugin, c, pure=False) for c in plugins] if client is not None else []
         ensure_compiled()  # once here (announced), so the workers load the compiled loop from the disk cache
+        for fut in warming:
+            fut.result()
     if client is None:
         for spec in todo:
             status = _fly_and_save(spec, cache)
@@ -307,7 +337,10 @@ def _recheck(plans: dict[str, Any], how: Flying, client: Any) -> dict[str, Any]:
     todo = {pid: check_sample(p) for pid, p in plans.items() if record_file(p).exists()}
     if not todo:
         return {}
-    jobs = [(pid, i) for pid, samples in todo.items() for i in samples]
+    committed = {pid: pd.read_parquet(record_file(plans[pid])) for pid in todo}
+    # the longest flights first (their committed wall times), so that no long one is left for the end
+    cost = {pid: df.groupby("sample")["wall_time_s"].sum().to_dict() for pid, df in committed.items()}
+    jobs = sorted(((pid, i) for pid, samples in todo.items() for i in samples), key=lambda j: -cost[j[0]].get(j[1], 0))
     bar = None
     if how.progress:
         from tqdm import tqdm
@@ -337,10 +370,8 @@ def _recheck(plans: dict[str, Any], how: Flying, client: Any) -> dict[str, Any]:
         bar.close()
     out: dict[str, Any] = {}
     for pid in todo:
-        path = record_file(plans[pid])
-        committed = pd.read_parquet(path)
-        rec = verify_rows(pid, pd.DataFrame(rows[pid]), committed)
-        out[pid] = Recorded(plans[pid], committed, path, rec) if rec.verified else rec
+        rec = verify_rows(pid, pd.DataFrame(rows[pid]), committed[pid])
+        out[pid] = Recorded(plans[pid], committed[pid], record_file(plans[pid]), rec) if rec.verified else rec
     return out
 
 
@@ -390,38 +421,37 @@ def _verify_robustness(out: Path, serial: bool, progress: bool, scheduler: str |
                         progress=progress)  # fmt: skip
 
 
-def verify_search(name: str, out: Path, serial: bool = False, progress: bool = False,
-                  scheduler: str | None = None, cache: Any = None) -> SearchCheck:  # fmt: skip
-    """Fly preset ``name`` on the plan of its last search stage and compare with its row of that stage's history.
+def search_plan(name: str) -> tuple[Any, Any, dict[str, str]]:
+    """The plan that re-verifies searched preset ``name``: its last search stage's plan with the preset alone.
 
-    The preset's row is the one whose searched parameters (the ``param.*`` columns of ``ranked.csv``) equal
-    the preset's values (to 1e-9, relative): usually rank 1; the preset file says why when it is not.
+    The preset's row of that stage's history is the one whose searched parameters (the ``param.*`` columns of
+    ``ranked.csv``) equal the preset's values (to 1e-9, relative): usually rank 1; the preset file says why when
+    it is not.
 
     Parameters
     ----------
     name : str
         A preset of :data:`SEARCHED`.
-    out : Path
-        Campaign folder (resumable; keyed by the plan, the package version and the code).
-    serial : bool
-        Run in this process instead of on the embedded local Dask cluster.
-    progress : bool
-        Show a progress bar.
-    scheduler : str, optional
-        Address of a running Dask scheduler (default: an embedded local cluster of its own).
-    cache : FlightCache, optional
-        Flights made before (:class:`hfvlab.campaigns.run.FlightCache`), copied rather than flown again.
 
     Returns
     -------
-    SearchCheck
+    plan : CampaignPlan
+        The stage's plan flying only the preset (no search).
+    weight : float or None
+        The stage's tail weight of the objective.
+    row : dict
+        The preset's row of the stage's history.
+
+    Raises
+    ------
+    ValueError
+        The preset is none of the history's configurations.
     """
     import csv as _csv
     from dataclasses import replace
 
     from .campaigns.plan import ControllerEntry, load_plan
-    from .campaigns.run import run_campaign
-    from .campaigns.search import objective, param_value
+    from .campaigns.search import param_value
     from .control.presets import PRESET_DATA
 
     folder = PRESET_DATA.parent / "searches" / name
@@ -450,13 +480,50 @@ def verify_search(name: str, out: Path, serial: bool = False, progress: bool = F
     plan = load_plan(stage)
     weight = plan.search.tail_weight if plan.search is not None else None
     plan = replace(plan, controllers=(ControllerEntry(name, cfg, name),), search=None)
+    row["stage"] = f"data/searches/{name}/{stage.name}"
+    return plan, weight, row
+
+
+def judge_search(name: str, plan: Any, weight: Any, row: dict[str, str], rows: list[dict[str, Any]]) -> SearchCheck:
+    """The :class:`SearchCheck` of preset ``name`` from the rows of its :func:`search_plan`."""
+    from .campaigns.search import objective
+
+    J, flown, _, _ = objective(rows, plan, weight)
+    return SearchCheck(name, row["stage"], int(row["rank"]), float(row["J"]), J, int(row["flown"]), flown,
+                       len(rows))  # fmt: skip
+
+
+def verify_search(name: str, out: Path, serial: bool = False, progress: bool = False,
+                  scheduler: str | None = None, cache: Any = None) -> SearchCheck:  # fmt: skip
+    """Fly preset ``name`` on the plan of its last search stage and compare with its row of that stage's history
+    (:func:`search_plan`, :func:`judge_search`).
+
+    Parameters
+    ----------
+    name : str
+        A preset of :data:`SEARCHED`.
+    out : Path
+        Campaign folder (resumable; keyed by the plan, the package version and the code).
+    serial : bool
+        Run in this process instead of on the embedded local Dask cluster.
+    progress : bool
+        Show a progress bar.
+    scheduler : str, optional
+        Address of a running Dask scheduler (default: an embedded local cluster of its own).
+    cache : FlightCache, optional
+        Flights made before (:class:`hfvlab.campaigns.run.FlightCache`), copied rather than flown again.
+
+    Returns
+    -------
+    SearchCheck
+    """
+    from .campaigns.run import run_campaign
+
+    plan, weight, row = search_plan(name)
     tag = hashlib.sha256((plan.fingerprint() + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
     store = run_campaign(plan, out / f"search-{name}-{tag}", serial=serial, scheduler=scheduler, progress=progress,
                          cache=cache)  # fmt: skip
-    rows = store.load().to_dict("records")
-    J, flown, _, _ = objective(rows, plan, weight)
-    return SearchCheck(name, f"data/searches/{name}/{stage.name}", int(row["rank"]), float(row["J"]), J,
-                       int(row["flown"]), flown, len(rows))  # fmt: skip
+    return judge_search(name, plan, weight, row, store.load().to_dict("records"))
 
 
 def reproduce(
@@ -532,12 +599,14 @@ def reproduce(
             assert executor.cluster is not None  # started here, no scheduler given
             address = executor.cluster.scheduler_address
             client = executor.client
-        cached = _individual_runs(specs, cache, force, results, client, progress)
+        plans = {pid: _plan(pid, horizon, mc_samples) for ids in CAMPAIGNS.values() for pid in ids}
+        cached = _individual_runs(specs, cache, force, results, client, progress, _plugins(plans))
         timings["runs_s"] = time.perf_counter() - t0
         t1 = time.perf_counter()
         how = Flying(camp_dir, serial, progress, address, flights)
-        plans = {pid: _plan(pid, horizon, mc_samples) for ids in CAMPAIGNS.values() for pid in ids}
-        checked = {} if full else _recheck(plans, how, client)
+        searches = {name: search_plan(name) for name in SEARCHED} if horizon is None else {}
+        tables = {**plans, **{p.id: p for p, _, _ in searches.values()}}
+        checked = {} if full else _recheck(tables, how, client)
         for conf, plan_ids in CAMPAIGNS.items():
             if progress:  # what failed_runs means in the bars that follow
                 print(f"hfvlab: campaigns, {conf}: {_EXPECTED[conf]}", file=sys.stderr, flush=True)
@@ -558,8 +627,21 @@ def reproduce(
                 if full:
                     write_record(plan, store.load(), out / "record")
                 campaigns[pid] = (conf, plan, store)
-        checks = ([verify_search(name, camp_dir, serial, progress, address, flights) for name in SEARCHED]
-                  if horizon is None else [])  # fmt: skip
+        checks = []
+        for name, (plan, weight, row) in searches.items():
+            got = checked.get(plan.id)
+            if isinstance(got, Recorded):
+                records.append(got.record)
+                table = got.load()
+            else:
+                if got is not None:
+                    records.append(got)
+                    say(f"{plan.id}: the committed table of {name}'s search check differs from a new flight: flying "
+                        "it whole")  # fmt: skip
+                table = how.fly(plan).load()
+                if full:
+                    write_record(plan, table, out / "record")
+            checks.append(judge_search(name, plan, weight, row, table.to_dict("records")))
         robust = _verify_robustness(camp_dir, serial, progress, address) if horizon is None else None
     timings["campaigns_s"] = time.perf_counter() - t1
     timings["flights_copied"] = flights.hits
@@ -567,7 +649,8 @@ def reproduce(
         ok = [r for r in records if r.verified]
         bad = [r.plan for r in records if not r.verified]
         timings["record_note"] = (
-            f"{len(ok)} of {len(plans)} plans read from their committed tables (data/record): "
+            f"{len(ok)} of {len(tables)} plans (the searches' checks among them) read from their committed "
+            f"tables (data/record): "
             f"{sum(r.total for r in ok)} rows, re-verified this run on {sum(r.rows for r in ok)} rows flown again on a "
             f"seeded, stratified {100 * CHECK_SHARE:g} % of their samples (every column equal to 1e-9)"
             + (f"; in {', '.join(bad)} a row differed and the whole plan was flown" if bad else "")
