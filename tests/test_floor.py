@@ -50,3 +50,15 @@ def test_the_floor_needs_the_scenario():
                         nominal_signs=(1, 1, 1, 1), bounds=np.zeros((5, 2)), dt_s=1e-3)  # fmt: skip
     with pytest.raises(InputError, match="needs the scenario"):
         load_plugin("hfvlab.floor:FloorKnown").parameters(setup)
+
+
+def test_a_horizon_shorter_than_the_inversion_grid_flies():
+    """2 ms, shorter than the floor's 0.05 s inversion grid: the grid is [0, T] (its end always a point; a one-point
+    grid had no gradient and raised IndexError), and the floor flies it."""
+    from hfvlab.feasibility import check_feasibility
+    from hfvlab.scenarios.registry import scenario
+
+    rep = check_feasibility(scenario("paper-repro-v1").with_simulation(horizon_s=2e-3), grid_dt=0.05)
+    assert rep.feasible
+    res = simulate("paper-repro-v1", load_plugin("hfvlab.floor:FloorKnown"), horizon=2e-3)
+    assert res.ok and res.t[-1] == pytest.approx(2e-3)

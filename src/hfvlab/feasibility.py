@@ -214,6 +214,8 @@ def check_feasibility(scenario: Scenario | str | Path, grid_dt: float = 0.1, com
     plant = plant_for(sc, params)
     p = plant.pack()
     t = np.arange(0.0, T + 0.5 * grid_dt, grid_dt)
+    if t[-1] < T - 1e-9 * T:  # the horizon's end is a point of the grid, and a horizon shorter than grid_dt has two
+        t = np.append(t, T)
     rv = step_response(sc.references.V, t)
     rh = step_response(sc.references.h, t)
     V, Vd = rv[0], rv[1]
