@@ -132,3 +132,27 @@ def test_indices_figure_says_zero_and_units_where_a_log_axis_cannot_draw(runs):
     assert "n/a" in [t.get_text() for t in a.texts]
     assert any("b \u2020" == t.get_text() for t in a.get_xticklabels())
     close(fig)
+
+
+def test_the_figure_saver_writes_what_saving_here_writes(tmp_path):
+    """A figure rendered by FigureSaver's processes (pickled there) is the PNG saving it in this process writes, byte
+    for byte, and both formats are there once wait() returns."""
+    import numpy as np
+
+    from hfvlab.plotting.style import FigureSaver, new_figure, save
+
+    def draw():
+        fig, ax = new_figure(2, 1)
+        t = np.linspace(0.0, 10.0, 2001)
+        ax[0, 0].plot(t, np.sin(t), label="sin")
+        ax[1, 0].semilogy(t, 1.0 + t**2)
+        ax[0, 0].legend()
+        fig.tight_layout()
+        return fig
+
+    save(draw(), tmp_path / "here")
+    saver = FigureSaver(workers=1)
+    saver.submit(draw(), tmp_path / "there")
+    saver.wait()
+    assert (tmp_path / "there.png").read_bytes() == (tmp_path / "here.png").read_bytes()
+    assert (tmp_path / "there.pdf").stat().st_size > 0

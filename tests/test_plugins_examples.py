@@ -6,6 +6,7 @@ import importlib.util
 import json
 import math
 import pickle
+import re
 from pathlib import Path
 
 import numpy as np
@@ -214,10 +215,45 @@ def test_a_plugin_loop_compiles_once_per_plugin_source_not_once_per_process(tmp_
         return proc.stdout.split()[0], proc.stderr
 
     de1, err1 = fly("1.0")
-    assert "compiling the closed loop around the plug-in step Hold.step" in err1
+    assert re.search(r"compiling the closed loop around the plug-in step \S*Hold\.step ", err1)
     de2, err2 = fly("1.0")
     assert "compiling" not in err2 and de2 == de1  # loaded from the disk cache, bit for bit
     de3, err3 = fly("0.5")
     assert "compiling the closed loop around the plug-in step" in err3
     assert float(de3) == pytest.approx(0.5 * float(de1), rel=1e-12)  # the edited step, not the cached loop
     assert len(list((tmp_path / "cache" / "plugins").glob("hfvlab_loop_*.py"))) == 2
+
+
+_FLY_ALL = """
+import sys
+from hfvlab.sim.simulate import simulate
+for spec in sys.argv[1:]:
+    r = simulate("paper-nominal-v1", spec, horizon=0.3)
+    print(repr(float(r["de"][-1])), repr(float(r["Phi"][-1])))
+"""
+
+
+def test_a_plugin_loop_compiled_here_and_another_loaded_from_the_cache_fly_apart(tmp_path):
+    """A process that compiles one plug-in's loop and then loads another's from the disk cache (compiled by a process
+    with the same compile history, so the same internal counters) flies each exactly as a process of its own does:
+    the loops' right-hand sides are named after their steps, so neither links to the other's (before, such a
+    process flew the cached loop with the other's right-hand side, then corrupted its heap)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "HFVLAB_CACHE_DIR": str(tmp_path / "cache")}
+    specs = []
+    for name, scale in (("plug_a", "1.0"), ("plug_b", "0.5")):
+        (tmp_path / f"{name}.py").write_text(_PLUG.replace("SCALE", scale))
+        specs.append(f"{tmp_path / name}.py:Hold")
+
+    def fly(*which: str) -> list[str]:
+        proc = subprocess.run([sys.executable, "-c", _FLY_ALL, *which], capture_output=True, text=True, env=env,
+                              timeout=600, check=True)  # fmt: skip
+        return proc.stdout.split("\n")[: len(which)]
+
+    b_alone = fly(specs[1])[0]  # b's loop compiled and cached by a process of its own
+    both = fly(*specs)  # a's compiled here (the same counters as b's were), then b's loaded from the cache
+    a_alone = fly(specs[0])[0]  # a's loaded from the cache
+    assert both == [a_alone, b_alone]

@@ -6,6 +6,7 @@ references no external resource (no scripts, styles or images from elsewhere).
 
 from __future__ import annotations
 
+import base64
 import html
 import re
 from dataclasses import dataclass, field
@@ -145,15 +146,16 @@ class Document:
 
         self.blocks.append(("fig", (fig, name, caption, png_base64(fig))))
 
-    def image(self, path: str, b64: str, caption: str = "") -> None:
-        """Add an already saved PNG (``path`` relative to the Markdown) with its base64 content.
+    def image(self, path: str, b64: str | None, caption: str = "") -> None:
+        """Add a saved PNG (``path`` relative to the Markdown) with its base64 content.
 
         Parameters
         ----------
         path : str
             Path of the PNG relative to the Markdown file.
-        b64 : str
-            Base64 PNG content, embedded in the HTML.
+        b64 : str or None
+            Base64 PNG content, embedded in the HTML; None: read from ``path`` when the document is written
+            (a figure still being saved when it is added).
         caption : str
             Caption (and alternative text).
         """
@@ -210,6 +212,8 @@ class Document:
                           f"<figcaption>{_inline_html(caption)}</figcaption></figure>")  # fmt: skip
             elif kind == "img":
                 path, caption, b64 = val
+                if b64 is None:
+                    b64 = base64.b64encode((out / path).read_bytes()).decode("ascii")
                 md += [f"![{caption}]({path})", "", f"*{caption}*" if caption else "", ""]
                 ht.append(f'<figure><img alt="{html.escape(caption)}" src="data:image/png;base64,{b64}"/>'
                           f"<figcaption>{_inline_html(caption)}</figcaption></figure>")  # fmt: skip

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import base64
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -106,7 +105,8 @@ TITLE = ("Reproduction of Lv, De Schutter, Wang, Shen: fuzzy adaptive zero-error
 class ReportContext:
     """What the steps and sections of the report share: the inputs, the campaigns loaded once, and what is built.
 
-    ``figs`` holds every figure drawn, in the order drawn (name -> base64 PNG, caption); ``paths`` every file
+    ``figs`` holds every figure drawn, in the order drawn (name -> (None, caption): the PNG is read when the report
+    is written); ``paths`` every file
     written (the return value of :func:`write_reproduction`); ``verdicts`` is filled by :func:`_verdicts`.
     """
 
@@ -127,17 +127,24 @@ class ReportContext:
     cases: list[Any]  # their cases (directions_report.CaseRow)
     robustness: pd.DataFrame | None = None  # the committed robustness margins flown again (verify_study)
     paths: dict[str, Path] = field(default_factory=dict)
-    figs: dict[str, tuple[str, str]] = field(default_factory=dict)
+    figs: dict[str, tuple[None, str]] = field(default_factory=dict)
     verdicts: dict[str, dict[str, Verdict]] = field(default_factory=dict)
 
+    saver: Any = None  # a FigureSaver while the report is built
+
     def fig(self, name: str, f: Any, caption: str) -> None:
-        """Save figure ``f`` as ``name``, keep its PNG (base64) and caption for the report, and close it."""
+        """Save figure ``f`` as ``name`` (on the saver's processes when there is one) and close it; :attr:`figs` keeps
+        its caption (the HTML embeds the PNG written, read when the report is written, rather than drawing the
+        figure a third time)."""
         from .plotting.style import close, save
 
-        save(f, self.out / name)  # the HTML embeds the PNG just written rather than drawing the figure a third time
-        self.figs[name] = (base64.b64encode((self.out / f"{name}.png").read_bytes()).decode("ascii"), caption)
+        self.figs[name] = (None, caption)
         self.paths[name] = self.out / f"{name}.png"
-        close(f)
+        if self.saver is not None:
+            self.saver.submit(f, self.out / name)
+        else:
+            save(f, self.out / name)
+            close(f)
 
 
 def _context(
@@ -209,14 +216,21 @@ def write_reproduction(
         ``fig4`` ... ``failures``, ``directions_*`` (PNG paths), ``table1.csv``, ``table1.md``, ``report.md``,
         ``report.html``.
     """
+    from .plotting.style import FigureSaver
+
     ctx = _context(out, specs, results, campaigns, timings, cached, horizon, checks, robustness)
-    for draw in FIGURES:
-        draw(ctx)
-    _table1(ctx)
-    ctx.verdicts = _verdicts(ctx)
-    doc = Document(TITLE)
-    for section in SECTIONS:
-        section(doc, ctx)
+    ctx.saver = FigureSaver()  # the figures render on two processes while the next are drawn and the text built
+    try:
+        for draw in FIGURES:
+            draw(ctx)
+        _table1(ctx)
+        ctx.verdicts = _verdicts(ctx)
+        doc = Document(TITLE)
+        for section in SECTIONS:
+            section(doc, ctx)
+    finally:
+        ctx.saver.wait()
+        ctx.saver = None
     ctx.paths["report.md"], ctx.paths["report.html"] = doc.write(out, "report")
     return ctx.paths
 

@@ -21,7 +21,7 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from ..files import atomic_write  # noqa: E402
 
-__all__ = ["COLORS", "color", "new_figure", "save", "png_base64", "apply_style", "DEG"]
+__all__ = ["COLORS", "color", "new_figure", "save", "png_base64", "apply_style", "DEG", "FigureSaver"]
 
 DEG = 180.0 / 3.141592653589793
 
@@ -165,3 +165,57 @@ def close(fig: Figure) -> None:
         The figure.
     """
     plt.close(fig)
+
+
+def _save_pickled(data: bytes, path_stem: str, formats: tuple[str, ...]) -> None:
+    """Save a pickled figure (a task of :class:`FigureSaver`'s processes)."""
+    import pickle
+
+    apply_style()  # savefig's settings are read at save time
+    fig = pickle.loads(data)  # noqa: S301 - written by this package's own process a moment ago
+    save(fig, path_stem, formats)
+    close(fig)
+
+
+class FigureSaver:
+    """Saves figures on ``workers`` processes of their own while the next figures are drawn.
+
+    Rendering a figure (drawing every artist, twice with ``bbox_inches="tight"``, once per format) is most of a
+    report's time; the figures are independent, so each is pickled and rendered by a worker process while this
+    one builds the next. :meth:`wait` returns once every file is written. A figure that cannot be pickled (a
+    custom artist) is saved here instead; a worker's failure is raised by :meth:`wait`.
+
+    Parameters
+    ----------
+    workers : int
+        Processes (the machine's cores: this one only builds figures, which is cheap).
+    """
+
+    def __init__(self, workers: int = 2) -> None:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        self._pool = ProcessPoolExecutor(max(1, workers), mp_context=mp.get_context("spawn"))
+        self._futures: list[Any] = []
+
+    def submit(self, fig: Figure, path_stem: str | Path, formats: tuple[str, ...] = ("png", "pdf")) -> None:
+        """Save ``fig`` as ``stem.<format>`` (on a worker) and close it here."""
+        import pickle
+
+        Path(path_stem).parent.mkdir(parents=True, exist_ok=True)
+        try:
+            data = pickle.dumps(fig)
+        except (pickle.PicklingError, TypeError, AttributeError):
+            save(fig, path_stem, formats)
+        else:
+            self._futures.append(self._pool.submit(_save_pickled, data, str(path_stem), formats))
+        close(fig)
+
+    def wait(self) -> None:
+        """Block until every submitted figure is written (re-raising a worker's error), and stop the workers."""
+        try:
+            for fut in self._futures:
+                fut.result()
+        finally:
+            self._futures.clear()
+            self._pool.shutdown(wait=True)

@@ -19,6 +19,7 @@ the references, fuzzy inputs and basis, and the sign search's growth-test sample
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from typing import Any
 
@@ -175,6 +176,14 @@ def plugin_rhs(step: Any) -> Any:
             sig[j] = math.nan
         _actuators_and_plant(t, x, float(Phi_cmd), float(de_cmd), model, ref, xdot, sig)
 
+    # Named after the step: compiled code names a function by its module, qualified name and a counter of the
+    # process that compiled it, so two plug-ins' loops compiled by two processes could carry the same symbol for
+    # their right-hand sides, and a third process loading both from the disk cache linked one loop to the other's
+    # (a wrong flight, then a corrupted heap).
+    f = getattr(step, "py_func", step)
+    tag = re.sub(r"\W", "_", f"{getattr(f, '__module__', '')}.{getattr(f, '__qualname__', 'step')}")
+    rhs.__qualname__ = f"plugin_rhs.<locals>.rhs_{tag}"
+    rhs.__name__ = f"rhs_{tag}"
     return register_jitable(rhs)
 
 

@@ -297,7 +297,8 @@ def _plugin_runner(step: Any) -> Any:
         if runner is None:
             runner = plugin_runner(step)
         if not cached:
-            name = getattr(getattr(step, "py_func", step), "__qualname__", "step")
+            f = getattr(step, "py_func", step)
+            name = f"{getattr(f, '__module__', '')}.{getattr(f, '__qualname__', 'step')}".lstrip(".")
             print(f"hfvlab: compiling the closed loop around the plug-in step {name} (once per plug-in source; "
                   f"about {PLUGIN_COMPILE_S} s on a 2-core machine)", file=sys.stderr, flush=True)  # fmt: skip
         _plugin_runners[step] = runner
