@@ -199,11 +199,13 @@ def _fly_and_save(spec: RunSpec, cache: Path) -> str:
     return res.status.name
 
 
-def _warm_plugin(controller: Any) -> None:
-    """Compile (or load) the loop around a plug-in's step: a 2 ms flight of ``paper-repro-v1`` (a worker's task)."""
+def _warm_plugins(controllers: list[Any]) -> None:
+    """Compile (or load) the loops around plug-ins' steps: a 2 ms flight of ``paper-repro-v1`` each (a worker's
+    task; the loops go to the disk cache, where the other worker loads them)."""
     from .sim.simulate import simulate
 
-    simulate(scenario("paper-repro-v1"), controller, horizon=2e-3)
+    for c in controllers:
+        simulate(scenario("paper-repro-v1"), c, horizon=2e-3)
 
 
 def _plugins(plans: dict[str, Any]) -> list[Any]:
@@ -245,8 +247,9 @@ def _individual_runs(specs: list[RunSpec], cache: Path, force: bool, results: di
     if todo:
         from .sim.simulate import ensure_compiled
 
-        # the plug-ins' loops compile on the workers while this process compiles the family's
-        warming = [client.submit(_warm_plugin, c, pure=False) for c in plugins] if client is not None else []
+        # the plug-ins' loops compile one after the other on a worker while this process compiles the family's
+        # (three compilations at once on two cores would slow the family's, which everything else waits for)
+        warming = [client.submit(_warm_plugins, list(plugins), pure=False)] if client is not None and plugins else []
         ensure_compiled()  # once here (announced), so the workers load the compiled loop from the disk cache
         for fut in warming:
             fut.result()
@@ -606,6 +609,13 @@ def reproduce(
         how = Flying(camp_dir, serial, progress, address, flights)
         searches = {name: search_plan(name) for name in SEARCHED} if horizon is None else {}
         tables = {**plans, **{p.id: p for p, _, _ in searches.values()}}
+        # the robustness re-verification flies on the same workers meanwhile (its own client, from a thread), so
+        # that neither batch's last flights leave a worker idle
+        from concurrent.futures import ThreadPoolExecutor
+
+        side = stack.enter_context(ThreadPoolExecutor(1, thread_name_prefix="hfvlab-robustness"))
+        robust_f = (side.submit(_verify_robustness, camp_dir, serial, progress, address)
+                    if horizon is None and client is not None else None)  # fmt: skip
         checked = {} if full else _recheck(tables, how, client)
         for conf, plan_ids in CAMPAIGNS.items():
             if progress:  # what failed_runs means in the bars that follow
@@ -642,7 +652,10 @@ def reproduce(
                 if full:
                     write_record(plan, table, out / "record")
             checks.append(judge_search(name, plan, weight, row, table.to_dict("records")))
-        robust = _verify_robustness(camp_dir, serial, progress, address) if horizon is None else None
+        if robust_f is not None:
+            robust = robust_f.result()
+        else:
+            robust = _verify_robustness(camp_dir, serial, progress, address) if horizon is None else None
     timings["campaigns_s"] = time.perf_counter() - t1
     timings["flights_copied"] = flights.hits
     if records:
