@@ -194,16 +194,18 @@ def test_a_committed_table_is_reverified_on_a_seeded_sample_and_refused_when_a_c
     path = write_record(plan, whole, tmp_path / "record")
     got = _recheck({plan.id: plan}, Flying(tmp_path / "campaigns", serial=True), None)[plan.id]
     assert isinstance(got, Recorded) and got.record.verified and got.path == path
-    assert list(got.record.samples) == check_sample(plan) and got.record.rows == 2 * len(plan.controllers)
+    assert got.record.rows == len(check_sample(plan)) == math.ceil(0.1 * len(whole))
+    assert list(got.record.samples) == sorted({i for i, _ in check_sample(plan)})
     cols = [c for c in whole.columns if c not in ("wall_time_s", "cached")]
     pd.testing.assert_frame_equal(whole[cols], got.load()[cols], check_exact=True)
     # tamper with a checked row of the record: it is refused
     df = pd.read_parquet(path)
-    df.loc[(df["sample"] == check_sample(plan)[0]) & (df["controller"] == "pca-guarded"), "IAE_h"] *= 1.001
+    i, c = check_sample(plan)[0]
+    df.loc[(df["sample"] == i) & (df["controller"] == c), "IAE_h"] *= 1.001
     df.to_parquet(path, index=False)
     got = _recheck({plan.id: plan}, Flying(tmp_path / "campaigns", serial=True), None)[plan.id]
     assert not isinstance(got, Recorded) and not got.verified
-    assert got.differing == (f"sample {check_sample(plan)[0]}, pca-guarded: IAE_h",)
+    assert got.differing == (f"sample {i}, {c}: IAE_h",)
 
 
 def test_a_plan_without_a_committed_table_for_its_fingerprint_is_not_rechecked(tmp_path, monkeypatch):
@@ -220,10 +222,11 @@ def test_a_plan_without_a_committed_table_for_its_fingerprint_is_not_rechecked(t
 
 
 @pytest.mark.parametrize("plan_id", ["mc-directions-fresh-v3", "omega-grid-v1", "manoeuvres-v1", "directions-v1",
-                                     "pareto-altitude-v1", "signs-design-v1", "long-horizon-v1"])
-def test_the_check_sample_covers_every_stratum_before_any_twice(plan_id):
-    """k = max(2, ceil(10 % of the samples)) distinct samples, in range, a function of the plan alone, and spread
-    over the (pattern, variant) strata: each stratum is checked at most once more than any other."""
+                                     "pareto-altitude-v1", "signs-design-v1", "long-horizon-v1", "floor-v1"])
+def test_the_check_sample_covers_every_controller_and_spreads_its_strata(plan_id):
+    """k = max(2, ceil(10 % of the rows)) distinct (sample, controller) rows, in range, a function of the plan alone;
+    every controller is checked before any twice, and each controller's rows are spread over the (pattern, variant)
+    strata: no stratum is checked more than once more than another of the same controller."""
     import math
     from collections import Counter
 
@@ -231,16 +234,20 @@ def test_the_check_sample_covers_every_stratum_before_any_twice(plan_id):
     from hfvlab.reproduction_record import CHECK_SHARE, check_sample, strata
 
     plan = load_plan(plan_id)
+    names = [c.name for c in plan.controllers]
     got = check_sample(plan)
-    k = min(plan.samples, max(2, math.ceil(CHECK_SHARE * plan.samples)))
-    assert len(set(got)) == len(got) == k and all(0 <= i < plan.samples for i in got)
+    rows = plan.samples * len(names)
+    k = min(rows, max(2, math.ceil(CHECK_SHARE * rows)))
+    assert len(set(got)) == len(got) == k and all(0 <= i < plan.samples and c in names for i, c in got)
     assert got == check_sample(load_plan(plan_id))
-    m = strata(plan)
-    per = Counter(i % m for i in got)
-    available = Counter(i % m for i in range(plan.samples))
-    assert all(per.get(s, 0) >= min(available[s], max(per.values()) - 1) for s in available)
+    per_controller = Counter(c for _, c in got)
+    assert max(per_controller.values()) - min(per_controller.get(c, 0) for c in names) <= 1
+    m = min(strata(plan), plan.samples)
+    for c in names:
+        per = Counter(i % m for i, cc in got if cc == c)
+        assert max(per.values(), default=0) - min(per.get(s, 0) for s in range(m)) <= 1 or len(per) == 0
     # the strata match what the plan's samples fly: samples of one stratum share a pattern label
-    labels = {}
+    labels: dict[int, set] = {}
     for i in range(min(plan.samples, 3 * m)):
         labels.setdefault(i % m, set()).add(plan.sample(i).pattern)
     assert all(len(v) == 1 for v in labels.values())

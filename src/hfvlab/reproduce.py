@@ -335,39 +335,40 @@ def _recheck(plans: dict[str, Any], how: Flying, client: Any) -> dict[str, Any]:
     import pandas as pd
 
     from .campaigns.run import sample_rows
-    from .reproduction_record import Recorded, check_sample, record_file, verify_rows
+    from .reproduction_record import check_sample, record_file, verify_rows
 
     todo = {pid: check_sample(p) for pid, p in plans.items() if record_file(p).exists()}
     if not todo:
         return {}
     committed = {pid: pd.read_parquet(record_file(plans[pid])) for pid in todo}
-    # the longest flights first (their committed wall times), so that no long one is left for the end
-    cost = {pid: df.groupby("sample")["wall_time_s"].sum().to_dict() for pid, df in committed.items()}
-    jobs = sorted(((pid, i) for pid, samples in todo.items() for i in samples), key=lambda j: -cost[j[0]].get(j[1], 0))
+    # one flight per task, the longest first (their committed wall times), so that no long one is left for the end
+    cost = {pid: df.set_index(["sample", "controller"])["wall_time_s"].to_dict() for pid, df in committed.items()}
+    jobs = sorted(((pid, i, c) for pid, pairs in todo.items() for i, c in pairs), key=lambda j: -cost[j[0]].get(j[1:], 0))
+    alone = {(pid, c.name): plans[pid].with_changes(controllers=(c,)) for pid in todo for c in plans[pid].controllers}
     bar = None
     if how.progress:
         from tqdm import tqdm
 
-        print(f"hfvlab: re-verifying the committed tables of {len(todo)} plans (data/record) on a seeded "
-              f"{len(jobs)} of their {sum(plans[p].samples for p in todo)} samples; a table that differs is flown "
-              "whole", file=sys.stderr, flush=True)  # fmt: skip
-        bar = tqdm(total=len(jobs), unit="sample", desc="reproduce: re-verify", dynamic_ncols=True)
+        print(f"hfvlab: re-verifying the committed tables of {len(todo)} plans (data/record) by flying {len(jobs)} of "
+              f"their {sum(len(df) for df in committed.values())} rows again (a seeded, stratified "
+              f"{100 * CHECK_SHARE:g} %); a table that differs is flown whole", file=sys.stderr, flush=True)  # fmt: skip
+        bar = tqdm(total=len(jobs), unit="flight", desc="reproduce: re-verify", dynamic_ncols=True)
     rows: dict[str, list[dict[str, Any]]] = {pid: [] for pid in todo}
     if client is None:
-        for pid, i in jobs:
-            rows[pid] += sample_rows(plans[pid], i)
+        for pid, i, c in jobs:
+            rows[pid] += sample_rows(alone[(pid, c)], i)
             if bar is not None:
-                bar.set_postfix_str(f"{pid} #{i}", refresh=False)
+                bar.set_postfix_str(f"{pid} #{i} {c}", refresh=False)
                 bar.update(1)
     else:
         from dask.distributed import as_completed
 
-        futures = {client.submit(sample_rows, plans[pid], i, pure=False): (pid, i) for pid, i in jobs}
+        futures = {client.submit(sample_rows, alone[(pid, c)], i, pure=False): (pid, i, c) for pid, i, c in jobs}
         for fut in as_completed(list(futures), loop=client.loop):
-            pid, i = futures[fut]
+            pid, i, c = futures[fut]
             rows[pid] += fut.result()
             if bar is not None:
-                bar.set_postfix_str(f"{pid} #{i}", refresh=False)
+                bar.set_postfix_str(f"{pid} #{i} {c}", refresh=False)
                 bar.update(1)
     if bar is not None:
         bar.close()
@@ -664,8 +665,8 @@ def reproduce(
         timings["record_note"] = (
             f"{len(ok)} of {len(tables)} plans (the searches' checks among them) read from their committed "
             f"tables (data/record): "
-            f"{sum(r.total for r in ok)} rows, re-verified this run on {sum(r.rows for r in ok)} rows flown again on a "
-            f"seeded, stratified {100 * CHECK_SHARE:g} % of their samples (every column equal to 1e-9)"
+            f"{sum(r.total for r in ok)} rows, re-verified this run by flying {sum(r.rows for r in ok)} of them again (a "
+            f"seeded, stratified {100 * CHECK_SHARE:g} %; every column equal to 1e-9)"
             + (f"; in {', '.join(bad)} a row differed and the whole plan was flown" if bad else "")
             + " (`hfvlab reproduce --full` flies every plan whole)")  # fmt: skip
         if progress:

@@ -3,13 +3,14 @@
 Every plan ``hfvlab reproduce`` flies has its table (every controller's row of every sample) committed under
 ``data/record`` as one Parquet file, named by the plan's id and fingerprint (its resolved scenario, controllers,
 samples and horizon), written by ``hfvlab reproduce --full``. Without ``--full``, ``reproduce`` flies a stratified
-sample of each plan's samples (:func:`check_sample`: :data:`CHECK_SHARE` of them, at least 2, spread over its sign
-patterns and variants, drawn from a seed of the plan's id) and compares every column of every row with the
-committed one (floats to 1e-9, relative). When all agree, the report reads the committed table and says so; when a
-row differs (the code changed what the plan flies) or the plan has no committed table for its fingerprint (a
-changed plan, a shortened horizon), the whole plan is flown and ``reproduce`` says which. So a cold
-``reproduce`` re-flies a tenth of the campaigns' flights, and a change that moves any flight of a sampled stratum
-is caught; ``--full`` flies everything and writes the table to commit.
+sample of each plan's rows again (:func:`check_sample`: :data:`CHECK_SHARE` of them, at least 2, every controller
+before any twice, spread over its sign patterns and variants, drawn from a seed of the plan's id) and compares
+every column of every row with the committed one (floats to 1e-9, relative). When all agree, the report reads the
+committed table and says so; when a row differs (the code changed what the plan flies) or the plan has no
+committed table for its fingerprint (a changed plan, a shortened horizon), the whole plan is flown and
+``reproduce`` says which. So a cold ``reproduce`` re-flies a tenth of the campaigns' flights; a change that moves
+a controller's flights (its law, the plant, the integrator) shows on its checked rows, one that moves only rows
+outside the sample does not. ``--full`` flies everything and writes the tables to commit.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ __all__ = ["RECORD_DIR", "CHECK_SHARE", "Record", "record_file", "strata", "chec
 
 RECORD_DIR = Path(__file__).resolve().parent / "data" / "record"
 CHECK_SHARE = 0.1
-"""Share of a plan's samples flown again to re-verify its committed table (at least 2)."""
+"""Share of a plan's rows (samples x controllers) flown again to re-verify its committed table (at least 2)."""
 _SKIP = ("wall_time_s", "cached", "package_version", "controller_index")
 """Columns a re-flown row may differ in (the time it took, whether it was copied, the version label, its position
 among the controllers of the plan flown)."""
@@ -47,12 +48,14 @@ def strata(plan: Any) -> int:
     return max(1, n_pat * max(1, len(plan.variants)))
 
 
-def check_sample(plan: Any) -> list[int]:
-    """The samples flown again to re-verify the table of ``plan``: a seeded, stratified draw.
+def check_sample(plan: Any) -> list[tuple[int, str]]:
+    """The rows flown again to re-verify the table of ``plan``: a seeded draw, stratified by controller and stratum.
 
-    ``k = max(2, ceil(CHECK_SHARE * samples))`` samples (all when fewer), taken round-robin over the plan's
-    strata in a seeded order, each stratum's samples in a seeded order too: every pattern and variant is
-    checked once before any is checked twice. The seed is a function of the plan's id alone.
+    ``k = max(2, ceil(CHECK_SHARE * rows))`` rows (all when fewer), ``rows`` = samples x controllers, taken in
+    rounds: each round gives every controller one row, in the next stratum of its own seeded order of the
+    plan's strata (a sample of that stratum, in a seeded order too), so every controller is checked before any
+    twice and each controller's strata are spread evenly. The seed is a function of the plan's id alone. Rows
+    rather than whole samples: a sample of five 1000 s flights is one row's work five times over.
 
     Parameters
     ----------
@@ -60,20 +63,29 @@ def check_sample(plan: Any) -> list[int]:
 
     Returns
     -------
-    list of int
-        Sorted sample indices.
+    list of (int, str)
+        (sample, controller) pairs, sorted.
     """
     n = plan.samples
-    k = min(n, max(2, math.ceil(CHECK_SHARE * n)))
+    names = [c.name for c in plan.controllers]
+    k = min(n * len(names), max(2, math.ceil(CHECK_SHARE * n * len(names))))
     seed = int.from_bytes(hashlib.sha256(plan.id.encode()).digest()[:8], "little")
     rng = np.random.default_rng(seed)
-    m = strata(plan)
-    pools = [list(rng.permutation(np.arange(s, n, m))) for s in rng.permutation(m) if s < n]
-    chosen: list[int] = []
+    m = min(strata(plan), n)
+    order = {c: [int(s) for s in rng.permutation(m)] for c in names}
+    pools = {(c, s): [int(i) for i in rng.permutation(np.arange(s, n, m))] for c in names for s in range(m)}
+    chosen: list[tuple[int, str]] = []
+    turn = dict.fromkeys(names, 0)
     while len(chosen) < k:
-        for pool in pools:
-            if pool and len(chosen) < k:
-                chosen.append(int(pool.pop(0)))
+        for c in names:
+            if len(chosen) == k:
+                break
+            for _ in range(m):  # the controller's next stratum with a sample left
+                s = order[c][turn[c] % m]
+                turn[c] += 1
+                if pools[(c, s)]:
+                    chosen.append((pools[(c, s)].pop(0), c))
+                    break
     return sorted(chosen)
 
 
@@ -88,7 +100,7 @@ class Record:
     controllers : tuple of str
         The plan's controllers.
     samples : tuple of int
-        The samples flown again.
+        The samples of the rows flown again.
     rows : int
         Rows compared.
     total : int

@@ -962,8 +962,9 @@ def _campaign(doc: Document, pid: str, conf: str, plan: Any, store: Any, df: pd.
     """One campaign: what it flew and, for the small ones, its success per pattern (on the feasible samples)."""
     doc.heading(f"{pid} ({conf})", 3)
     where = (f"full report: `hfvlab campaign report {store.root}`" if store.root is not None else
-             f"the committed table `{_record_name(store)}`, re-verified this run on samples "
-             f"{', '.join(map(str, store.record.samples))} (`hfvlab reproduce --full` flies it whole)")  # fmt: skip
+             f"the committed table `{_record_name(store)}`, re-verified this run by flying {store.record.rows} of its "
+             f"rows again (samples {', '.join(map(str, store.record.samples))}; `hfvlab reproduce --full` flies it "
+             "whole)")  # fmt: skip
     doc.para(f"{plan.description}. {df['sample'].nunique()} samples, {len(df)} runs; success rate [%] "
              f"(flew the horizon inside every box); {where}.")  # fmt: skip
     if len(plan.names) > 4:
