@@ -21,6 +21,7 @@ import math
 import shutil
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -228,7 +229,7 @@ def _plugins(plans: dict[str, Any]) -> list[Any]:
 
 
 def _individual_runs(specs: list[RunSpec], cache: Path, force: bool, results: dict[str, SimulationResult],
-                     client: Any, progress: bool, plugins: list[Any] = ()) -> int:  # fmt: skip
+                     client: Any, progress: bool, plugins: Sequence[Any] = ()) -> int:  # fmt: skip
     """Fly (or load) every individual run into ``results``, on the embedded cluster's workers when there is one
     (compiling ``plugins``' loops on them meanwhile); returns how many came from the cache."""
     todo: list[RunSpec] = []
