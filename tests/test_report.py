@@ -37,15 +37,20 @@ def run(label="pca", status="OK", t_end=400.0, early=(1.0, 10.0), late=(0.01, 0.
 
 
 def test_zero_error_verdicts():
-    assert verdict_zero_error(run()).level == REPRODUCED
+    """The rule of ZERO_ERROR_TARGET: the last eighth's RMS against the paper's Table I RMSE of PCA, on the disturbed
+    run; the undisturbed run is quoted, never judged."""
+    tv, th = PAPER_TABLE_I["PCA"]["RMSE_V"], 0.1
+    assert verdict_zero_error(run(late=(tv, th))).level == REPRODUCED
     assert verdict_zero_error(run(status="CONSTRAINT_VIOLATED", t_end=0.2)).level == NOT_REPRODUCED
-    # shrinking tenfold but not below 1 ft: partly
-    assert verdict_zero_error(run(early=(1.0, 100.0), late=(0.01, 5.0))).level == PARTLY
-    # not shrinking at all
-    assert verdict_zero_error(run(early=(0.01, 1.0), late=(0.02, 2.0))).level == NOT_REPRODUCED
-    # converging only without the disturbances: partly, and the evidence says so
-    v = verdict_zero_error(run(early=(0.01, 1.0), late=(0.02, 2.0)), undisturbed=run(label="undisturbed"))
-    assert v.level == PARTLY and "without them" in v.evidence
+    # just above the target in one channel: partly, up to ten times it
+    assert verdict_zero_error(run(late=(tv, 1.01 * th))).level == PARTLY
+    assert verdict_zero_error(run(late=(10 * tv, 10 * th))).level == PARTLY
+    assert verdict_zero_error(run(late=(tv, 10.01 * th))).level == NOT_REPRODUCED
+    # shrinking a thousandfold is not zero error when it ends at 2 ft
+    assert verdict_zero_error(run(early=(10.0, 2000.0), late=(0.001, 2.0))).level == NOT_REPRODUCED
+    # an undisturbed run that converges does not lift the verdict, and the evidence quotes it
+    v = verdict_zero_error(run(late=(0.02, 2.0)), undisturbed=run(label="undisturbed", late=(0.0, 0.0)))
+    assert v.level == NOT_REPRODUCED and "without the disturbances (undisturbed)" in v.evidence
 
 
 def test_constraint_and_boundedness_verdicts():
@@ -198,6 +203,14 @@ def test_a_committed_table_is_reverified_on_a_seeded_sample_and_refused_when_a_c
     assert list(got.record.samples) == sorted({i for i, _ in check_sample(plan)})
     cols = [c for c in whole.columns if c not in ("wall_time_s", "cached")]
     pd.testing.assert_frame_equal(whole[cols], got.load()[cols], check_exact=True)
+    # a second run re-verifies from the check's kept flights, flying nothing
+    import hfvlab.campaigns.run as run_mod
+
+    monkeypatch.setattr(run_mod, "sample_rows", lambda *a, **k: pytest.fail("flew a kept check flight again"))
+    again = _recheck({plan.id: plan}, Flying(tmp_path / "campaigns", serial=True), None)[plan.id]
+    assert isinstance(again, Recorded) and again.record == got.record
+    monkeypatch.undo()
+    monkeypatch.setattr(rr, "RECORD_DIR", tmp_path / "record")
     # tamper with a checked row of the record: it is refused
     df = pd.read_parquet(path)
     i, c = check_sample(plan)[0]

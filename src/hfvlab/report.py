@@ -26,6 +26,7 @@ __all__ = [
     "Verdict",
     "summarize",
     "verdict_zero_error",
+    "ZERO_ERROR_TARGET",
     "verdict_constraints",
     "verdict_bounded",
     "verdict_cub_fails",
@@ -178,19 +179,29 @@ def _fmt(x: float, unit: str = "") -> str:
     return "n/a" if not math.isfinite(x) else f"{x:.3g}{(' ' + unit) if unit else ''}"
 
 
-def verdict_zero_error(run: RunSummary, undisturbed: RunSummary | None = None) -> Verdict:
-    """Claim: V~ -> 0 and h~ -> 0 (Theorem 1 (1)).
+ZERO_ERROR_TARGET: dict[str, float] = {"V": 0.0059, "h": 0.1}
+"""RMS of V~ [ft/s] and h~ [ft] over the last eighth of the horizon ([350, 400] s of Section V) that "zero error"
+asks for: the paper's own whole-run RMSE of PCA (Table I: RMSE_V 0.0059 ft/s; RMSE_h 0.1049 ft, rounded down to
+0.1 ft), so an error at the end no larger than the paper's average one."""
+ZERO_ERROR_PARTLY = 10.0
+"""A run within this factor of :data:`ZERO_ERROR_TARGET` in both channels tracks *partly*."""
 
-    reproduced: the run flew and both RMS errors shrank at least tenfold from the middle window to the
-    last one, ending below 0.05 ft/s and 1 ft. partly: flew and errors shrank but not to that level, or
-    only the undisturbed variant converges. not reproduced: the run did not fly, or errors did not shrink.
+
+def verdict_zero_error(run: RunSummary, undisturbed: RunSummary | None = None) -> Verdict:
+    """Claim: V~ -> 0 and h~ -> 0 (Theorem 1 (1)), judged on the run with the scenario's disturbances.
+
+    reproduced: the run flew and the RMS of V~ and h~ over the last eighth of the horizon (the last 50 s of
+    Section V's 400 s) are at most :data:`ZERO_ERROR_TARGET` (the paper's Table I RMSE of PCA: 0.0059 ft/s,
+    0.1 ft). partly: it flew and both are within :data:`ZERO_ERROR_PARTLY` times the target. not reproduced:
+    otherwise, or the run did not fly. The undisturbed variant is reported beside it, not judged: the claim is made
+    with the disturbances.
 
     Parameters
     ----------
     run : RunSummary
         The run with the scenario's disturbances.
     undisturbed : RunSummary, optional
-        The same configuration without disturbances.
+        The same configuration without disturbances (quoted in the evidence).
 
     Returns
     -------
@@ -198,25 +209,18 @@ def verdict_zero_error(run: RunSummary, undisturbed: RunSummary | None = None) -
     """
     if not run.flew:
         return Verdict(NOT_REPRODUCED, f"{run.label} did not fly the horizon ({run.status} at {run.t_end_s:.3g} s)")
-
-    def conv(r: RunSummary) -> tuple[bool, bool, str]:
-        ratios = {ch: r.tail_late[ch] / r.tail_early[ch] if r.tail_early[ch] > 0 else 0.0 for ch in ("V", "h")}
-        shrink = all(v <= 0.1 for v in ratios.values())
-        small = r.tail_late["V"] < 0.05 and r.tail_late["h"] < 1.0
-        txt = (f"RMS V~ {_fmt(r.tail_early['V'], 'ft/s')} -> {_fmt(r.tail_late['V'], 'ft/s')}, "
-               f"RMS h~ {_fmt(r.tail_early['h'], 'ft')} -> {_fmt(r.tail_late['h'], 'ft')}")  # fmt: skip
-        return shrink, small, txt
-
-    shrink, small, txt = conv(run)
-    if shrink and small:
-        return Verdict(REPRODUCED, f"{run.label}: {txt} (middle vs last eighth of the horizon)")
+    tv, th = ZERO_ERROR_TARGET["V"], ZERO_ERROR_TARGET["h"]
+    ev, eh = run.tail_late["V"], run.tail_late["h"]
+    txt = (f"{run.label}: RMS over the last eighth V~ {_fmt(ev, 'ft/s')}, h~ {_fmt(eh, 'ft')} against "
+           f"{tv:g} ft/s and {th:g} ft ({max(ev / tv, eh / th):.3g}x the target)")  # fmt: skip
     if undisturbed is not None and undisturbed.flew:
-        s2, m2, t2 = conv(undisturbed)
-        if s2 and m2:
-            return Verdict(PARTLY, f"with the disturbances: {txt}; without them ({undisturbed.label}): {t2}")
-    if run.tail_late["h"] < run.tail_early["h"] or run.tail_late["V"] < run.tail_early["V"]:
-        return Verdict(PARTLY, f"{run.label}: errors bounded and partly shrinking, not to zero: {txt}")
-    return Verdict(NOT_REPRODUCED, f"{run.label}: errors do not shrink: {txt}")
+        txt += (f"; without the disturbances ({undisturbed.label}): V~ {_fmt(undisturbed.tail_late['V'], 'ft/s')}, "
+                f"h~ {_fmt(undisturbed.tail_late['h'], 'ft')}")  # fmt: skip
+    if ev <= tv and eh <= th:
+        return Verdict(REPRODUCED, txt)
+    if ev <= ZERO_ERROR_PARTLY * tv and eh <= ZERO_ERROR_PARTLY * th:
+        return Verdict(PARTLY, txt)
+    return Verdict(NOT_REPRODUCED, txt)
 
 
 def verdict_constraints(run: RunSummary) -> Verdict:
@@ -438,9 +442,9 @@ def verdict_directions(passed: Mapping[str, bool], text: Mapping[str, str], name
 
 
 VERDICT_RULES: dict[str, str] = {
-    "zero": "reproduced: the run flew and the RMS of V~ and h~ shrank at least tenfold from the middle eighth of the "
-    "horizon to the last, ending below 0.05 ft/s and 1 ft; partly: it flew and the errors shrank but not to "
-    "that, or only the undisturbed run meets it; not reproduced: it did not fly or the errors did not shrink",
+    "zero": "judged on the run with the scenario's disturbances: reproduced: it flew and the RMS of V~ and h~ over "
+    "the last eighth of the horizon ([350, 400] s) are at most 0.0059 ft/s and 0.1 ft (the paper's Table I RMSE of "
+    "PCA); partly: it flew and both are within 10x that; not reproduced: otherwise, or it did not fly",
     "box": "reproduced: the run ended OK with a positive closest approach to every bound; otherwise not reproduced",
     "bounded": "reproduced: the run flew and every adaptive group (omega, Psi^, ||W^||, Upsilon^) changed by at most "
     "5 % of its peak over the last quarter; partly: it flew with some group still moving; not reproduced: "

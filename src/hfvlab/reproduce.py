@@ -342,19 +342,31 @@ def _recheck(plans: dict[str, Any], how: Flying, client: Any) -> dict[str, Any]:
     if not todo:
         return {}
     committed = {pid: pd.read_parquet(record_file(plans[pid])) for pid in todo}
+    # the check's flights are kept under out/checks, keyed by the committed file, the sample and the code: a second
+    # run (an edited report) re-verifies from them without flying
+    kept: dict[str, Path] = {}
+    for pid, pairs in todo.items():
+        key = record_file(plans[pid]).read_bytes() + repr(pairs).encode() + (__version__ + code_fingerprint()).encode()
+        kept[pid] = how.out / "checks" / f"{pid}-{hashlib.sha256(key).hexdigest()[:16]}.parquet"
+    rows: dict[str, list[dict[str, Any]]] = {pid: [] for pid in todo}
+    for pid, path in kept.items():
+        with contextlib.suppress(OSError, ValueError):
+            rows[pid] = pd.read_parquet(path).to_dict("records") if path.exists() else []
+    todo = {pid: pairs for pid, pairs in todo.items() if len(rows[pid]) != len(pairs)}
+    for pid in todo:
+        rows[pid] = []
     # one flight per task, the longest first (their committed wall times), so that no long one is left for the end
     cost = {pid: df.set_index(["sample", "controller"])["wall_time_s"].to_dict() for pid, df in committed.items()}
     jobs = sorted(((pid, i, c) for pid, pairs in todo.items() for i, c in pairs), key=lambda j: -cost[j[0]].get(j[1:], 0))
     alone = {(pid, c.name): plans[pid].with_changes(controllers=(c,)) for pid in todo for c in plans[pid].controllers}
     bar = None
-    if how.progress:
+    if how.progress and jobs:
         from tqdm import tqdm
 
         print(f"hfvlab: re-verifying the committed tables of {len(todo)} plans (data/record) by flying {len(jobs)} of "
-              f"their {sum(len(df) for df in committed.values())} rows again (a seeded, stratified "
+              f"their {sum(len(committed[pid]) for pid in todo)} rows again (a seeded, stratified "
               f"{100 * CHECK_SHARE:g} %); a table that differs is flown whole", file=sys.stderr, flush=True)  # fmt: skip
         bar = tqdm(total=len(jobs), unit="flight", desc="reproduce: re-verify", dynamic_ncols=True)
-    rows: dict[str, list[dict[str, Any]]] = {pid: [] for pid in todo}
     if client is None:
         for pid, i, c in jobs:
             rows[pid] += sample_rows(alone[(pid, c)], i)
@@ -373,8 +385,14 @@ def _recheck(plans: dict[str, Any], how: Flying, client: Any) -> dict[str, Any]:
                 bar.update(1)
     if bar is not None:
         bar.close()
-    out: dict[str, Any] = {}
+    from .files import atomic_write
+
     for pid in todo:
+        kept[pid].parent.mkdir(parents=True, exist_ok=True)
+        frame = pd.DataFrame(rows[pid])
+        atomic_write(kept[pid], lambda tmp, frame=frame: frame.to_parquet(tmp, index=False))
+    out: dict[str, Any] = {}
+    for pid in kept:
         rec = verify_rows(pid, pd.DataFrame(rows[pid]), committed[pid])
         out[pid] = Recorded(plans[pid], committed[pid], record_file(plans[pid]), rec) if rec.verified else rec
     return out
