@@ -650,7 +650,7 @@ def _register_reproduce(sub: Any) -> None:
     rp.add_argument("--serial", action="store_true", help="run campaigns in this process (no Dask)")
     rp.add_argument("--full", action="store_true",
                     help="fly every campaign whole instead of re-verifying its committed table (data/record) on a "
-                    "seeded 10 %% of its samples, and write the tables to DIR/record (about 20 min on 2 cores)")  # fmt: skip
+                    "seeded 10 %% of its rows, and write the tables to DIR/record (about 19 min on 2 cores)")  # fmt: skip
     rp.add_argument("--no-progress", action="store_true", help="no progress bars")
     rp.set_defaults(func=_cmd_reproduce)
 
