@@ -23,6 +23,7 @@ import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -389,8 +390,7 @@ def _recheck(plans: dict[str, Any], how: Flying, client: Any) -> dict[str, Any]:
 
     for pid in todo:
         kept[pid].parent.mkdir(parents=True, exist_ok=True)
-        frame = pd.DataFrame(rows[pid])
-        atomic_write(kept[pid], lambda tmp, frame=frame: frame.to_parquet(tmp, index=False))
+        atomic_write(kept[pid], partial(pd.DataFrame(rows[pid]).to_parquet, index=False))
     out: dict[str, Any] = {}
     for pid in kept:
         rec = verify_rows(pid, pd.DataFrame(rows[pid]), committed[pid])
