@@ -293,3 +293,21 @@ def test_a_committed_table_holds_for_the_code_on_its_check_sample(plan_id, tmp_p
     plan = _plan(plan_id, None, None)
     got = _recheck({plan_id: plan}, Flying(tmp_path, serial=True), None)[plan_id]
     assert isinstance(got, Recorded), got.differing[:5]
+
+
+def test_an_unreadable_committed_table_is_said_and_its_plan_flown_whole(tmp_path, monkeypatch, capsys):
+    """Garbage bytes in place of a committed table: one line naming the file, and no table stands for the plan (it is
+    flown whole), never a traceback."""
+    import hfvlab.reproduction_record as rr
+    from hfvlab.reproduce import Flying, _plan, _recheck
+    from hfvlab.reproduction_record import record_file
+
+    monkeypatch.setattr(rr, "RECORD_DIR", tmp_path / "record")
+    plan = _plan("directions-v1", 1.0, None)
+    path = record_file(plan)
+    path.parent.mkdir(parents=True)
+    path.write_bytes(b"PAR1 not a parquet file")
+    assert _recheck({plan.id: plan}, Flying(tmp_path / "c", serial=True), None) == {}
+    err = capsys.readouterr().err
+    assert f"directions-v1: its committed table data/record/{path.name} is unreadable" in err
+    assert "flying the plan whole" in err and "Traceback" not in err

@@ -339,10 +339,22 @@ def _recheck(plans: dict[str, Any], how: Flying, client: Any) -> dict[str, Any]:
     from .campaigns.run import sample_rows
     from .reproduction_record import check_sample, record_file, verify_rows
 
-    todo = {pid: check_sample(p) for pid, p in plans.items() if record_file(p).exists()}
+    committed: dict[str, pd.DataFrame] = {}
+    for pid, p in plans.items():
+        path = record_file(p)
+        if not path.exists():
+            continue
+        try:
+            committed[pid] = pd.read_parquet(path)
+            if not {"sample", "controller", "wall_time_s"} <= set(committed[pid].columns):
+                raise ValueError("no sample, controller or wall_time_s column")
+        except Exception as exc:  # noqa: BLE001 - any unreadable file: the plan is flown whole instead
+            committed.pop(pid, None)
+            say(f"{pid}: its committed table data/record/{path.name} is unreadable ({type(exc).__name__}: "
+                f"{str(exc).splitlines()[0][:100] if str(exc) else ''}): flying the plan whole")  # fmt: skip
+    todo = {pid: check_sample(plans[pid]) for pid in committed}
     if not todo:
         return {}
-    committed = {pid: pd.read_parquet(record_file(plans[pid])) for pid in todo}
     # the check's flights are kept under out/checks, keyed by the committed file, the sample and the code: a second
     # run (an edited report) re-verifies from them without flying
     kept: dict[str, Path] = {}
