@@ -406,8 +406,13 @@ def _row(ok=True, h=(0.1,) * 20, V=(0.01,) * 20):
 def test_late_growth_rule():
     flat = [0.2] * 20
     assert late_growth(_row(h=flat)) is False
-    assert late_growth(_row(h=flat[:-1] + [0.41])) is True  # above 2x the 200-500 s windows and the floor
+    assert late_growth(_row(h=flat[:-1] + [0.41])) is True  # above 2x the settled level and the floor
     assert late_growth(_row(h=flat[:-1] + [0.39])) is False
+    # settled at 0.10 ft by 300 s after a climb's tail of 3 ft at 200-250 s, creeping back to 1.23 ft by 1000 s (the
+    # undisturbed pca-guarded flight): growth against the settled level, which the climb's tail used to hide
+    creep = [5.0, 5.0, 5.0, 5.0, 3.06, 0.5, 0.101] + list(np.linspace(0.15, 1.23, 13))
+    assert late_growth(_row(h=creep)) is True
+    assert late_growth(_row(h=creep[:-1] + [0.2])) is False  # back below twice the settled level
     tiny = [0.01] * 19 + [0.04]  # four times larger, but below the 0.05 ft floor
     assert late_growth(_row(h=tiny)) is False
     assert late_growth(_row(ok=False)) is None

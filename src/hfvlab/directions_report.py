@@ -33,8 +33,9 @@ MC_REQUIRED = 0.95
 """Share of the feasible Monte Carlo draws a configuration must fly in each fault pattern."""
 GROWTH_FACTOR = 2.0
 GROWTH_FLOOR = {"V": 0.01, "h": 0.05}
-"""Late growth: the last 50 s window's RMS above GROWTH_FACTOR x the largest window RMS of 200-500 s and above
-these floors [ft/s, ft] (below them the error is at the level of the disturbances' round-off)."""
+"""Late growth: the last 50 s window's RMS above GROWTH_FACTOR x the settled level (the smallest window RMS from
+200 s up to the last 100 s) and above these floors [ft/s, ft] (below them the error is at the level of the
+disturbances' round-off)."""
 
 
 def split_case(pattern: str) -> tuple[str, str]:
@@ -73,8 +74,8 @@ def late_growth(row: dict[str, Any]) -> bool | None:
         w = json.loads(row[f"window_rms_{ch}"]) if isinstance(row[f"window_rms_{ch}"], str) else []
         if len(w) < 10:
             return None
-        ref = max(w[4:10])
-        if w[-1] > GROWTH_FACTOR * ref and w[-1] > GROWTH_FLOOR[ch]:
+        settled = min(w[4:-2])  # after the climb (200 s on), before the last 100 s
+        if w[-1] > GROWTH_FACTOR * settled and w[-1] > GROWTH_FLOOR[ch]:
             return True
     return False
 

@@ -485,7 +485,8 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
     doc.para("Each configuration flies every case below with no per-case change. A case passes when every run of it "
              "flew its horizon inside every box (Monte Carlo: at least 95 % of the draws a perfect tracker can fly, in "
              "each fault pattern; 1000 s: also no late growth, i.e. the last 50 s window's RMS of V~ or h~ is not above "
-             f"{dr.GROWTH_FACTOR:g}x the largest window RMS of 200-500 s and above {dr.GROWTH_FLOOR['V']} ft/s, "
+             f"{dr.GROWTH_FACTOR:g}x its settled level, the smallest window RMS from 200 s to the last 100 s, and above "
+             f"{dr.GROWTH_FLOOR['V']} ft/s, "
              f"{dr.GROWTH_FLOOR['h']} ft). `pca-repro-v1` is the reproduction configuration of hfvlab 0.1, whose elevator "
              "direction came from omega_4(0).")  # fmt: skip
     doc.table(["case", *ctrls],
