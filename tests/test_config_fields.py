@@ -203,6 +203,15 @@ RULES: dict[str, tuple] = {
     "omega_max": (_option({}, {"omega_max": 0.051}), None),  # just above omega(0): the run now overflows
     "nussbaum_order": (_option({}, {"nussbaum_order": (2, 1, 3, 4)}), None),
     "sign_search": (_option({"sign_search_threshold": TINY}, {"sign_search": True}), None),
+    # the tracking mechanisms (beyond the paper): h_r' and h_r'' are nonzero from the first step of the climb
+    "feedforward": (_option({}, {"feedforward": True}), None),
+    "lag_compensation": (_option({"feedforward": True}, {"lag_compensation": True}), None),
+    "observer_bandwidth": (_option({}, {"observer_bandwidth": 2.0}), None),
+    "observer_order": (_option({"observer_bandwidth": 2.0}, {"observer_order": 1}), None),
+    "observer_input": (_option({"observer_bandwidth": 2.0}, {"observer_input": "gamma_cmd"}), None),
+    # alpha(0) is 0.22 box widths below its upper bound: a band of 0.3 slows the reference from the start
+    "governor_band": (_option({}, {"governor_band": 0.3}), None),
+    "governor_rate_per_s": (_option({"governor_band": 0.3}, {"governor_rate_per_s": 2.0}), None),
     "fuzzy.rules": (_fuzzy(rules=5), None),
     "fuzzy.width": (_fuzzy(width=0.6), None),
     "fuzzy.layout": (_fuzzy(layout="diagonal"), None),

@@ -100,6 +100,9 @@ class SearchSpec:
     tail_weight : float
         Weight of the mean tail RMS of h~ [ft] in the objective (1e-4: a tie-breaker; larger values trade box
         margin for tracking).
+    iae_weight : float
+        Weight of the mean IAE_h [ft s] of the runs that flew (0: none; the whole flight's tracking, where the tail
+        weight sees only its end).
     """
 
     base: str = "pca"
@@ -109,6 +112,7 @@ class SearchSpec:
     keep: int = 5
     seed: int = 0
     tail_weight: float = 1e-4
+    iae_weight: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -257,6 +261,7 @@ SEARCH_FIELDS: tuple[Field, ...] = (
     Field("keep", "[1, inf)", kind="integer", default=5, doc="best configurations written as TOML"),
     Field("seed", "[0, inf)", kind="integer", default=0, doc="seed of the scrambled Sobol' sequence"),
     Field("tail_weight", "[0, 1e3]", default=1e-4, doc="weight of the tail RMS of h~ in the objective"),
+    Field("iae_weight", "[0, 1e3]", default=0.0, doc="weight of the mean IAE_h of the runs that flew"),
 )
 RANGE_FIELDS: tuple[Field, ...] = (
     Field("low", required=True),
@@ -342,7 +347,7 @@ def _search_from(table: Any, where: str, base_dir: Path | None) -> SearchSpec:
             first = r["low"]
         _apply(resolve_controller(base_spec), {key: first}, pw)  # the key names a field of the configuration
     spec = SearchSpec(base=base_spec, parameters=params, initial=s["initial"], refine=s["refine"], keep=s["keep"],
-                      seed=s["seed"], tail_weight=s["tail_weight"])  # fmt: skip
+                      seed=s["seed"], tail_weight=s["tail_weight"], iae_weight=s["iae_weight"])  # fmt: skip
     resolve_controller(spec.base)
     return spec
 

@@ -17,9 +17,10 @@ The objective, minimised, is lexicographic in intent and encoded as one number::
     J = 10 * (runs not flown to the horizon) + sum over runs of (1 - fraction of the horizon flown)
         - (worst closest approach to a bound over all runs, as a fraction of the box width)
         + tail_weight * (mean tail RMS of h~ over the last ``tail_window_s``, in ft)
+        + iae_weight * (mean IAE_h of the runs that flew, in ft s)
 
 i.e. first fly everything, then keep away from the bounds, then track closely at the end
-(``tail_weight`` = 1e-4 unless the ``[search]`` table says otherwise). Each
+(``tail_weight`` = 1e-4 and ``iae_weight`` = 0 unless the ``[search]`` table says otherwise). Each
 evaluation is cached in ``DIR/evals/`` (keyed by the configuration's hash), so an interrupted search
 rerun with the same command replays the cached evaluations and continues.
 """
@@ -113,8 +114,8 @@ def margin_fraction(row: dict[str, Any], plan: CampaignPlan) -> float:
     return worst if math.isfinite(worst) else 0.0
 
 
-def objective(rows: list[dict[str, Any]], plan: CampaignPlan,
-              tail_weight: float | None = None) -> tuple[float, int, float, float]:  # fmt: skip
+def objective(rows: list[dict[str, Any]], plan: CampaignPlan, tail_weight: float | None = None,
+              iae_weight: float | None = None) -> tuple[float, int, float, float]:  # fmt: skip
     """(J, runs flown, worst margin fraction, mean tail RMS h~ [ft]) of one candidate's rows.
 
     Parameters
@@ -122,9 +123,9 @@ def objective(rows: list[dict[str, Any]], plan: CampaignPlan,
     rows : list of dict
         Rows of :func:`hfvlab.campaigns.run.sample_rows` for one configuration.
     plan : CampaignPlan
-        Gives the box widths (and ``tail_weight``, from its ``[search]`` table).
-    tail_weight : float, optional
-        Overrides the plan's ``tail_weight``.
+        Gives the box widths (and ``tail_weight``, ``iae_weight``, from its ``[search]`` table).
+    tail_weight, iae_weight : float, optional
+        Override the plan's ``tail_weight`` and ``iae_weight``.
 
     Returns
     -------
@@ -141,6 +142,7 @@ def objective(rows: list[dict[str, Any]], plan: CampaignPlan,
     shortfall = 0.0
     worst = math.inf
     tails = []
+    iaes = []
     for r in rows:
         ok = bool(r.get("ok"))
         flown += ok
@@ -149,11 +151,17 @@ def objective(rows: list[dict[str, Any]], plan: CampaignPlan,
         worst = min(worst, margin_fraction(r, plan))
         if ok and math.isfinite(r.get("tail_rms_h", math.nan)):
             tails.append(r["tail_rms_h"])
+        if ok and math.isfinite(r.get("IAE_h", math.nan)):
+            iaes.append(r["IAE_h"])
     worst = 0.0 if not math.isfinite(worst) else worst
     tail = float(np.mean(tails)) if tails else 0.0
     if tail_weight is None:
         tail_weight = plan.search.tail_weight if plan.search is not None else 1e-4
+    if iae_weight is None:
+        iae_weight = plan.search.iae_weight if plan.search is not None else 0.0
     J = 10.0 * (len(rows) - flown) + shortfall - worst + tail_weight * tail
+    if iae_weight:  # a term of 0.0 would still round J differently from the searches before it existed
+        J += iae_weight * (float(np.mean(iaes)) if iaes else 0.0)
     return J, flown, worst, tail
 
 

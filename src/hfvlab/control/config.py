@@ -40,6 +40,7 @@ NUSSBAUM_OPTIONS = ("proposed", "conventional", "none")
 BARRIER_OPTIONS = ("iblf", "none")
 LEAKAGE_OPTIONS = ("integrable", "constant", "integrable_floor")
 START_OPTIONS = ("as_printed", "bumpless")
+OBSERVER_INPUTS = ("gamma", "gamma_c", "gamma_cmd")
 CHANNELS = ("V", "h", "gamma", "alpha", "Q")
 FILTERED = ("gamma", "alpha", "Q")
 
@@ -295,6 +296,16 @@ CONTROLLER_FIELDS: tuple[Field, ...] = (
           doc="time a channel's search waits after another channel's flip (0: no wait; off: None)"),
     Field("command_margin", "[0, 0.5)", kind="vector", length=3, allow_none=True,
           doc="virtual commands gamma, alpha, Q kept this far inside their boxes, in box widths (off: None)"),
+    Field("feedforward", kind="boolean", doc="the altitude command (36) adds the reference's rate h_r'"),
+    Field("lag_compensation", kind="boolean", doc="and tau_gamma h_r'', the gamma filter's lag (needs feedforward)"),
+    Field("observer_bandwidth", "(0, 1e3]", "rad/s", allow_none=True,
+          doc="bandwidth of the altitude channel's disturbance observer (off: None)"),
+    Field("observer_order", kind="choice", options=(1, 2), doc="its disturbance model: 1 constant, 2 ramp"),
+    Field("observer_input", kind="choice", options=OBSERVER_INPUTS,
+          doc="the rate it is told: V gamma, V gamma_c (the filter's output) or V gamma_cmd (the command)"),
+    Field("governor_band", "(0, 0.5]", "box width", allow_none=True,
+          doc="the reference governor: its band near the gamma and alpha bounds (off: None)"),
+    Field("governor_rate_per_s", "[0, 10]", "1/s", doc="rate at which the governed altitude reference catches up"),
     Field("omega_max", "(0, 26]", doc="|omega_i| above which a run ends with NUSSBAUM_OVERFLOW"),
     Field("nominal_signs", kind="any", check=_nominal_signs, doc='signs of nussbaum = "none": "auto", "true" or 4'),
 )  # fmt: skip
@@ -379,6 +390,32 @@ class ControllerConfig:
         leaves its box takes the state with it; clipped, the command stays inside and the channel's own error takes
         up the difference. The channel's integral is left as it is (a switched anti-windup, the integral stopped
         while the command is clipped, makes the closed loop chatter on the clip).
+    feedforward : bool
+        The reference feed-forward, an extension beyond the paper (off as printed): the altitude command (36) adds
+        the reference's rate, gamma_cmd = (... + h_r')/V. The paper leaves h_r' to the approximator W^_h^T phi_h
+        (its S_h of (34) holds -xi_h h_r'/beta_h), which learns it only as fast as its adaptation; h' = V gamma is
+        kinematics, not an uncertain model, so the rate a perfect tracker needs is known.
+    lag_compensation : bool
+        With the feed-forward, also tau_gamma h_r'': the first-order DSC filter (31) delays gamma_cmd by about
+        tau_gamma, and this leads the reference's part of it by as much (an extension; needs ``feedforward``).
+    observer_bandwidth : None or float
+        The altitude channel's extended-state disturbance observer, an extension beyond the paper (off: None):
+        its bandwidth w [rad/s] in (0, 1e3]. It estimates d_h of h' = V gamma + d_h (14), and the command (36)
+        takes the estimate off (:func:`hfvlab.control.family._observer`).
+    observer_order : {1, 2}
+        The observer's disturbance model: 1 a constant, 2 a ramp (d'' = 0). A slow sinusoid of frequency W is left
+        with an error of about 2 W/w of its amplitude with order 1, 3 (W/w)^2 with order 2.
+    observer_input : {"gamma", "gamma_c", "gamma_cmd"}
+        The rate the observer is told: V gamma (it then sees d_h alone), V gamma_c (also what the attitude loops
+        leave of gamma - gamma_c) or V gamma_cmd (also the DSC filter's lag).
+    governor_band : None or float
+        The reference governor, an extension beyond the paper (off: None): the altitude reference the law tracks,
+        h_g, is slowed when gamma or alpha comes within this fraction of its box width of a bound, and stops at the
+        bound, in (0, 0.5] (:func:`hfvlab.control.family._governor`). Instead of one low altitude gain for every
+        manoeuvre, the reference is slowed only where the climb or descent would take the vehicle out of its box.
+        The indices are still taken against the scenario's reference h_r.
+    governor_rate_per_s : float
+        Rate k_g [1/s] in [0, 10] at which h_g catches up with h_r after it was slowed.
     omega_max : float
         A run whose |omega_i| exceeds this ends with NUSSBAUM_OVERFLOW (D20).
     nominal_signs : "auto", "true" or 4 ints
@@ -415,6 +452,13 @@ class ControllerConfig:
     sign_search_rate_per_s: tuple[float, float, float, float] | None = None
     sign_search_hold_s: tuple[float, float, float, float] | None = None
     command_margin: tuple[float, float, float] | None = None
+    feedforward: bool = False
+    lag_compensation: bool = False
+    observer_bandwidth: float | None = None
+    observer_order: int = 2
+    observer_input: str = "gamma"
+    governor_band: float | None = None
+    governor_rate_per_s: float = 0.1
     omega_max: float = 25.0
     nominal_signs: str | tuple[int, int, int, int] = "auto"
     gains: Gains = field(default_factory=Gains)
@@ -441,6 +485,9 @@ class ControllerConfig:
             if off:
                 raise InputError(f"controller.sign_search_rate_per_s[{off[0]}] > 0 is a rate of the growth test: it "
                                  f"needs sign_search_accel_s[{off[0]}] > 0 (accepted: 0 on a channel without the test)")  # fmt: skip
+        if self.lag_compensation and not self.feedforward:
+            raise InputError("controller.lag_compensation = true leads the reference's rate h_r' of the feed-forward: "
+                             "it needs feedforward = true (or leave it out)")  # fmt: skip
         if any(abs(w) >= self.omega_max for w in self.omega0):
             raise InputError(f"controller.omega0 = {list(self.omega0)}: each |omega_i(0)| must be below omega_max")
         if not isinstance(self.gains, Gains):

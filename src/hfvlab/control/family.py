@@ -133,6 +133,13 @@ PARAMS = FlatLayout(
             ("command_margin[gamma]", "command_margin[alpha]", "command_margin[Q]"),
             "margins of the clipped virtual commands gamma_cmd, alpha_cmd, Q_cmd inside their boxes",
         ),
+        Block("feedforward", 1, "-", (), "1: the altitude command (36) adds the reference's rate h_r' (an extension)"),
+        Block("lag_comp", 1, "-", (), "1: and tau_gamma h_r'', the first-order DSC filter's lag (an extension)"),
+        Block("obs_bandwidth", 1, "rad/s", (), "bandwidth of the altitude channel's disturbance observer (0: none)"),
+        Block("obs_order", 1, "-", (), "order of its disturbance model: 1 constant, 2 ramp"),
+        Block("obs_input", 1, "-", (), "the rate the observer is told: 0 V gamma, 1 V gamma_c, 2 V gamma_cmd"),
+        Block("gov_band", 1, "box width", (), "the reference governor's band near the gamma and alpha bounds (0: none)"),
+        Block("gov_rate", 1, "1/s", (), "rate at which the governed altitude reference catches up with h_r"),
         Block("signs", 4, "-", tuple(f"signs[{i}]" for i in range(1, 5)), "signs assumed without Nussbaum"),
         Block("lo", 5, _ERR_UNITS, tuple("lo" + c for c in _CH), "lower bounds of the boxes"),
         Block("hi", 5, _ERR_UNITS, tuple("hi" + c for c in _CH), "upper bounds of the boxes"),
@@ -183,6 +190,15 @@ STATE = FlatLayout(
             "time of each channel's last flip (constant between flips)",
             1e3,
         ),
+        Block(
+            "observer",
+            3,
+            ("ft", "ft/s", "ft/s^2"),
+            ("h_hat", "d_h_hat", "d_h_hat_dot"),
+            "the altitude channel's disturbance observer: h^, d^_h and (order 2) d^_h' (constant when it is off)",
+            (1.0, 1e-2, 1e-3),
+        ),
+        Block("governed", 1, "ft", ("h_g",), "the governed altitude reference (constant when the governor is off)"),
     ],
 )
 """The controller's states before the fuzzy weights; W^_V, ..., W^_Q (p each) follow at ``STATE.size``."""
@@ -204,6 +220,7 @@ SIGNALS = FlatLayout(
         ),
         Block("N", 4, "-", ("N1", "N2", "N3", "N4"), "Nussbaum gains N_i(omega_i) (15)"),
         Block("sigma", 1, "-", (), "sigma(t)"),
+        Block("governor", 1, "-", (), "the reference governor's factor lambda in [0, 1] (1 without it)"),
         Block("beta", 5, "-", tuple("beta_" + c for c in CHANNELS), "barrier weights beta_x (22)"),
         Block("e", 3, ("rad", "rad", "rad/s"), ("e_gamma", "e_alpha", "e_Q"), "errors of the filtered channels (30)"),
         Block(
@@ -233,7 +250,7 @@ def state_size(n_rules: int) -> int:
     Returns
     -------
     int
-        20 + 5 p.
+        ``STATE.size`` (24) + 5 p.
     """
     return STATE.size + 5 * n_rules
 
@@ -246,6 +263,59 @@ def state_names(n_rules: int) -> tuple[str, ...]:
 def state_units(n_rules: int) -> tuple[str, ...]:
     """One unit per controller state."""
     return STATE.units + ("-",) * (5 * n_rules)
+
+
+@register_jitable(inline="always")
+def _observer(cp: np.ndarray, x: np.ndarray, xdot: np.ndarray, co: int, h: float, rate: float, d_hat: float) -> None:
+    """The altitude channel's extended-state disturbance observer (an extension beyond the paper).
+
+    h' = r + d_h with r the rate the observer is told (``obs_input``: V gamma, the filter's V gamma_c or the
+    command's V gamma_cmd; the paper's (14) has h' = V gamma + d_h) and d_h modelled as a constant
+    (``obs_order`` 1: d' = 0) or a ramp (2: d'' = 0). With e = h - h^ and bandwidth w, all poles at -w::
+
+        h^' = r + d^ + c1 w e,   d^' = d1^ + c2 w^2 e,   d1^' = w^3 e     (c1, c2 = 2, 1 or 3, 3)
+
+    Told V gamma_c, d^ holds d_h and what the attitude loops leave of gamma - gamma_c; told V gamma_cmd, also
+    the DSC filter's lag gamma_c - gamma_cmd. Off (w = 0), the states keep their values.
+    """
+    o = co + CS.observer
+    w = cp[CP.obs_bandwidth]
+    if w <= 0.0:
+        xdot[o], xdot[o + 1], xdot[o + 2] = 0.0, 0.0, 0.0
+        return
+    e = h - x[o]
+    if cp[CP.obs_order] >= 2.0:
+        xdot[o] = rate + d_hat + 3.0 * w * e
+        xdot[o + 1] = x[o + 2] + 3.0 * w * w * e
+        xdot[o + 2] = w * w * w * e
+    else:
+        xdot[o] = rate + d_hat + 2.0 * w * e
+        xdot[o + 1] = w * w * e
+        xdot[o + 2] = 0.0
+
+
+@register_jitable(inline="always")
+def _governor(cp: np.ndarray, gamma: float, alpha: float) -> float:
+    """The reference governor's factor lambda in [0, 1] (an extension beyond the paper; 1 when it is off).
+
+    d_x, the distance of gamma and alpha to the nearer bound of their boxes in box widths, against the band b
+    (``gov_band``): lambda = min over x of S(d_x / b), S(s) = s^2 (3 - 2 s) on [0, 1] (smooth, 0 at the bound, 1 from
+    b inwards). The governed altitude reference h_g follows h_g' = lambda (h_r' + k_g (h_r - h_g)): as printed
+    (h_g = h_r) while both states are farther than b from their bounds, slowed to a stop at a bound, caught up at the
+    rate k_g (``gov_rate``) after. Level flight is the trim: a slowed reference asks less of gamma and alpha.
+    """
+    band = cp[CP.gov_band]
+    if band <= 0.0:
+        return 1.0
+    return min(_slowdown(cp, K_GAMMA, gamma, band), _slowdown(cp, K_ALPHA, alpha, band))
+
+
+@register_jitable(inline="always")
+def _slowdown(cp: np.ndarray, k: int, v: float, band: float) -> float:
+    """S(d / b) of :func:`_governor` for the state ``v`` of box row k."""
+    lo, hi = cp[CP.lo + k], cp[CP.hi + k]
+    s = min(max(min(v - lo, hi - v) / ((hi - lo) * band), 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
 
 
 # ---- the ingredients, one line each -------------------------------------------------------------------------
@@ -479,7 +549,7 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     filters (30)-(33).
     """
     V, h, gamma, alpha, Q = x[0], x[1], x[2], x[3], x[4]
-    V_r, V_r_dot, h_r, h_r_dot = ref[0], ref[1], ref[3], ref[4]
+    V_r, V_r_dot, h_r, h_r_dot, h_r_ddot = ref[0], ref[1], ref[3], ref[4], ref[5]
     p = int(cp[CP.rules])
     sigma = leakage(t, int(cp[CP.leakage]), cp[CP.leak_a], cp[CP.leak_c], cp[CP.leak_constant], cp[CP.leak_floor])
     kind = int(cp[CP.nussbaum])
@@ -503,11 +573,20 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     xdot[co + CS.integral] = _integral_rate(cp, e_V)
 
     # ---- B. Altitude channel, step 1, (28)-(38): h -> gamma_cmd ---------------------------------------------
+    lam = _governor(cp, gamma, alpha)  # the reference governor (an extension): h_r, h_r', h_r'' as governed
+    if cp[CP.gov_band] > 0.0:
+        h_g = x[co + CS.governed]
+        h_r_dot = lam * (h_r_dot + cp[CP.gov_rate] * (h_r - h_g))
+        h_r, h_r_ddot = h_g, lam * h_r_ddot
+    xdot[co + CS.governed] = h_r_dot if cp[CP.gov_band] > 0.0 else 0.0
     e_h = h - h_r
     b_h = _barrier_weight(cp, K_H, h)
     fin[0], fin[1], fin[2] = h, h_r, h_r_dot  # x_h of (34)
     Wphi = _fuzzy(cp, rules, K_H, 3, fin, x, co + W0 + p, phi)
-    gamma_cmd = _limited(cp, 0, _law(cp, K_H, e_h, b_h, x, co, Wphi, sigma) / V)  # (36), the command limit
+    # the extensions: the reference's rate (and the gamma filter's lag) fed forward, the observed disturbance taken off
+    ff = cp[CP.feedforward] * (h_r_dot + cp[CP.lag_comp] * cp[CP.tau] * h_r_ddot)
+    d_hat = x[co + CS.observer + 1] if cp[CP.obs_bandwidth] > 0.0 else 0.0
+    gamma_cmd = _limited(cp, 0, (_law(cp, K_H, e_h, b_h, x, co, Wphi, sigma) + ff - d_hat) / V)  # (36), command limit
     _adapt(cp, K_H, b_h * e_h, sigma, x, xdot, co, phi)  # (37)
     xdot[co + CS.integral + 1] = _integral_rate(cp, e_h)
 
@@ -527,6 +606,9 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     xdot[co + CS.Ups] = u * abs(y_gamma) - sigma * u * x[co + CS.Ups]  # (42)
     xdot[co + CS.filt] = gamma_c_dot
     xdot[co + CS.integral + 2] = _integral_rate(cp, e_gamma)
+    rate_in = cp[CP.obs_input]
+    told = gamma if rate_in == 0.0 else (gamma_c if rate_in == 1.0 else gamma_cmd)
+    _observer(cp, x, xdot, co, h, V * told, d_hat)
 
     # ---- Step 3, (44)-(47): filter (32), alpha -> Q_cmd (45), adaptation (46) --------------------------------------
     alpha_c = x[co + CS.filt + 1]
@@ -570,6 +652,7 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     sig[so + SG.filt_rate], sig[so + SG.filt_rate + 1], sig[so + SG.filt_rate + 2] = gamma_c_dot, alpha_c_dot, Q_c_dot
     sig[so + SG.N], sig[so + SG.N + 1], sig[so + SG.N + 2], sig[so + SG.N + 3] = N1, N2, N3, N4
     sig[so + SG.sigma] = sigma
+    sig[so + SG.governor] = lam
     sig[so + SG.beta], sig[so + SG.beta + 1], sig[so + SG.beta + 2] = b_V, b_h, b_gamma
     sig[so + SG.beta + 3], sig[so + SG.beta + 4] = b_alpha, b_Q
     sig[so + SG.e], sig[so + SG.e + 1], sig[so + SG.e + 2] = e_gamma, e_alpha, e_Q

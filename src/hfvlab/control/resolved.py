@@ -18,7 +18,7 @@ from ..errors import InputError
 from .blocks.fuzzy import rule_centers
 from .blocks.nussbaum import NUSSBAUM_KINDS, nussbaum
 from .blocks.robust import LEAKAGE_KINDS
-from .config import CHANNELS, FILTERED, ControllerConfig
+from .config import CHANNELS, FILTERED, OBSERVER_INPUTS, ControllerConfig
 from .family import CS, FUZZY_INPUTS, MAX_FUZZY_INPUTS, PARAMS, SG, SIGNALS, family_law, state_size
 
 __all__ = ["ControllerContext", "ResolvedController", "resolve", "pack_parameters", "initial_state"]
@@ -201,6 +201,13 @@ def pack_parameters(rc: ResolvedController) -> np.ndarray:
             "search_hold": (0.0,) * 4 if cfg.sign_search_hold_s is None else cfg.sign_search_hold_s,
             "command_limit": 0.0 if cfg.command_margin is None else 1.0,
             "command_margin": (0.0,) * 3 if cfg.command_margin is None else cfg.command_margin,
+            "feedforward": 1.0 if cfg.feedforward else 0.0,
+            "lag_comp": 1.0 if cfg.lag_compensation else 0.0,
+            "obs_bandwidth": 0.0 if cfg.observer_bandwidth is None else cfg.observer_bandwidth,
+            "obs_order": float(cfg.observer_order),
+            "obs_input": float(OBSERVER_INPUTS.index(cfg.observer_input)),
+            "gov_band": 0.0 if cfg.governor_band is None else cfg.governor_band,
+            "gov_rate": cfg.governor_rate_per_s,
             "signs": rc.signs,
             "lo": rc.bounds[:, 0],
             "hi": rc.bounds[:, 1],
@@ -267,6 +274,8 @@ def initial_state(rc: ResolvedController, x_plant: np.ndarray, ref: np.ndarray) 
     xc = np.zeros(state_size(rc.n_rules))
     xc[CS.omega : CS.omega + 4] = rc.omega0
     V, h, gamma, alpha, Q = (float(v) for v in x_plant[:5])
+    xc[CS.observer] = h  # the observer starts at the measured altitude, d^ = d^' = 0
+    xc[CS.governed] = ref[3]  # the governed reference starts at h_r(0)
     filt = slice(CS.filt, CS.filt + 3)
     if cfg.start == "as_printed":
         cp = pack_parameters(rc)
@@ -291,7 +300,8 @@ def initial_state(rc: ResolvedController, x_plant: np.ndarray, ref: np.ndarray) 
             "choose omega0 away from a zero of N"
         )
     e_h = h - ref[3]
-    xc[CS.integral + 1] = (-g.h.kappa * e_h - V * gamma) / g.h.l  # gamma_cmd(0) = gamma(0), W^ = Psi^ = 0
+    ff = (ref[4] + (g.gamma.tau * ref[5] if cfg.lag_compensation else 0.0)) if cfg.feedforward else 0.0
+    xc[CS.integral + 1] = (-g.h.kappa * e_h + ff - V * gamma) / g.h.l  # gamma_cmd(0) = gamma(0), W^ = Psi^ = d^ = 0
     xc[CS.integral + 2] = -(alpha / N2) / g.gamma.l  # gamma~(0) = 0, alpha_cmd(0) = N_2 alpha_d = alpha(0)
     xc[CS.integral + 3] = -(Q / N3) / g.alpha.l  # alpha~(0) = 0, Q_cmd(0) = N_3 Q_d = Q(0)
     return xc
