@@ -192,8 +192,13 @@ def test_report_and_replay(tmp_path, capsys):
     assert "data:image/png;base64," in page and "http" not in page.replace("http-equiv", "")
     df = CampaignStore(out).load()
     assert set(df["status"]) <= {"CONSTRAINT_VIOLATED", "DIVERGED", "NUSSBAUM_OVERFLOW"}  # nothing flies as printed
-    longest = max(df["failure_message"], key=len)
-    assert longest in text  # failure messages whole in the worst-samples table, never cut mid-number
+    # failure messages whole in the worst-samples table, never cut mid-number: each row's "why" is its run's message
+    worst = text.split("## Worst samples", 1)[1]
+    rows = [r.split(" | ") for r in worst.splitlines() if r.startswith("| ") and "replay" in r and "CONSTR" in r]
+    assert rows
+    for r in rows:
+        msg = df[(df["controller"] == r[0][2:]) & (df["sample"] == int(r[1]))]["failure_message"].iloc[0]
+        assert r[4] == msg
     row = df[(df["sample"] == 3) & (df["controller"] == "pca")].iloc[0]
     assert main(["campaign", "replay", str(out), "3", "--controller", "pca", "--out", str(tmp_path / "r")]) == 0
     import json
@@ -329,3 +334,16 @@ def test_the_flight_cache_key_leaves_out_the_presentation_modules_only():
         assert files and not any(_presentation(f.relative_to(root)) for f in files)
     assert _presentation(Path("plotting/figures.py")) and not _presentation(Path("campaigns/run.py"))
     assert not _presentation(Path("reproduce_extra.py"))  # a prefix of a name is not the module
+
+
+def test_every_builtin_plan_shows_as_toml_and_reads_back_the_same_controllers(tmp_path):
+    # an option a plan switches off (a reverted nussbaum_magnitude, pca-track without its observer) is spelled "off":
+    # TOML has no null, and `hfvlab campaign show` used to stop on it with a traceback
+    from hfvlab.campaigns.builtin import BUILTIN_PLANS
+
+    for pid, make in BUILTIN_PLANS.items():
+        path = tmp_path / f"{pid}.toml"
+        path.write_text(tomli_w.dumps(make()))
+        got, want = ([c.config.to_mapping() for c in load_plan(p).controllers] for p in (path, pid))
+        assert got == want, pid
+    assert main(["campaign", "show", "omega-grid-magnitude-v1"]) == 0

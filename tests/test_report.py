@@ -153,7 +153,8 @@ def test_reproduce_writes_every_artefact(tmp_path, capsys):
     assert {(r["configuration"], r["controller"]) for r in ours} == {
         ("as printed", "pca"), ("as printed", "ccb"), ("as printed", "cub"),
         ("reproduction", "pca-repro"), ("reproduction", "ccb-repro"), ("reproduction", "cub-repro"),
-        ("extension", "pca-search"), ("floor (known model, beyond the paper)", "floor-known")}  # fmt: skip
+        ("extension", "pca-search"), ("extension, tracking mechanisms", "pca-track"),
+        ("floor (known model, beyond the paper)", "floor-known")}  # fmt: skip
     for r in ours:
         for k in PAPER_TABLE_I["PCA"]:
             assert math.isfinite(float(r[k])), (r["controller"], k)

@@ -29,6 +29,7 @@ from typing import Any
 
 from . import __version__
 from .control.config import ControllerConfig
+from .control.plugin import ControllerPlugin, load_plugin
 from .control.presets import preset
 from .errors import InputError
 from .files import atomic_write_text
@@ -55,6 +56,7 @@ CAMPAIGNS = {
         "signs-design-directions-v1",
         "manoeuvres-v1",
         "floor-v1",
+        "tracking-v1",
         "mc-directions-v1",
         "mc-directions-fresh-v2",
         "mc-guard-ablation-v3",
@@ -81,7 +83,7 @@ _EXPECTED = {
     "by design, pca-repro-v1 and pca-repro where the elevator's direction is wrong",
 }
 """One line per campaign group for the progress output: which failures to expect (the report has the numbers)."""
-SEARCHED = ("pca-repro", "pca-search", "cub-known", "ccb-repro")
+SEARCHED = ("pca-repro", "pca-search", "cub-known", "ccb-repro", "pca-track")
 """Presets chosen by ``hfvlab search`` (``data/searches``): ``reproduce`` re-verifies them, it does not search."""
 
 
@@ -96,18 +98,19 @@ class RunSpec:
     configuration : str
         ``PRINTED``, ``REPRO`` or ``EXTENSION``.
     role : str
-        ``main``, ``case1``, ``case2``, ``undisturbed``, ``numerics``, ``ablation`` or ``elevator``.
+        ``main``, ``case1``, ``case2``, ``undisturbed``, ``numerics``, ``ablation``, ``elevator``, ``tracking`` or
+        ``floor``.
     scenario : Scenario
         The scenario flown.
-    controller : ControllerConfig
-        The configuration flown.
+    controller : ControllerConfig or ControllerPlugin
+        The configuration flown (the floor is a plug-in).
     """
 
     key: str
     configuration: str
     role: str
     scenario: Scenario
-    controller: ControllerConfig
+    controller: ControllerConfig | ControllerPlugin
 
     def content_hash(self) -> str:
         """Hash of the run's scenario, configuration, package version and code (the cache key).
@@ -173,6 +176,11 @@ def reproduction_runs(horizon: float | None = None) -> list[RunSpec]:
     runs.append(RunSpec("extension/case2", EXTENSION, "case2", sc("paper-repro-case2-v1"), ext))
     runs.append(RunSpec("extension/pca-undisturbed", EXTENSION, "undisturbed", undisturbed, ext))
     runs.append(RunSpec("extension/without seed", EXTENSION, "ablation", sc("paper-v1"), ext))
+    # the tracking configuration and the known-model floor on Section V, for Fig. 4 and Table I
+    from .campaigns.builtin import FLOOR, TRACKING
+
+    runs.append(RunSpec(f"extension/{TRACKING}", EXTENSION, "tracking", sc("paper-repro-v1"), preset(TRACKING)))
+    runs.append(RunSpec("extension/floor-known", EXTENSION, "floor", sc("paper-repro-v1"), load_plugin(FLOOR)))
     return runs
 
 
@@ -472,8 +480,8 @@ def search_plan(name: str) -> tuple[Any, Any, dict[str, str]]:
     -------
     plan : CampaignPlan
         The stage's plan flying only the preset (no search).
-    weight : float or None
-        The stage's tail weight of the objective.
+    weight : (float or None, float or None)
+        The stage's tail and IAE weights of the objective.
     row : dict
         The preset's row of the stage's history.
 
@@ -513,7 +521,7 @@ def search_plan(name: str) -> tuple[Any, Any, dict[str, str]]:
             f"preset {name!r} is none of the configurations of data/searches/{name}/{stage.name}'s history"
         )
     plan = load_plan(stage)
-    weight = plan.search.tail_weight if plan.search is not None else None
+    weight = (plan.search.tail_weight, plan.search.iae_weight) if plan.search is not None else (None, None)
     plan = replace(plan, controllers=(ControllerEntry(name, cfg, name),), search=None)
     row["stage"] = f"data/searches/{name}/{stage.name}"
     return plan, weight, row
@@ -523,7 +531,7 @@ def judge_search(name: str, plan: Any, weight: Any, row: dict[str, str], rows: l
     """The :class:`SearchCheck` of preset ``name`` from the rows of its :func:`search_plan`."""
     from .campaigns.search import objective
 
-    J, flown, _, _ = objective(rows, plan, weight)
+    J, flown, _, _ = objective(rows, plan, *weight)
     return SearchCheck(name, row["stage"], int(row["rank"]), float(row["J"]), J, int(row["flown"]), flown,
                        len(rows))  # fmt: skip
 

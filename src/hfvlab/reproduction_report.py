@@ -168,7 +168,7 @@ def _context(
              if "baselines-v1" in frames else None)  # fmt: skip
     return ReportContext(
         out=out, specs=specs, results=results, campaigns=campaigns, timings=timings, cached=cached, horizon=horizon,
-        checks=checks, frames=frames, S={k: summarize(k, r) for k, r in results.items()},
+        checks=checks, frames=frames, S={k: summarize(k, r) for k, r in results.items() if r.layout.is_family},
         main={"printed": {n: results[f"printed/{n}"] for n in ("pca", "ccb", "cub")},
               "repro": {f"{n}-repro": results[f"repro/{n}"] for n in ("pca", "ccb", "cub")}},
         ext=results["extension/pca"], suite=suite, ctrls=ctrls,
@@ -240,13 +240,25 @@ def write_reproduction(
 
 def _fig4(ctx: ReportContext) -> None:
     """Fig. 4, tracking: the reproduction with the extension, and as printed."""
+    from .campaigns.builtin import TRACKING
     from .plotting.figures import plot_tracking
 
-    ctx.fig("fig4", plot_tracking({**ctx.main["repro"], "pca-search": ctx.ext}),
-            "Fig. 4 (reproduction configuration and the extension pca-search): (a) V and (c) h with their references "
+    more = {k: ctx.results[f"extension/{k}"] for k in (TRACKING, "floor-known") if f"extension/{k}" in ctx.results}
+    ctx.fig("fig4", plot_tracking({**ctx.main["repro"], "pca-search": ctx.ext, **more}),
+            f"Fig. 4 (reproduction configuration, the extension pca-search, {TRACKING} with the tracking mechanisms "
+            "and the known-model floor floor-known): (a) V and (c) h with their references "
             "and boxes, (b), (d) their tracking errors (inset: the second half of the flight, the residual), (e) Phi "
             "and (f) de applied, with the actuator limits (insets: the first 5 s); x marks the end of a run that "
             "ended, o where a run that flew on first left a box")  # fmt: skip
+    if more:
+        from .plotting.figures import plot_tracking_log
+
+        runs = {**more, "pca-search": ctx.ext, "pca-repro": ctx.main["repro"]["pca-repro"]}
+        paper = {"h": PAPER_TABLE_I["PCA"]["RMSE_h"], "V": PAPER_TABLE_I["PCA"]["RMSE_V"]}
+        ctx.fig("fig4_log", plot_tracking_log(runs, paper),
+                f"Fig. 4 on a log scale: the RMS of h~ and V~ over 5 s windows on the paper's case (paper-repro-v1, both "
+                f"actuators reversed) for the known-model floor, {TRACKING}, pca-search (pca-guarded flies the same "
+                "flight here) and pca-repro; dotted, the paper's Table I RMSE of PCA. The disturbances start at 200 s")  # fmt: skip
     longest = max(r.t_end_s for r in ctx.main["printed"].values())
     ctx.fig("fig4_as_printed", plot_tracking(ctx.main["printed"]),
             f"Fig. 4 as printed: the longest flight ends at {longest:.3g} s")  # fmt: skip
@@ -361,15 +373,14 @@ def _table1(ctx: ReportContext) -> None:
     ext = ctx.ext
     rows.append({"configuration": "extension", "controller": "pca-search", "status": ext.status.name,
                  "t_end_s": ext.t_end_s, "horizon_s": float(ext.meta["horizon_s"]), **ext.metrics})  # fmt: skip
-    floor = ctx.frames.get("floor-v1")
-    if floor is not None:  # the known-model floor on the Section V climb, both actuators reversed (the paper's case)
-        sec = floor[floor["pattern"] == "Phi- de- climb (Section V)"]
-        if not sec.empty:
-            r0 = sec.iloc[0]
-            rows.append({"configuration": "floor (known model, beyond the paper)", "controller": "floor-known",
-                         "status": str(r0["status"]), "t_end_s": float(r0["t_end_s"]),
-                         "horizon_s": float(r0["t_end_s"]) / max(float(r0["flown_fraction"]), 1e-12),
-                         **{k: float(r0[k]) for k in METRIC_KEYS}})  # fmt: skip
+    from .campaigns.builtin import TRACKING
+
+    for key, label in ((TRACKING, "extension, tracking mechanisms"), ("floor-known", "floor (known model, beyond the "
+                                                                                     "paper)")):  # fmt: skip
+        run = ctx.results.get(f"extension/{key}")
+        if run is not None:  # the Section V run, both actuators reversed (the paper's case)
+            rows.append({"configuration": label, "controller": key, "status": run.status.name, "t_end_s": run.t_end_s,
+                         "horizon_s": float(run.meta["horizon_s"]), **run.metrics})  # fmt: skip
     ctx.paths["table1.csv"], ctx.paths["table1.md"] = write_table1(rows, ctx.out)
 
 
@@ -465,6 +476,16 @@ def _section_verdicts(doc: Document, ctx: ReportContext) -> None:
                                {r.case: r.text.get("pca-guarded", "") for r in ctx.cases}, "pca-guarded")  # fmt: skip
         doc.para(f"The title claim with `pca-guarded` (`pca-search` with the sign search's growth test, its rate, the "
                  f"hold and the command limit, further extensions set by hand; the same rule): **{g.level}**. {g.evidence}.")  # fmt: skip
+    from .campaigns.builtin import TRACKING
+
+    track = ctx.results.get(f"extension/{TRACKING}")
+    if track is not None and any((f["controller"] == TRACKING).any() for f in ctx.frames.values()):
+        t = verdict_directions({r.case: r.passed.get(TRACKING, False) for r in ctx.cases},
+                               {r.case: r.text.get(TRACKING, "") for r in ctx.cases}, TRACKING)  # fmt: skip
+        z = verdict_zero_error(ctx.S[f"extension/{TRACKING}"])
+        doc.para(f"With `{TRACKING}` (`pca-guarded` with the tracking mechanisms beyond the paper and searched gains; the "
+                 f"same rules): the title claim **{t.level}**. {t.evidence}. Zero-error tracking **{z.level}**: "
+                 f"{z.evidence}.")  # fmt: skip
     doc.heading("Evidence", 3)
     items = []
     for key, text in CLAIMS:
@@ -815,6 +836,54 @@ def _section_floor(doc: Document, ctx: ReportContext) -> None:
                      "the paper's PCA row of Table I: 18.19, 0.1049, 0.1958.")  # fmt: skip
 
 
+def _section_tracking(doc: Document, ctx: ReportContext) -> None:
+    """The tracking targets, the suite against the floor, and each tracking mechanism switched off (``tracking-v1``)."""
+    from . import tracking_report as tr
+    from .campaigns.search import margin_fraction
+
+    tracking, floor = ctx.frames.get("tracking-v1"), ctx.frames.get("floor-v1")
+    if tracking is None or floor is None:
+        return
+    plan = ctx.campaigns["tracking-v1"][1]
+
+    def margin(row: dict[str, Any]) -> float:
+        return margin_fraction(row, plan)
+
+    doc.heading(f"Tracking: the floor, `{tr.TRACKING}` and its mechanisms (beyond the paper)")
+    doc.para(f"`{tr.TRACKING}` is `pca-guarded` with three mechanisms beyond the paper, each a named option "
+             "(docs/controllers.md, \"Beyond the paper: tracking mechanisms\"): the reference feed-forward, the "
+             "altitude channel's disturbance observer and the reference governor, with gains chosen by `hfvlab "
+             "search` (`data/searches/pca-track`). On the paper's case (the Section V climb with both actuators "
+             "reversed, `paper-repro-v1`, 400 s), against the paper's PCA row and the floor:")  # fmt: skip
+    doc.table(["configuration", "flight", "IAE_h [ft s]", "RMSE_h [ft]", "IAE_V [ft]", "RMS h~ [350, 400] s [ft]"],
+              tr.paper_rows(ctx.frames))  # fmt: skip
+    ts = tr.targets(tracking, floor)
+    if ts:
+        items = []
+        for t in ts:
+            rule = (f"<= {t.bound:.3g} {tr.UNITS[t.index]}, twice the floor's {t.floor:.3g}: the floor itself is above "
+                    f"the paper's target {t.target:.3g}" if t.by_floor else f"<= {t.target:.3g} {tr.UNITS[t.index]}")
+            items.append(f"{t.index}: {t.value:.3g} {tr.UNITS[t.index]} ({rule}): **{'met' if t.met else 'not met'}**")
+        doc.para(f"The targets of `{tr.TRACKING}` on the paper's case (rule: twice the paper's PCA row, 0.1 ft for the "
+                 "tail; a target the floor cannot reach is judged against twice the floor's value):")  # fmt: skip
+        doc.bullets(items)
+    rows, at_floor, total = tr.suite_rows(ctx.frames, margin)
+    head = ["manoeuvre"]
+    for c in (tr.FLOOR_NAME, tr.TRACKING, "pca-guarded", "pca-repro", "cub-known"):
+        head += [f"{c} flies", "IAE_h", "RMSE_h", "margin"] + (["vs floor"] if c == tr.TRACKING else [])
+    doc.para(f"Per manoeuvre of the suite, over the four fault patterns: runs flown inside every box, the largest IAE_h "
+             "[ft s] and RMSE_h [ft] of those, their smallest distance to a bound [box widths], and the largest ratio "
+             f"of `{tr.TRACKING}`'s IAE_h to the floor's on the same fault pattern. `{tr.TRACKING}` is within "
+             f"{tr.SUITE_FACTOR:g}x of the floor on **{at_floor} of {total}** runs (`floor-v1`, `tracking-v1`, "
+             "`manoeuvres-v1`, `baselines-v1`).")  # fmt: skip
+    doc.table(head, rows)
+    doc.para(f"Each mechanism of `{tr.TRACKING}` switched off or changed alone (`tracking-v1`): runs of the suite "
+             "flown, the paper's case, the smallest margin over the runs that flew, and the median over the suite of "
+             f"the IAE_h against `{tr.TRACKING}`'s on the same run.")  # fmt: skip
+    doc.table(["configuration", "flown", "IAE_h", "RMSE_h", "IAE_V", "RMS h~ tail", "margin", "IAE_h vs pca-track"],
+              tr.ablation_rows(tracking, margin))  # fmt: skip
+
+
 def _fmt(x: float) -> str:
     return f"{x:.3g}" if math.isfinite(x) else "-"
 
@@ -1003,7 +1072,7 @@ def _section_differences(doc: Document, ctx: ReportContext) -> None:
 
 
 SECTIONS = (_section_intro, _section_verdicts, _section_directions, _section_ablation, _section_elevator,
-            _section_deviations, _section_pareto, _section_baselines, _section_floor, _section_checks,
+            _section_deviations, _section_pareto, _section_baselines, _section_floor, _section_tracking, _section_checks,
             _section_robustness,
             _section_what_ran,
             _section_table1, _section_figures, _section_numerics, _section_campaigns, _section_differences)  # fmt: skip

@@ -394,6 +394,10 @@ _INTERVAL = re.compile(r"\s*([\[(])\s*([^,\s]+)\s*,\s*([^\])\s]+)\s*([\])])\s*")
 KINDS = ("number", "integer", "boolean", "string", "choice", "vector", "table", "any")
 
 
+OFF = "off"
+"""How a TOML file switches off an option that accepts ``None`` (a plan switching off what its base has on)."""
+
+
 @dataclass(frozen=True)
 class Field:
     """One key of a table: what it accepts, in which unit, whether it must be given, and what it means.
@@ -422,7 +426,7 @@ class Field:
     default : Any
         What :func:`validate` returns for an absent key (as given; not checked).
     allow_none : bool
-        ``None`` is accepted (an option that is off; TOML has no null, so only Python callers pass it).
+        ``None`` is accepted (an option that is off). TOML has no null: a file says ``"off"``, read as ``None``.
     attr : str
         Name of the attribute or argument the value goes to (default: ``key``).
     check : callable, optional
@@ -501,7 +505,7 @@ class Field:
         InputError
             (``error``) The value is not accepted; the one-line message names ``name`` and what it accepts.
         """
-        if value is None and self.allow_none:
+        if self.allow_none and (value is None or (isinstance(value, str) and value == OFF)):
             return None
         try:
             return self._validated(name, value)

@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+from ..validation import OFF
+
 __all__ = ["BUILTIN_PLANS", "DIRECTION_CONTROLLERS", "FLOOR", "OMEGA_GRID", "MANOEUVRES", "PARETO_SCALES", "deviations",
            "reverted"]  # fmt: skip
 
@@ -95,10 +97,24 @@ def _repro(make: Callable[[], dict[str, Any]]) -> Callable[[], dict[str, Any]]:
 
 
 # ---- the unknown directions found, not given: the cases a configuration must fly with no per-case change ----
-DIRECTION_CONTROLLERS = ["pca-repro-v1", "pca-repro", "pca-search", "pca-guarded"]
+DIRECTION_CONTROLLERS = ["pca-repro-v1", "pca-repro", "pca-search", "pca-guarded", "pca-track"]
 """The reproduction configuration of before (elevator direction supplied by omega_4(0)), the paper's mechanism
-re-tuned, the paper's mechanism with the supervisory sign search (an extension beyond the paper), and that with the
-search's growth test with its rate, the hold and the command limit (further extensions, set by hand)."""
+re-tuned, the paper's mechanism with the supervisory sign search (an extension beyond the paper), that with the
+search's growth test with its rate, the hold and the command limit (further extensions, set by hand), and that with
+the tracking mechanisms (the reference feed-forward, the altitude observer, the reference governor; searched)."""
+
+TRACKING = "pca-track"
+"""The configuration with the tracking mechanisms (docs/controllers.md, "Beyond the paper: tracking mechanisms")."""
+
+TRACKING_ABLATIONS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("without the feed-forward", {"feedforward": False}),
+    ("without the observer", {"observer_bandwidth": OFF}),
+    ("without the governor", {"governor_band": OFF}),
+    ("with an observer of order 1", {"observer_order": 1}),
+    ("with the observer told gamma_c", {"observer_input": "gamma_c"}),
+    ("with the lag compensation", {"lag_compensation": True}),
+)
+"""Each mechanism of ``pca-track`` switched off (or changed) alone: (label, the options that do it)."""
 
 OMEGA_GRID = (-0.3, -0.2, -0.1, -0.05, 0.05, 0.1, 0.2, 0.3)
 """omega_i(0) of the grid (0 is left out: N_i(0) = 0 is no control at all, D18)."""
@@ -208,6 +224,21 @@ def _floor() -> dict[str, Any]:
         "paper-repro-v1: what any controller reaches here",
         "scenario": "paper-repro-v1",
         "controllers": [FLOOR],
+        "signs": {"mode": "faults"},
+        "variants": _manoeuvre_variants(),
+        "chunk_size": 4,
+    }
+
+
+def _tracking() -> dict[str, Any]:
+    ctrl: list[Any] = [TRACKING]
+    ctrl += [{"name": f"{TRACKING} {label}", "base": TRACKING, **opts} for label, opts in TRACKING_ABLATIONS]
+    return {
+        "id": "tracking-v1",
+        "description": f"{TRACKING} and each of its tracking mechanisms switched off or changed alone, over the "
+        "manoeuvre suite of manoeuvres-v1 and the four fault patterns of paper-repro-v1: what each mechanism does",
+        "scenario": "paper-repro-v1",
+        "controllers": ctrl,
         "signs": {"mode": "faults"},
         "variants": _manoeuvre_variants(),
         "chunk_size": 4,
@@ -337,15 +368,17 @@ def _guard_ablation_v3() -> dict[str, Any]:
     return t
 
 
-def _mc_fresh(version: int, root_seed: int, guarded: str, which: str) -> Callable[[], dict[str, Any]]:
+def _mc_fresh(version: int, root_seed: int, guarded: str, which: str,
+              also: tuple[str, ...] = ()) -> Callable[[], dict[str, Any]]:  # fmt: skip
     """Monte Carlo as mc-directions-v1 on draws of another root seed, drawn after ``guarded`` was set: held out
-    for it (``which`` names the seed in the description)."""
+    for it (``which`` names the seed in the description), and for the later configurations ``also``."""
 
     def plan() -> dict[str, Any]:
         t = _mc_directions()
-        t.update(id=f"mc-directions-fresh-v{version}", root_seed=root_seed, controllers=["pca-search", guarded],
+        names = ", ".join(["pca-search", guarded, *also])
+        t.update(id=f"mc-directions-fresh-v{version}", root_seed=root_seed, controllers=["pca-search", guarded, *also],
                  description=f"Monte Carlo as mc-directions-v1 with {which} root seed, drawn after {guarded} was set: "
-                 f"50 draws in each of the four fault patterns, pca-search and {guarded}")  # fmt: skip
+                 f"50 draws in each of the four fault patterns, {names}")  # fmt: skip
         return t
 
     return plan
@@ -427,7 +460,7 @@ def reverted(name: str, keys: tuple[str, ...]) -> dict[str, Any]:
     out: dict[str, Any] = {"base": name}
     for k in keys:
         val = _get(printed, k)
-        out[k] = list(val) if isinstance(val, tuple) else val
+        out[k] = list(val) if isinstance(val, tuple) else OFF if val is None else val  # TOML has no null
     return out
 
 
@@ -513,6 +546,7 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     "omega-grid-magnitude-v1": _omega_grid_magnitude,
     "manoeuvres-v1": _manoeuvres,
     "floor-v1": _floor,
+    "tracking-v1": _tracking,
     "long-horizon-v1": _long_horizon,
     "ablation-directions-v1": _ablation_directions,
     "ablation-directions-v2": lambda: _ablation_directions(2),
@@ -524,7 +558,7 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     # each drawn after its preset's values were chosen on the draws before it
     "mc-directions-fresh-v1": _mc_fresh(1, 20261220, "pca-guarded-v1", "another"),
     "mc-directions-fresh-v2": _MC_FRESH_V2,
-    "mc-directions-fresh-v3": _mc_fresh(3, 20261222, "pca-guarded", "a fourth"),
+    "mc-directions-fresh-v3": _mc_fresh(3, 20261222, "pca-guarded", "a fourth", (TRACKING,)),
     "deviations-v1": _deviations,
     "pareto-altitude-v1": _pareto,
     "baselines-v1": _baselines,

@@ -20,6 +20,9 @@ docs/reproduction.md):
 - ``pca-guarded``: ``pca-search`` with the sign search's growth test (and its rate on the angle-of-attack
   channel), the hold on the elevator's channel and the command limit, further extensions set by hand, not searched
   (``data/presets/pca-guarded.toml`` says how and why);
+- ``pca-track``: ``pca-guarded`` with the tracking mechanisms beyond the paper (the reference feed-forward, the
+  altitude channel's disturbance observer, the reference governor), its gains and those mechanisms' values chosen
+  by ``hfvlab search`` on the manoeuvre suite and the direction cases (``data/presets/pca-track.toml``);
 - ``pca-guarded-v1``: ``pca-guarded`` as first set (the growth test without its rate, a 1 % command margin, no
   hold), which fails its held-out Monte Carlo case, kept for the record;
 - ``pca-guarded-v2``: ``pca-guarded`` as second set (without the hold), which fails its held-out Monte Carlo case
@@ -140,7 +143,8 @@ def _repro(base: Callable[[], ControllerConfig], name: str, what: str) -> Callab
 
 PRESET_DATA = Path(__file__).resolve().parents[1] / "data" / "presets"
 """Presets kept as configuration files: those found by ``hfvlab search``, each naming the search that chose it
-(``data/searches``; ``hfvlab reproduce`` flies them, it does not search again), and ``pca-guarded`` (with
+(``data/searches``; ``hfvlab reproduce`` flies them, it does not search again: ``pca-track`` among them), and
+``pca-guarded`` (with
 ``pca-guarded-v1`` and ``pca-guarded-v2``, its first settings), a searched preset with options set by hand (its file says which and why)."""
 
 
@@ -173,6 +177,7 @@ PRESETS: dict[str, Callable[[], ControllerConfig]] = {
     "pca-repro": _from_data("pca-repro"),
     "pca-search": _from_data("pca-search"),
     "pca-guarded": _from_data("pca-guarded"),
+    "pca-track": _from_data("pca-track"),
     "pca-guarded-v1": _from_data("pca-guarded-v1"),
     "pca-guarded-v2": _from_data("pca-guarded-v2"),
     "pca-repro-v1": _repro(_pca, "pca-repro-v1", "PCA (the reproduction configuration of hfvlab 0.1)"),
@@ -191,7 +196,7 @@ def preset_names() -> tuple[str, ...]:
     Returns
     -------
     tuple of str
-        ``("pca", "ccb", "cub", "pca-repro", "pca-search", "pca-guarded", "pca-guarded-v1", "pca-guarded-v2",
+        ``("pca", "ccb", "cub", "pca-repro", "pca-search", "pca-guarded", "pca-track", "pca-guarded-v1", "pca-guarded-v2",
         "pca-repro-v1",
         "pca-known", "cub-known", "cub-repro", "ccb-repro", "ccb-repro-v1", "cub-repro-v1")``.
     """

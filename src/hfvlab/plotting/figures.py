@@ -28,6 +28,7 @@ from .style import COLORS, DEG, color, new_figure
 
 __all__ = [
     "plot_tracking",
+    "plot_tracking_log",
     "plot_states",
     "plot_adaptive",
     "plot_inputs",
@@ -434,6 +435,55 @@ def how_it_ended(res: SimulationResult) -> str:
     if res.t_end_s >= res.meta["horizon_s"] - 1e-9 and res.first_violation is not None:
         return f"left a box at {res.first_violation.time_s:.3g} s, flew on"
     return f"{res.status.name} at {res.t_end_s:.3g} s"
+
+
+def window_rms(t: np.ndarray, e: np.ndarray, window_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The RMS of ``e`` over consecutive windows of ``window_s`` (the last, partial one left out): (centres, RMS)."""
+    edges = np.arange(float(t[0]), float(t[-1]) - window_s + 1e-9, window_s)
+    mid, rms = [], []
+    for a in edges:
+        m = (t >= a) & (t < a + window_s)
+        if m.any():
+            mid.append(a + 0.5 * window_s)
+            rms.append(float(np.sqrt(np.mean(np.asarray(e)[m] ** 2))))
+    return np.asarray(mid), np.asarray(rms)
+
+
+def plot_tracking_log(results: Mapping[str, SimulationResult], targets: Mapping[str, float],
+                      window_s: float = 5.0) -> Any:  # fmt: skip
+    """The tracking errors on a log scale: the RMS of h~ and V~ over windows of ``window_s``, per run.
+
+    Fig. 4's linear axes are set by the largest error; here the floor's 1e-4 ft and a configuration near the paper's
+    0.1 ft can be read beside one of 100 ft. Each run is drawn over the time it flew.
+
+    Parameters
+    ----------
+    results : mapping of str to SimulationResult
+        Label -> run.
+    targets : mapping
+        ``{"h": ..., "V": ...}``: a level drawn dotted in each panel (the paper's Table I RMSE of PCA), [ft], [ft/s].
+    window_s : float
+        Width of the RMS windows [s].
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, axes = new_figure(1, 2, width=10.0, height=3.4)
+    axes = np.ravel(axes)
+    for ax, (name, unit, letter) in zip(axes, (("h", "ft", "a"), ("V", "ft/s", "b")), strict=True):
+        for k, (label, res) in enumerate(results.items()):
+            mid, rms = window_rms(res.t, res[f"e_{name}"], window_s)
+            ax.semilogy(mid, np.maximum(rms, 1e-12), color=color(label, k), label=f"{label} ({how_it_ended(res)})")
+        ax.axhline(targets[name], color=COLORS["bound"], ls=":", lw=1.0,
+                   label=f"the paper's RMSE of PCA, {targets[name]:g} {unit}")  # fmt: skip
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(f"RMS of {name}~ over {window_s:g} s [{unit}]")
+        _letter(ax, letter, f"{'altitude' if name == 'h' else 'velocity'} tracking error, RMS per {window_s:g} s window")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    fig.legend(handles, labels, loc="lower center", ncol=min(5, len(labels)), fontsize=7, frameon=False)
+    return fig
 
 
 def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Mapping[str, float]] | None = None,

@@ -29,6 +29,8 @@ COLORS = {
     "pca": "#1f77b4",
     "pca-search": "#ff7f0e",
     "pca-guarded": "#17becf",
+    "pca-track": "#e377c2",
+    "floor-known": "#8c564b",
     "pca-repro-v1": "#9467bd",
     "ccb": "#d62728",
     "cub": "#2ca02c",
@@ -62,8 +64,8 @@ def apply_style() -> None:
 def color(name: str, k: int = 0) -> str:
     """The colour of a controller (by its name's family: pca..., ccb..., cub...), else the k-th of the cycle.
 
-    The extensions ``pca-search`` and ``pca-guarded`` and the record ``pca-repro-v1`` have colours of their own, so
-    that they can be told from the other PCA configurations in one figure.
+    The extensions ``pca-search``, ``pca-guarded`` and ``pca-track``, the record ``pca-repro-v1`` and the floor
+    ``floor-known`` have colours of their own, so that they can be told from the other configurations in one figure.
 
     Parameters
     ----------
