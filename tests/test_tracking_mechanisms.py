@@ -142,8 +142,10 @@ def test_the_new_options_are_checked_with_one_line_naming_the_field():
         ControllerConfig(observer_bandwidth=0.0)
     with pytest.raises(InputError, match="observer_input"):
         ControllerConfig(observer_input="h")
-    with pytest.raises(InputError, match=r"governor_band.*\(0, 0.5\]"):
+    with pytest.raises(InputError, match=r"governor_band = 0.7 is out of range: accepted \(0, 0.5\] box width, or \"off\""):
         ControllerConfig(governor_band=0.7)
+    # a file switches off an option its base has on with "off" (TOML has no null)
+    assert ControllerConfig.from_mapping({"observer_bandwidth": "off", "governor_band": "off"}) == ControllerConfig()
     cfg = ControllerConfig(feedforward=True, observer_bandwidth=3.0, observer_order=1, governor_band=0.05)
     assert ControllerConfig.from_mapping(cfg.to_mapping()) == cfg  # the TOML round trip keeps them
 

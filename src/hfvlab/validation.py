@@ -510,6 +510,8 @@ class Field:
         try:
             return self._validated(name, value)
         except InputError as exc:
+            if self.allow_none:  # say how to switch it off, too
+                raise (type(exc) if isinstance(exc, error) else error)(f'{exc}, or "{OFF}"') from None
             if isinstance(exc, error):
                 raise
             raise error(str(exc)) from None
