@@ -212,6 +212,7 @@ RULES: dict[str, tuple] = {
     # alpha(0) is 0.22 box widths below its upper bound: a band of 0.3 slows the reference from the start
     "governor_band": (_option({}, {"governor_band": 0.3}), None),
     "governor_rate_per_s": (_option({"governor_band": 0.3}, {"governor_rate_per_s": 2.0}), None),
+    "governor_mode": (_option({"governor_band": 0.3}, {"governor_mode": "toward"}), None),  # h_g follows V gamma
     "fuzzy.rules": (_fuzzy(rules=5), None),
     "fuzzy.width": (_fuzzy(width=0.6), None),
     "fuzzy.layout": (_fuzzy(layout="diagonal"), None),

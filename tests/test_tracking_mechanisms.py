@@ -98,16 +98,40 @@ def test_the_governor_factor_is_one_away_from_the_bounds_zero_at_them_and_smooth
     cp = _box_params(0.1)
     g_mid = math.radians(0.09)
     width = math.radians(1.2)
-    assert _governor(cp, g_mid, math.radians(1.6)) == 1.0
-    assert _governor(cp, g_mid, math.radians(2.2)) == 0.0
-    assert _governor(cp, g_mid, math.radians(2.3)) == 0.0  # outside: stopped, not negative
-    assert _governor(cp, math.radians(-0.05), math.radians(1.6)) == 0.0  # gamma's bound stops it too
+
+    def lam(g, a):  # the commands where the states are (no direction)
+        return _governor(cp, g, a, g, a)
+
+    assert lam(g_mid, math.radians(1.6)) == 1.0
+    assert lam(g_mid, math.radians(2.2)) == 0.0
+    assert lam(g_mid, math.radians(2.3)) == 0.0  # outside: stopped, not negative
+    assert lam(math.radians(-0.05), math.radians(1.6)) == 0.0  # gamma's bound stops it too
     d = np.linspace(0.0, 0.1, 201)  # distance of alpha to its upper bound, in box widths
-    lam = np.array([_governor(cp, g_mid, math.radians(2.2) - x * width) for x in d])
-    assert np.all(np.diff(lam) >= 0.0)
-    assert lam[100] == pytest.approx(0.5)  # S(1/2) = 1/2
-    assert np.max(np.abs(np.diff(lam, 2))) < 1e-3  # no kink: continuously differentiable
-    assert _governor(_box_params(0.0), g_mid, math.radians(2.2)) == 1.0  # off
+    lams = np.array([lam(g_mid, math.radians(2.2) - x * width) for x in d])
+    assert np.all(np.diff(lams) >= 0.0)
+    assert lams[100] == pytest.approx(0.5)  # S(1/2) = 1/2
+    assert np.max(np.abs(np.diff(lams, 2))) < 1e-3  # no kink: continuously differentiable
+    assert _governor(_box_params(0.0), g_mid, math.radians(2.2), g_mid, math.radians(2.2)) == 1.0  # off
+
+
+def test_the_governor_toward_a_bound_slows_only_where_the_loop_pushes_the_state():
+    cp = _box_params(0.1)
+    cp[CP.gov_toward] = 1.0
+    g_mid, a_low = math.radians(0.09), math.radians(1.005)  # alpha 0.004 box widths above its lower bound
+    assert _governor(cp, g_mid, a_low, g_mid, a_low + 1e-4) == 1.0  # pushed up, away from it: not slowed
+    assert _governor(cp, g_mid, a_low, g_mid, a_low - 1e-4) < 0.01  # pushed down, toward it: stopped
+    cp[CP.gov_toward] = 0.0
+    assert _governor(cp, g_mid, a_low, g_mid, a_low + 1e-4) < 0.01  # the first mode slows either way
+
+
+def test_the_governor_toward_a_bound_flies_the_draw_the_first_mode_loses():
+    # mc-directions-v1 draw 59 (seed 3554601207, both actuators reversed): trimmed near alpha's lower bound, the first
+    # mode slows the climb, the stopped h_g below the climbing vehicle commands a descent, gamma leaves its box
+    sc = scenario_with(scenario("paper-repro-v1"), {"uncertainty.seed": 3554601207})
+    first = simulate(sc, "pca-track", method="auto")
+    toward = simulate(sc, preset("pca-track").with_options(governor_mode="toward"), method="auto")
+    assert not first.ok and first.failure.channel == "gamma" and 80.0 < first.failure.time_s < 95.0
+    assert toward.ok and toward.first_violation is None
 
 
 # ---- the commands: what the feed-forward and the lag compensation add -------------------------------------------------

@@ -41,6 +41,7 @@ BARRIER_OPTIONS = ("iblf", "none")
 LEAKAGE_OPTIONS = ("integrable", "constant", "integrable_floor")
 START_OPTIONS = ("as_printed", "bumpless")
 OBSERVER_INPUTS = ("gamma", "gamma_c", "gamma_cmd")
+GOVERNOR_MODES = ("toward",)
 CHANNELS = ("V", "h", "gamma", "alpha", "Q")
 FILTERED = ("gamma", "alpha", "Q")
 
@@ -306,6 +307,8 @@ CONTROLLER_FIELDS: tuple[Field, ...] = (
     Field("governor_band", "(0, 0.5]", "box width", allow_none=True,
           doc="the reference governor: its band near the gamma and alpha bounds (off: None)"),
     Field("governor_rate_per_s", "[0, 10]", "1/s", doc="rate at which the governed altitude reference catches up"),
+    Field("governor_mode", kind="choice", options=GOVERNOR_MODES, allow_none=True,
+          doc='"toward": slowed only near the bound the loop pushes toward (absent: near either bound)'),
     Field("omega_max", "(0, 26]", doc="|omega_i| above which a run ends with NUSSBAUM_OVERFLOW"),
     Field("nominal_signs", kind="any", check=_nominal_signs, doc='signs of nussbaum = "none": "auto", "true" or 4'),
 )  # fmt: skip
@@ -416,6 +419,12 @@ class ControllerConfig:
         The indices are still taken against the scenario's reference h_r.
     governor_rate_per_s : float
         Rate k_g [1/s] in [0, 10] at which h_g catches up with h_r after it was slowed.
+    governor_mode : None or "toward"
+        None (absent, as first built): slowed near either bound of gamma's and alpha's boxes. "toward": only near the
+        bound the loop pushes the state toward (the side of its filtered command gamma_c, alpha_c), and h_g, while
+        slowed, follows the vehicle's rate V gamma by (1 - lambda) instead of stopping. Without it the governor slows a
+        climb near alpha's lower bound, and a stopped h_g below a climbing vehicle commands a descent
+        (docs/controllers.md).
     omega_max : float
         A run whose |omega_i| exceeds this ends with NUSSBAUM_OVERFLOW (D20).
     nominal_signs : "auto", "true" or 4 ints
@@ -459,6 +468,7 @@ class ControllerConfig:
     observer_input: str = "gamma"
     governor_band: float | None = None
     governor_rate_per_s: float = 0.1
+    governor_mode: str | None = None
     omega_max: float = 25.0
     nominal_signs: str | tuple[int, int, int, int] = "auto"
     gains: Gains = field(default_factory=Gains)

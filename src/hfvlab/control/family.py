@@ -140,6 +140,7 @@ PARAMS = FlatLayout(
         Block("obs_input", 1, "-", (), "the rate the observer is told: 0 V gamma, 1 V gamma_c, 2 V gamma_cmd"),
         Block("gov_band", 1, "box width", (), "the reference governor's band near the gamma and alpha bounds (0: none)"),
         Block("gov_rate", 1, "1/s", (), "rate at which the governed altitude reference catches up with h_r"),
+        Block("gov_toward", 1, "-", (), "1: slowed only near the bound the loop pushes toward, h_g following the vehicle"),
         Block("signs", 4, "-", tuple(f"signs[{i}]" for i in range(1, 5)), "signs assumed without Nussbaum"),
         Block("lo", 5, _ERR_UNITS, tuple("lo" + c for c in _CH), "lower bounds of the boxes"),
         Block("hi", 5, _ERR_UNITS, tuple("hi" + c for c in _CH), "upper bounds of the boxes"),
@@ -295,7 +296,7 @@ def _observer(cp: np.ndarray, x: np.ndarray, xdot: np.ndarray, co: int, h: float
 
 
 @register_jitable(inline="always")
-def _governor(cp: np.ndarray, gamma: float, alpha: float) -> float:
+def _governor(cp: np.ndarray, gamma: float, alpha: float, gamma_c: float, alpha_c: float) -> float:
     """The reference governor's factor lambda in [0, 1] (an extension beyond the paper; 1 when it is off).
 
     d_x, the distance of gamma and alpha to the nearer bound of their boxes in box widths, against the band b
@@ -303,10 +304,16 @@ def _governor(cp: np.ndarray, gamma: float, alpha: float) -> float:
     b inwards). The governed altitude reference h_g follows h_g' = lambda (h_r' + k_g (h_r - h_g)): as printed
     (h_g = h_r) while both states are farther than b from their bounds, slowed to a stop at a bound, caught up at the
     rate k_g (``gov_rate``) after. Level flight is the trim: a slowed reference asks less of gamma and alpha.
+
+    With ``gov_toward`` (``governor_mode = "toward"``) d_x is the distance to the bound the loop pushes x toward, the
+    one on the side of its filtered command x_c (gamma_c, alpha_c): a climb near alpha's lower bound, which needs more
+    alpha, is not slowed. :func:`family_law` then also lets h_g follow the vehicle's rate V gamma by (1 - lambda).
     """
     band = cp[CP.gov_band]
     if band <= 0.0:
         return 1.0
+    if cp[CP.gov_toward] != 0.0:
+        return min(_slowdown_toward(cp, K_GAMMA, gamma, gamma_c, band), _slowdown_toward(cp, K_ALPHA, alpha, alpha_c, band))
     return min(_slowdown(cp, K_GAMMA, gamma, band), _slowdown(cp, K_ALPHA, alpha, band))
 
 
@@ -315,6 +322,15 @@ def _slowdown(cp: np.ndarray, k: int, v: float, band: float) -> float:
     """S(d / b) of :func:`_governor` for the state ``v`` of box row k."""
     lo, hi = cp[CP.lo + k], cp[CP.hi + k]
     s = min(max(min(v - lo, hi - v) / ((hi - lo) * band), 0.0), 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+@register_jitable(inline="always")
+def _slowdown_toward(cp: np.ndarray, k: int, v: float, target: float, band: float) -> float:
+    """S(d / b) with d the distance of ``v`` to the bound on the side of ``target`` (box row k)."""
+    lo, hi = cp[CP.lo + k], cp[CP.hi + k]
+    d = hi - v if target >= v else v - lo
+    s = min(max(d / ((hi - lo) * band), 0.0), 1.0)
     return s * s * (3.0 - 2.0 * s)
 
 
@@ -573,10 +589,13 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     xdot[co + CS.integral] = _integral_rate(cp, e_V)
 
     # ---- B. Altitude channel, step 1, (28)-(38): h -> gamma_cmd ---------------------------------------------
-    lam = _governor(cp, gamma, alpha)  # the reference governor (an extension): h_r, h_r', h_r'' as governed
+    # the reference governor (an extension): h_r, h_r', h_r'' as governed
+    lam = _governor(cp, gamma, alpha, x[co + CS.filt], x[co + CS.filt + 1])
     if cp[CP.gov_band] > 0.0:
         h_g = x[co + CS.governed]
         h_r_dot = lam * (h_r_dot + cp[CP.gov_rate] * (h_r - h_g))
+        if cp[CP.gov_toward] != 0.0:
+            h_r_dot += (1.0 - lam) * V * gamma  # slowed, h_g follows the vehicle instead of stopping
         h_r, h_r_ddot = h_g, lam * h_r_ddot
     xdot[co + CS.governed] = h_r_dot if cp[CP.gov_band] > 0.0 else 0.0
     e_h = h - h_r

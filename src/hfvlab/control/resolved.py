@@ -208,6 +208,7 @@ def pack_parameters(rc: ResolvedController) -> np.ndarray:
             "obs_input": float(OBSERVER_INPUTS.index(cfg.observer_input)),
             "gov_band": 0.0 if cfg.governor_band is None else cfg.governor_band,
             "gov_rate": cfg.governor_rate_per_s,
+            "gov_toward": 1.0 if cfg.governor_mode == "toward" else 0.0,
             "signs": rc.signs,
             "lo": rc.bounds[:, 0],
             "hi": rc.bounds[:, 1],
