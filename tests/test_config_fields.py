@@ -42,8 +42,11 @@ from hfvlab.control.config import (
     FilteredChannelGains,
     FuzzyConfig,
     Gains,
+    Option,
 )
+from hfvlab.control.family import PARAMS
 from hfvlab.control.presets import preset
+from hfvlab.control.resolved import pack_parameters
 from hfvlab.errors import InputError
 from hfvlab.scenarios import scenario
 from hfvlab.sim.closed_loop import ReadableClosedLoop
@@ -277,6 +280,39 @@ def _all_fields() -> list[str]:
 
 def test_every_field_has_a_perturbation():
     assert sorted(_all_fields()) == sorted(RULES)
+
+
+# ---- an option is declared once: its row is its check, its block of the law's parameters and its packing -----
+OPTIONS = {f.key: f for f in CONTROLLER_FIELDS if isinstance(f, Option)} | {
+    f"fuzzy.{f.key}": f for f in FUZZY_FIELDS if isinstance(f, Option)}  # fmt: skip
+OPTION_RULES = sorted(k for k in RULES if k.split("[")[0] in OPTIONS)
+
+
+def test_the_law_reads_the_options_from_their_rows():
+    # every block of the law's parameters is a gain of a channel, a value resolved against the scenario, or the
+    # block of an option row: an option given a hand-written block beside its row fails here
+    gains = {"kappa", "l", "Gamma", "rho", "upsilon", "tau"}
+    resolved = {"nussbaum_scale", "signs", "lo", "hi", "fz_center", "fz_inv_half"}
+    rows = {b.name: b.size for opt in OPTIONS.values() for b in opt.blocks()}
+    assert len(rows) >= 28
+    assert {b.name for b in PARAMS.blocks} == gains | resolved | set(rows)
+    assert all(PARAMS.block(name).size == size for name, size in rows.items())
+
+
+@pytest.mark.parametrize("field", OPTION_RULES)
+def test_an_option_changes_its_own_block_of_the_parameters_only(field):
+    make, _ = RULES[field]
+    base, changed = make()
+    key = field.split("[")[0]
+    opt = OPTIONS[key]
+    own = np.zeros(PARAMS.size, dtype=bool)
+    for block in opt.blocks():
+        own[PARAMS.offset(block.name) : PARAMS.offset(block.name) + block.size] = True
+    a = pack_parameters(build("paper-repro-v1", base).resolved)
+    b = pack_parameters(build("paper-repro-v1", changed).resolved)
+    moved = a != b
+    assert moved.any(), f"{field}: the packed parameters did not change"
+    assert not (moved & ~own).any(), f"{field}: changed {np.flatnonzero(moved & ~own)} outside its block"
 
 
 # ---- the closed-loop output changes -------------------------------------------------------------------------

@@ -35,7 +35,7 @@ from hfvlab.sim.simulate import prepare, simulate
 def _observe(order: int, w: float, d, t_end: float) -> tuple[np.ndarray, np.ndarray]:
     """h' = r + d(t) with r = 0 and the observer of :func:`_observer` beside it; returns (t, d - d^)."""
     cp = np.zeros(PARAMS.size)
-    cp[CP.obs_bandwidth], cp[CP.obs_order] = w, order
+    cp[CP.observer_bandwidth], cp[CP.observer_order] = w, order
 
     def rhs(t, y):
         # y = [h, h^, d^, d1^]: the true altitude and the observer's states at their offsets (co = -CS.observer + 1)
@@ -88,7 +88,7 @@ def test_the_observer_off_holds_its_states():
 # ---- the governor's factor -----------------------------------------------------------------------------------------
 def _box_params(band: float) -> np.ndarray:
     cp = np.zeros(PARAMS.size)
-    cp[CP.gov_band] = band
+    cp[CP.governor_band] = band
     cp[CP.lo + 2], cp[CP.hi + 2] = math.radians(-0.05), math.radians(0.235)  # gamma's box (paper-repro-v1)
     cp[CP.lo + 3], cp[CP.hi + 3] = math.radians(1.0), math.radians(2.2)  # alpha's
     return cp
@@ -116,11 +116,11 @@ def test_the_governor_factor_is_one_away_from_the_bounds_zero_at_them_and_smooth
 
 def test_the_governor_toward_a_bound_slows_only_where_the_loop_pushes_the_state():
     cp = _box_params(0.1)
-    cp[CP.gov_toward] = 1.0
+    cp[CP.governor_mode] = 1.0
     g_mid, a_low = math.radians(0.09), math.radians(1.005)  # alpha 0.004 box widths above its lower bound
     assert _governor(cp, g_mid, a_low, g_mid, a_low + 1e-4) == 1.0  # pushed up, away from it: not slowed
     assert _governor(cp, g_mid, a_low, g_mid, a_low - 1e-4) < 0.01  # pushed down, toward it: stopped
-    cp[CP.gov_toward] = 0.0
+    cp[CP.governor_mode] = 0.0
     assert _governor(cp, g_mid, a_low, g_mid, a_low + 1e-4) < 0.01  # the first mode slows either way
 
 

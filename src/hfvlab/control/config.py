@@ -30,11 +30,15 @@ from typing import Any
 
 from .. import validation as v
 from ..errors import InputError
+from ..flat import Block
 from ..validation import Field
 from .blocks.fuzzy import RULE_LAYOUTS
+from .blocks.nussbaum import NUSSBAUM_KINDS
+from .blocks.robust import LEAKAGE_KINDS
 
 __all__ = ["ChannelGains", "FilteredChannelGains", "Gains", "FuzzyConfig", "ControllerConfig",
-           "load_controller_config", "CONTROLLER_FIELDS", "GAIN_FIELDS", "FUZZY_FIELDS", "FLAT_GAINS"]  # fmt: skip
+           "load_controller_config", "CONTROLLER_FIELDS", "GAIN_FIELDS", "FUZZY_FIELDS", "FLAT_GAINS", "Option",
+           "option_blocks", "pack_options"]  # fmt: skip
 
 NUSSBAUM_OPTIONS = ("proposed", "conventional", "none")
 BARRIER_OPTIONS = ("iblf", "none")
@@ -44,6 +48,95 @@ OBSERVER_INPUTS = ("gamma", "gamma_c", "gamma_cmd")
 GOVERNOR_MODES = ("toward",)
 CHANNELS = ("V", "h", "gamma", "alpha", "Q")
 FILTERED = ("gamma", "alpha", "Q")
+
+
+# ---- an option that reaches the law, declared in one row -----------------------------------------------------
+@dataclass(frozen=True)
+class Option(Field):
+    """A field whose value the law reads: what it accepts and the block of the parameter vector it becomes.
+
+    One row declares an option: its check (the :class:`~hfvlab.validation.Field` it is), its block of
+    :data:`hfvlab.control.family.PARAMS` (:meth:`blocks`, named after the key) and its packing (:meth:`encode`,
+    used by :func:`hfvlab.control.resolved.pack_parameters`). The law reads ``cp[CP.<key>]``.
+
+    Attributes
+    ----------
+    codes : tuple of (value, float) pairs
+        The number each value of a ``"choice"`` becomes (default: its position in ``options``, and with
+        ``allow_none`` None 0 and the options from 1); a ``"boolean"`` is 1 or 0.
+    flag : str
+        For an option whose None is not a value of its block (a vector whose accepted range holds 0): the name of
+        a one-element block that is 1 when the option is set and 0 when it is None (its block then holds zeros).
+    labels : tuple of str
+        Labels of a vector's elements (default ``key[1]`` ... ``key[n]``).
+
+    Numbers and vectors are packed as they are; None becomes 0 (each element 0).
+    """
+
+    codes: tuple[tuple[Any, float], ...] = ()
+    flag: str = ""
+    labels: tuple[str, ...] = ()
+
+    @property
+    def size(self) -> int:
+        """Elements of the option's block."""
+        return self.length or 1
+
+    def _code(self, value: Any) -> float:
+        if self.codes:
+            return dict(self.codes)[value]
+        if self.kind == "boolean":
+            return 1.0 if value else 0.0
+        if value is None:
+            return 0.0
+        return float(self.options.index(value) + (1 if self.allow_none else 0))
+
+    def encode(self, value: Any) -> dict[str, Any]:
+        """The option's blocks with ``value`` packed (a validated value of the field)."""
+        if self.kind in ("boolean", "choice"):
+            packed: Any = self._code(value)
+        elif self.length:
+            packed = (0.0,) * self.length if value is None else tuple(float(x) for x in value)
+        else:
+            packed = 0.0 if value is None else float(value)
+        out = {self.key: packed}
+        if self.flag:
+            out[self.flag] = 0.0 if value is None else 1.0
+        return out
+
+    def encoding_text(self) -> str:
+        """How the values become numbers, for the block's description."""
+        if self.kind == "boolean":
+            return "1: on, 0: off"
+        if self.kind == "choice":
+            codes = dict(self.codes) if self.codes else {o: self._code(o) for o in (None, *self.options)
+                                                         if o is not None or self.allow_none}  # fmt: skip
+            return ", ".join(f"{'off' if k is None else k} {c:g}" for k, c in codes.items())
+        return "as given; off: 0" if self.allow_none else "as given"
+
+    def blocks(self) -> tuple[Block, ...]:
+        """The option's blocks of the parameter vector (its own, then its flag's)."""
+        unit = self.unit or "-"
+        labels = self.labels or (tuple(f"{self.key}[{i}]" for i in range(1, self.length + 1))
+                                 if self.length else ())  # fmt: skip
+        own = Block(self.key, self.size, unit, labels, f"{self.doc} ({self.encoding_text()})")
+        if not self.flag:
+            return (own,)
+        return own, Block(self.flag, 1, "-", (), f"1: {self.key} is set, 0: it is off")
+
+
+def option_blocks(fields: tuple[Field, ...]) -> list[Block]:
+    """The parameter-vector blocks of the :class:`Option` rows among ``fields``, in order."""
+    return [b for f in fields if isinstance(f, Option) for b in f.blocks()]
+
+
+def pack_options(obj: Any, fields: tuple[Field, ...]) -> dict[str, Any]:
+    """The packed values of the :class:`Option` rows among ``fields``, read from ``obj``'s attributes."""
+    out: dict[str, Any] = {}
+    for f in fields:
+        if isinstance(f, Option):
+            out.update(f.encode(getattr(obj, f.attr)))
+    return out
 
 
 # ---- the gains, grouped by channel ---------------------------------------------------------------------------
@@ -217,8 +310,8 @@ def _gains_from_mapping(where: str, table: Any) -> Gains:
 
 # ---- fuzzy rule bases ----------------------------------------------------------------------------------------
 FUZZY_FIELDS: tuple[Field, ...] = (
-    Field("rules", "[1, 64]", kind="integer", doc="rules per approximator"),
-    Field("width", "(0, inf)", doc="Gaussian width in normalised input units"),
+    Option("rules", "[1, 64]", kind="integer", doc="rules per approximator"),
+    Option("width", "(0, inf)", doc="Gaussian width in normalised input units"),
     Field("layout", kind="choice", options=RULE_LAYOUTS, doc="placement of the rule centres"),
     Field("rate_scale_s", "(0, inf)", "s", doc="operating range of the filter-output rates"),
 )
@@ -271,43 +364,44 @@ def _nominal_signs(name: str, value: Any) -> str | tuple[int, ...]:
 CONTROLLER_FIELDS: tuple[Field, ...] = (
     Field("name", kind="string", doc="label in results and plots"),
     Field("description", kind="string", doc="one-line description"),
-    Field("nussbaum", kind="choice", options=NUSSBAUM_OPTIONS, doc="Nussbaum functions N_i"),
-    Field("barrier", kind="choice", options=BARRIER_OPTIONS, doc="asymmetric IBLFs or quadratic errors"),
-    Field("integral", kind="boolean", doc="the integral terms l_x int x~"),
-    Field("leakage", kind="choice", options=LEAKAGE_OPTIONS, doc="the form of sigma(t)"),
-    Field("leakage_a", "(0, inf)", "s^2", doc="a of c/(a + t^2)"),
-    Field("leakage_c", "(0, inf)", doc="c of c/(a + t^2)"),
-    Field("leakage_constant", "(0, inf)", doc="sigma of leakage = constant"),
-    Field("leakage_floor", "[0, inf)", doc="floor of leakage = integrable_floor"),
+    Option("nussbaum", kind="choice", options=NUSSBAUM_OPTIONS, codes=tuple(NUSSBAUM_KINDS.items()), doc="Nussbaum functions N_i"),
+    Option("barrier", kind="choice", options=BARRIER_OPTIONS, codes=(("iblf", 1.0), ("none", 0.0)), doc="asymmetric IBLFs or quadratic errors"),
+    Option("integral", kind="boolean", doc="the integral terms l_x int x~"),
+    Option("leakage", kind="choice", options=LEAKAGE_OPTIONS, codes=tuple(LEAKAGE_KINDS.items()), doc="the form of sigma(t)"),
+    Option("leakage_a", "(0, inf)", "s^2", doc="a of c/(a + t^2)"),
+    Option("leakage_c", "(0, inf)", doc="c of c/(a + t^2)"),
+    Option("leakage_constant", "(0, inf)", doc="sigma of leakage = constant"),
+    Option("leakage_floor", "[0, inf)", doc="floor of leakage = integrable_floor"),
     Field("start", kind="choice", options=START_OPTIONS, doc="initial filter and integral states (D23)"),
     Field("omega0", kind="vector", length=4, doc="initial Nussbaum arguments omega_1..omega_4"),
-    Field("nussbaum_gain", "[0, inf)", kind="vector", length=4, doc="gamma_i of omega_i' = gamma_i beta x~ u_d"),
-    Field("nussbaum_order", kind="any", check=_nussbaum_order, doc="which N_1..N_4 the channels V, gamma, alpha, Q use"),
+    Option("nussbaum_gain", "[0, inf)", kind="vector", length=4, doc="gamma_i of omega_i' = gamma_i beta x~ u_d"),
+    Option("nussbaum_order", kind="any", length=4, check=_nussbaum_order, doc="which N_1..N_4 the channels V, gamma, alpha, Q use"),
     Field("nussbaum_magnitude", "(0, inf)", kind="vector", length=4, allow_none=True,
           doc="magnitudes of the initial Nussbaum gains (off: None)"),
-    Field("sign_search", kind="boolean", doc="the supervisory sign search"),
-    Field("sign_search_threshold", "(0, inf)", kind="vector", length=4, doc="first thresholds, in box widths"),
-    Field("sign_search_growth_s", "(0, inf)", "s", kind="vector", length=4, doc="growth time of the thresholds"),
-    Field("sign_search_dwell_s", "[0, inf)", "s", kind="vector", length=4, doc="time between flips of a channel"),
-    Field("sign_search_accel_s", "[0, inf)", "s", kind="vector", length=4, allow_none=True,
+    Option("sign_search", kind="boolean", doc="the supervisory sign search"),
+    Option("sign_search_threshold", "(0, inf)", kind="vector", length=4, doc="first thresholds, in box widths"),
+    Option("sign_search_growth_s", "(0, inf)", "s", kind="vector", length=4, doc="growth time of the thresholds"),
+    Option("sign_search_dwell_s", "[0, inf)", "s", kind="vector", length=4, doc="time between flips of a channel"),
+    Option("sign_search_accel_s", "[0, inf)", "s", kind="vector", length=4, allow_none=True,
           doc="sampling period of the growth test (0: a channel without it; off: None)"),
-    Field("sign_search_rate_per_s", "[0, inf)", "1/s", kind="vector", length=4, allow_none=True,
+    Option("sign_search_rate_per_s", "[0, inf)", "1/s", kind="vector", length=4, allow_none=True,
           doc="least relative growth rate e'/e of the growth test (0: any growth; off: None)"),
-    Field("sign_search_hold_s", "[0, inf)", "s", kind="vector", length=4, allow_none=True,
+    Option("sign_search_hold_s", "[0, inf)", "s", kind="vector", length=4, allow_none=True,
           doc="time a channel's search waits after another channel's flip (0: no wait; off: None)"),
-    Field("command_margin", "[0, 0.5)", kind="vector", length=3, allow_none=True,
+    Option("command_margin", "[0, 0.5)", kind="vector", length=3, allow_none=True, flag="command_limit",
+           labels=("command_margin[gamma]", "command_margin[alpha]", "command_margin[Q]"),
           doc="virtual commands gamma, alpha, Q kept this far inside their boxes, in box widths (off: None)"),
-    Field("feedforward", kind="boolean", doc="the altitude command (36) adds the reference's rate h_r'"),
-    Field("lag_compensation", kind="boolean", doc="and tau_gamma h_r'', the gamma filter's lag (needs feedforward)"),
-    Field("observer_bandwidth", "(0, 1e3]", "rad/s", allow_none=True,
+    Option("feedforward", kind="boolean", doc="the altitude command (36) adds the reference's rate h_r'"),
+    Option("lag_compensation", kind="boolean", doc="and tau_gamma h_r'', the gamma filter's lag (needs feedforward)"),
+    Option("observer_bandwidth", "(0, 1e3]", "rad/s", allow_none=True,
           doc="bandwidth of the altitude channel's disturbance observer (off: None)"),
-    Field("observer_order", kind="choice", options=(1, 2), doc="its disturbance model: 1 constant, 2 ramp"),
-    Field("observer_input", kind="choice", options=OBSERVER_INPUTS,
+    Option("observer_order", kind="choice", options=(1, 2), codes=((1, 1.0), (2, 2.0)), doc="its disturbance model: 1 constant, 2 ramp"),
+    Option("observer_input", kind="choice", options=OBSERVER_INPUTS,
           doc="the rate it is told: V gamma, V gamma_c (the filter's output) or V gamma_cmd (the command)"),
-    Field("governor_band", "(0, 0.5]", "box width", allow_none=True,
+    Option("governor_band", "(0, 0.5]", "box width", allow_none=True,
           doc="the reference governor: its band near the gamma and alpha bounds (off: None)"),
-    Field("governor_rate_per_s", "[0, 10]", "1/s", doc="rate at which the governed altitude reference catches up"),
-    Field("governor_mode", kind="choice", options=GOVERNOR_MODES, allow_none=True,
+    Option("governor_rate_per_s", "[0, 10]", "1/s", doc="rate at which the governed altitude reference catches up"),
+    Option("governor_mode", kind="choice", options=GOVERNOR_MODES, allow_none=True,
           doc='"toward": slowed only near the bound the loop pushes toward (absent: near either bound)'),
     Field("omega_max", "(0, 26]", doc="|omega_i| above which a run ends with NUSSBAUM_OVERFLOW"),
     Field("nominal_signs", kind="any", check=_nominal_signs, doc='signs of nussbaum = "none": "auto", "true" or 4'),

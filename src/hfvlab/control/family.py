@@ -39,7 +39,7 @@ from .blocks.barrier import beta
 from .blocks.fuzzy import basis_at
 from .blocks.nussbaum import NUSSBAUM_NONE, nussbaum
 from .blocks.robust import dsc_rate, leakage, robust_term
-from .config import CHANNELS, FILTERED
+from .config import CHANNELS, CONTROLLER_FIELDS, FILTERED, FUZZY_FIELDS, option_blocks
 
 __all__ = ["PARAMS", "STATE", "SIGNALS", "FUZZY_INPUTS", "MAX_FUZZY_INPUTS", "family_law", "state_size",
            "state_names", "state_units"]  # fmt: skip
@@ -67,14 +67,7 @@ PARAMS = FlatLayout(
         Block("rho", 5, "-", tuple("rho" + c for c in _CH), "Psi^_x adaptation gains"),
         Block("upsilon", 3, "-", tuple("upsilon" + c for c in _FI), "Upsilon^_z adaptation gains"),
         Block("tau", 3, "s", tuple("tau" + c for c in _FI), "DSC filter time constants"),
-        Block("nussbaum_gain", 4, "-", tuple(f"nussbaum_gain[{i}]" for i in range(1, 5)), "gamma_i of omega_i'"),
-        Block(
-            "nussbaum_order",
-            4,
-            "-",
-            tuple(f"nussbaum_order[{i}]" for i in range(1, 5)),
-            "which function N_1..N_4 of (15) each channel uses",
-        ),
+        *option_blocks(CONTROLLER_FIELDS),  # the options the law reads, each declared once (config.Option)
         Block(
             "nussbaum_scale",
             4,
@@ -82,78 +75,10 @@ PARAMS = FlatLayout(
             tuple(f"nussbaum_scale[{i}]" for i in range(1, 5)),
             "constant c_i of c_i N_i (1 as printed; nussbaum_magnitude / |N_i(omega_i(0))|)",
         ),
-        Block("sign_search", 1, "-", (), "1: the supervisory sign search (an extension beyond the paper)"),
-        Block(
-            "search_threshold",
-            4,
-            "box width",
-            tuple(f"search_threshold[{i}]" for i in range(1, 5)),
-            "error of channel V, gamma, alpha, Q that flips its Nussbaum argument, as a fraction of its box",
-        ),
-        Block(
-            "search_growth",
-            4,
-            "s",
-            tuple(f"search_growth[{i}]" for i in range(1, 5)),
-            "the thresholds grow as (1 + t/search_growth)",
-        ),
-        Block(
-            "search_dwell",
-            4,
-            "s",
-            tuple(f"search_dwell[{i}]" for i in range(1, 5)),
-            "time after a flip before the channel may flip again",
-        ),
-        Block(
-            "search_accel",
-            4,
-            "s",
-            tuple(f"search_accel[{i}]" for i in range(1, 5)),
-            "sampling period of the growth test (0: none)",
-        ),
-        Block(
-            "search_rate",
-            4,
-            "1/s",
-            tuple(f"search_rate[{i}]" for i in range(1, 5)),
-            "least relative growth rate e'/e of the growth test",
-        ),
-        Block(
-            "search_hold",
-            4,
-            "s",
-            tuple(f"search_hold[{i}]" for i in range(1, 5)),
-            "time a channel's search waits after another channel's flip",
-        ),
-        Block("command_limit", 1, "-", (), "1: the virtual commands clipped into their boxes (an extension)"),
-        Block(
-            "command_margin",
-            3,
-            "box width",
-            ("command_margin[gamma]", "command_margin[alpha]", "command_margin[Q]"),
-            "margins of the clipped virtual commands gamma_cmd, alpha_cmd, Q_cmd inside their boxes",
-        ),
-        Block("feedforward", 1, "-", (), "1: the altitude command (36) adds the reference's rate h_r' (an extension)"),
-        Block("lag_comp", 1, "-", (), "1: and tau_gamma h_r'', the first-order DSC filter's lag (an extension)"),
-        Block("obs_bandwidth", 1, "rad/s", (), "bandwidth of the altitude channel's disturbance observer (0: none)"),
-        Block("obs_order", 1, "-", (), "order of its disturbance model: 1 constant, 2 ramp"),
-        Block("obs_input", 1, "-", (), "the rate the observer is told: 0 V gamma, 1 V gamma_c, 2 V gamma_cmd"),
-        Block("gov_band", 1, "box width", (), "the reference governor's band near the gamma and alpha bounds (0: none)"),
-        Block("gov_rate", 1, "1/s", (), "rate at which the governed altitude reference catches up with h_r"),
-        Block("gov_toward", 1, "-", (), "1: slowed only near the bound the loop pushes toward, h_g following the vehicle"),
         Block("signs", 4, "-", tuple(f"signs[{i}]" for i in range(1, 5)), "signs assumed without Nussbaum"),
         Block("lo", 5, _ERR_UNITS, tuple("lo" + c for c in _CH), "lower bounds of the boxes"),
         Block("hi", 5, _ERR_UNITS, tuple("hi" + c for c in _CH), "upper bounds of the boxes"),
-        Block("nussbaum", 1, "-", (), "Nussbaum kind (hfvlab.control.blocks.nussbaum.NUSSBAUM_KINDS)"),
-        Block("barrier", 1, "-", (), "1: asymmetric IBLF, 0: none (beta = 1)"),
-        Block("integral", 1, "-", (), "1: the integral terms l_x int x~, 0: none"),
-        Block("leakage", 1, "-", (), "leakage kind (hfvlab.control.blocks.robust.LEAKAGE_KINDS)"),
-        Block("leak_a", 1, "s^2", (), "a of sigma = c/(a + t^2)"),
-        Block("leak_c", 1, "s^2", (), "c of sigma = c/(a + t^2)"),
-        Block("leak_constant", 1, "-", (), "the constant sigma"),
-        Block("leak_floor", 1, "-", (), "the floor of sigma"),
-        Block("rules", 1, "-", (), "rules p per approximator"),
-        Block("width", 1, "-", (), "Gaussian width w in normalised units"),
+        *option_blocks(FUZZY_FIELDS),
         Block("fz_center", 5 * MAX_FUZZY_INPUTS, "input unit", (), "centre of each approximator's inputs"),
         Block("fz_inv_half", 5 * MAX_FUZZY_INPUTS, "1/input unit", (), "inverse half-width of the inputs"),
     ],
@@ -270,9 +195,9 @@ def state_units(n_rules: int) -> tuple[str, ...]:
 def _observer(cp: np.ndarray, x: np.ndarray, xdot: np.ndarray, co: int, h: float, rate: float, d_hat: float) -> None:
     """The altitude channel's extended-state disturbance observer (an extension beyond the paper).
 
-    h' = r + d_h with r the rate the observer is told (``obs_input``: V gamma, the filter's V gamma_c or the
+    h' = r + d_h with r the rate the observer is told (``observer_input``: V gamma, the filter's V gamma_c or the
     command's V gamma_cmd; the paper's (14) has h' = V gamma + d_h) and d_h modelled as a constant
-    (``obs_order`` 1: d' = 0) or a ramp (2: d'' = 0). With e = h - h^ and bandwidth w, all poles at -w::
+    (``observer_order`` 1: d' = 0) or a ramp (2: d'' = 0). With e = h - h^ and bandwidth w, all poles at -w::
 
         h^' = r + d^ + c1 w e,   d^' = d1^ + c2 w^2 e,   d1^' = w^3 e     (c1, c2 = 2, 1 or 3, 3)
 
@@ -280,12 +205,12 @@ def _observer(cp: np.ndarray, x: np.ndarray, xdot: np.ndarray, co: int, h: float
     the DSC filter's lag gamma_c - gamma_cmd. Off (w = 0), the states keep their values.
     """
     o = co + CS.observer
-    w = cp[CP.obs_bandwidth]
+    w = cp[CP.observer_bandwidth]
     if w <= 0.0:
         xdot[o], xdot[o + 1], xdot[o + 2] = 0.0, 0.0, 0.0
         return
     e = h - x[o]
-    if cp[CP.obs_order] >= 2.0:
+    if cp[CP.observer_order] >= 2.0:
         xdot[o] = rate + d_hat + 3.0 * w * e
         xdot[o + 1] = x[o + 2] + 3.0 * w * w * e
         xdot[o + 2] = w * w * w * e
@@ -300,19 +225,19 @@ def _governor(cp: np.ndarray, gamma: float, alpha: float, gamma_c: float, alpha_
     """The reference governor's factor lambda in [0, 1] (an extension beyond the paper; 1 when it is off).
 
     d_x, the distance of gamma and alpha to the nearer bound of their boxes in box widths, against the band b
-    (``gov_band``): lambda = min over x of S(d_x / b), S(s) = s^2 (3 - 2 s) on [0, 1] (smooth, 0 at the bound, 1 from
+    (``governor_band``): lambda = min over x of S(d_x / b), S(s) = s^2 (3 - 2 s) on [0, 1] (smooth, 0 at the bound, 1 from
     b inwards). The governed altitude reference h_g follows h_g' = lambda (h_r' + k_g (h_r - h_g)): as printed
     (h_g = h_r) while both states are farther than b from their bounds, slowed to a stop at a bound, caught up at the
-    rate k_g (``gov_rate``) after. Level flight is the trim: a slowed reference asks less of gamma and alpha.
+    rate k_g (``governor_rate_per_s``) after. Level flight is the trim: a slowed reference asks less of gamma and alpha.
 
-    With ``gov_toward`` (``governor_mode = "toward"``) d_x is the distance to the bound the loop pushes x toward, the
+    With ``governor_mode = "toward"`` d_x is the distance to the bound the loop pushes x toward, the
     one on the side of its filtered command x_c (gamma_c, alpha_c): a climb near alpha's lower bound, which needs more
     alpha, is not slowed. :func:`family_law` then also lets h_g follow the vehicle's rate V gamma by (1 - lambda).
     """
-    band = cp[CP.gov_band]
+    band = cp[CP.governor_band]
     if band <= 0.0:
         return 1.0
-    if cp[CP.gov_toward] != 0.0:
+    if cp[CP.governor_mode] != 0.0:
         return min(_slowdown_toward(cp, K_GAMMA, gamma, gamma_c, band), _slowdown_toward(cp, K_ALPHA, alpha, alpha_c, band))
     return min(_slowdown(cp, K_GAMMA, gamma, band), _slowdown(cp, K_ALPHA, alpha, band))
 
@@ -439,20 +364,20 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
     actuator channel (V -> Phi, Q -> de) flips its whole command. A virtual command (gamma -> alpha_cmd,
     alpha -> Q_cmd), which the bumpless start anchors to the measured next state, keeps its value (its
     fuzzy weights flip and its integral takes the rest), so only the direction of its feedback reverses.
-    Channel i flips when its error (V~, gamma~, alpha~, Q~) exceeds ``search_threshold[i]`` times the width
-    of its box times (1 + t/search_growth[i]) times 2^(flips so far), and at least ``search_dwell[i]`` has passed
+    Channel i flips when its error (V~, gamma~, alpha~, Q~) exceeds ``sign_search_threshold[i]`` times the width
+    of its box times (1 + t/sign_search_growth_s[i]) times 2^(flips so far), and at least ``sign_search_dwell_s[i]`` has passed
     since its last flip (a slow channel's error keeps growing for a while after its feedback turned): the
     threshold doubles at each flip, so a channel whose direction is right (its error then stays bounded)
     flips finitely often, and between flips the paper's laws and adaptation run unchanged.
 
-    With the growth test (``search_accel[i]`` = T_i > 0), channel i also needs its error to grow away from zero
+    With the growth test (``sign_search_accel_s[i]`` = T_i > 0), channel i also needs its error to grow away from zero
     faster and faster: of three samples (t0, e0), (t1, e1), (t2, e2), newest first, each at least T_i after
     the one before (taken at accepted steps where the error is above its threshold and the dwell has passed), e0 (e0 - e1)/(t0 - t1) > 0 and e0 [(e0 - e1)/(t0 - t1) - (e1 - e2)/(t1 - t2)] > 0. A wrong
     direction feeds its error back, which then grows about exponentially (e, e', e'' of one sign); an error
     the right direction is working against may still grow, but slower and slower (e' e'' < 0), which is how a
     draw's initial imbalance or another channel's turn looks. The samples restart after each flip.
 
-    With the hold (``search_hold[i]`` > 0), channel i does not flip within ``search_hold[i]`` after a flip of any
+    With the hold (``sign_search_hold_s[i]`` > 0), channel i does not flip within ``sign_search_hold_s[i]`` after a flip of any
     other channel: that flip steps the other channel's command, and the errors that answer the step say nothing of
     channel i's direction.
 
@@ -489,15 +414,16 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
             e = x[0] - V_r
         else:
             e = x[r] - x[co + CS.filt + i - 1]  # gamma - gamma_c, alpha - alpha_c, Q - Q_c
-        grow = 1.0 + t / cp[CP.search_growth + i]
-        level = cp[CP.search_threshold + i] * (cp[CP.hi + r] - cp[CP.lo + r]) * grow * 2.0 ** x[co + CS.flips + i]
-        dwelt = x[co + CS.flips + i] == 0.0 or t - x[co + CS.flip_time + i] >= cp[CP.search_dwell + i]
-        hold = cp[CP.search_hold + i]  # another channel's flip is a step the channel's error answers, not its direction
+        grow = 1.0 + t / cp[CP.sign_search_growth_s + i]
+        level = cp[CP.sign_search_threshold + i] * (cp[CP.hi + r] - cp[CP.lo + r]) * grow * 2.0 ** x[co + CS.flips + i]
+        dwelt = x[co + CS.flips + i] == 0.0 or t - x[co + CS.flip_time + i] >= cp[CP.sign_search_dwell_s + i]
+        hold = cp[CP.sign_search_hold_s + i]  # another channel's flip is a step the channel's error answers, not its direction
         if hold > 0.0:
             for j in range(4):
                 if j != i and x[co + CS.flips + j] > 0.0 and t - x[co + CS.flip_time + j] < hold:
                     dwelt = False
-        if abs(e) > level and dwelt and _accelerating(t, e, cp[CP.search_accel + i], cp[CP.search_rate + i], mem[i]):
+        accel, rate = cp[CP.sign_search_accel_s + i], cp[CP.sign_search_rate_per_s + i]
+        if abs(e) > level and dwelt and _accelerating(t, e, accel, rate, mem[i]):
             x[co + CS.omega + i] = -x[co + CS.omega + i]
             x[co + CS.flips + i] += 1.0
             x[co + CS.flip_time + i] = t
@@ -509,8 +435,8 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
                 # feedback reverses. With N -> -N that needs u_d -> -u_d: the fuzzy weights flip, and the integral
                 # takes what is left, I -> -I - 2 (kappa x~ + robust term)/l.
                 k = i + 1  # the channel's row: gamma 2, alpha 3
-                sigma = leakage(t, int(cp[CP.leakage]), cp[CP.leak_a], cp[CP.leak_c], cp[CP.leak_constant],
-                                cp[CP.leak_floor])  # fmt: skip
+                sigma = leakage(t, int(cp[CP.leakage]), cp[CP.leakage_a], cp[CP.leakage_c], cp[CP.leakage_constant],
+                                cp[CP.leakage_floor])  # fmt: skip
                 b = _barrier_weight(cp, k, x[r])
                 feedback = cp[CP.kappa + k] * e + robust_term(b * e, x[co + CS.Psi + k], sigma)
                 I = x[co + CS.integral + k]
@@ -567,7 +493,7 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     V, h, gamma, alpha, Q = x[0], x[1], x[2], x[3], x[4]
     V_r, V_r_dot, h_r, h_r_dot, h_r_ddot = ref[0], ref[1], ref[3], ref[4], ref[5]
     p = int(cp[CP.rules])
-    sigma = leakage(t, int(cp[CP.leakage]), cp[CP.leak_a], cp[CP.leak_c], cp[CP.leak_constant], cp[CP.leak_floor])
+    sigma = leakage(t, int(cp[CP.leakage]), cp[CP.leakage_a], cp[CP.leakage_c], cp[CP.leakage_constant], cp[CP.leakage_floor])
     kind = int(cp[CP.nussbaum])
     om = co + CS.omega
     no = CP.nussbaum_order  # the channel's function of (15): N_1..N_4 as printed, any permutation
@@ -591,20 +517,20 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     # ---- B. Altitude channel, step 1, (28)-(38): h -> gamma_cmd ---------------------------------------------
     # the reference governor (an extension): h_r, h_r', h_r'' as governed
     lam = _governor(cp, gamma, alpha, x[co + CS.filt], x[co + CS.filt + 1])
-    if cp[CP.gov_band] > 0.0:
+    if cp[CP.governor_band] > 0.0:
         h_g = x[co + CS.governed]
-        h_r_dot = lam * (h_r_dot + cp[CP.gov_rate] * (h_r - h_g))
-        if cp[CP.gov_toward] != 0.0:
+        h_r_dot = lam * (h_r_dot + cp[CP.governor_rate_per_s] * (h_r - h_g))
+        if cp[CP.governor_mode] != 0.0:
             h_r_dot += (1.0 - lam) * V * gamma  # slowed, h_g follows the vehicle instead of stopping
         h_r, h_r_ddot = h_g, lam * h_r_ddot
-    xdot[co + CS.governed] = h_r_dot if cp[CP.gov_band] > 0.0 else 0.0
+    xdot[co + CS.governed] = h_r_dot if cp[CP.governor_band] > 0.0 else 0.0
     e_h = h - h_r
     b_h = _barrier_weight(cp, K_H, h)
     fin[0], fin[1], fin[2] = h, h_r, h_r_dot  # x_h of (34)
     Wphi = _fuzzy(cp, rules, K_H, 3, fin, x, co + W0 + p, phi)
     # the extensions: the reference's rate (and the gamma filter's lag) fed forward, the observed disturbance taken off
-    ff = cp[CP.feedforward] * (h_r_dot + cp[CP.lag_comp] * cp[CP.tau] * h_r_ddot)
-    d_hat = x[co + CS.observer + 1] if cp[CP.obs_bandwidth] > 0.0 else 0.0
+    ff = cp[CP.feedforward] * (h_r_dot + cp[CP.lag_compensation] * cp[CP.tau] * h_r_ddot)
+    d_hat = x[co + CS.observer + 1] if cp[CP.observer_bandwidth] > 0.0 else 0.0
     gamma_cmd = _limited(cp, 0, (_law(cp, K_H, e_h, b_h, x, co, Wphi, sigma) + ff - d_hat) / V)  # (36), command limit
     _adapt(cp, K_H, b_h * e_h, sigma, x, xdot, co, phi)  # (37)
     xdot[co + CS.integral + 1] = _integral_rate(cp, e_h)
@@ -625,7 +551,7 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     xdot[co + CS.Ups] = u * abs(y_gamma) - sigma * u * x[co + CS.Ups]  # (42)
     xdot[co + CS.filt] = gamma_c_dot
     xdot[co + CS.integral + 2] = _integral_rate(cp, e_gamma)
-    rate_in = cp[CP.obs_input]
+    rate_in = cp[CP.observer_input]
     told = gamma if rate_in == 0.0 else (gamma_c if rate_in == 1.0 else gamma_cmd)
     _observer(cp, x, xdot, co, h, V * told, d_hat)
 

@@ -17,8 +17,7 @@ import numpy as np
 from ..errors import InputError
 from .blocks.fuzzy import rule_centers
 from .blocks.nussbaum import NUSSBAUM_KINDS, nussbaum
-from .blocks.robust import LEAKAGE_KINDS
-from .config import CHANNELS, FILTERED, OBSERVER_INPUTS, ControllerConfig
+from .config import CHANNELS, CONTROLLER_FIELDS, FILTERED, FUZZY_FIELDS, ControllerConfig, pack_options
 from .family import CS, FUZZY_INPUTS, MAX_FUZZY_INPUTS, PARAMS, SG, SIGNALS, family_law, state_size
 
 __all__ = ["ControllerContext", "ResolvedController", "resolve", "pack_parameters", "initial_state"]
@@ -189,39 +188,12 @@ def pack_parameters(rc: ResolvedController) -> np.ndarray:
             "rho": [x.rho for x in loops],
             "upsilon": [z.upsilon for z in filters],
             "tau": [z.tau for z in filters],
-            "nussbaum_gain": cfg.nussbaum_gain,
-            "nussbaum_order": cfg.nussbaum_order,
+            **pack_options(cfg, CONTROLLER_FIELDS),  # each option as its row declares (config.Option)
+            **pack_options(cfg.fuzzy, FUZZY_FIELDS),
             "nussbaum_scale": rc.nussbaum_scale,
-            "sign_search": 1.0 if cfg.sign_search else 0.0,
-            "search_threshold": cfg.sign_search_threshold,
-            "search_growth": cfg.sign_search_growth_s,
-            "search_dwell": cfg.sign_search_dwell_s,
-            "search_accel": (0.0,) * 4 if cfg.sign_search_accel_s is None else cfg.sign_search_accel_s,
-            "search_rate": (0.0,) * 4 if cfg.sign_search_rate_per_s is None else cfg.sign_search_rate_per_s,
-            "search_hold": (0.0,) * 4 if cfg.sign_search_hold_s is None else cfg.sign_search_hold_s,
-            "command_limit": 0.0 if cfg.command_margin is None else 1.0,
-            "command_margin": (0.0,) * 3 if cfg.command_margin is None else cfg.command_margin,
-            "feedforward": 1.0 if cfg.feedforward else 0.0,
-            "lag_comp": 1.0 if cfg.lag_compensation else 0.0,
-            "obs_bandwidth": 0.0 if cfg.observer_bandwidth is None else cfg.observer_bandwidth,
-            "obs_order": float(cfg.observer_order),
-            "obs_input": float(OBSERVER_INPUTS.index(cfg.observer_input)),
-            "gov_band": 0.0 if cfg.governor_band is None else cfg.governor_band,
-            "gov_rate": cfg.governor_rate_per_s,
-            "gov_toward": 1.0 if cfg.governor_mode == "toward" else 0.0,
             "signs": rc.signs,
             "lo": rc.bounds[:, 0],
             "hi": rc.bounds[:, 1],
-            "nussbaum": NUSSBAUM_KINDS[cfg.nussbaum],
-            "barrier": 1.0 if cfg.barrier == "iblf" else 0.0,
-            "integral": 1.0 if cfg.integral else 0.0,
-            "leakage": LEAKAGE_KINDS[cfg.leakage],
-            "leak_a": cfg.leakage_a,
-            "leak_c": cfg.leakage_c,
-            "leak_constant": cfg.leakage_constant,
-            "leak_floor": cfg.leakage_floor,
-            "rules": rc.n_rules,
-            "width": cfg.fuzzy.width,
             "fz_center": rc.fz_center,
             "fz_inv_half": 1.0 / rc.fz_half,
         }
