@@ -27,18 +27,34 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from ..flat import Block, FlatLayout
 from .plugin import ControllerPlugin, PluginSetup
 
-__all__ = ["GAINS", "PIBaseline", "PIKnown"]
+__all__ = ["GAINS", "PARAMS", "PIBaseline", "PIKnown"]
 
 GAINS = {"kV": 0.01, "kVi": 0.001, "kh": 0.1, "khi": 0.002, "kg": 8.0, "kgi": 0.5, "ka": 3.0, "kQ": 8.0}
 """The PI gains (per unit error, in ft, s, rad)."""
 
+PARAMS = FlatLayout(
+    "PI parameters",
+    [
+        Block("Phi0", 1, "-", (), "throttle at the trim (its sign reversed with a reversed throttle)"),
+        Block("de0", 1, "rad", (), "elevator at the trim (its sign reversed with a reversed elevator)"),
+        Block("alpha0", 1, "rad", (), "angle of attack at the trim"),
+        Block("s1", 1, "-", (), "direction of the throttle assumed"),
+        Block("s4", 1, "-", (), "direction of the elevator assumed"),
+        *(Block(k, 1, "per unit error", (), f"gain {k}") for k in GAINS),
+    ],
+)
+"""The step's parameter vector (:meth:`PIBaseline.parameters` packs it, ``_step`` reads it by name)."""
+P = PARAMS.at
+
 
 @njit(cache=True)
 def _step(t, xc, y, ref, p, xc_dot):
-    Phi0, de0, a0, s1, s4, kV, kVi, kh, khi, kg, kgi, ka, kQ = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], \
-        p[9], p[10], p[11], p[12]  # fmt: skip
+    Phi0, de0, a0, s1, s4 = p[P.Phi0], p[P.de0], p[P.alpha0], p[P.s1], p[P.s4]
+    kV, kVi, kh, khi, kg, kgi, ka, kQ = (p[P.kV], p[P.kVi], p[P.kh], p[P.khi], p[P.kg], p[P.kgi], p[P.ka],
+                                         p[P.kQ])  # fmt: skip
     V, h, gam, alpha, Q = y[0], y[1], y[2], y[3], y[4]
     eV = V - ref[0]
     eh = h - ref[3]
@@ -74,8 +90,8 @@ class PIBaseline(ControllerPlugin):
         # a reversed actuator (a sign opposite to the nominal one) gets the trim with its sign reversed too
         r1 = s[0] * setup.nominal_signs[0]
         r4 = s[3] * setup.nominal_signs[3]
-        return np.array([r1 * setup.trim_Phi, r4 * setup.trim_de_rad, setup.trim_alpha_rad, s[0], s[3],
-                         *self.options().values()])  # fmt: skip
+        return PARAMS.pack({"Phi0": r1 * setup.trim_Phi, "de0": r4 * setup.trim_de_rad,
+                            "alpha0": setup.trim_alpha_rad, "s1": s[0], "s4": s[3], **self.options()})  # fmt: skip
 
     def initial_state(self, setup: PluginSetup) -> np.ndarray:
         return np.zeros(3)
