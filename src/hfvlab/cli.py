@@ -308,13 +308,19 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         method=args.method,
         tolerance=args.tolerance,
     )  # every input checked; nothing written yet
+    made = bool(args.out) and not Path(args.out).exists()
     out = output_folder(args.out) if args.out else None  # checked before the flight, which may be long
     if out is None:
         output_folder("hfvlab-runs")
-    res = run(cl)
-    if out is None:
-        out = Path("hfvlab-runs") / folder_name(res.meta["scenario_id"], res.meta["controller_name"])
-    res.write(out, fmt=args.format)
+    try:
+        res = run(cl)
+        if out is None:
+            out = Path("hfvlab-runs") / folder_name(res.meta["scenario_id"], res.meta["controller_name"])
+        res.write(out, fmt=args.format)
+    except BaseException:  # a folder made for this run and left empty is not left behind
+        if made and out is not None and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        raise
     print(res.summary(out, args.format))
     return 0
 
@@ -758,6 +764,22 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as exc:  # the file system refused (a full disk, a folder where a file goes, no permission)
+        print(f"hfvlab: error: {_os_error(exc)}", file=sys.stderr)
+        return 2
+
+
+def _os_error(exc: OSError) -> str:
+    """One line for an error of the file system: the file, what went wrong, what is needed."""
+    from .validation import brief
+
+    name = exc.filename2 if isinstance(exc, IsADirectoryError) and exc.filename2 else exc.filename
+    what = exc.strerror or type(exc).__name__
+    if name is None:  # a library's write (e.g. the compiled code's disk cache) that does not name its file
+        return f"a file could not be written or read: {what} (a full disk, a file-size limit or no permission?)"
+    text = str(name)
+    where = text if len(text) <= 400 and text.isprintable() else brief(text)
+    return f"{where}: {what} (the output needs a writable file there and room on its disk)"
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -18,13 +18,24 @@ def atomic_write(path: Path, write: Callable[[Path], object]) -> None:
         The file to (re)place.
     write : callable
         Writes the whole file at the path it is given.
+
+    Raises
+    ------
+    OSError
+        The file could not be written (a full disk, a folder in its place); its ``filename`` is ``path`` and
+        nothing is left behind.
     """
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     try:
         write(tmp)
         os.replace(tmp, path)
+    except OSError as exc:
+        if exc.filename is None or str(exc.filename) == str(tmp):  # name the file meant, not the temporary one
+            why = exc.strerror or str(exc).rsplit("Detail: ", 1)[-1]
+            raise type(exc)(exc.errno, why, str(path)) from None
+        raise
     finally:
-        if tmp.exists():
+        if tmp.exists() and not tmp.is_dir():
             tmp.unlink()
 
 

@@ -24,7 +24,8 @@ from typing import Any
 from .errors import InputError
 
 __all__ = ["Field", "validate", "check_attributes", "keys", "number", "positive", "nonnegative", "integer", "boolean",
-           "choice", "string", "vector", "interval", "table", "no_unknown", "read_toml", "range_text"]  # fmt: skip
+           "choice", "string", "vector", "interval", "table", "no_unknown", "read_toml", "read_regular", "range_text",
+           "brief", "MAX_SEED"]  # fmt: skip
 
 
 def _fmt(v: float) -> str:
@@ -51,6 +52,38 @@ def range_text(lo: float, hi: float, lo_open: bool, hi_open: bool, unit: str = "
     """
     text = f"{'(' if lo_open else '['}{_fmt(lo)}, {_fmt(hi)}{')' if hi_open else ']'}"
     return text + (", nonzero" if nonzero else "") + (f" {unit}" if unit else "")
+
+
+MAX_SEED = 9_200_000_000_000_000_000
+"""Largest seed accepted (9.2e18: a seed is stored as a 64-bit signed integer in result tables, below 2^63)."""
+
+MAX_SHOWN = 80
+"""Characters of a value a message quotes; a longer value is summarised (:func:`brief`)."""
+
+
+def brief(value: Any) -> str:
+    """``repr(value)`` for a message, summarised when long: an integer by its digits, a list by its length, text cut.
+
+    Parameters
+    ----------
+    value : Any
+
+    Returns
+    -------
+    str
+        At most about :data:`MAX_SHOWN` characters, on one line.
+    """
+    if isinstance(value, int) and not isinstance(value, bool):
+        digits = len(str(abs(value))) if abs(value) < 10**4000 else None
+        if digits is not None and digits <= 30:
+            return repr(value)
+        return f"an integer of {digits} digits" if digits is not None else "an integer of more than 4000 digits"
+    text = repr(value)
+    if len(text) <= MAX_SHOWN:
+        return text
+    if isinstance(value, list | tuple):
+        return f"a list of {len(value)} items ({text[: MAX_SHOWN // 2]}...)"
+    return f"{text[: MAX_SHOWN - 3]}... ({len(text)} characters)"
 
 
 def number(
@@ -92,8 +125,11 @@ def number(
     """
     rt = range_text(lo, hi, lo_open or lo == -math.inf, hi_open or hi == math.inf, unit, nonzero)
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InputError(f"{field}: expected a number in {rt}, got {value!r}")
-    v = float(value)
+        raise InputError(f"{field}: expected a number in {rt}, got {brief(value)}")
+    try:
+        v = float(value)
+    except OverflowError:  # an integer beyond the largest float (a TOML integer of hundreds of digits)
+        raise InputError(f"{field} = {brief(value)} is out of range: accepted {rt}") from None
     ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
     if not ok or (nonzero and v == 0.0):
         raise InputError(f"{field} = {v!r} is out of range: accepted {rt}")
@@ -173,7 +209,7 @@ def integer(field: str, value: Any, lo: int, hi: int | None = None) -> int:
     """
     hi_text = "inf" if hi is None else str(hi)
     if isinstance(value, bool) or not isinstance(value, int) or value < lo or (hi is not None and value > hi):
-        raise InputError(f"{field} = {value!r} is out of range: accepted integers in [{lo}, {hi_text}]")
+        raise InputError(f"{field} = {brief(value)} is out of range: accepted integers in [{lo}, {hi_text}]")
     return int(value)
 
 
@@ -197,7 +233,7 @@ def boolean(field: str, value: Any) -> bool:
         Not a boolean.
     """
     if not isinstance(value, bool):
-        raise InputError(f"{field} = {value!r}: accepted true or false")
+        raise InputError(f"{field} = {brief(value)}: accepted true or false")
     return value
 
 
@@ -225,7 +261,7 @@ def choice(field: str, value: Any, options: Iterable[Any]) -> Any:
     """
     opts = tuple(options)
     if isinstance(value, bool) or value not in opts or type(value) not in {type(o) for o in opts}:
-        raise InputError(f"{field} = {value!r}: accepted {', '.join(repr(o) for o in opts)}")
+        raise InputError(f"{field} = {brief(value)}: accepted {', '.join(repr(o) for o in opts)}")
     return value
 
 
@@ -249,7 +285,7 @@ def string(field: str, value: Any) -> str:
         Not a string.
     """
     if not isinstance(value, str):
-        raise InputError(f"{field}: expected a string, got {value!r}")
+        raise InputError(f"{field}: expected a string, got {brief(value)}")
     return value
 
 
@@ -278,7 +314,7 @@ def vector(field: str, value: Any, n: int, item: Any) -> tuple[Any, ...]:
         Not a list or tuple of length ``n``, or an invalid item.
     """
     if not isinstance(value, list | tuple) or len(value) != n:
-        raise InputError(f"{field}: expected a list of {n} values, got {value!r}")
+        raise InputError(f"{field}: expected a list of {n} values, got {brief(value)}")
     return tuple(item(f"{field}[{i}]", v) for i, v in enumerate(value))
 
 
@@ -330,7 +366,7 @@ def table(field: str, value: Any) -> Mapping[str, Any]:
         Not a mapping.
     """
     if not isinstance(value, Mapping):
-        raise InputError(f"{field}: expected a table, got {value!r}")
+        raise InputError(f"{field}: expected a table, got {brief(value)}")
     return value
 
 
@@ -380,13 +416,61 @@ def read_toml(path: Any, what: str, error: type[InputError] = InputError) -> dic
 
     p = Path(path)
     try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise error(f"{p}: cannot read {what}: {exc}") from None
+        text = read_regular(p, what, error).decode("utf-8")
+        return tomllib.loads(text)
+    except UnicodeDecodeError as exc:
+        raise error(f"{brief(str(p))}: cannot read {what}: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{p}: not valid TOML: {exc}") from None
     except RecursionError:
         raise error(f"{p}: not a {what} hfvlab can read: its arrays or tables are nested too deeply") from None
+
+
+MAX_INPUT_BYTES = 64 * 2**20
+"""Largest input file read (64 MiB; checked before reading)."""
+
+
+def read_regular(path: Any, what: str, error: type[InputError] = InputError, limit: int = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of an input file: only a regular file no larger than ``limit`` is read (a FIFO, a device such as
+    ``/dev/zero`` or a folder is refused, before anything is read).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What the file is, for the message.
+    error : type
+        The :class:`InputError` subclass to raise.
+    limit : int
+        Largest size accepted [bytes].
+
+    Returns
+    -------
+    bytes
+    """
+    import stat
+    from pathlib import Path
+
+    p = Path(path)
+    name = str(p) if str(p).isprintable() and len(str(p)) <= 400 else brief(str(p))  # a path is shown whole
+    try:
+        st = p.stat()
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the name
+        raise error(f"{name}: cannot read {what}: {exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise error(f"{name}: cannot read {what}: {kind} (accepted: a regular file)")
+    if st.st_size > limit:
+        raise error(f"{name}: cannot read {what}: {st.st_size} bytes (accepted: at most {limit} bytes)")
+    try:
+        with p.open("rb") as fh:
+            data = fh.read(limit + 1)
+    except OSError as exc:
+        raise error(f"{name}: cannot read {what}: {exc}") from None
+    if len(data) > limit:
+        raise error(f"{name}: cannot read {what}: more than {limit} bytes (accepted: at most {limit} bytes)")
+    return data
 
 
 # ---- declarative fields ------------------------------------------------------------------------------------------

@@ -30,6 +30,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import re
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -49,6 +50,8 @@ __all__ = ["ControllerEntry", "SearchSpec", "CampaignPlan", "Sample", "load_plan
            "DESIGN_PATTERNS", "MAX_SAMPLES", "CarriedFile"]  # fmt: skip
 
 MAX_SAMPLES = 1_000_000
+MAX_GRID = 10_000
+"""Controllers one ``[[grid]]`` may make (the product of its value lists, checked before any is built)."""
 """Most samples a plan may hold (its chunks are listed when it runs)."""
 
 # (Phi reversed, de reversed); and the 16 imposed design-model sign patterns s_1..s_4.
@@ -216,14 +219,27 @@ def _list(what: str) -> Any:
     return check
 
 
+_PLAN_ID = re.compile(r"[A-Za-z0-9](?:[A-Za-z0-9 ._+=,-]{0,98}[A-Za-z0-9._+=,-])?")
+
+
+def plan_id(field: str, value: Any) -> str:
+    """A plan id: a name of 1-100 letters, digits, spaces (not at the ends) and ``. _ + = , -``, starting with a
+    letter or digit (it names a folder under the campaigns' root, so it is never a path)."""
+    if not isinstance(value, str) or _PLAN_ID.fullmatch(value) is None:
+        raise InputError(f"{field} = {v.brief(value)}: accepted a name of 1-100 letters, digits, spaces and "
+                         "'. _ + = , -', starting with a letter or digit (not a path)")  # fmt: skip
+    return value
+
+
 PLAN_FIELDS: tuple[Field, ...] = (
-    Field("id", kind="string", default="campaign", doc="identifier (campaign folders and sample ids)"),
+    Field("id", kind="any", default="campaign", check=lambda f, x: plan_id(f, x),
+          doc="identifier (campaign folders and sample ids): a name, not a path"),
     Field("description", kind="string", default=""),
     Field("scenario", kind="any", default="paper-v1", doc="a scenario id or file, or an inline scenario table"),
     Field("controllers", kind="any", default=[], doc="preset names, files, plug-ins or inline tables"),
     Field("grid", kind="any", default=[], doc="option grids [[grid]]"),
     Field("samples", f"[1, {MAX_SAMPLES}]", kind="integer", doc="default: one per sign pattern and variant"),
-    Field("root_seed", "[0, inf)", kind="integer", default=0, doc="root of the per-sample uncertainty seeds"),
+    Field("root_seed", "[0, 9.2e18]", kind="integer", default=0, doc="root of the per-sample uncertainty seeds"),
     Field("signs", kind="any", default={}, doc="[signs]: see SIGNS_FIELDS"),
     Field("uncertainty", kind="any", default={}, doc="[uncertainty]: see UNCERTAINTY_FIELDS"),
     Field("horizon_s", "(0, inf)", "s", doc="override of the scenario's horizon"),
@@ -259,7 +275,7 @@ SEARCH_FIELDS: tuple[Field, ...] = (
     Field("initial", "[1, inf)", kind="integer", default=32, doc="Sobol' points"),
     Field("refine", "[0, inf)", kind="integer", default=40, doc="Nelder-Mead evaluations"),
     Field("keep", "[1, inf)", kind="integer", default=5, doc="best configurations written as TOML"),
-    Field("seed", "[0, inf)", kind="integer", default=0, doc="seed of the scrambled Sobol' sequence"),
+    Field("seed", "[0, 9.2e18]", kind="integer", default=0, doc="seed of the scrambled Sobol' sequence"),
     Field("tail_weight", "[0, 1e3]", default=1e-4, doc="weight of the tail RMS of h~ in the objective"),
     Field("iae_weight", "[0, 1e3]", default=0.0, doc="weight of the mean IAE_h of the runs that flew"),
 )
@@ -313,6 +329,14 @@ def _grid_entries(k: int, grid: Any, where: str) -> list[ControllerEntry]:
     for key in keys:
         if not isinstance(values[key], list) or not values[key]:
             raise InputError(f"{where}.values.{key}: expected a non-empty list")
+        seen: list[Any] = []
+        for val in values[key]:  # 10 and 10.0 are one value: flown once, not twice under two names
+            if any(val == s and type(val) is not bool and type(s) is not bool for s in seen):
+                raise InputError(f"{where}.values.{key}: {v.brief(val)} is given twice (accepted: distinct values)")
+            seen.append(val)
+    size = math.prod(len(values[key]) for key in keys)  # counted before anything is built
+    if size > MAX_GRID:
+        raise InputError(f"{where}.values: {size} combinations (accepted: at most {MAX_GRID} controllers per grid)")
     out = []
     for combo in itertools.product(*(values[key] for key in keys)):
         point = dict(zip(keys, combo, strict=True))
@@ -651,11 +675,23 @@ class CampaignPlan:
             raw = signs["patterns"]
             if raw is None:
                 raw = [list(p) for p in (FAULT_PATTERNS if mode == "faults" else DESIGN_PATTERNS)]
+            if len(raw) > 2**n:
+                raise InputError(f"{where}.signs.patterns: {len(raw)} patterns (accepted: at most the {2**n} distinct "
+                                 f"patterns of mode {mode!r})")  # fmt: skip
             patterns = tuple(tuple(v.vector(f"{where}.signs.patterns[{k}]", p, n, lambda f, x: v.choice(f, x, accepted)))
                              for k, p in enumerate(raw))  # fmt: skip
             if not patterns:
                 raise InputError(f"{where}.signs.patterns: give at least one pattern")
+            twice = next((p for k, p in enumerate(patterns) if p in patterns[:k]), None)
+            if twice is not None:
+                raise InputError(f"{where}.signs.patterns: {list(twice)} is given twice (accepted: distinct patterns; "
+                                 "a pattern given twice would fly the same samples twice)")  # fmt: skip
         unc = v.validate(f"{where}.uncertainty", t["uncertainty"], UNCERTAINTY_FIELDS)
+        n_var = len(t["variants"]) if isinstance(t["variants"], list) else 0
+        if max(1, len(patterns)) * max(1, n_var) > MAX_SAMPLES:  # counted before any variant is built
+            raise InputError(f"{where}: {max(1, len(patterns))} sign patterns x {n_var} variants = "
+                             f"{max(1, len(patterns)) * n_var} combinations (accepted: at most {MAX_SAMPLES}); "
+                             "give fewer")  # fmt: skip
         variants = _parse_variants(t["variants"], sc, f"{where}.variants")
         samples = t["samples"] if t["samples"] is not None else max(1, len(patterns)) * max(1, len(variants))
         plan = cls(
@@ -698,22 +734,27 @@ class CampaignPlan:
         CampaignPlan
             The same samples and controllers (plug-ins are loaded again from their specs).
         """
-        t: dict[str, Any] = {
-            k: r[k] for k in ("id", "description", "samples", "root_seed", "chunk_size", "feasibility") if k in r
-        }
-        for k in ("horizon_s", "dt_s", "method", "tolerance", "record_dt_s", "stop_on_violation"):
-            if r.get(k) is not None:
-                t[k] = r[k]
-        if r.get("variants"):
-            t["variants"] = r["variants"]
-        t["signs"] = {"mode": r["signs"]["mode"]}
-        if r["signs"]["mode"] != "scenario":
-            t["signs"]["patterns"] = r["signs"]["patterns"]
-        t["uncertainty"] = dict(r["uncertainty"])
-        t["scenario"] = r["scenario"]
-        t["controllers"] = [cfg["plugin"] if "plugin" in cfg else {**_regrouped(cfg), "name": name, "base": "pca"}
-                            for name, cfg in r["controllers"].items()]  # fmt: skip
-        return cls.from_mapping(t, where=f"{r.get('id', 'plan')} (resolved)")
+        where = f"{v.brief(r.get('id', 'plan')) if isinstance(r, dict) else 'plan'} (resolved)"
+        try:
+            t: dict[str, Any] = {
+                k: r[k] for k in ("id", "description", "samples", "root_seed", "chunk_size", "feasibility") if k in r
+            }
+            for k in ("horizon_s", "dt_s", "method", "tolerance", "record_dt_s", "stop_on_violation"):
+                if r.get(k) is not None:
+                    t[k] = r[k]
+            if r.get("variants"):
+                t["variants"] = r["variants"]
+            t["signs"] = {"mode": r["signs"]["mode"]}
+            if r["signs"]["mode"] != "scenario":
+                t["signs"]["patterns"] = r["signs"]["patterns"]
+            t["uncertainty"] = dict(r["uncertainty"])
+            t["scenario"] = r["scenario"]
+            t["controllers"] = [cfg["plugin"] if "plugin" in cfg else {**_regrouped(cfg), "name": name, "base": "pca"}
+                                for name, cfg in r["controllers"].items()]  # fmt: skip
+        except (KeyError, TypeError, AttributeError, ValueError) as exc:  # a hand-edited or foreign manifest
+            raise InputError(f"{where}: not a resolved plan hfvlab wrote ({type(exc).__name__}: {v.brief(str(exc))}); "
+                             "accepted: the plan of a campaign folder as hfvlab campaign run writes it") from None  # fmt: skip
+        return cls.from_mapping(t, where=where)
 
     def with_changes(self, **changes: Any) -> CampaignPlan:
         """A copy with some fields changed (e.g. ``samples``, ``horizon_s``).

@@ -71,10 +71,7 @@ class CampaignStore:
         fp = plan.fingerprint()
         if self.plan_file.exists():
             self._drop_unreadable_parts()
-            try:
-                meta = json.loads(self.plan_file.read_text())
-            except (OSError, json.JSONDecodeError) as exc:
-                raise InputError(f"{self.plan_file}: unreadable campaign manifest ({exc})") from None
+            meta = self._read_manifest()
             if meta.get("fingerprint") != fp:
                 raise InputError(
                     f"output folder {self.root} holds a different plan ({meta.get('plan', {}).get('id', '?')}, "
@@ -168,7 +165,19 @@ class CampaignStore:
         """
         if not self.plan_file.exists():
             raise InputError(f"{self.root}: not a campaign folder (no plan.json)")
-        return dict(json.loads(self.plan_file.read_text()))
+        return self._read_manifest()
+
+    def _read_manifest(self) -> dict[str, Any]:
+        """``plan.json``, checked: a JSON object with the fingerprint (a string) and the resolved plan (an object)."""
+        try:
+            meta = json.loads(self.plan_file.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise InputError(f"{self.plan_file}: unreadable campaign manifest ({exc})") from None
+        if not (isinstance(meta, dict) and isinstance(meta.get("fingerprint"), str)
+                and isinstance(meta.get("plan"), dict)):  # fmt: skip
+            raise InputError(f"{self.plan_file}: not a campaign manifest (accepted: a JSON object with \"fingerprint\" "
+                             "and \"plan\", as hfvlab campaign run writes it)")  # fmt: skip
+        return meta
 
     # ---- parts ----------------------------------------------------------------------------------------
     def part_path(self, chunk: int) -> Path:

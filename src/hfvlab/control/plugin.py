@@ -326,8 +326,9 @@ def load_plugin(spec: str) -> ControllerPlugin:
             module = importlib.import_module(mod_name)
     except InputError:
         raise
-    except Exception as exc:  # noqa: BLE001 - any import failure is the user's input error
-        raise InputError(f"controller {spec!r}: cannot import {mod_name!r}: {type(exc).__name__}: {exc}") from None
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - any import failure (sys.exit() included) is the user's input error
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        raise InputError(f"controller {spec!r}: cannot import {mod_name!r}: {type(exc).__name__}: {first}") from None
     cls = getattr(module, attr, None)
     if cls is None:
         raise InputError(f"controller {spec!r}: {mod_name!r} has no attribute {attr!r}")

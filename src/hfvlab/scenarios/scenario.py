@@ -144,7 +144,7 @@ class Uncertainty:
 
     def __post_init__(self) -> None:
         v.boolean("uncertainty.enabled", self.enabled)
-        v.integer("uncertainty.seed", self.seed, 0)
+        v.integer("uncertainty.seed", self.seed, 0, v.MAX_SEED)
         v.number("uncertainty.bound", self.bound, 0.0, 1.0, hi_open=True)
 
 
@@ -271,7 +271,7 @@ class Sensors:
         b = v.vector("sensors.bias", self.bias, 5, lambda f, x: v.number(f, x, -1e4, 1e4))
         object.__setattr__(self, "bias", tuple(float(x) for x in b))
         v.number("sensors.bandwidth_hz", self.bandwidth_hz, 0.0, 1000.0, lo_open=True, unit="Hz")
-        v.integer("sensors.seed", self.seed, 0)
+        v.integer("sensors.seed", self.seed, 0, v.MAX_SEED)
         v.number("sensors.delay_s", self.delay_s, 0.0, 10.0, unit="s")
 
     @property

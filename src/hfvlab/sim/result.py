@@ -323,11 +323,22 @@ class SimulationResult:
         Path
             ``out_dir``.
         """
+        out = Path(out_dir)
+        made = not out.exists()
+        out.mkdir(parents=True, exist_ok=True)
+        try:
+            self._write_files(out, fmt)
+        except BaseException:
+            if made and not any(out.iterdir()):  # a folder made for this run and left empty: not left behind
+                out.rmdir()
+            raise
+        return out
+
+    def _write_files(self, out: Path, fmt: str) -> None:
+        """The files of :meth:`write`, into the existing folder ``out``."""
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
         df = self.to_pandas()
         units = df.attrs.pop("units")
         df.attrs = {}
@@ -358,7 +369,6 @@ class SimulationResult:
             raise InputError(f"format = {fmt!r}: accepted 'parquet', 'csv', 'mat'")
         doc = {**self.record(), "layout": self.layout.to_record()}
         atomic_write_text(out / "metrics.json", json.dumps(_jsonable(doc), indent=2) + "\n")
-        return out
 
     def save(self, out_dir: str | Path) -> Path:
         """Write the result exactly (``result.npz`` + ``result.json``) for :meth:`load`; returns the folder.
@@ -403,12 +413,22 @@ class SimulationResult:
         SimulationResult
             Non-finite metrics (stored as null) come back as NaN.
         """
+        from ..errors import InputError
+
         d = Path(out_dir)
-        if not (d / "result.npz").exists() and (d / "timeseries.parquet").exists():
-            return cls._load_written(d)
-        doc = json.loads((d / "result.json").read_text())
-        arr = np.load(d / "result.npz")
-        return cls._from_record(doc, layout_from_record(doc.pop("layout")), arr["t"], arr["states"], arr["signals"])
+        try:
+            if not (d / "result.npz").exists() and (d / "timeseries.parquet").exists():
+                return cls._load_written(d)
+            doc = json.loads((d / "result.json").read_text())
+            arr = np.load(d / "result.npz")
+            return cls._from_record(doc, layout_from_record(doc.pop("layout")), arr["t"], arr["states"],
+                                    arr["signals"])  # fmt: skip
+        except InputError:
+            raise
+        except Exception as exc:  # noqa: BLE001 - a truncated, damaged or foreign folder: one line naming it
+            first = str(exc).splitlines()[0][:160] if str(exc) else ""
+            raise InputError(f"{d}: not a run hfvlab can read ({type(exc).__name__}: {first}); accepted: a folder "
+                             "written by hfvlab simulate --out (Parquet) or SimulationResult.save") from None  # fmt: skip
 
     @classmethod
     def _from_record(cls, doc: dict[str, Any], layout: ClosedLoopLayout, t: np.ndarray, states: np.ndarray,

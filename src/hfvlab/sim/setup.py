@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import validation as v
 from ..control.config import ControllerConfig
 from ..control.family import MAX_FUZZY_INPUTS, SEARCH_MEMORY
 from ..control.plugin import ControllerPlugin, PluginSetup
@@ -290,6 +291,18 @@ def scenario_parts(scenario: Scenario | str | Path) -> ScenarioParts:
     return ScenarioParts(sc, params, tr, plant, x_plant, nominal_signs, ctx)  # type: ignore[arg-type]
 
 
+def _plugin_call(ctrl: ControllerPlugin, method: str, setup: PluginSetup) -> np.ndarray:
+    """``ctrl.<method>(setup)`` as a float vector; what the plug-in's own code raises is one line naming it."""
+    try:
+        return np.asarray(getattr(ctrl, method)(setup), dtype=float)
+    except InputError:
+        raise
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - only the plug-in's own code runs here
+        first = str(exc).splitlines()[0][:160] if str(exc) else ""
+        raise InputError(f"controller {ctrl.name}: its {method}() failed: {type(exc).__name__}: {first} (accepted: "
+                         f"a vector of finite numbers)") from None  # fmt: skip
+
+
 def build(scenario: Scenario | str | Path, controller: ControllerConfig | ControllerPlugin | str | Path) -> ClosedLoop:
     """Resolve ``scenario`` and ``controller`` into a :class:`ClosedLoop`.
 
@@ -324,11 +337,13 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
         setup = PluginSetup(x0=x_plant.copy(), ref0=ref0, trim_alpha_rad=tr.alpha_rad, trim_de_rad=tr.de_rad,
                             trim_Phi=tr.Phi, nominal_signs=parts.nominal_signs, bounds=box.copy(),
                             dt_s=sc.simulation.dt_s, true_signs=parts.context.true_signs, scenario=sc)  # fmt: skip
-        xc0 = np.asarray(ctrl.initial_state(setup), dtype=float)
+        xc0 = _plugin_call(ctrl, "initial_state", setup)
         if xc0.shape != (len(ctrl.state_names),) or not np.all(np.isfinite(xc0)):
             raise InputError(f"controller {ctrl.name}: initial_state must return {len(ctrl.state_names)} finite "
-                             f"values (one per state_names entry), got {xc0!r}")  # fmt: skip
-        p = np.ascontiguousarray(np.asarray(ctrl.parameters(setup), dtype=float))
+                             f"values (one per state_names entry), got {v.brief(xc0.tolist())}")  # fmt: skip
+        p = np.ascontiguousarray(_plugin_call(ctrl, "parameters", setup))
+        if p.ndim != 1:
+            raise InputError(f"controller {ctrl.name}: parameters must return a vector of numbers, got shape {p.shape}")
         law: dict[str, Any] = {"p": p, "ref": np.empty(6)}
         rhs = plugin_rhs(ctrl.step)
         jumps, hist = no_jumps, history
