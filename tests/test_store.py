@@ -66,6 +66,28 @@ def test_a_damaged_part_is_recomputed_and_said_so(tmp_path, capsys):
     pd.testing.assert_frame_equal(_table(CampaignStore(out)), ref)
 
 
+def test_a_part_with_damaged_pages_and_an_intact_footer_is_recomputed(tmp_path, capsys):
+    import pyarrow.parquet as pq
+
+    plan = _plan()
+    ref = _table(run_campaign(plan, tmp_path / "ref", serial=True, progress=False))
+    out = tmp_path / "c"
+    store = run_campaign(plan, out, serial=True, progress=False)
+    part = store.part_path(1)
+    data = bytearray(part.read_bytes())
+    footer = int.from_bytes(data[-8:-4], "little") + 8  # the metadata and its length, then "PAR1"
+    for k in range(4, len(data) - footer - 4):  # every byte of the data pages, between the magic and the footer
+        data[k] ^= 0x5A
+    part.write_bytes(bytes(data))
+    pq.read_metadata(part)  # the footer still reads: a check of it alone would keep the part
+    (out / "parts" / ".chunk-00003.parquet.tmp-999999").write_bytes(b"half")  # a temporary a killed run left
+    capsys.readouterr()
+    assert main(["campaign", "run", "--serial", "--no-progress", "--out", str(out), _plan_file(tmp_path)]) == 0
+    assert "chunk-00001.parquet was unreadable" in capsys.readouterr().err
+    pd.testing.assert_frame_equal(_table(CampaignStore(out)), ref)
+    assert not list((out / "parts").glob(".chunk-*"))
+
+
 def _plan_file(tmp_path):
     import tomli_w
 

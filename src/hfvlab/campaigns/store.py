@@ -97,14 +97,19 @@ class CampaignStore:
         return p == self.parts and p.is_dir() and not any(p.iterdir())
 
     def _drop_unreadable_parts(self) -> None:
-        """Remove parts that cannot be read (a disk that filled up, a file damaged by hand): they run again."""
+        """Remove parts that cannot be read whole (a disk that filled up, a file damaged by hand: its footer may be
+        intact and its data pages not): they run again. Temporaries a killed run left (``.chunk-*.tmp-PID``) are
+        removed: the folder is held (:meth:`lock`), so no other run is writing them."""
         import sys
 
         import pyarrow.parquet as pq
 
+        for tmp in sorted(self.parts.glob(".chunk-*.tmp-*")) if self.parts.exists() else []:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
         for f in sorted(self.parts.glob("chunk-*.parquet")) if self.parts.exists() else []:
             try:
-                pq.read_metadata(f)
+                pq.read_table(f)  # the data pages too, not only the footer
             except Exception as exc:  # noqa: BLE001 - any unreadable part is recomputed
                 f.unlink()
                 print(f"hfvlab: {f} was unreadable ({type(exc).__name__}: {str(exc).splitlines()[0][:100]}); "
