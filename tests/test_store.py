@@ -161,3 +161,12 @@ class Crash(PIBaseline):
         cluster.close()
     assert CampaignStore(tmp_path / "c").load().empty
     shutil.rmtree(tmp_path / "c")
+
+
+def test_an_unreachable_scheduler_leaves_no_folder_behind(tmp_path, capsys):
+    out = tmp_path / "new"
+    status = main(["campaign", "run", "--no-progress", "--scheduler", "tcp://127.0.0.1:9", "--out", str(out),
+                   _plan_file(tmp_path)])  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and "no Dask scheduler answered" in err[0]
+    assert not out.exists()

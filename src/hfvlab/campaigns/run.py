@@ -394,11 +394,17 @@ def run_campaign(
         raise InputError(f"plan {plan.id} lists no controller to fly (a plan with only a [search] table runs with "
                          "`hfvlab search`)")  # fmt: skip
     store = CampaignStore(out_dir)
-    with store.lock():
-        store.open_for(plan)
-        if cache is not None and store.done_chunks():
-            cache.add(store.load().to_dict("records"))
-        _fly(plan, store, serial, scheduler, n_workers, progress, on_part, cache)
+    fresh = not store.root.exists() or not any(store.root.iterdir())
+    try:
+        with store.lock():
+            store.open_for(plan)
+            if cache is not None and store.done_chunks():
+                cache.add(store.load().to_dict("records"))
+            _fly(plan, store, serial, scheduler, n_workers, progress, on_part, cache)
+    except BaseException:
+        if fresh and not store.done_chunks():  # nothing flown (an unreachable scheduler, Ctrl-C at the start)
+            store.discard()
+        raise
     return store
 
 

@@ -90,6 +90,15 @@ class CampaignStore:
         atomic_write_text(self.plan_file, json.dumps(meta, indent=2, default=str) + "\n")  # first: it names the folder
         self.parts.mkdir(exist_ok=True)
 
+    def discard(self) -> None:
+        """Remove what :meth:`open_for` and :meth:`lock` made in a folder no part was written to (it was new)."""
+        for f in (self.plan_file, self.root / LOCK_NAME):
+            with contextlib.suppress(OSError):
+                f.unlink()
+        for d in (self.parts, self.root):
+            with contextlib.suppress(OSError):
+                d.rmdir()  # only when empty
+
     def _half_made(self, p: Path) -> bool:
         """What a run killed before writing ``plan.json`` leaves: the lock, an empty ``parts/``, temporary files."""
         if p.name == LOCK_NAME or (p.name.startswith(".") and ".tmp-" in p.name):
