@@ -263,3 +263,13 @@ def test_the_written_run_still_reads(written_run):
     res = SimulationResult.load(written_run)
     assert res.t.size > 1 and json.loads((written_run / "metrics.json").read_text())["status"] == res.status.name
     assert Path(written_run, "timeseries.parquet").is_file()
+
+
+def test_a_search_with_an_invalid_second_choice_writes_nothing(tmp_path, capsys):
+    plan = _plan(tmp_path, 'id = "tiny-search"\nscenario = "paper-repro-v1"\nhorizon_s = 1.0\n[search]\n'
+                           'base = "pca-repro-v1"\ninitial = 2\nrefine = 0\n'
+                           '[search.parameters."gains.Q.kappa"]\nlow = 1.0\nhigh = 10.0\n'
+                           '[search.parameters.nussbaum]\nchoices = ["proposed", "bogus"]\n')  # fmt: skip
+    out = tmp_path / "search"
+    _one_line(capsys, ["search", plan, "--out", str(out)], "nussbaum", "'bogus'", "accepted")
+    assert not out.exists()

@@ -270,10 +270,13 @@ def run_search(
     if plan.search is None:
         raise InputError(f"plan {plan.id} has no [search] table")
     spec = plan.search
+    base = resolve_controller(spec.base)
+    for key, rng in spec.parameters.items():  # every choice and both ends of every range accepted, before any file
+        for value in rng["choices"] if "choices" in rng else (rng["low"], rng["high"]):
+            _apply(base, {key: value}, f"search.parameters.{key}")
     out = Path(out_dir)
     (out / "evals").mkdir(parents=True, exist_ok=True)
     meta_path = out / "search.json"
-    base = resolve_controller(spec.base)
     # the same search is the same plan, ranges and base configuration, wherever the base file lies
     fp = plan.fingerprint() + json.dumps({**spec.__dict__, "base": base.to_mapping()}, sort_keys=True, default=str)
     fp = hashlib.sha256(fp.encode()).hexdigest()[:16]
