@@ -355,21 +355,23 @@ def _search_from(table: Any, where: str, base_dir: Path | None) -> SearchSpec:
     base_spec = _near(base_dir, s["base"])  # a configuration file next to the plan
     if not params:
         raise InputError(f"{where}.parameters: give at least one parameter to search")
+    base = resolve_controller(base_spec)
     for key, rng in params.items():
         pw = f"{where}.parameters.{key}"
         if isinstance(rng, dict) and "choices" in rng:
             choices = v.validate(pw, rng, CHOICES_FIELDS)["choices"]
             if not choices:
                 raise InputError(f"{pw}.choices: expected a non-empty list")
-            first = choices[0]
+            ends = list(choices)
         else:
             r = v.validate(pw, rng, RANGE_FIELDS)
             if not r["low"] < r["high"]:
                 raise InputError(f"{pw}: low = {r['low']:g} must be below high = {r['high']:g}")
             if r["scale"] == "log" and r["low"] <= 0:
                 raise InputError(f"{pw}.low = {r['low']:g}: a log-scaled range needs low > 0")
-            first = r["low"]
-        _apply(resolve_controller(base_spec), {key: first}, pw)  # the key names a field of the configuration
+            ends = [r["low"], r["high"]]
+        for value in ends:  # the key names a field of the configuration, and each choice and end is accepted by it
+            _apply(base, {key: value}, pw)
     spec = SearchSpec(base=base_spec, parameters=params, initial=s["initial"], refine=s["refine"], keep=s["keep"],
                       seed=s["seed"], tail_weight=s["tail_weight"], iae_weight=s["iae_weight"])  # fmt: skip
     resolve_controller(spec.base)

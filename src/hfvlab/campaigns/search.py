@@ -269,11 +269,8 @@ def run_search(
 
     if plan.search is None:
         raise InputError(f"plan {plan.id} has no [search] table")
-    spec = plan.search
+    spec = plan.search  # its choices and ranges were checked against the base when the plan was read
     base = resolve_controller(spec.base)
-    for key, rng in spec.parameters.items():  # every choice and both ends of every range accepted, before any file
-        for value in rng["choices"] if "choices" in rng else (rng["low"], rng["high"]):
-            _apply(base, {key: value}, f"search.parameters.{key}")
     out = Path(out_dir)
     (out / "evals").mkdir(parents=True, exist_ok=True)
     meta_path = out / "search.json"
