@@ -273,3 +273,24 @@ def test_a_search_with_an_invalid_second_choice_writes_nothing(tmp_path, capsys)
     out = tmp_path / "search"
     _one_line(capsys, ["search", plan, "--out", str(out)], "nussbaum", "'bogus'", "accepted")
     assert not out.exists()
+
+
+def test_the_same_plan_named_three_ways_has_one_fingerprint(tmp_path, monkeypatch, capsys):
+    client = tmp_path / "client"
+    client.mkdir()
+    assert main(["params", "show", "flexible"]) == 0
+    (client / "veh.toml").write_text(capsys.readouterr().out)
+    (client / "plug.py").write_text('from hfvlab.control.pi import PIKnown\n\n\nclass MyPI(PIKnown):\n    name = "my-pi"\n')
+    (client / "plan.toml").write_text('id = "fp"\ncontrollers = ["pca-repro-v1", "plug.py:MyPI"]\nhorizon_s = 1.0\n'
+                                      '[scenario]\nid = "mine"\nparams = "veh.toml"\n')  # fmt: skip
+    from hfvlab.campaigns.plan import load_plan
+
+    monkeypatch.chdir(tmp_path)
+    relative = load_plan("client/plan.toml")
+    absolute = load_plan(str(client / "plan.toml"))
+    monkeypatch.chdir(client)
+    inside = load_plan("plan.toml")
+    # the parameter file next to the plan is the one read (not a set named "veh.toml", nor a file of the caller's)
+    assert sorted(f.role for f in relative.files) == ["controllers[my-pi]", "scenario.params"]
+    monkeypatch.chdir(tmp_path)
+    assert relative.fingerprint() == absolute.fingerprint() == inside.fingerprint()

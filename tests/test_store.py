@@ -136,7 +136,6 @@ def test_ctrl_c_on_a_dask_run_is_one_line_and_status_130_and_loses_nothing(tmp_p
 
 
 def test_a_task_that_kills_its_workers_ends_the_campaign_with_one_line(tmp_path):
-    import shutil
     from pathlib import Path
 
     from dask.distributed import LocalCluster
@@ -159,8 +158,7 @@ class Crash(PIBaseline):
             run_campaign(plan, tmp_path / "c", scheduler=cluster.scheduler_address, progress=False)
     finally:
         cluster.close()
-    assert CampaignStore(tmp_path / "c").load().empty
-    shutil.rmtree(tmp_path / "c")
+    assert not (tmp_path / "c").exists()  # nothing was flown into the folder it made: it is not left behind
 
 
 def test_an_unreachable_scheduler_leaves_no_folder_behind(tmp_path, capsys):

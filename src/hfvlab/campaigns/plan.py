@@ -150,7 +150,7 @@ def _entry_from(spec: Any, where: str, base_dir: Path | None) -> ControllerEntry
         elif base_dir is not None and is_plugin_spec(spec):
             mod, _, attr = spec.rpartition(":")
             if mod.endswith(".py") and not Path(mod).is_absolute() and (base_dir / mod).exists():
-                spec = f"{base_dir / mod}:{attr}"
+                spec = f"{(base_dir / mod).resolve()}:{attr}"  # absolute: the same file from any folder
         cfg = resolve_controller(spec)
         return ControllerEntry(cfg.name, cfg, spec)
     t = dict(v.table(where, spec))
@@ -308,12 +308,36 @@ def _regrouped(cfg: dict[str, Any]) -> dict[str, Any]:
 def _near(base_dir: Path | None, spec: str) -> str:
     """``spec`` as a path next to the plan file when such a file exists, else unchanged."""
     if base_dir is not None and not Path(spec).is_absolute() and (base_dir / spec).exists():
-        return str(base_dir / spec)
+        return str((base_dir / spec).resolve())  # absolute: the plan reads the same file from any working folder
     return spec
+
+
+def _same_file_key(path: str) -> str:
+    """A file's identity for the fingerprint: its resolved absolute path (however the plan spelt it)."""
+    try:
+        return str(Path(path).resolve())
+    except (OSError, ValueError):
+        return path
+
+
+def _paths_as_contents(obj: Any, carried: dict[str, str]) -> Any:
+    """``obj`` with every string naming a carried file (a parameter file, or the file of a plug-in ``path:Class``)
+    replaced by that file's content hash: the fingerprint of a plan is the same from any folder it is read from."""
+    if isinstance(obj, dict):
+        return {k: _paths_as_contents(x, carried) for k, x in obj.items()}
+    if isinstance(obj, list):
+        return [_paths_as_contents(x, carried) for x in obj]
+    if isinstance(obj, str) and obj:
+        for path, tail in ((obj, ""), (obj.rpartition(":")[0], ":" + obj.rpartition(":")[2])):
+            if path and _same_file_key(path) in carried:
+                return f"sha256:{carried[_same_file_key(path)]}{tail}"
+    return obj
 
 
 def _scenario_from(scen: Any, where: str, base_dir: Path | None) -> Scenario:
     if isinstance(scen, dict):
+        if isinstance(scen.get("params"), str):  # a parameter file next to the plan, as the other files are
+            scen = {**scen, "params": _near(base_dir, scen["params"])}
         return Scenario.from_mapping(scen, where=f"{where}.scenario")
     return resolve_scenario(_near(base_dir, str(scen)))
 
@@ -627,6 +651,7 @@ class CampaignPlan:
         r = self.resolved_mapping()
         if self.files:
             r["files"] = {f.role: f.sha256 for f in self.files}
+            r = _paths_as_contents(r, {_same_file_key(f.path): f.sha256 for f in self.files})
         text = json.dumps(r, sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
