@@ -50,11 +50,16 @@ def test_a_folder_half_made_by_a_killed_run_is_taken_as_new(tmp_path):
         run_campaign(_plan(), tmp_path / "d", serial=True, progress=False)
 
 
-def test_a_damaged_part_is_recomputed_and_said_so(tmp_path, capsys):
+def _flown_twice(tmp_path):
+    """A serial reference table, and a second folder of the same campaign to damage."""
     plan = _plan()
     ref = _table(run_campaign(plan, tmp_path / "ref", serial=True, progress=False))
     out = tmp_path / "c"
-    store = run_campaign(plan, out, serial=True, progress=False)
+    return ref, out, run_campaign(plan, out, serial=True, progress=False)
+
+
+def test_a_damaged_part_is_recomputed_and_said_so(tmp_path, capsys):
+    ref, out, store = _flown_twice(tmp_path)
     part = store.part_path(2)
     part.write_bytes(part.read_bytes()[:50])  # truncated
     with pytest.raises(InputError, match=r"chunk-00002.parquet: unreadable part .*run the campaign again"):
@@ -69,10 +74,7 @@ def test_a_damaged_part_is_recomputed_and_said_so(tmp_path, capsys):
 def test_a_part_with_damaged_pages_and_an_intact_footer_is_recomputed(tmp_path, capsys):
     import pyarrow.parquet as pq
 
-    plan = _plan()
-    ref = _table(run_campaign(plan, tmp_path / "ref", serial=True, progress=False))
-    out = tmp_path / "c"
-    store = run_campaign(plan, out, serial=True, progress=False)
+    ref, out, store = _flown_twice(tmp_path)
     part = store.part_path(1)
     data = bytearray(part.read_bytes())
     footer = int.from_bytes(data[-8:-4], "little") + 8  # the metadata and its length, then "PAR1"
