@@ -3,6 +3,7 @@ metrics, recording."""
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -362,14 +363,23 @@ def test_csv_and_mat_keep_the_units_and_the_values(tmp_path, fmt):
         == 0
     )
     ref = simulate("paper-v1", "pca", horizon=0.3)
+    units = json.loads((out / "metrics.json").read_text())["units"]
+    assert units["V"] == "ft/s" and units["alpha"] == "rad"
     if fmt == "csv":
         df = pd.read_csv(out / "timeseries.csv")
-        assert "V [ft/s]" in df.columns and "alpha [rad]" in df.columns
-        assert np.array_equal(df["alpha [rad]"].to_numpy(), ref["alpha"], equal_nan=True)  # 17 digits: the same doubles
+        assert "V" in df.columns and "alpha" in df.columns  # by name; the units in metrics.json
+        assert np.array_equal(df["alpha"].to_numpy(), ref["alpha"], equal_nan=True)  # 17 digits: the same doubles
     else:
         m = loadmat(out / "timeseries.mat", squeeze_me=True)
         assert m["units"]["V"].item() == "ft/s" and m["names"]["margin_Q_lower"].item() == "margin.Q.lower"
         assert np.array_equal(m["alpha"], ref["alpha"], equal_nan=True)
+    # and the folder reads back: every state and signal the same doubles, the same status and metrics
+    from hfvlab.sim.result import SimulationResult
+
+    back = SimulationResult.load(out)
+    assert np.array_equal(back.t, ref.t) and np.array_equal(back.states, ref.states, equal_nan=True)
+    assert np.array_equal(back.signals, ref.signals, equal_nan=True) and back.status == ref.status
+    assert main(["plot", str(out), "--out", str(tmp_path / "fig")]) == 0
 
 
 def test_summary_is_the_text_the_command_line_prints(tmp_path, capsys):

@@ -331,11 +331,12 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from .errors import InputError
     from .plotting.figures import plot_adaptive, plot_failures, plot_inputs, plot_states, plot_tracking
     from .plotting.style import close, save
-    from .sim.result import SimulationResult
+    from .sim.result import WRITTEN_FORMATS, SimulationResult
 
     d = Path(args.run)
-    if not ((d / "timeseries.parquet").exists() or (d / "result.npz").exists()):
-        raise InputError(f"run {d}: no timeseries.parquet (hfvlab simulate --out) or result.npz (result.save) in it")
+    if not (any((d / f"timeseries.{f}").exists() for f in WRITTEN_FORMATS) or (d / "result.npz").exists()):
+        raise InputError(f"run {d}: no timeseries.parquet, .csv or .mat (hfvlab simulate --out) or result.npz "
+                         "(result.save) in it")  # fmt: skip
     res = SimulationResult.load(d)
     label = str(res.meta.get("controller_name", d.name))
     if "adaptive" in args.what and not res.layout.is_family:  # refused before anything is made or drawn

@@ -43,6 +43,8 @@ STATUS: Any = _STATUS_TYPE(*[int(s) for s in Status])
 """The status codes as plain integers, for compiled code (which reads them as constants)."""
 
 CHANNEL_NAMES = ("V", "h", "gamma", "alpha", "Q")
+WRITTEN_FORMATS = ("parquet", "csv", "mat")
+"""The formats of ``timeseries.<format>`` :meth:`SimulationResult.write` writes and :meth:`SimulationResult.load` reads."""
 
 
 def channel_name(index: int, layout: ClosedLoopLayout) -> str:
@@ -347,9 +349,8 @@ class SimulationResult:
             table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                    b"hfvlab.units": json.dumps(units).encode()})  # fmt: skip
             atomic_write(out / "timeseries.parquet", lambda tmp: pq.write_table(table, tmp))
-        elif fmt == "csv":
-            named = df.rename(columns={c: f"{c} [{units[c]}]" for c in df.columns})
-            atomic_write(out / "timeseries.csv", lambda tmp: named.to_csv(tmp, index=False, float_format="%.17g"))
+        elif fmt == "csv":  # the columns by their names (df["V"]), the units in metrics.json
+            atomic_write(out / "timeseries.csv", lambda tmp: df.to_csv(tmp, index=False, float_format="%.17g"))
         elif fmt == "mat":
             from scipy.io import savemat
 
@@ -367,7 +368,7 @@ class SimulationResult:
             from ..errors import InputError
 
             raise InputError(f"format = {fmt!r}: accepted 'parquet', 'csv', 'mat'")
-        doc = {**self.record(), "layout": self.layout.to_record()}
+        doc = {**self.record(), "layout": self.layout.to_record(), "units": units}
         atomic_write_text(out / "metrics.json", json.dumps(_jsonable(doc), indent=2) + "\n")
 
     def save(self, out_dir: str | Path) -> Path:
@@ -417,8 +418,9 @@ class SimulationResult:
 
         d = Path(out_dir)
         try:
-            if not (d / "result.npz").exists() and (d / "timeseries.parquet").exists():
-                return cls._load_written(d)
+            written = [f for f in WRITTEN_FORMATS if (d / f"timeseries.{f}").exists()]
+            if not (d / "result.npz").exists() and written:
+                return cls._load_written(d, written[0])
             doc = json.loads((d / "result.json").read_text())
             arr = np.load(d / "result.npz")
             return cls._from_record(doc, layout_from_record(doc.pop("layout")), arr["t"], arr["states"],
@@ -446,8 +448,9 @@ class SimulationResult:
         return cls(t, states, signals, layout, status, failure, first, metrics, margins, doc)
 
     @classmethod
-    def _load_written(cls, d: Path) -> SimulationResult:
-        """A folder written by :meth:`write`: the arrays from the Parquet columns, the rest from ``metrics.json``."""
+    def _load_written(cls, d: Path, fmt: str = "parquet") -> SimulationResult:
+        """A folder written by :meth:`write`: the arrays from the columns of ``timeseries.<fmt>`` (Parquet, CSV or
+        MAT), the rest from ``metrics.json``."""
         import pandas as pd
 
         from ..errors import InputError
@@ -456,7 +459,16 @@ class SimulationResult:
         if "layout" not in doc:
             raise InputError(f"{d}: written by an earlier hfvlab without its layout; simulate it again to load it")
         layout = layout_from_record(doc.pop("layout"))
-        df = pd.read_parquet(d / "timeseries.parquet")
+        doc.pop("units", None)
+        if fmt == "parquet":
+            df = pd.read_parquet(d / "timeseries.parquet")
+        elif fmt == "csv":
+            df = pd.read_csv(d / "timeseries.csv")  # 17 digits: the same doubles
+        else:
+            from scipy.io import loadmat
+
+            m = loadmat(d / "timeseries.mat", simplify_cells=True)
+            df = pd.DataFrame({name: np.atleast_1d(m[key]) for key, name in m["names"].items()})
         names = list(layout.names)
         sig = [f"sig.{n}" if n in names else n for n in SIGNAL_NAMES]  # as to_pandas names them
         return cls._from_record(doc, layout, df["t"].to_numpy(), df[names].to_numpy(), df[sig].to_numpy())
