@@ -347,3 +347,26 @@ def test_every_builtin_plan_shows_as_toml_and_reads_back_the_same_controllers(tm
         got, want = ([c.config.to_mapping() for c in load_plan(p).controllers] for p in (path, pid))
         assert got == want, pid
     assert main(["campaign", "show", "omega-grid-magnitude-v1"]) == 0
+
+
+def test_campaign_list_counts_the_runs_the_committed_tables_hold(capsys):
+    # a plan of variants has samples = patterns x variants (it said "1 samples" for omega-grid-v1's 720 runs)
+    import re
+
+    from hfvlab.campaigns.plan import load_plan
+    from hfvlab.reproduction_record import RECORD_DIR, record_file
+
+    assert main(["campaign", "list"]) == 0
+    listed = {m[1]: (int(m[2]), int(m[3])) for m in re.finditer(r"^(\S+)\s+(\d+) samples\s+(\d+) runs", capsys.readouterr().out,
+                                                               re.M)}  # fmt: skip
+    checked = 0
+    for pid, (samples, runs) in listed.items():
+        f = record_file(load_plan(pid))
+        if f.exists():
+            import pandas as pd
+
+            assert runs == len(pd.read_parquet(f, columns=["sample"])), pid
+            assert samples == pd.read_parquet(f, columns=["sample"])["sample"].nunique(), pid
+            checked += 1
+    assert checked >= 20 and RECORD_DIR.is_dir()
+    assert listed["omega-grid-v1"] == (144, 720)

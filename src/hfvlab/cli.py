@@ -420,10 +420,12 @@ def _register_sim(sub: Any) -> None:
 
 def _cmd_campaign_list(args: argparse.Namespace) -> int:
     from .campaigns.builtin import BUILTIN_PLANS
+    from .campaigns.plan import load_plan
 
-    for pid, make in BUILTIN_PLANS.items():
-        t = make()
-        print(f"{pid:24s} {t.get('samples', 1):4d} samples  {t['description']}")
+    for pid in BUILTIN_PLANS:
+        plan = load_plan(pid)  # the samples as the plan counts them (sign patterns x variants unless given)
+        runs = plan.samples * len(plan.controllers)
+        print(f"{pid:24s} {plan.samples:4d} samples {runs:5d} runs  {plan.description}")
     return 0
 
 
