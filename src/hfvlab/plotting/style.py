@@ -21,7 +21,20 @@ from matplotlib.figure import Figure  # noqa: E402
 
 from ..files import atomic_write  # noqa: E402
 
-__all__ = ["COLORS", "color", "new_figure", "save", "png_base64", "apply_style", "DEG", "FigureSaver"]
+__all__ = [
+    "COLORS",
+    "color",
+    "new_figure",
+    "save",
+    "png_base64",
+    "apply_style",
+    "DEG",
+    "FigureSaver",
+    "run_style",
+    "BOX_STYLE",
+    "LIMIT_STYLE",
+    "REFERENCE_STYLE",
+]
 
 DEG = 180.0 / 3.141592653589793
 
@@ -40,6 +53,11 @@ COLORS = {
 _CYCLE = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf", "#bcbd22"]
 
 _RC: dict[str, Any] = {
+    # one sans-serif face for text and symbols alike, whatever a user's matplotlibrc says
+    "font.family": "sans-serif",
+    "font.sans-serif": ["DejaVu Sans", "Arial", "Helvetica", "Liberation Sans"],
+    "mathtext.fontset": "dejavusans",
+    "mathtext.default": "it",
     "figure.dpi": 100,
     "savefig.dpi": 150,
     "font.size": 9,
@@ -54,6 +72,44 @@ _RC: dict[str, Any] = {
     "axes.spines.top": False,
     "axes.spines.right": False,
 }
+
+
+BOX_STYLE: dict[str, Any] = {"color": "#999999", "ls": ":", "lw": 1.0}
+"""A state's box (constraint bounds): grey, dotted."""
+LIMIT_STYLE: dict[str, Any] = {"color": "#666666", "ls": "-.", "lw": 0.9}
+"""An actuator's limits: darker grey, dash-dot (a box and a limit are told apart in one legend)."""
+REFERENCE_STYLE: dict[str, Any] = {"color": "#555555", "ls": "--", "lw": 1.0}
+"""A reference signal: dark grey, dashed."""
+
+_RUN_STYLES: tuple[tuple[Any, float], ...] = (
+    ("-", 2.4),
+    ((0, (5.0, 2.0)), 1.4),
+    ((0, (6.0, 1.5, 1.5, 1.5)), 1.3),
+    ((0, (1.2, 1.2)), 1.6),
+    ((0, (9.0, 3.0)), 1.0),
+    ((0, (3.0, 1.0, 1.0, 1.0, 1.0, 1.0)), 1.0),
+)
+
+
+def run_style(k: int) -> dict[str, Any]:
+    """Line style and width of the k-th run drawn in a panel (``ls``, ``lw``, for ``Axes.plot``).
+
+    The first run is solid and widest; each later one is narrower and dashed with a pattern of its own, so that a
+    run drawn over an earlier one that it coincides with leaves the earlier one visible along its edges and in its
+    gaps. No pattern is that of a box, a limit or a reference.
+
+    Parameters
+    ----------
+    k : int
+        Position in the drawing order (from 0).
+
+    Returns
+    -------
+    dict
+        ``{"ls": ..., "lw": ...}``.
+    """
+    ls, lw = _RUN_STYLES[k % len(_RUN_STYLES)]
+    return {"ls": ls, "lw": lw}
 
 
 def apply_style() -> None:
@@ -133,10 +189,11 @@ def save(fig: Figure, path_stem: str | Path, formats: tuple[str, ...] = ("png", 
     stem = Path(path_stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     out = []
-    for ext in formats:
-        p = stem.with_suffix(f".{ext}")
-        atomic_write(p, partial(fig.savefig, format=ext, bbox_inches="tight"))
-        out.append(p)
+    with plt.rc_context(_RC):  # type: ignore[arg-type]  # the fonts are resolved when the figure is drawn
+        for ext in formats:
+            p = stem.with_suffix(f".{ext}")
+            atomic_write(p, partial(fig.savefig, format=ext, bbox_inches="tight"))
+            out.append(p)
     return out
 
 
@@ -154,7 +211,8 @@ def png_base64(fig: Figure) -> str:
         ASCII base64 of the PNG bytes.
     """
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", bbox_inches="tight")
+    with plt.rc_context(_RC):  # type: ignore[arg-type]
+        fig.savefig(buf, format="png", bbox_inches="tight")
     return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
