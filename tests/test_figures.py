@@ -1,16 +1,32 @@
 """The figures show what their captions claim: panels lettered, boxes and limits drawn where the scenario puts
-them, the error panels scaled to the runs that flew, early-ended and box-leaving runs marked, zeros said."""
+them, the error panels scaled to the runs that flew, early-ended and box-leaving runs marked, zeros said; and they
+can be read: symbols in mathtext and one sans-serif face, no run hidden under another, no legend entry in the style
+of another, no inset over a trace, the first seconds of a long flight wide enough to see a failure, flips drawn as
+steps, no label over another."""
 
 from __future__ import annotations
 
 import math
+import pickle
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
+from matplotlib.colors import to_rgba
+from matplotlib.text import Text
 
-from hfvlab.plotting.figures import plot_adaptive, plot_indices, plot_inputs, plot_states, plot_tracking
-from hfvlab.plotting.style import DEG, close
+from hfvlab.plotting.figures import (
+    plot_adaptive,
+    plot_failures,
+    plot_indices,
+    plot_inputs,
+    plot_states,
+    plot_tracking,
+    plot_tracking_log,
+)
+from hfvlab.plotting.layout import data_segments, place_inset
+from hfvlab.plotting.style import DEG, close, new_figure, save
 from hfvlab.sim.simulate import simulate
 
 PI = f"{Path(__file__).parent.parent / 'examples' / 'pi_baseline.py'}:PIBaseline"
@@ -33,12 +49,12 @@ def _main_axes(fig):
     )
 
 
-def _hlines(ax):
-    """y of the horizontal dotted lines (boxes and limits)."""
+def _hlines(ax, kind=("box", "actuator limits")):
+    """y of the horizontal lines of boxes and limits."""
     out = set()
     for ln in ax.get_lines():
         y = np.asarray(ln.get_ydata(), dtype=float)
-        if ln.get_linestyle() == ":" and y.size == 2 and y[0] == y[1]:
+        if ln.get_gid() in kind and y.size == 2 and y[0] == y[1]:
             out.add(round(float(y[0]), 9))
     return out
 
@@ -57,7 +73,9 @@ def test_tracking_figure_has_lettered_error_panels_boxes_limits_and_end_markers(
     assert [ax.get_title(loc="left")[:3] for ax in axes] == ["(a)", "(b)", "(c)", "(d)", "(e)", "(f)"]
     c = ok.meta["scenario"]["constraints"]
     assert set(c["V_ft_s"]) <= _hlines(axes[0]) and set(c["h_ft"]) <= _hlines(axes[2])
-    assert {0.05, 1.2} <= _hlines(axes[4]) and {-20.0, 20.0} <= _hlines(axes[5])
+    assert {0.05, 1.2} <= _hlines(axes[4], ("actuator limits",)) and {-20.0, 20.0} <= _hlines(
+        axes[5], ("actuator limits",)
+    )
     # the error panels show the largest error of the runs that flew the horizon, at less than twice its size
     for ax, name in ((axes[1], "e_V"), (axes[3], "e_h")):
         peak = max(float(np.nanmax(np.abs(r[name]))) for r in (ok, flew_on))
@@ -78,11 +96,11 @@ def test_tracking_figure_has_lettered_error_panels_boxes_limits_and_end_markers(
 def test_states_figure_draws_the_boxes_and_the_adaptive_signals_of_the_chosen_run(runs):
     fig = plot_states(runs, adaptive="pca-search")
     axes = _main_axes(fig)
-    assert len(axes) == 10 and axes[9].get_title(loc="left") == "(j) Upsilon^_z of pca-search"
+    assert len(axes) == 10 and axes[9].get_title(loc="left") == r"(j) $\hat\Upsilon_z$ of pca-search"
     c = runs["pca"].meta["scenario"]["constraints"]
     for ax, key in zip(axes[:3], ("gamma_deg", "alpha_deg", "Q_deg_s"), strict=True):
         assert set(c[key]) <= _hlines(ax)
-    assert axes[3].get_ylabel() == "eta1 [-]"
+    assert axes[3].get_ylabel() == r"$\eta_1$ [-]"
     # the first five panels carry a zoom over the first seconds, inside which the run that diverged does not set the scale
     insets = [c for a in axes for c in a.child_axes if c.get_title() == "first 5 s"]
     assert len(insets) == 5
@@ -92,7 +110,7 @@ def test_states_figure_draws_the_boxes_and_the_adaptive_signals_of_the_chosen_ru
     assert hi < 2.5 and lo > 0.5  # ... and does not set its scale: the alpha box is 1 .. 2.2 deg
     omega_legend = [t.get_text() for t in axes[5].get_legend().get_texts()]
     w = runs["pca-search"]["omega1"]
-    assert omega_legend[0] == f"omega1 ({w[0]:.3g} -> {w[-1]:.3g})"
+    assert omega_legend[0] == f"$\\omega_1$ ({w[0]:.3g} \u2192 {w[-1]:.3g})"
     # four lines that may coincide stay apart by their styles
     assert len({ln.get_linestyle() for ln in axes[5].get_lines()}) == 4
     close(fig)
@@ -125,12 +143,13 @@ def test_indices_figure_says_zero_and_units_where_a_log_axis_cannot_draw(runs):
     ours["b"] = {**ours["a"], "MACA_Phi_rate": 0.0, "IAE_V": math.nan}
     fig = plot_indices(ours, ended={"b": "ended at 0.18 s"})
     titles = [ax.get_title() for ax in fig.axes]
-    assert "(a) IAE V~ [ft/s s]" in titles and "(j) MACA de' [deg/s]" in titles
+    assert r"(a) IAE $\tilde V$ [ft/s$\cdot$s]" in titles and r"(j) MACA $\dot\delta_e$ [deg/s]" in titles
     e = [ax for ax in fig.axes if ax.get_title().startswith("(e)")][0]
     assert "= 0" in [t.get_text() for t in e.texts]
     a = [ax for ax in fig.axes if ax.get_title().startswith("(a)")][0]
     assert "n/a" in [t.get_text() for t in a.texts]
-    assert any("b \u2020" == t.get_text() for t in a.get_xticklabels())
+    f = [ax for ax in fig.axes if ax.get_title().startswith("(f)")][0]  # the bars are named under the bottom row
+    assert any("b \u2020" == t.get_text() for t in f.get_xticklabels())
     close(fig)
 
 
@@ -139,7 +158,7 @@ def test_the_figure_saver_writes_what_saving_here_writes(tmp_path):
     for byte, and both formats are there once wait() returns."""
     import numpy as np
 
-    from hfvlab.plotting.style import FigureSaver, new_figure, save
+    from hfvlab.plotting.style import FigureSaver, new_figure
 
     def draw():
         fig, ax = new_figure(2, 1)
@@ -156,3 +175,191 @@ def test_the_figure_saver_writes_what_saving_here_writes(tmp_path):
     saver.wait()
     assert (tmp_path / "there.png").read_bytes() == (tmp_path / "here.png").read_bytes()
     assert (tmp_path / "there.pdf").stat().st_size > 0
+
+
+# ---- readability: what a reader of each figure can see -------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def long_run():
+    """The extension on the paper's case over the whole 400 s (disturbances from 200 s): Fig. 4 f, Fig. 5 b/d/e."""
+    return simulate("paper-repro-v1", "pca-search")
+
+
+_ASCII = re.compile(r"~|\^_|->|\|\||\b(?:Phi|de|omega\w*|Psi\w*|Upsilon\w*|Ups_\w+|gamma|alpha|eta_?\d|[VhNWx]_\w+)\b")
+"""The ASCII stand-ins for symbols (V~, Phi, de, Psi^_x, omega_i, eta1, ...) that a figure must set in mathtext."""
+
+
+def _texts(fig):
+    """Every non-empty text the figure draws (titles, labels, ticks, legends, notes, insets)."""
+    return [t.get_text() for t in fig.findobj(Text) if t.get_visible() and t.get_text().strip()]
+
+
+def _outside_math(text):
+    return re.sub(r"(?<!\\)\$.*?(?<!\\)\$", "", text)
+
+
+def _figures(runs, long_run):
+    case = runs["pca-search"]
+    return {
+        "tracking": plot_tracking(runs),
+        "states": plot_states(runs, adaptive="pca-search"),
+        "adaptive": plot_adaptive(case),
+        "inputs": plot_inputs(runs),
+        "tracking_log": plot_tracking_log({"pca-search": long_run, "pca-repro": long_run}, {"h": 0.1, "V": 0.006}),
+        "failures": plot_failures({"pca": runs["pca"], "cub-repro": runs["cub-repro"]}),
+    }  # fmt: skip
+
+
+def test_every_symbol_of_every_figure_is_set_in_mathtext(runs, long_run):
+    figs = _figures(runs, long_run)
+    for name, fig in figs.items():
+        fig.canvas.draw()  # mathtext that does not parse raises here
+        left = [(t, _ASCII.findall(_outside_math(t))) for t in _texts(fig)]
+        assert not [x for x in left if x[1]], f"{name}: ASCII symbols in {[x for x in left if x[1]]}"
+    tracking = _main_axes(figs["tracking"])
+    assert tracking[4].get_ylabel() == r"$\Phi$ [-]" and tracking[5].get_ylabel() == r"$\delta_e$ [deg]"
+    assert r"$\tilde V$" in tracking[1].get_title(loc="left") and r"$\tilde h$" in tracking[3].get_title(loc="left")
+    states = _main_axes(figs["states"])
+    assert r"$\hat\Psi_x$" in states[7].get_title(loc="left") and r"$\omega_i$" in states[5].get_title(loc="left")
+    assert any(r"$\omega_1$" in t for t in _texts(figs["failures"])) or runs["pca"].failure.channel != "omega1"
+    for fig in figs.values():
+        close(fig)
+
+
+def _legend_styles(leg):
+    """(label, how its handle is drawn) of every entry of legend ``leg``."""
+    out = []
+    for h, t in zip(leg.legend_handles, leg.get_texts(), strict=True):
+        if hasattr(h, "get_marker"):
+            how = (to_rgba(h.get_color(), h.get_alpha()), h._unscaled_dash_pattern, round(h.get_linewidth(), 3),
+                   h.get_marker())  # fmt: skip
+        else:
+            how = (to_rgba(h.get_facecolor()), to_rgba(h.get_edgecolor()), h.get_hatch(), h.get_linestyle())
+        out.append((t.get_text(), how))
+    return out
+
+
+def test_no_two_entries_of_a_legend_share_a_style(runs, long_run):
+    """Each entry of a legend is drawn as no other one of it: a box and an actuator's limits in particular."""
+    figs = _figures(runs, long_run)
+    for name, fig in figs.items():
+        for leg in fig.legends + [ax.get_legend() for ax in fig.axes if ax.get_legend()]:
+            by_style: dict = {}
+            for label, how in _legend_styles(leg):
+                by_style.setdefault(how, set()).add(label)
+            assert all(len(v) == 1 for v in by_style.values()), (
+                f"{name}: {[v for v in by_style.values() if len(v) > 1]}"
+            )
+    labels = dict(_legend_styles(figs["tracking"].legends[0]))
+    assert labels["box"] != labels["actuator limits"]
+    for fig in figs.values():
+        close(fig)
+
+
+def _pixels_of(fig, ax, rgb, tol=40):
+    """Pixels of ``ax`` (its insets left out) within ``tol`` of colour ``rgb``."""
+    fig.canvas.draw()
+    img = np.asarray(fig.canvas.buffer_rgba())[:, :, :3].astype(int)
+    height = img.shape[0]
+    mask = np.zeros(img.shape[:2], dtype=bool)
+    b = ax.get_window_extent()
+    mask[int(height - b.y1) : int(height - b.y0), int(b.x0) : int(b.x1)] = True
+    for ins in ax.child_axes:
+        c = ins.get_tightbbox()
+        mask[max(0, int(height - c.y1)) : int(height - c.y0), max(0, int(c.x0)) : int(c.x1)] = False
+    near = np.abs(img - np.array(rgb)).sum(axis=2) < tol
+    return int((near & mask).sum())
+
+
+def test_a_run_drawn_over_one_it_coincides_with_leaves_it_visible(runs):
+    """The worst case of Fig. 4 a/c/e and Fig. 5 a: the same flight under two labels. The first run drawn keeps at
+    least 15 % of the pixels it has alone in every panel (the reference, drawn over both, takes its share)."""
+    res = runs["pca-search"]
+    blue = tuple(int(255 * v) for v in to_rgba("#1f77b4")[:3])  # pca-repro's colour
+    for plot, panels in ((plot_tracking, (0, 2, 4)), (plot_states, (0,))):
+        alone = plot({"pca-repro": res})
+        both = plot({"pca-repro": res, "pca-search": res})
+        for k in panels:
+            n_alone = _pixels_of(alone, _main_axes(alone)[k], blue)
+            n_both = _pixels_of(both, _main_axes(both)[k], blue)
+            assert n_alone > 200 and n_both >= 0.15 * n_alone, (plot.__name__, k, n_alone, n_both)
+        close(alone)
+        close(both)
+
+
+def _inset_overlaps(fig, after_s=None):
+    """(panel title, inset title, segments of the panel's traces under the inset's footprint: its axes, tick labels
+    and title), for every inset of the figure; only the traces from ``after_s`` on if given."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    out = []
+    for ax in fig.axes:
+        for ins in ax.child_axes:
+            seg = data_segments(ax)
+            if after_s is not None:
+                t0 = (ax.transData + ax.transAxes.inverted()).transform([(after_s, 0.0)])[0, 0]
+                seg = seg[seg[:, 0] >= t0]
+            fp = ins.get_tightbbox(renderer).transformed(ax.transAxes.inverted())
+            hit = (seg[:, 1] >= fp.x0) & (seg[:, 0] <= fp.x1) & (seg[:, 3] >= fp.y0) & (seg[:, 2] <= fp.y1) & (
+                seg[:, 3] >= 0) & (seg[:, 2] <= 1)  # fmt: skip
+            out.append((ax.get_title(loc="left"), ins.get_title(), int(hit.sum())))
+    return out
+
+
+def test_no_inset_covers_a_trace(runs, long_run):
+    """Fig. 4 (f), Fig. 5 (b), (d), (e) of the 400 s extension, where the insets sat on the traces after 200 s: no
+    inset's footprint (its axes, tick labels and title) lies over a trace of its panel, after 200 s or at all; the
+    same for the 30 s runs of four configurations, one of them diverging."""
+    for fig in (plot_tracking({"pca-search": long_run}), plot_states({"pca-search": long_run}),
+                plot_inputs({"pca-search": long_run})):  # fmt: skip
+        over = _inset_overlaps(fig, after_s=200.0)
+        assert len(over) >= 4 and not [o for o in over if o[2]], over
+        assert not [o for o in _inset_overlaps(fig) if o[2]]
+        close(fig)
+    for fig in (plot_tracking(runs), plot_states(runs, adaptive="pca-search"), plot_inputs(runs)):
+        over = _inset_overlaps(fig)
+        assert len(over) >= 4 and not [o for o in over if o[2]], over
+        close(fig)
+
+
+def test_an_inset_moves_off_the_data_or_makes_room():
+    fig, ax = new_figure(1, 1)
+    a = ax[0, 0]
+    t = np.linspace(0.0, 10.0, 500)
+    a.plot(t, np.full_like(t, 0.8))  # the upper half is taken: the inset goes below
+    a.set_ylim(0.0, 1.0)
+
+    def draw(ins):
+        ins.plot([0, 1], [0, 1])
+        ins.set_title("zoom", fontsize=6)
+
+    ins = place_inset(a, draw, (0.55, 0.55, 0.4, 0.35))
+    assert ins.get_position().y1 < a.get_position().y0 + 0.5 * a.get_position().height
+    a.plot(t, np.full_like(t, 0.2))  # both halves taken: the y range widens and the inset takes the freed part
+    ins2 = place_inset(a, draw, (0.55, 0.55, 0.4, 0.35))
+    lo, hi = a.get_ylim()
+    assert hi - lo > 1.0
+    fig.canvas.draw()
+    fp = ins2.get_tightbbox().transformed(a.transAxes.inverted())
+    seg = data_segments(a)
+    assert not ((seg[:, 3] >= fp.y0) & (seg[:, 2] <= fp.y1) & (seg[:, 1] >= fp.x0)).any()
+    close(fig)
+
+
+def test_the_first_seconds_of_a_long_flight_are_wide_enough_to_see_a_failure(runs):
+    """cub-repro diverges at 1.0 s of a 30 s flight: the first 2 s take an eighth of the panel's width, and its end
+    is drawn a twentieth of the width from t = 0, not on it; after the stretched 2 s the axis is linear; the figure still pickles (the report renders it elsewhere)."""
+    fig = plot_tracking(runs)
+    a = _main_axes(fig)[0]
+    to_px = a.transData.transform
+    width = a.get_window_extent().width
+    (x_end,) = [x for x, c in _markers(a, "x") if to_rgba(c) == to_rgba("#2ca02c")]
+    assert x_end == pytest.approx(runs["cub-repro"].t[np.isfinite(runs["cub-repro"]["V"])][-1])
+    assert (to_px([(2.0, 0.0)])[0, 0] - to_px([(0.0, 0.0)])[0, 0]) > 0.11 * width  # 2 s of 30: 7 % unstretched
+    assert (to_px([(x_end, 0.0)])[0, 0] - to_px([(0.0, 0.0)])[0, 0]) > 0.05 * width
+    p10, p20, p30 = (to_px([(t, 0.0)])[0, 0] for t in (10.0, 20.0, 30.0))
+    assert p20 - p10 == pytest.approx(p30 - p20, rel=1e-9)
+    assert "stretched" in a.figure.axes[4].get_xlabel()
+    pickle.loads(pickle.dumps(fig))
+    close(fig)

@@ -11,11 +11,18 @@ never calls ``plt.show()``. Results are passed as ``{label: SimulationResult}`` 
 - :func:`plot_indices`: Fig. 6, the Table I indices as grouped bars (ours and the paper's);
 - :func:`plot_nussbaum_cases`: Fig. 7, omega_i and N_i for Cases 1 and 2;
 - :func:`plot_failures`: what left which box, and when, normalised by the box.
+
+Symbols are set in matplotlib's mathtext (:data:`SYMBOLS`). Runs are told apart by colour and by line style
+(:func:`hfvlab.plotting.style.run_style`), so that a run drawn over another that it coincides with leaves it
+visible; a box, an actuator's limits and a reference each have a style of their own. The first seconds of a long
+flight are stretched (:func:`hfvlab.plotting.layout.stretch_start`) and the insets sit off the data
+(:func:`hfvlab.plotting.layout.place_inset`).
 """
 
 from __future__ import annotations
 
 import math
+import re
 import textwrap
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -24,7 +31,8 @@ import numpy as np
 
 from ..metrics import METRIC_KEYS
 from ..sim.result import SimulationResult
-from .style import COLORS, DEG, color, new_figure
+from .layout import place_inset, stretch_start, stretch_used
+from .style import BOX_STYLE, COLORS, DEG, LIMIT_STYLE, REFERENCE_STYLE, color, new_figure, run_style
 
 __all__ = [
     "plot_tracking",
@@ -35,9 +43,29 @@ __all__ = [
     "plot_indices",
     "plot_nussbaum_cases",
     "plot_failures",
+    "SYMBOLS",
 ]
 
+SYMBOLS = {"V": r"$V$", "h": r"$h$", "gamma": r"$\gamma$", "alpha": r"$\alpha$", "Q": r"$Q$", "eta1": r"$\eta_1$",
+           "eta2": r"$\eta_2$", "Phi": r"$\Phi$", "de": r"$\delta_e$"}  # fmt: skip
+"""The mathtext symbol of each signal drawn."""
+
+_SUB = {"V": "V", "h": "h", "gamma": r"\gamma", "alpha": r"\alpha", "Q": "Q"}  # a channel as a subscript
+
 _BOX_STATES = (("gamma", "deg", DEG), ("alpha", "deg", DEG), ("Q", "deg/s", DEG))
+
+_WORDS = ((re.compile(r"\bomega(\d)\b"), r"$\\omega_\1$"), (re.compile(r"\bomega\b"), r"$\\omega$"),
+          (re.compile(r"\beta(\d)\b"), r"$\\eta_\1$"), (re.compile(r"\balpha\b"), r"$\\alpha$"),
+          (re.compile(r"\bgamma\b"), r"$\\gamma$"), (re.compile(r"\bPhi\b"), r"$\\Phi$"),
+          (re.compile(r"\bde\b"), r"$\\delta_e$"))  # fmt: skip
+
+
+def math_words(text: str) -> str:
+    """``text`` (a failure message, say) with the signals' ASCII names set as mathtext: alpha -> $\\alpha$, ..."""
+    text = text.replace("$", r"\$")
+    for pattern, symbol in _WORDS:
+        text = pattern.sub(symbol, text)
+    return text
 
 
 def _box(res: SimulationResult, name: str) -> tuple[float, float]:
@@ -65,40 +93,53 @@ def _flew(res: SimulationResult) -> bool:
     return bool(res.t.size) and res.t_end_s >= float(res.meta["horizon_s"]) - 1e-9
 
 
-def _limits(ax: Any, pairs: Sequence[tuple[float, float]], label: str) -> None:
-    """Dotted lines at a box's or an actuator's limits (the legend names the kind once)."""
+def _limits(ax: Any, pairs: Sequence[tuple[float, float]], kind: str) -> None:
+    """Lines at a box's (``kind="box"``) or an actuator's (``"actuator limits"``) limits, each kind in its own
+    style; the legend names the kind once."""
+    style = BOX_STYLE if kind == "box" else LIMIT_STYLE
     for k, (lo, hi) in enumerate(pairs):
         for b in (lo, hi):
-            ax.axhline(b, color=COLORS["bound"], ls=":", lw=1, label=label if k == 0 and b == lo else None)
+            ax.axhline(b, **style, gid=kind, label=kind if k == 0 and b == lo else None)
 
 
-def _zoom(ax: Any, series: Sequence[tuple[np.ndarray, np.ndarray, str, str, bool]], t0: float, t1: float, title: str,
-          where: tuple[float, float, float, float] = (0.58, 0.12, 0.4, 0.42),
-          bounds: Sequence[float] = ()) -> Any:  # fmt: skip
-    """An inset of ``ax`` over t0 <= t <= t1 of (t, y, colour, style, sets_scale) series.
+Series = tuple[np.ndarray, np.ndarray, str, dict[str, Any], bool]
+"""One trace of an inset: (t, y, colour, line style of :func:`run_style`, whether it sets the inset's y range)."""
 
-    Its y range covers the series marked ``sets_scale`` (the runs that flew; a diverging run leaves the view)
-    and the ``bounds``.
+
+def _zoom(ax: Any, series: Sequence[Series], t0: float, t1: float, title: str,
+          where: tuple[float, float, float, float] = (0.58, 0.12, 0.4, 0.42), bounds: Sequence[float] = (),
+          bound_kind: str = "box") -> Any:  # fmt: skip
+    """An inset of ``ax`` over t0 <= t <= t1 of ``series``, at ``where`` or wherever it covers no trace of ``ax``.
+
+    Its y range covers the series marked to set the scale (the runs that flew; a diverging run leaves the view)
+    and the ``bounds`` (drawn in the style of ``bound_kind``).
     """
-    ins = ax.inset_axes(where)
     lo, hi = math.inf, -math.inf
-    for t, y, c, ls, scales in series:
+    for t, y, _, _, scales in series:
         m = (t >= t0) & (t <= t1) & np.isfinite(y)
-        if np.any(m):
-            ins.plot(t[m], y[m], ls, color=c, lw=0.9)
-            if scales:
-                lo, hi = min(lo, float(y[m].min())), max(hi, float(y[m].max()))
+        if scales and np.any(m):
+            lo, hi = min(lo, float(y[m].min())), max(hi, float(y[m].max()))
     for b in bounds:
-        ins.axhline(b, color=COLORS["bound"], ls=":", lw=0.8)
         lo, hi = min(lo, b), max(hi, b)
-    if math.isfinite(lo) and math.isfinite(hi):
-        pad = 0.08 * max(hi - lo, 1e-9 * max(1.0, abs(hi)))
-        ins.set_ylim(lo - pad, hi + pad)
-    ins.set_xlim(t0, t1)
-    ins.tick_params(labelsize=6)
-    ins.set_title(title, fontsize=6, pad=2)
-    ins.grid(alpha=0.3)
-    return ins
+    style = BOX_STYLE if bound_kind == "box" else LIMIT_STYLE
+
+    def draw(ins: Any) -> None:
+        for t, y, c, st, _ in series:
+            m = (t >= t0) & (t <= t1) & np.isfinite(y)
+            if np.any(m):
+                ins.plot(t[m], y[m], color=c, ls=st.get("ls", "-"), lw=0.6 * st.get("lw", 1.5),
+                         drawstyle=st.get("drawstyle", "default"))  # fmt: skip
+        for b in bounds:
+            ins.axhline(b, **{**style, "lw": 0.8}, gid=bound_kind)
+        if math.isfinite(lo) and math.isfinite(hi):
+            pad = 0.08 * max(hi - lo, 1e-9 * max(1.0, abs(hi)))
+            ins.set_ylim(lo - pad, hi + pad)
+        ins.set_xlim(t0, t1)
+        ins.tick_params(labelsize=6)
+        ins.set_title(title, fontsize=6, pad=2)
+        ins.grid(alpha=0.3)
+
+    return place_inset(ax, draw, where)
 
 
 def _marker_handles(results: Mapping[str, SimulationResult]) -> list[Any]:
@@ -126,7 +167,7 @@ def _legend_below(fig: Any, sources: Sequence[Any], results: Mapping[str, Simula
     marks = _marker_handles(results)
     fig.tight_layout(rect=(0, bottom, 1, 1))
     fig.legend(handles + marks, labels + [m.get_label() for m in marks], loc="lower center",
-               ncol=min(ncol, len(labels) + len(marks)), fontsize=7, frameon=False)  # fmt: skip
+               ncol=min(ncol, len(labels) + len(marks)), fontsize=7, frameon=False, handlelength=3.0)  # fmt: skip
 
 
 def _zooms_useful(lengths: Sequence[float], zoom_s: float) -> bool:
@@ -138,15 +179,25 @@ def _letter(ax: Any, letter: str, text: str) -> None:
     ax.set_title(f"({letter}) {text}", loc="left", fontsize=8)
 
 
+def _time_axes(axes: Sequence[Any], results: Mapping[str, SimulationResult], stretch_s: float | None) -> str:
+    """Stretch the first ``stretch_s`` seconds of ``axes`` if the longest run is long; the x label to use."""
+    t_end = max((float(r.t[-1]) for r in results.values() if r.t.size), default=0.0)
+    if stretch_s is not None and stretch_used(t_end, stretch_s):
+        stretch_start(axes, t_end, float(stretch_s))
+        return f"t [s] (shaded: the first {stretch_s:g} s, stretched)"
+    return "t [s]"
+
+
 def plot_tracking(results: Mapping[str, SimulationResult], axes: Sequence[Any] | None = None,
-                  zoom_s: float | None = 5.0) -> Any:  # fmt: skip
+                  zoom_s: float | None = 5.0, stretch_s: float | None = 2.0) -> Any:  # fmt: skip
     """Fig. 4: V and h with their references and boxes, their tracking errors, and the applied inputs with their limits.
 
     Panels: (a) V, V_r and the V box; (b) V~ = V - V_r; (c) h, h_r and the h box; (d) h~ = h - h_r; (e) Phi and
     (f) de, applied (after faults and saturation), with the actuator limits. The error panels are scaled to the
     runs that flew the horizon (a run that diverges leaves the view; its end is marked with an ``x``) and carry an
     inset over the second half of the flight, where the residual is; (a), (c), (e), (f) carry an inset over the
-    first ``zoom_s`` seconds, where the runs that fail end.
+    first ``zoom_s`` seconds, where the runs that fail end. Every inset sits where it covers no trace. The first
+    ``stretch_s`` seconds of a long flight take a share of the width of their own (shaded).
 
     Parameters
     ----------
@@ -156,6 +207,9 @@ def plot_tracking(results: Mapping[str, SimulationResult], axes: Sequence[Any] |
         Axes for (a)-(f) (default: a new 3 x 2 figure).
     zoom_s : float, optional
         Length [s] of the early insets; None or 0 for none.
+    stretch_s : float, optional
+        Length [s] of the stretched start of the time axis (when the longest run is more than ten times as long);
+        None for a plain linear axis.
 
     Returns
     -------
@@ -168,21 +222,20 @@ def plot_tracking(results: Mapping[str, SimulationResult], axes: Sequence[Any] |
     first = next(iter(results.values()))
     T = float(first.meta["horizon_s"])
     act = first.meta["scenario"].get("actuators", {})
-    ref = COLORS["reference"]
     flown = [r for r in results.values() if _flew(r)] or list(results.values())
-    panels = ((axes[0], "V", 1.0, "V [ft/s]"), (axes[2], "h", 1.0, "h [ft]"), (axes[4], "Phi", 1.0, "Phi [-]"),
-              (axes[5], "de", DEG, "de [deg]"))  # fmt: skip
+    panels = ((axes[0], "V", 1.0, "ft/s"), (axes[2], "h", 1.0, "ft"), (axes[4], "Phi", 1.0, "-"),
+              (axes[5], "de", DEG, "deg"))  # fmt: skip
     for k, (label, res) in enumerate(results.items()):
-        c = color(label, k)
+        c, st = color(label, k), run_style(k)
         for ax, name, scale, _ in panels:
             y = res[name] * scale
-            ax.plot(res.t, y, color=c, label=f"{label} ({how_it_ended(res)})" if name == "V" else None)
+            ax.plot(res.t, y, color=c, **st, label=f"{label} ({how_it_ended(res)})" if name == "V" else None)
             _end_marker(ax, res, y, c)
         for ax, name in ((axes[1], "e_V"), (axes[3], "e_h")):
-            ax.plot(res.t, res[name], color=c)
+            ax.plot(res.t, res[name], color=c, **st)
             _end_marker(ax, res, res[name], c)
     for ax, name in ((axes[0], "V"), (axes[2], "h")):
-        ax.plot(first.t, first[f"{name}_r"], "--", color=ref, lw=1, label="reference" if name == "V" else None)
+        ax.plot(first.t, first[f"{name}_r"], **REFERENCE_STYLE, label="reference" if name == "V" else None)
         lo, hi = _box(first, name)
         _limits(ax, [(lo, hi)], "box")
         ax.set_ylim(lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo))
@@ -191,60 +244,60 @@ def plot_tracking(results: Mapping[str, SimulationResult], axes: Sequence[Any] |
     if "de_deg" in act:
         _limits(axes[5], [tuple(act["de_deg"])], "actuator limits")
     for ax, name in ((axes[1], "e_V"), (axes[3], "e_h")):
-        ax.axhline(0.0, color=ref, lw=0.8)
+        ax.axhline(0.0, color=REFERENCE_STYLE["color"], lw=0.8, gid="zero")
         y = np.concatenate([np.abs(r[name][np.isfinite(r[name])]) for r in flown] + [np.zeros(1)])
         top = max(float(y.max()), 1e-9) * 1.15
         ax.set_ylim(-top, top)
-        tail = [(r.t, r[name], color(lab, k), "-", True) for k, (lab, r) in enumerate(results.items()) if _flew(r)]
+    xlabel = _time_axes(axes, results, stretch_s)
+    for ax, name in ((axes[1], "e_V"), (axes[3], "e_h")):
+        tail = [(r.t, r[name], color(lab, k), run_style(k), True) for k, (lab, r) in enumerate(results.items())
+                if _flew(r)]  # fmt: skip
         if tail:
-            _zoom(ax, tail, T / 2, T, f"{T / 2:g}-{T:g} s", where=(0.55, 0.6, 0.43, 0.36))
+            _zoom(ax, tail, T / 2, T, f"{T / 2:g}-{T:g} s", where=(0.55, 0.63, 0.43, 0.3))
     if zoom_s and _zooms_useful([float(r.t[-1]) for r in results.values() if r.t.size], zoom_s):
         for ax, name, scale, _ in panels:
-            series = [(r.t, r[name] * scale, color(lab, k), "-", True) for k, (lab, r) in enumerate(results.items())]
+            series: list[Series] = [(r.t, r[name] * scale, color(lab, k), run_style(k), True)
+                                    for k, (lab, r) in enumerate(results.items())]  # fmt: skip
             if name in ("V", "h"):
-                series.append((first.t, first[f"{name}_r"], ref, "--", True))
-            bounds: tuple[float, ...] = ()
-            if name == "Phi" and "Phi" in act:
-                bounds = tuple(act["Phi"])
-            elif name == "de" and "de_deg" in act:
-                bounds = tuple(act["de_deg"])
-            _zoom(ax, series, 0.0, float(zoom_s), f"first {zoom_s:g} s", bounds=bounds,
+                series.append((first.t, first[f"{name}_r"], REFERENCE_STYLE["color"], {"ls": "--", "lw": 1.5}, True))
+            key = {"Phi": "Phi", "de": "de_deg"}.get(name, "")
+            bounds = tuple(act[key]) if key in act else ()
+            _zoom(ax, series, 0.0, float(zoom_s), f"first {zoom_s:g} s", bounds=bounds, bound_kind="actuator limits",
                   where=(0.58, 0.1, 0.4, 0.42) if name in ("V", "h") else (0.58, 0.5, 0.4, 0.42))  # fmt: skip
-    for ax, (_, _, _, ylabel) in zip((axes[0], axes[2], axes[4], axes[5]), panels, strict=True):
-        ax.set_ylabel(ylabel)
-    axes[1].set_ylabel("V - V_r [ft/s]")
-    axes[3].set_ylabel("h - h_r [ft]")
-    for ax, letter, text in zip(axes, "abcdef", ("velocity V and its reference", "velocity tracking error V~",
-                                                 "altitude h and its reference", "altitude tracking error h~",
-                                                 "fuel equivalence ratio Phi (applied)", "elevator de (applied)"),
-                                strict=True):  # fmt: skip
+    for ax, name, _, unit in panels:
+        ax.set_ylabel(f"{SYMBOLS[name]} [{unit}]")
+    axes[1].set_ylabel(r"$\tilde V = V - V_r$ [ft/s]")
+    axes[3].set_ylabel(r"$\tilde h = h - h_r$ [ft]")
+    for ax, letter, text in zip(axes, "abcdef", (r"velocity $V$ and its reference", r"velocity tracking error $\tilde V$",
+                                                 r"altitude $h$ and its reference", r"altitude tracking error $\tilde h$",
+                                                 r"fuel equivalence ratio $\Phi$ (applied)",
+                                                 r"elevator deflection $\delta_e$ (applied)"), strict=True):  # fmt: skip
         _letter(ax, letter, text)
     for ax in axes[4:]:
-        ax.set_xlabel("t [s]")
+        ax.set_xlabel(xlabel)
     _legend_below(fig, (axes[0], axes[4]), results, ncol=4, bottom=0.06)
     return fig
 
 
-def _draw_box_states(axes: Sequence[Any], results: Mapping[str, SimulationResult], zoom_s: float | None) -> None:
-    """gamma, alpha, Q with their boxes, eta_1, eta_2 (Fig. 5 a-e), each with an inset over the first seconds."""
+def _draw_box_states(axes: Sequence[Any], results: Mapping[str, SimulationResult]) -> list[list[Series]]:
+    """gamma, alpha, Q with their boxes, eta_1, eta_2 (Fig. 5 a-e); returns each panel's series for its inset."""
     first = next(iter(results.values()))
     units = dict(zip(first.layout.names, first.layout.units, strict=False))
     rows = [(n, u, k) for n, u, k in _BOX_STATES] + [(n, units.get(n, "-"), 1.0) for n in ("eta1", "eta2")]
+    out = []
     for ax, (name, unit, scale) in zip(axes, rows, strict=True):
-        series = []
+        series: list[Series] = []
         for k, (label, res) in enumerate(results.items()):
             if name not in res.layout.names:
                 continue
-            c = color(label, k)
+            c, st = color(label, k), run_style(k)
             y = res[name] * scale
-            ax.plot(res.t, y, color=c, label=label)
+            ax.plot(res.t, y, color=c, **st, label=label)
             _end_marker(ax, res, y, c)
-            series.append((res.t, y, c, "-", _flew(res)))
-        ax.set_ylabel(f"{name} [{unit}]")
-        bounds: tuple[float, ...] = ()
+            series.append((res.t, y, c, st, _flew(res)))
+        ax.set_ylabel(f"{SYMBOLS[name]} [{unit}]")
         if name in ("gamma", "alpha", "Q"):
             lo, hi = _box(first, name)
-            bounds = (lo, hi)
             _limits(ax, [(lo, hi)], "box")
             w = hi - lo
             ax.set_ylim(lo - 0.6 * w, hi + 0.6 * w)  # diverging runs leave the view (their end is marked)
@@ -254,43 +307,59 @@ def _draw_box_states(axes: Sequence[Any], results: Mapping[str, SimulationResult
             if y.size:
                 span = max(float(np.ptp(y)), 1e-6)
                 ax.set_ylim(float(y.min()) - 0.5 * span, float(y.max()) + 0.5 * span)
-        if zoom_s and series and _zooms_useful([float(t[-1]) for t, *_ in series if t.size], zoom_s):
-            _zoom(ax, series, 0.0, float(zoom_s), f"first {zoom_s:g} s", bounds=bounds, where=(0.58, 0.55, 0.4, 0.4))
+        out.append(series)
+    return out
+
+
+def _zoom_box_states(axes: Sequence[Any], first: SimulationResult, series: Sequence[Sequence[Series]],
+                     zoom_s: float | None) -> None:  # fmt: skip
+    """The insets of Fig. 5 (a)-(e) over the first ``zoom_s`` seconds (the paper's zooms), with the boxes."""
+    for ax, name, ser in zip(axes, ("gamma", "alpha", "Q", "eta1", "eta2"), series, strict=True):
+        if zoom_s and ser and _zooms_useful([float(t[-1]) for t, *_ in ser if t.size], zoom_s):
+            bounds = _box(first, name) if name in ("gamma", "alpha", "Q") else ()
+            _zoom(ax, ser, 0.0, float(zoom_s), f"first {zoom_s:g} s", bounds=bounds, where=(0.58, 0.55, 0.4, 0.36))
 
 
 _STYLES = ("-", "--", "-.", ":")
+
+_ADAPTIVE = (r"$\omega_i$", r"$N_i$", r"$\hat\Psi_x$", r"$\|\hat W_x\|$", r"$\hat\Upsilon_z$")
+"""The symbols of Fig. 5 (f)-(j)."""
 
 
 def _draw_adaptive(axes: Sequence[Any], res: SimulationResult, label: str) -> None:
     """omega_i, N_i, Psi^_x, ||W^_x||, Upsilon^_z of one run of the built-in family (Fig. 5 f-j).
 
     Lines that lie on top of each other stay apart by their styles (solid, dashed, dash-dot, dotted), and each
-    legend entry gives the signal's first and last value.
+    legend entry gives the signal's first and last value. omega_i and N_i are drawn as steps: a flip of the sign
+    search is a jump, not a ramp between two samples.
     """
 
-    def draw(ax: Any, y: np.ndarray, name: str, k: int) -> None:
+    def draw(ax: Any, y: np.ndarray, name: str, k: int, steps: bool = False) -> None:
         fin = y[np.isfinite(y)]
-        span = f" ({fin[0]:.3g} -> {fin[-1]:.3g})" if fin.size else ""
-        ax.plot(res.t, y, _STYLES[k % 4], color=f"C{k}", lw=1.6 - 0.25 * (k % 4), label=f"{name}{span}")
+        span = f" ({fin[0]:.3g} \u2192 {fin[-1]:.3g})" if fin.size else ""
+        ax.plot(res.t, y, _STYLES[k % 4], color=f"C{k}", lw=1.6 - 0.25 * (k % 4), label=f"{name}{span}",
+                drawstyle="steps-post" if steps else "default")  # fmt: skip
 
     for i in range(1, 5):
-        draw(axes[0], res[f"omega{i}"], f"omega{i}", i - 1)
-        draw(axes[1], res[f"N{i}"], f"N{i}", i - 1)
+        draw(axes[0], res[f"omega{i}"], rf"$\omega_{i}$", i - 1, steps=True)
+        draw(axes[1], res[f"N{i}"], rf"$N_{i}$", i - 1, steps=True)
     for k, ch in enumerate(("V", "h", "gamma", "alpha", "Q")):
-        draw(axes[2], res[f"Psi_{ch}"], f"Psi_{ch}", k)
-        draw(axes[3], res.W_norm(ch), f"|W_{ch}|", k)
+        draw(axes[2], res[f"Psi_{ch}"], rf"$\hat\Psi_{{{_SUB[ch]}}}$", k)
+        draw(axes[3], res.W_norm(ch), rf"$\|\hat W_{{{_SUB[ch]}}}\|$", k)
     for k, z in enumerate(("gamma", "alpha", "Q")):
-        draw(axes[4], res[f"Ups_{z}"], f"Ups_{z}", k)
-    for ax, name in zip(axes, ("omega_i [-]", "N_i [-]", "Psi^_x [-]", "||W^_x|| [-]", "Upsilon^_z [-]"), strict=True):
-        ax.set_ylabel(name)
+        draw(axes[4], res[f"Ups_{z}"], rf"$\hat\Upsilon_{{{_SUB[z]}}}$", k)
+    for ax, name in zip(axes, _ADAPTIVE, strict=True):
+        ax.set_ylabel(f"{name} [-]")
         ax.legend(fontsize=6, ncol=2, loc="best")
 
 
 def plot_states(results: Mapping[str, SimulationResult], adaptive: str | None = None,
-                axes: Sequence[Any] | None = None, zoom_s: float | None = 5.0) -> Any:  # fmt: skip
+                axes: Sequence[Any] | None = None, zoom_s: float | None = 5.0,
+                stretch_s: float | None = 2.0) -> Any:  # fmt: skip
     """Fig. 5: (a)-(e) gamma, alpha, Q with their bounds, eta_1, eta_2 of every run, each with an inset over the
-    first ``zoom_s`` seconds (the paper's zooms); (f)-(j) omega_i, N_i, Psi^_x, ||W^_x||, Upsilon^_z of the run
-    ``adaptive`` (default: the first, if it is of the built-in family; else (a)-(e) only).
+    first ``zoom_s`` seconds (the paper's zooms, placed where they cover no trace); (f)-(j) omega_i, N_i, Psi^_x,
+    ||W^_x||, Upsilon^_z of the run ``adaptive`` (default: the first, if it is of the built-in family; else (a)-(e)
+    only). The first ``stretch_s`` seconds of a long flight take a share of the width of their own (shaded).
 
     Parameters
     ----------
@@ -302,6 +371,8 @@ def plot_states(results: Mapping[str, SimulationResult], adaptive: str | None = 
         Axes for (a)-(j) (default: a new figure).
     zoom_s : float, optional
         Length [s] of the insets; None or 0 for none.
+    stretch_s : float, optional
+        Length [s] of the stretched start of the time axis; None for a plain linear axis.
 
     Returns
     -------
@@ -318,16 +389,18 @@ def plot_states(results: Mapping[str, SimulationResult], adaptive: str | None = 
             fig, ax = new_figure(5, 1, width=7.5, height=2.0, sharex=True)
             axes = list(ax[:, 0])
     fig = axes[0].figure
-    _draw_box_states(axes[:5], results, zoom_s)
-    texts = ["flight path angle gamma", "angle of attack alpha", "pitch rate Q", "flexible state eta_1",
-             "flexible state eta_2"]  # fmt: skip
+    series = _draw_box_states(axes[:5], results)
+    texts = [r"flight path angle $\gamma$", r"angle of attack $\alpha$", r"pitch rate $Q$",
+             r"flexible state $\eta_1$", r"flexible state $\eta_2$"]  # fmt: skip
     if with_adaptive and len(axes) >= 10:
         _draw_adaptive(axes[5:10], results[who], who)
-        texts += [f"{n} of {who}" for n in ("omega_i", "N_i", "Psi^_x", "||W^_x||", "Upsilon^_z")]
+        texts += [f"{n} of {who}" for n in _ADAPTIVE]
+    xlabel = _time_axes(axes, results, stretch_s)
+    _zoom_box_states(axes[:5], next(iter(results.values())), series, zoom_s)
     for ax, letter, text in zip(axes, "abcdefghij", texts, strict=False):
         _letter(ax, letter, text)
     for ax in (axes[4], axes[-1]):
-        ax.set_xlabel("t [s]")
+        ax.set_xlabel(xlabel)
     _legend_below(fig, (axes[0],), results, ncol=6, bottom=0.04)
     return fig
 
@@ -356,7 +429,7 @@ def plot_adaptive(res: SimulationResult, label: str = "") -> Any:
     fig, ax = new_figure(5, 1, width=7.5, height=1.9, sharex=True)
     axes = list(ax[:, 0])
     _draw_adaptive(axes, res, label)
-    for a, letter, text in zip(axes, "abcde", ("omega_i", "N_i", "Psi^_x", "||W^_x||", "Upsilon^_z"), strict=True):
+    for a, letter, text in zip(axes, "abcde", _ADAPTIVE, strict=True):
         _letter(a, letter, f"{text} of {label}")
         a.set_xscale("symlog", linthresh=1.0)
     axes[-1].set_xlabel("t [s] (symmetric log: linear below 1 s)")
@@ -364,10 +437,12 @@ def plot_adaptive(res: SimulationResult, label: str = "") -> Any:
     return fig
 
 
-def plot_inputs(results: Mapping[str, SimulationResult], zoom_s: float | None = 2.0) -> Any:
+def plot_inputs(results: Mapping[str, SimulationResult], zoom_s: float | None = 2.0,
+                stretch_s: float | None = 2.0) -> Any:  # fmt: skip
     """The inputs: (a) Phi and (b) de as commanded (thin) and applied (after faults and saturation, thick) with the
     actuator limits (a command far beyond them leaves the view), (c) Phi' and (d) de' of the applied inputs;
-    insets over the first ``zoom_s`` seconds.
+    insets over the first ``zoom_s`` seconds, placed where they cover no trace; the first ``stretch_s`` seconds of
+    a long flight stretched.
 
     Parameters
     ----------
@@ -375,6 +450,8 @@ def plot_inputs(results: Mapping[str, SimulationResult], zoom_s: float | None = 
         Runs by label, in drawing order.
     zoom_s : float, optional
         Length [s] of the insets; None or 0 for none.
+    stretch_s : float, optional
+        Length [s] of the stretched start of the time axis; None for a plain linear axis.
 
     Returns
     -------
@@ -384,48 +461,52 @@ def plot_inputs(results: Mapping[str, SimulationResult], zoom_s: float | None = 
     axes = [ax[0, 0], ax[0, 1], ax[1, 0], ax[1, 1]]
     first = next(iter(results.values()))
     act = first.meta["scenario"].get("actuators", {})
-    series: dict[int, list[tuple[np.ndarray, np.ndarray, str, str, bool]]] = {0: [], 1: [], 2: [], 3: []}
+    series: dict[int, list[Series]] = {0: [], 1: [], 2: [], 3: []}
     for k, (label, res) in enumerate(results.items()):
-        c = color(label, k)
+        c, st = color(label, k), run_style(k)
         for j, (name, scale) in enumerate((("Phi", 1.0), ("de", DEG))):
             cmd = res[f"{name}_cmd"] * scale
             app = res[name] * scale
-            axes[j].plot(res.t, cmd, color=c, lw=0.7, alpha=0.6, label=f"{label}: commanded" if j == 0 else None)
-            axes[j].plot(
-                res.t, app, color=c, lw=1.4, label=f"{label}: applied ({how_it_ended(res)})" if j == 0 else None
-            )
+            axes[j].plot(res.t, cmd, color=c, ls=st["ls"], lw=0.7, alpha=0.6,
+                         label=f"{label}: commanded" if j == 0 else None)  # fmt: skip
+            axes[j].plot(res.t, app, color=c, **st, label=f"{label}: applied ({how_it_ended(res)})" if j == 0 else None)
             _end_marker(axes[j], res, app, c)
             rate = np.gradient(app, res.t) if res.t.size > 1 else np.zeros_like(app)
-            axes[2 + j].plot(res.t, rate, color=c, lw=1.0)
-            series[j].append((res.t, app, c, "-", True))
-            series[2 + j].append((res.t, rate, c, "-", _flew(res)))
+            axes[2 + j].plot(res.t, rate, color=c, **st)
+            series[j].append((res.t, app, c, st, True))
+            series[2 + j].append((res.t, rate, c, st, _flew(res)))
     for j, key in enumerate(("Phi", "de_deg")):
         if key in act:
             lo, hi = act[key]
             _limits(axes[j], [(lo, hi)], "actuator limits")
             axes[j].set_ylim(lo - 0.3 * (hi - lo), hi + 0.3 * (hi - lo))  # a command beyond the limits leaves the view
+    xlabel = _time_axes(axes, results, stretch_s)
     if zoom_s and _zooms_useful([float(r.t[-1]) for r in results.values() if r.t.size], zoom_s):
         for j in range(4):
             b = tuple(act.get(("Phi", "de_deg")[j], ())) if j < 2 else ()
-            _zoom(axes[j], series[j], 0.0, float(zoom_s), f"first {zoom_s:g} s", bounds=b, where=(0.58, 0.5, 0.4, 0.42))
-    for a, letter, text, unit in zip(axes, "abcd", ("Phi, commanded and applied", "de, commanded and applied",
-                                                    "rate of the applied Phi", "rate of the applied de"),
-                                     ("Phi [-]", "de [deg]", "Phi' [1/s]", "de' [deg/s]"), strict=True):  # fmt: skip
+            _zoom(axes[j], series[j], 0.0, float(zoom_s), f"first {zoom_s:g} s", bounds=b, bound_kind="actuator limits",
+                  where=(0.58, 0.5, 0.4, 0.42))  # fmt: skip
+    for a, letter, text, unit in zip(axes, "abcd", (r"$\Phi$, commanded and applied", r"$\delta_e$, commanded and applied",
+                                                    r"rate of the applied $\Phi$", r"rate of the applied $\delta_e$"),
+                                     (r"$\Phi$ [-]", r"$\delta_e$ [deg]", r"$\dot\Phi$ [1/s]",
+                                      r"$\dot\delta_e$ [deg/s]"), strict=True):  # fmt: skip
         _letter(a, letter, text)
         a.set_ylabel(unit)
     for a in axes[2:]:
-        a.set_xlabel("t [s]")
+        a.set_xlabel(xlabel)
     _legend_below(fig, (axes[0],), results, ncol=3, bottom=0.13)
     return fig
 
 
-PAPER_LABELS = {"IAE_V": "IAE V~", "ITAE_V": "ITAE V~", "RMSE_V": "RMSE V~", "MACA_Phi": "MACA Phi",
-                "MACA_Phi_rate": "MACA Phi'", "IAE_h": "IAE h~", "ITAE_h": "ITAE h~", "RMSE_h": "RMSE h~",
-                "MACA_de_deg": "MACA de", "MACA_de_rate_deg": "MACA de'"}  # fmt: skip
-INDEX_UNITS = {"IAE_V": "ft/s s", "ITAE_V": "ft/s s^2", "RMSE_V": "ft/s", "MACA_Phi": "-", "MACA_Phi_rate": "1/s",
-               "IAE_h": "ft s", "ITAE_h": "ft s^2", "RMSE_h": "ft", "MACA_de_deg": "deg",
-               "MACA_de_rate_deg": "deg/s"}  # fmt: skip
-"""Units of the Table I indices (:func:`hfvlab.metrics.indices_from_accumulators`)."""
+PAPER_LABELS = {"IAE_V": r"IAE $\tilde V$", "ITAE_V": r"ITAE $\tilde V$", "RMSE_V": r"RMSE $\tilde V$",
+                "MACA_Phi": r"MACA $\Phi$", "MACA_Phi_rate": r"MACA $\dot\Phi$", "IAE_h": r"IAE $\tilde h$",
+                "ITAE_h": r"ITAE $\tilde h$", "RMSE_h": r"RMSE $\tilde h$", "MACA_de_deg": r"MACA $\delta_e$",
+                "MACA_de_rate_deg": r"MACA $\dot\delta_e$"}  # fmt: skip
+"""The Table I indices by their symbols (mathtext)."""
+INDEX_UNITS = {"IAE_V": r"ft/s$\cdot$s", "ITAE_V": r"ft/s$\cdot$s$^2$", "RMSE_V": "ft/s", "MACA_Phi": "-",
+               "MACA_Phi_rate": "1/s", "IAE_h": r"ft$\cdot$s", "ITAE_h": r"ft$\cdot$s$^2$", "RMSE_h": "ft",
+               "MACA_de_deg": "deg", "MACA_de_rate_deg": "deg/s"}  # fmt: skip
+"""Units of the Table I indices (:func:`hfvlab.metrics.indices_from_accumulators`), as mathtext."""
 
 
 def how_it_ended(res: SimulationResult) -> str:
@@ -474,15 +555,18 @@ def plot_tracking_log(results: Mapping[str, SimulationResult], targets: Mapping[
     for ax, (name, unit, letter) in zip(axes, (("h", "ft", "a"), ("V", "ft/s", "b")), strict=True):
         for k, (label, res) in enumerate(results.items()):
             mid, rms = window_rms(res.t, res[f"e_{name}"], window_s)
-            ax.semilogy(mid, np.maximum(rms, 1e-12), color=color(label, k), label=f"{label} ({how_it_ended(res)})")
-        ax.axhline(targets[name], color=COLORS["bound"], ls=":", lw=1.0,
+            ax.semilogy(mid, np.maximum(rms, 1e-12), color=color(label, k), **run_style(k),
+                        label=f"{label} ({how_it_ended(res)})")  # fmt: skip
+        ax.axhline(targets[name], color=COLORS["bound"], ls=":", lw=1.0, gid="level",
                    label=f"the paper's RMSE of PCA, {targets[name]:g} {unit}")  # fmt: skip
         ax.set_xlabel("t [s]")
-        ax.set_ylabel(f"RMS of {name}~ over {window_s:g} s [{unit}]")
-        _letter(ax, letter, f"{'altitude' if name == 'h' else 'velocity'} tracking error, RMS per {window_s:g} s window")
+        ax.set_ylabel(rf"RMS of $\tilde {name}$ over {window_s:g} s [{unit}]")
+        what = "altitude" if name == "h" else "velocity"
+        _letter(ax, letter, rf"{what} tracking error $\tilde {name}$, RMS per {window_s:g} s window")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.tight_layout(rect=(0, 0.12, 1, 1))
-    fig.legend(handles, labels, loc="lower center", ncol=min(5, len(labels)), fontsize=7, frameon=False)
+    fig.legend(handles, labels, loc="lower center", ncol=min(5, len(labels)), fontsize=7, frameon=False,
+               handlelength=3.0)  # fmt: skip
     return fig
 
 
@@ -642,13 +726,13 @@ def plot_failures(results: Mapping[str, SimulationResult], axes: Sequence[Any] |
             lo, hi = _box(res, name)
             scale = DEG if name in ("gamma", "alpha", "Q") else 1.0
             y = (res[name] * scale - lo) / (hi - lo)
-            ax.plot(res.t, y, lw=2.2 if name in (fail, viol) else 0.9, label=name, color=f"C{k}")
+            ax.plot(res.t, y, lw=2.2 if name in (fail, viol) else 0.9, label=SYMBOLS[name], color=f"C{k}")
         ax.axhspan(0, 1, color="#eeeeee", zorder=0)
         ax.set_ylim(-0.5, 1.5)
         msg = res.failure.message if res.failure else "flew the horizon"
         # whole, wrapped to the panel: a title cut at the edge loses the number that matters
-        ax.set_title(textwrap.fill(f"{label}: {res.status.name} - {msg}", 110), fontsize=7)
-        ax.set_ylabel("(x - lo)/(hi - lo)")
+        ax.set_title(math_words(textwrap.fill(f"{label}: {res.status.name} - {msg}", 110)), fontsize=7)
+        ax.set_ylabel(r"$(x - x_{lo})/(x_{hi} - x_{lo})$")
         ax.legend(fontsize=6, ncol=5, loc="upper left")
     axes[-1].set_xlabel("t [s]")
     fig.tight_layout()
