@@ -208,6 +208,8 @@ def _figures(runs, long_run):
         "inputs": plot_inputs(runs),
         "tracking_log": plot_tracking_log({"pca-search": long_run, "pca-repro": long_run}, {"h": 0.1, "V": 0.006}),
         "failures": plot_failures({"pca": runs["pca"], "cub-repro": runs["cub-repro"]}),
+        "indices": plot_indices({"pca-search": dict(case.metrics), "pca": dict(runs["pca"].metrics)},
+                                {"PCA": dict(case.metrics)}, ended={"pca": "ended at 0.18 s"}),
     }  # fmt: skip
 
 
@@ -362,4 +364,41 @@ def test_the_first_seconds_of_a_long_flight_are_wide_enough_to_see_a_failure(run
     assert p20 - p10 == pytest.approx(p30 - p20, rel=1e-9)
     assert "stretched" in a.figure.axes[4].get_xlabel()
     pickle.loads(pickle.dumps(fig))
+    close(fig)
+
+
+def _bboxes(texts, renderer):
+    return [(t.get_text(), t.get_window_extent(renderer)) for t in texts if t.get_visible() and t.get_text().strip()]
+
+
+def test_fig6_names_each_bar_once_with_one_meaning_per_hatch_and_a_colour_legend(runs):
+    ours = {n: dict(runs[n].metrics) for n in runs}
+    ended = {n: "ended" for n in runs if not runs[n].ok}
+    paper = {"CCB": dict(runs["ccb-repro"].metrics), "PCA": dict(runs["pca-search"].metrics)}
+    fig = plot_indices(ours, paper, title="Table I indices", ended=ended)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    panels = [ax for ax in fig.axes if ax.get_title().startswith("(")]
+    ticks = [b for ax in panels for b in _bboxes(ax.get_xticklabels(), renderer)]
+    titles = [b for ax in panels for b in _bboxes([ax.title], renderer)] + _bboxes([fig._suptitle], renderer)
+    # the bars are named under the bottom row only, and no label runs into another or into a title
+    assert len(ticks) == 5 * (len(ours) + len(paper))
+    for i, (ta, a) in enumerate(ticks):
+        assert not [tb for tb, b in ticks[i + 1 :] if a.overlaps(b)], ta
+        assert not [tb for tb, b in titles if a.overlaps(b)], ta
+    for i, (ta, a) in enumerate(titles):
+        assert not [tb for tb, b in titles[i + 1 :] if a.overlaps(b)], ta
+    # hatching marks the paper's bars and nothing else; the runs that did not fly are faded
+    for ax in panels:
+        bars = [p for p in ax.patches if p.get_width() == pytest.approx(0.8)]
+        assert len(bars) == len(ours) + len(paper)
+        assert [bool(p.get_hatch()) for p in bars] == [False] * len(ours) + [True] * len(paper)
+        assert [to_rgba(p.get_facecolor())[3] < 0.5 for p in bars[: len(ours)]] == [n in ended for n in ours]
+    # a legend names the bars of each colour
+    entries = [(t.get_text(), to_rgba(h.get_facecolor())) for t, h in
+               zip(fig.legends[0].get_texts(), fig.legends[0].legend_handles, strict=True)]  # fmt: skip
+    for ax in panels[:1]:
+        for p, name in zip(ax.patches, [*ours, *(f"{n} (paper)" for n in paper)], strict=False):
+            c = to_rgba(p.get_edgecolor())
+            assert any(name in text.split(", ") and to_rgba(fc[:3]) == c for text, fc in entries), name
     close(fig)

@@ -570,15 +570,38 @@ def plot_tracking_log(results: Mapping[str, SimulationResult], targets: Mapping[
     return fig
 
 
+_PATCH_GREY = "#8c8c8c"
+
+
+def _bar_style(kind: str, c: str) -> dict[str, Any]:
+    """How a bar of Fig. 6 is filled: ``ours`` solid, ``ended`` faded with a dashed edge, ``paper`` hollow, hatched."""
+    from matplotlib.colors import to_rgba
+
+    if kind == "ours":
+        return {"facecolor": c, "edgecolor": c, "linewidth": 0.8}
+    if kind == "ended":
+        return {"facecolor": to_rgba(c, 0.25), "edgecolor": c, "linestyle": "--", "linewidth": 0.9}
+    return {"facecolor": "white", "edgecolor": c, "hatch": "///", "linewidth": 0.8}
+
+
+def _is_bottom_row(ax: Any) -> bool:
+    spec = ax.get_subplotspec() if hasattr(ax, "get_subplotspec") else None
+    return spec is None or spec.is_last_row()
+
+
 def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Mapping[str, float]] | None = None,
                  axes: Sequence[Any] | None = None, title: str = "",
                  ended: Mapping[str, str] | None = None) -> Any:  # fmt: skip
-    """Fig. 6: each index of Table I as grouped bars (log scale), ours solid and the paper's hatched.
+    """Fig. 6: each index of Table I as bars (log scale), ours filled and the paper's hollow and hatched.
 
     ``ours`` and ``paper`` map a controller label to its indices (keys of :data:`METRIC_KEYS`), so that a run that
     did not fly the horizon inside the boxes is not read beside those that did; a zero index is marked on the axis.
-    ``ended`` maps such a label to how it ended (``"ended 0.18 s"``, ``"left a box"``): it is drawn faded and
-    cross-hatched, its label carries a dagger and the note under the figure says how it ended.
+    A bar's colour is its controller's family (:func:`hfvlab.plotting.style.color`; the legend under the figure
+    names the bars of each colour), its fill whose value it is: solid, ours; faded with a dashed edge, ours from a
+    run that did not fly the horizon inside the boxes (``ended`` maps its label to how it ended, ``"ended 0.18 s"``;
+    its label carries a dagger and the note under the figure says how it ended); hollow and hatched, the paper's
+    (hatching means nothing else). The bars are labelled once, under the bottom row of panels; the paper's stand
+    apart, after a gap.
 
     Parameters
     ----------
@@ -597,60 +620,60 @@ def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Ma
     -------
     matplotlib.figure.Figure
     """
+    from matplotlib.patches import Patch
+
     ended = dict(ended or {})
     order = ("IAE_V", "ITAE_V", "RMSE_V", "MACA_Phi", "MACA_Phi_rate", "IAE_h", "ITAE_h", "RMSE_h", "MACA_de_deg",
              "MACA_de_rate_deg")  # fmt: skip
     assert set(order) == set(METRIC_KEYS)
     if axes is None:
-        fig, ax = new_figure(2, 5, width=12, height=2.3)
+        fig, ax = new_figure(2, 5, width=12, height=2.2)
         axes = list(ax.ravel())
     fig = axes[0].figure
-    labels = list(ours)
+    bars: list[tuple[str, str, Mapping[str, float], str, str]] = []  # (name, tick label, indices, kind, colour)
+    for k, lab in enumerate(ours):
+        kind = "ended" if lab in ended else "ours"
+        bars.append((lab, f"{lab} \u2020" if kind == "ended" else lab, ours[lab], kind, color(lab, k)))
+    for k, lab in enumerate(paper or {}):
+        bars.append((f"{lab} (paper)", f"{lab} (paper)", (paper or {})[lab], "paper", color(lab.lower(), k)))
+    xs = [float(i) if kind != "paper" else i + 0.7 for i, (_, _, _, kind, _) in enumerate(bars)]  # the paper apart
     for ax, key, letter in zip(axes, order, "abcdefghij", strict=True):
-        x = 0
-        ticks, names = [], []
-        for k, lab in enumerate(labels):
-            v = ours[lab].get(key, math.nan)
-            drawn = v if math.isfinite(v) and v > 0 else np.nan
-            if lab in ended:  # faded and cross-hatched, a dagger on the label; how it ended goes in the note below
-                ax.bar(x, drawn, color=color(lab, k), alpha=0.3, edgecolor=color(lab, k), hatch="xx", linewidth=0.8)
-                names.append(f"{lab} \u2020")
-            else:
-                ax.bar(x, drawn, color=color(lab, k))
-                names.append(lab)
+        for x, (_, _, vals, kind, c) in zip(xs, bars, strict=True):
+            v = float(vals.get(key, math.nan))
+            ax.bar(x, v if math.isfinite(v) and v > 0 else np.nan, width=0.8, **_bar_style(kind, c))
             if math.isfinite(v) and v <= 0:  # a log axis cannot draw it: say so where its bar would stand
                 ax.annotate("= 0", (x, 0.02), xycoords=("data", "axes fraction"), ha="center", va="bottom", fontsize=7,
-                            fontweight="bold", color=color(lab, k))  # fmt: skip
+                            fontweight="bold", color=c)  # fmt: skip
             elif not math.isfinite(v):
                 ax.annotate("n/a", (x, 0.02), xycoords=("data", "axes fraction"), ha="center", va="bottom", fontsize=6,
-                            color=color(lab, k))  # fmt: skip
-            ticks.append(x)
-            x += 1
-        if paper:
-            for k, lab in enumerate(paper):
-                v = paper[lab].get(key, math.nan)
-                ax.bar(x, v, color="white", edgecolor=color(lab.lower(), k), hatch="///")
-                ticks.append(x)
-                names.append(f"{lab} (paper)")
-                x += 1
+                            color=c)  # fmt: skip
         ax.set_yscale("log")
-        ax.set_xticks(ticks, names, rotation=60, fontsize=6)
+        ax.set_xlim(xs[0] - 0.7, xs[-1] + 0.7)
+        ax.set_xticks(xs, [b[1] for b in bars] if _is_bottom_row(ax) else [""] * len(bars), rotation=90, fontsize=7)
+        ax.grid(False, axis="x")
         ax.set_title(f"({letter}) {PAPER_LABELS[key]} [{INDEX_UNITS[key]}]")
+    handles: list[Any] = []
+    for c in dict.fromkeys(b[4] for b in bars):  # one entry per colour, naming its bars
+        names = ", ".join(b[0] for b in bars if b[4] == c)
+        handles.append(Patch(facecolor=c, edgecolor=c, label=names))
+    handles.append(Patch(**_bar_style("ours", _PATCH_GREY), label="ours, flew the horizon inside the boxes"))
+    if ended:
+        handles.append(Patch(**_bar_style("ended", _PATCH_GREY), label="ours, did not (\u2020): not compared"))
+    if paper:
+        handles.append(Patch(**_bar_style("paper", _PATCH_GREY), label="the paper's Table I"))
+    note = None
+    if ended:
+        note = fig.text(0.5, 0.005, textwrap.fill("\u2020 did not fly the horizon inside the boxes, not compared: "
+                                                  + "; ".join(f"{lab} {how}" for lab, how in ended.items()), 200),
+                        ha="center", va="bottom", fontsize=7)  # fmt: skip
+    renderer = fig.canvas.get_renderer()
+    y_leg = (note.get_window_extent(renderer).height / fig.bbox.height + 0.01) if note is not None else 0.005
+    leg = fig.legend(handles=handles, loc="lower center", bbox_to_anchor=(0.5, y_leg), ncol=min(4, len(handles)),
+                     fontsize=7, frameon=False)  # fmt: skip
+    bottom = y_leg + leg.get_window_extent(renderer).height / fig.bbox.height + 0.01
     if title:
         fig.suptitle(title, fontsize=9)
-    if ended:
-        fig.text(
-            0.5,
-            0.005,
-            "\u2020 did not fly the horizon inside the boxes, not compared: "
-            + "; ".join(f"{lab} {how}" for lab, how in ended.items()),
-            ha="center",
-            va="bottom",
-            fontsize=7,
-        )
-        fig.tight_layout(rect=(0, 0.04, 1, 1))
-    else:
-        fig.tight_layout()
+    fig.tight_layout(rect=(0, bottom, 1, 1))
     return fig
 
 
