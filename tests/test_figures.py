@@ -11,6 +11,7 @@ import pickle
 import re
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
@@ -21,6 +22,7 @@ from hfvlab.plotting.figures import (
     plot_failures,
     plot_indices,
     plot_inputs,
+    plot_nussbaum_cases,
     plot_states,
     plot_tracking,
     plot_tracking_log,
@@ -158,7 +160,7 @@ def test_the_figure_saver_writes_what_saving_here_writes(tmp_path):
     for byte, and both formats are there once wait() returns."""
     import numpy as np
 
-    from hfvlab.plotting.style import FigureSaver, new_figure
+    from hfvlab.plotting.style import FigureSaver, new_figure, save
 
     def draw():
         fig, ax = new_figure(2, 1)
@@ -207,6 +209,7 @@ def _figures(runs, long_run):
         "adaptive": plot_adaptive(case),
         "inputs": plot_inputs(runs),
         "tracking_log": plot_tracking_log({"pca-search": long_run, "pca-repro": long_run}, {"h": 0.1, "V": 0.006}),
+        "nussbaum": plot_nussbaum_cases(case, case, title="Fig. 7", log_time=True),
         "failures": plot_failures({"pca": runs["pca"], "cub-repro": runs["cub-repro"]}),
         "indices": plot_indices({"pca-search": dict(case.metrics), "pca": dict(runs["pca"].metrics)},
                                 {"PCA": dict(case.metrics)}, ended={"pca": "ended at 0.18 s"}),
@@ -227,6 +230,18 @@ def test_every_symbol_of_every_figure_is_set_in_mathtext(runs, long_run):
     assert any(r"$\omega_1$" in t for t in _texts(figs["failures"])) or runs["pca"].failure.channel != "omega1"
     for fig in figs.values():
         close(fig)
+
+
+def test_figures_keep_one_sans_serif_face_whatever_the_matplotlibrc(runs, tmp_path):
+    """A serif default (a user's matplotlibrc) does not reach the figures: every font written is DejaVu Sans, the
+    symbols (mathtext) and the symmetric-log ticks of Fig. 7 included."""
+    case = runs["pca-search"]
+    with plt.rc_context({"font.family": "serif", "mathtext.fontset": "cm"}):
+        fig = plot_nussbaum_cases(case, case, title="Fig. 7", log_time=True)
+        (pdf,) = save(fig, tmp_path / "fig7", ("pdf",))
+        close(fig)
+    fonts = set(re.findall(rb"/BaseFont /(?:[A-Z]{6}\+)?([\w-]+)", pdf.read_bytes()))
+    assert fonts and all(f.startswith(b"DejaVuSans") for f in fonts), fonts
 
 
 def _legend_styles(leg):
@@ -364,6 +379,25 @@ def test_the_first_seconds_of_a_long_flight_are_wide_enough_to_see_a_failure(run
     assert p20 - p10 == pytest.approx(p30 - p20, rel=1e-9)
     assert "stretched" in a.figure.axes[4].get_xlabel()
     pickle.loads(pickle.dumps(fig))
+    close(fig)
+
+
+def _flip_indices(y):
+    return np.nonzero(np.sign(y[1:]) != np.sign(y[:-1]))[0]
+
+
+def test_a_flip_of_the_sign_search_is_drawn_as_a_step(runs, long_run):
+    """pca-search flips omega_i between samples; Fig. 7 and Fig. 5 (f), (g) draw omega_i and N_i as steps, so that
+    the flip is a vertical jump at a sample, not a ramp over the sampling interval."""
+    flips = [i for i in range(1, 5) if _flip_indices(long_run[f"omega{i}"]).size]
+    assert flips  # the extension flips at least one direction in the first second
+    fig = plot_nussbaum_cases(long_run, long_run, log_time=True)
+    lines = [ln for ax in fig.axes for ln in ax.get_lines()]
+    assert len(lines) == 16 and {ln.get_drawstyle() for ln in lines} == {"steps-post"}
+    close(fig)
+    fig = plot_states({"pca-search": long_run}, adaptive="pca-search")
+    for ax in _main_axes(fig)[5:7]:
+        assert {ln.get_drawstyle() for ln in ax.get_lines()} == {"steps-post"}
     close(fig)
 
 

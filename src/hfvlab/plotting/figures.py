@@ -681,6 +681,9 @@ def plot_nussbaum_cases(case1: SimulationResult, case2: SimulationResult, axes: 
                         title: str = "", log_time: bool = False) -> Any:  # fmt: skip
     """Fig. 7: (a) omega_i and (b) N_i in Case 1 (omega_i(0) = -0.05), (c), (d) in Case 2 (+0.05).
 
+    The signals are drawn as steps between their samples (``drawstyle="steps-post"``): a flip of a sign search is a
+    jump, not a ramp over the sampling interval.
+
     Parameters
     ----------
     case1, case2 : SimulationResult
@@ -703,11 +706,13 @@ def plot_nussbaum_cases(case1: SimulationResult, case2: SimulationResult, axes: 
     fig = axes[0].figure
     for col, (res, case) in enumerate(((case1, "Case 1"), (case2, "Case 2"))):
         for i in range(1, 5):  # styles keep coinciding lines apart (several omega_i often stay at omega_i(0))
-            for ax, name in ((axes[col * 2], f"omega{i}"), (axes[col * 2 + 1], f"N{i}")):
-                ax.plot(res.t, res[name], _STYLES[i - 1], color=f"C{i - 1}", lw=1.6 - 0.25 * (i - 1), label=name)
+            for ax, name, sym in ((axes[col * 2], f"omega{i}", rf"$\omega_{i}$"), (axes[col * 2 + 1], f"N{i}",
+                                                                                  rf"$N_{i}$")):  # fmt: skip
+                ax.plot(res.t, res[name], _STYLES[i - 1], color=f"C{i - 1}", lw=1.6 - 0.25 * (i - 1), label=sym,
+                        drawstyle="steps-post")  # fmt: skip
         end = f" - {res.status.name} at {res.t_end_s:.3g} s" if not res.ok else ""
-        axes[col * 2].set_title(f"({'ac'[col]}) omega_i [-], {case}{end}", fontsize=8)
-        axes[col * 2 + 1].set_title(f"({'bd'[col]}) N_i [-], {case}{end}", fontsize=8)
+        axes[col * 2].set_title(rf"({'ac'[col]}) $\omega_i$ [-], {case}{end}", fontsize=8)
+        axes[col * 2 + 1].set_title(rf"({'bd'[col]}) $N_i$ [-], {case}{end}", fontsize=8)
     for ax in axes:
         ax.legend(fontsize=6, ncol=2)
         ax.set_xlabel("t [s]" + (" (symmetric log: linear below 0.1 s)" if log_time else ""))
