@@ -17,6 +17,7 @@ import pytest
 from matplotlib.colors import to_rgba
 from matplotlib.text import Text
 
+from hfvlab.plotting.campaigns import plot_index_distributions
 from hfvlab.plotting.figures import (
     plot_adaptive,
     plot_failures,
@@ -29,6 +30,7 @@ from hfvlab.plotting.figures import (
 )
 from hfvlab.plotting.layout import data_segments, place_inset
 from hfvlab.plotting.style import DEG, close, new_figure, save
+from hfvlab.plotting.work_precision import plot_work_precision
 from hfvlab.sim.simulate import simulate
 
 PI = f"{Path(__file__).parent.parent / 'examples' / 'pi_baseline.py'}:PIBaseline"
@@ -435,4 +437,63 @@ def test_fig6_names_each_bar_once_with_one_meaning_per_hatch_and_a_colour_legend
         for p, name in zip(ax.patches, [*ours, *(f"{n} (paper)" for n in paper)], strict=False):
             c = to_rgba(p.get_edgecolor())
             assert any(name in text.split(", ") and to_rgba(fc[:3]) == c for text, fc in entries), name
+    close(fig)
+
+
+def test_campaign_index_distributions_say_n_and_units_and_draw_no_box_of_one_run():
+    """campaign_indices: a box plot only of enough runs (one run is drawn as its point), each tick saying how many
+    runs, each y axis its unit, and no tick label over a title."""
+    import pandas as pd
+
+    indices = ("IAE_V", "RMSE_V", "IAE_h", "RMSE_h", "MACA_Phi", "MACA_de_deg")
+    rng = np.random.default_rng(0)
+    rows = [{"controller": "pca-repro", **{k: float(v) for k, v in zip(indices, rng.uniform(1, 2, 6), strict=True)}}
+            for _ in range(12)] + [{"controller": "ccb-repro", **dict.fromkeys(indices, 3.0)}]  # fmt: skip
+    fig = plot_index_distributions(pd.DataFrame(rows), ["pca-repro", "ccb-repro", "cub-repro"], indices)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    panels = [ax for ax in fig.axes if ax.get_visible()]
+    assert len(panels) == len(indices)
+    for ax in panels:
+        assert len(ax.patches) == 1  # one box: pca-repro's twelve runs; ccb-repro's one run is a point
+        (single,) = [ln for ln in ax.get_lines() if ln.get_gid() == "runs"]
+        assert len(single.get_xdata()) == 1 and single.get_ydata()[0] == 3.0
+        assert [t.get_text() for t in ax.get_xticklabels()] == ["pca-repro\n(n = 12)", "ccb-repro\n(n = 1)"]
+        assert re.search(r"\[.+\]$", ax.get_ylabel()), ax.get_ylabel()
+    assert panels[0].get_ylabel() == r"IAE $\tilde V$ [ft/s$\cdot$s]"
+    ticks = [b for ax in panels for b in _bboxes(ax.get_xticklabels(), renderer)]
+    titles = [b for ax in panels for b in _bboxes([ax.title, ax.yaxis.label], renderer)]
+    assert not [(ta, tb) for ta, a in ticks for tb, b in titles if a.overlaps(b)]
+    close(fig)
+
+
+def test_work_precision_labels_overlap_no_label_marker_or_legend():
+    """work_precision.png: the settings of three integrators whose points lie close together, each labelled where
+    its label meets no other label, no marker and no legend."""
+    wall = {"rk4": (0.15, 0.18, 0.22, 0.45, 0.9), "dopri5": (0.125, 0.127, 0.13, 0.135, 0.155),
+            "bs3": (0.092, 0.094, 0.1, 0.125, 0.2)}  # fmt: skip
+    err = {"rk4": (6e-2, 1.2e-2, 4.5e-3, 1e-3, 1.6e-4), "dopri5": (7.6e-3, 4.6e-4, 2e-4, 8e-5, 3.4e-5),
+           "bs3": (0.4, 3.3e-2, 2.5e-3, 1.7e-4, 8.7e-6)}  # fmt: skip
+    settings = {"rk4": ("dt 0.006", "dt 0.005", "dt 0.004", "dt 0.002", "dt 0.001"),
+                "dopri5": tuple(f"tol 1e-{k:02d}" for k in range(6, 11)), "bs3": tuple(f"tol 1e-{k:02d}" for k in range(6, 11))}  # fmt: skip
+    flight = [{"method": m, "setting": st, "wall_s": w, "max_index_error": e} for m in wall
+              for st, w, e in zip(settings[m], wall[m], err[m], strict=True)]  # fmt: skip
+    flight.append({"method": "scipy RK45", "setting": "tol 1e-08", "wall_s": 40.0, "max_index_error": 7e-5})
+    failures = [{"case": f"c{k}", "method": m, "setting": "s", "wall_s": 0.01, "error_s": 1e-5} for k in range(5)
+                for m in wall]  # fmt: skip
+    fig = plot_work_precision(flight, failures)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    a = fig.axes[0]
+    notes = [t for t in a.texts if t.get_text()]
+    assert len(notes) == 15
+    boxes = [t.get_window_extent(renderer) for t in notes]
+    assert not [(i, j) for i in range(15) for j in range(i + 1, 15) if boxes[i].overlaps(boxes[j])]
+    legend = a.get_legend().get_window_extent(renderer)
+    assert not [t.get_text() for t, b in zip(notes, boxes, strict=True) if b.overlaps(legend)]
+    markers = [a.transData.transform((p["wall_s"], p["max_index_error"])) for p in flight]
+    r = 3.0  # [px], about a marker's half width
+    for t, b in zip(notes, boxes, strict=True):
+        under = [m for m in markers if b.x0 < m[0] + r and m[0] - r < b.x1 and b.y0 < m[1] + r and m[1] - r < b.y1]
+        assert not under, t.get_text()
     close(fig)

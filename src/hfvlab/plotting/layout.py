@@ -5,7 +5,8 @@
   t = 0;
 - :func:`place_inset`: an inset in the first of a few candidate places its footprint (with its tick labels and
   title) leaves the panel's data traces uncovered, making room by widening the panel's y range if none does;
-- :func:`data_segments`: the drawn traces of a panel as segments in axes coordinates (what an inset must not cover).
+- :func:`data_segments`: the drawn traces of a panel as segments in axes coordinates (what an inset must not cover);
+- :func:`label_points`: a label beside each of a panel's points, each where it meets no other label and no marker.
 
 Lines that are not data (a box, an actuator's limits, a zero line) carry one of the ``gid`` of :data:`NOT_DATA`.
 """
@@ -19,7 +20,7 @@ from typing import Any
 import numpy as np
 from matplotlib.ticker import FixedLocator, MaxNLocator, NullLocator
 
-__all__ = ["NOT_DATA", "stretch_start", "stretch_used", "data_segments", "place_inset"]
+__all__ = ["NOT_DATA", "stretch_start", "stretch_used", "data_segments", "place_inset", "label_points"]
 
 NOT_DATA = ("box", "actuator limits", "zero", "level")
 """``gid`` of the lines that mark a level rather than draw a signal (an inset may lie over them)."""
@@ -187,3 +188,60 @@ def _make_room(ax: Any, seg: np.ndarray, candidates: list[tuple[float, tuple[flo
     y, grow, new = next((o for o in options if o[1] <= enough), min(options, key=lambda o: o[1]))
     ax.set_ylim(*new)
     return y, grow
+
+
+_OFFSETS = ((4, 3), (4, -10), (-4, 3), (-4, -10), (7, -3.5), (-7, -3.5), (0, 7), (0, -14), (12, 8), (-12, 8),
+            (12, -15), (-12, -15))  # fmt: skip
+"""Where a label may go beside its point: offsets [pt], nearest first (right, below right, left, ...)."""
+
+
+def label_points(ax: Any, points: Sequence[tuple[float, float]], labels: Sequence[str], fontsize: float = 7,
+                 colors: Sequence[str] | str = "0.25", avoid: Sequence[Any] = ()) -> list[Any]:  # fmt: skip
+    """Write ``labels[i]`` beside ``points[i]`` (data coordinates) of ``ax``, each at the nearest of a few offsets
+    where its box meets no label written before, no marker or point of ``ax``'s lines and none of the ``avoid``
+    artists (a legend, say), inside the panel; where none is free, at the first offset. ``colors``: one colour for
+    all labels or one per label (its point's, say).
+
+    Call it once the figure's layout and the panel's limits are final (the limits are fixed by this call).
+
+    Returns
+    -------
+    list of Annotation
+    """
+    ax.set_xlim(ax.get_xlim())
+    ax.set_ylim(ax.get_ylim())
+    fig = ax.figure
+    renderer = fig.canvas.get_renderer()
+    frame = ax.get_window_extent(renderer)
+    taken = [a.get_window_extent(renderer) for a in avoid]
+    marks = []
+    for ln in ax.get_lines():
+        if ln.get_transform() is not ax.transData or ln.get_gid() in NOT_DATA:
+            continue
+        xy = np.column_stack([np.asarray(ln.get_xdata(), dtype=float), np.asarray(ln.get_ydata(), dtype=float)])
+        xy = xy[np.all(np.isfinite(xy), axis=1)]
+        r = 0.5 * ln.get_markersize() * fig.dpi / 72.0 if ln.get_marker() not in (None, "", "None", " ") else 1.0
+        for x, y in ax.transData.transform(xy) if len(xy) else []:
+            marks.append((x - r, y - r, x + r, y + r))
+    out = []
+    each = [colors] * len(labels) if isinstance(colors, str) else list(colors)
+    for (x, y), text, color in zip(points, labels, each, strict=True):
+        placed = None
+        for dx, dy in _OFFSETS:
+            ann = ax.annotate(text, (x, y), xytext=(dx, dy), textcoords="offset points", fontsize=fontsize, color=color,
+                              ha="left" if dx > 0 else ("right" if dx < 0 else "center"), va="bottom")  # fmt: skip
+            box = ann.get_window_extent(renderer).padded(1.0)
+            inside = frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 and box.y1 <= frame.y1
+            clear = not any(box.overlaps(b) for b in taken) and not any(
+                box.x0 < m[2] and m[0] < box.x1 and box.y0 < m[3] and m[1] < box.y1 for m in marks)  # fmt: skip
+            if inside and clear:
+                placed = ann
+                break
+            ann.remove()
+        if placed is None:
+            dx, dy = _OFFSETS[0]
+            placed = ax.annotate(text, (x, y), xytext=(dx, dy), textcoords="offset points", fontsize=fontsize,
+                                 color=color, ha="left", va="bottom")  # fmt: skip
+        taken.append(placed.get_window_extent(renderer))
+        out.append(placed)
+    return out
