@@ -466,16 +466,23 @@ def _load_plan_with(args: argparse.Namespace) -> Any:
 
 
 def _cmd_campaign_run(args: argparse.Namespace) -> int:
+    from .campaigns.interrupts import INTERRUPTS
     from .campaigns.run import run_campaign
 
     plan = _load_plan_with(args)
     out = output_folder(args.out or f"hfvlab-campaigns/{plan.id}")
-    store = run_campaign(plan, out, serial=args.serial, scheduler=args.scheduler, n_workers=args.workers,
-                         progress=not args.no_progress)  # fmt: skip
-    df = store.load()
-    n_ok = int(df["ok"].sum()) if not df.empty else 0
-    print(f"{plan.id}: {df['sample'].nunique() if not df.empty else 0}/{plan.samples} samples, {len(df)} runs, "
-          f"{n_ok} flew the horizon; results in {store.root} (report: hfvlab campaign report {store.root})")  # fmt: skip
+    with INTERRUPTS.held(keep=True):  # once the last part is written a Ctrl-C no longer interrupts: it is said
+        store = run_campaign(plan, out, serial=args.serial, scheduler=args.scheduler, n_workers=args.workers,
+                             progress=not args.no_progress)  # fmt: skip
+        df = store.load()
+        n_ok = int(df["ok"].sum()) if not df.empty else 0
+        n_samples = df["sample"].nunique() if not df.empty else 0
+        late = INTERRUPTS.late  # read before the result line: a Ctrl-C after it has nothing to add
+        print(f"{plan.id}: {n_samples}/{plan.samples} samples, {len(df)} runs, {n_ok} flew the horizon; results in "
+              f"{store.root} (report: hfvlab campaign report {store.root})", flush=True)  # fmt: skip
+        if late:
+            print(f"hfvlab: interrupted after {plan.id} completed ({n_samples}/{plan.samples} samples written); the "
+                  "workers were stopped without waiting, nothing is lost", file=sys.stderr)  # fmt: skip
     return 0
 
 
@@ -743,23 +750,37 @@ def main(argv: Sequence[str] | None = None) -> int:
     -------
     int
         0 on success, 2 for a usage or input error (printed as ``hfvlab: error: ...``), 130 when
-        interrupted; a command's own status otherwise.
+        interrupted; a command's own status otherwise. A Ctrl-C once a campaign's last part is written no longer
+        interrupts it: the run ends complete (0) and says so in one line (:mod:`hfvlab.campaigns.interrupts`).
     """
-    parser = build_parser()
+    from .campaigns.interrupts import INTERRUPTS
+
+    with INTERRUPTS.held():  # the first Ctrl-C raises KeyboardInterrupt; one during a clean-up does not cut it
+        status = _run(argv)
+        if argv is None:  # the command itself: a Ctrl-C while the interpreter exits ends it at once, silently
+            INTERRUPTS.finish(status)
+    return status
+
+
+def _run(argv: Sequence[str] | None) -> int:
+    from .campaigns.interrupts import INTERRUPTS
+
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # --help, --version and usage errors
-        return int(exc.code or 0)
-    func: Handler | None = getattr(args, "func", None)
-    if func is None:
-        parser.print_help()
-        return 2
-    try:
+        parser = build_parser()  # inside: a Ctrl-C while the modules load is one line too
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # --help, --version and usage errors
+            return int(exc.code or 0)
+        func: Handler | None = getattr(args, "func", None)
+        if func is None:
+            parser.print_help()
+            return 2
         return int(func(args))
     except USER_ERRORS as exc:
         print(f"hfvlab: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        INTERRUPTS.stopping()
         print("hfvlab: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # output piped into a command that stopped reading (e.g. head)

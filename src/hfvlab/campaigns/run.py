@@ -26,10 +26,12 @@ import numpy as np
 from .. import __version__
 from ..errors import InputError
 from ..metrics import METRIC_KEYS, tail_rms
+from .interrupts import INTERRUPTS, Interrupts
 from .plan import CampaignPlan
 from .store import CampaignStore
 
-__all__ = ["DaskExecutor", "FlightCache", "flight_key", "feasibility_key", "run_campaign", "run_chunk", "sample_rows"]
+__all__ = ["DaskExecutor", "FlightCache", "INTERRUPTS", "Interrupts", "flight_key", "feasibility_key", "run_campaign",
+           "run_chunk", "sample_rows"]  # fmt: skip
 
 CONNECT_TIMEOUT_S = 10
 """How long a client waits for an external scheduler before giving up [s]."""
@@ -395,16 +397,20 @@ def run_campaign(
                          "`hfvlab search`)")  # fmt: skip
     store = CampaignStore(out_dir)
     fresh = not store.root.exists() or not any(store.root.iterdir())
-    try:
-        with store.lock():
-            store.open_for(plan)
-            if cache is not None and store.done_chunks():
-                cache.add(store.load().to_dict("records"))
-            _fly(plan, store, serial, scheduler, n_workers, progress, on_part, cache)
-    except BaseException:
-        if fresh and not store.done_chunks():  # nothing flown (an unreachable scheduler, Ctrl-C at the start)
-            store.discard()
-        raise
+    with INTERRUPTS.held():
+        try:
+            with store.lock():
+                store.open_for(plan)
+                if cache is not None and store.done_chunks():
+                    cache.add(store.load().to_dict("records"))
+                _fly(plan, store, serial, scheduler, n_workers, progress, on_part, cache)
+        except BaseException as exc:
+            if isinstance(exc, KeyboardInterrupt):
+                INTERRUPTS.stopping()
+            if fresh and not store.done_chunks():  # nothing flown (an unreachable scheduler, Ctrl-C at the start)
+                store.discard()
+            raise
+        INTERRUPTS.complete()
     return store
 
 
@@ -415,21 +421,28 @@ def _fly(plan: CampaignPlan, store: CampaignStore, serial: bool, scheduler: str 
     todo = [k for k in range(len(chunks)) if k not in store.done_chunks()]
     if not todo:
         return
-    executor = None if serial else DaskExecutor(scheduler, n_workers)  # an unreachable scheduler fails here, first
-    bar = _Progress(plan, store, len(chunks) - len(todo), enabled=progress)
-    _prewarm(plan)
+    left = set(todo)
+    executor: DaskExecutor | None = None
+    bar: _Progress | None = None
 
     def finished(k: int, rows: list[dict[str, Any]]) -> None:
         store.write_part(k, rows)
+        left.discard(k)
+        if not left:  # the campaign is complete: a Ctrl-C from now on no longer cuts it (nor its shutdown)
+            INTERRUPTS.complete()
         if cache is not None:
             cache.add(rows)
             cache.count(rows)
-        bar.update(rows, len(chunks[k]))
+        if bar is not None:
+            bar.update(rows, len(chunks[k]))
         if on_part is not None:
             on_part(k)
 
     interrupted = False
-    try:
+    try:  # a Ctrl-C while the cluster starts or the kernel loads closes what was started, too
+        executor = None if serial else DaskExecutor(scheduler, n_workers)  # an unreachable scheduler fails here, first
+        bar = _Progress(plan, store, len(chunks) - len(todo), enabled=progress)
+        _prewarm(plan)
         if executor is None:
             for k in todo:
                 finished(k, run_chunk(plan, k, cache.known(plan, k) if cache is not None else None))
@@ -437,9 +450,11 @@ def _fly(plan: CampaignPlan, store: CampaignStore, serial: bool, scheduler: str 
             _run_dask(plan, todo, finished, executor, cache)
     except KeyboardInterrupt:
         interrupted = True
+        INTERRUPTS.stopping()  # a second Ctrl-C does not cut the clean-up
         raise
     finally:
-        bar.close()
+        if bar is not None:
+            bar.close()
         if executor is not None:
             executor.close(fast=interrupted)
 
@@ -448,6 +463,11 @@ class DaskExecutor:
     """A Dask client: on an existing scheduler, or on an embedded local cluster sized to the machine.
 
     Use as a context manager; closes the client (and the cluster it started) on exit.
+
+    The embedded cluster's event loop runs in a thread started with SIGINT blocked, so the worker processes it starts
+    (which inherit the mask) never see a Ctrl-C: a terminal sends it to the whole process group, and a worker cut while
+    it starts or closes prints its tracebacks over the command's one line. The client alone decides what an
+    interruption does (:class:`Interrupts`); the workers are closed or killed by it.
 
     Parameters
     ----------
@@ -471,19 +491,65 @@ class DaskExecutor:
             ) from exc
         for name in ("distributed", "distributed.worker", "distributed.scheduler", "distributed.nanny"):
             logging.getLogger(name).setLevel(logging.ERROR)
-        self.cluster = None
+        self.cluster: Any = None
+        self._runner: Any = None
         if scheduler:
             try:
                 self.client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
             except (OSError, ValueError, TimeoutError) as exc:
                 raise InputError(f"--scheduler {scheduler}: no Dask scheduler answered within {CONNECT_TIMEOUT_S} s "
                                  f"({type(exc).__name__}: {str(exc).splitlines()[0][:120]})") from None  # fmt: skip
-        else:
+            return
+        import multiprocessing
+
+        self._before = {p.pid for p in multiprocessing.active_children()}
+        made = self
+
+        class _Cluster(LocalCluster):
+            def __init__(self, *args: Any, **kwargs: Any) -> None:
+                made.cluster = self  # known before it has started, to be closed if its start is interrupted
+                super().__init__(*args, **kwargs)
+
+        try:
+            self._runner = _loop_without_sigint()
             # the embedded workers' own log stays quiet (a heartbeat racing the cluster's shutdown is no news): a
             # task's error reaches the client as its exception, a lost worker as a retry or KilledWorker
-            self.cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
-                                        processes=True, dashboard_address=":0", silence_logs=logging.CRITICAL)  # fmt: skip
-            self.client = Client(self.cluster)
+            _Cluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                     dashboard_address=":0", silence_logs=logging.CRITICAL, loop=self._runner.loop)  # fmt: skip
+            self.client = Client(self.cluster, loop=self._runner.loop)
+        except BaseException:  # a Ctrl-C while the cluster starts: what was started is stopped, not left to exit
+            INTERRUPTS.stopping()
+            self._abandon()
+            raise
+
+    def _workers(self) -> list[Any]:
+        """The worker processes this executor started (children of this process, none before it)."""
+        import multiprocessing
+
+        return [p for p in multiprocessing.active_children() if p.pid not in getattr(self, "_before", set())]
+
+    def _kill_workers(self) -> None:
+        for p in self._workers():
+            with contextlib.suppress(Exception):
+                p.kill()
+
+    def _abandon(self) -> None:
+        """Stop a cluster whose start was interrupted: its workers killed, its loop stopped."""
+        _quiet_logs()
+        self._kill_workers()
+        if self.cluster is not None:
+            with contextlib.suppress(Exception):
+                self.cluster.close(timeout=0.5)
+        self._kill_workers()  # one that was being started while the others were killed
+        if self.cluster is not None:
+            self.cluster.shutdown_on_close = False  # closed as far as it goes: not again (and noisily) at exit
+        self._stop_loop()
+
+    def _stop_loop(self) -> None:
+        if self._runner is not None:
+            with contextlib.suppress(Exception):
+                self._runner.stop(timeout=1.0)
+            self._runner = None
 
     def close(self, fast: bool = False) -> None:
         """Close the client and the cluster it started.
@@ -495,27 +561,65 @@ class DaskExecutor:
             whole or not at all, so nothing is lost; the next run resumes).
         """
         if fast:
-            for name in ("distributed", "distributed.scheduler", "distributed.client", "distributed.nanny"):
-                logging.getLogger(name).setLevel(logging.CRITICAL)  # the cancelled tasks are no news
+            _quiet_logs()  # the cancelled tasks are no news
             with contextlib.suppress(Exception):
                 self.client.close(timeout=0.5)
+            self._kill_workers()  # after the client (the cluster's close then waits for no worker: ~0.02 s)
             if self.cluster is not None:
                 with contextlib.suppress(Exception):
-                    for w in list(getattr(self.cluster, "workers", {}).values()):
-                        proc = getattr(getattr(w, "process", None), "process", None)  # the worker's OS process
-                        if proc is not None:
-                            proc.kill()
                     self.cluster.close(timeout=0.5)
+            self._kill_workers()
+            self._stop_loop()
             return
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+        # a worker process takes 1-2 s to end (its interpreter unloads the compiled code): a Ctrl-C meanwhile kills it
+        with INTERRUPTS.hurried_by(self._hurry):
+            self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+            self._stop_loop()
+
+    def _hurry(self) -> None:
+        _quiet_logs()
+        self._kill_workers()
 
     def __enter__(self) -> DaskExecutor:
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.close()
+    def __exit__(self, exc_type: object, *exc: object) -> None:
+        self.close(fast=exc_type is KeyboardInterrupt)
+
+
+def _quiet_logs() -> None:
+    for name in ("distributed", "distributed.scheduler", "distributed.client", "distributed.nanny", "asyncio",
+                 "tornado.application"):  # fmt: skip
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+
+
+def _loop_without_sigint() -> Any:
+    """A running Dask event loop (``distributed.utils.LoopRunner``) whose thread has SIGINT blocked.
+
+    A thread inherits the signal mask of the thread that starts it, and a process that of the thread that starts it
+    (kept across ``exec``): the threads the loop starts and the worker processes they spawn never receive a Ctrl-C.
+    The main thread keeps receiving it.
+    """
+    import signal
+    import threading
+    from multiprocessing import resource_tracker
+
+    from distributed.utils import LoopRunner
+
+    runner = LoopRunner()
+    if threading.current_thread() is not threading.main_thread():  # pragma: no cover - signals go to the main thread
+        runner.start()
+        return runner
+    # started here: the first process a thread starts otherwise starts it, and unblocks SIGINT in that thread after
+    resource_tracker.ensure_running()
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        runner.start()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+    return runner
 
 
 def _run_dask(

@@ -43,6 +43,7 @@ from ..control.config import ControllerConfig
 from ..control.presets import resolve_controller
 from ..errors import InputError
 from ..files import atomic_write, atomic_write_text
+from .interrupts import INTERRUPTS
 from .plan import CampaignPlan, ControllerEntry, _apply
 from .run import DaskExecutor, sample_rows
 
@@ -316,6 +317,7 @@ def run_search(
             bar.set_postfix(best_J=f"{best.J:.4g}", flown=f"{best.flown}/{best.runs}", refresh=True)
         return cands
 
+    interrupted = False
     try:
         sob = qmc.Sobol(d=space.dim, scramble=True, seed=spec.seed)
         m = max(0, math.ceil(math.log2(spec.initial)))  # Sobol' points balance in powers of two
@@ -331,10 +333,14 @@ def run_search(
             minimize(f, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * space.dim,
                      options={"maxfev": spec.refine, "initial_simplex": _simplex(u0), "xatol": 1e-3,
                               "fatol": 1e-9})  # fmt: skip
+    except KeyboardInterrupt:
+        interrupted = True  # every evaluation finished so far is cached under out/evals: rerun to resume
+        INTERRUPTS.stopping()
+        raise
     finally:
         if bar is not None:
             bar.close()
-        evaluator.close()
+        evaluator.close(fast=interrupted)
     ranked = sorted(candidates.values(), key=lambda c: c.J)
     _write_ranked(ranked, spec.keep, out, plan)
     return ranked
@@ -427,9 +433,9 @@ class _Evaluator:
                 finished(k, i, fut.result())
         return [r for r in results if r is not None]
 
-    def close(self) -> None:
+    def close(self, fast: bool = False) -> None:
         if self.executor is not None:
-            self.executor.close()
+            self.executor.close(fast=fast)
 
 
 def _one(plan: CampaignPlan, cfg: ControllerConfig, i: int) -> list[dict[str, Any]]:

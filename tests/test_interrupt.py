@@ -1,0 +1,164 @@
+"""Ctrl-C at any moment of ``hfvlab campaign run`` on the embedded Dask cluster: while the cluster starts, mid-flight,
+once the last part is written (the cluster's shutdown) and once the result line is printed (the interpreter's exit).
+
+A terminal sends SIGINT to the whole process group (the worker processes too), so the signal goes to the group of a
+command started in its own session. Each case: the command ends within 2 s of the signal, with one line on stderr
+and no traceback; an incomplete run says it was interrupted (status 130), a complete one says it completed (status
+0); and the folder resumes: a rerun completes it to the rows of an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import tomli_w
+
+from hfvlab.campaigns.plan import CampaignPlan
+from hfvlab.campaigns.run import run_campaign
+from hfvlab.campaigns.store import CampaignStore
+from hfvlab.cli import main
+
+PLAN = {"id": "ctrl-c", "scenario": "paper-repro-v1", "controllers": ["pca-repro"], "samples": 6, "chunk_size": 1,
+        "horizon_s": 150.0, "root_seed": 5, "uncertainty": {"distribution": "uniform", "bound": 0.05}}  # fmt: skip
+"""Six flights of about 0.5 s each, on two workers: a mid-flight moment lasts about a second."""
+
+# the command as its console script runs it (``python -m`` exits through SIGINT itself after an interrupted import)
+COMMAND = [sys.executable, "-c", "import sys; from hfvlab.cli import main; sys.exit(main())"]
+LIMIT_S = 2.0
+COMPILING = "hfvlab: compiling"  # said once on a cold cache (the reference run below warms it first)
+
+
+def _table(store: CampaignStore) -> pd.DataFrame:
+    return store.load().drop(columns=["wall_time_s"]).reset_index(drop=True)
+
+
+@pytest.fixture(scope="module")
+def plan_file(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ctrl-c")
+    f = d / "plan.toml"
+    f.write_text(tomli_w.dumps(PLAN))
+    # the reference rows, flown serially in this process: they also compile the closed loop into the disk cache,
+    # which the workers then load (a cold compile takes about a minute)
+    ref = _table(run_campaign(CampaignPlan.from_mapping(dict(PLAN)), d / "reference", serial=True, progress=False))
+    return f, ref
+
+
+class _Run:
+    """``hfvlab campaign run`` in its own session, its output read as it comes."""
+
+    def __init__(self, plan: Path, out: Path) -> None:
+        self.out = out
+        self.proc = subprocess.Popen([*COMMAND, "campaign", "run", str(plan), "--out", str(out), "--workers", "2",
+                                      "--no-progress"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                     start_new_session=True)  # fmt: skip
+        self.stdout: list[str] = []
+        self.stderr: list[str] = []
+        self._readers = [threading.Thread(target=self._read, args=(s, lines), daemon=True)
+                         for s, lines in ((self.proc.stdout, self.stdout), (self.proc.stderr, self.stderr))]  # fmt: skip
+        for t in self._readers:
+            t.start()
+
+    @staticmethod
+    def _read(stream, lines):
+        for line in stream:
+            lines.append(line.rstrip("\n"))
+
+    def parts(self) -> int:
+        return len(list((self.out / "parts").glob("chunk-*.parquet"))) if (self.out / "parts").is_dir() else 0
+
+    def wait_for(self, ready, timeout=240.0) -> None:
+        t0 = time.monotonic()
+        while not ready():
+            assert self.proc.poll() is None, f"the run ended before the moment: {self.stderr}"
+            assert time.monotonic() - t0 < timeout, "the moment never came"
+            time.sleep(0.002)
+
+    def interrupt(self) -> tuple[int, float]:
+        """SIGINT to the process group, as a terminal's Ctrl-C; returns the status and the seconds to exit."""
+        t0 = time.monotonic()
+        os.killpg(self.proc.pid, signal.SIGINT)
+        try:
+            status = self.proc.wait(timeout=30)
+        finally:
+            took = time.monotonic() - t0
+            if self.proc.poll() is None:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait()
+        for t in self._readers:
+            t.join(timeout=10)
+        return status, took
+
+    def said(self) -> list[str]:
+        return [line for line in self.stderr if line.strip() and not line.startswith(COMPILING)]
+
+
+def _resumes(plan_file, out: Path, ref: pd.DataFrame, capsys) -> None:
+    capsys.readouterr()
+    assert main(["campaign", "run", str(plan_file), "--out", str(out), "--serial", "--no-progress"]) == 0
+    assert "6/6 samples" in capsys.readouterr().out
+    pd.testing.assert_frame_equal(_table(CampaignStore(out)), ref)
+
+
+def _moment_starting(run: _Run) -> None:
+    run.wait_for(lambda: (run.out / "plan.json").exists())  # the folder is made; the cluster is being started
+
+
+def _moment_workers_starting(run: _Run) -> None:
+    _moment_starting(run)
+    time.sleep(0.8)  # the cluster's workers are being spawned and import the package
+    assert run.parts() == 0
+
+
+def _moment_mid_flight(run: _Run) -> None:
+    run.wait_for(lambda: run.parts() >= 1)
+
+
+@pytest.mark.parametrize("moment", [_moment_starting, _moment_workers_starting, _moment_mid_flight],
+                         ids=["cluster-starting", "workers-starting", "mid-flight"])  # fmt: skip
+def test_ctrl_c_before_the_last_part_is_one_line_within_2_s_and_resumes(tmp_path, plan_file, capsys, moment):
+    f, ref = plan_file
+    run = _Run(f, tmp_path / "out")
+    moment(run)
+    at_signal = run.parts()
+    status, took = run.interrupt()
+    assert at_signal < PLAN["samples"], "the moment came after the last part"
+    assert status == 130, run.stderr
+    assert run.said() == ["hfvlab: interrupted"], run.stderr
+    assert took < LIMIT_S, took
+    assert run.stdout == []
+    assert PLAN["samples"] > run.parts() >= at_signal  # parts are whole: none lost, no more than were done
+    _resumes(f, tmp_path / "out", ref, capsys)
+
+
+def test_ctrl_c_once_the_last_part_is_written_says_the_run_completed(tmp_path, plan_file, capsys):
+    f, ref = plan_file
+    run = _Run(f, tmp_path / "out")
+    run.wait_for(lambda: run.parts() == PLAN["samples"])  # the cluster's shutdown is about to start (1-2 s of it)
+    status, took = run.interrupt()
+    assert status == 0, run.stderr
+    assert took < LIMIT_S, took
+    assert len(run.stdout) == 1 and "ctrl-c: 6/6 samples, 6 runs" in run.stdout[0], run.stdout
+    assert len(run.said()) == 1, run.stderr
+    assert run.said()[0].startswith("hfvlab: interrupted after ctrl-c completed (6/6 samples written)"), run.stderr
+    pd.testing.assert_frame_equal(_table(CampaignStore(tmp_path / "out")), ref)
+    _resumes(f, tmp_path / "out", ref, capsys)  # a rerun of a complete folder flies nothing and says so again
+
+
+def test_ctrl_c_after_the_result_line_ends_at_once_with_the_run_complete(tmp_path, plan_file, capsys):
+    f, ref = plan_file
+    run = _Run(f, tmp_path / "out")
+    run.wait_for(lambda: bool(run.stdout))  # the result line is out: the interpreter is exiting
+    status, took = run.interrupt()
+    assert status == 0, run.stderr
+    assert took < LIMIT_S, took
+    assert len(run.stdout) == 1 and "ctrl-c: 6/6 samples" in run.stdout[0], run.stdout
+    assert run.said() == [], run.stderr  # the line said it all; the interpreter's exit is not interrupted
+    pd.testing.assert_frame_equal(_table(CampaignStore(tmp_path / "out")), ref)
