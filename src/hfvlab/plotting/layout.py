@@ -117,7 +117,8 @@ def _footprint_pads(ax: Any, ins: Any) -> tuple[float, float, float, float]:
     renderer = fig.canvas.get_renderer()
     inner = ins.get_window_extent(renderer)
     outer = ins.get_tightbbox(renderer)
-    w, h = ax.get_window_extent(renderer).width, ax.get_window_extent(renderer).height
+    panel = ax.get_window_extent(renderer)
+    w, h = panel.width, panel.height
     return ((inner.x0 - outer.x0) / w, (inner.y0 - outer.y0) / h, (outer.x1 - inner.x1) / w,
             (outer.y1 - inner.y1) / h)  # fmt: skip
 
@@ -128,10 +129,10 @@ def place_inset(ax: Any, draw: Callable[[Any], None], prefer: tuple[float, float
 
     ``draw(inset)`` fills it (its lines, limits, ticks and title: they set its footprint). The candidates are
     ``prefer`` and the other end of the panel (top or bottom), each with its footprint inside the panel; the first
-    whose footprint, widened by ``margin``, meets no
-    segment of :func:`data_segments` is taken. If neither is free, the panel's y range is widened (by at most
-    ``max_widen`` times) to move the data away from the candidate that needs the least, and the inset goes there.
-    The panel's x and y limits are fixed by this call.
+    whose footprint, widened by ``margin``, meets no segment of :func:`data_segments` is taken. If neither is free,
+    the panel's y range is widened (by at most ``max_widen`` times) to move the data out from under one of them
+    (the preferred one if that takes at most a quarter more range, else the one that takes the least), and the
+    inset goes there. The panel's x and y limits are fixed by this call.
 
     Returns
     -------
@@ -157,7 +158,7 @@ def place_inset(ax: Any, draw: Callable[[Any], None], prefer: tuple[float, float
     if free:
         chosen = free[0]
     else:
-        chosen, grow = _make_room(ax, seg, [(y, footprint(y), y + h / 2 > 0.5) for y in candidates], max_widen)
+        chosen, _ = _make_room(ax, seg, [(y, footprint(y), y + h / 2 > 0.5) for y in candidates], max_widen)
     ins = ax.inset_axes((x0, chosen, w, h))
     draw(ins)
     return ins
