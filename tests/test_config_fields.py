@@ -241,6 +241,21 @@ for _j, (_ch, _cmd) in enumerate((("h", "gamma_cmd"), ("gamma", "alpha_cmd"), ("
     # the command limit: one virtual command held near the middle of its box, by the channel that makes it
     RULES[f"command_margin[{_j}]"] = (_element("command_margin", _j, 0.49, {"command_margin": (0.0, 0.0, 0.0)}),
                                       [(_ch, "sig", _cmd)])  # fmt: skip
+def _engaged(T: float = 0.1, factor: float = 1.0) -> dict:
+    """The engaged gains on from T (before any flip), at ``factor`` times ``gains``: factor 1 changes nothing."""
+    g = _base().gains
+    return {"engage_after_s": T, "engaged_kappa": tuple(factor * g[ch].kappa for ch in CHANNELS),
+            "engaged_l": tuple(factor * g[ch].l for ch in CHANNELS)}  # fmt: skip
+
+
+# engaged from 0.2 s (fully at 0.4 s) at 1.5 x the gains, then from 0.1 s: the 0.6 s flight changes
+RULES["engage_after_s"] = (_option(_engaged(0.2, 1.5), {"engage_after_s": 0.1}), None)
+for _k, _ch in enumerate(CHANNELS):
+    # engaged at 0.1 s at the gains themselves, then one channel's engaged gain moved: that channel's u_d alone
+    RULES[f"engaged_kappa[{_k}]"] = (_element("engaged_kappa", _k, 0.7 * _base().gains[_ch].kappa, _engaged()),
+                                     [(_ch, "sig", U_D[_ch])])  # fmt: skip
+    RULES[f"engaged_l[{_k}]"] = (_element("engaged_l", _k, 0.7 * _base().gains[_ch].l, _engaged()),
+                                 [(_ch, "sig", U_D[_ch])])  # fmt: skip
 for _ch in CHANNELS:
     RULES[f"gains.{_ch}.kappa"] = (_gain(_ch, "kappa"), [(_ch, "sig", U_D[_ch])])
     RULES[f"gains.{_ch}.l"] = (_gain(_ch, "l"), [(_ch, "sig", U_D[_ch])])
@@ -273,6 +288,8 @@ def _all_fields() -> list[str]:
             out += [f"{f.name}[{i}]" for i in range(4)]
         elif f.name == "command_margin":
             out += [f"{f.name}[{j}]" for j in range(3)]
+        elif f.name in ("engaged_kappa", "engaged_l"):
+            out += [f"{f.name}[{k}]" for k in range(5)]
         else:
             out.append(f.name)
     return out

@@ -403,6 +403,12 @@ CONTROLLER_FIELDS: tuple[Field, ...] = (
     Option("governor_rate_per_s", "[0, 10]", "1/s", doc="rate at which the governed altitude reference catches up"),
     Option("governor_mode", kind="choice", options=GOVERNOR_MODES, allow_none=True,
           doc='"toward": slowed only near the bound the loop pushes toward (absent: near either bound)'),
+    Option("engage_after_s", "(0, 1e3]", "s", allow_none=True,
+           doc="the engaged gains blend in this long after the last flip, over as long again (off: None)"),
+    Option("engaged_kappa", "[0, inf)", kind="vector", length=5, allow_none=True,
+           labels=tuple(f"engaged_kappa[{ch}]" for ch in CHANNELS), doc="kappa of V, h, gamma, alpha, Q once engaged"),
+    Option("engaged_l", "[0, inf)", kind="vector", length=5, allow_none=True,
+           labels=tuple(f"engaged_l[{ch}]" for ch in CHANNELS), doc="l of V, h, gamma, alpha, Q once engaged"),
     Field("omega_max", "(0, 26]", doc="|omega_i| above which a run ends with NUSSBAUM_OVERFLOW"),
     Field("nominal_signs", kind="any", check=_nominal_signs, doc='signs of nussbaum = "none": "auto", "true" or 4'),
 )  # fmt: skip
@@ -519,6 +525,18 @@ class ControllerConfig:
         slowed, follows the vehicle's rate V gamma by (1 - lambda) instead of stopping. Without it the governor slows a
         climb near alpha's lower bound, and a stopped h_g below a climbing vehicle commands a descent
         (docs/controllers.md).
+    engage_after_s : None or float
+        Engaged gains, an extension beyond the paper (off: None): T in (0, 1e3] s. The gains kappa and l of the five
+        channels blend from ``gains`` to ``engaged_kappa`` and ``engaged_l`` between T and 2 T after the last flip of
+        the sign search (after t = 0 when nothing has flipped), by s = S((t - t_flip - T)/T), S the smoothstep; a
+        flip returns them to ``gains`` at once (:func:`hfvlab.control.family._engagement`). The directions are
+        searched with gains whose start-up transients the search was set on, and tracked with a damped cascade
+        (docs/controllers.md, "The cascade's damping"). Bumpless: each integral state is rescaled as its gain moves
+        (I' = x~ - (l'/l) I), so the integral term l I, which holds the trim, is continuous, and a flip's rescaling
+        keeps every command's value.
+    engaged_kappa, engaged_l : None or 5 floats
+        The gains of V, h, gamma, alpha, Q once engaged (both with ``engage_after_s``); a channel with l = 0 in
+        ``gains`` keeps l = 0.
     omega_max : float
         A run whose |omega_i| exceeds this ends with NUSSBAUM_OVERFLOW (D20).
     nominal_signs : "auto", "true" or 4 ints
@@ -563,6 +581,9 @@ class ControllerConfig:
     governor_band: float | None = None
     governor_rate_per_s: float = 0.1
     governor_mode: str | None = None
+    engage_after_s: float | None = None
+    engaged_kappa: tuple[float, float, float, float, float] | None = None
+    engaged_l: tuple[float, float, float, float, float] | None = None
     omega_max: float = 25.0
     nominal_signs: str | tuple[int, int, int, int] = "auto"
     gains: Gains = field(default_factory=Gains)
@@ -592,6 +613,15 @@ class ControllerConfig:
         if self.lag_compensation and not self.feedforward:
             raise InputError("controller.lag_compensation = true leads the reference's rate h_r' of the feed-forward: "
                              "it needs feedforward = true (or leave it out)")  # fmt: skip
+        engage = (self.engage_after_s, self.engaged_kappa, self.engaged_l)
+        if any(e is not None for e in engage) and any(e is None for e in engage):
+            raise InputError("controller.engage_after_s, engaged_kappa and engaged_l are one option: give all three "
+                             "(or leave all out)")  # fmt: skip
+        if self.engaged_l is not None:
+            held = [ch for ch, le in zip(CHANNELS, self.engaged_l, strict=True) if le > 0.0 and self.gains[ch].l <= 0.0]
+            if held:
+                raise InputError(f"controller.engaged_l[{held[0]}] > 0 needs gains.{held[0]}.l > 0 (the integral is "
+                                 "rescaled as its gain moves; accepted: 0 where gains.l is 0)")  # fmt: skip
         if any(abs(w) >= self.omega_max for w in self.omega0):
             raise InputError(f"controller.omega0 = {list(self.omega0)}: each |omega_i(0)| must be below omega_max")
         if not isinstance(self.gains, Gains):

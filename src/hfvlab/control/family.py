@@ -297,10 +297,51 @@ def _adapt(cp: np.ndarray, k: int, z: float, sigma: float, x: np.ndarray, xdot: 
 
 
 @register_jitable(inline="always")
-def _law(cp: np.ndarray, k: int, e: float, b: float, x: np.ndarray, co: int, wphi: float, sigma: float) -> float:
-    """u_d of channel k: -kappa x~ - l int x~ - W^T phi - robust term (25), (36), (41), (45), (49)."""
+def _engagement(cp: np.ndarray, t: float, x: np.ndarray, co: int) -> tuple[float, float]:
+    """s in [0, 1] of the engaged gains and its rate s' [1/s] (an extension beyond the paper; 0, 0 when off).
+
+    With T = ``engage_after_s`` and t_f the last flip of the sign search (0 before any), s = S((t - t_f - T)/T),
+    S(u) = u^2 (3 - 2 u) on [0, 1]: the gains are ``gains`` until T after the last flip and the engaged ones from
+    2 T after it. s depends on t and on the flip times only, which change by jumps (:func:`sign_search`).
+    """
+    T = cp[CP.engage_after_s]
+    if T <= 0.0:
+        return 0.0, 0.0
+    last = 0.0
+    for i in range(4):
+        if x[co + CS.flips + i] > 0.0:
+            last = max(last, x[co + CS.flip_time + i])
+    u = (t - last - T) / T
+    if u <= 0.0:
+        return 0.0, 0.0
+    if u >= 1.0:
+        return 1.0, 0.0
+    return u * u * (3.0 - 2.0 * u), 6.0 * u * (1.0 - u) / T
+
+
+@register_jitable(inline="always")
+def _kappa(cp: np.ndarray, k: int, s: float) -> float:
+    """kappa of channel k, blended toward its engaged value by s (:func:`_engagement`)."""
+    if s > 0.0:
+        return cp[CP.kappa + k] + s * (cp[CP.engaged_kappa + k] - cp[CP.kappa + k])
+    return cp[CP.kappa + k]
+
+
+@register_jitable(inline="always")
+def _l(cp: np.ndarray, k: int, s: float) -> float:
+    """l of channel k, blended toward its engaged value by s (a channel with l = 0 keeps 0)."""
+    if s > 0.0 and cp[CP.l + k] > 0.0:
+        return cp[CP.l + k] + s * (cp[CP.engaged_l + k] - cp[CP.l + k])
+    return cp[CP.l + k]
+
+
+@register_jitable(inline="always")
+def _law(cp: np.ndarray, k: int, e: float, b: float, x: np.ndarray, co: int, wphi: float, sigma: float,
+         s: float) -> float:  # fmt: skip
+    """u_d of channel k: -kappa x~ - l int x~ - W^T phi - robust term (25), (36), (41), (45), (49); kappa and l
+    blended by s toward the engaged gains (:func:`_engagement`, 0 as printed)."""
     integral = x[co + CS.integral + k] if cp[CP.integral] != 0.0 else 0.0
-    return -cp[CP.kappa + k] * e - cp[CP.l + k] * integral - wphi - robust_term(b * e, x[co + CS.Psi + k], sigma)
+    return -_kappa(cp, k, s) * e - _l(cp, k, s) * integral - wphi - robust_term(b * e, x[co + CS.Psi + k], sigma)
 
 
 @register_jitable(inline="always")
@@ -312,8 +353,13 @@ def _nussbaum_rate(cp: np.ndarray, i: int, b: float, e: float, u_d: float) -> fl
 
 
 @register_jitable(inline="always")
-def _integral_rate(cp: np.ndarray, e: float) -> float:
-    return e if cp[CP.integral] != 0.0 else 0.0
+def _integral_rate(cp: np.ndarray, k: int, e: float, x: np.ndarray, co: int, s: float, s_dot: float) -> float:
+    """I_k' = x~, and while the gains blend (s' > 0) I_k' = x~ - (l'/l) I_k: the term l I_k moves only by l x~."""
+    if cp[CP.integral] == 0.0:
+        return 0.0
+    if s_dot > 0.0 and cp[CP.l + k] > 0.0:
+        return e - s_dot * (cp[CP.engaged_l + k] - cp[CP.l + k]) / _l(cp, k, s) * x[co + CS.integral + k]
+    return e
 
 
 @register_jitable(inline="always")
@@ -424,6 +470,11 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
                     dwelt = False
         accel, rate = cp[CP.sign_search_accel_s + i], cp[CP.sign_search_rate_per_s + i]
         if abs(e) > level and dwelt and _accelerating(t, e, accel, rate, mem[i]):
+            s_old = _engagement(cp, t, x, co)[0]  # the flip returns the gains to ``gains`` (s = 0)
+            if s_old > 0.0 and cp[CP.integral] != 0.0:
+                for k in range(5):  # the integral terms l I keep their values
+                    if cp[CP.l + k] > 0.0:
+                        x[co + CS.integral + k] *= _l(cp, k, s_old) / cp[CP.l + k]
             x[co + CS.omega + i] = -x[co + CS.omega + i]
             x[co + CS.flips + i] += 1.0
             x[co + CS.flip_time + i] = t
@@ -438,7 +489,10 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
                 sigma = leakage(t, int(cp[CP.leakage]), cp[CP.leakage_a], cp[CP.leakage_c], cp[CP.leakage_constant],
                                 cp[CP.leakage_floor])  # fmt: skip
                 b = _barrier_weight(cp, k, x[r])
-                feedback = cp[CP.kappa + k] * e + robust_term(b * e, x[co + CS.Psi + k], sigma)
+                if s_old > 0.0:  # from kappa(s_old) to kappa: u_d -> -u_d needs the mean of the two
+                    feedback = 0.5 * (_kappa(cp, k, s_old) + cp[CP.kappa + k]) * e + robust_term(b * e, x[co + CS.Psi + k], sigma)
+                else:
+                    feedback = cp[CP.kappa + k] * e + robust_term(b * e, x[co + CS.Psi + k], sigma)
                 I = x[co + CS.integral + k]
                 if cp[CP.integral] != 0.0 and cp[CP.l + k] > 0.0:
                     x[co + CS.integral + k] = -I - 2.0 * feedback / cp[CP.l + k]
@@ -502,17 +556,18 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     N2 = cp[sc + 1] * nussbaum(kind, int(cp[no + 1]), x[om + 1], cp[CP.signs + 1])
     N3 = cp[sc + 2] * nussbaum(kind, int(cp[no + 2]), x[om + 2], cp[CP.signs + 2])
     N4 = cp[sc + 3] * nussbaum(kind, int(cp[no + 3]), x[om + 3], cp[CP.signs + 3])
+    s, s_dot = _engagement(cp, t, x, co)  # the engaged gains (an extension; 0, 0 as printed)
 
     # ---- A. Velocity channel, (20)-(27): V -> Phi -------------------------------------------------------
     e_V = V - V_r
     b_V = _barrier_weight(cp, K_V, V)
     fin[0], fin[1], fin[2] = V, V_r, V_r_dot  # x_V of (23)
     Wphi = _fuzzy(cp, rules, K_V, 3, fin, x, co + W0, phi)
-    phi_d = _law(cp, K_V, e_V, b_V, x, co, Wphi, sigma)  # (25)
+    phi_d = _law(cp, K_V, e_V, b_V, x, co, Wphi, sigma, s)  # (25)
     Phi_cmd = N1 * phi_d  # (25)
     xdot[om] = _nussbaum_rate(cp, 0, b_V, e_V, phi_d)  # (25)
     _adapt(cp, K_V, b_V * e_V, sigma, x, xdot, co, phi)  # (26)
-    xdot[co + CS.integral] = _integral_rate(cp, e_V)
+    xdot[co + CS.integral] = _integral_rate(cp, K_V, e_V, x, co, s, s_dot)
 
     # ---- B. Altitude channel, step 1, (28)-(38): h -> gamma_cmd ---------------------------------------------
     # the reference governor (an extension): h_r, h_r', h_r'' as governed
@@ -531,9 +586,9 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     # the extensions: the reference's rate (and the gamma filter's lag) fed forward, the observed disturbance taken off
     ff = cp[CP.feedforward] * (h_r_dot + cp[CP.lag_compensation] * cp[CP.tau] * h_r_ddot)
     d_hat = x[co + CS.observer + 1] if cp[CP.observer_bandwidth] > 0.0 else 0.0
-    gamma_cmd = _limited(cp, 0, (_law(cp, K_H, e_h, b_h, x, co, Wphi, sigma) + ff - d_hat) / V)  # (36), command limit
+    gamma_cmd = _limited(cp, 0, (_law(cp, K_H, e_h, b_h, x, co, Wphi, sigma, s) + ff - d_hat) / V)  # (36), command limit
     _adapt(cp, K_H, b_h * e_h, sigma, x, xdot, co, phi)  # (37)
-    xdot[co + CS.integral + 1] = _integral_rate(cp, e_h)
+    xdot[co + CS.integral + 1] = _integral_rate(cp, K_H, e_h, x, co, s, s_dot)
 
     # ---- Step 2, (39)-(43): filter (31), gamma -> alpha_cmd (41), adaptation (42) ---------------------------------
     gamma_c = x[co + CS.filt]
@@ -543,14 +598,14 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     b_gamma = _barrier_weight(cp, K_GAMMA, gamma)
     fin[0], fin[1], fin[2], fin[3] = h, gamma, gamma_c, gamma_c_dot  # x_gamma of (41)
     Wphi = _fuzzy(cp, rules, K_GAMMA, 4, fin, x, co + W0 + 2 * p, phi)
-    alpha_d = _law(cp, K_GAMMA, e_gamma, b_gamma, x, co, Wphi, sigma)  # (41)
+    alpha_d = _law(cp, K_GAMMA, e_gamma, b_gamma, x, co, Wphi, sigma, s)  # (41)
     alpha_cmd = _limited(cp, 1, N2 * alpha_d)  # (41), the command limit
     xdot[om + 1] = _nussbaum_rate(cp, 1, b_gamma, e_gamma, alpha_d)  # (41)
     _adapt(cp, K_GAMMA, b_gamma * e_gamma, sigma, x, xdot, co, phi)  # (42)
     u = cp[CP.upsilon]
     xdot[co + CS.Ups] = u * abs(y_gamma) - sigma * u * x[co + CS.Ups]  # (42)
     xdot[co + CS.filt] = gamma_c_dot
-    xdot[co + CS.integral + 2] = _integral_rate(cp, e_gamma)
+    xdot[co + CS.integral + 2] = _integral_rate(cp, K_GAMMA, e_gamma, x, co, s, s_dot)
     rate_in = cp[CP.observer_input]
     told = gamma if rate_in == 0.0 else (gamma_c if rate_in == 1.0 else gamma_cmd)
     _observer(cp, x, xdot, co, h, V * told, d_hat)
@@ -563,14 +618,14 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     b_alpha = _barrier_weight(cp, K_ALPHA, alpha)
     fin[0], fin[1], fin[2], fin[3], fin[4] = h, gamma, alpha, alpha_c, alpha_c_dot  # x_alpha of (45)
     Wphi = _fuzzy(cp, rules, K_ALPHA, 5, fin, x, co + W0 + 3 * p, phi)
-    Q_d = _law(cp, K_ALPHA, e_alpha, b_alpha, x, co, Wphi, sigma)  # (45)
+    Q_d = _law(cp, K_ALPHA, e_alpha, b_alpha, x, co, Wphi, sigma, s)  # (45)
     Q_cmd = _limited(cp, 2, N3 * Q_d)  # (45), the command limit
     xdot[om + 2] = _nussbaum_rate(cp, 2, b_alpha, e_alpha, Q_d)  # (45)
     _adapt(cp, K_ALPHA, b_alpha * e_alpha, sigma, x, xdot, co, phi)  # (46)
     u = cp[CP.upsilon + 1]
     xdot[co + CS.Ups + 1] = u * abs(y_alpha) - sigma * u * x[co + CS.Ups + 1]  # (46)
     xdot[co + CS.filt + 1] = alpha_c_dot
-    xdot[co + CS.integral + 3] = _integral_rate(cp, e_alpha)
+    xdot[co + CS.integral + 3] = _integral_rate(cp, K_ALPHA, e_alpha, x, co, s, s_dot)
 
     # ---- Step 4, (48)-(51): filter (33), Q -> delta_e (49), adaptation (50) ----------------------------------------
     Q_c = x[co + CS.filt + 2]
@@ -580,14 +635,14 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     b_Q = _barrier_weight(cp, K_Q, Q)
     fin[0], fin[1], fin[2], fin[3], fin[4], fin[5] = h, gamma, alpha, Q, Q_c, Q_c_dot  # x_Q of (49)
     Wphi = _fuzzy(cp, rules, K_Q, 6, fin, x, co + W0 + 4 * p, phi)
-    delta_d = _law(cp, K_Q, e_Q, b_Q, x, co, Wphi, sigma)  # (49)
+    delta_d = _law(cp, K_Q, e_Q, b_Q, x, co, Wphi, sigma, s)  # (49)
     de_cmd = N4 * delta_d  # (49)
     xdot[om + 3] = _nussbaum_rate(cp, 3, b_Q, e_Q, delta_d)  # (49)
     _adapt(cp, K_Q, b_Q * e_Q, sigma, x, xdot, co, phi)  # (50)
     u = cp[CP.upsilon + 2]
     xdot[co + CS.Ups + 2] = u * abs(y_Q) - sigma * u * x[co + CS.Ups + 2]  # (50)
     xdot[co + CS.filt + 2] = Q_c_dot
-    xdot[co + CS.integral + 4] = _integral_rate(cp, e_Q)
+    xdot[co + CS.integral + 4] = _integral_rate(cp, K_Q, e_Q, x, co, s, s_dot)
     for i in range(4):  # the supervisory search changes its flip counts and times by jumps only (sign_search)
         xdot[co + CS.flips + i] = 0.0
         xdot[co + CS.flip_time + i] = 0.0
