@@ -2,7 +2,7 @@
 them, the error panels scaled to the runs that flew, early-ended and box-leaving runs marked, zeros said; and they
 can be read: symbols in mathtext and one sans-serif face, no run hidden under another, no legend entry in the style
 of another, no inset over a trace, the first seconds of a long flight wide enough to see a failure, flips drawn as
-steps, no label over another."""
+jumps, no label over another."""
 
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ from matplotlib.text import Text
 
 from hfvlab.plotting.campaigns import plot_index_distributions
 from hfvlab.plotting.figures import (
+    flips,
     plot_adaptive,
     plot_failures,
     plot_indices,
@@ -384,22 +385,36 @@ def test_the_first_seconds_of_a_long_flight_are_wide_enough_to_see_a_failure(run
     close(fig)
 
 
-def _flip_indices(y):
-    return np.nonzero(np.sign(y[1:]) != np.sign(y[:-1]))[0]
+def _jumps(line):
+    """(t, y before, y after) of each vertical segment of a drawn line."""
+    x, y = np.asarray(line.get_xdata(), dtype=float), np.asarray(line.get_ydata(), dtype=float)
+    same = np.nonzero(x[1:] == x[:-1])[0]
+    return [(x[j], y[j], y[j + 1]) for j in same]
 
 
-def test_a_flip_of_the_sign_search_is_drawn_as_a_step(runs, long_run):
-    """pca-search flips omega_i between samples; Fig. 7 and Fig. 5 (f), (g) draw omega_i and N_i as steps, so that
-    the flip is a vertical jump at a sample, not a ramp over the sampling interval."""
-    flips = [i for i in range(1, 5) if _flip_indices(long_run[f"omega{i}"]).size]
-    assert flips  # the extension flips at least one direction in the first second
-    fig = plot_nussbaum_cases(long_run, long_run, log_time=True)
-    lines = [ln for ax in fig.axes for ln in ax.get_lines()]
-    assert len(lines) == 16 and {ln.get_drawstyle() for ln in lines} == {"steps-post"}
-    close(fig)
-    fig = plot_states({"pca-search": long_run}, adaptive="pca-search")
-    for ax in _main_axes(fig)[5:7]:
-        assert {ln.get_drawstyle() for ln in ax.get_lines()} == {"steps-post"}
+def test_a_flip_of_the_sign_search_is_drawn_as_a_jump_and_an_adapting_omega_as_a_line(runs, long_run):
+    """pca-search flips omega_i between two samples: Fig. 7 and Fig. 5 (f), (g) draw each flip of omega_i and N_i as
+    a vertical jump at the sample that records it, not a ramp over the sampling interval; the printed pca's
+    omega_1, which adapts through zero in a few samples, stays a line through its samples."""
+    t = long_run.t
+    at = {i: flips(long_run[f"omega{i}"]) for i in range(1, 5)}
+    assert sum(a.size for a in at.values()) >= 1  # the extension flips at least one direction
+    fig7 = plot_nussbaum_cases(long_run, long_run, log_time=True)
+    fig5 = plot_states({"pca-search": long_run}, adaptive="pca-search")
+    for omega_ax, n_ax in ((fig7.axes[0], fig7.axes[1]), tuple(_main_axes(fig5)[5:7])):
+        for i in range(1, 5):
+            for ax, name in ((omega_ax, f"omega{i}"), (n_ax, f"N{i}")):
+                y = long_run[name]
+                want = [(t[k + 1], y[k], y[k + 1]) for k in at[i]]
+                assert _jumps(ax.get_lines()[i - 1]) == want, (name, want)
+    close(fig7)
+    close(fig5)
+    printed = runs["pca"]
+    w = printed["omega1"]
+    assert (np.sign(w[1:]) != np.sign(w[:-1])).any() and not flips(w).size  # through zero, but not at once
+    fig = plot_nussbaum_cases(printed, printed)
+    line = fig.axes[0].get_lines()[0]
+    assert not _jumps(line) and np.array_equal(np.asarray(line.get_xdata()), printed.t)
     close(fig)
 
 

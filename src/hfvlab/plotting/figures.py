@@ -44,6 +44,8 @@ __all__ = [
     "plot_nussbaum_cases",
     "plot_failures",
     "SYMBOLS",
+    "flips",
+    "with_jumps",
 ]
 
 SYMBOLS = {"V": r"$V$", "h": r"$h$", "gamma": r"$\gamma$", "alpha": r"$\alpha$", "Q": r"$Q$", "eta1": r"$\eta_1$",
@@ -326,23 +328,45 @@ _ADAPTIVE = (r"$\omega_i$", r"$N_i$", r"$\hat\Psi_x$", r"$\|\hat W_x\|$", r"$\ha
 """The symbols of Fig. 5 (f)-(j)."""
 
 
+def flips(omega: np.ndarray, tol: float = 0.1) -> np.ndarray:
+    """The samples k after which ``omega`` flips sign at once: omega[k + 1] = -omega[k] within ``tol`` of its size.
+
+    A sign search flips an omega_i between two samples; a sign change of an omega_i that adapts continuously takes
+    many samples and is not a flip.
+    """
+    a, b = omega[:-1], omega[1:]
+    size = np.maximum(np.abs(a), np.abs(b))
+    with np.errstate(invalid="ignore"):
+        return np.nonzero((a * b < 0) & (np.abs(a + b) <= tol * size))[0]
+
+
+def with_jumps(t: np.ndarray, y: np.ndarray, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, y)`` with a vertical jump at each flip ``at`` (from :func:`flips`): the point (t[k + 1], y[k]) inserted
+    before sample k + 1, so that the flip is drawn as a step at the sample that records it while the rest of the
+    signal stays linear between its samples."""
+    if not at.size:
+        return t, y
+    return np.insert(t, at + 1, t[at + 1]), np.insert(y, at + 1, y[at])
+
+
 def _draw_adaptive(axes: Sequence[Any], res: SimulationResult, label: str) -> None:
     """omega_i, N_i, Psi^_x, ||W^_x||, Upsilon^_z of one run of the built-in family (Fig. 5 f-j).
 
     Lines that lie on top of each other stay apart by their styles (solid, dashed, dash-dot, dotted), and each
-    legend entry gives the signal's first and last value. omega_i and N_i are drawn as steps: a flip of the sign
-    search is a jump, not a ramp between two samples.
+    legend entry gives the signal's first and last value. A flip of the sign search in omega_i (and N_i) is drawn as
+    a vertical jump (:func:`with_jumps`), not a ramp between two samples.
     """
 
-    def draw(ax: Any, y: np.ndarray, name: str, k: int, steps: bool = False) -> None:
+    def draw(ax: Any, y: np.ndarray, name: str, k: int, at: np.ndarray | None = None) -> None:
         fin = y[np.isfinite(y)]
         span = f" ({fin[0]:.3g} \u2192 {fin[-1]:.3g})" if fin.size else ""
-        ax.plot(res.t, y, _STYLES[k % 4], color=f"C{k}", lw=1.6 - 0.25 * (k % 4), label=f"{name}{span}",
-                drawstyle="steps-post" if steps else "default")  # fmt: skip
+        t, y = with_jumps(res.t, y, at) if at is not None else (res.t, y)
+        ax.plot(t, y, _STYLES[k % 4], color=f"C{k}", lw=1.6 - 0.25 * (k % 4), label=f"{name}{span}")
 
     for i in range(1, 5):
-        draw(axes[0], res[f"omega{i}"], rf"$\omega_{i}$", i - 1, steps=True)
-        draw(axes[1], res[f"N{i}"], rf"$N_{i}$", i - 1, steps=True)
+        at = flips(res[f"omega{i}"])
+        draw(axes[0], res[f"omega{i}"], rf"$\omega_{i}$", i - 1, at)
+        draw(axes[1], res[f"N{i}"], rf"$N_{i}$", i - 1, at)
     for k, ch in enumerate(("V", "h", "gamma", "alpha", "Q")):
         draw(axes[2], res[f"Psi_{ch}"], rf"$\hat\Psi_{{{_SUB[ch]}}}$", k)
         draw(axes[3], res.W_norm(ch), rf"$\|\hat W_{{{_SUB[ch]}}}\|$", k)
@@ -681,8 +705,8 @@ def plot_nussbaum_cases(case1: SimulationResult, case2: SimulationResult, axes: 
                         title: str = "", log_time: bool = False) -> Any:  # fmt: skip
     """Fig. 7: (a) omega_i and (b) N_i in Case 1 (omega_i(0) = -0.05), (c), (d) in Case 2 (+0.05).
 
-    The signals are drawn as steps between their samples (``drawstyle="steps-post"``): a flip of a sign search is a
-    jump, not a ramp over the sampling interval.
+    A flip of a sign search is drawn as a vertical jump at the sample that records it (:func:`with_jumps`), not a
+    ramp over the sampling interval; a continuously adapting omega_i stays linear between its samples.
 
     Parameters
     ----------
@@ -706,10 +730,11 @@ def plot_nussbaum_cases(case1: SimulationResult, case2: SimulationResult, axes: 
     fig = axes[0].figure
     for col, (res, case) in enumerate(((case1, "Case 1"), (case2, "Case 2"))):
         for i in range(1, 5):  # styles keep coinciding lines apart (several omega_i often stay at omega_i(0))
+            at = flips(res[f"omega{i}"])
             for ax, name, sym in ((axes[col * 2], f"omega{i}", rf"$\omega_{i}$"), (axes[col * 2 + 1], f"N{i}",
                                                                                   rf"$N_{i}$")):  # fmt: skip
-                ax.plot(res.t, res[name], _STYLES[i - 1], color=f"C{i - 1}", lw=1.6 - 0.25 * (i - 1), label=sym,
-                        drawstyle="steps-post")  # fmt: skip
+                ax.plot(*with_jumps(res.t, res[name], at), _STYLES[i - 1], color=f"C{i - 1}", lw=1.6 - 0.25 * (i - 1),
+                        label=sym)  # fmt: skip
         end = f" - {res.status.name} at {res.t_end_s:.3g} s" if not res.ok else ""
         axes[col * 2].set_title(rf"({'ac'[col]}) $\omega_i$ [-], {case}{end}", fontsize=8)
         axes[col * 2 + 1].set_title(rf"({'bd'[col]}) $N_i$ [-], {case}{end}", fontsize=8)
