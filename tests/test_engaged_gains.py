@@ -149,3 +149,18 @@ def test_an_integral_gain_engaged_from_zero_is_refused() -> None:
         cfg.with_options(engage_after_s=5.0, engaged_kappa=(1.0,) * 5, engaged_l=(1.0,) * 5)
     assert math.isfinite(cfg.with_options(engage_after_s=5.0, engaged_kappa=(1.0,) * 5,
                                           engaged_l=(0.0, 1.0, 1.0, 1.0, 1.0)).engage_after_s)  # fmt: skip
+
+
+def test_the_held_out_set_is_mc_directions_v1s_recipe_with_a_seed_used_nowhere_else() -> None:
+    from hfvlab.campaigns.builtin import BUILTIN_PLANS
+    from hfvlab.campaigns.plan import load_plan
+
+    held = load_plan(EXAMPLE.parent / "heldout_engaged.toml")
+    recipe = load_plan("mc-directions-v1")
+    a, b = held.resolved_mapping(), recipe.resolved_mapping()
+    for key in ("samples", "signs", "uncertainty", "scenario", "feasibility", "horizon_s", "method", "tolerance"):
+        assert a[key] == b[key], key
+    assert [c.name for c in held.controllers] == ["pca-engaged-example", "pca-track", "pca-guarded"]
+    seeds = {load_plan(pid).root_seed for pid in BUILTIN_PLANS}
+    assert held.root_seed not in seeds
+    assert held.sample(0).uncertainty_seed != recipe.sample(0).uncertainty_seed
