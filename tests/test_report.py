@@ -312,3 +312,31 @@ def test_an_unreadable_committed_table_is_said_and_its_plan_flown_whole(tmp_path
     err = capsys.readouterr().err
     assert f"directions-v1: its committed table data/record/{path.name} is unreadable" in err
     assert "flying the plan whole" in err and "Traceback" not in err
+
+
+def test_each_caption_is_written_once_in_the_report(tmp_path):
+    """A figure's caption appears once in report.md and once in report.html (under the figure, not again as its
+    alternative text); a figure shown in its own section is not shown again under Figures."""
+    import html
+    from types import SimpleNamespace
+
+    from hfvlab.document import Document
+    from hfvlab.reproduction_report import _section_figures
+
+    caps = {"fig4": "Fig. 4: (b) Ṽ and (d) h̃ ... the first 2 s stretched (shaded)",
+            "fig6": "Fig. 6: faded with a dashed edge, and † after its name, ours from a run that did not",
+            "directions_windows": "1000 s flights: RMS of h̃ and Ṽ per 50 s window"}  # fmt: skip
+    for name in caps:
+        (tmp_path / f"{name}.png").write_bytes(b"\x89PNG not drawn")
+    ctx = SimpleNamespace(figs={name: (None, cap) for name, cap in caps.items()})
+    doc = Document("t")
+    doc.image("directions_windows.png", *ctx.figs["directions_windows"])  # as its section shows it
+    _section_figures(doc, ctx)
+    md_path, html_path = doc.write(tmp_path, "report")
+    md, page = md_path.read_text(), html_path.read_text()
+    for name, cap in caps.items():
+        assert md.count(cap) == 1, name
+        assert page.count(html.escape(cap)) == 1, name
+        assert f"![{name}]({name}.png)" in md and f'alt="{name}"' in page
+    assert page.count("<figcaption>") == 3 and page.count("data:image/png;base64,") == 3
+

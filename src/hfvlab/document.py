@@ -1,7 +1,8 @@
 """A minimal report builder: one content model written as Markdown and as self-contained HTML.
 
 Figures are saved as PNG files next to the Markdown and embedded as base64 in the HTML, which
-references no external resource (no scripts, styles or images from elsewhere).
+references no external resource (no scripts, styles or images from elsewhere). A figure's caption is written
+once, under it (its alternative text is a short name, not the caption again).
 """
 
 from __future__ import annotations
@@ -130,7 +131,7 @@ class Document:
         rows = [([idx] if index else []) + list(r) for idx, r in zip(df.index, df.itertuples(index=False), strict=True)]
         self.table(header, rows)
 
-    def figure(self, fig: Any, name: str, caption: str = "") -> None:
+    def figure(self, fig: Any, name: str, caption: str = "", alt: str = "") -> None:
         """Add a matplotlib figure (written to ``name.png`` next to the Markdown).
 
         Parameters
@@ -140,13 +141,15 @@ class Document:
         name : str
             File stem of the PNG.
         caption : str
-            Caption (and alternative text).
+            Caption, written once, under the figure.
+        alt : str
+            Alternative text of the image (default: ``name``); the caption is not repeated in it.
         """
         from .plotting.style import png_base64
 
-        self.blocks.append(("fig", (fig, name, caption, png_base64(fig))))
+        self.blocks.append(("fig", (fig, name, caption, png_base64(fig), alt or name)))
 
-    def image(self, path: str, b64: str | None, caption: str = "") -> None:
+    def image(self, path: str, b64: str | None, caption: str = "", alt: str = "") -> None:
         """Add a saved PNG (``path`` relative to the Markdown) with its base64 content.
 
         Parameters
@@ -157,9 +160,11 @@ class Document:
             Base64 PNG content, embedded in the HTML; None: read from ``path`` when the document is written
             (a figure still being saved when it is added).
         caption : str
-            Caption (and alternative text).
+            Caption, written once, under the figure.
+        alt : str
+            Alternative text of the image (default: the file stem of ``path``); the caption is not repeated in it.
         """
-        self.blocks.append(("img", (path, caption, b64)))
+        self.blocks.append(("img", (path, caption, b64, alt or Path(path).stem)))
 
     # ---- writers ---------------------------------------------------------------------------------
     def write(self, out_dir: str | Path, stem: str = "report") -> tuple[Path, Path]:
@@ -204,19 +209,19 @@ class Document:
                 th = "".join(f"<th>{_inline_html(h)}</th>" for h in header)
                 trs = "".join("<tr>" + "".join(f"<td>{_inline_html(_fmt(c))}</td>" for c in r) + "</tr>" for r in rows)
                 ht.append(f"<table><thead><tr>{th}</tr></thead><tbody>{trs}</tbody></table>")
-            elif kind == "fig":
-                fig, name, caption, b64 = val
-                atomic_write(out / f"{name}.png", partial(fig.savefig, format="png", bbox_inches="tight"))
-                md += [f"![{caption or name}]({name}.png)", "", f"*{caption}*" if caption else "", ""]
-                ht.append(f'<figure><img alt="{html.escape(caption or name)}" src="data:image/png;base64,{b64}"/>'
-                          f"<figcaption>{_inline_html(caption)}</figcaption></figure>")  # fmt: skip
-            elif kind == "img":
-                path, caption, b64 = val
-                if b64 is None:
-                    b64 = base64.b64encode((out / path).read_bytes()).decode("ascii")
-                md += [f"![{caption}]({path})", "", f"*{caption}*" if caption else "", ""]
-                ht.append(f'<figure><img alt="{html.escape(caption)}" src="data:image/png;base64,{b64}"/>'
-                          f"<figcaption>{_inline_html(caption)}</figcaption></figure>")  # fmt: skip
+            elif kind in ("fig", "img"):
+                if kind == "fig":
+                    fig, name, caption, b64, alt = val
+                    atomic_write(out / f"{name}.png", partial(fig.savefig, format="png", bbox_inches="tight"))
+                    path = f"{name}.png"
+                else:
+                    path, caption, b64, alt = val
+                    if b64 is None:
+                        b64 = base64.b64encode((out / path).read_bytes()).decode("ascii")
+                md += [f"![{alt}]({path})", "", *([f"*{caption}*", ""] if caption else [])]
+                ht.append(f'<figure><img alt="{html.escape(alt)}" src="data:image/png;base64,{b64}"/>'
+                          + (f"<figcaption>{_inline_html(caption)}</figcaption>" if caption else "")
+                          + "</figure>")  # fmt: skip
         md_path = out / f"{stem}.md"
         html_path = out / f"{stem}.html"
         atomic_write_text(md_path, "\n".join(md).rstrip() + "\n")
