@@ -340,3 +340,49 @@ def test_each_caption_is_written_once_in_the_report(tmp_path):
         assert f"![{name}]({name}.png)" in md and f'alt="{name}"' in page
     assert page.count("<figcaption>") == 3 and page.count("data:image/png;base64,") == 3
 
+
+def test_the_fig6_caption_says_what_each_fill_draws():
+    """Fig. 6 as drawn: a run that did not fly is faded with a dashed edge and named with a dagger, ours that flew are
+    solid, only the paper's bars are hatched; the caption says exactly that and names how each run ended."""
+    from hfvlab.plotting.figures import plot_indices
+    from hfvlab.plotting.style import close
+    from hfvlab.reproduction_report import _fig6_caption
+
+    ours = {"pca-repro": dict(PAPER_TABLE_I["PCA"]), "cub-repro": dict(PAPER_TABLE_I["CUB"], MACA_Phi_rate=0.0)}
+    ended = {"cub-repro": "DIVERGED at 1.01 s"}
+    fig = plot_indices(ours, PAPER_TABLE_I, ended=ended)
+    try:
+        ax = fig.axes[0]
+        flew, did_not, *paper = ax.patches[: 2 + len(PAPER_TABLE_I)]
+        assert not flew.get_hatch() and flew.get_facecolor()[3] == 1.0 and flew.get_linestyle() == "solid"
+        assert not did_not.get_hatch() and did_not.get_facecolor()[3] < 0.5 and did_not.get_linestyle() == "--"
+        assert all(p.get_hatch() for p in paper)
+        ticks = [t.get_text() for t in fig.axes[-1].get_xticklabels()]
+        assert "cub-repro \u2020" in ticks and "pca-repro" in ticks
+    finally:
+        close(fig)
+    cap = _fig6_caption(ours, ended)
+    assert "faded with a dashed edge, and \u2020" in cap and "cub-repro: DIVERGED at 1.01 s" in cap
+    assert "hollow and hatched, the paper's Table I" in cap and "hatching marks nothing else" in cap
+    assert "Cross-hatched" not in cap and "= 0" in cap  # cub-repro's zero index is marked, and the caption says so
+    assert "did not" not in _fig6_caption(ours, {}) and "= 0" not in _fig6_caption({"pca-repro": ours["pca-repro"]}, {})
+
+
+def test_the_captions_speak_of_the_stretched_start_and_the_markers_only_when_drawn():
+    """The stretched, shaded start is named only for a flight long enough to be stretched (as the plotting code
+    decides), the x and o markers only when a run ended early or flew on outside a box."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from hfvlab.reproduction_report import _markers, _stretched
+
+    def res(t_end, ok=True, left=False):
+        return SimpleNamespace(t=np.linspace(0.0, t_end, 5), t_end_s=t_end, ok=ok, meta={"horizon_s": 400.0},
+                               first_violation=object() if left else None)  # fmt: skip
+
+    assert "first 2 s of the time axis are stretched (shaded)" in _stretched([res(400.0), res(0.2, ok=False)])
+    assert _stretched([res(1.56, ok=False), res(0.2, ok=False)]) == ""
+    assert _markers([res(400.0)]) == ""
+    assert _markers([res(0.2, ok=False)]) == "; x marks the end of a run that ended"
+    assert "o where a run that flew on first left a box" in _markers([res(400.0, ok=False, left=True)])

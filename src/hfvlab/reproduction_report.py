@@ -236,6 +236,64 @@ def write_reproduction(
 
 
 # ---- figures of the paper (in this order in the Figures section) --------------------------------------------------
+#
+# A caption says what its figure draws, in the symbols the rest of the documentation writes (Ṽ, h̃, Φ, δe, γ, α,
+# η₁, ω_i, N_i, Ψ̂_x, ...); what depends on the flights (the stretched start, the insets, the end markers, the flips
+# of the sign search) is said only when the figure draws it.
+
+STRETCH_S = 2.0  # the stretched, shaded start of the time axis of Figs. 4, 5 and the inputs [s]
+ZOOM_S = 5.0  # the early insets of Figs. 4 and 5 [s]
+INPUT_ZOOM_S = 2.0  # the early insets of the inputs [s]
+
+
+def _longest(runs: Any) -> float:
+    return max((float(r.t[-1]) for r in runs if r.t.size), default=0.0)
+
+
+def _stretched(runs: Any) -> str:
+    """The caption's word on a time axis whose first :data:`STRETCH_S` seconds are stretched (when they are)."""
+    from .plotting.layout import stretch_used
+
+    if not stretch_used(_longest(runs), STRETCH_S):
+        return ""
+    return f"; the first {STRETCH_S:g} s of the time axis are stretched (shaded), so that what happens in them shows"
+
+
+def _early_insets(runs: Any, zoom_s: float) -> bool:
+    """Whether the figures draw their insets over the first ``zoom_s`` seconds (not when every run ends in them)."""
+    from .plotting.figures import _zooms_useful
+
+    return _zooms_useful([float(r.t[-1]) for r in runs if r.t.size], zoom_s)
+
+
+def _markers(runs: Any) -> str:
+    """The caption's word on the end markers that the figure draws."""
+    words = []
+    if any(not r.ok and r.t_end_s < float(r.meta["horizon_s"]) - 1e-9 for r in runs):
+        words.append("x marks the end of a run that ended")
+    if any(not r.ok and r.t_end_s >= float(r.meta["horizon_s"]) - 1e-9 and r.first_violation is not None for r in runs):
+        words.append("o where a run that flew on first left a box")
+    return "; " + ", ".join(words) if words else ""
+
+
+def _flips(res: SimulationResult) -> bool:
+    """Whether the sign search of ``res`` flipped an omega_i (drawn as a jump)."""
+    from .plotting.figures import flips
+
+    return res.layout.is_family and any(flips(res[f"omega{i}"]).size for i in range(1, 5))
+
+
+def _fig4_caption(head: str, runs: dict[str, SimulationResult]) -> str:
+    """The caption of :func:`hfvlab.plotting.figures.plot_tracking` of ``runs``."""
+    rs = list(runs.values())
+    early = _early_insets(rs, ZOOM_S)
+    tail = any(r.t_end_s >= float(r.meta["horizon_s"]) - 1e-9 for r in rs)
+    return (f"{head}: (a) V and (c) h with their references (dashed) and boxes (dotted), (b) Ṽ and (d) h̃, their "
+            "tracking errors, scaled to the runs that flew the horizon"
+            + (" (inset: the second half of the flight, the residual)" if tail else "")
+            + ", (e) Φ and (f) δe applied, with the actuator limits (dash-dot)"
+            + (f"; insets in (a), (c), (e), (f): the first {ZOOM_S:g} s" if early else "")
+            + "; each run in a colour and line style of its own" + _markers(rs) + _stretched(rs))  # fmt: skip
 
 
 def _fig4(ctx: ReportContext) -> None:
@@ -244,38 +302,71 @@ def _fig4(ctx: ReportContext) -> None:
     from .plotting.figures import plot_tracking
 
     more = {k: ctx.results[f"extension/{k}"] for k in (TRACKING, "floor-known") if f"extension/{k}" in ctx.results}
-    ctx.fig("fig4", plot_tracking({**ctx.main["repro"], "pca-search": ctx.ext, **more}),
-            f"Fig. 4 (reproduction configuration, the extension pca-search, {TRACKING} with the tracking mechanisms "
-            "and the known-model floor floor-known): (a) V and (c) h with their references "
-            "and boxes, (b), (d) their tracking errors (inset: the second half of the flight, the residual), (e) Phi "
-            "and (f) de applied, with the actuator limits (insets: the first 5 s); x marks the end of a run that "
-            "ended, o where a run that flew on first left a box")  # fmt: skip
+    runs = {**ctx.main["repro"], "pca-search": ctx.ext, **more}
+    ctx.fig("fig4", plot_tracking(runs, zoom_s=ZOOM_S, stretch_s=STRETCH_S),
+            _fig4_caption("Fig. 4 (reproduction configuration, the extension pca-search"
+                          + (f", {TRACKING} with the tracking mechanisms" if TRACKING in more else "")
+                          + (" and the known-model floor floor-known" if "floor-known" in more else "") + ")", runs))  # fmt: skip
     if more:
         from .plotting.figures import plot_tracking_log
 
-        runs = {**more, "pca-search": ctx.ext, "pca-repro": ctx.main["repro"]["pca-repro"]}
+        log_runs = {**more, "pca-search": ctx.ext, "pca-repro": ctx.main["repro"]["pca-repro"]}
         paper = {"h": PAPER_TABLE_I["PCA"]["RMSE_h"], "V": PAPER_TABLE_I["PCA"]["RMSE_V"]}
-        ctx.fig("fig4_log", plot_tracking_log(runs, paper),
-                f"Fig. 4 on a log scale: the RMS of h~ and V~ over 5 s windows on the paper's case (paper-repro-v1, both "
-                f"actuators reversed) for the known-model floor, {TRACKING}, pca-search (pca-guarded flies the same "
-                "flight here) and pca-repro; dotted, the paper's Table I RMSE of PCA. The disturbances start at 200 s")  # fmt: skip
-    longest = max(r.t_end_s for r in ctx.main["printed"].values())
-    ctx.fig("fig4_as_printed", plot_tracking(ctx.main["printed"]),
-            f"Fig. 4 as printed: the longest flight ends at {longest:.3g} s")  # fmt: skip
+        ctx.fig("fig4_log", plot_tracking_log(log_runs, paper),
+                "Fig. 4 on a log scale: the RMS of (a) h̃ and (b) Ṽ over 5 s windows on the paper's case "
+                f"(paper-repro-v1, both actuators reversed) for {', '.join(log_runs)} (pca-guarded flies the same "
+                f"flight as pca-search here); grey dotted, the paper's Table I RMSE of PCA ({paper['h']:g} ft in (a), "
+                f"{paper['V']:g} ft/s in (b)). The time axis is linear; the disturbances start at 200 s")  # fmt: skip
+    printed = ctx.main["printed"]
+    longest = max(r.t_end_s for r in printed.values())
+    ctx.fig("fig4_as_printed", plot_tracking(printed, zoom_s=ZOOM_S, stretch_s=STRETCH_S),
+            _fig4_caption(f"Fig. 4 as printed ({', '.join(printed)} on paper-v1; the longest flight ends at "
+                          f"{longest:.3g} s)", printed))  # fmt: skip
+
+
+def _fig5_caption(head: str, runs: dict[str, SimulationResult], adaptive: str) -> str:
+    """The caption of :func:`hfvlab.plotting.figures.plot_states` of ``runs`` with the estimates of ``adaptive``."""
+    rs = list(runs.values())
+    flips = _flips(runs[adaptive])
+    diverged = any(r.t_end_s < float(r.meta["horizon_s"]) - 1e-9 for r in rs)
+    return (f"{head}: (a)-(c) γ, α, Q with their boxes (dotted) and (d), (e) η₁, η₂"
+            + (f", each with an inset over the first {ZOOM_S:g} s"
+               + (" (scaled to the runs that flew; a diverging run leaves it)" if diverged else "")
+               if _early_insets(rs, ZOOM_S) else "")
+            + f"; (f)-(j) ω_i, N_i, Ψ̂_x, ‖Ŵ_x‖, Υ̂_z of {adaptive}, each legend entry with its first and last value"
+            + ("; each flip of the sign search is drawn as a vertical jump of ω_i to −ω_i (and of N_i)" if flips
+               else "")
+            + _markers(rs) + _stretched(rs))  # fmt: skip
 
 
 def _fig5(ctx: ReportContext) -> None:
     """Fig. 5, states and adaptive estimates: the reproduction, the extension, as printed."""
     from .plotting.figures import plot_states
 
-    ctx.fig("fig5", plot_states(ctx.main["repro"], adaptive="pca-repro"),
-            "Fig. 5 (reproduction configuration): (a)-(c) gamma, alpha, Q with their bounds, (d), (e) eta_1, eta_2, "
-            "each with a zoom over the first 5 s (scaled by the runs that flew; a diverging run leaves it); (f)-(j) "
-            "omega_i, N_i, Psi^, ||W^||, Upsilon^ of pca-repro, each legend entry with its first and last value")  # fmt: skip
-    ctx.fig("fig5_extension", plot_states({"pca-search": ctx.ext}, adaptive="pca-search"),
-            "Fig. 5 (extension pca-search): the states with their bounds and its adaptive estimates; each flip of the "
-            "sign search shows as omega_i -> -omega_i")  # fmt: skip
-    ctx.fig("fig5_as_printed", plot_states(ctx.main["printed"], adaptive="pca"), "Fig. 5 as printed")
+    for name, runs, adaptive, head in (
+        ("fig5", ctx.main["repro"], "pca-repro", "Fig. 5 (reproduction configuration)"),
+        ("fig5_extension", {"pca-search": ctx.ext}, "pca-search", "Fig. 5 (extension pca-search)"),
+        ("fig5_as_printed", ctx.main["printed"], "pca",
+         f"Fig. 5 as printed ({', '.join(ctx.main['printed'])} on paper-v1; the longest flight ends at "
+         f"{max(r.t_end_s for r in ctx.main['printed'].values()):.3g} s)"),
+    ):  # fmt: skip
+        ctx.fig(name, plot_states(runs, adaptive=adaptive, zoom_s=ZOOM_S, stretch_s=STRETCH_S),
+                _fig5_caption(head, runs, adaptive))  # fmt: skip
+
+
+def _fig6_caption(ours: dict[str, dict[str, float]], ended: dict[str, str]) -> str:
+    """The caption of Fig. 6 (:func:`hfvlab.plotting.figures.plot_indices` of ``ours``, the paper's Table I and
+    ``ended``): what each fill of a bar means, as drawn."""
+    vals = [float(v) for m in ours.values() for v in m.values()]
+    zero = any(math.isfinite(v) and v <= 0 for v in vals)
+    return ("Fig. 6: the Table I indices as grouped bars (log scale), each over the time its run flew; a bar's colour "
+            "is its controller (the legend under the figure names the bars of each colour), its fill whose value it "
+            "is: solid, ours from a run that flew the horizon inside the boxes"
+            + ("; faded with a dashed edge, and † after its name, ours from a run that did not ("
+               + "; ".join(f"{n}: {t}" for n, t in ended.items()) + "): its indices are not comparable and are not "
+               "compared" if ended else "")
+            + "; hollow and hatched, the paper's Table I, apart on the right (hatching marks nothing else)"
+            + ("; = 0 stands where a zero index would, which a log axis cannot draw" if zero else ""))  # fmt: skip
 
 
 def _fig6(ctx: ReportContext) -> None:
@@ -291,9 +382,17 @@ def _fig6(ctx: ReportContext) -> None:
     ctx.fig("fig6", plot_indices(ours, PAPER_TABLE_I, title="Table I indices: reproduction (-repro), extension "
                                                               "(pca-search), as printed, and the paper (hatched); each "
                                                               "over the time the run flew", ended=ended),
-            "Fig. 6: the Table I indices as grouped bars (log scale). Cross-hatched, hollow bars are runs that did not "
-            "fly the horizon inside the boxes (" + (", ".join(f"{n}: {t}" for n, t in ended.items()) or "none") + "): "
-            "their indices are not comparable and are not compared")  # fmt: skip
+            _fig6_caption(ours, ended))  # fmt: skip
+
+
+def _fig7_caption(head: str, case1: SimulationResult, case2: SimulationResult, log_time: bool) -> str:
+    """The caption of :func:`hfvlab.plotting.figures.plot_nussbaum_cases` of ``case1``, ``case2``."""
+    ended = not (case1.ok and case2.ok)
+    return (f"{head}: (a) ω_i and (b) N_i for ω_i(0) = −0.05 (Case 1), (c), (d) for ω_i(0) = +0.05 (Case 2)"
+            + (", time on a symmetric-log axis (linear below 0.1 s)" if log_time else "")
+            + ("; a panel's title says how its run ended" if ended else "")
+            + ("; each flip of the sign search is drawn as a vertical jump of ω_i between ±0.05 (and of N_i)"
+               if _flips(case1) or _flips(case2) else ""))  # fmt: skip
 
 
 def _fig7(ctx: ReportContext) -> None:
@@ -301,17 +400,16 @@ def _fig7(ctx: ReportContext) -> None:
     from .plotting.figures import plot_nussbaum_cases
 
     results = ctx.results
-    ctx.fig("fig7", plot_nussbaum_cases(results["repro/case1"], results["repro/case2"],
-                                        title="Fig. 7, reproduction configuration (pca-repro on paper-repro-case1/2-v1)"),
-            "Fig. 7 (reproduction configuration): omega_i and N_i for omega_i(0) = -0.05 (Case 1) and +0.05 (Case 2)")  # fmt: skip
-    ctx.fig("fig7_extension", plot_nussbaum_cases(results["extension/case1"], results["extension/case2"],
-                                                  title="Fig. 7, extension (pca-search on paper-repro-case1/2-v1)",
-                                                  log_time=True),
-            "Fig. 7 (extension pca-search): omega_i and N_i for omega_i(0) = -0.05 (Case 1) and +0.05 (Case 2), time on "
-            "a symmetric-log axis; a jump of omega_i between +-0.05 is a flip of the sign search")  # fmt: skip
-    ctx.fig("fig7_as_printed", plot_nussbaum_cases(results["printed/case1"], results["printed/case2"],
-                                                   title="Fig. 7 as printed (pca on paper-case1/2-v1)"),
-            "Fig. 7 as printed")  # fmt: skip
+    for name, pref, title, head, log_time in (
+        ("fig7", "repro", "Fig. 7, reproduction configuration (pca-repro on paper-repro-case1/2-v1)",
+         "Fig. 7 (reproduction configuration)", False),
+        ("fig7_extension", "extension", "Fig. 7, extension (pca-search on paper-repro-case1/2-v1)",
+         "Fig. 7 (extension pca-search)", True),
+        ("fig7_as_printed", "printed", "Fig. 7 as printed (pca on paper-case1/2-v1)", "Fig. 7 as printed", False),
+    ):  # fmt: skip
+        c1, c2 = results[f"{pref}/case1"], results[f"{pref}/case2"]
+        ctx.fig(name, plot_nussbaum_cases(c1, c2, title=title, log_time=log_time),
+                _fig7_caption(head, c1, c2, log_time))  # fmt: skip
 
 
 def _fig_failures(ctx: ReportContext) -> None:
@@ -324,18 +422,25 @@ def _fig_failures(ctx: ReportContext) -> None:
               "repro/case1", "extension/case1") if not results[k].ok}  # fmt: skip
     if fails:
         ctx.fig("failures", plot_failures(fails),
-                "Failures: each state normalised by its box, (x - lo)/(hi - lo) (inside = grey band); the state that "
-                "ended the run is thick")  # fmt: skip
+                "Failures, one panel per run that did not fly the horizon inside the boxes: V, h, γ, α and Q "
+                "normalised by their boxes, (x − lo)/(hi − lo), up to the end of the run (inside the box: the grey "
+                "band from 0 to 1); thick, the state that ended the run and the one that first left its box; each "
+                "panel's title quotes the failure")  # fmt: skip
 
 
 def _fig_inputs(ctx: ReportContext) -> None:
     """The inputs as commanded and as applied: the reverse faults of Section V made visible."""
     from .plotting.figures import plot_inputs
 
-    ctx.fig("inputs", plot_inputs({**ctx.main["repro"], "pca-search": ctx.ext}),
-            "Inputs (reproduction configuration and extension): (a) Phi and (b) de as commanded (thin) and applied "
-            "(thick) with the actuator limits; with both actuators reversed the applied elevator is the command's "
-            "mirror image; (c), (d) the rates of the applied inputs (Table I's MACA of Phi' and de')")  # fmt: skip
+    runs = {**ctx.main["repro"], "pca-search": ctx.ext}
+    rs = list(runs.values())
+    ctx.fig("inputs", plot_inputs(runs, zoom_s=INPUT_ZOOM_S, stretch_s=STRETCH_S),
+            "Inputs (reproduction configuration and extension): (a) Φ and (b) δe as commanded (thin, faded) and "
+            "applied (thick) with the actuator limits (dash-dot; a command far beyond them leaves the view); with "
+            "both actuators reversed the applied elevator is the command's mirror image; (c) Φ̇ and (d) δ̇e, the rates "
+            "of the applied inputs (Table I's MACA of Φ̇ and δ̇e)"
+            + (f"; insets: the first {INPUT_ZOOM_S:g} s" if _early_insets(rs, INPUT_ZOOM_S) else "")
+            + _markers(rs) + _stretched(rs))  # fmt: skip
 
 
 def _fig_linear(ctx: ReportContext) -> None:
@@ -351,7 +456,7 @@ def _fig_linear(ctx: ReportContext) -> None:
     ctx.fig("linear", plot_pole_zero(lin),
             f"The {lin.params_name} vehicle linearised at the Section V trim (7700 ft/s, 88 000 ft; `hfvlab linearize`): "
             f"the short period has an unstable real root at +{sp:.3g} 1/s (it doubles in {0.693 / sp:.2g} s), and h "
-            f"responds to de through a right-half-plane zero at +{rhp[0]:.3g} 1/s; with the elevator's direction wrong, "
+            f"responds to δe through a right-half-plane zero at +{rhp[0]:.3g} 1/s; with the elevator's direction wrong, "
             "a controller pushes this root instead of holding it")  # fmt: skip
 
 
@@ -549,7 +654,7 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
             doc.para(f"Taken out alone, against `pca-guarded` (lost: {full}): " + "; ".join(words) + ".")
     if "long-horizon-v1" in ctx.frames:
         ctx.fig("directions_windows", dr.plot_windows(ctx.frames["long-horizon-v1"], ctrls),
-                "1000 s flights: RMS of h~ and V~ per 50 s window, with and without the disturbances, one line per "
+                "1000 s flights: RMS of h̃ and Ṽ per 50 s window, with and without the disturbances, one line per "
                 "fault pattern that flew (every other controller dashed); a rising tail is late growth. pca-guarded's "
                 "lines lie on pca-search's: on these flights none of its extensions acts (equal window RMS)")  # fmt: skip
         doc.image("directions_windows.png", *ctx.figs["directions_windows"])
@@ -686,8 +791,8 @@ def _section_pareto(doc: Document, ctx: ReportContext) -> None:
     pts = dr.pareto_points(pdf, ctx.campaigns["pareto-altitude-v1"][1])
     chosen = {b: dr.choose_point(pts, b) for b in ("pca-repro", "pca-search")}
     ctx.fig("directions_pareto", dr.plot_pareto(pts, chosen, PAPER_TABLE_I["PCA"]["IAE_h"]),
-            "The altitude loop of each preset scaled by s over the manoeuvre suite (10 manoeuvres x 4 fault patterns): "
-            "IAE_h and tail RMS h~ on the Section V climb (mean over the patterns that flew it) against the smallest "
+            "The altitude loop of each preset scaled by s over the manoeuvre suite (10 manoeuvres × 4 fault patterns): "
+            "IAE_h and the tail RMS of h̃ on the Section V climb (mean over the patterns that flew it) against the smallest "
             "box margin over the suite; filled: flies all 40 runs; circled: the chosen point")  # fmt: skip
     doc.para("Rule: the chosen point is the lowest IAE_h on the climb among the points that fly all 40 runs with a "
              "smallest box margin at least that of the preset itself (s = 1). "
