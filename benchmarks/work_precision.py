@@ -2,6 +2,7 @@
 the failure times, against an RK4 reference at dt = 1e-4 s, measured in one run on this machine.
 
     python benchmarks/work_precision.py [--quick] [--no-scipy] [--twin] [--out DIR]
+    python benchmarks/work_precision.py --replot [--out DIR]
 
 Cases
 - the flights: ``pca-repro-v1`` on ``paper-repro-v1`` for 400 s (timed), and the same without the disturbances
@@ -17,7 +18,8 @@ their indices integrated as quadrature states (their rate indices from the signa
 
 It prints the tables (Markdown) and writes ``work_precision.png``/``.json`` into ``--out`` (default
 ``benchmarks/out``). ``--twin`` also flies the whole 400 s with RK4 at dt = 5e-3 s compiled and interpreted
-and prints their largest relative difference.
+and prints their largest relative difference. ``--replot`` flies nothing: it redraws ``work_precision.png`` from
+the ``work_precision.json`` in ``--out`` (with :func:`hfvlab.plotting.work_precision.plot_work_precision`).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+CONTROLLER = "pca-repro-v1"  # the configuration the study was set on (benchmarks/_configs.py)
 INDICES = ("IAE_V", "ITAE_V", "RMSE_V", "IAE_h", "ITAE_h", "RMSE_h", "MACA_Phi", "MACA_Phi_rate", "MACA_de_deg",
            "MACA_de_rate_deg")  # fmt: skip
 
@@ -77,7 +80,7 @@ def _flight(quick):
     """Wall time of the reproduction flight and the largest index error over the three flights."""
     from hfvlab.control.presets import preset
 
-    cfg = preset("pca-repro-v1")
+    cfg = preset(CONTROLLER)
     flights = _flights()
     refs, ref_wall = {}, 0.0
     for key, sc in flights.items():
@@ -105,8 +108,8 @@ FAILURES = (
     ("printed PCA", "paper-v1", "pca", None, 1e-5),
     ("printed CCB", "paper-v1", "ccb", None, 1e-5),
     ("printed CUB", "paper-v1", "cub", None, 1e-5),
-    ("repro Case 1", "paper-repro-case1-v1", "pca-repro-v1", None, 1e-5),
-    ("repro without kappa_gamma", "paper-repro-v1", "pca-repro-v1", ("kappa_gamma",), 1e-4),
+    ("repro Case 1", "paper-repro-case1-v1", CONTROLLER, None, 1e-5),
+    ("repro without kappa_gamma", "paper-repro-v1", CONTROLLER, ("kappa_gamma",), 1e-4),
 )
 
 
@@ -145,7 +148,7 @@ def _scipy(ref, quick):
     from hfvlab.sim.simulate import integration_options
 
     sc = scenario("paper-repro-v1").with_simulation(method="auto")
-    cl = build(sc, preset("pca-repro-v1"))
+    cl = build(sc, preset(CONTROLLER))
     loop = ReadableClosedLoop(cl)
     nx = cl.layout.size
     _, atol_x, _ = integration_options(sc.simulation, cl)
@@ -193,7 +196,7 @@ def _twin():
     from hfvlab.sim.setup import build
     from hfvlab.sim.simulate import run
 
-    cl = build(scenario("paper-repro-v1").with_simulation(dt_s=5e-3, record_every=20), preset("pca-repro-v1"))
+    cl = build(scenario("paper-repro-v1").with_simulation(dt_s=5e-3, record_every=20), preset(CONTROLLER))
     fast = run(cl)
     t0 = time.perf_counter()
     slow = run(cl, compiled=False)
@@ -205,54 +208,22 @@ def _twin():
 
 
 def _plot(flight, failures, out):
+    """Draw the study (:func:`hfvlab.plotting.work_precision.plot_work_precision`) into ``out/work_precision.png``."""
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from hfvlab.plotting.style import close, save
+    from hfvlab.plotting.work_precision import plot_work_precision
 
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
-    ax = axes[0]
-    styles = {"rk4": ("o-", "C0"), "dopri5": ("s-", "C1"), "bs3": ("^-", "C2")}
-    for m, (mk, c) in styles.items():
-        rows = [r for r in flight if r["method"] == m]
-        ax.loglog([r["wall_s"] for r in rows], [max(r["max_index_error"], 1e-9) for r in rows], mk, color=c, label=m)
-        for r in rows:
-            ax.annotate(r["setting"].split()[1], (r["wall_s"], max(r["max_index_error"], 1e-9)), fontsize=7,
-                        textcoords="offset points", xytext=(3, 3))  # fmt: skip
-    for k, r in enumerate(x for x in flight if x["method"].startswith("scipy")):
-        ax.loglog(
-            r["wall_s"],
-            max(r["max_index_error"], 1e-9),
-            "D",
-            color=f"C{3 + k}",
-            label=f"{r['method']} ({r['setting']})",
-        )
-    ax.axhline(1e-3, color="0.5", lw=0.8, ls="--")
-    ax.text(ax.get_xlim()[0] * 1.1, 1.15e-3, "0.1 %", color="0.4", fontsize=8)
-    ax.set_xlabel("wall time of the 400 s flight [s]")
-    ax.set_ylabel("largest relative error of the 10 Table I indices [-]")
-    ax.set_title("(a) three flights of pca-repro-v1, vs RK4 dt = 1e-4 s", fontsize=10)
-    ax.legend(fontsize=8)
-    ax.grid(True, which="both", alpha=0.3)
-    ax = axes[1]
-    cases = sorted({r["case"] for r in failures})
-    for m, (mk, c) in styles.items():
-        per = {}
-        for r in failures:
-            if r["method"] == m:
-                per.setdefault(r["setting"], []).append(r)
-        xs = [sum(r["wall_s"] for r in rs) for rs in per.values()]
-        ys = [max(max(r["error_s"] for r in rs), 1e-7) for rs in per.values()]
-        ax.loglog(xs, np.minimum(ys, 1.0), mk, color=c, label=m)
-    ax.axhline(1e-4, color="0.5", lw=0.8, ls="--")
-    ax.text(ax.get_xlim()[0] * 1.1 if ax.get_xlim()[0] > 0 else 1e-3, 1.2e-4, "1e-4 s", color="0.4", fontsize=8)
-    ax.set_xlabel("wall time of the five failing runs [s]")
-    ax.set_ylabel("largest failure-time error [s] (1 s: wrong status)")
-    ax.set_title(f"(b) failure times of {len(cases)} runs, vs RK4 dt = 1e-5 s", fontsize=10)
-    ax.legend(fontsize=8)
-    ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "work_precision.png", dpi=130)
+    fig = plot_work_precision(flight, failures, controller=CONTROLLER)
+    save(fig, out / "work_precision", formats=("png",))
+    close(fig)
+
+
+def _replot(out):
+    """Redraw ``out/work_precision.png`` from the ``out/work_precision.json`` of an earlier run (nothing flown)."""
+    doc = json.loads((out / "work_precision.json").read_text())
+    _plot(doc["flight"], doc["failures"], out)
 
 
 def main() -> None:
@@ -260,12 +231,17 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="fewer settings, one SciPy method")
     ap.add_argument("--no-scipy", action="store_true", help="skip SciPy (minutes of interpreted evaluations)")
     ap.add_argument("--twin", action="store_true", help="also fly 400 s compiled and interpreted (about a minute)")
+    ap.add_argument("--replot", action="store_true", help="only redraw the figure from --out's work_precision.json")
     ap.add_argument("--out", type=Path, default=HERE / "out")
     args = ap.parse_args()
+    if args.replot:
+        _replot(args.out)
+        print(f"redrew {args.out / 'work_precision.png'} from work_precision.json")
+        return
     sys.path.insert(0, str(HERE))
     from hfvlab.sim.simulate import simulate
 
-    simulate("paper-repro-v1", "pca-repro-v1", horizon=0.01)  # compile or load
+    simulate("paper-repro-v1", CONTROLLER, horizon=0.01)  # compile or load
     ref, ref_wall, flight = _flight(args.quick)
     print(f"reference: RK4 dt = 1e-4 s, {ref_wall:.2f} s wall\n")
     if not args.no_scipy:
