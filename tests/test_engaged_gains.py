@@ -151,16 +151,20 @@ def test_an_integral_gain_engaged_from_zero_is_refused() -> None:
                                           engaged_l=(0.0, 1.0, 1.0, 1.0, 1.0)).engage_after_s)  # fmt: skip
 
 
-def test_the_held_out_set_is_mc_directions_v1s_recipe_with_a_seed_used_nowhere_else() -> None:
+@pytest.mark.parametrize("plan, names", [
+    ("heldout_engaged.toml", ["pca-engaged-example", "pca-track", "pca-guarded"]),
+    ("heldout_engaged_v2.toml", ["pca-engaged-example", "engaged-k45", "engaged-k30", "pca-track", "pca-guarded"]),
+])  # fmt: skip
+def test_the_held_out_sets_are_mc_directions_v1s_recipe_with_seeds_used_nowhere_else(plan: str, names: list) -> None:
     from hfvlab.campaigns.builtin import BUILTIN_PLANS
     from hfvlab.campaigns.plan import load_plan
 
-    held = load_plan(EXAMPLE.parent / "heldout_engaged.toml")
+    held = load_plan(EXAMPLE.parent / plan)
     recipe = load_plan("mc-directions-v1")
     a, b = held.resolved_mapping(), recipe.resolved_mapping()
     for key in ("samples", "signs", "uncertainty", "scenario", "feasibility", "horizon_s", "method", "tolerance"):
         assert a[key] == b[key], key
-    assert [c.name for c in held.controllers] == ["pca-engaged-example", "pca-track", "pca-guarded"]
-    seeds = {load_plan(pid).root_seed for pid in BUILTIN_PLANS}
+    assert [c.name for c in held.controllers] == names
+    seeds = {load_plan(pid).root_seed for pid in BUILTIN_PLANS} | {20261224} * (plan != "heldout_engaged.toml")
     assert held.root_seed not in seeds
     assert held.sample(0).uncertainty_seed != recipe.sample(0).uncertainty_seed

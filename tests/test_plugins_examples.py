@@ -153,7 +153,7 @@ def test_example_search_plan_runs_on_a_tiny_budget(tmp_path):
 
 def test_every_example_is_covered():
     covered = {"pi_baseline.py", "compare_with_pca.py", "campaign_pi.toml", "my_vehicle.toml", "search_elevator.toml",
-               "cascade_known.toml", "engaged_gains.toml", "heldout_engaged.toml"}  # the last three in
+               "cascade_known.toml", "engaged_gains.toml", "heldout_engaged.toml", "heldout_engaged_v2.toml"}  # the last four in
     # tests/test_closed_loop_linear.py and tests/test_engaged_gains.py
     present = {p.name for p in EXAMPLES.iterdir() if p.is_file() and p.suffix in (".py", ".toml")}
     assert present <= covered, f"examples without a test: {present - covered}"
