@@ -165,6 +165,7 @@ def test_the_held_out_sets_are_mc_directions_v1s_recipe_with_seeds_used_nowhere_
     for key in ("samples", "signs", "uncertainty", "scenario", "feasibility", "horizon_s", "method", "tolerance"):
         assert a[key] == b[key], key
     assert [c.name for c in held.controllers] == names
-    seeds = {load_plan(pid).root_seed for pid in BUILTIN_PLANS} | {20261224} * (plan != "heldout_engaged.toml")
+    others = {"heldout_engaged.toml", "heldout_engaged_v2.toml"} - {plan}
+    seeds = {load_plan(pid).root_seed for pid in BUILTIN_PLANS} | {load_plan(EXAMPLE.parent / o).root_seed for o in others}
     assert held.root_seed not in seeds
     assert held.sample(0).uncertainty_seed != recipe.sample(0).uncertainty_seed
