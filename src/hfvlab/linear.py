@@ -30,7 +30,7 @@ from .plant.flat import INPUTS, pack_parameters, state_names, state_units
 from .plant.parameters import PlantParameters
 from .plant.trim import TrimResult, trim
 
-__all__ = ["LinearModel", "Mode", "linearize", "transmission_zeros"]
+__all__ = ["LinearModel", "Mode", "frequency_response", "linearize", "state_space", "transmission_zeros"]
 
 _RIGID_GROUPS = {"short period": ("alpha", "Q"), "slow rigid": ("V", "gamma", "h")}
 
@@ -73,20 +73,22 @@ class Mode:
         w = abs(self.poles[0])
         return float(-self.poles[0].real / w) if w > 0 else math.nan
 
-    def describe(self) -> str:
-        """One line: the mode, its poles and, for a real root, its time constant or time to double."""
+    def poles_text(self) -> tuple[str, str]:
+        """(the poles, what they mean): omega_n and zeta of a pair; a real root's time constant or time to double."""
         p = self.poles[0]
         if len(self.poles) == 2:
-            roots = f"{p.real:.4g} ± {abs(p.imag):.4g}j 1/s"
-            what = f"omega_n = {self.natural_frequency:.4g} rad/s, zeta = {self.damping:.3g}"
-        else:
-            roots = f"{p.real if abs(p.real) >= 1e-9 else 0.0:+.4g} 1/s"
-            if abs(p.real) < 1e-9:
-                what = "neutral (an integrator)"
-            elif p.real > 0:
-                what = f"unstable: time to double {math.log(2) / p.real:.3g} s"
-            else:
-                what = f"time constant {1 / -p.real:.3g} s"
+            return (f"{p.real:.4g} ± {abs(p.imag):.4g}j 1/s",
+                    f"omega_n = {self.natural_frequency:.4g} rad/s, zeta = {self.damping:.3g}")  # fmt: skip
+        roots = f"{p.real if abs(p.real) >= 1e-9 else 0.0:+.4g} 1/s"
+        if abs(p.real) < 1e-9:
+            return roots, "neutral (an integrator)"
+        if p.real > 0:
+            return roots, f"unstable: time to double {math.log(2) / p.real:.3g} s"
+        return roots, f"time constant {1 / -p.real:.3g} s"
+
+    def describe(self) -> str:
+        """One line: the mode, its poles and, for a real root, its time constant or time to double."""
+        roots, what = self.poles_text()
         return f"{self.name:16s} {roots:28s} {what}"
 
 
@@ -173,11 +175,7 @@ class LinearModel:
         ndarray of complex, shape (ny, nu, nw)
             Output units per input unit.
         """
-        nx = self.A.shape[0]
-        out = np.empty((self.C.shape[0], self.B.shape[1], len(omega)), dtype=complex)
-        for k, w in enumerate(np.asarray(omega, dtype=float)):
-            out[:, :, k] = self.C @ np.linalg.solve(1j * w * np.eye(nx) - self.A, self.B) + self.D
-        return out
+        return frequency_response(self.A, self.B, self.C, self.D, omega)
 
     def to_control(self) -> Any:
         """The model as a ``control.StateSpace`` with the states, inputs and outputs named.
@@ -191,15 +189,8 @@ class LinearModel:
         InputError
             python-control is not installed (``pip install 'hfvlab[linear]'``).
         """
-        try:
-            import control
-        except ImportError:
-            raise InputError(
-                "python-control is not installed: pip install 'hfvlab[linear]' (or pip install control)"
-            ) from None
-        return control.ss(self.A, self.B, self.C, self.D, states=list(self.state_names),
-                          inputs=list(self.input_names), outputs=list(self.output_names),
-                          name=f"hfv_{self.params_name}")  # fmt: skip
+        return state_space(self.A, self.B, self.C, self.D, self.state_names, self.input_names, self.output_names,
+                           f"hfv_{self.params_name}")  # fmt: skip
 
     # ---- presentation --------------------------------------------------------------------------
     def as_dict(self) -> dict[str, Any]:
@@ -260,6 +251,43 @@ class LinearModel:
         if bad:
             raise InputError(f"{what} {bad[0]!r} is not one of {', '.join(among)}")
         return [among.index(n) for n in names]
+
+
+def frequency_response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, omega: Any) -> np.ndarray:
+    """G(j omega) = C (j omega I - A)^-1 B + D at each frequency.
+
+    Parameters
+    ----------
+    A, B, C, D : ndarray
+        Shapes (n, n), (n, m), (p, n), (p, m).
+    omega : array_like, shape (nw,)
+        Frequencies [rad/s], not at a pole on the imaginary axis.
+
+    Returns
+    -------
+    ndarray of complex, shape (p, m, nw)
+    """
+    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    out = np.empty((C.shape[0], B.shape[1], w.size), dtype=complex)
+    for k, wk in enumerate(w):
+        out[:, :, k] = C @ np.linalg.solve(1j * wk * np.eye(A.shape[0]) - A, B) + D
+    return out
+
+
+def state_space(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, states: tuple[str, ...],
+                inputs: tuple[str, ...], outputs: tuple[str, ...], name: str) -> Any:  # fmt: skip
+    """``control.StateSpace`` with named states, inputs and outputs.
+
+    Raises
+    ------
+    InputError
+        python-control is not installed (``pip install 'hfvlab[linear]'``).
+    """
+    try:
+        import control
+    except ImportError:
+        raise InputError("python-control is not installed: pip install 'hfvlab[linear]' (or pip install control)") from None
+    return control.ss(A, B, C, D, states=list(states), inputs=list(inputs), outputs=list(outputs), name=name)
 
 
 def _zero_text(z: np.ndarray) -> str:

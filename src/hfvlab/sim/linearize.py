@@ -30,6 +30,7 @@ import scipy.linalg
 from ..control.config import ControllerConfig
 from ..control.plugin import ControllerPlugin
 from ..errors import InputError
+from ..linear import Mode, frequency_response, state_space
 from ..scenarios.scenario import Scenario
 from .layout import SIGNALS_SIZE
 from .setup import ClosedLoop
@@ -45,49 +46,29 @@ ERRORS = ("e_V", "e_h")
 
 
 @dataclass(frozen=True)
-class ClosedLoopMode:
+class ClosedLoopMode(Mode):
     """One mode of the linearised closed loop: a real root or a complex pair, named by its states.
 
     Attributes
     ----------
+    name : str
+        The states taking part most, e.g. ``"h_hat, h, gamma"``.
     poles : tuple of complex
         The root, or the pair (positive imaginary part first) [1/s].
-    states : tuple of (str, float)
-        The states that take part most, with their share (participation factors, summing to 1 over all
-        states), largest first; at most three, each above 5 %.
+    participation : dict of str to float
+        Those states' shares (participation factors, summing to 1 over all states), largest first; at most
+        three, each above 5 %.
     """
 
-    poles: tuple[complex, ...]
-    states: tuple[tuple[str, float], ...]
-
     @property
-    def natural_frequency(self) -> float:
-        """|s| [rad/s]."""
-        return float(abs(self.poles[0]))
-
-    @property
-    def damping(self) -> float:
-        """-Re(s)/|s| (nan at s = 0)."""
-        w = abs(self.poles[0])
-        return float(-self.poles[0].real / w) if w > 0 else math.nan
-
-    @property
-    def name(self) -> str:
-        """The states taking part most, e.g. ``"gamma, int_gamma"``."""
-        return ", ".join(n for n, _ in self.states)
+    def states(self) -> tuple[tuple[str, float], ...]:
+        """(state, share) of the states taking part most, largest first."""
+        return tuple(self.participation.items())
 
     def describe(self) -> str:
         """One line: the poles, omega_n and zeta (or the time constant), the states and their shares."""
-        p = self.poles[0]
-        if len(self.poles) == 2:
-            roots = f"{p.real:+.4g} ± {abs(p.imag):.4g}j"
-            what = f"omega_n {self.natural_frequency:.4g} rad/s, zeta {self.damping:.3g}"
-        else:
-            roots = f"{p.real:+.4g}"
-            what = "neutral" if abs(p.real) < 1e-9 else (f"time constant {1 / -p.real:.4g} s" if p.real < 0 else
-                                                          f"unstable, time to double {math.log(2) / p.real:.4g} s")  # fmt: skip
-        share = ", ".join(f"{n} {s:.0%}" for n, s in self.states)
-        return f"{roots:>24s} 1/s  {what:34s} {share}"
+        roots, what = self.poles_text()
+        return f"{roots:>28s}  {what:42s} " + ", ".join(f"{n} {s:.0%}" for n, s in self.states)
 
 
 @dataclass(frozen=True)
@@ -151,10 +132,10 @@ class ClosedLoopLinearisation:
             part = np.abs(np.conj(L[:, k]) * R[:, k])
             part = part / max(part.sum(), 1e-300)
             top = [int(i) for i in np.argsort(part)[::-1][:3] if part[i] > 0.05]
-            states = tuple((self.state_names[i], float(part[i])) for i in top)
+            share = {self.state_names[i]: float(part[i]) for i in top}
             poles = (complex(ev[k].real, abs(ev[k].imag)), complex(ev[k].real, -abs(ev[k].imag))) if pair else (
                 complex(ev[k].real, 0.0),)  # fmt: skip
-            out.append(ClosedLoopMode(poles, states))
+            out.append(ClosedLoopMode(", ".join(share), poles, share))
         return out
 
     def frequency_response(self, omega: np.ndarray) -> np.ndarray:
@@ -170,12 +151,7 @@ class ClosedLoopLinearisation:
         ndarray of complex, shape (2, 2, nw)
             ``[output, input, k]``: ft/s per ft/s^2, ft/s per ft/s, ft per ft/s^2 and ft per ft/s.
         """
-        n = self.A.shape[0]
-        w = np.atleast_1d(np.asarray(omega, dtype=float))
-        out = np.empty((2, 2, w.size), dtype=complex)
-        for k, wk in enumerate(w):
-            out[:, :, k] = self.C @ np.linalg.solve(1j * wk * np.eye(n) - self.A, self.B)
-        return out
+        return frequency_response(self.A, self.B, self.C, np.zeros((2, 2)), omega)
 
     def to_control(self) -> Any:
         """The linear model as a ``control.StateSpace`` (states, disturbances and errors named).
@@ -185,40 +161,38 @@ class ClosedLoopLinearisation:
         InputError
             python-control is not installed (``pip install 'hfvlab[linear]'``).
         """
-        try:
-            import control
-        except ImportError:
-            raise InputError(
-                "python-control is not installed: pip install 'hfvlab[linear]' (or pip install control)"
-            ) from None
-        return control.ss(self.A, self.B, self.C, np.zeros((2, 2)), states=list(self.state_names),
-                          inputs=list(DISTURBANCES), outputs=list(ERRORS), name="closed_loop")  # fmt: skip
+        return state_space(self.A, self.B, self.C, np.zeros((2, 2)), self.state_names, DISTURBANCES, ERRORS,
+                           "closed_loop")  # fmt: skip
 
-    def summary(self, slowest: int = 12) -> str:
-        """The text ``hfvlab linearize --scenario ... --time T`` prints: the slowest modes and the disturbance gains."""
+    def summary(self, slowest: int = 12, drift: float = 1e-3) -> str:
+        """The text ``hfvlab linearize`` prints for a closed loop: its slowest loop modes, those slower than
+        ``drift`` [rad/s] (the adaptation's) counted in one line, and the disturbance gains."""
         modes = self.modes()
-        unstable = [m for m in modes if m.poles[0].real > 1e-9]
-        lines = [
-            f"{self.label}: closed loop linearised at t = {self.t:g} s ({self.A.shape[0]} states"
-            + (f"; frozen: {', '.join(self.frozen)}" if self.frozen else "")
-            + ")",
-            *(
-                [
-                    f"  not smooth at the difference step in {', '.join(self.rough)}: modes of these states hold only for "
-                    "far smaller deviations"
-                ]
-                if self.rough
-                else []
-            ),
-            f"  {len(modes)} modes, {len(unstable)} unstable; the {min(slowest, len(modes))} slowest:",
-        ]
-        lines += ["  " + m.describe() for m in modes[:slowest]]
-        lines += ["  unstable: " + m.describe().strip() for m in unstable if m not in modes[:slowest]]
+        slow = [m for m in modes if m.natural_frequency < drift]
+        loop = [m for m in modes if m.natural_frequency >= drift]
+        head = f"{self.label}: closed loop linearised at t = {self.t:g} s ({self.A.shape[0]} states"
+        lines = [head + (f"; frozen: {', '.join(self.frozen)}" if self.frozen else "") + ")"]
+        if self.rough:
+            lines.append(f"  not smooth at the difference step in {', '.join(self.rough)}: modes of these states "
+                         "hold only for far smaller deviations")  # fmt: skip
+        drifting = [m for m in slow if m.poles[0].real > 1e-9]
+        lines.append(f"  {len(slow)} modes slower than {drift:g} rad/s (the adaptation's), {len(drifting)} of them "
+                     f"growing (the fastest doubling in {_doubling(drifting)}); the {min(slowest, len(loop))} slowest of "
+                     f"the other {len(loop)}:")  # fmt: skip
+        lines += ["  " + m.describe() for m in loop[:slowest]]
+        lines += ["  unstable: " + m.describe().strip() for m in loop[slowest:] if m.poles[0].real > 1e-9]
         w = math.pi / 30.0
         G = self.frequency_response(np.array([w]))[:, :, 0]
         lines.append(f"  disturbance gains at pi/30 rad/s: |e_V/d_V| {abs(G[0, 0]):.4g} s, |e_h/d_h| {abs(G[1, 1]):.4g} s, "
                      f"|e_h/d_V| {abs(G[1, 0]):.4g} s^2")  # fmt: skip
         return "\n".join(lines)
+
+
+def _doubling(modes: list[ClosedLoopMode]) -> str:
+    """The shortest time to double among growing modes, as text ("-" without any)."""
+    if not modes:
+        return "-"
+    return f"{math.log(2.0) / max(m.poles[0].real for m in modes):.3g} s"
 
 
 def jacobian_at(cl: ClosedLoop, t: float, x: np.ndarray, rel_step: float = 1e-7) -> np.ndarray:
