@@ -6,6 +6,7 @@ jumps, no label over another."""
 
 from __future__ import annotations
 
+import json
 import math
 import pickle
 import re
@@ -13,10 +14,12 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+import pandas as pd
 import pytest
 from matplotlib.colors import to_rgba
 from matplotlib.text import Text
 
+from hfvlab.directions_report import plot_pareto, plot_windows
 from hfvlab.plotting.campaigns import plot_index_distributions
 from hfvlab.plotting.figures import (
     flips,
@@ -29,7 +32,7 @@ from hfvlab.plotting.figures import (
     plot_tracking,
     plot_tracking_log,
 )
-from hfvlab.plotting.layout import data_segments, place_inset
+from hfvlab.plotting.layout import data_segments, place_inset, place_legend
 from hfvlab.plotting.style import DEG, close, new_figure, save
 from hfvlab.plotting.work_precision import plot_work_precision
 from hfvlab.sim.simulate import simulate
@@ -191,8 +194,12 @@ def long_run():
     return simulate("paper-repro-v1", "pca-search")
 
 
-_ASCII = re.compile(r"~|\^_|->|\|\||\b(?:Phi|de|omega\w*|Psi\w*|Upsilon\w*|Ups_\w+|gamma|alpha|eta_?\d|[VhNWx]_\w+)\b")
-"""The ASCII stand-ins for symbols (V~, Phi, de, Psi^_x, omega_i, eta1, ...) that a figure must set in mathtext."""
+_ASCII = re.compile(
+    r"~|\^|->|\|\||\b(?:Phi|de|omega\w*|Psi\w*|Upsilon\w*|Ups_\w+|gamma|alpha|eta_?\d|kappa\w*|lambda\w*"
+    r"|(?!(?:CONSTRAINT_VIOLATED|NUSSBAUM_OVERFLOW|STEP_SIZE)\b)[A-Za-z]+(?:_\w+)+)\b"
+)
+"""The ASCII stand-ins for symbols (V~, Phi, de, Psi^_x, omega_i, eta1, kappa_h, l_h s^2, IAE_h, ...) that a figure
+must set in mathtext (a run's status, CONSTRAINT_VIOLATED, is a name, not a symbol)."""
 
 
 def _texts(fig):
@@ -204,9 +211,43 @@ def _outside_math(text):
     return re.sub(r"(?<!\\)\$.*?(?<!\\)\$", "", text)
 
 
+def _windows_rows():
+    """Rows of a long-horizon campaign (the columns plot_windows reads): two controllers, two fault patterns, with and
+    without the disturbances, one run that did not fly."""
+    rows = []
+    for k, c in enumerate(("pca-search", "pca-track")):
+        for v in ("disturbed", "undisturbed"):
+            for j, pat in enumerate(("Phi- de+", "Phi+ de-")):
+                t = np.arange(20)
+                h = 10.0 ** (2 - k * 2 - 0.1 * t * (v == "undisturbed")) * (1 + 0.2 * j)
+                rows.append({"controller": c, "pattern": f"{pat} {v}", "ok": not (k == 0 and j == 1 and v == "disturbed"),
+                             "window_rms_h": json.dumps(list(h)), "window_rms_V": json.dumps(list(1e-2 * h))})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _pareto_points():
+    """Points of an altitude-gain sweep (the columns of directions_report.pareto_points): one preset that flies every
+    run at each scale, one that fails some."""
+    rows = []
+    for base, iae, margin, full in (("pca-search", 2e4, 0.005, True), ("pca-repro", 2e3, 0.025, False)):
+        for i, s in enumerate((0.5, 1.0, 2.0)):
+            rows.append({"controller": f"{base} altitude x{s:g}", "base": base, "scale": s, "runs": 40,
+                         "flown": 40 if full or s == 0.5 else 18, "margin": margin + 0.002 * i if full else 0.0,
+                         "flown_margin": margin + 0.002 * i, "IAE_h": iae / (1 + i), "tail_rms_h": iae / 2e3 / (1 + i),
+                         "climb_flown": 4})  # fmt: skip
+    return pd.DataFrame(rows).set_index("controller")
+
+
+def _directions_figures():
+    return {"directions_windows": plot_windows(_windows_rows(), ["pca-search", "pca-track"]),
+            "directions_pareto": plot_pareto(_pareto_points(), {"pca-search": "pca-search altitude x1",
+                                                                "pca-repro": None}, 18.19)}  # fmt: skip
+
+
 def _figures(runs, long_run):
     case = runs["pca-search"]
     return {
+        **_directions_figures(),
         "tracking": plot_tracking(runs),
         "states": plot_states(runs, adaptive="pca-search"),
         "adaptive": plot_adaptive(case),
@@ -253,7 +294,7 @@ def _legend_styles(leg):
     for h, t in zip(leg.legend_handles, leg.get_texts(), strict=True):
         if hasattr(h, "get_marker"):
             how = (to_rgba(h.get_color(), h.get_alpha()), h._unscaled_dash_pattern, round(h.get_linewidth(), 3),
-                   h.get_marker())  # fmt: skip
+                   h.get_marker(), to_rgba(h.get_markerfacecolor()), to_rgba(h.get_markeredgecolor()))  # fmt: skip
         else:
             how = (to_rgba(h.get_facecolor()), to_rgba(h.get_edgecolor()), h.get_hatch(), h.get_linestyle())
         out.append((t.get_text(), how))
@@ -364,6 +405,84 @@ def test_an_inset_moves_off_the_data_or_makes_room():
     fp = ins2.get_tightbbox().transformed(a.transAxes.inverted())
     seg = data_segments(a)
     assert not ((seg[:, 3] >= fp.y0) & (seg[:, 2] <= fp.y1) & (seg[:, 1] >= fp.x0)).any()
+    close(fig)
+
+
+def _legend_overlaps(ax):
+    """(inside the panel, segments of the panel's traces under its legend's box, insets under it) of ``ax``."""
+    ax.figure.canvas.draw()
+    renderer = ax.figure.canvas.get_renderer()
+    box = ax.get_legend().get_window_extent(renderer).transformed(ax.transAxes.inverted())
+    inside = box.x0 >= 0 and box.y0 >= 0 and box.x1 <= 1 and box.y1 <= 1
+    seg = data_segments(ax)
+    hit = (seg[:, 1] >= box.x0) & (seg[:, 0] <= box.x1) & (seg[:, 3] >= box.y0) & (seg[:, 2] <= box.y1) & (
+        seg[:, 3] >= 0) & (seg[:, 2] <= 1)  # fmt: skip
+    insets = [i for i in ax.child_axes if i.get_tightbbox(renderer).transformed(ax.transAxes.inverted()).overlaps(box)]
+    return inside, int(hit.sum()), len(insets)
+
+
+def test_no_legend_in_a_panel_covers_a_trace(runs, long_run):
+    """Fig. 5 of the 400 s extension (in (g) the legend lay over N_1's line at -0.2), its adaptive figure, Fig. 7,
+    Fig. 4 on a log scale and the direction campaigns' figures: every legend inside a panel lies inside it, over no
+    trace and no inset."""
+    figs = {"fig5_extension": plot_states({"pca-search": long_run}, adaptive="pca-search"),
+            "fig5_short": plot_states(runs, adaptive="pca-search"), "adaptive": plot_adaptive(long_run),
+            "fig7": plot_nussbaum_cases(long_run, long_run, log_time=True),
+            "fig7_printed": plot_nussbaum_cases(runs["pca"], runs["pca"], title="Fig. 7"),
+            "tracking_log": plot_tracking_log({"pca-search": long_run, "cub-repro": runs["cub-repro"]},
+                                              {"h": 0.1049, "V": 0.0059}),
+            **_directions_figures()}  # fmt: skip
+    for name, fig in figs.items():
+        panels = [ax for ax in fig.axes if ax.get_legend()]
+        assert panels, name
+        for ax in panels:
+            inside, traces, insets = _legend_overlaps(ax)
+            assert inside and not traces and not insets, (name, ax.get_title(loc="left"), inside, traces, insets)
+    g = _main_axes(figs["fig5_extension"])[6]
+    assert g.get_title(loc="left").startswith("(g) $N_i$")
+    n1 = np.asarray(g.get_lines()[0].get_ydata(), dtype=float)
+    assert np.mean(np.isclose(n1, -0.2, atol=0.01)) > 0.9  # N_1 sits at -0.2 after its flip ...
+    box = g.get_legend().get_window_extent().transformed(g.transData.inverted())
+    assert not box.y0 <= -0.2 <= box.y1  # ... and the legend is off it
+    for fig in figs.values():
+        close(fig)
+
+
+def test_fig4_log_quotes_each_panels_own_level(long_run):
+    """Fig. 4 on a log scale: each panel names its own level, h~'s in ft in (a) and V~'s in ft/s in (b), in a legend of
+    its own, drawn as the level is; the legend under the panels names the runs only."""
+    fig = plot_tracking_log({"pca-search": long_run, "pca-repro": long_run}, {"h": 0.1049, "V": 0.0059})
+    a, b = _main_axes(fig)
+    for ax, level, unit, sym, other in ((a, 0.1049, "ft", r"$\tilde h$", "0.0059"),
+                                        (b, 0.0059, "ft/s", r"$\tilde V$", "0.1049")):  # fmt: skip
+        leg = ax.get_legend()
+        (text,) = [t.get_text() for t in leg.get_texts()]
+        assert text.endswith(f"{level:g} {unit}") and sym in text and other not in text, text
+        (line,) = [ln for ln in ax.get_lines() if ln.get_gid() == "level"]
+        assert np.allclose(np.asarray(line.get_ydata(), dtype=float), level)
+        (handle,) = leg.legend_handles
+        assert handle.get_linestyle() == line.get_linestyle() == ":" and handle.get_color() == line.get_color()
+    below = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert len(below) == 2 and all(t.startswith("pca-") for t in below), below
+    close(fig)
+
+
+def test_a_legend_makes_room_by_decades_on_a_log_axis():
+    """Lines every half decade leave no place for a legend: the y range widens (in decades) until one corner is
+    free, and the legend lies there over no line."""
+    fig, ax = new_figure(1, 1)
+    a = ax[0, 0]
+    t = np.linspace(0.0, 10.0, 50)
+    for k, e in enumerate(np.arange(0.0, 6.01, 0.5)):
+        a.semilogy(t, np.full_like(t, 10.0**e), color="C0", label=f"line {k}" if k < 2 else None)
+    a.set_ylim(0.5, 2e6)
+    fig.tight_layout()
+    leg = place_legend(a, fontsize=7)
+    lo, hi = a.get_ylim()
+    assert lo > 0 and (lo < 0.5 or hi > 2e6) and math.log10(hi / lo) < 3 * math.log10(4e6)
+    inside, traces, _ = _legend_overlaps(a)
+    assert inside and not traces
+    assert [tx.get_text() for tx in leg.get_texts()] == ["line 0", "line 1"]
     close(fig)
 
 

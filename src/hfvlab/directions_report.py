@@ -377,6 +377,10 @@ def choose_point(points: pd.DataFrame, base: str) -> str | None:
 def plot_pareto(points: pd.DataFrame, chosen: dict[str, str | None], paper_iae_h: float) -> Any:
     """IAE_h and tail RMS h~ of the Section V climb against the smallest box margin over the manoeuvre suite.
 
+    Each point is labelled with its scale (and the runs it flew when it fails some) where the label meets no other
+    label, no point and the legend; the legend sits where it covers no point or line
+    (:func:`hfvlab.plotting.layout.label_points`, :func:`hfvlab.plotting.layout.place_legend`).
+
     Parameters
     ----------
     points : DataFrame
@@ -390,40 +394,59 @@ def plot_pareto(points: pd.DataFrame, chosen: dict[str, str | None], paper_iae_h
     -------
     matplotlib.figure.Figure
     """
+    from .plotting.layout import label_points, place_legend
     from .plotting.style import color, new_figure
 
     fig, axes = new_figure(1, 2, width=10.0, height=3.8)
-    for ax, key, label in ((axes[0, 0], "IAE_h", "IAE of h~ on the climb [ft s]"),
-                           (axes[0, 1], "tail_rms_h", "tail RMS h~ on the climb [ft]")):  # fmt: skip
+    notes = []
+    for ax, key, letter, label in ((axes[0, 0], "IAE_h", "a", r"IAE of $\tilde h$ on the climb [ft$\cdot$s]"),
+                                   (axes[0, 1], "tail_rms_h", "b", r"tail RMS of $\tilde h$ on the climb [ft]")):  # fmt: skip
+        where, what, colours = [], [], []
         for k, (base, p) in enumerate(points.groupby("base", sort=False)):
             col = color(base, k)
-            full = p["flown"] == p["runs"]
+            full = (p["flown"] == p["runs"]).to_numpy()
             x = np.where(full, p["margin"], p["flown_margin"])
-            ax.plot(x, p[key], "-", color=col, alpha=0.4)
-            ax.scatter(x[full], p[key][full], color=col, marker="o", label=f"{base}: flies all {p['runs'].iloc[0]}")
-            ax.scatter(x[~full], p[key][~full], facecolors="none", edgecolors=col, marker="o",
-                       label=f"{base}: fails some (margin over the runs that flew)")  # fmt: skip
-            for xi, yi, s, f, n in zip(x, p[key], p["scale"], p["flown"], p["runs"], strict=True):
+            y = p[key].to_numpy(dtype=float)
+            ax.plot(x, y, "-", color=col, alpha=0.4)
+            if full.any():
+                ax.plot(
+                    x[full], y[full], "o", ls="none", color=col, ms=6, label=f"{base}: flies all {p['runs'].iloc[0]}"
+                )
+            if (~full).any():
+                ax.plot(x[~full], y[~full], "o", ls="none", color=col, mfc="none", ms=6,
+                        label=f"{base}: fails some (margin over the runs that flew)")  # fmt: skip
+            for xi, yi, s, f, n in zip(x, y, p["scale"], p["flown"], p["runs"], strict=True):
                 if math.isfinite(yi) and math.isfinite(xi):
-                    ax.annotate(f"x{s:g}" + ("" if f == n else f" ({f}/{n})"), (xi, yi), fontsize=7,
-                                xytext=(3, 3), textcoords="offset points")  # fmt: skip
+                    where.append((float(xi), float(yi)))
+                    what.append(rf"$\times${s:g}" + ("" if f == n else f" ({f}/{n})"))
+                    colours.append(col)
             c = chosen.get(base)
             if c is not None:
-                ax.scatter([p.loc[c, "margin"]], [p.loc[c, key]], s=160, facecolors="none", edgecolors="k",
-                           linewidths=1.5, label=f"chosen ({c})")  # fmt: skip
+                ax.plot([p.loc[c, "margin"]], [p.loc[c, key]], "o", ls="none", ms=13, color="k", mfc="none", mew=1.5,
+                        label=f"chosen ({c})")  # fmt: skip
         if key == "IAE_h":
-            ax.axhline(paper_iae_h, color="0.4", ls="--", lw=1.0, label=f"paper, IAE_h = {paper_iae_h:g}")
+            ax.axhline(paper_iae_h, color="0.4", ls="--", lw=1.0, gid="level",
+                       label=rf"the paper's IAE $\tilde h$ of PCA, {paper_iae_h:g} ft$\cdot$s")  # fmt: skip
         ax.set_yscale("log")
         ax.set_xlabel("smallest box margin over the suite [box widths]")
         ax.set_ylabel(label)
-    axes[0, 0].legend(fontsize=6, loc="best")
-    fig.suptitle("Altitude loop scaled by s (kappa_h s, l_h s^2): tracking against safety", fontsize=9)
+        ax.set_title(f"({letter}) " + label.split(" [")[0], loc="left", fontsize=8)
+        notes.append((ax, where, what, colours))
+    fig.suptitle(r"The altitude loop's gains scaled by $s$ ($\kappa_h s,\ l_h s^2$): tracking against safety",
+                 fontsize=9)  # fmt: skip
+    fig.tight_layout()
+    legend = place_legend(axes[0, 0], fontsize=6)
+    for ax, where, what, colours in notes:
+        label_points(ax, where, what, fontsize=7, colors=colours, avoid=[legend] if ax is axes[0, 0] else [])
     return fig
 
 
 def plot_windows(df: pd.DataFrame, controllers: list[str]) -> Any:
     """RMS of h~ and V~ per 50 s window over the 1000 s flights (one line per run; a controller's lines may
     coincide with another's, e.g. ``pca-guarded`` with ``pca-search`` where none of its extensions acts).
+
+    Each column (disturbed, undisturbed) names its runs in a legend in its upper panel, placed where it covers no
+    line (:func:`hfvlab.plotting.layout.place_legend`).
 
     Parameters
     ----------
@@ -436,11 +459,12 @@ def plot_windows(df: pd.DataFrame, controllers: list[str]) -> Any:
     -------
     matplotlib.figure.Figure
     """
+    from .plotting.layout import place_legend
     from .plotting.style import color, new_figure
 
     fig, axes = new_figure(2, 2, width=9.0, height=2.6, sharex=True)
     for j, v in enumerate(("disturbed", "undisturbed")):
-        for i, ch in enumerate(("h", "V")):
+        for i, (ch, unit) in enumerate((("h", "ft"), ("V", "ft/s"))):
             ax = axes[i, j]
             for k, c in enumerate(controllers):
                 sub = df[(df["controller"] == c) & (df["pattern"].map(lambda p: split_case(p)[1]) == v)]
@@ -453,11 +477,13 @@ def plot_windows(df: pd.DataFrame, controllers: list[str]) -> Any:
                                 label=None if labelled else f"{c} ({int(sub['ok'].sum())}/{len(sub)} flew)")  # fmt: skip
                         labelled = True
             ax.set_yscale("log")
-            ax.set_ylabel(f"RMS {ch}~ per 50 s [{'ft' if ch == 'h' else 'ft/s'}]")
-            ax.set_title(f"{v}, 4 fault patterns (runs that flew)", fontsize=8)
+            ax.set_ylabel(rf"RMS of $\tilde {ch}$ per 50 s [{unit}]")
+            ax.set_title(rf"({'abcd'[2 * i + j]}) $\tilde {ch}$, {v}, 4 fault patterns (runs that flew)", loc="left",
+                         fontsize=8)  # fmt: skip
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
+    fig.tight_layout()
     for ax in axes[0]:
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7)
+            place_legend(ax, fontsize=7)
     return fig

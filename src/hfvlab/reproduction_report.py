@@ -261,7 +261,7 @@ def _stretched(runs: Any) -> str:
 
 def _early_insets(runs: Any, zoom_s: float) -> bool:
     """Whether the figures draw their insets over the first ``zoom_s`` seconds (not when every run ends in them)."""
-    from .plotting.figures import _zooms_useful
+    from .plotting.figures import zooms_useful as _zooms_useful
 
     return _zooms_useful([float(r.t[-1]) for r in runs if r.t.size], zoom_s)
 

@@ -15,8 +15,8 @@ never calls ``plt.show()``. Results are passed as ``{label: SimulationResult}`` 
 Symbols are set in matplotlib's mathtext (:data:`SYMBOLS`). Runs are told apart by colour and by line style
 (:func:`hfvlab.plotting.style.run_style`), so that a run drawn over another that it coincides with leaves it
 visible; a box, an actuator's limits and a reference each have a style of their own. The first seconds of a long
-flight are stretched (:func:`hfvlab.plotting.layout.stretch_start`) and the insets sit off the data
-(:func:`hfvlab.plotting.layout.place_inset`).
+flight are stretched (:func:`hfvlab.plotting.layout.stretch_start`); the insets and the legends inside the panels sit
+off the data (:func:`hfvlab.plotting.layout.place_inset`, :func:`hfvlab.plotting.layout.place_legend`).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import numpy as np
 
 from ..metrics import METRIC_KEYS
 from ..sim.result import SimulationResult
-from .layout import place_inset, stretch_start, stretch_used
+from .layout import place_inset, place_legend, stretch_start, stretch_used
 from .style import BOX_STYLE, COLORS, DEG, LIMIT_STYLE, REFERENCE_STYLE, color, new_figure, run_style
 
 __all__ = [
@@ -46,6 +46,7 @@ __all__ = [
     "SYMBOLS",
     "flips",
     "with_jumps",
+    "zooms_useful",
 ]
 
 SYMBOLS = {"V": r"$V$", "h": r"$h$", "gamma": r"$\gamma$", "alpha": r"$\alpha$", "Q": r"$Q$", "eta1": r"$\eta_1$",
@@ -172,7 +173,7 @@ def _legend_below(fig: Any, sources: Sequence[Any], results: Mapping[str, Simula
                ncol=min(ncol, len(labels) + len(marks)), fontsize=7, frameon=False, handlelength=3.0)  # fmt: skip
 
 
-def _zooms_useful(lengths: Sequence[float], zoom_s: float) -> bool:
+def zooms_useful(lengths: Sequence[float], zoom_s: float) -> bool:
     """A zoom over the first ``zoom_s`` seconds helps unless every run ends inside it (it would repeat the panel)."""
     return max(lengths, default=0.0) > 4 * zoom_s
 
@@ -256,7 +257,7 @@ def plot_tracking(results: Mapping[str, SimulationResult], axes: Sequence[Any] |
                 if _flew(r)]  # fmt: skip
         if tail:
             _zoom(ax, tail, T / 2, T, f"{T / 2:g}-{T:g} s", where=(0.55, 0.63, 0.43, 0.3))
-    if zoom_s and _zooms_useful([float(r.t[-1]) for r in results.values() if r.t.size], zoom_s):
+    if zoom_s and zooms_useful([float(r.t[-1]) for r in results.values() if r.t.size], zoom_s):
         for ax, name, scale, _ in panels:
             series: list[Series] = [(r.t, r[name] * scale, color(lab, k), run_style(k), True)
                                     for k, (lab, r) in enumerate(results.items())]  # fmt: skip
@@ -317,7 +318,7 @@ def _zoom_box_states(axes: Sequence[Any], first: SimulationResult, series: Seque
                      zoom_s: float | None) -> None:  # fmt: skip
     """The insets of Fig. 5 (a)-(e) over the first ``zoom_s`` seconds (the paper's zooms), with the boxes."""
     for ax, name, ser in zip(axes, ("gamma", "alpha", "Q", "eta1", "eta2"), series, strict=True):
-        if zoom_s and ser and _zooms_useful([float(t[-1]) for t, *_ in ser if t.size], zoom_s):
+        if zoom_s and ser and zooms_useful([float(t[-1]) for t, *_ in ser if t.size], zoom_s):
             bounds = _box(first, name) if name in ("gamma", "alpha", "Q") else ()
             _zoom(ax, ser, 0.0, float(zoom_s), f"first {zoom_s:g} s", bounds=bounds, where=(0.58, 0.55, 0.4, 0.36))
 
@@ -353,8 +354,9 @@ def _draw_adaptive(axes: Sequence[Any], res: SimulationResult, label: str) -> No
     """omega_i, N_i, Psi^_x, ||W^_x||, Upsilon^_z of one run of the built-in family (Fig. 5 f-j).
 
     Lines that lie on top of each other stay apart by their styles (solid, dashed, dash-dot, dotted), and each
-    legend entry gives the signal's first and last value. A flip of the sign search in omega_i (and N_i) is drawn as
-    a vertical jump (:func:`with_jumps`), not a ramp between two samples.
+    legend entry gives the signal's first and last value (the legends are placed by :func:`_legends_off_data` once
+    the layout is final). A flip of the sign search in omega_i (and N_i) is drawn as a vertical jump
+    (:func:`with_jumps`), not a ramp between two samples.
     """
 
     def draw(ax: Any, y: np.ndarray, name: str, k: int, at: np.ndarray | None = None) -> None:
@@ -374,7 +376,14 @@ def _draw_adaptive(axes: Sequence[Any], res: SimulationResult, label: str) -> No
         draw(axes[4], res[f"Ups_{z}"], rf"$\hat\Upsilon_{{{_SUB[z]}}}$", k)
     for ax, name in zip(axes, _ADAPTIVE, strict=True):
         ax.set_ylabel(f"{name} [-]")
-        ax.legend(fontsize=6, ncol=2, loc="best")
+
+
+def _legends_off_data(axes: Sequence[Any]) -> None:
+    """Each panel's legend where it covers none of its lines (:func:`hfvlab.plotting.layout.place_legend`); to be
+    called once the figure's layout and the panels' scales are final."""
+    for ax in axes:
+        if ax.get_legend_handles_labels()[0]:
+            place_legend(ax, fontsize=6, ncol=2)
 
 
 def plot_states(results: Mapping[str, SimulationResult], adaptive: str | None = None,
@@ -426,6 +435,8 @@ def plot_states(results: Mapping[str, SimulationResult], adaptive: str | None = 
     for ax in (axes[4], axes[-1]):
         ax.set_xlabel(xlabel)
     _legend_below(fig, (axes[0],), results, ncol=6, bottom=0.04)
+    if with_adaptive and len(axes) >= 10:
+        _legends_off_data(axes[5:10])
     return fig
 
 
@@ -458,6 +469,7 @@ def plot_adaptive(res: SimulationResult, label: str = "") -> Any:
         a.set_xscale("symlog", linthresh=1.0)
     axes[-1].set_xlabel("t [s] (symmetric log: linear below 1 s)")
     fig.tight_layout()
+    _legends_off_data(axes)
     return fig
 
 
@@ -505,7 +517,7 @@ def plot_inputs(results: Mapping[str, SimulationResult], zoom_s: float | None = 
             _limits(axes[j], [(lo, hi)], "actuator limits")
             axes[j].set_ylim(lo - 0.3 * (hi - lo), hi + 0.3 * (hi - lo))  # a command beyond the limits leaves the view
     xlabel = _time_axes(axes, results, stretch_s)
-    if zoom_s and _zooms_useful([float(r.t[-1]) for r in results.values() if r.t.size], zoom_s):
+    if zoom_s and zooms_useful([float(r.t[-1]) for r in results.values() if r.t.size], zoom_s):
         for j in range(4):
             b = tuple(act.get(("Phi", "de_deg")[j], ())) if j < 2 else ()
             _zoom(axes[j], series[j], 0.0, float(zoom_s), f"first {zoom_s:g} s", bounds=b, bound_kind="actuator limits",
@@ -556,10 +568,12 @@ def window_rms(t: np.ndarray, e: np.ndarray, window_s: float) -> tuple[np.ndarra
 
 def plot_tracking_log(results: Mapping[str, SimulationResult], targets: Mapping[str, float],
                       window_s: float = 5.0) -> Any:  # fmt: skip
-    """The tracking errors on a log scale: the RMS of h~ and V~ over windows of ``window_s``, per run.
+    """The tracking errors on a log scale: (a) the RMS of h~ and (b) of V~ over windows of ``window_s``, per run.
 
     Fig. 4's linear axes are set by the largest error; here the floor's 1e-4 ft and a configuration near the paper's
-    0.1 ft can be read beside one of 100 ft. Each run is drawn over the time it flew.
+    0.1 ft can be read beside one of 100 ft. Each run is drawn over the time it flew; the runs are named in one legend
+    under the panels, each panel's level (its own value and unit) in a legend of its own, placed where it covers no
+    trace.
 
     Parameters
     ----------
@@ -576,21 +590,25 @@ def plot_tracking_log(results: Mapping[str, SimulationResult], targets: Mapping[
     """
     fig, axes = new_figure(1, 2, width=10.0, height=3.4)
     axes = np.ravel(axes)
+    levels = []
     for ax, (name, unit, letter) in zip(axes, (("h", "ft", "a"), ("V", "ft/s", "b")), strict=True):
         for k, (label, res) in enumerate(results.items()):
             mid, rms = window_rms(res.t, res[f"e_{name}"], window_s)
             ax.semilogy(mid, np.maximum(rms, 1e-12), color=color(label, k), **run_style(k),
                         label=f"{label} ({how_it_ended(res)})")  # fmt: skip
-        ax.axhline(targets[name], color=COLORS["bound"], ls=":", lw=1.0, gid="level",
-                   label=f"the paper's RMSE of PCA, {targets[name]:g} {unit}")  # fmt: skip
+        levels.append(ax.axhline(targets[name], color=COLORS["bound"], ls=":", lw=1.0, gid="level",
+                                 label=rf"the paper's RMSE $\tilde {name}$ of PCA, {targets[name]:g} {unit}"))  # fmt: skip
         ax.set_xlabel("t [s]")
         ax.set_ylabel(rf"RMS of $\tilde {name}$ over {window_s:g} s [{unit}]")
         what = "altitude" if name == "h" else "velocity"
         _letter(ax, letter, rf"{what} tracking error $\tilde {name}$, RMS per {window_s:g} s window")
     handles, labels = axes[0].get_legend_handles_labels()
+    runs = [(h, lab) for h, lab in zip(handles, labels, strict=True) if h not in levels]
     fig.tight_layout(rect=(0, 0.12, 1, 1))
-    fig.legend(handles, labels, loc="lower center", ncol=min(5, len(labels)), fontsize=7, frameon=False,
-               handlelength=3.0)  # fmt: skip
+    fig.legend([h for h, _ in runs], [lab for _, lab in runs], loc="lower center", ncol=min(5, len(runs)), fontsize=7,
+               frameon=False, handlelength=3.0)  # fmt: skip
+    for ax, level in zip(axes, levels, strict=True):  # each panel's own level, off its traces
+        place_legend(ax, [level], fontsize=7, handlelength=3.0)
     return fig
 
 
@@ -706,7 +724,8 @@ def plot_nussbaum_cases(case1: SimulationResult, case2: SimulationResult, axes: 
     """Fig. 7: (a) omega_i and (b) N_i in Case 1 (omega_i(0) = -0.05), (c), (d) in Case 2 (+0.05).
 
     A flip of a sign search is drawn as a vertical jump at the sample that records it (:func:`with_jumps`), not a
-    ramp over the sampling interval; a continuously adapting omega_i stays linear between its samples.
+    ramp over the sampling interval; a continuously adapting omega_i stays linear between its samples. Each panel's
+    legend sits where it covers none of its lines.
 
     Parameters
     ----------
@@ -739,13 +758,13 @@ def plot_nussbaum_cases(case1: SimulationResult, case2: SimulationResult, axes: 
         axes[col * 2].set_title(rf"({'ac'[col]}) $\omega_i$ [-], {case}{end}", fontsize=8)
         axes[col * 2 + 1].set_title(rf"({'bd'[col]}) $N_i$ [-], {case}{end}", fontsize=8)
     for ax in axes:
-        ax.legend(fontsize=6, ncol=2)
         ax.set_xlabel("t [s]" + (" (symmetric log: linear below 0.1 s)" if log_time else ""))
         if log_time:
             ax.set_xscale("symlog", linthresh=0.1)
     if title:
         fig.suptitle(title, fontsize=9)
     fig.tight_layout()
+    _legends_off_data(axes)
     return fig
 
 

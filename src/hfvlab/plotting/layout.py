@@ -5,7 +5,10 @@
   t = 0;
 - :func:`place_inset`: an inset in the first of a few candidate places its footprint (with its tick labels and
   title) leaves the panel's data traces uncovered, making room by widening the panel's y range if none does;
-- :func:`data_segments`: the drawn traces of a panel as segments in axes coordinates (what an inset must not cover);
+- :func:`place_legend`: a panel's legend in the first place (from the top down) its box leaves the data traces and
+  the insets uncovered, making room the same way if none does;
+- :func:`data_segments`: the drawn traces of a panel as segments in axes coordinates (what an inset or a legend must
+  not cover);
 - :func:`label_points`: a label beside each of a panel's points, each where it meets no other label and no marker.
 
 Lines that are not data (a box, an actuator's limits, a zero line) carry one of the ``gid`` of :data:`NOT_DATA`.
@@ -20,10 +23,10 @@ from typing import Any
 import numpy as np
 from matplotlib.ticker import FixedLocator, MaxNLocator, NullLocator
 
-__all__ = ["NOT_DATA", "stretch_start", "stretch_used", "data_segments", "place_inset", "label_points"]
+__all__ = ["NOT_DATA", "stretch_start", "stretch_used", "data_segments", "place_inset", "place_legend", "label_points"]
 
 NOT_DATA = ("box", "actuator limits", "zero", "level")
-"""``gid`` of the lines that mark a level rather than draw a signal (an inset may lie over them)."""
+"""``gid`` of the lines that mark a level rather than draw a signal (an inset or a legend may lie over them)."""
 
 STRETCH_SHARE = 0.12
 """Share of the panel width given to the stretched first seconds."""
@@ -164,31 +167,116 @@ def place_inset(ax: Any, draw: Callable[[Any], None], prefer: tuple[float, float
     return ins
 
 
-def _make_room(ax: Any, seg: np.ndarray, candidates: list[tuple[float, tuple[float, float, float, float], bool]],
-               max_widen: float, enough: float = 1.25) -> tuple[float, float]:  # fmt: skip
+def _make_room(ax: Any, seg: np.ndarray, candidates: list[tuple[Any, tuple[float, float, float, float], bool]],
+               max_widen: float, enough: float = 1.25) -> tuple[Any, float]:  # fmt: skip
     """Widen ``ax``'s y range so that the data under one candidate footprint move out of it; returns the candidate's
-    y0 and the widening.
+    key (the first of its tuple: an inset's y0, a legend's corner) and the widening.
 
     The first candidate that needs at most ``enough`` times the range is taken, else the one that needs the least;
     if none can within ``max_widen``, the first candidate and no widening.
     """
     lo, hi = ax.get_ylim()
+    scale = ax.yaxis.get_transform()  # widen in the scale's coordinates (a log axis by decades)
+    a, b = (float(v) for v in scale.transform(np.array([lo, hi])))
+
+    def at(v: float) -> float:
+        return float(scale.inverted().transform(np.array([v]))[0])
+
     options = []
-    for y, (fx0, fy0, fx1, fy1), on_top in candidates:
+    for key, (fx0, fy0, fx1, fy1), on_top in candidates:
         near = seg[(seg[:, 1] >= fx0) & (seg[:, 0] <= fx1) & (seg[:, 3] >= 0.0) & (seg[:, 2] <= 1.0)]
+        if not len(near):  # free already
+            options.append((key, 1.0, (lo, hi)))
+            continue
         if on_top:  # raise the top until the data lie below the footprint
             grow = float(np.clip(near[:, 3].max(), 0.0, 1.0)) / max(fy0, 1e-3)
-            new = (lo, lo + (hi - lo) * grow)
+            new = (lo, at(a + (b - a) * grow))
         else:  # lower the bottom until they lie above it
             grow = (1.0 - float(np.clip(near[:, 2].min(), 0.0, 1.0))) / max(1.0 - fy1, 1e-3)
-            new = (hi - (hi - lo) * grow, hi)
+            new = (at(b - (b - a) * grow), hi)
         if grow <= max_widen:
-            options.append((y, grow, new))
+            options.append((key, grow, new))
     if not options:
         return candidates[0][0], 1.0
-    y, grow, new = next((o for o in options if o[1] <= enough), min(options, key=lambda o: o[1]))
+    key, grow, new = next((o for o in options if o[1] <= enough), min(options, key=lambda o: o[1]))
     ax.set_ylim(*new)
-    return y, grow
+    return key, grow
+
+
+def _obstacles(ax: Any) -> np.ndarray:
+    """What a legend of ``ax`` must not cover, as rows (x0, x1, y0, y1) in axes coordinates: the segments of
+    :func:`data_segments` and the footprints of ``ax``'s insets (their axes, tick labels and titles)."""
+    seg = data_segments(ax)
+    renderer = ax.figure.canvas.get_renderer()
+    boxes = []
+    for ins in ax.child_axes:
+        b = ins.get_tightbbox(renderer).transformed(ax.transAxes.inverted())
+        boxes.append((b.x0, b.x1, b.y0, b.y1))
+    return np.concatenate([seg, np.asarray(boxes, dtype=float).reshape(-1, 4)])
+
+
+def place_legend(ax: Any, handles: Sequence[Any] | None = None, labels: Sequence[str] | None = None,
+                 pad_pt: float = 4.0, step: float = 0.02, max_widen: float = 3.0, **kw: Any) -> Any:  # fmt: skip
+    """A legend of ``ax`` where its box covers no data trace (:func:`data_segments`) and no inset.
+
+    The places tried are the panel's right edge, its left edge and its middle, from the top down in steps of ``step``
+    (a fraction of the panel's height), the box ``pad_pt`` points inside the panel; the first whose box, widened by
+    ``pad_pt``, meets no segment and no inset's footprint is taken. If none is free, the panel's y range is widened
+    (by at most ``max_widen`` times, in the axis' scale: a log axis by decades) to move the data out from under the
+    upper or the lower right corner (the upper one if that takes at most a quarter more range, else the one that
+    takes the least), and the legend goes there. Lines whose ``gid`` is in :data:`NOT_DATA` may be covered.
+
+    Call it once the figure's layout is final (the box's size in the panel's coordinates is measured), after any
+    inset; the panel's x and y limits are fixed by this call.
+
+    Parameters
+    ----------
+    ax : Axes
+        The panel.
+    handles, labels : sequences, optional
+        The entries (default: ``ax``'s labelled artists).
+    pad_pt : float
+        Distance [pt] from the panel's edges and around the box that must be clear.
+    step : float
+        Step of the places tried, a fraction of the panel's height.
+    max_widen : float
+        Most the y range may be widened by.
+    **kw
+        Passed to :meth:`Axes.legend` (``fontsize``, ``ncol``, ...).
+
+    Returns
+    -------
+    Legend
+    """
+    ax.set_xlim(ax.get_xlim())
+    ax.set_ylim(ax.get_ylim())
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    elif labels is None:
+        labels = [h.get_label() for h in handles]
+    fig = ax.figure
+    renderer = fig.canvas.get_renderer()
+    kw = {"loc": "lower left", "borderaxespad": 0.0, **kw}
+    leg = ax.legend(handles, labels, bbox_to_anchor=(0.0, 0.0), **kw)
+    box = leg.get_window_extent(renderer)
+    panel = ax.get_window_extent(renderer)
+    w, h = box.width / panel.width, box.height / panel.height
+    px, py = pad_pt * fig.dpi / 72.0 / panel.width, pad_pt * fig.dpi / 72.0 / panel.height
+    seg = _obstacles(ax)
+
+    def footprint(x: float, y: float) -> tuple[float, float, float, float]:
+        return (x - px, y - py, x + w + px, y + h + py)
+
+    right, left, middle = 1.0 - px - w, px, 0.5 * (1.0 - w)
+    top, bottom = 1.0 - py - h, py
+    ys = np.linspace(top, bottom, max(2, int(np.ceil((top - bottom) / step)) + 1)) if top > bottom else [top]
+    chosen = next(((x, float(y)) for y in ys for x in (right, left, middle) if not _hits(seg, footprint(x, y)).any()),
+                  None)  # fmt: skip
+    if chosen is None:
+        corners = [(x, y) for y in (top, bottom) for x in (right, left)]
+        chosen, _ = _make_room(ax, seg, [(c, footprint(*c), c[1] == top) for c in corners], max_widen)
+    leg.set_bbox_to_anchor((chosen[0], chosen[1]), transform=ax.transAxes)
+    return leg
 
 
 _OFFSETS = ((4, 3), (4, -10), (-4, 3), (-4, -10), (7, -3.5), (-7, -3.5), (0, 7), (0, -14), (12, 8), (-12, 8),
