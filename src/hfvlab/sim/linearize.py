@@ -164,6 +164,30 @@ class ClosedLoopLinearisation:
         return state_space(self.A, self.B, self.C, np.zeros((2, 2)), self.state_names, DISTURBANCES, ERRORS,
                            "closed_loop")  # fmt: skip
 
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready: the working point, the named states, A, B, C, the modes and the disturbance gains at pi/30 rad/s."""
+
+        def cx(z: Any) -> list[list[float]]:
+            return [[float(np.real(v)), float(np.imag(v))] for v in np.atleast_1d(z)]
+
+        G = self.frequency_response(np.array([math.pi / 30.0]))[:, :, 0]
+        return {
+            "label": self.label,
+            "t_s": self.t,
+            "states": [{"name": n, "unit": u} for n, u in zip(self.state_names, self.state_units, strict=True)],
+            "frozen": list(self.frozen),
+            "rough": list(self.rough),
+            "inputs": list(DISTURBANCES),
+            "outputs": list(ERRORS),
+            "A": self.A.tolist(),
+            "B": self.B.tolist(),
+            "C": self.C.tolist(),
+            "modes": [{"poles": cx(m.poles), "natural_frequency_rad_s": m.natural_frequency, "damping": m.damping,
+                       "states": dict(m.states)} for m in self.modes()],  # fmt: skip
+            "disturbance_gain_pi_30": {f"{y}/{u}": cx(G[i, j])[0] for i, y in enumerate(ERRORS)
+                                       for j, u in enumerate(DISTURBANCES)},  # fmt: skip
+        }
+
     def summary(self, slowest: int = 12, drift: float = 1e-3) -> str:
         """The text ``hfvlab linearize`` prints for a closed loop: its slowest loop modes, those slower than
         ``drift`` [rad/s] (the adaptation's) counted in one line, and the disturbance gains."""
