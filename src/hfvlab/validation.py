@@ -25,7 +25,7 @@ from .errors import InputError
 
 __all__ = ["Field", "validate", "check_attributes", "keys", "number", "positive", "nonnegative", "integer", "boolean",
            "choice", "string", "vector", "interval", "table", "no_unknown", "read_toml", "read_regular", "range_text",
-           "brief", "MAX_SEED"]  # fmt: skip
+           "brief", "shown_path", "check_regular", "check_plugin", "label", "MAX_SEED", "MAX_INTEGER"]  # fmt: skip
 
 
 def _fmt(v: float) -> str:
@@ -56,6 +56,10 @@ def range_text(lo: float, hi: float, lo_open: bool, hi_open: bool, unit: str = "
 
 MAX_SEED = 9_200_000_000_000_000_000
 """Largest seed accepted (9.2e18: a seed is stored as a 64-bit signed integer in result tables, below 2^63)."""
+
+MAX_INTEGER = 2**63 - 1
+"""Largest integer a field without an upper bound accepts (a 64-bit signed integer: what a table column, an array
+index or a count holds; a TOML integer may have any number of digits)."""
 
 MAX_SHOWN = 80
 """Characters of a value a message quotes; a longer value is summarised (:func:`brief`)."""
@@ -210,6 +214,8 @@ def integer(field: str, value: Any, lo: int, hi: int | None = None) -> int:
     hi_text = "inf" if hi is None else str(hi)
     if isinstance(value, bool) or not isinstance(value, int) or value < lo or (hi is not None and value > hi):
         raise InputError(f"{field} = {brief(value)} is out of range: accepted integers in [{lo}, {hi_text}]")
+    if hi is None and value > MAX_INTEGER:  # no field counts beyond 64 bits (a step count, a seed, a chunk size)
+        raise InputError(f"{field} = {brief(value)} is out of range: accepted integers in [{lo}, {MAX_INTEGER}]")
     return int(value)
 
 
@@ -421,9 +427,9 @@ def read_toml(path: Any, what: str, error: type[InputError] = InputError) -> dic
     except UnicodeDecodeError as exc:
         raise error(f"{brief(str(p))}: cannot read {what}: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
-        raise error(f"{p}: not valid TOML: {exc}") from None
+        raise error(f"{shown_path(p)}: not valid TOML: {exc}") from None
     except RecursionError:
-        raise error(f"{p}: not a {what} hfvlab can read: its arrays or tables are nested too deeply") from None
+        raise error(f"{shown_path(p)}: not a {what} hfvlab can read: its arrays or tables are nested too deeply") from None
 
 
 MAX_INPUT_BYTES = 64 * 2**20
@@ -449,20 +455,11 @@ def read_regular(path: Any, what: str, error: type[InputError] = InputError, lim
     -------
     bytes
     """
-    import stat
     from pathlib import Path
 
     p = Path(path)
-    name = str(p) if str(p).isprintable() and len(str(p)) <= 400 else brief(str(p))  # a path is shown whole
-    try:
-        st = p.stat()
-    except (OSError, ValueError) as exc:  # ValueError: a NUL in the name
-        raise error(f"{name}: cannot read {what}: {exc}") from None
-    if not stat.S_ISREG(st.st_mode):
-        kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file"
-        raise error(f"{name}: cannot read {what}: {kind} (accepted: a regular file)")
-    if st.st_size > limit:
-        raise error(f"{name}: cannot read {what}: {st.st_size} bytes (accepted: at most {limit} bytes)")
+    name = shown_path(p)
+    check_regular(p, what, error, limit)
     try:
         with p.open("rb") as fh:
             data = fh.read(limit + 1)
@@ -471,6 +468,117 @@ def read_regular(path: Any, what: str, error: type[InputError] = InputError, lim
     if len(data) > limit:
         raise error(f"{name}: cannot read {what}: more than {limit} bytes (accepted: at most {limit} bytes)")
     return data
+
+
+def shown_path(path: Any) -> str:
+    """A path as a message shows it: whole when printable and at most 400 characters, else summarised (a newline or
+    a NUL in a name never splits the message's line)."""
+    text = str(path)
+    return text if text.isprintable() and len(text) <= 400 else brief(text)
+
+
+def check_regular(path: Any, what: str, error: type[InputError] = InputError,
+                  limit: int | None = MAX_INPUT_BYTES) -> None:  # fmt: skip
+    """Refuse, before anything opens it, an input that is not a regular file of at most ``limit`` bytes (a FIFO
+    would block the open, a device such as ``/dev/zero`` never ends, a folder is not a file).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    what : str
+        What the file is, for the message.
+    error : type
+        The :class:`InputError` subclass to raise.
+    limit : int or None
+        Largest size accepted [bytes]; None: any size (a result's time series).
+
+    Raises
+    ------
+    InputError
+        (``error``) Missing, not a regular file, or too large; the message names the file and what is accepted.
+    """
+    import stat
+    from pathlib import Path
+
+    p = Path(path)
+    name = shown_path(p)
+    try:
+        st = p.stat()
+    except (OSError, ValueError) as exc:  # ValueError: a NUL in the name
+        raise error(f"{name}: cannot read {what}: {exc}") from None
+    if not stat.S_ISREG(st.st_mode):
+        kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+        raise error(f"{name}: cannot read {what}: {kind} (accepted: a regular file)")
+    if limit is not None and st.st_size > limit:
+        raise error(f"{name}: cannot read {what}: {st.st_size} bytes (accepted: at most {limit} bytes)")
+
+
+def label(field: str, value: Any) -> str:
+    """The name of a controller or a variant: 1-200 printable characters (a newline, a tab or a NUL would break the
+    lines of the messages, tables and reports that show it; the name is not a path, folders get a cleaned copy).
+
+    Parameters
+    ----------
+    field : str
+        Name of the field in the error message.
+    value : Any
+        The value to check.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    InputError
+        Not such a string.
+    """
+    if not isinstance(value, str) or not 0 < len(value) <= 200 or not value.isprintable():
+        raise InputError(f"{field} = {brief(value)}: accepted a name of 1-200 printable characters (no newline, "
+                         "tab or NUL)")  # fmt: skip
+    return value
+
+
+def check_plugin(spec: Any, error: type[InputError] = InputError) -> None:
+    """Check a plug-in spec (``path/to/file.py:Class`` or ``module:Class``) before a command uses it; any other spec
+    (a preset, a configuration file) passes unchanged.
+
+    Its file must be a regular file (the import reads all of it: a FIFO blocks, ``/dev/zero`` fills the memory);
+    what its own code raises while its class is constructed is one line naming it; its ``name`` is a
+    :func:`label`.
+
+    Parameters
+    ----------
+    spec : Any
+        A controller spec as given.
+    error : type
+        The :class:`InputError` subclass to raise.
+    """
+    from pathlib import Path
+
+    if not isinstance(spec, str) or ":" not in spec:
+        return
+    mod, _, attr = spec.rpartition(":")
+    if not (mod and attr.isidentifier()):
+        return
+    try:
+        is_file = mod.endswith(".py") or "/" in mod or Path(mod).exists()
+    except ValueError:  # a NUL in the name
+        is_file = True
+    if is_file:
+        check_regular(mod, "plug-in file", error, limit=MAX_INPUT_BYTES)
+    from .control.plugin import load_plugin
+
+    try:
+        obj = load_plugin(spec)  # its module is imported once (later loads reuse it)
+    except InputError as exc:
+        raise (exc if isinstance(exc, error) else error(str(exc))) from None
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - only the plug-in's own code (its constructor) runs here
+        first = str(exc).splitlines()[0][:160] if str(exc) else ""
+        raise error(f"controller {brief(spec)}: constructing {attr} failed: {type(exc).__name__}: {first} (accepted: "
+                    "a ControllerPlugin subclass that takes no arguments)") from None  # fmt: skip
+    label(f"controller {brief(spec)}: its name", getattr(obj, "name", None))
 
 
 # ---- declarative fields ------------------------------------------------------------------------------------------
