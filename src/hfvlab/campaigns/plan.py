@@ -31,6 +31,7 @@ import hashlib
 import itertools
 import json
 import math
+import os
 import re
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
@@ -150,7 +151,9 @@ def _entry_from(spec: Any, where: str, base_dir: Path | None) -> ControllerEntry
         elif base_dir is not None and is_plugin_spec(spec):
             mod, _, attr = spec.rpartition(":")
             if mod.endswith(".py") and not Path(mod).is_absolute() and (base_dir / mod).exists():
+                v.check_regular(base_dir / mod, "plug-in file")  # named as the plan names it (not a link's target)
                 spec = f"{(base_dir / mod).resolve()}:{attr}"  # absolute: the same file from any folder
+        v.check_plugin(spec)  # a plug-in file that is a FIFO or a device is refused before it is imported
         cfg = resolve_controller(spec)
         return ControllerEntry(cfg.name, cfg, spec)
     t = dict(v.table(where, spec))
@@ -158,6 +161,7 @@ def _entry_from(spec: Any, where: str, base_dir: Path | None) -> ControllerEntry
     if not name:
         raise InputError(f"{where}.name: an inline controller needs a name")
     base_spec = _near(base_dir, str(t.pop("base", "pca")))
+    v.check_plugin(base_spec)
     base = resolve_controller(base_spec)
     if not isinstance(base, ControllerConfig):
         raise InputError(f"{where}.base = {base_spec!r}: an inline table changes a configuration of the family (a "
@@ -272,9 +276,9 @@ GRID_FIELDS: tuple[Field, ...] = (
 SEARCH_FIELDS: tuple[Field, ...] = (
     Field("base", kind="string", default="pca"),
     Field("parameters", kind="table", default={}, doc="configuration key -> range"),
-    Field("initial", "[1, inf)", kind="integer", default=32, doc="Sobol' points"),
-    Field("refine", "[0, inf)", kind="integer", default=40, doc="Nelder-Mead evaluations"),
-    Field("keep", "[1, inf)", kind="integer", default=5, doc="best configurations written as TOML"),
+    Field("initial", "[1, 8192]", kind="integer", default=32, doc="Sobol' points (rounded up to a power of two)"),
+    Field("refine", "[0, 10000]", kind="integer", default=40, doc="Nelder-Mead evaluations"),
+    Field("keep", "[1, 10000]", kind="integer", default=5, doc="best configurations written as TOML"),
     Field("seed", "[0, 9.2e18]", kind="integer", default=0, doc="seed of the scrambled Sobol' sequence"),
     Field("tail_weight", "[0, 1e3]", default=1e-4, doc="weight of the tail RMS of h~ in the objective"),
     Field("iae_weight", "[0, 1e3]", default=0.0, doc="weight of the mean IAE_h of the runs that flew"),
@@ -339,12 +343,16 @@ def _scenario_from(scen: Any, where: str, base_dir: Path | None) -> Scenario:
         if isinstance(scen.get("params"), str):  # a parameter file next to the plan, as the other files are
             scen = {**scen, "params": _near(base_dir, scen["params"])}
         return Scenario.from_mapping(scen, where=f"{where}.scenario")
+    if not isinstance(scen, str | os.PathLike):
+        raise InputError(f"{where}.scenario = {v.brief(scen)}: accepted a scenario id, a scenario file or an inline "
+                         "[scenario] table")  # fmt: skip
     return resolve_scenario(_near(base_dir, str(scen)))
 
 
 def _grid_entries(k: int, grid: Any, where: str) -> list[ControllerEntry]:
     """The controllers of grid ``k``: one per combination of its values."""
     g = v.validate(where, grid, GRID_FIELDS)
+    v.check_plugin(g["base"])
     base = resolve_controller(g["base"])
     values = dict(g["values"])
     if not values:
@@ -377,6 +385,7 @@ def _search_from(table: Any, where: str, base_dir: Path | None) -> SearchSpec:
     s = v.validate(where, table, SEARCH_FIELDS)
     params = dict(s["parameters"])
     base_spec = _near(base_dir, s["base"])  # a configuration file next to the plan
+    v.check_plugin(base_spec)
     if not params:
         raise InputError(f"{where}.parameters: give at least one parameter to search")
     base = resolve_controller(base_spec)
@@ -687,6 +696,8 @@ class CampaignPlan:
             raise InputError(f"{where}.grid: expected an array of tables [[grid]]")
         for k, g in enumerate(t["grid"]):
             entries += _grid_entries(k, g, f"{where}.grid[{k}]")
+        for k, e in enumerate(entries):
+            v.label(f"{where}.controllers[{k}].name", e.name)
         names = [e.name for e in entries]
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
@@ -909,6 +920,8 @@ def _parse_variants(raw: Any, sc: Scenario, where: str) -> tuple[tuple[str, tupl
     for k, item in enumerate(raw):
         tab = dict(v.table(f"{where}[{k}]", item))
         name = v.string(f"{where}[{k}].name", tab.pop("name", ""))
+        if name:
+            v.label(f"{where}[{k}].name", name)
         if not name or name in {n for n, _ in out}:
             raise InputError(f"{where}[{k}].name = {name!r}: give each variant a unique, non-empty name")
         scenario_with(sc, tab, where=f"{where}[{name}]")  # validated once here
@@ -941,6 +954,8 @@ def load_plan(spec: str | Path) -> CampaignPlan:
         return CampaignPlan.from_mapping(BUILTIN_PLANS[text](), where=text)
     path = Path(text)
     if not path.exists():
-        raise InputError(f"unknown campaign plan {text!r}; built-in: {', '.join(BUILTIN_PLANS)} (or a TOML file)")
+        shown = ", ".join(list(BUILTIN_PLANS)[:6])
+        raise InputError(f"unknown campaign plan {v.brief(text)}; built-in: {shown}, ... ({len(BUILTIN_PLANS)} plans: "
+                         "hfvlab campaign list), or a TOML file")  # fmt: skip
     data = v.read_toml(path, "campaign plan")
     return CampaignPlan.from_mapping(data, where=path.name, base_dir=path.parent)
