@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from ..document import Document
+from ..errors import InputError
 from .plan import CampaignPlan
 from .store import CampaignStore
 
@@ -75,6 +76,20 @@ def _replay_cmd(out_dir: Path, sample: int, controller: str) -> str:
     return f"hfvlab campaign replay {out_dir} {sample} --controller '{controller}'"
 
 
+def _write(doc: Document, root: Path) -> tuple[Path, Path]:
+    """``doc.write(root)``, after checking that every file it writes can be written (a folder in the place of
+    ``report.md`` would otherwise be found after the figures were written)."""
+    from ..validation import shown_path
+
+    names = ["report.md", "report.html"] + [f"{val[1]}.png" for kind, val in doc.blocks if kind == "fig"]
+    for name in names:
+        p = root / name
+        if (p.exists() or p.is_symlink()) and not p.is_file():
+            raise InputError(f"{shown_path(p)}: not a regular file (accepted: a file there, which the report "
+                             "replaces, or none)")  # fmt: skip
+    return doc.write(root)
+
+
 def campaign_report(out_dir: str | Path) -> tuple[Path, Path]:
     """Write the report of the campaign in ``out_dir``; returns (report.md, report.html).
 
@@ -115,7 +130,7 @@ def campaign_report(out_dir: str | Path) -> tuple[Path, Path]:
                                                      "`hfvlab campaign run` with the same --out to resume)"),
     ])  # fmt: skip
     if df.empty:
-        return doc.write(store.root)
+        return _write(doc, store.root)
     tables = summary_tables(df, order)
     doc.heading("Success rate per configuration and sign pattern")
     doc.para("Percentage of samples flown over the whole horizon inside every box (status OK).")
@@ -185,4 +200,4 @@ def campaign_report(out_dir: str | Path) -> tuple[Path, Path]:
             rows.append([name, int(r["sample"]), r["pattern"], r["status"], why,  # whole: a cut message misreads
                          _replay_cmd(store.root, int(r["sample"]), name)])  # fmt: skip
     doc.table(["configuration", "sample", "pattern", "status", "why", "replay"], rows)
-    return doc.write(store.root)
+    return _write(doc, store.root)

@@ -28,7 +28,7 @@ from ..errors import InputError
 from ..metrics import METRIC_KEYS, tail_rms
 from .interrupts import INTERRUPTS, Interrupts
 from .plan import CampaignPlan
-from .store import CampaignStore
+from .store import LOCK_NAME, CampaignStore
 
 __all__ = ["DaskExecutor", "FlightCache", "INTERRUPTS", "Interrupts", "flight_key", "feasibility_key", "run_campaign",
            "run_chunk", "sample_rows"]  # fmt: skip
@@ -397,10 +397,14 @@ def run_campaign(
                          "`hfvlab search`)")  # fmt: skip
     store = CampaignStore(out_dir)
     fresh = not store.root.exists() or not any(store.root.iterdir())
+    lock_file = store.root / LOCK_NAME
+    lock_was_there = lock_file.exists()
+    opened = False
     with INTERRUPTS.held():
         try:
             with store.lock():
                 store.open_for(plan)
+                opened = True
                 if cache is not None and store.done_chunks():
                     cache.add(store.load().to_dict("records"))
                 _fly(plan, store, serial, scheduler, n_workers, progress, on_part, cache)
@@ -409,6 +413,9 @@ def run_campaign(
                 INTERRUPTS.stopping()
             if fresh and not store.done_chunks():  # nothing flown (an unreachable scheduler, Ctrl-C at the start)
                 store.discard()
+            elif not opened and not lock_was_there and "in use by" not in str(exc):
+                with contextlib.suppress(OSError):  # a folder refused (another plan, a damaged manifest) keeps what
+                    lock_file.unlink()  # it held: not the lock this run made in it
             raise
         INTERRUPTS.complete()
     return store

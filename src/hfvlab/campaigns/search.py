@@ -27,6 +27,7 @@ rerun with the same command replays the cached evaluations and continues.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -265,23 +266,39 @@ def run_search(
     InputError
         No ``[search]`` table, or a folder holding a different search.
     """
-    from scipy.optimize import minimize
-    from scipy.stats import qmc
-
     if plan.search is None:
         raise InputError(f"plan {plan.id} has no [search] table")
     spec = plan.search  # its choices and ranges were checked against the base when the plan was read
     base = resolve_controller(spec.base)
     out = Path(out_dir)
-    (out / "evals").mkdir(parents=True, exist_ok=True)
     meta_path = out / "search.json"
     # the same search is the same plan, ranges and base configuration, wherever the base file lies
     fp = plan.fingerprint() + json.dumps({**spec.__dict__, "base": base.to_mapping()}, sort_keys=True, default=str)
     fp = hashlib.sha256(fp.encode()).hexdigest()[:16]
-    if meta_path.exists() and json.loads(meta_path.read_text()).get("fingerprint") != fp:
-        raise InputError(f"output folder {out} holds a different search; choose another --out")
-    atomic_write_text(meta_path, json.dumps({"fingerprint": fp, "plan": plan.id, "search": spec.__dict__}, indent=2,
-                                            default=str) + "\n")  # fmt: skip
+    if meta_path.exists() or meta_path.is_symlink():  # checked before anything is written into the folder
+        if _read_meta(meta_path).get("fingerprint") != fp:
+            raise InputError(f"output folder {out} holds a different search; choose another --out")
+    fresh = not meta_path.exists() and not (out / "evals").exists()
+    try:
+        (out / "evals").mkdir(parents=True, exist_ok=True)
+        atomic_write_text(meta_path, json.dumps({"fingerprint": fp, "plan": plan.id, "search": spec.__dict__},
+                                                indent=2, default=str) + "\n")  # fmt: skip
+        return _search(plan, spec, base, out, serial, scheduler, n_workers, progress)
+    except BaseException:
+        if fresh and not any((out / "evals").glob("*.parquet")):  # nothing evaluated: nothing of it is left
+            with contextlib.suppress(OSError):
+                meta_path.unlink()
+            with contextlib.suppress(OSError):
+                (out / "evals").rmdir()
+        raise
+
+
+def _search(plan: CampaignPlan, spec: Any, base: Any, out: Path, serial: bool, scheduler: str | None,
+            n_workers: int | None, progress: bool) -> list[Candidate]:  # fmt: skip
+    """The search itself, into a folder holding its manifest (:func:`run_search`)."""
+    from scipy.optimize import minimize
+    from scipy.stats import qmc
+
     space = _Space(spec.parameters)
     evaluator = _Evaluator(plan, out, serial, scheduler, n_workers)
     candidates: dict[str, Candidate] = {}
@@ -344,6 +361,23 @@ def run_search(
     ranked = sorted(candidates.values(), key=lambda c: c.J)
     _write_ranked(ranked, spec.keep, out, plan)
     return ranked
+
+
+def _read_meta(path: Path) -> dict[str, Any]:
+    """``search.json`` of an earlier run of a search, checked: a JSON object (a regular file: a FIFO would block)."""
+    from ..validation import read_regular, shown_path
+
+    try:
+        meta = json.loads(read_regular(path, "search manifest").decode("utf-8"))
+    except InputError:
+        raise
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise InputError(f"{shown_path(path)}: unreadable search manifest ({type(exc).__name__}: {str(exc)[:120]}); "
+                         "accepted: the search.json hfvlab search writes (or choose another --out)") from None  # fmt: skip
+    if not isinstance(meta, dict):
+        raise InputError(f"{shown_path(path)}: not a search manifest (accepted: a JSON object, as hfvlab search "
+                         "writes it)")  # fmt: skip
+    return meta
 
 
 def _simplex(u0: np.ndarray) -> np.ndarray:

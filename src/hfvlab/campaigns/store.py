@@ -69,6 +69,9 @@ class CampaignStore:
             The folder holds a different plan, an unreadable manifest, or other files.
         """
         fp = plan.fingerprint()
+        if self.parts.exists() and not self.parts.is_dir():
+            raise InputError(f"output folder {self.root}: its parts are not a folder (accepted: a campaign folder as "
+                             "hfvlab campaign run writes it, or a new one)")  # fmt: skip
         if self.plan_file.exists():
             self._drop_unreadable_parts()
             meta = self._read_manifest()
@@ -154,11 +157,14 @@ class CampaignStore:
                 holder = fh.read().strip() or "another process"
                 raise InputError(f"output folder {self.root} is in use by {holder}: wait for that run to end, or "
                                  "choose another --out") from None  # fmt: skip
-            fh.seek(0)
-            fh.truncate()
-            fh.write(f"hfvlab campaign run (pid {os.getpid()} on {socket.gethostname()}, since "
-                     f"{time.strftime('%Y-%m-%d %H:%M:%S')})")  # fmt: skip
-            fh.flush()
+            try:
+                fh.seek(0)
+                fh.truncate()
+                fh.write(f"hfvlab campaign run (pid {os.getpid()} on {socket.gethostname()}, since "
+                         f"{time.strftime('%Y-%m-%d %H:%M:%S')})")  # fmt: skip
+                fh.flush()
+            except OSError as exc:  # a full disk: the file is named
+                raise OSError(exc.errno, exc.strerror, str(self.root / LOCK_NAME)) from None
             try:
                 yield self
             finally:
@@ -183,10 +189,15 @@ class CampaignStore:
 
     def _read_manifest(self) -> dict[str, Any]:
         """``plan.json``, checked: a JSON object with the fingerprint (a string) and the resolved plan (an object)."""
-        try:
-            meta = json.loads(self.plan_file.read_text())
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise InputError(f"{self.plan_file}: unreadable campaign manifest ({exc})") from None
+        from ..validation import read_regular, shown_path
+
+        try:  # a regular file only (a FIFO in its place would block the read)
+            meta = json.loads(read_regular(self.plan_file, "campaign manifest").decode("utf-8"))
+        except InputError:
+            raise
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+            raise InputError(f"{shown_path(self.plan_file)}: unreadable campaign manifest ({type(exc).__name__}: "
+                             f"{str(exc)[:120]})") from None  # fmt: skip
         if not (isinstance(meta, dict) and isinstance(meta.get("fingerprint"), str)
                 and isinstance(meta.get("plan"), dict)):  # fmt: skip
             raise InputError(f"{self.plan_file}: not a campaign manifest (accepted: a JSON object with \"fingerprint\" "
@@ -254,11 +265,17 @@ class CampaignStore:
         pandas.DataFrame
             Sorted by sample and controller index; only the key columns when no part exists.
         """
+        from ..validation import check_regular, shown_path
+
+        if self.parts.exists() and not self.parts.is_dir():
+            raise InputError(f"{shown_path(self.parts)}: not a folder (accepted: the parts folder hfvlab campaign run "
+                             "writes)")  # fmt: skip
         files = sorted(self.parts.glob("chunk-*.parquet")) if self.parts.exists() else []
         if not files:
             return pd.DataFrame(columns=list(KEY))
         frames = []
         for f in files:
+            check_regular(f, "campaign part", limit=None)  # a folder, a FIFO or a device in a part's place
             try:
                 frames.append(pd.read_parquet(f))
             except Exception as exc:  # noqa: BLE001 - named, with the way out
