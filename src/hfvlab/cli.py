@@ -7,6 +7,7 @@ as one line ``hfvlab: error: ...`` on standard error with exit status 2, never a
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -23,7 +24,7 @@ class _Parser(argparse.ArgumentParser):
     """ArgumentParser whose usage errors follow the package's one-line format (exit status 2), naming the help."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f"hfvlab: error: {message} (usage: {self.prog} --help)\n")
+        self.exit(2, f"hfvlab: error: {one_line(message)} (usage: {self.prog} --help)\n")
 
 
 def _add(sub: Any, name: str, help_text: str, example: str) -> argparse.ArgumentParser:
@@ -110,24 +111,25 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
     from .linear import linearize
     from .plant import load_parameters
 
-    out = output_folder(args.plot, "--plot") if args.plot else None  # checked before any work
-    from .plant.trim import check_trim_point
+    with _new_folders_undone(args.plot, with_files=True):
+        out = output_folder(args.plot, "--plot") if args.plot else None  # checked before any work
+        from .plant.trim import check_trim_point
 
-    params = load_parameters(args.params)
-    check_trim_point(args.V, args.h)
-    _plant_compiled()
-    lin = linearize(params, args.V, args.h, outputs=tuple(args.outputs))
-    print(json.dumps(lin.as_dict(), indent=2) if args.json else lin.summary())
-    if out is not None:
-        from .plotting.linear import plot_bode, plot_pole_zero
-        from .plotting.style import close, save
+        params = load_parameters(args.params)
+        check_trim_point(args.V, args.h)
+        _plant_compiled()
+        lin = linearize(params, args.V, args.h, outputs=tuple(args.outputs))
+        print(json.dumps(lin.as_dict(), indent=2) if args.json else lin.summary())
+        if out is not None:
+            from .plotting.linear import plot_bode, plot_pole_zero
+            from .plotting.style import close, save
 
-        written = []
-        for stem, draw in (("pole_zero", plot_pole_zero), ("bode", plot_bode)):
-            fig = draw(lin)
-            written += save(fig, out / f"{lin.params_name}_{stem}")
-            close(fig)
-        print("wrote " + ", ".join(str(p) for p in written), file=sys.stderr if args.json else sys.stdout)
+            written = []
+            for stem, draw in (("pole_zero", plot_pole_zero), ("bode", plot_bode)):
+                fig = draw(lin)
+                written += save(fig, out / f"{folder_name(lin.params_name)}_{stem}")  # a set's name is not a path
+                close(fig)
+            print("wrote " + ", ".join(str(p) for p in written), file=sys.stderr if args.json else sys.stdout)
     return 0
 
 
@@ -183,7 +185,9 @@ def _address(text: str) -> str:
     import re
 
     if not re.fullmatch(r"((tcp|tls|ucx|ws|wss)://)?[A-Za-z0-9_.\-\[\]:]*[A-Za-z0-9_.\-\]]:\d{1,5}", text):
-        raise argparse.ArgumentTypeError(f"expected a scheduler address like tcp://HOST:PORT, got {text!r}")
+        from .validation import brief
+
+        raise argparse.ArgumentTypeError(f"expected a scheduler address like tcp://HOST:PORT, got {brief(text)}")
     if not 0 < int(text.rsplit(":", 1)[1]) < 65536:
         raise argparse.ArgumentTypeError(f"port {text.rsplit(':', 1)[1]} is out of range: accepted 1 .. 65535")
     return text
@@ -225,7 +229,9 @@ def _cmd_controller_show(args: argparse.Namespace) -> int:
     import tomli_w
 
     from .control.presets import resolve_controller
+    from .validation import check_plugin
 
+    check_plugin(args.controller)
     cfg = resolve_controller(args.controller)
     print(f"# controller {cfg.name}: edit, then run `hfvlab simulate paper-v1 --controller FILE.toml`")
     print(tomli_w.dumps(cfg.to_mapping()), end="")
@@ -269,8 +275,11 @@ def output_folder(value: Any, flag: str = "--out") -> Any:
     from pathlib import Path
 
     from .errors import InputError
+    from .validation import shown_path
 
     p = Path(value)
+    if "\x00" in str(p):
+        raise InputError(f"{flag} {shown_path(p)}: a name holding a NUL character; accepted a folder path")
     if p.exists() and not p.is_dir():
         raise InputError(f"{flag} {p}: is an existing file; accepted a folder (new or existing)")
     anc = p
@@ -287,18 +296,62 @@ def output_folder(value: Any, flag: str = "--out") -> Any:
     return p
 
 
+@contextlib.contextmanager
+def _new_folders_undone(*paths: Any, with_files: bool = False) -> Any:
+    """Inside the block, the folders among ``paths`` (and their parents) that do not exist yet may be made; if the
+    block fails (an input refused, a full disk, Ctrl-C), those of them that hold no file are removed again, or, with
+    ``with_files``, removed whole (what is in a folder the command made is the command's: a figure drawn before the
+    disk filled up). A campaign's or a search's folder keeps its parts: they resume."""
+    import shutil
+    from pathlib import Path
+
+    new: list[Path] = []
+    for value in paths:
+        if value is None or "\x00" in str(value):
+            continue
+        p = Path(value)
+        while not p.exists() and p != p.parent and p not in new:
+            new.append(p)
+            p = p.parent
+    try:
+        yield
+    except BaseException:
+        if with_files:
+            for p in [q for q in new if q.parent not in new]:  # the outermost folders made
+                shutil.rmtree(p, ignore_errors=True)
+        for p in sorted(new, key=lambda q: -len(q.parts)):  # the deepest first
+            _remove_empty_folders(p)
+        raise
+
+
+def _remove_empty_folders(root: Any) -> None:
+    """Remove ``root`` and the folders under it when none of them holds a file (what a refused command made)."""
+    import os
+    from pathlib import Path
+
+    root = Path(root)
+    if not root.is_dir() or any(files for _, _, files in os.walk(root)):
+        return
+    for d, _, _ in sorted(os.walk(root), key=lambda t: -len(t[0])):
+        with contextlib.suppress(OSError):
+            os.rmdir(d)
+
+
 def folder_name(*parts: str) -> str:
-    """A run folder's name from its scenario and controller names: letters, digits, '.', '-', '_' only."""
+    """A run folder's name from its scenario and controller names: letters, digits, '.', '-', '_' only, at most 100
+    characters of each (a file system refuses a longer name)."""
     import re
 
-    return "__".join(re.sub(r"[^A-Za-z0-9._-]+", "_", p).strip("_") for p in parts)
+    return "__".join(re.sub(r"[^A-Za-z0-9._-]+", "_", p).strip("_")[:100] for p in parts)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .sim.simulate import prepare, run
+    from .validation import check_plugin
 
+    check_plugin(args.controller)  # a plug-in file that is a FIFO or a device is refused before it is imported
     cl = prepare(
         args.scenario,
         args.controller,
@@ -310,6 +363,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     )  # every input checked; nothing written yet
     made = bool(args.out) and not Path(args.out).exists()
     out = output_folder(args.out) if args.out else None  # checked before the flight, which may be long
+    root_made = out is None and not Path("hfvlab-runs").exists()
     if out is None:
         output_folder("hfvlab-runs")
     try:
@@ -320,6 +374,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     except BaseException:  # a folder made for this run and left empty is not left behind
         if made and out is not None and out.is_dir() and not any(out.iterdir()):
             out.rmdir()
+        if root_made:
+            _remove_empty_folders("hfvlab-runs")
         raise
     print(res.summary(out, args.format))
     return 0
@@ -332,25 +388,32 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from .plotting.figures import plot_adaptive, plot_failures, plot_inputs, plot_states, plot_tracking
     from .plotting.style import close, save
     from .sim.result import WRITTEN_FORMATS, SimulationResult
+    from .validation import MAX_INPUT_BYTES, check_regular, shown_path
 
     d = Path(args.run)
-    if not (any((d / f"timeseries.{f}").exists() for f in WRITTEN_FORMATS) or (d / "result.npz").exists()):
-        raise InputError(f"run {d}: no timeseries.parquet, .csv or .mat (hfvlab simulate --out) or result.npz "
-                         "(result.save) in it")  # fmt: skip
+    if "\x00" in args.run or not (any((d / f"timeseries.{f}").exists() for f in WRITTEN_FORMATS)
+                                   or (d / "result.npz").exists()):  # fmt: skip
+        raise InputError(f"run {shown_path(d)}: no timeseries.parquet, .csv or .mat (hfvlab simulate --out) or "
+                         "result.npz (result.save) in it")  # fmt: skip
+    for name, limit in (("metrics.json", MAX_INPUT_BYTES), ("result.json", MAX_INPUT_BYTES), ("result.npz", None),
+                        *((f"timeseries.{f}", None) for f in WRITTEN_FORMATS)):  # fmt: skip
+        if (d / name).exists() or (d / name).is_symlink():  # a FIFO would block the read, /dev/zero never end
+            check_regular(d / name, "run file", limit=limit)
     res = SimulationResult.load(d)
     label = str(res.meta.get("controller_name", d.name))
     if "adaptive" in args.what and not res.layout.is_family:  # refused before anything is made or drawn
         raise InputError(f"plot --what adaptive: run {d} is of plug-in {label!r}, which has no omega_i, N_i or "
                          "estimates; accepted for it: tracking, states, inputs, failures")  # fmt: skip
-    out = output_folder(args.out) if args.out else d
-    draw = {"tracking": lambda: plot_tracking({label: res}), "states": lambda: plot_states({label: res}),
-            "adaptive": lambda: plot_adaptive(res, label), "inputs": lambda: plot_inputs({label: res}),
-            "failures": lambda: plot_failures({label: res})}  # fmt: skip
-    written = []
-    for what in dict.fromkeys(args.what):
-        fig = draw[what]()
-        written += save(fig, out / f"plot_{what}")
-        close(fig)
+    with _new_folders_undone(args.out, with_files=True):
+        out = output_folder(args.out) if args.out else d
+        draw = {"tracking": lambda: plot_tracking({label: res}), "states": lambda: plot_states({label: res}),
+                "adaptive": lambda: plot_adaptive(res, label), "inputs": lambda: plot_inputs({label: res}),
+                "failures": lambda: plot_failures({label: res})}  # fmt: skip
+        written = []
+        for what in dict.fromkeys(args.what):
+            fig = draw[what]()
+            written += save(fig, out / f"plot_{what}")
+            close(fig)
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
 
@@ -462,15 +525,33 @@ def _load_plan_with(args: argparse.Namespace) -> Any:
         from .sim.setup import scenario_parts
 
         scenario_parts(plan.sample(0).scenario)
+        _plugins_set_up(plan.sample(0).scenario, [c.config for c in plan.controllers])
     return plan
 
 
+def _plugins_set_up(sc: Any, configs: Sequence[Any]) -> None:
+    """Build each plug-in's closed loop on ``sc`` (its ``initial_state`` and ``parameters`` called, as ``simulate``
+    calls them before it flies): a plug-in whose own set-up fails is refused in one line before anything is made,
+    rather than recorded as a failed row of every sample."""
+    from .control.plugin import ControllerPlugin, UnavailablePlugin
+    from .sim.setup import build
+
+    for cfg in configs:
+        if isinstance(cfg, ControllerPlugin) and not isinstance(cfg, UnavailablePlugin):
+            build(sc, cfg)
+
+
 def _cmd_campaign_run(args: argparse.Namespace) -> int:
+    plan = _load_plan_with(args)
+    with _new_folders_undone(args.out or f"hfvlab-campaigns/{plan.id}"):  # (the run removes what it made in it)
+        out = output_folder(args.out or f"hfvlab-campaigns/{plan.id}")
+        return _campaign_run(args, plan, out)
+
+
+def _campaign_run(args: argparse.Namespace, plan: Any, out: Any) -> int:
     from .campaigns.interrupts import INTERRUPTS
     from .campaigns.run import run_campaign
 
-    plan = _load_plan_with(args)
-    out = output_folder(args.out or f"hfvlab-campaigns/{plan.id}")
     with INTERRUPTS.held(keep=True):  # once the last part is written a Ctrl-C no longer interrupts: it is said
         store = run_campaign(plan, out, serial=args.serial, scheduler=args.scheduler, n_workers=args.workers,
                              progress=not args.no_progress)  # fmt: skip
@@ -506,20 +587,21 @@ def _cmd_campaign_replay(args: argparse.Namespace) -> int:
     plan = CampaignPlan.from_resolved(CampaignStore(args.dir).manifest()["plan"])
     sample = plan.sample(args.sample)
     entry = plan.controller(args.controller)
-    out = output_folder(args.out) if args.out else Path(args.dir) / "replays" / folder_name(f"sample{args.sample:05d}",
-                                                                                        entry.name)  # fmt: skip
-    out.mkdir(parents=True, exist_ok=True)
+    out = Path(args.out) if args.out else Path(args.dir) / "replays" / folder_name(f"sample{args.sample:05d}",
+                                                                                    entry.name)  # fmt: skip
     from .control.plugin import ControllerPlugin
     from .files import atomic_write_text
 
-    atomic_write_text(out / "scenario.toml", tomli_w.dumps(sample.scenario.to_mapping()))
-    if isinstance(entry.config, ControllerPlugin):
-        ctrl_arg = f"'{entry.config.source}'"
-    else:
-        atomic_write_text(out / "controller.toml", tomli_w.dumps(entry.config.to_mapping()))
-        ctrl_arg = f"{out}/controller.toml"
-    res = simulate(sample.scenario, entry.config)
-    res.write(out)
+    with _new_folders_undone(out, with_files=True):  # a replay that fails leaves no folder of its own
+        output_folder(out, "--out")
+        res = simulate(sample.scenario, entry.config)
+        res.write(out)
+        atomic_write_text(out / "scenario.toml", tomli_w.dumps(sample.scenario.to_mapping()))
+        if isinstance(entry.config, ControllerPlugin):
+            ctrl_arg = f"'{entry.config.source}'"
+        else:
+            atomic_write_text(out / "controller.toml", tomli_w.dumps(entry.config.to_mapping()))
+            ctrl_arg = f"{out}/controller.toml"
     print(f"sample {args.sample} ({sample.pattern}, uncertainty seed {sample.uncertainty_seed})")
     print(res.summary(out))
     print(f"  the same run alone: hfvlab simulate {out}/scenario.toml --controller {ctrl_arg}")
@@ -530,9 +612,10 @@ def _cmd_search(args: argparse.Namespace) -> int:
     from .campaigns.search import run_search
 
     plan = _load_plan_with(args)
-    out = output_folder(args.out or f"hfvlab-search/{plan.id}")
-    ranked = run_search(plan, out, serial=args.serial, scheduler=args.scheduler, n_workers=args.workers,
-                        progress=not args.no_progress)  # fmt: skip
+    with _new_folders_undone(args.out or f"hfvlab-search/{plan.id}"):  # (the search removes what it made in it)
+        out = output_folder(args.out or f"hfvlab-search/{plan.id}")
+        ranked = run_search(plan, out, serial=args.serial, scheduler=args.scheduler, n_workers=args.workers,
+                            progress=not args.no_progress)  # fmt: skip
     print(f"search {plan.id}: {len(ranked)} configurations evaluated; ranking in {out}/ranked.csv")
     for k, c in enumerate(ranked[: plan.search.keep], start=1):
         print(f"  {k:2d}. J = {c.J:10.5g}  flew {c.flown}/{c.runs}  worst margin {c.worst_margin:.4g}  "
@@ -597,13 +680,23 @@ def _register_campaigns(sub: Any) -> None:
 
 
 def _cmd_robustness_run(args: argparse.Namespace) -> int:
-    from .robustness import AXES, CONTROLLERS, check_axes, margins_table, run_study, verdict
+    from .control.presets import resolve_controller
+    from .robustness import AXES, CONTROLLERS, SCENARIO, check_axes, margins_table, run_study, verdict
+    from .scenarios.registry import resolve_scenario
+    from .validation import check_plugin
 
     axes = check_axes(args.axes or list(AXES))  # before the output folder is made
-    out = output_folder(args.out or "hfvlab-robustness")
-    _hist, margins = run_study(out, controllers=args.controllers or CONTROLLERS, axes=axes, serial=args.serial,
-                               scheduler=args.scheduler, n_workers=args.workers, progress=not args.no_progress,
-                               combinations=not args.no_combinations)  # fmt: skip
+    controllers = args.controllers or CONTROLLERS
+    configs = []
+    for spec in controllers:  # each found (a file read, a plug-in imported) before the output folder is made
+        check_plugin(spec)
+        configs.append(resolve_controller(spec))
+    _plugins_set_up(resolve_scenario(SCENARIO), configs)
+    with _new_folders_undone(args.out or "hfvlab-robustness"):  # (its evaluations, once made, stay: they resume)
+        out = output_folder(args.out or "hfvlab-robustness")
+        _hist, margins = run_study(out, controllers=controllers, axes=axes, serial=args.serial,
+                                   scheduler=args.scheduler, n_workers=args.workers, progress=not args.no_progress,
+                                   combinations=not args.no_combinations)  # fmt: skip
     print(margins_table(margins).to_string(index=False))
     word, detail = verdict(margins)
     print(f"verdict (pca-repro against the known-sign PI): {word}: {detail}")
@@ -611,12 +704,35 @@ def _cmd_robustness_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_robustness_show(args: argparse.Namespace) -> int:
-    from .robustness import DATA_DIR, load_study, margins_table, verdict
+    from pathlib import Path
 
-    _hist, margins, definition = load_study(args.dir or DATA_DIR)
-    print(f"robustness study {definition.get('hash', '?')} ({args.dir or 'committed'}):")
-    print(margins_table(margins).to_string(index=False))
-    word, detail = verdict(margins)
+    from .errors import InputError
+    from .robustness import DATA_DIR, load_study, margins_table, verdict
+    from .validation import check_regular, shown_path
+
+    folder = Path(DATA_DIR if args.dir is None else args.dir)
+    if (folder / "margins.csv").exists():  # every file of the study is a regular file (a FIFO would block)
+        for name in ("history.csv", "margins.csv", "study.json"):
+            check_regular(folder / name, "robustness study file")
+    try:
+        hist, margins, definition = load_study(folder)
+        if not isinstance(definition, dict) or "hash" not in definition:
+            raise TypeError("study.json is not an object with the study's hash")
+        for frame, name, cols in ((hist, "history.csv", ("controller", "label", "phase", "runs", "flown")),
+                                  (margins, "margins.csv", ("controller", "axis", "label", "margin", "first_failure"))):
+            missing = [c for c in cols if c not in frame.columns]
+            if missing:
+                raise KeyError(f"{name} has no column {', '.join(missing)}")
+        table = margins_table(margins).to_string(index=False)
+        word, detail = verdict(margins)
+    except InputError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a truncated, damaged or foreign study: one line naming its folder
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        raise InputError(f"{shown_path(folder)}: not a robustness study hfvlab can read ({type(exc).__name__}: "
+                         f"{first[:120]}); accepted: a folder written by hfvlab robustness run") from None  # fmt: skip
+    print(f"robustness study {definition.get('hash', '?')} ({'committed' if args.dir is None else args.dir}):")
+    print(table)
     print(f"verdict (pca-repro against the known-sign PI): {word}: {detail}")
     return 0
 
@@ -642,11 +758,20 @@ def _register_robustness(sub: Any) -> None:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from . import validation as v
+    from .campaigns.plan import MAX_SAMPLES
     from .reproduce import reproduce
+    from .scenarios.scenario import MAX_HORIZON_S
 
-    output_folder(args.out)
-    paths = reproduce(args.out, force=args.force, horizon=args.horizon, mc_samples=args.mc_samples,
-                      serial=args.serial, progress=not args.no_progress, full=args.full)  # fmt: skip
+    if args.horizon is not None:  # checked before the folder is made (a flight refuses a horizon above its cap)
+        v.number("reproduce.horizon", args.horizon, 0.0, lo_open=True, unit="s")
+        v.number("reproduce.horizon", args.horizon, 0.0, MAX_HORIZON_S, lo_open=True, unit="s")
+    if args.mc_samples is not None:
+        v.integer("reproduce.mc_samples", args.mc_samples, 1, MAX_SAMPLES)
+    with _new_folders_undone(args.out):  # (what it computed, once written, stays: a rerun reuses it)
+        output_folder(args.out)
+        paths = reproduce(args.out, force=args.force, horizon=args.horizon, mc_samples=args.mc_samples,
+                          serial=args.serial, progress=not args.no_progress, full=args.full)  # fmt: skip
     print(f"wrote {args.out}/: " + ", ".join(sorted(p.name for p in paths.values())))
     text = paths["report.md"].read_text()
     if "## Verdicts" in text:  # the verdicts, as the report gives them (its section "How a verdict is decided")
@@ -757,7 +882,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     with INTERRUPTS.held():  # the first Ctrl-C raises KeyboardInterrupt; one during a clean-up does not cut it
         status = _run(argv)
-        if argv is None:  # the command itself: a Ctrl-C while the interpreter exits ends it at once, silently
+        if argv is None:  # the command itself: a Ctrl-C while the interpreter exits no longer cuts it
             INTERRUPTS.finish(status)
     return status
 
@@ -777,7 +902,7 @@ def _run(argv: Sequence[str] | None) -> int:
             return 2
         return int(func(args))
     except USER_ERRORS as exc:
-        print(f"hfvlab: error: {exc}", file=sys.stderr)
+        print(f"hfvlab: error: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         INTERRUPTS.stopping()
@@ -789,8 +914,42 @@ def _run(argv: Sequence[str] | None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except OSError as exc:  # the file system refused (a full disk, a folder where a file goes, no permission)
-        print(f"hfvlab: error: {_os_error(exc)}", file=sys.stderr)
+        print(f"hfvlab: error: {one_line(_os_error(exc))}", file=sys.stderr)
         return 2
+
+
+MAX_LINE = 560
+"""Longest error line printed [characters]: a longer message keeps its start and its end (what is accepted)."""
+
+
+def one_line(message: str) -> str:
+    """A message as one line of reasonable length: characters that are not printable (a newline or a NUL in a name
+    quoted raw) escaped, quoted values longer than :data:`hfvlab.validation.MAX_SHOWN` summarised, and what is still
+    too long cut in its middle.
+
+    Parameters
+    ----------
+    message : str
+
+    Returns
+    -------
+    str
+        One line of at most about :data:`MAX_LINE` characters.
+    """
+    import re
+
+    from .validation import MAX_SHOWN
+
+    text = "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in message)
+
+    def summarised(m: re.Match[str]) -> str:
+        inner = m.group(2)
+        return f"{m.group(1)}{inner[: MAX_SHOWN // 2]}...{m.group(1)} ({len(inner)} characters)"
+
+    text = re.sub(r"(['\"])([^'\"]{" + str(2 * MAX_SHOWN) + r",})\1", summarised, text)
+    if len(text) > MAX_LINE:
+        text = f"{text[: MAX_LINE // 2]} ... {text[-(MAX_LINE // 2 - 5):]}"
+    return text
 
 
 def _os_error(exc: OSError) -> str:
