@@ -160,5 +160,5 @@ def test_ctrl_c_after_the_result_line_ends_at_once_with_the_run_complete(tmp_pat
     assert status == 0, run.stderr
     assert took < LIMIT_S, took
     assert len(run.stdout) == 1 and "ctrl-c: 6/6 samples" in run.stdout[0], run.stdout
-    assert run.said() == [], run.stderr  # the line said it all; the interpreter's exit is not interrupted
+    assert run.said() == [], run.stderr  # the line said it all; the interpreter's exit ignores the Ctrl-C
     pd.testing.assert_frame_equal(_table(CampaignStore(tmp_path / "out")), ref)

@@ -51,10 +51,6 @@ class Interrupts:
         return self.completed or self._stopping or bool(self._hurry)
 
     def _handler(self, signum: int, frame: Any) -> None:
-        if self._finished is not None:  # the command has said all it has to say: end now, with its status
-            import os
-
-            os._exit(self._finished)
         if not self.quiet:
             raise KeyboardInterrupt
         self.hits += 1
@@ -68,20 +64,28 @@ class Interrupts:
         self.completed = True
 
     def finish(self, status: int) -> None:
-        """The command (a whole process) is done: a Ctrl-C from now on, while the interpreter shuts down (a library's
-        exit handlers), ends the process at once with ``status``; the handler stays installed to the end.
+        """The command (a whole process) is done and has said so: a Ctrl-C from now on, while the interpreter shuts
+        down (a library's exit handlers, which print a ``KeyboardInterrupt`` as a traceback), is ignored, and the
+        process ends with ``status``.
+
+        A handler of Python's would not do: the interpreter restores the default action before it ends, and a
+        Ctrl-C in that last moment would kill the process (status -2) after it said it completed.
 
         Parameters
         ----------
         status : int
             The command's exit status.
         """
+        import signal
         import sys
+        import threading
 
-        for stream in (sys.stdout, sys.stderr):  # what the command wrote is out before a Ctrl-C can end the process
+        for stream in (sys.stdout, sys.stderr):
             with contextlib.suppress(Exception):
                 stream.flush()
-        self._finished = status
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            self._finished = status
 
     def stopping(self) -> None:
         """An interruption is being handled: a further Ctrl-C does not cut its clean-up (until the outermost block
