@@ -123,3 +123,20 @@ def test_the_documented_cascade_mode_and_the_damped_gains_that_meet_the_paper_ca
                                                         gamma={"kappa": track.gamma.kappa})  # fmt: skip
     slow = simulate("paper-repro-v1", undamped, method="auto")
     assert slow.ok and slow.metrics["IAE_h"] > 100.0
+
+
+def test_the_command_line_prints_the_closed_loops_modes_and_refuses_mixed_arguments(capsys) -> None:
+    from hfvlab.cli import main
+
+    assert main(["linearize", "paper-repro-v1", "--controller", "pca-track", "--time", "370", "--method", "auto"]) == 0
+    out = capsys.readouterr().out
+    assert "closed loop linearised at t = 370 s" in out
+    assert "omega_n = 0.8015 rad/s, zeta = 0.176" in out and "h_hat 25%, h 24%, gamma 22%" in out
+    for argv, says in (
+        (["linearize", "paper-repro-v1", "--controller", "pca-track"], "takes --controller and --time"),
+        (["linearize", "paper-repro-v1", "--controller", "pca-track", "--time", "9", "--V", "7700"], "not --V"),
+        (["linearize", "--params", "flexible", "--V", "7700"], "missing --h"),
+    ):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and says in err[0]

@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from . import __version__
-from .errors import USER_ERRORS
+from .errors import USER_ERRORS, InputError
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -111,6 +111,12 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
     from .linear import linearize
     from .plant import load_parameters
 
+    if args.scenario is not None:
+        return _linearize_closed_loop(args)
+    missing = [f"--{k}" for k in ("params", "V", "h") if getattr(args, k) is None]
+    if missing:
+        raise InputError(f"linearize needs --params, --V and --h (the vehicle at its trim; missing {', '.join(missing)}) "
+                         "or a scenario with --controller and --time (the closed loop along a flight)")  # fmt: skip
     with _new_folders_undone(args.plot, with_files=True):
         out = output_folder(args.plot, "--plot") if args.plot else None  # checked before any work
         from .plant.trim import check_trim_point
@@ -130,6 +136,25 @@ def _cmd_linearize(args: argparse.Namespace) -> int:
                 written += save(fig, out / f"{folder_name(lin.params_name)}_{stem}")  # a set's name is not a path
                 close(fig)
             print("wrote " + ", ".join(str(p) for p in written), file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
+def _linearize_closed_loop(args: argparse.Namespace) -> int:
+    """``hfvlab linearize SCENARIO --controller C --time T``: the closed loop's Jacobian at time T of its flight."""
+    from .scenarios.registry import resolve_scenario
+    from .sim.linearize import linearize_closed_loop
+
+    given = [f"--{k}" for k in ("params", "V", "h", "plot") if getattr(args, k) is not None]
+    if given or args.controller is None or args.time is None:
+        raise InputError("linearize SCENARIO takes --controller and --time (the closed loop at time T of its flight)"
+                         + (f", not {', '.join(given)}" if given else ""))  # fmt: skip
+    sc = resolve_scenario(args.scenario)  # a bad scenario is refused before anything compiles
+    _plant_compiled()
+    lin = linearize_closed_loop(sc, args.controller, args.time, method=args.method)
+    if args.json:
+        print(json.dumps(lin.as_dict(), indent=2))
+    else:
+        print(lin.summary())
     return 0
 
 
@@ -842,11 +867,18 @@ def build_parser() -> argparse.ArgumentParser:
     pt.add_argument("--json", action="store_true", help="print JSON (alpha_deg, de_deg, Phi, eta, residual)")
     pt.set_defaults(func=_cmd_trim)
 
-    pz = _add(sub, "linearize", "linearise the full model at its trim: A, B, C, D with named states, poles, modes, "
-              "transmission zeros", "hfvlab linearize --params flexible --V 7700 --h 88000 --plot lin")  # fmt: skip
-    pz.add_argument("--params", required=True, metavar="NAME|FILE", help="parameter set name or TOML path")
-    pz.add_argument("--V", type=_finite, required=True, help="speed [ft/s]")
-    pz.add_argument("--h", type=_finite, required=True, help="altitude [ft]")
+    pz = _add(sub, "linearize", "linearise the full model at its trim (A, B, C, D with named states, poles, modes, "
+              "transmission zeros), or a closed loop at a time of its flight (its modes named by state)",
+              "hfvlab linearize --params flexible --V 7700 --h 88000 --plot lin\n"
+              "  hfvlab linearize paper-repro-v1 --controller pca-track --time 370")  # fmt: skip
+    pz.add_argument("scenario", nargs="?", metavar="SCENARIO", help="with --controller and --time: the closed loop")
+    pz.add_argument("--controller", metavar="NAME|FILE|SPEC", help="the closed loop's controller")
+    pz.add_argument("--time", type=_finite, help="the closed loop's working point [s] in its flight")
+    pz.add_argument("--method", choices=("rk4", "auto", "dopri5", "bs3", "rosw"), default=None,
+                    help="integration method of the flight to --time (default the scenario's)")  # fmt: skip
+    pz.add_argument("--params", metavar="NAME|FILE", help="parameter set name or TOML path (the vehicle at its trim)")
+    pz.add_argument("--V", type=_finite, help="speed [ft/s]")
+    pz.add_argument("--h", type=_finite, help="altitude [ft]")
     pz.add_argument("--outputs", nargs="+", default=["V", "h"], metavar="STATE",
                     help="states taken as outputs (default V h; zeros need as many outputs as inputs)")  # fmt: skip
     pz.add_argument("--json", action="store_true", help="print JSON: trim, named A, B, C, D, poles, modes, zeros")
