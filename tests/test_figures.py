@@ -601,6 +601,30 @@ def test_campaign_index_distributions_say_n_and_units_and_draw_no_box_of_one_run
     close(fig)
 
 
+def test_campaign_index_distributions_turn_long_names_upright_so_no_two_overlap():
+    """Five configurations with long names (a held-out set's report) in panels a third of the figure wide: the names
+    are turned upright, and no two tick labels of a panel overlap, nor a tick label a title."""
+    import pandas as pd
+
+    indices = ("IAE_V", "RMSE_V", "IAE_h", "RMSE_h", "MACA_Phi", "MACA_de_deg")
+    names = ["pca-engaged-example", "engaged-k45", "engaged-k30", "pca-track", "pca-guarded"]
+    rng = np.random.default_rng(1)
+    rows = [{"controller": n, **{k: float(v) for k, v in zip(indices, rng.uniform(1, 2, 6), strict=True)}}
+            for n in names for _ in range(6)]  # fmt: skip
+    fig = plot_index_distributions(pd.DataFrame(rows), names, indices)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    panels = [ax for ax in fig.axes if ax.get_visible()]
+    for ax in panels:
+        boxes = _bboxes(ax.get_xticklabels(), renderer)
+        assert not [(a, b) for i, (a, ba) in enumerate(boxes) for b, bb in boxes[i + 1 :] if ba.overlaps(bb)]
+        assert all(t.get_rotation() == 90 for t in ax.get_xticklabels())
+    ticks = [b for ax in panels for b in _bboxes(ax.get_xticklabels(), renderer)]
+    titles = [b for ax in panels for b in _bboxes([ax.title, ax.yaxis.label], renderer)]
+    assert not [(ta, tb) for ta, a in ticks for tb, b in titles if a.overlaps(b)]
+    close(fig)
+
+
 def test_work_precision_labels_overlap_no_label_marker_or_legend():
     """work_precision.png: the settings of three integrators whose points lie close together, each labelled where
     its label meets no other label, no marker and no legend."""

@@ -107,6 +107,7 @@ def campaign_report(out_dir: str | Path) -> tuple[Path, Path]:
     InputError
         Not a campaign folder.
     """
+    from ..plotting.campaigns import MIN_BOX, plot_index_distributions
     from ..plotting.style import close, color, new_figure
 
     store = CampaignStore(out_dir)
@@ -169,16 +170,9 @@ def campaign_report(out_dir: str | Path) -> tuple[Path, Path]:
     ok = df[df["ok"].astype(bool)]
     if not ok.empty:
         doc.heading("Distributions of the indices (runs that flew the horizon)")
-        fig, axes = new_figure(2, 3, width=9, height=2.4)
-        for ax, idx in zip(axes.ravel(), _INDICES, strict=True):
-            data = [ok.loc[ok["controller"] == n, idx].dropna().to_numpy() for n in order]
-            names = [n for n, d in zip(order, data, strict=True) if len(d)]
-            data = [d for d in data if len(d)]
-            if data:
-                ax.boxplot(data, tick_labels=names, showfliers=True)
-            ax.set_title(idx)
-            ax.tick_params(axis="x", rotation=30)
-        doc.figure(fig, "campaign_indices", "Tracking and effort indices (D22) of the runs that flew")
+        fig = plot_index_distributions(ok, order, _INDICES)
+        doc.figure(fig, "campaign_indices", f"Tracking and effort indices (D22) of the runs that flew, per configuration "
+                   f"(n runs under each; box plots of {MIN_BOX} runs or more, fewer as points with the median as a bar)")  # fmt: skip
         close(fig)
         desc = ok.groupby("controller")[list(_INDICES) + ["tail_rms_V", "tail_rms_h"]].median()
         doc.heading("Median indices of the runs that flew", 3)

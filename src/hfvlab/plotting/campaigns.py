@@ -76,4 +76,22 @@ def plot_index_distributions(ok: pd.DataFrame, order: Sequence[str], indices: Se
     for ax in flat[len(indices) :]:
         ax.set_visible(False)
     fig.tight_layout()
+    _untangle_ticks(fig, flat[: len(indices)])
     return fig
+
+
+def _untangle_ticks(fig: Any, axes: Sequence[Any]) -> None:
+    """Turn the configuration names of every panel upright when two of them, side by side, would overlap (a tilt
+    still overlaps: its bounding box is wider than the name is tall)."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    crowded = False
+    for ax in axes:
+        boxes = [t.get_window_extent(renderer) for t in ax.get_xticklabels() if t.get_text()]
+        crowded |= any(a.overlaps(b) for a, b in zip(boxes, boxes[1:], strict=False))
+    if crowded:
+        for ax in axes:
+            for t in ax.get_xticklabels():
+                t.set_rotation(90)
+                t.set_horizontalalignment("center")
+        fig.tight_layout()
