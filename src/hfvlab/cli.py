@@ -253,8 +253,8 @@ def _cmd_controllers(args: argparse.Namespace) -> int:
 def _cmd_controller_show(args: argparse.Namespace) -> int:
     import tomli_w
 
+    from .control.plugin import check_plugin
     from .control.presets import resolve_controller
-    from .validation import check_plugin
 
     check_plugin(args.controller)
     cfg = resolve_controller(args.controller)
@@ -373,8 +373,8 @@ def folder_name(*parts: str) -> str:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from .control.plugin import check_plugin
     from .sim.simulate import prepare, run
-    from .validation import check_plugin
 
     check_plugin(args.controller)  # a plug-in file that is a FIFO or a device is refused before it is imported
     cl = prepare(
@@ -705,10 +705,10 @@ def _register_campaigns(sub: Any) -> None:
 
 
 def _cmd_robustness_run(args: argparse.Namespace) -> int:
+    from .control.plugin import check_plugin
     from .control.presets import resolve_controller
     from .robustness import AXES, CONTROLLERS, SCENARIO, check_axes, margins_table, run_study, verdict
     from .scenarios.registry import resolve_scenario
-    from .validation import check_plugin
 
     axes = check_axes(args.axes or list(AXES))  # before the output folder is made
     controllers = args.controllers or CONTROLLERS

@@ -25,7 +25,7 @@ from .errors import InputError
 
 __all__ = ["Field", "validate", "check_attributes", "keys", "number", "positive", "nonnegative", "integer", "boolean",
            "choice", "string", "vector", "interval", "table", "no_unknown", "read_toml", "read_regular", "range_text",
-           "brief", "shown_path", "check_regular", "check_plugin", "label", "MAX_SEED", "MAX_INTEGER"]  # fmt: skip
+           "brief", "shown_path", "check_regular", "label", "MAX_SEED", "MAX_INTEGER"]  # fmt: skip
 
 
 def _fmt(v: float) -> str:
@@ -538,47 +538,6 @@ def label(field: str, value: Any) -> str:
         raise InputError(f"{field} = {brief(value)}: accepted a name of 1-200 printable characters (no newline, "
                          "tab or NUL)")  # fmt: skip
     return value
-
-
-def check_plugin(spec: Any, error: type[InputError] = InputError) -> None:
-    """Check a plug-in spec (``path/to/file.py:Class`` or ``module:Class``) before a command uses it; any other spec
-    (a preset, a configuration file) passes unchanged.
-
-    Its file must be a regular file (the import reads all of it: a FIFO blocks, ``/dev/zero`` fills the memory);
-    what its own code raises while its class is constructed is one line naming it; its ``name`` is a
-    :func:`label`.
-
-    Parameters
-    ----------
-    spec : Any
-        A controller spec as given.
-    error : type
-        The :class:`InputError` subclass to raise.
-    """
-    from pathlib import Path
-
-    if not isinstance(spec, str) or ":" not in spec:
-        return
-    mod, _, attr = spec.rpartition(":")
-    if not (mod and attr.isidentifier()):
-        return
-    try:
-        is_file = mod.endswith(".py") or "/" in mod or Path(mod).exists()
-    except ValueError:  # a NUL in the name
-        is_file = True
-    if is_file:
-        check_regular(mod, "plug-in file", error, limit=MAX_INPUT_BYTES)
-    from .control.plugin import load_plugin
-
-    try:
-        obj = load_plugin(spec)  # its module is imported once (later loads reuse it)
-    except InputError as exc:
-        raise (exc if isinstance(exc, error) else error(str(exc))) from None
-    except (Exception, SystemExit) as exc:  # noqa: BLE001 - only the plug-in's own code (its constructor) runs here
-        first = str(exc).splitlines()[0][:160] if str(exc) else ""
-        raise error(f"controller {brief(spec)}: constructing {attr} failed: {type(exc).__name__}: {first} (accepted: "
-                    "a ControllerPlugin subclass that takes no arguments)") from None  # fmt: skip
-    label(f"controller {brief(spec)}: its name", getattr(obj, "name", None))
 
 
 # ---- declarative fields ------------------------------------------------------------------------------------------

@@ -41,6 +41,7 @@ import numpy as np
 
 from .. import validation as v
 from ..control.config import FLAT_GAINS, ControllerConfig
+from ..control.plugin import check_plugin
 from ..control.presets import resolve_controller
 from ..errors import InputError
 from ..scenarios.registry import resolve_scenario
@@ -153,7 +154,7 @@ def _entry_from(spec: Any, where: str, base_dir: Path | None) -> ControllerEntry
             if mod.endswith(".py") and not Path(mod).is_absolute() and (base_dir / mod).exists():
                 v.check_regular(base_dir / mod, "plug-in file")  # named as the plan names it (not a link's target)
                 spec = f"{(base_dir / mod).resolve()}:{attr}"  # absolute: the same file from any folder
-        v.check_plugin(spec)  # a plug-in file that is a FIFO or a device is refused before it is imported
+        check_plugin(spec)  # a plug-in file that is a FIFO or a device is refused before it is imported
         cfg = resolve_controller(spec)
         return ControllerEntry(cfg.name, cfg, spec)
     t = dict(v.table(where, spec))
@@ -161,7 +162,7 @@ def _entry_from(spec: Any, where: str, base_dir: Path | None) -> ControllerEntry
     if not name:
         raise InputError(f"{where}.name: an inline controller needs a name")
     base_spec = _near(base_dir, str(t.pop("base", "pca")))
-    v.check_plugin(base_spec)
+    check_plugin(base_spec)
     base = resolve_controller(base_spec)
     if not isinstance(base, ControllerConfig):
         raise InputError(f"{where}.base = {base_spec!r}: an inline table changes a configuration of the family (a "
@@ -352,7 +353,7 @@ def _scenario_from(scen: Any, where: str, base_dir: Path | None) -> Scenario:
 def _grid_entries(k: int, grid: Any, where: str) -> list[ControllerEntry]:
     """The controllers of grid ``k``: one per combination of its values."""
     g = v.validate(where, grid, GRID_FIELDS)
-    v.check_plugin(g["base"])
+    check_plugin(g["base"])
     base = resolve_controller(g["base"])
     values = dict(g["values"])
     if not values:
@@ -385,7 +386,7 @@ def _search_from(table: Any, where: str, base_dir: Path | None) -> SearchSpec:
     s = v.validate(where, table, SEARCH_FIELDS)
     params = dict(s["parameters"])
     base_spec = _near(base_dir, s["base"])  # a configuration file next to the plan
-    v.check_plugin(base_spec)
+    check_plugin(base_spec)
     if not params:
         raise InputError(f"{where}.parameters: give at least one parameter to search")
     base = resolve_controller(base_spec)

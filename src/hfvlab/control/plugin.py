@@ -41,8 +41,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..errors import InputError
+from ..validation import MAX_INPUT_BYTES, brief, check_regular, label
 
-__all__ = ["ControllerPlugin", "PluginSetup", "load_plugin", "is_plugin_spec"]
+__all__ = ["ControllerPlugin", "PluginSetup", "check_plugin", "load_plugin", "is_plugin_spec"]
 
 
 @dataclass(frozen=True)
@@ -343,3 +344,40 @@ def load_plugin(spec: str) -> ControllerPlugin:
     obj.source = spec
     obj._carried = carried  # type: ignore[attr-defined]
     return obj
+
+
+def check_plugin(spec: Any, error: type[InputError] = InputError) -> None:
+    """Check a plug-in spec (``path/to/file.py:Class`` or ``module:Class``) before a command uses it; any other spec
+    (a preset, a configuration file) passes unchanged.
+
+    Its file must be a regular file (the import reads all of it: a FIFO blocks, ``/dev/zero`` fills the memory);
+    what its own code raises while its class is constructed is one line naming it; its ``name`` is a
+    :func:`hfvlab.validation.label`.
+
+    Parameters
+    ----------
+    spec : Any
+        A controller spec as given.
+    error : type
+        The :class:`InputError` subclass to raise.
+    """
+    if not isinstance(spec, str) or ":" not in spec:
+        return
+    mod, _, attr = spec.rpartition(":")
+    if not (mod and attr.isidentifier()):
+        return
+    try:
+        is_file = mod.endswith(".py") or "/" in mod or Path(mod).exists()
+    except ValueError:  # a NUL in the name
+        is_file = True
+    if is_file:
+        check_regular(mod, "plug-in file", error, limit=MAX_INPUT_BYTES)
+    try:
+        obj = load_plugin(spec)  # its module is imported once (later loads reuse it)
+    except InputError as exc:
+        raise (exc if isinstance(exc, error) else error(str(exc))) from None
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - only the plug-in's own code (its constructor) runs here
+        first = str(exc).splitlines()[0][:160] if str(exc) else ""
+        raise error(f"controller {brief(spec)}: constructing {attr} failed: {type(exc).__name__}: {first} (accepted: "
+                    "a ControllerPlugin subclass that takes no arguments)") from None  # fmt: skip
+    label(f"controller {brief(spec)}: its name", getattr(obj, "name", None))
