@@ -62,3 +62,51 @@ def test_a_horizon_shorter_than_the_inversion_grid_flies():
     assert rep.feasible
     res = simulate("paper-repro-v1", load_plugin("hfvlab.floor:FloorKnown"), horizon=2e-3)
     assert res.ok and res.t[-1] == pytest.approx(2e-3)
+
+
+@pytest.mark.parametrize("delay, order", [(0.052, 0), (0.0, 1), (0.0, 2), (0.052, 2)])
+def test_the_hardware_model_is_the_actuator_behind_a_pade_delay(delay, order):
+    """hardware_model's command-to-plant-input transfer against its closed form: a one-state plant x' = v_Phi
+    (an integrator of the applied throttle) behind the model gives G(s)/s, G the actuator times the first-order
+    Pade approximation of the delay; the elevator's channel drives nothing."""
+    from hfvlab.floor import hardware_model
+
+    w, z = (27.0, 13.0), (0.7, 0.4)
+    Ah, Bh, active = hardware_model(np.zeros((1, 1)), np.array([[1.0, 0.0]]), delay, order, w, z)
+    for om in (0.3, 5.0, 27.0, 140.0):
+        s = 1j * om
+        H = np.linalg.solve(s * np.eye(Ah.shape[0]) - Ah, Bh)[0]  # the plant state's response to the commands
+        act = {0: 1.0, 1: w[0] / (s + w[0]), 2: w[0] ** 2 / (s * s + 2 * z[0] * w[0] * s + w[0] ** 2)}[order]
+        pade = (1 - s * delay / 2) / (1 + s * delay / 2)
+        assert H[0] == pytest.approx(act * pade / s, rel=1e-12)
+        assert abs(H[1]) < 1e-15
+    # the slots that are states: the Pade states with a delay, the positions with actuators, the rates with order 2
+    assert active == sorted(([0, 1] if delay else []) + ([2, 3] if order else []) + ([4, 5] if order == 2 else []))
+    assert np.all(np.linalg.eigvals(Ah[1:, 1:]).real < 0)  # every hardware state (used or not) is stable
+
+
+def test_the_floor_told_the_hardware_flies_a_delay_and_slow_actuators_that_the_floor_alone_does_not():
+    """paper-repro-v1 behind a 52 ms input delay and 27 rad/s actuators (zeta 0.7), issue 29's combined case: the
+    floor with the hardware in its design and a model of it in its loop flies 400 s inside every box; the same
+    weights without the hardware model leave the alpha box within a second (the ablation); with no hardware the
+    two are one law (the same flight)."""
+    import dataclasses
+
+    from hfvlab.floor import WEIGHTS_HARDWARE
+    from hfvlab.scenarios.registry import scenario
+
+    sc = scenario("paper-repro-v1")
+    both = sc.replace(actuators=dataclasses.replace(sc.actuators, order=2, omega_rad_s=(27.0, 27.0),
+                                                    zeta=(0.7, 0.7), delay_s=0.052))  # fmt: skip
+    fly = {"method": "dopri5", "tolerance": 1e-6}  # the robustness study's (a delay's start is a kink for auto's 1e-9)
+    told = simulate(both, load_plugin("hfvlab.floor:FloorHardware"), **fly)
+    assert told.ok and told.first_violation is None and told.t[-1] == pytest.approx(400.0)
+    tail = told["e_h"][told.t >= 350.0]
+    assert float(np.sqrt(np.mean(tail**2))) < 0.1  # ft: the zero-error target's tail, met behind the hardware
+    alone = simulate(both, load_plugin("hfvlab.floor:FloorKnown").with_options(weights=WEIGHTS_HARDWARE), **fly)
+    assert not alone.ok and alone.failure.channel == "alpha" and alone.failure.time_s < 1.0
+    plain = simulate(sc, load_plugin("hfvlab.floor:FloorHardware"), horizon=20.0, method="auto")
+    same = simulate(sc, load_plugin("hfvlab.floor:FloorKnown").with_options(weights=WEIGHTS_HARDWARE), horizon=20.0,
+                    method="auto")  # fmt: skip
+    assert plain.metrics["IAE_h"] == pytest.approx(same.metrics["IAE_h"], rel=1e-6)
+    assert np.allclose(plain["de"], same["de"], rtol=0, atol=1e-9)

@@ -36,7 +36,8 @@ from .linear import linearize
 from .plant import load_parameters
 from .plant.perturbations import Disturbance
 
-__all__ = ["WEIGHTS", "FloorKnown", "lqi_gain"]
+__all__ = ["WEIGHTS", "WEIGHTS_HARDWARE", "FloorHardware", "FloorKnown", "hardware_model", "lqi_gain",
+           "lqi_gain_hardware"]  # fmt: skip
 
 WEIGHTS: dict[str, float] = {"V": 0.1, "h": 0.1, "gamma": math.radians(0.01), "alpha": math.radians(0.03),
                              "Q": math.radians(0.1), "eta": 1.0, "int_V": 1.0, "int_h": 1.0, "Phi": 0.05,
@@ -177,3 +178,233 @@ class FloorKnown(ControllerPlugin):
 
     def initial_state(self, setup: PluginSetup) -> np.ndarray:
         return np.zeros(2)
+
+
+# ---- the floor told the hardware ---------------------------------------------------------------------------------
+
+WEIGHTS_HARDWARE: dict[str, float] = {**WEIGHTS, "h": 1.0, "de": math.radians(0.1)}
+"""Bryson weights of the floor told the hardware: :data:`WEIGHTS` with 1 ft on h (0.1) and 0.1 deg on the elevator
+(0.5). Of six sets tried on ``paper-repro-v1`` with no hardware, a 20 and a 52 ms input delay, 27 rad/s actuators
+(zeta 0.7) and both, the one that flies all five inside every box with the lowest largest IAE_h (31.5 ft s, with
+both); :data:`WEIGHTS` itself leaves the alpha box within 0.8 s on the last three (docs/controllers.md, "The floor
+told the hardware")."""
+
+_NHW = 6  # the hardware model's states: the delay's Pade state, the actuator's position and rate, per input
+_NKH = 2 * (5 + _NX_FLEX + 2 + _NHW)
+_HEADH = 11  # t0, dt, n, r1, r4, delay, order, omega_Phi, omega_de, zeta_Phi, zeta_de
+
+
+def hardware_model(A: np.ndarray, B: np.ndarray, delay_s: float, order: int, omega: tuple[float, float],
+                   zeta: tuple[float, float]) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """The plant (A, B) behind the scenario's input delay and actuators, as one linear model of the commands.
+
+    Per input j (Phi, de): a delay tau by its first-order Pade approximation, z_j' = (2/tau)(u_j - z_j) with the
+    delayed command 2 z_j - u_j (exp(-s tau) ~ (1 - s tau/2)/(1 + s tau/2)); then the actuator of
+    :class:`hfvlab.scenarios.scenario.ActuatorLimits`: order 1, a_j' = omega_j (d_j - a_j); order 2,
+    a_j'' = omega_j^2 (d_j - a_j) - 2 zeta_j omega_j a_j'. The plant is driven by a_j (or d_j without
+    actuator dynamics).
+
+    Returns
+    -------
+    A_h, B_h : ndarray
+        States [plant (n), z_Phi, z_de, a_Phi, a_de, a_Phi', a_de'] (all six slots; the unused ones are
+        decoupled, with -1 on the diagonal so the model stays stabilisable), inputs the commands (Phi, de).
+    active : list of int
+        The hardware slots (0-5) that are states of this hardware.
+    """
+    n = A.shape[0]
+    Ah = np.zeros((n + _NHW, n + _NHW))
+    Bh = np.zeros((n + _NHW, 2))
+    Ah[:n, :n] = A
+    active: list[int] = []
+    for j in range(2):
+        z, a, ad = n + j, n + 2 + j, n + 4 + j
+        # the delayed command d_j = cd . [x_h] + dd u_j
+        cd = np.zeros(n + _NHW)
+        dd = 1.0
+        if delay_s > 0.0:
+            Ah[z, z] = -2.0 / delay_s
+            Bh[z, j] = 2.0 / delay_s
+            cd[z], dd = 2.0, -1.0
+            active.append(j)
+        else:
+            Ah[z, z] = -1.0
+        w, zt = omega[j], zeta[j]
+        if order == 0:
+            Ah[:n] += np.outer(B[:, j], cd)
+            Bh[:n, j] += B[:, j] * dd
+            Ah[a, a] = Ah[ad, ad] = -1.0
+            continue
+        Ah[:n, a] += B[:, j]
+        active.append(2 + j)
+        if order == 1:
+            Ah[a] += w * cd
+            Ah[a, a] -= w
+            Bh[a, j] += w * dd
+            Ah[ad, ad] = -1.0
+        else:
+            Ah[a, ad] = 1.0
+            Ah[ad] += w * w * cd
+            Ah[ad, a] -= w * w
+            Ah[ad, ad] -= 2.0 * zt * w
+            Bh[ad, j] += w * w * dd
+            active.append(4 + j)
+    return Ah, Bh, sorted(active)
+
+
+def lqi_gain_hardware(A: np.ndarray, B: np.ndarray, weights: dict[str, float], delay_s: float, order: int,
+                      omega: tuple[float, float], zeta: tuple[float, float],
+                      hardware_weight: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`lqi_gain` on the plant behind its delay and actuators (:func:`hardware_model`).
+
+    The hardware's states cost ``hardware_weight`` times the input's weight (their deviation from the
+    feed-forward command); the gain's columns for the unused slots are zero.
+
+    Returns
+    -------
+    K : ndarray, shape (2, n + 6 + 2)
+        u = -K [x, x_hw, int V~, int h~].
+    eigenvalues : ndarray
+        Of the augmented closed loop (with the Pade delay).
+    """
+    Ah, Bh, active = hardware_model(A, B, delay_s, order, omega, zeta)
+    n = A.shape[0]
+    keep = list(range(n)) + [n + k for k in active]
+    m = len(keep)
+    Aa = np.zeros((m + 2, m + 2))
+    Aa[:m, :m] = Ah[np.ix_(keep, keep)]
+    Aa[m, 0] = 1.0
+    Aa[m + 1, 1] = 1.0
+    Ba = np.zeros((m + 2, 2))
+    Ba[:m] = Bh[keep]
+    w = [weights["V"], weights["h"], weights["gamma"], weights["alpha"], weights["Q"]]
+    w += [weights["eta"]] * (n - 5)
+    w += [hardware_weight * (weights["Phi"] if k % 2 == 0 else weights["de"]) for k in active]
+    w += [weights["int_V"], weights["int_h"]]
+    Qm = np.diag([1.0 / x**2 for x in w])
+    Rm = np.diag([1.0 / weights["Phi"] ** 2, 1.0 / weights["de"] ** 2])
+    P = solve_continuous_are(Aa, Ba, Qm, Rm)
+    Kk = np.linalg.solve(Rm, Ba.T @ P)
+    K = np.zeros((2, n + _NHW + 2))
+    K[:, :n] = Kk[:, :n]
+    for i, k in enumerate(active):
+        K[:, n + k] = Kk[:, n + i]
+    K[:, n + _NHW :] = Kk[:, m:]
+    return K, np.linalg.eigvals(Aa - Ba @ Kk)
+
+
+@njit(cache=True)
+def _interp(p, base, i, w):
+    """p[base + i] interpolated linearly towards p[base + i + 1] by w."""
+    return p[base + i] + w * (p[base + i + 1] - p[base + i])
+
+
+@njit(cache=True)
+def _step_hw(t, xc, y, ref, p, xc_dot):
+    """The floor's law (:func:`_step`) with the hardware's model in the loop: u = u_ff(t) - K e,
+    e = [x - x_ff(t), x_hw - x_hw,ff(t), int V~, int h~]; x_hw the controller's own copy of the delay (Pade) and
+    actuators, driven by its commands (a prediction of what the actuators apply), whose feed-forward is the input
+    a perfect tracker needs at t (the Pade states and positions) and zero (the rates)."""
+    t0, dt, n, r1, r4 = p[0], p[1], int(p[2]), p[3], p[4]
+    tau, order = p[5], int(p[6])
+    s = (t - t0) / dt
+    i = int(math.floor(s))
+    w = s - i
+    if i < 0:
+        i, w = 0, 0.0
+    elif i >= n - 1:
+        i, w = n - 2, 1.0
+    base = _HEADH + _NKH + _NX_FLEX
+    alpha_ff = _interp(p, base, i, w)
+    gamma_ff = _interp(p, base + n, i, w)
+    Q_ff = _interp(p, base + 2 * n, i, w)
+    Phi_ff = _interp(p, base + 3 * n, i, w)
+    de_ff = _interp(p, base + 4 * n, i, w)
+    Phi, de = Phi_ff, de_ff
+    e_V = y[0] - ref[0]
+    e_h = y[1] - ref[3]
+    xc_dot[0] = e_V
+    xc_dot[1] = e_h
+    m = _NKH // 2
+    for k in range(m):
+        if k == 0:
+            e = e_V
+        elif k == 1:
+            e = e_h
+        elif k == 2:
+            e = y[2] - gamma_ff
+        elif k == 3:
+            e = y[3] - alpha_ff
+        elif k == 4:
+            e = y[4] - Q_ff
+        elif k < 5 + _NX_FLEX:
+            e = y[k] - p[_HEADH + _NKH + k - 5]
+        elif k < 5 + _NX_FLEX + _NHW:
+            j = k - 5 - _NX_FLEX  # z_Phi, z_de, a_Phi, a_de: about the input needed at t; the rates about 0
+            ffj = 0.0 if j >= 4 else (Phi_ff if j % 2 == 0 else de_ff)
+            e = xc[2 + j] - ffj
+        else:
+            e = xc[k - 5 - _NX_FLEX - _NHW]
+        Phi -= p[_HEADH + k] * e
+        de -= p[_HEADH + m + k] * e
+    # the hardware's model, driven by the commands (in the controller's units; the directions are applied after)
+    for j in range(2):
+        u = Phi if j == 0 else de
+        d = u
+        if tau > 0.0:
+            xc_dot[2 + j] = 2.0 / tau * (u - xc[2 + j])
+            d = 2.0 * xc[2 + j] - u
+        else:
+            xc_dot[2 + j] = 0.0
+        wj, zj = p[7 + j], p[9 + j]
+        if order == 1:
+            xc_dot[4 + j] = wj * (d - xc[4 + j])
+            xc_dot[6 + j] = 0.0
+        elif order == 2:
+            xc_dot[4 + j] = xc[6 + j]
+            xc_dot[6 + j] = wj * wj * (d - xc[4 + j]) - 2.0 * zj * wj * xc[6 + j]
+        else:
+            xc_dot[4 + j] = 0.0
+            xc_dot[6 + j] = 0.0
+    return r1 * Phi, r4 * de
+
+
+class FloorHardware(FloorKnown):
+    """:class:`FloorKnown` told the hardware too: its LQI is designed on the plant behind the scenario's input
+    delay (first-order Pade) and actuators (:func:`lqi_gain_hardware`, weights :data:`WEIGHTS_HARDWARE`), and it
+    carries a model of both driven by its own commands, whose states the gain feeds back (a prediction of what
+    the actuators apply: the controller knows what it sent). The model starts at the feed-forward's first input.
+    Without hardware in the scenario it is :class:`FloorKnown` with these weights."""
+
+    name = "floor-hardware"
+    description = "known-model floor told the input delay and the actuators (hfvlab.floor)"
+    state_names = ("int_V", "int_h", "z_Phi", "z_de", "a_Phi", "a_de", "a_Phi_rate", "a_de_rate")
+    step = staticmethod(_step_hw)
+    weights: dict[str, float] = WEIGHTS_HARDWARE
+    hardware_weight: float = 1.0
+
+    def options(self) -> dict[str, Any]:
+        return {**super().options(), "hardware_weight": self.hardware_weight}
+
+    def parameters(self, setup: PluginSetup) -> np.ndarray:
+        last = getattr(self, "_last", None)
+        if last is not None and last[0] is setup:  # initial_state asks again for the same set-up
+            return last[1]
+        p = super().parameters(setup)  # head (5), K (26), eta trim (6), feed-forward (5 n)
+        sc = setup.scenario
+        act = sc.actuators
+        params = load_parameters(sc.params)
+        lin = linearize(params, float(setup.x0[0]), float(setup.x0[1]))
+        K, _ = lqi_gain_hardware(lin.A, lin.B, self.weights, act.delay_s, act.order, act.omega_rad_s, act.zeta,
+                                 self.hardware_weight)  # fmt: skip
+        head = [*p[:5], act.delay_s, act.order, *act.omega_rad_s, *act.zeta]
+        out = np.concatenate([head, K.ravel(), p[_HEAD + _NK :]])
+        object.__setattr__(self, "_last", (setup, out))
+        return out
+
+    def initial_state(self, setup: PluginSetup) -> np.ndarray:
+        p = self.parameters(setup)
+        n = int(p[2])
+        base = _HEADH + _NKH + _NX_FLEX
+        Phi0, de0 = p[base + 3 * n], p[base + 4 * n]
+        return np.array([0.0, 0.0, Phi0, de0, Phi0, de0, 0.0, 0.0])
