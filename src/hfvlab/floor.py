@@ -23,7 +23,7 @@ floor a known-model design reaches; docs/controllers.md ("The floor") gives them
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from numba import njit
@@ -134,7 +134,7 @@ class FloorKnown(ControllerPlugin):
 
     name = "floor-known"
     description = "known-model floor: exact inversion of the references plus LQI (hfvlab.floor)"
-    state_names = ("int_V", "int_h")
+    state_names: ClassVar[tuple[str, ...]] = ("int_V", "int_h")
     compiled = True
     step = staticmethod(_step)
     weights: dict[str, float] = WEIGHTS
