@@ -151,9 +151,31 @@ def test_example_search_plan_runs_on_a_tiny_budget(tmp_path):
     assert ranked[0].runs == 2
 
 
+def test_example_sweep_flies_its_grid_and_a_larger_kappa_V_tracks_the_speed_closer(tmp_path):
+    """examples/sweep.toml: one row per grid value, and IAE_V falls strictly as the speed loop's gain grows (measured
+    over 1.25-20: 1.947, 1.685, 1.587, 1.540, 1.466 ft; the altitude channel's IAE_h moves by under 1e-6)."""
+    import tomllib
+
+    from hfvlab.campaigns.store import CampaignStore
+
+    grid = tomllib.loads((EXAMPLES / "sweep.toml").read_text())["grid"]
+    values = grid[0]["values"]["gains.V.kappa"]
+    out = tmp_path / "sweep"
+    assert main(["campaign", "run", str(EXAMPLES / "sweep.toml"), "--out", str(out), "--serial", "--no-progress"]) == 0
+    df = CampaignStore(out).load()
+    assert len(grid) == 1 and len(df) == len(values) and df["ok"].all()
+    kappa = [json.loads(c)["gains"]["V"]["kappa"] for c in df["config_json"]]
+    assert sorted(kappa) == sorted(values)
+    iae_V = df.assign(kappa=kappa).sort_values("kappa")["IAE_V"].to_numpy()
+    assert (np.diff(iae_V) < 0).all(), iae_V
+    assert df["IAE_h"].max() / df["IAE_h"].min() - 1 < 1e-5
+    assert main(["campaign", "report", str(out)]) == 0
+    assert (out / "report.md").is_file() and "pca-guarded[V.kappa=20.0]" in (out / "report.md").read_text()
+
+
 def test_every_example_is_covered():
     covered = {"pi_baseline.py", "compare_with_pca.py", "campaign_pi.toml", "my_vehicle.toml", "search_elevator.toml",
-               "cascade_known.toml", "engaged_gains.toml", "heldout_engaged.toml", "heldout_engaged_v2.toml"}  # the last four in
+               "sweep.toml", "cascade_known.toml", "engaged_gains.toml", "heldout_engaged.toml", "heldout_engaged_v2.toml"}  # the last four in
     # tests/test_closed_loop_linear.py and tests/test_engaged_gains.py
     present = {p.name for p in EXAMPLES.iterdir() if p.is_file() and p.suffix in (".py", ".toml")}
     assert present <= covered, f"examples without a test: {present - covered}"
