@@ -9,8 +9,11 @@ the report):
 - known-direction CUB *covers* PCA when it flies every (fault pattern, manoeuvre) of the suite that PCA flies;
 - the *price of unknown directions* is PCA's index divided by known-direction CUB's, on a flight both flew to
   the horizon (a run that ended early is shown as such and never enters a ratio);
-- effort is compared only between flights of the whole horizon: PCA needs less effort than CCB when, over the
-  (pattern, manoeuvre) flights both flew, the median ratio PCA/CCB of each MACA index is at most 1.
+- effort is compared only between flights of the whole horizon, on the (pattern, manoeuvre) flights both flew: per
+  index, the median ratio PCA/CCB over them; the amplitudes (``MACA_Phi``, ``MACA_de_deg``) from the campaigns'
+  rows, the rates over the flights whose rate is converged in the step, i.e. the same flight at two
+  accuracy-controlled integrations (the committed table :data:`RATES_TABLE`, ``benchmarks/effort_rates.py``) gives
+  it within :data:`RATE_AGREEMENT` (the verdict's rule: :func:`hfvlab.report.verdict_effort`).
 """
 
 from __future__ import annotations
@@ -26,7 +29,8 @@ import pandas as pd
 from .directions_report import split_case
 
 __all__ = ["SEARCHED_PRESETS", "search_history", "budget_rows", "plot_search_histories", "where_flies",
-           "uncovered", "price_rows", "effort_ratios", "PRICE_KEYS"]  # fmt: skip
+           "uncovered", "price_rows", "effort_ratios", "PRICE_KEYS", "RATES_TABLE", "RATE_AGREEMENT", "CONVERGED_BY",
+           "RATE_INDICES", "load_rates"]  # fmt: skip
 
 SEARCHED_PRESETS = ("pca-repro", "pca-search", "cub-known", "ccb-repro")
 """The presets chosen by ``hfvlab search``, each with its folder of stages in ``data/searches``."""
@@ -242,30 +246,112 @@ def price_rows(df: pd.DataFrame, pcas: list[str], known: str = "cub-known",
     return rows
 
 
-def effort_ratios(df: pd.DataFrame, pca: str, ccb: str) -> dict[str, Any]:
-    """PCA/CCB ratios of the MACA indices over the flights both flew to the horizon.
+RATES_TABLE = Path(__file__).resolve().parent / "data" / "effort" / "suite-rates-v1.csv"
+"""The manoeuvre-suite flights of the effort verdict flown again at three integrations (``auto``, DOPRI5 at 1e-11,
+RK4 at 1e-3 s; ``benchmarks/effort_rates.py``): per flight (``flight_key``, as in the campaigns' rows) and
+integration, Table I's MACA indices and the rate indices of the inputs' 0.1 s means
+(:func:`hfvlab.metrics.rate_indices`)."""
+RATE_AGREEMENT = 0.01
+"""A flight's rate index counts as converged when its values at the accuracy-controlled integrations of
+:data:`RATES_TABLE` (:data:`CONVERGED_BY`) agree within 1 % (relative to the smaller); the value used is ``auto``'s,
+the campaigns' integration."""
+CONVERGED_BY = ("auto", "dopri5 1e-11")
+"""The integrations of :data:`RATES_TABLE` whose agreement shows an index converged in the step (RK4 at the paper's
+step, the table's third, is the ablation: Table I's rate indices move with it where RK4 chatters)."""
+RATE_INDICES = ("MACA_Phi_rate", "MACA_de_rate_deg", "MACA_Phi_rate_w", "MACA_de_rate_deg_w")
+"""The rate indices of :data:`RATES_TABLE`: Table I's (the total variation of the input over the steps) and the
+0.1 s means'."""
+_TODAY = ("MACA_Phi", "MACA_Phi_rate", "MACA_de_deg", "MACA_de_rate_deg")
+
+
+def load_rates(path: str | Path = RATES_TABLE) -> pd.DataFrame | None:
+    """The committed table of the effort verdict's flights at three integrations (:data:`RATES_TABLE`), or None
+    where it is missing."""
+    p = Path(path)
+    return pd.read_csv(p) if p.is_file() else None
+
+
+def _rel_spread(values: pd.Series) -> float:
+    lo, hi = float(values.min()), float(values.max())
+    return (hi - lo) / lo if lo > 0 else (0.0 if hi == lo else math.inf)
+
+
+def _rates_by_flight(rates: pd.DataFrame, rows: pd.DataFrame) -> dict[str, dict[str, Any]]:
+    """Per flight key of ``rows``: each rate index of :data:`RATE_INDICES` at ``auto`` where converged (None where
+    the integrations of :data:`CONVERGED_BY` disagree beyond :data:`RATE_AGREEMENT`, or where the table's ``auto``
+    flight is not the row's: its Table I indices differ from the row's by more than 1e-9 relative), and its largest
+    relative spread over every integration of the table (``spread <index>``) and over :data:`CONVERGED_BY`
+    (``converged <index>``)."""
+    out: dict[str, dict[str, Any]] = {}
+    for key, g in rates.groupby("flight_key"):
+        auto = g[g["integration"] == "auto"]
+        conv = g[g["integration"].isin(CONVERGED_BY)]
+        if auto.empty or key not in rows.index or len(conv) < len(CONVERGED_BY):
+            continue
+        a, row = auto.iloc[0], rows.loc[key]
+        same = all(abs(float(a[k]) - float(row[k])) <= 1e-9 * max(abs(float(row[k])), 1e-300) for k in _TODAY)
+        entry: dict[str, Any] = {"same_flight": same}
+        for k in RATE_INDICES:
+            entry[f"spread {k}"] = _rel_spread(g[k])
+            entry[f"converged {k}"] = _rel_spread(conv[k])
+            entry[k] = float(a[k]) if same and entry[f"converged {k}"] <= RATE_AGREEMENT else None
+        out[str(key)] = entry
+    return out
+
+
+def effort_ratios(df: pd.DataFrame, pca: str, ccb: str, rates: pd.DataFrame | str | Path | None = RATES_TABLE
+                  ) -> dict[str, Any]:  # fmt: skip
+    """PCA/CCB ratios of the effort indices over the flights both flew to the horizon.
 
     Parameters
     ----------
     df : DataFrame
-        Rows of both controllers over the same samples.
+        Rows of both controllers over the same samples (with ``flight_key`` to find them in ``rates``).
     pca, ccb : str
         The two controllers.
+    rates : DataFrame, path or None
+        The flights at several integrations (default the committed :data:`RATES_TABLE`); None: none (no rate index
+        is then shown converged).
 
     Returns
     -------
     dict
-        ``common`` (number of flights both flew), ``median`` (index -> median ratio), ``samples`` (the flights).
+        ``common`` (number of flights both flew), ``samples`` (those flights), ``median`` (index -> median ratio
+        PCA/CCB of Table I's four indices over them, from the rows), ``converged`` (rate index of
+        :data:`RATE_INDICES` -> median ratio over the flights where it is converged for both controllers; NaN where
+        none is), ``rated`` (rate index -> the number of those flights) and ``spread`` (rate index -> its largest
+        relative spread over the integrations of the table, over the common flights found in it; ``converged
+        <index>``: over :data:`CONVERGED_BY`).
     """
-    keys = ("MACA_Phi", "MACA_Phi_rate", "MACA_de_deg", "MACA_de_rate_deg")
     a = df[df["controller"] == pca].set_index("pattern")
     b = df[df["controller"] == ccb].set_index("pattern")
     common = [p for p in a.index.intersection(b.index) if bool(a.loc[p, "ok"]) and bool(b.loc[p, "ok"])]
-    med = {}
-    for k in keys:
+    med: dict[str, float] = {}
+    for k in _TODAY:
         r = [float(a.loc[p, k]) / float(b.loc[p, k]) for p in common if float(b.loc[p, k]) > 0]
         med[k] = float(np.median(r)) if r else math.nan
-    return {"common": len(common), "median": med, "samples": common}
+    table = load_rates(rates) if isinstance(rates, (str, Path)) else rates
+    known: dict[str, dict[str, Any]] = {}
+    if table is not None and common and "flight_key" in df.columns:
+        rows = df[df["pattern"].isin(common) & df["controller"].isin([pca, ccb])].drop_duplicates("flight_key")
+        known = _rates_by_flight(table, rows.set_index("flight_key"))
+    conv: dict[str, float] = {}
+    rated: dict[str, int] = {}
+    spread: dict[str, float] = {}
+    for k in RATE_INDICES:
+        r = []
+        for p in common:
+            va = known.get(str(a.loc[p].get("flight_key", "")), {}).get(k)
+            vb = known.get(str(b.loc[p].get("flight_key", "")), {}).get(k)
+            if va is not None and vb is not None and vb > 0:
+                r.append(va / vb)
+        conv[k] = float(np.median(r)) if r else math.nan
+        rated[k] = len(r)
+        for what in ("spread", "converged"):
+            vals = [e[f"{what} {k}"] for e in known.values() if e["same_flight"]]
+            spread[k if what == "spread" else f"converged {k}"] = max(vals) if vals else math.nan
+    return {"common": len(common), "median": med, "samples": common, "converged": conv, "rated": rated,
+            "spread": spread}  # fmt: skip
 
 
 def history_csv(name: str, out: Path) -> Path:

@@ -5,7 +5,10 @@
   inputs; the rate index is the total variation of the sampled input over T, so it depends on dt
   once the robust terms chatter (D8);
 - closest approach of every state to each bound of its box;
-- RMS of a signal over any time window (e.g. the tail of a run).
+- RMS of a signal over any time window (e.g. the tail of a run);
+- the rate indices of the inputs' means over fixed windows (:func:`windowed_rate`, :func:`rate_indices`): the
+  total variation of the input averaged over consecutive windows of :data:`RATE_WINDOW_S`, which does not depend
+  on the integration step (the wiggles a fixed step leaves in a steep robust term average out in a window).
 
 The integration loop calls :func:`accumulate` at every accepted step (trapezoidal rule between
 steps; the layout of its accumulators, :data:`ACCUMULATORS`, is declared here);
@@ -23,7 +26,8 @@ from numba.extending import register_jitable
 from .flat import FlatLayout
 
 __all__ = ["METRIC_KEYS", "ACCUMULATORS", "accumulate", "indices_from_accumulators", "indices_from_samples",
-           "margins_from_accumulators", "tail_rms"]  # fmt: skip
+           "margins_from_accumulators", "tail_rms", "window_means", "windowed_rate", "rate_indices", "RATE_KEYS",
+           "RATE_WINDOW_S"]  # fmt: skip
 
 METRIC_KEYS = (
     "IAE_V", "ITAE_V", "RMSE_V", "IAE_h", "ITAE_h", "RMSE_h",
@@ -223,3 +227,123 @@ def tail_rms(t: np.ndarray, y: np.ndarray, t_start: float, t_end: float | None =
         return math.nan
     tt, yy = t[m], np.asarray(y)[m]
     return math.sqrt(float(np.trapezoid(yy**2, tt)) / float(tt[-1] - tt[0]))
+
+
+RATE_WINDOW_S = 0.1
+"""Window of the step-independent rate indices [s] (:func:`rate_indices`): the inputs' content above about
+1 / (2 RATE_WINDOW_S) = 5 Hz is left out, where a fixed RK4 step beyond the stability limit of the robust terms
+(the velocity loop's boundary layer, eigenvalues near -5 000 1/s) oscillates from step to step."""
+RATE_KEYS = ("MACA_Phi_rate_w", "MACA_de_rate_deg_w")
+"""The step-independent rate indices of :func:`rate_indices`, beside Table I's ``MACA_Phi_rate``, ``MACA_de_rate_deg``."""
+
+
+def window_means(t: np.ndarray, u: np.ndarray, window_s: float) -> np.ndarray:
+    """Means of a sampled signal over consecutive windows [t0 + k w, t0 + (k + 1) w], k = 0 .. n - 1.
+
+    Each mean is the exact integral of the piecewise-linear interpolant of the samples over the window, divided by
+    ``w`` (n = floor((t[-1] - t0) / w); a last partial window is left out).
+
+    Parameters
+    ----------
+    t : ndarray, shape (T,)
+        Sample times [s], strictly increasing, at least two.
+    u : ndarray, shape (T,)
+        Signal (any unit).
+    window_s : float
+        Window length w [s], positive.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        The window means, in the unit of ``u`` (empty when the signal is shorter than one window).
+
+    Raises
+    ------
+    ValueError
+        Fewer than two samples, times not increasing, lengths that differ, or ``window_s`` not positive.
+    """
+    t = np.asarray(t, dtype=float)
+    u = np.asarray(u, dtype=float)
+    if t.ndim != 1 or t.shape != u.shape or t.size < 2:
+        raise ValueError(f"window_means: t and u must be 1-D of the same length, at least 2 (got {t.shape}, {u.shape})")
+    if not np.all(np.diff(t) > 0.0):
+        raise ValueError("window_means: t must be strictly increasing")
+    if not (window_s > 0.0 and math.isfinite(window_s)):
+        raise ValueError(f"window_means: window_s must be positive and finite (got {window_s})")
+    n = int(math.floor((t[-1] - t[0]) / window_s * (1.0 + 1e-12)))
+    if n < 1:
+        return np.zeros(0)
+    edges = np.minimum(t[0] + window_s * np.arange(n + 1), t[-1])
+    cum = np.concatenate(([0.0], np.cumsum(0.5 * np.diff(t) * (u[1:] + u[:-1]))))  # integral up to each sample
+    k = np.clip(np.searchsorted(t, edges, side="right") - 1, 0, t.size - 2)
+    s = edges - t[k]
+    slope = (u[k + 1] - u[k]) / (t[k + 1] - t[k])
+    at_edges = cum[k] + s * u[k] + 0.5 * s * s * slope
+    return np.diff(at_edges) / window_s
+
+
+def windowed_rate(t: np.ndarray, u: np.ndarray, window_s: float = RATE_WINDOW_S) -> float:
+    """The rate index of a signal from its window means: (1/T) times the total variation of the sequence
+    u(t0), m_0, ..., m_{n-1}, u(t_end), m = :func:`window_means`.
+
+    The sequence is monotone wherever the signal is, so a ramp, a jump (a fault's reversal) or the start from zero
+    count in full, and only an extremum loses what the signal varies within the window around it; an oscillation
+    faster than the window (a fixed step's step-to-step wiggle, of any amplitude) averages out of the means
+    instead of adding twice its amplitude per step, as it does to the total variation of the samples
+    (``MACA_*_rate``). At a smooth extremum the means fall short: a sine loses at most a fraction
+    (omega w)^2 / 6 of its total variation (2 (1 - sin(omega w) / (omega w)) of 2 A at each extremum).
+
+    Parameters
+    ----------
+    t : ndarray, shape (T,)
+        Sample times [s], strictly increasing; T = t[-1] - t[0] normalises, as in the MACA indices.
+    u : ndarray, shape (T,)
+        Signal (any unit).
+    window_s : float
+        Window length [s] (default :data:`RATE_WINDOW_S`); the samples should be at most this far apart.
+
+    Returns
+    -------
+    float
+        In the unit of ``u`` per second; NaN when not even one window fits in the signal.
+
+    Examples
+    --------
+    A sine of amplitude 2 and frequency 0.1 Hz varies by 4 x 2 per period, 0.8 per second; its 0.1 s means by
+    0.066 % less, the bound (omega w)^2 / 6 (its extrema fall on the windows' edges):
+
+    >>> t = np.linspace(0.0, 100.0, 100_001)
+    >>> round(windowed_rate(t, 2.0 * np.sin(2 * np.pi * 0.1 * t)), 4)
+    0.7995
+    """
+    m = window_means(t, u, window_s)
+    if m.size < 1:
+        return math.nan
+    seq = np.concatenate(([float(u[0])], m, [float(u[-1])]))
+    return float(np.sum(np.abs(np.diff(seq)))) / float(t[-1] - t[0])
+
+
+def rate_indices(t: np.ndarray, Phi: np.ndarray, de_rad: np.ndarray, window_s: float = RATE_WINDOW_S
+                 ) -> dict[str, float]:  # fmt: skip
+    """The step-independent rate indices of the applied inputs (:data:`RATE_KEYS`), by :func:`windowed_rate`.
+
+    Parameters
+    ----------
+    t : ndarray, shape (T,)
+        Sample times [s], strictly increasing.
+    Phi : ndarray, shape (T,)
+        Applied fuel equivalence ratio [-].
+    de_rad : ndarray, shape (T,)
+        Applied elevator deflection [rad].
+    window_s : float
+        Window length [s].
+
+    Returns
+    -------
+    dict of str to float
+        ``MACA_Phi_rate_w`` [1/s] and ``MACA_de_rate_deg_w`` [deg/s].
+    """
+    return {
+        "MACA_Phi_rate_w": windowed_rate(t, Phi, window_s),
+        "MACA_de_rate_deg_w": windowed_rate(t, np.asarray(de_rad, dtype=float) * (180.0 / math.pi), window_s),
+    }

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from .files import atomic_write, atomic_write_text
-from .metrics import METRIC_KEYS, tail_rms
+from .metrics import METRIC_KEYS, RATE_WINDOW_S, rate_indices, tail_rms
 
 __all__ = [
     "PAPER_TABLE_I",
@@ -31,6 +31,8 @@ __all__ = [
     "verdict_bounded",
     "verdict_cub_fails",
     "verdict_effort",
+    "effort_rule",
+    "EFFORT_TOLERANCE",
     "verdict_fig7",
     "verdict_signs",
     "verdict_directions",
@@ -85,6 +87,9 @@ class RunSummary:
         Largest |omega_i| over the run.
     metrics : mapping of str to float
         The D22 indices.
+    rates : mapping of str to float
+        The rate indices of the applied inputs' 0.1 s means (:func:`hfvlab.metrics.rate_indices`, step-independent:
+        ``MACA_Phi_rate_w`` [1/s], ``MACA_de_rate_deg_w`` [deg/s]) over the recorded flight; empty when not known.
     """
 
     label: str
@@ -98,6 +103,7 @@ class RunSummary:
     settle: Mapping[str, float] = field(default_factory=dict)
     peak_abs_omega: float = math.nan
     metrics: Mapping[str, float] = field(default_factory=dict)
+    rates: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def flew(self) -> bool:
@@ -135,7 +141,7 @@ def summarize(label: str, res: Any) -> RunSummary:
     -------
     RunSummary
         Tail RMS errors [ft/s, ft], settling fractions, the worst box margin as a fraction of the box
-        width, the peak |omega_i| and the D22 metrics.
+        width, the peak |omega_i|, the D22 metrics and the step-independent rate indices of the recorded inputs.
     """
     T = float(res.meta["horizon_s"])
     early = {ch: tail_rms(res.t, res[f"e_{ch}"], T / 2 - T / 8, T / 2) for ch in ("V", "h")}
@@ -172,7 +178,22 @@ def summarize(label: str, res: Any) -> RunSummary:
         settle=settle,
         peak_abs_omega=float(np.max(np.abs(res["ctrl.omega"][finite]))) if finite.any() else math.nan,
         metrics=dict(res.metrics),
+        rates=_recorded_rates(res),
     )
+
+
+def _recorded_rates(res: Any) -> dict[str, float]:
+    """:func:`hfvlab.metrics.rate_indices` of a result's recorded inputs (finite samples at increasing times; the
+    recording must be at most :data:`hfvlab.metrics.RATE_WINDOW_S` apart), empty when fewer than two windows."""
+    t, Phi, de = np.asarray(res.t, dtype=float), np.asarray(res["Phi"], dtype=float), np.asarray(res["de"], dtype=float)
+    keep = np.isfinite(t) & np.isfinite(Phi) & np.isfinite(de)
+    t, Phi, de = t[keep], Phi[keep], de[keep]
+    if t.size > 1:
+        inc = np.concatenate(([True], np.diff(t) > 0.0))
+        t, Phi, de = t[inc], Phi[inc], de[inc]
+    if t.size < 2 or float(np.max(np.diff(t))) > RATE_WINDOW_S * (1 + 1e-9) or t[-1] - t[0] < 2 * RATE_WINDOW_S:
+        return {}
+    return rate_indices(t, Phi, de)
 
 
 def _fmt(x: float, unit: str = "") -> str:
@@ -305,11 +326,50 @@ def verdict_cub_fails(cub: RunSummary, pca: RunSummary, cub_unfaulted: RunSummar
 
 
 _EFFORT = ("MACA_Phi", "MACA_Phi_rate", "MACA_de_deg", "MACA_de_rate_deg")
-
+"""The indices the effort rule uses: Table I's four, the rates only where step-independent (docs/decisions.md H35)."""
+_MEANS = {"MACA_Phi_rate": "MACA_Phi_rate_w", "MACA_de_rate_deg": "MACA_de_rate_deg_w"}
 
 EFFORT_TOLERANCE = 0.01
-"""Two effort indices within 1 % of each other count as equal (amplitudes sit at the trim a manoeuvre needs: the
-paper's own Table I gives PCA and CCB the same MACA of de, 12.55 deg)."""
+"""An effort index counts as lower for PCA when its ratio PCA/CCB is below 1 - 1 %; within 1 % it counts as equal
+(amplitudes sit at the trim a manoeuvre needs: the paper's own Table I gives PCA and CCB the same MACA of de, 12.55
+deg, and MACA of Phi within 0.3 %)."""
+
+
+def effort_rule(ratio: Mapping[str, float], keys: Sequence[str] = _EFFORT) -> tuple[str, list[str], list[str]]:
+    """The effort rule on ratios PCA/CCB: reproduced when every index of ``keys`` is lower (ratio below
+    1 - :data:`EFFORT_TOLERANCE`), partly when some are, not reproduced when none is (a missing or NaN ratio is not
+    lower).
+
+    Parameters
+    ----------
+    ratio : mapping of str to float
+        Index -> ratio PCA/CCB.
+    keys : sequence of str
+        The indices the rule uses (default Table I's four).
+
+    Returns
+    -------
+    level : str
+        ``REPRODUCED``, ``PARTLY`` or ``NOT_REPRODUCED``.
+    lower, not_lower : list of str
+        The indices lower for PCA, and the others.
+    """
+    lower = [k for k in keys if math.isfinite(ratio.get(k, math.nan)) and ratio[k] < 1.0 - EFFORT_TOLERANCE]
+    rest = [k for k in keys if k not in lower]
+    level = REPRODUCED if lower and not rest else PARTLY if lower else NOT_REPRODUCED
+    return level, lower, rest
+
+
+def _how(k: str, r: float) -> str:
+    if not math.isfinite(r):
+        return f"{k} not shown step-independent"
+    if r < 1.0 - EFFORT_TOLERANCE:
+        return f"{k} {r:.3g} (lower)"
+    return f"{k} {r:.4g} ({'equal within 1 %' if r <= 1.0 + EFFORT_TOLERANCE else 'higher'})"
+
+
+def _pct(x: float) -> str:
+    return f"{x * 100:.2g} %" if math.isfinite(x) else "-"
 
 
 def verdict_effort(pca: RunSummary, ccb: RunSummary, common: Mapping[str, Any] | None = None) -> Verdict:
@@ -321,34 +381,51 @@ def verdict_effort(pca: RunSummary, ccb: RunSummary, common: Mapping[str, Any] |
         The two runs on the paper's scenario (compared when both fly the horizon).
     common : mapping, optional
         Otherwise, :func:`hfvlab.baselines_report.effort_ratios` over other flights both flew to the horizon:
-        ``common`` (their number) and ``median`` (index -> median ratio PCA/CCB).
+        ``common`` (their number), ``median`` (index -> median ratio PCA/CCB of Table I's indices), and
+        ``converged`` (rate index -> median ratio over the flights where it is converged in the step), ``rated``
+        (rate index -> the number of those flights), ``spread`` (rate index -> largest spread over integrations).
 
     Returns
     -------
     Verdict
-        Each MACA index is lower, equal (within :data:`EFFORT_TOLERANCE`) or higher for PCA (on the paper's scenario,
-        or as the median ratio over the common flights): reproduced when none is higher and some is lower, partly
-        when some are lower and some higher, not reproduced when none is lower or no flight is common.
+        :func:`effort_rule` on Table I's four indices (``MACA_Phi``, ``MACA_Phi_rate``, ``MACA_de_deg``,
+        ``MACA_de_rate_deg``): reproduced when all four are lower for PCA, partly when some are, not reproduced when
+        none is or no flight is common. A rate index counts only where it does not depend on the step: over the
+        common flights, their median ratio where converged (``converged``; a rate not shown converged is not lower);
+        on the paper's scenario (one integration, RK4 at a fixed step), the rate of the inputs' 0.1 s means
+        (:attr:`RunSummary.rates`) in its place.
     """
+    notes = ""
     if pca.flew and ccb.flew:
-        ratio = {k: pca.metrics[k] / ccb.metrics[k] if ccb.metrics[k] > 0 else math.inf for k in _EFFORT}
-        txt = "; ".join(f"{k} {pca.metrics[k]:.4g} vs {ccb.metrics[k]:.4g}" for k in _EFFORT)
+        ratio: dict[str, float] = {}
+        for k in _EFFORT:
+            a, b = (r.rates.get(_MEANS[k], math.nan) if k in _MEANS else r.metrics[k] for r in (pca, ccb))
+            ratio[k] = a / b if b > 0 else math.nan
+        where = "on the paper's scenario, rates of the inputs' 0.1 s means"
+        notes = "; " + "; ".join(f"{k} {pca.metrics[k]:.4g} vs {ccb.metrics[k]:.4g}" for k in _EFFORT)
     elif common is not None and common.get("common", 0) > 0:
-        ratio = dict(common["median"])
+        n = common["common"]
+        med, conv = common["median"], common.get("converged", {})
+        ratio = {k: float(conv.get(k, math.nan)) if k in _MEANS else float(med[k]) for k in _EFFORT}
         who = ", ".join(f"{r.label} {r.status} at {r.t_end_s:.3g} s" for r in (pca, ccb) if not r.flew)
-        txt = (f"on the paper's scenario no common flight ({who}); over the {common['common']} flights of the manoeuvre "
-               "suite both flew, median PCA/CCB " + "; ".join(f"{k} {ratio[k]:.4g}" for k in _EFFORT))  # fmt: skip
+        rated, sp = common.get("rated", {}), common.get("spread", {})
+        where = (f"no common flight on the paper's scenario ({who}); median PCA/CCB over the {n} manoeuvre-suite flights "
+                 "both flew")  # fmt: skip
+        notes = (f"; the rates over the flights where converged in the step, {' and '.join(str(rated.get(k, 0)) for k in _MEANS)}"
+                 f" of {n} (the same flights at auto and at DOPRI5 1e-11 within "
+                 + ", ".join(_pct(sp.get(f"converged {k}", math.nan)) for k in _MEANS) + ")")  # fmt: skip
+        if any(rated.get(k, 0) != n for k in _MEANS):
+            notes += "; Table I's rates over all " + str(n) + ": " + ", ".join(f"{float(med.get(k, math.nan)):.3g}"
+                                                                            for k in _MEANS)  # fmt: skip
+        if any(math.isfinite(float(conv.get(w, math.nan))) for w in _MEANS.values()):
+            notes += "; the rates of the inputs' 0.1 s means: " + ", ".join(
+                f"{float(conv.get(w, math.nan)):.3g}" for w in _MEANS.values())  # fmt: skip
     else:
         who = ", ".join(f"{r.label} {r.status} at {r.t_end_s:.3g} s" for r in (pca, ccb) if not r.flew)
         return Verdict(NOT_REPRODUCED, f"no common flight to compare ({who})")
-    lower = [k for k in _EFFORT if ratio[k] < 1.0 - EFFORT_TOLERANCE]
-    higher = [k for k in _EFFORT if ratio[k] > 1.0 + EFFORT_TOLERANCE]
-    tally = f"lower on {len(lower)}, higher on {len(higher)}, equal within 1 % on {4 - len(lower) - len(higher)} of 4"
-    if lower and not higher:
-        return Verdict(REPRODUCED, f"{tally}: {txt}")
-    if lower:
-        return Verdict(PARTLY, f"{tally}: {txt}")
-    return Verdict(NOT_REPRODUCED, f"{tally}: {txt}")
+    level, lower, _ = effort_rule(ratio)
+    judged = "; ".join(_how(k, ratio[k]) for k in _EFFORT)
+    return Verdict(level, f"lower for PCA on {len(lower)} of {len(_EFFORT)} indices ({where}: {judged}{notes})")
 
 
 def verdict_fig7(case1: RunSummary, case2: RunSummary) -> Verdict:
@@ -453,9 +530,11 @@ VERDICT_RULES: dict[str, str] = {
     "reversed directions, and PCA flies them; partly: CUB fails under the reversal but also on the unfaulted vehicle "
     "(its failure does not isolate the directions), or PCA fails too; not reproduced: CUB flies under the reversal",
     "effort": "compared only between flights of the whole horizon inside the boxes: on the paper's scenario when both "
-    "fly it, otherwise over the manoeuvre-suite flights both flew (median ratio PCA/CCB per index); an index within "
-    "1 % counts as equal; reproduced: no MACA index of PCA higher and some lower; partly: some lower, some higher; "
-    "not reproduced: none lower, or no common flight",
+    "fly it, otherwise over the manoeuvre-suite flights both flew (median ratio PCA/CCB per index); the indices: "
+    "Table I's four (MACA of Phi, Phi', de, de'), a rate only where it does not depend on the step (over the suite, "
+    "the flights where the same flight at auto and at DOPRI5 1e-11 gives it within 1 %; on the paper's fixed-step "
+    "run, the rate of the inputs' 0.1 s means); an index counts as lower when its ratio is below 0.99; reproduced: "
+    "all four lower for PCA; partly: some; not reproduced: none, or no common flight",
     "fig7": "reproduced: both cases (every omega_i(0) = -0.05 and +0.05) fly the horizon; partly: one does; not "
     "reproduced: neither",
     "signs": "reproduced: PCA flies every design-model sign pattern a perfect tracker can fly; partly: some; not "
