@@ -17,7 +17,8 @@ index is the total variation of the input over the accepted steps) and the rate 
 means (``MACA_Phi_rate_w``, ``MACA_de_rate_deg_w``) into the committed table
 ``src/hfvlab/data/effort/suite-rates-v1.csv`` (default ``--out``), which the effort verdict reads; it prints
 each index's largest relative spread over the integrations. ``--check`` writes nothing: it flies the table's
-flights again and fails when a value differs from the committed one by more than 1e-9 (relative).
+flights again and fails when a value differs from the committed one by more than 1e-9 (relative). 117 flights:
+20 minutes on a 2-core machine shared with other work.
 """
 
 from __future__ import annotations
