@@ -99,6 +99,12 @@ def test_the_floor_told_the_hardware_flies_a_delay_and_slow_actuators_that_the_f
     both = sc.replace(actuators=dataclasses.replace(sc.actuators, order=2, omega_rad_s=(27.0, 27.0),
                                                     zeta=(0.7, 0.7), delay_s=0.052))  # fmt: skip
     fly = {"method": "dopri5", "tolerance": 1e-6}  # the robustness study's (a delay's start is a kink for auto's 1e-9)
+    from pathlib import Path
+
+    from hfvlab.campaigns.plan import load_plan
+
+    example = load_plan(Path(__file__).parent.parent / "examples" / "floor_hardware.toml")  # docs' table's plan
+    assert example.sample(3).scenario.actuators == both.actuators and example.method == fly["method"]
     told = simulate(both, load_plugin("hfvlab.floor:FloorHardware"), **fly)
     assert told.ok and told.first_violation is None and told.t[-1] == pytest.approx(400.0)
     tail = told["e_h"][told.t >= 350.0]

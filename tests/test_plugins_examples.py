@@ -175,8 +175,9 @@ def test_example_sweep_flies_its_grid_and_a_larger_kappa_V_tracks_the_speed_clos
 
 def test_every_example_is_covered():
     covered = {"pi_baseline.py", "compare_with_pca.py", "campaign_pi.toml", "my_vehicle.toml", "search_elevator.toml",
-               "sweep.toml", "cascade_known.toml", "engaged_gains.toml", "heldout_engaged.toml", "heldout_engaged_v2.toml"}  # the last four in
-    # tests/test_closed_loop_linear.py and tests/test_engaged_gains.py
+               "sweep.toml", "cascade_known.toml", "engaged_gains.toml", "heldout_engaged.toml", "heldout_engaged_v2.toml",
+               "floor_hardware.toml"}  # the last five in tests/test_closed_loop_linear.py,
+    # tests/test_engaged_gains.py and tests/test_floor.py
     present = {p.name for p in EXAMPLES.iterdir() if p.is_file() and p.suffix in (".py", ".toml")}
     assert present <= covered, f"examples without a test: {present - covered}"
 
