@@ -10,6 +10,7 @@ limit, which makes a write fail as a full disk does).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import resource
@@ -294,3 +295,205 @@ def test_the_same_plan_named_three_ways_has_one_fingerprint(tmp_path, monkeypatc
     assert sorted(f.role for f in relative.files) == ["controllers[my-pi]", "scenario.params"]
     monkeypatch.chdir(tmp_path)
     assert relative.fingerprint() == absolute.fingerprint() == inside.fingerprint()
+
+
+# ---- a run's two files are one: a kill or a full disk between them never leaves a mismatched pair ----------------
+KILLED_AFTER = """
+import os, signal, sys
+
+real = os.replace
+
+
+def replace(src, dst):  # the process is killed once the first file of the pair is in place
+    real(src, dst)
+    if os.path.basename(str(dst)).startswith(sys.argv[1]):
+        os.kill(os.getpid(), signal.SIGKILL)
+
+
+os.replace = replace
+if sys.argv[2] == "save":
+    from hfvlab.control.presets import preset
+    from hfvlab.scenarios import scenario
+    from hfvlab.sim.simulate import simulate
+
+    simulate(scenario("paper-repro-v1"), preset("pca-repro"), horizon=2.0).save(sys.argv[3])
+else:
+    from hfvlab.cli import main
+
+    sys.exit(main(sys.argv[2:]))
+"""
+PAIRS = {"parquet": ("timeseries.parquet", "metrics.json"), "csv": ("timeseries.csv", "metrics.json"),
+         "save": ("result.npz", "result.json")}  # fmt: skip
+
+
+def _first_run(d: Path, how: str):
+    """Run A, 1 s, written into d as ``how`` says; returns it as loaded."""
+    from hfvlab.control.presets import preset
+    from hfvlab.scenarios import scenario
+    from hfvlab.sim.result import SimulationResult
+    from hfvlab.sim.simulate import simulate
+
+    res = simulate(scenario("paper-repro-v1"), preset("pca-repro"), horizon=1.0)
+    if how == "save":
+        res.save(d)
+    else:
+        res.write(d, how)
+    return SimulationResult.load(d)
+
+
+def _second_run_argv(d: Path, how: str) -> list[str]:
+    """Run B, 2 s, into the same folder."""
+    if how == "save":
+        return ["save", str(d)]
+    return ["simulate", "paper-repro-v1", "--controller", "pca-repro", "--horizon", "2", "--format", how, "--out",
+            str(d)]  # fmt: skip
+
+
+@pytest.mark.parametrize("how", sorted(PAIRS))
+def test_a_kill_between_a_runs_two_files_leaves_a_folder_that_is_refused(tmp_path, capsys, how):
+    import subprocess
+    import sys
+
+    from hfvlab.errors import InputError
+    from hfvlab.sim.result import SimulationResult
+
+    d = tmp_path / "run"
+    _first_run(d, how)
+    data, meta = PAIRS[how]
+    killed = subprocess.run([sys.executable, "-c", KILLED_AFTER, data, *_second_run_argv(d, how)], capture_output=True,
+                            text=True, timeout=600)  # fmt: skip
+    assert killed.returncode == -9, killed.stderr
+    # run B's data beside run A's metadata: refused in one line naming both, never read as one run
+    with pytest.raises(InputError) as err:
+        SimulationResult.load(d)
+    assert "\n" not in str(err.value) and data in str(err.value) and meta in str(err.value), str(err.value)
+    assert "does not belong" in str(err.value)
+    _one_line(capsys, ["plot", str(d)], str(d), data, "does not belong")
+    # the temporary the kill left behind is removed by the next write into the folder, which reads back whole
+    assert any(p.name.startswith(f".{meta}.tmp-") for p in d.iterdir())
+    again = _first_run(d, how)
+    assert sorted(p.name for p in d.iterdir()) == sorted(PAIRS[how]) and again.t_end_s == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("how", sorted(PAIRS))
+def test_a_full_disk_at_a_runs_second_file_keeps_the_run_before(tmp_path, capsys, how, monkeypatch):
+    import errno
+
+    import numpy as np
+
+    from hfvlab.sim.result import SimulationResult
+
+    d = tmp_path / "run"
+    before = _first_run(d, how)
+    data, meta = PAIRS[how]
+    real = Path.write_text
+
+    def full(self, *args, **kwargs):  # the disk fills up as the metadata is written
+        if meta in self.name:
+            raise OSError(errno.ENOSPC, "No space left on device", str(self))
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(Path, "write_text", full)
+    if how == "save":
+        from hfvlab.control.presets import preset
+        from hfvlab.scenarios import scenario
+        from hfvlab.sim.simulate import simulate
+
+        with pytest.raises(OSError, match="No space left") as err:
+            simulate(scenario("paper-repro-v1"), preset("pca-repro"), horizon=2.0).save(d)
+        assert err.value.filename == str(d / meta)
+    else:
+        _one_line(capsys, _second_run_argv(d, how), str(d / meta), "No space left on device")
+    monkeypatch.undo()
+    after = SimulationResult.load(d)  # the run before, whole: its data and its metadata
+    assert sorted(p.name for p in d.iterdir()) == sorted(PAIRS[how])
+    assert after.t_end_s == before.t_end_s == pytest.approx(1.0) and after.meta == before.meta
+    np.testing.assert_array_equal(after.states, before.states)
+
+
+# ---- reproduce and robustness run on a full disk: said before the first flight, nothing recorded lost ------------
+def _files(d: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(d)): p.read_bytes() if p.is_file() else b"" for p in sorted(d.rglob("*"))}
+
+
+def _no_flights(monkeypatch, where: str, name: str) -> list:
+    flights: list = []
+
+    def flown(*args, **kwargs):
+        flights.append(args)
+        raise AssertionError("a flight before the output folder was found writable")
+
+    monkeypatch.setattr(f"{where}.{name}", flown)
+    return flights
+
+
+@pytest.fixture
+def limited():
+    """Set a file-size limit for the block (a write beyond it fails with EFBIG, as a full disk fails with ENOSPC)."""
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+
+    @contextlib.contextmanager
+    def limit(size):
+        resource.setrlimit(resource.RLIMIT_FSIZE, (size, hard))
+        try:
+            yield
+        finally:
+            resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+
+    return limit
+
+
+REPRODUCE = ["--horizon", "0.05", "--mc-samples", "1", "--serial", "--no-progress"]
+
+
+def _cached_run(out: Path, k: int) -> None:
+    """A run of the reproduction recorded before, in its cache folder (``reproduce`` loads it rather than flying)."""
+    from hfvlab.reproduce import _folder, reproduction_runs
+    from hfvlab.sim.simulate import simulate
+
+    spec = reproduction_runs(0.05)[k]
+    simulate(spec.scenario, spec.controller).save(_folder(spec, out / "runs"))
+
+
+def test_reproduce_on_a_full_disk_flies_nothing_and_keeps_its_cached_runs(tmp_path, capsys, monkeypatch, limited):
+    out = tmp_path / "repro"
+    _cached_run(out, 1)
+    before = _files(out)
+    flights = _no_flights(monkeypatch, "hfvlab.sim.simulate", "simulate")
+    with limited(0):  # --force too: the runs recorded before are removed only once the folder takes new ones
+        _one_line(capsys, ["reproduce", "--out", str(out), "--force", *REPRODUCE], str(out), "File too large",
+                  "before any work")  # fmt: skip
+    assert flights == []
+    assert _files(out) == before
+
+
+def test_reproduce_when_the_disk_fills_up_later_leaves_no_half_run(tmp_path, capsys, limited):
+    from hfvlab.files import PROBE_BYTES
+    from hfvlab.reproduce import reproduction_runs
+    from hfvlab.sim.simulate import simulate
+
+    # the limit takes the first run's result.npz and the test write, not its result.json
+    spec = reproduction_runs(0.05)[0]
+    sizes = {p.name: p.stat().st_size for p in simulate(spec.scenario, spec.controller).save(tmp_path / "s").iterdir()}
+    assert PROBE_BYTES <= sizes["result.npz"] < sizes["result.json"], sizes
+    out = tmp_path / "repro"
+    _cached_run(out, 1)
+    before = _files(out)
+    with limited(sizes["result.npz"]):
+        _one_line(capsys, ["reproduce", "--out", str(out), *REPRODUCE], str(out / "runs"), "result.json",
+                  "File too large")  # fmt: skip
+    assert _files(out) == before  # the cached run kept; no half-written run, no temporary
+
+
+def test_robustness_run_on_a_full_disk_flies_nothing_and_keeps_its_evaluations(tmp_path, capsys, monkeypatch,
+                                                                                limited):  # fmt: skip
+    out = tmp_path / "robust"
+    (out / "evals").mkdir(parents=True)
+    (out / "evals" / "0123456789abcdef.parquet").write_bytes(b"an evaluation recorded before")
+    before = _files(out)
+    flights = _no_flights(monkeypatch, "hfvlab.robustness", "_one")
+    with limited(0):
+        _one_line(capsys, ["robustness", "run", "--out", str(out), "--serial", "--no-progress", "--controllers",
+                           "pca-repro", "--axes", "delay"], str(out), "File too large", "before any work")  # fmt: skip
+    assert flights == []
+    assert _files(out) == before

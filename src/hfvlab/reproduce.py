@@ -32,7 +32,7 @@ from .control.config import ControllerConfig
 from .control.plugin import ControllerPlugin, load_plugin
 from .control.presets import preset
 from .errors import InputError
-from .files import atomic_write_text
+from .files import atomic_write_text, check_writable
 from .plant.perturbations import Disturbance
 from .reproduction_record import CHECK_SHARE, Recorded, say, write_record
 from .scenarios.registry import scenario
@@ -617,7 +617,9 @@ def reproduce(
     out = Path(out_dir)
     cache = out / "runs"
     camp_dir = out / "campaigns"
-    if force:
+    out.mkdir(parents=True, exist_ok=True)
+    check_writable(out)  # a full disk is said before the first flight, whose result is the first file written
+    if force:  # (after the check: a disk that cannot take the new results keeps the old ones)
         shutil.rmtree(cache, ignore_errors=True)
         shutil.rmtree(camp_dir, ignore_errors=True)
     cache.mkdir(parents=True, exist_ok=True)

@@ -40,7 +40,7 @@ from . import __version__
 from .campaigns.builtin import MANOEUVRES
 from .campaigns.plan import CampaignPlan
 from .errors import InputError
-from .files import atomic_write, atomic_write_text
+from .files import atomic_write, atomic_write_all, check_writable
 
 __all__ = ["AXES", "CONTROLLERS", "KNOWN_SIGN", "PROPOSED", "UNIT_NOISE", "REFINE", "Axis", "Evaluator", "level_plan",
            "run_study", "check_axes", "margins_table", "verdict", "DATA_DIR", "load_study", "verify_study"]  # fmt: skip
@@ -190,7 +190,9 @@ class Evaluator:
         from .campaigns.run import DaskExecutor
 
         self.cache = out / "evals"
-        self.cache.mkdir(parents=True, exist_ok=True)
+        out.mkdir(parents=True, exist_ok=True)
+        check_writable(out)  # a full disk is said now, not after the first evaluation's flights
+        self.cache.mkdir(exist_ok=True)
         self.executor = None if serial else DaskExecutor(scheduler, n_workers)
         self.flown = 0
 
@@ -406,13 +408,16 @@ def run_study(out: str | Path, *, controllers: Iterable[str] = CONTROLLERS, axes
     finally:
         ev.close(fast=interrupted)
     hist = pd.DataFrame(history)
-    atomic_write(out / "history.csv", lambda tmp: hist.to_csv(tmp, index=False))
-    atomic_write(out / "margins.csv", lambda tmp: margins.to_csv(tmp, index=False))
     from .sim.cache import code_fingerprint
 
     # the evaluations cached under out/evals belong to this code: a change to the simulator needs a new folder
-    atomic_write_text(out / "study.json", json.dumps({**study_definition(), "package_version": __version__,
-                                                      "code": code_fingerprint()}, indent=1, sort_keys=True))  # fmt: skip
+    study = json.dumps({**study_definition(), "package_version": __version__, "code": code_fingerprint()}, indent=1,
+                       sort_keys=True)  # fmt: skip
+    # the three files of the study, all written before any is renamed into place: a disk that fills up leaves
+    # a study already in the folder whole, never its history beside another study's margins
+    atomic_write_all({out / "history.csv": lambda tmp: hist.to_csv(tmp, index=False),
+                      out / "margins.csv": lambda tmp: margins.to_csv(tmp, index=False),
+                      out / "study.json": lambda tmp: tmp.write_text(study, encoding="utf-8")})  # fmt: skip
     say(f"{ev.flown} runs flown ({len(hist)} evaluations); results in {out}")
     return hist, margins
 

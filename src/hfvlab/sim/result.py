@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+import io
 import json
 import math
 import re
@@ -13,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ..files import atomic_write, atomic_write_text
+from ..files import atomic_write_all, remove_stale_temporaries
 from .layout import SIGNAL_NAMES, SIGNAL_UNITS, ClosedLoopLayout, layout_from_record
 
 __all__ = ["Status", "STATUS", "Failure", "SimulationResult", "CHANNEL_NAMES", "channel_name"]
@@ -45,6 +46,10 @@ STATUS: Any = _STATUS_TYPE(*[int(s) for s in Status])
 CHANNEL_NAMES = ("V", "h", "gamma", "alpha", "Q")
 WRITTEN_FORMATS = ("parquet", "csv", "mat")
 """The formats of ``timeseries.<format>`` :meth:`SimulationResult.write` writes and :meth:`SimulationResult.load` reads."""
+RUN_FILES = ("metrics.json", "result.npz", "result.json")
+"""The other files of a run's folder (beside ``timeseries.<format>``)."""
+FILES_KEY = "files"
+"""Key of ``metrics.json`` and ``result.json`` holding the SHA-256 of the data file written with it (by name)."""
 
 
 def channel_name(index: int, layout: ClosedLoopLayout) -> str:
@@ -262,8 +267,11 @@ class SimulationResult:
         how = (
             f"rk4, dt = {ig['dt_s']:g} s" if ig["method"] == "rk4" else f"{ig['method']}, tolerance {ig['tolerance']:g}"
         )
+        from ..validation import shown_path as shown  # a name that is not printable never splits the line
+
         lines = [
-            f"{res.meta['scenario_id']} / {res.meta['controller_name']} (set '{res.meta['parameter_set']}', "
+            f"{shown(res.meta['scenario_id'])} / {shown(res.meta['controller_name'])} "
+            f"(set '{shown(res.meta['parameter_set'])}', "
             f"{how}): {res.status.name}, flown to t = {res.t_end_s:.3f} s in {res.meta['wall_time_s']:.2f} s wall "
             f"({ig['steps']} steps, {ig['rejected']} rejected, {ig['rhs_evaluations'] + ig['output_evaluations']} "
             "evaluations)",
@@ -306,12 +314,18 @@ class SimulationResult:
         }
 
     def write(self, out_dir: str | Path, fmt: str = "parquet") -> Path:
-        """Write ``timeseries.<fmt>`` and ``metrics.json`` into ``out_dir`` (each atomically); returns the folder.
+        """Write ``timeseries.<fmt>`` and ``metrics.json`` into ``out_dir``, atomically as a pair; returns the folder.
 
         Every format keeps the units: Parquet in its schema metadata (key ``hfvlab.units``, a JSON object column ->
         unit), CSV in its header (``V [ft/s]``), MAT in a ``units`` struct beside one variable per column (names
         with ``.``, ``[``, ``]`` replaced by ``_``; ``names`` maps them back). ``metrics.json`` also holds the layout,
-        so that :meth:`load` reads a Parquet folder back.
+        so that :meth:`load` reads a Parquet folder back, and the name and SHA-256 of its time series (key
+        ``files``), so that :meth:`load` never pairs it with another run's.
+
+        Both files are written to temporary names first and renamed only once both are whole, the time series
+        first (:func:`hfvlab.files.atomic_write_all`): a full disk leaves a run already in the folder as it was;
+        a process killed between the two renames leaves a folder :meth:`load` refuses (the hash differs), never
+        a mismatched pair.
 
         Parameters
         ----------
@@ -325,11 +339,16 @@ class SimulationResult:
         Path
             ``out_dir``.
         """
-        out = Path(out_dir)
+        return self._into(Path(out_dir), lambda out: self._write_files(out, fmt))
+
+    def _into(self, out: Path, write: Any) -> Path:
+        """``write(out)`` into the folder ``out`` (made if needed; a folder made for it and left empty is removed
+        when the write fails), after removing the temporaries a killed write of a run left there."""
         made = not out.exists()
         out.mkdir(parents=True, exist_ok=True)
+        remove_stale_temporaries(out, [*RUN_FILES, *(f"timeseries.{f}" for f in WRITTEN_FORMATS)])
         try:
-            self._write_files(out, fmt)
+            write(out)
         except BaseException:
             if made and not any(out.iterdir()):  # a folder made for this run and left empty: not left behind
                 out.rmdir()
@@ -341,6 +360,10 @@ class SimulationResult:
         import pyarrow as pa
         import pyarrow.parquet as pq
 
+        if fmt not in WRITTEN_FORMATS:
+            from ..errors import InputError
+
+            raise InputError(f"format = {fmt!r}: accepted 'parquet', 'csv', 'mat'")
         df = self.to_pandas()
         units = df.attrs.pop("units")
         df.attrs = {}
@@ -348,10 +371,14 @@ class SimulationResult:
             table = pa.Table.from_pandas(df, preserve_index=False)
             table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                                    b"hfvlab.units": json.dumps(units).encode()})  # fmt: skip
-            atomic_write(out / "timeseries.parquet", lambda tmp: pq.write_table(table, tmp))
+
+            def series(tmp: Path) -> None:
+                pq.write_table(table, tmp)
         elif fmt == "csv":  # the columns by their names (df["V"]), the units in metrics.json
-            atomic_write(out / "timeseries.csv", lambda tmp: df.to_csv(tmp, index=False, float_format="%.17g"))
-        elif fmt == "mat":
+
+            def series(tmp: Path) -> None:
+                df.to_csv(tmp, index=False, float_format="%.17g")
+        else:
             from scipy.io import savemat
 
             key = {c: re.sub(r"[^A-Za-z0-9_]", "_", c) for c in df.columns}
@@ -359,20 +386,33 @@ class SimulationResult:
             data["units"] = {key[c]: units[c] for c in df.columns}
             data["names"] = {key[c]: c for c in df.columns}
 
-            def save_mat(tmp: Path) -> None:
+            def series(tmp: Path) -> None:
                 with tmp.open("wb") as fh:
                     savemat(fh, data, do_compression=True)
 
-            atomic_write(out / "timeseries.mat", save_mat)
-        else:
-            from ..errors import InputError
-
-            raise InputError(f"format = {fmt!r}: accepted 'parquet', 'csv', 'mat'")
         doc = {**self.record(), "layout": self.layout.to_record(), "units": units}
-        atomic_write_text(out / "metrics.json", json.dumps(_jsonable(doc), indent=2) + "\n")
+        self._write_pair(out / f"timeseries.{fmt}", series, out / "metrics.json", doc, indent=2)
+
+    @staticmethod
+    def _write_pair(data: Path, write_data: Any, meta: Path, doc: dict[str, Any], indent: int) -> None:
+        """``data`` (written by ``write_data``) and the JSON ``meta`` holding ``doc`` and the data's SHA-256, written
+        as a pair (:func:`hfvlab.files.atomic_write_all`, the data first)."""
+        digest: dict[str, str] = {}
+
+        def write_data_hashed(tmp: Path) -> None:
+            write_data(tmp)
+            digest[data.name] = _sha256(tmp.read_bytes())
+
+        def write_meta(tmp: Path) -> None:
+            tmp.write_text(json.dumps(_jsonable({**doc, FILES_KEY: digest}), indent=indent) + "\n", encoding="utf-8")
+
+        atomic_write_all({data: write_data_hashed, meta: write_meta})
 
     def save(self, out_dir: str | Path) -> Path:
         """Write the result exactly (``result.npz`` + ``result.json``) for :meth:`load`; returns the folder.
+
+        The two files are written as a pair, as by :meth:`write` (``result.json`` holds the SHA-256 of
+        ``result.npz``).
 
         Parameters
         ----------
@@ -384,21 +424,18 @@ class SimulationResult:
         Path
             ``out_dir``.
         """
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
 
         def save_npz(tmp: Path) -> None:
             with tmp.open("wb") as fh:  # a file object: numpy would append ".npz" to a path
                 np.savez_compressed(fh, t=self.t, states=self.states, signals=self.signals)
 
-        atomic_write(out / "result.npz", save_npz)
         doc = {
             "layout": self.layout.to_record(),
             "first_violation": self.first_violation.as_dict() if self.first_violation else None,
             **self.record(),
         }
-        atomic_write_text(out / "result.json", json.dumps(_jsonable(doc), indent=1) + "\n")
-        return out
+        return self._into(Path(out_dir), lambda out: self._write_pair(out / "result.npz", save_npz,
+                                                                      out / "result.json", doc, indent=1))  # fmt: skip
 
     @classmethod
     def load(cls, out_dir: str | Path) -> SimulationResult:
@@ -407,12 +444,18 @@ class SimulationResult:
         Parameters
         ----------
         out_dir : str or Path
-            The folder holding ``result.npz`` and ``result.json``, or ``timeseries.parquet`` and ``metrics.json``.
+            The folder holding ``result.npz`` and ``result.json``, or ``timeseries.<format>`` and ``metrics.json``.
 
         Returns
         -------
         SimulationResult
             Non-finite metrics (stored as null) come back as NaN.
+
+        Raises
+        ------
+        InputError
+            The folder holds no readable run, or its data file is not the one its metadata names (another run's, or
+            a write that was interrupted): one line naming the folder.
         """
         from ..errors import InputError
 
@@ -422,7 +465,7 @@ class SimulationResult:
             if not (d / "result.npz").exists() and written:
                 return cls._load_written(d, written[0])
             doc = json.loads((d / "result.json").read_text())
-            arr = np.load(d / "result.npz")
+            arr = np.load(io.BytesIO(_checked(d, doc, "result.npz", "result.json")))
             return cls._from_record(doc, layout_from_record(doc.pop("layout")), arr["t"], arr["states"],
                                     arr["signals"])  # fmt: skip
         except InputError:
@@ -458,20 +501,46 @@ class SimulationResult:
         doc = json.loads((d / "metrics.json").read_text())
         if "layout" not in doc:
             raise InputError(f"{d}: written by an earlier hfvlab without its layout; simulate it again to load it")
+        named = list(doc.get(FILES_KEY) or {})  # the time series metrics.json belongs to (an earlier hfvlab: none)
+        if named:
+            fmt = named[0].removeprefix("timeseries.")
+            if len(named) != 1 or fmt not in WRITTEN_FORMATS:
+                raise InputError(f"{d}: metrics.json names {named!r} as its time series; accepted one "
+                                 f"timeseries.<{'|'.join(WRITTEN_FORMATS)}>")  # fmt: skip
+        data = io.BytesIO(_checked(d, doc, f"timeseries.{fmt}", "metrics.json"))
         layout = layout_from_record(doc.pop("layout"))
         doc.pop("units", None)
         if fmt == "parquet":
-            df = pd.read_parquet(d / "timeseries.parquet")
+            df = pd.read_parquet(data)
         elif fmt == "csv":
-            df = pd.read_csv(d / "timeseries.csv")  # 17 digits: the same doubles
+            df = pd.read_csv(data)  # 17 digits: the same doubles
         else:
             from scipy.io import loadmat
 
-            m = loadmat(d / "timeseries.mat", simplify_cells=True)
+            m = loadmat(data, simplify_cells=True)
             df = pd.DataFrame({name: np.atleast_1d(m[key]) for key, name in m["names"].items()})
         names = list(layout.names)
         sig = [f"sig.{n}" if n in names else n for n in SIGNAL_NAMES]  # as to_pandas names them
         return cls._from_record(doc, layout, df["t"].to_numpy(), df[names].to_numpy(), df[sig].to_numpy())
+
+
+def _sha256(data: bytes) -> str:
+    import hashlib
+
+    return hashlib.sha256(data).hexdigest()
+
+
+def _checked(d: Path, doc: dict[str, Any], name: str, meta: str) -> bytes:
+    """The bytes of ``d/name``, checked against the SHA-256 the metadata ``doc`` (read from ``meta``) holds for it
+    (and removed from ``doc``); a file the metadata does not name (an earlier hfvlab wrote none) is read as it is."""
+    from ..errors import InputError
+
+    data = (d / name).read_bytes()
+    want = (doc.pop(FILES_KEY, None) or {}).get(name)
+    if want is not None and _sha256(data) != want:
+        raise InputError(f"{d}: not a run hfvlab can read: {name} does not belong to {meta} (not the SHA-256 it "
+                         "holds: another run's, or a write cut short); accepted: a run written whole (write it again)")  # fmt: skip
+    return data
 
 
 def _jsonable(obj: Any) -> Any:
