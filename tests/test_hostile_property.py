@@ -365,6 +365,75 @@ def test_names_that_are_not_printable(capsys, world, site, value):
     _refused(capsys, world, site, value)
 
 
+IN_FILES = st.one_of(CONTROL, st.sampled_from(["a\rb", "a\x1bb", "a\x00b", "x" * 5000]))
+"""Names written inside TOML files (a scenario's id, a parameter set's name): a character that is not printable, or
+5000 characters."""
+
+
+def _toml_str(v: str) -> str:
+    return tomli_w.dumps({"x": v}).split("=", 1)[1].strip()
+
+
+def _scenario_id(d, v, w):
+    assert 'id = "paper-repro-v1"' in w.scenario
+    return _write(d, "s.toml", w.scenario.replace('id = "paper-repro-v1"', f"id = {_toml_str(v)}", 1))
+
+
+def _set_file(d, v):
+    """A parameter file holding one set, named ``v``, beside the files that name it."""
+    return _write(d, "v.toml", tomli_w.dumps({v: {"base": "rigid"}}))
+
+
+def _scenario_set(d, v, w):
+    _set_file(d, v)
+    return _write(d, "s.toml", w.scenario.replace('\nparams = "flexible"', '\nparams = "v.toml"', 1))
+
+
+def _plan_scenario(table):
+    def make(d, v, w):
+        if "params" in table:
+            _set_file(d, v)
+        body = "".join(f"{k} = {_toml_str(v) if x == 'NAME' else _toml_str(x)}\n" for k, x in table.items())
+        return _write(d, "p.toml", 'id = "p"\ncontrollers = ["pca-repro"]\nhorizon_s = 1.0\n[scenario]\n' + body)
+
+    return make
+
+
+_INLINE_ID = _plan_scenario({"id": "NAME"})
+_INLINE_SET = _plan_scenario({"id": "s", "params": "v.toml"})
+NAMED_IN_FILES = {
+    "scenario show id": lambda d, v, w: (["scenario", "show", _scenario_id(d, v, w)], ["scenario.id"]),
+    "simulate scenario id": lambda d, v, w: (["simulate", _scenario_id(d, v, w), "--controller", "pca-repro"],
+                                             ["scenario.id"]),
+    "feasibility scenario id": lambda d, v, w: (["feasibility", _scenario_id(d, v, w)], ["scenario.id"]),
+    "params show set": lambda d, v, w: (["params", "show", _set_file(d, v)], ["parameter set"]),
+    "params check set": lambda d, v, w: (["params", "check", _set_file(d, v)], ["parameter set"]),
+    "trim set": lambda d, v, w: (["trim", "--params", _set_file(d, v), "--V", "7700", "--h", "88000"],
+                                 ["parameter set"]),
+    "linearize set": lambda d, v, w: (["linearize", "--params", _set_file(d, v), "--V", "7700", "--h", "88000"],
+                                      ["parameter set"]),
+    "simulate scenario set": lambda d, v, w: (["simulate", _scenario_set(d, v, w), "--controller", "pca-repro"],
+                                              ["parameter set"]),
+    "campaign show scenario id": lambda d, v, w: (["campaign", "show", _INLINE_ID(d, v, w)], ["scenario.id"]),
+    "campaign run scenario id": lambda d, v, w: (["campaign", "run", _INLINE_ID(d, v, w), "--serial",
+                                                  "--no-progress"], ["scenario.id"]),
+    "campaign run scenario set": lambda d, v, w: (["campaign", "run", _INLINE_SET(d, v, w), "--serial",
+                                                   "--no-progress"], ["parameter set"]),
+    "search scenario id": lambda d, v, w: (["search", _write(d, "s.toml", w.search.replace(
+        'scenario = "paper-repro-v1"\n', "") + f"[scenario]\nid = {_toml_str(v)}\n"), "--serial", "--no-progress"],
+        ["scenario.id"]),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("site", NAMED_IN_FILES.values(), ids=NAMED_IN_FILES.keys())
+@QUICK
+@given(value=IN_FILES)
+@example(value="a\nb")  # a scenario's id, a set's name: accepted, and the summaries printed it on two lines
+@example(value="x" * 5000)  # accepted: a summary line of 5000 characters
+def test_names_inside_files(capsys, world, site, value):
+    _refused(capsys, world, site, value)
+
+
 NUL_SITES = {
     "simulate --out": lambda d, v, w: ["simulate", "paper-repro-v1", "--controller", "pca-repro", "--out", v],
     "campaign run --out": lambda d, v, w: ["campaign", "run", _write(d, "p.toml", w.plan), "--serial", "--out", v],
@@ -782,8 +851,8 @@ def test_every_command_is_generated():
     for name, p in sub.choices.items():
         actions = [a for a in p._actions if getattr(a, "choices", None) and a.dest.endswith("_command")]
         commands |= {f"{name} {act}" for act in actions[0].choices} if actions else {name}
-    covered = {" ".join(k.split()[:2]) for table in (NUMBER_SITES, NAME_SITES, LABEL_SITES, NUL_SITES, FILE_SITES,
-                                                      DAMAGE_SITES, FOLDER_SITES, PLUGIN_SITES, DISK_SITES)
+    covered = {" ".join(k.split()[:2]) for table in (NUMBER_SITES, NAME_SITES, LABEL_SITES, NAMED_IN_FILES, NUL_SITES,
+                                                      FILE_SITES, DAMAGE_SITES, FOLDER_SITES, PLUGIN_SITES, DISK_SITES)
                for k in table}  # fmt: skip
     covered = {c if c in commands else c.split()[0] for c in covered}
     missing = sorted(c for c in commands if c not in covered and c.split()[0] not in covered)

@@ -48,6 +48,10 @@ __all__ = [
 ]
 
 
+MAX_NAME = 200
+"""Longest name of a parameter set [characters] (as of a controller or a variant)."""
+
+
 class ParameterError(InputError):
     """A parameter set is missing a value, holds a non-finite or non-physical one, or is unknown."""
 
@@ -646,8 +650,15 @@ def parameters_from_mapping(name: str, table: Mapping[str, Any], origin: str = "
     Raises
     ------
     ParameterError
-        Unknown or missing sections or fields, out-of-range values, incomplete canard coefficients.
+        Unknown or missing sections or fields, out-of-range values, incomplete canard coefficients, or a name that
+        is not 1-200 printable characters (a newline, a control character or a NUL in it would split the lines that
+        show it).
     """
+    if not isinstance(name, str) or not 0 < len(name) <= MAX_NAME or not name.isprintable():
+        from ..validation import brief, shown_path
+
+        raise ParameterError(f"{shown_path(origin)}: parameter set {brief(name)}: accepted a name of 1-{MAX_NAME} "
+                             "printable characters (no newline, tab or NUL)")  # fmt: skip
     unknown = sorted(set(table) - _TOP_KEYS)
     if unknown:
         raise ParameterError(f"{name}: unknown section(s) {', '.join(unknown)}; known: {', '.join(sorted(_TOP_KEYS))}")

@@ -450,6 +450,9 @@ class Scenario:
 
     def __post_init__(self) -> None:
         v.string("scenario.id", self.id)
+        if not self.id.isprintable():  # (its length is capped where it is read: a sample's id extends it)
+            raise InputError(f"scenario.id = {v.brief(self.id)}: accepted printable characters (no newline, tab or "
+                             "NUL)")  # fmt: skip
         v.string("scenario.params", self.params)
         v.choice("scenario.model", self.model, ("full", "design"))
         signs = v.vector("scenario.design_signs", self.design_signs, 4, lambda f, s: v.choice(f, s, (1, -1)))
@@ -664,6 +667,8 @@ class Scenario:
         for key in ("description",):
             if key in scalars:
                 v.string(f"scenario.{key}", scalars[key])
+        if "id" in scalars:  # a name shown in summaries, tables and reports: one line of printable text
+            v.label("scenario.id" if where == "scenario" else f"{where}: scenario.id", scalars["id"])
         return cls(
             uncertainty=sub("uncertainty", Uncertainty, base.uncertainty),
             faults=sub("faults", Faults, base.faults),
