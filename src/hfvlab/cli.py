@@ -243,10 +243,19 @@ def _cmd_scenario_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_controllers(args: argparse.Namespace) -> int:
-    from .control.presets import PRESETS
+    from .control.presets import GROUPS, PRESETS, RECOMMENDED, ROLES
 
-    for name, make in PRESETS.items():
-        print(f"{name:12s} {make().description}")
+    listed = [n for _, names in GROUPS for n in names]
+    groups = [*GROUPS, *([("other presets", tuple(n for n in PRESETS if n not in listed))]
+                         if set(PRESETS) - set(listed) else [])]  # fmt: skip
+    width = max(map(len, PRESETS)) + 2
+    for title, names in groups:
+        print(f"{title}:")
+        for name in names:
+            mark = "[recommended] " if name == RECOMMENDED else ""
+            print(f"  {name:{width}s}{mark}{ROLES.get(name) or PRESETS[name]().description}")
+    print(f"hfvlab controller show NAME prints a preset as TOML; {RECOMMENDED} is the one to fly with the directions "
+          "unknown (docs/reproduction.md)")  # fmt: skip
     return 0
 
 

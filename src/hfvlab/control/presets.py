@@ -51,7 +51,8 @@ from typing import Any
 from ..errors import InputError
 from .config import ControllerConfig, load_controller_config
 
-__all__ = ["PRESETS", "REPRO_DEVIATIONS", "preset", "preset_names", "resolve_controller", "with_deviations"]
+__all__ = ["FOR_THE_RECORD", "GROUPS", "PRESETS", "RECOMMENDED", "REPRO_DEVIATIONS", "ROLES", "preset", "preset_names",
+           "resolve_controller", "with_deviations"]
 
 
 def _pca() -> ControllerConfig:
@@ -188,6 +189,48 @@ PRESETS: dict[str, Callable[[], ControllerConfig]] = {
     "ccb-repro-v1": _repro(_ccb, "ccb-repro-v1", "CCB (hfvlab 0.1's baseline)"),
     "cub-repro-v1": _repro(_cub, "cub-repro-v1", "CUB (hfvlab 0.1's baseline)"),
 }
+
+
+RECOMMENDED = "pca-guarded"
+"""The preset to fly when the control directions are unknown: of the configurations judged on every case of the
+title claim it passes the most (11 of the 12 cases of the committed tables, the held-out Monte Carlo draws among
+them; ``hfvlab reproduce``, docs/reproduction.md)."""
+
+FOR_THE_RECORD = ("pca-guarded-v1", "pca-guarded-v2", "pca-repro-v1", "ccb-repro-v1", "cub-repro-v1")
+"""Earlier settings, superseded and kept so that the results committed with them can be flown again."""
+
+GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("the paper's controllers, as printed in Section V", ("pca", "ccb", "cub")),
+    ("the paper's mechanism re-tuned, and extensions beyond the paper",
+     ("pca-repro", "pca-search", "pca-guarded", "pca-track")),
+    ("baselines and references, tuned where their assumptions hold", ("pca-known", "cub-known", "cub-repro",
+                                                                      "ccb-repro")),
+    ("kept for the record (superseded settings)", FOR_THE_RECORD),
+)  # fmt: skip
+"""The presets by what they are for, in the order ``hfvlab controllers`` lists them (every preset once)."""
+
+ROLES: dict[str, str] = {
+    "pca": "the proposed controller (PCA) with the printed gains: leaves the Q box at 0.18 s of its own scenario",
+    "ccb": "conventional Nussbaum w^2 cos w in every channel, no barrier (stand-in for the paper's [43])",
+    "cub": "no Nussbaum: the nominal directions assumed, no barrier (stand-in for the paper's [17])",
+    "pca-repro": "the paper's mechanism and nothing else, gains chosen by hfvlab search",
+    "pca-search": "pca-repro's laws with a supervisory sign search and normalised Nussbaum magnitudes, searched",
+    "pca-guarded": "pca-search with the sign search's growth test, the hold and the command limit, set by hand: "
+                   "the most direction cases passed",
+    "pca-track": "pca-guarded with feed-forward, an altitude observer and a reference governor, searched: the "
+                 "closest tracking, fewer direction cases",
+    "pca-known": "pca-search told the directions as flown: what finding them costs (not for unknown directions)",
+    "cub-known": "CUB told the directions as flown (known-direction control), searched with PCA's budget",
+    "cub-repro": "cub-known's gains with the nominal directions: CUB as the paper means it",
+    "ccb-repro": "CCB searched with PCA's budget on the unfaulted vehicle and the single reversals",
+    "pca-guarded-v1": "pca-guarded as first set (no rate, a 1 % command margin, no hold): failed its held-out draws",
+    "pca-guarded-v2": "pca-guarded as second set (no hold): failed its held-out draws by one draw",
+    "pca-repro-v1": "hfvlab 0.1's reproduction configuration: its elevator direction came from omega_4(0)",
+    "ccb-repro-v1": "hfvlab 0.1's CCB with pca-repro-v1's deviations: failed even where its assumptions hold",
+    "cub-repro-v1": "hfvlab 0.1's CUB with pca-repro-v1's deviations: failed even where its assumptions hold",
+}  # fmt: skip
+"""What each preset is for, in one line (``hfvlab controllers``; a preset's own ``description`` is part of its
+configuration and of every plan's fingerprint, so it stays as it was written)."""
 
 
 def preset_names() -> tuple[str, ...]:
