@@ -829,6 +829,10 @@ DISK_SITES = {
     "plot --out": _disk(lambda d, w: ["plot", str(_copy(w, "run-parquet", d)), "--out", str(d / "o")]),
     "linearize --plot": _disk(lambda d, w: ["linearize", "--params", "rigid", "--V", "7700", "--h", "88000", "--plot",
                                             str(d / "o")]),
+    "reproduce": _disk(lambda d, w: ["reproduce", "--out", str(d / "o"), "--horizon", "0.05", "--mc-samples", "1",
+                                     "--serial", "--no-progress"]),
+    "robustness run": _disk(lambda d, w: ["robustness", "run", "--out", str(d / "o"), "--serial", "--no-progress",
+                                          "--controllers", "pca-repro", "--axes", "delay"]),
 }  # fmt: skip
 
 
@@ -837,6 +841,8 @@ DISK_SITES = {
 @given(limit=st.integers(min_value=0, max_value=3000))
 @example(limit=0)  # campaign run: its lock unnamed ("a file could not be written"), hfvlab-campaigns/ left behind;
 # search: search.json and evals/ left; replay: a half-written replay; plot, linearize: the new --out folder left
+# (reproduce and robustness run met this contract before their folder was tried first; what they did wrong, flights
+# before the refusal and --force removing the cache, is pinned in tests/test_hostile_inputs.py)
 def test_a_full_disk(capsys, world, site, limit):
     _refused(capsys, world, site, limit, fsize=limit)
 
