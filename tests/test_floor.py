@@ -86,7 +86,7 @@ def test_the_hardware_model_is_the_actuator_behind_a_pade_delay(delay, order):
 
 
 def test_the_floor_told_the_hardware_flies_a_delay_and_slow_actuators_that_the_floor_alone_does_not():
-    """paper-repro-v1 behind a 52 ms input delay and 27 rad/s actuators (zeta 0.7), issue 29's combined case: the
+    """paper-repro-v1 behind a 52 ms input delay and 27 rad/s actuators (zeta 0.7), half of pi-known's margins combined: the
     floor with the hardware in its design and a model of it in its loop flies 400 s inside every box; the same
     weights without the hardware model leave the alpha box within a second (the ablation); with no hardware the
     two are one law (the same flight)."""
