@@ -162,3 +162,37 @@ def test_ctrl_c_after_the_result_line_ends_at_once_with_the_run_complete(tmp_pat
     assert len(run.stdout) == 1 and "ctrl-c: 6/6 samples" in run.stdout[0], run.stdout
     assert run.said() == [], run.stderr  # the line said it all; the interpreter's exit ignores the Ctrl-C
     pd.testing.assert_frame_equal(_table(CampaignStore(tmp_path / "out")), ref)
+
+
+LONG = {"id": "ctrl-c-serial", "scenario": "paper-repro-v1", "controllers": ["pca-repro"], "samples": 2,
+        "chunk_size": 1, "horizon_s": 1000.0}  # fmt: skip
+"""Two flights of 1000 s, each about 4-5 s of wall time on this machine: a serial run is mid-flight 2.5 s in."""
+
+
+@pytest.mark.xfail(strict=True, reason="the compiled loop holds the GIL for a whole flight (closed_loop.JIT_OPTIONS "
+                   "without nogil): the main thread, which the Ctrl-C reaches, waits for the flight to return (2.0-5.9 "
+                   "s measured); with nogil it ends 0.4-0.8 s after the signal")  # fmt: skip
+def test_ctrl_c_mid_flight_of_a_serial_run_ends_within_2_s(tmp_path):
+    f = tmp_path / "long.toml"
+    f.write_text(tomli_w.dumps(LONG))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([*COMMAND, "campaign", "run", str(f), "--out", str(out), "--serial", "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)  # fmt: skip
+    t0 = time.monotonic()
+    while not (out / "plan.json").exists():
+        assert proc.poll() is None and time.monotonic() - t0 < 240, proc.stderr.read() if proc.stderr else ""
+        time.sleep(0.01)
+    time.sleep(2.5)  # the first flight is under way (its part comes after about 4-5 s)
+    assert not list((out / "parts").glob("chunk-*.parquet"))
+    t1 = time.monotonic()
+    os.killpg(proc.pid, signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    took = time.monotonic() - t1
+    assert proc.returncode == 130, err
+    assert [line for line in err.splitlines() if line.strip() and not line.startswith(COMPILING)] == \
+        ["hfvlab: interrupted"], err  # fmt: skip
+    assert took < LIMIT_S, took

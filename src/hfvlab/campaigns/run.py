@@ -327,6 +327,36 @@ def run_chunk(plan: CampaignPlan, chunk: int, known: dict[str, dict[str, Any]] |
     return rows
 
 
+def _waited(fn: Callable[..., Any], *args: Any) -> Any:
+    """``fn(*args)`` run in a helper thread while the main thread waits for it, so that a Ctrl-C is raised in the main
+    thread within 0.1 s, not once the flight returns (a serial chunk of a long flight lasts seconds).
+
+    The wait is only as short as the flight lets it be: a compiled loop that holds the interpreter's lock (GIL) the
+    whole flight keeps the main thread from running until it returns, as before; one compiled with ``nogil`` lets it
+    run every 0.05 s. The flight a Ctrl-C leaves running is abandoned (its rows are never written) and ends with the
+    process. Outside the main thread (a notebook's worker thread, a study's side thread) ``fn`` runs in place.
+    """
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return fn(*args)
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["value"] = fn(*args)
+        except BaseException as exc:  # noqa: BLE001 - raised again in the main thread
+            box["error"] = exc
+
+    flight = threading.Thread(target=target, name="hfvlab-serial-flight", daemon=True)
+    flight.start()
+    while flight.is_alive():
+        flight.join(0.1)
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
 def _prewarm(plan: CampaignPlan) -> None:
     """Compile (or load) the kernel once in this process, so workers find it in the disk cache."""
     from ..control.config import ControllerConfig
@@ -452,7 +482,7 @@ def _fly(plan: CampaignPlan, store: CampaignStore, serial: bool, scheduler: str 
         _prewarm(plan)
         if executor is None:
             for k in todo:
-                finished(k, run_chunk(plan, k, cache.known(plan, k) if cache is not None else None))
+                finished(k, _waited(run_chunk, plan, k, cache.known(plan, k) if cache is not None else None))
         else:
             _run_dask(plan, todo, finished, executor, cache)
     except KeyboardInterrupt:
