@@ -173,11 +173,26 @@ def test_example_sweep_flies_its_grid_and_a_larger_kappa_V_tracks_the_speed_clos
     assert (out / "report.md").is_file() and "pca-guarded[V.kappa=20.0]" in (out / "report.md").read_text()
 
 
+def test_the_flyable_plan_flies_the_held_out_draws_of_mc_directions_fresh_v3():
+    """examples/flyable_fresh_v3.toml says which of pca-guarded's held-out draws a controller told the directions can
+    fly: its samples must be that plan's (the same draw, fault pattern and scenario), sample by sample."""
+    from hfvlab.campaigns.plan import load_plan
+
+    ours, theirs = load_plan(EXAMPLES / "flyable_fresh_v3.toml"), load_plan("mc-directions-fresh-v3")
+    assert ours.samples == theirs.samples == 200 and ours.root_seed == theirs.root_seed
+    for i in (0, 1, 57, 123, 199):
+        a, b = ours.sample(i), theirs.sample(i)
+        assert a.scenario.id != b.scenario.id  # named by their plans, otherwise the same flight
+        assert (a.pattern, a.uncertainty_seed, a.scenario.replace(id=b.scenario.id)) == (
+            b.pattern, b.uncertainty_seed, b.scenario)  # fmt: skip
+    assert set(ours.names) == {"pca-known", "cub-known", "floor-hardware", "floor-known"}
+
+
 def test_every_example_is_covered():
     covered = {"pi_baseline.py", "compare_with_pca.py", "campaign_pi.toml", "my_vehicle.toml", "search_elevator.toml",
                "sweep.toml", "cascade_known.toml", "engaged_gains.toml", "heldout_engaged.toml", "heldout_engaged_v2.toml",
-               "floor_hardware.toml"}  # the last five in tests/test_closed_loop_linear.py,
-    # tests/test_engaged_gains.py and tests/test_floor.py
+               "floor_hardware.toml", "flyable_fresh_v3.toml"}  # the last six in tests/test_closed_loop_linear.py,
+    # tests/test_engaged_gains.py, tests/test_floor.py and below
     present = {p.name for p in EXAMPLES.iterdir() if p.is_file() and p.suffix in (".py", ".toml")}
     assert present <= covered, f"examples without a test: {present - covered}"
 
