@@ -169,9 +169,6 @@ LONG = {"id": "ctrl-c-serial", "scenario": "paper-repro-v1", "controllers": ["pc
 """Two flights of 1000 s, each about 4-5 s of wall time on this machine: a serial run is mid-flight 2.5 s in."""
 
 
-@pytest.mark.xfail(strict=True, reason="the compiled loop holds the GIL for a whole flight (closed_loop.JIT_OPTIONS "
-                   "without nogil): the main thread, which the Ctrl-C reaches, waits for the flight to return (2.0-5.9 "
-                   "s measured); with nogil it ends 0.4-0.8 s after the signal")  # fmt: skip
 def test_ctrl_c_mid_flight_of_a_serial_run_ends_within_2_s(tmp_path):
     f = tmp_path / "long.toml"
     f.write_text(tomli_w.dumps(LONG))

@@ -43,11 +43,12 @@ __all__ = ["family_rhs", "family_jumps", "family_history", "history", "plugin_rh
 # same source interpreted), so the warning is not shown to users.
 warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
 
-JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False}
+JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False, "nogil": True}
 """Compilation of the family's loop: cached on disk, IEEE division (a division by zero gives inf or NaN,
-which the loop's checks report), and no reference-counted runtime (the loop allocates nothing; ``_nrt``
+which the loop's checks report), no reference-counted runtime (the loop allocates nothing; ``_nrt``
 is Numba's switch for the runtime, which otherwise counts references on every array passed between
-functions)."""
+functions), and the interpreter's lock released while a flight runs (a serial campaign flies in a thread, and
+the main thread, which receives Ctrl-C, answers within 0.1 s instead of after the flight)."""
 
 
 @register_jitable
@@ -194,7 +195,7 @@ def plugin_runner(step: Any) -> Any:
     def run(flight, rec, ws):
         return integrate(rhs, no_jumps, history, flight, rec, ws)
 
-    return njit(error_model="numpy")(run)
+    return njit(error_model="numpy", nogil=True)(run)
 
 
 class ReadableClosedLoop:

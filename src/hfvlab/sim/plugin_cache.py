@@ -38,7 +38,7 @@ from hfvlab.sim.plugin_cache import STEPS
 rhs = plugin_rhs(STEPS[{key!r}])
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def run(flight, rec, ws):
     return integrate(rhs, no_jumps, history, flight, rec, ws)
 '''
