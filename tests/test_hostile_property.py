@@ -419,6 +419,9 @@ NAMED_IN_FILES = {
                                                   "--no-progress"], ["scenario.id"]),
     "campaign run scenario set": lambda d, v, w: (["campaign", "run", _INLINE_SET(d, v, w), "--serial",
                                                    "--no-progress"], ["parameter set"]),
+    "simulate controller name": lambda d, v, w: (["simulate", "paper-repro-v1", "--controller",
+                                                  _write(d, "c.toml", f"name = {_toml_str(v)}\n")],
+                                                 ["controller.name"]),
     "search scenario id": lambda d, v, w: (["search", _write(d, "s.toml", w.search.replace(
         'scenario = "paper-repro-v1"\n', "") + f"[scenario]\nid = {_toml_str(v)}\n"), "--serial", "--no-progress"],
         ["scenario.id"]),

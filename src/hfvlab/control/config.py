@@ -362,7 +362,7 @@ def _nominal_signs(name: str, value: Any) -> str | tuple[int, ...]:
 
 
 CONTROLLER_FIELDS: tuple[Field, ...] = (
-    Field("name", kind="string", doc="label in results and plots"),
+    Field("name", kind="string", check=v.label, doc="label in results and plots: 1-200 printable characters"),
     Field("description", kind="string", doc="one-line description"),
     Option("nussbaum", kind="choice", options=NUSSBAUM_OPTIONS, codes=tuple(NUSSBAUM_KINDS.items()), doc="Nussbaum functions N_i"),
     Option("barrier", kind="choice", options=BARRIER_OPTIONS, codes=(("iblf", 1.0), ("none", 0.0)), doc="asymmetric IBLFs or quadratic errors"),
