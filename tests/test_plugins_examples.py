@@ -188,11 +188,28 @@ def test_the_flyable_plan_flies_the_held_out_draws_of_mc_directions_fresh_v3():
     assert set(ours.names) == {"pca-known", "cub-known", "floor-hardware", "floor-known"}
 
 
+def test_the_third_held_out_set_is_mc_directions_v1s_recipe_on_a_seed_used_nowhere_else():
+    """examples/heldout_v3.toml: held out only if its root seed is no other plan's (built-in or example) and its draws
+    are drawn as mc-directions-v1's (the same recipe: another seed, the same distribution and patterns)."""
+    from hfvlab.campaigns.builtin import BUILTIN_PLANS
+    from hfvlab.campaigns.plan import load_plan
+
+    ours = load_plan(EXAMPLES / "heldout_v3.toml")
+    seeds = {load_plan(p).root_seed for p in EXAMPLES.glob("*.toml") if p.name != "heldout_v3.toml"
+             and "root_seed" in p.read_text()} | {load_plan(k).root_seed for k in BUILTIN_PLANS}  # fmt: skip
+    assert ours.root_seed not in seeds
+    recipe = load_plan("mc-directions-v1").with_changes(root_seed=ours.root_seed)
+    for i in (0, 77, 199):
+        a, b = ours.sample(i), recipe.sample(i)
+        assert (a.pattern, a.uncertainty_seed) == (b.pattern, b.uncertainty_seed)
+        assert a.scenario.replace(id=b.scenario.id) == b.scenario
+
+
 def test_every_example_is_covered():
     covered = {"pi_baseline.py", "compare_with_pca.py", "campaign_pi.toml", "my_vehicle.toml", "search_elevator.toml",
                "sweep.toml", "cascade_known.toml", "engaged_gains.toml", "heldout_engaged.toml", "heldout_engaged_v2.toml",
-               "floor_hardware.toml", "flyable_fresh_v3.toml"}  # the last six in tests/test_closed_loop_linear.py,
-    # tests/test_engaged_gains.py, tests/test_floor.py and below
+               "floor_hardware.toml", "flyable_fresh_v3.toml", "heldout_v3.toml"}  # the last seven in
+    # tests/test_closed_loop_linear.py, tests/test_engaged_gains.py, tests/test_floor.py and above
     present = {p.name for p in EXAMPLES.iterdir() if p.is_file() and p.suffix in (".py", ".toml")}
     assert present <= covered, f"examples without a test: {present - covered}"
 
