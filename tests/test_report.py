@@ -120,65 +120,254 @@ def test_table1_writer(tmp_path):
     assert md.count("\n|") == 6 and "paper (Table I)" in md  # header, rule, ours, three paper rows
 
 
-@pytest.mark.slow
-def test_reproduce_writes_every_artefact(tmp_path, capsys):
-    from hfvlab.cli import main
+HORIZON = 5.0
+"""The horizon [s] of the test's reproduction: long enough that the configurations differ (as printed, every run
+ends within 2 s; pca-repro loses Case 1 at 0.05 s; the extensions fly both cases)."""
+MC = 2
+"""Samples of its Monte Carlo plans."""
 
-    out = tmp_path / "tmp"
-    assert main(["reproduce", "--horizon", "20", "--mc-samples", "8", "--out", str(out)]) == 0
+LEVELS = ("reproduced", "partly", "not reproduced")
+
+
+def _md_table(md: str, first_header: str) -> list[list[str]]:
+    """The rows (header first) of the Markdown table of ``md`` whose header starts with ``| first_header |``."""
+    lines = md.splitlines()
+    i = next(k for k, ln in enumerate(lines) if ln.startswith(f"| {first_header} |"))
+    rows = []
+    for ln in lines[i:]:
+        if not ln.startswith("|"):
+            break
+        if not ln.startswith("|---"):
+            rows.append([c.strip() for c in re.split(r"(?<!\\)\|", ln.strip())[1:-1]])
+    return rows
+
+
+def _slug(text: str) -> str:
+    """GitHub's anchor of a heading (lower case; letters, digits, spaces, hyphens and underscores kept; spaces to
+    hyphens), written here from its definition rather than taken from the writer."""
+    text = re.sub(r"\[([^\]]+)\]\([^)]+\)", r"\1", text).replace("`", "").replace("**", "")
+    return re.sub(r"[^\w\- ]", "", text.strip().lower()).replace(" ", "-")
+
+
+def _md_anchors(md: str) -> set[str]:
+    seen: dict[str, int] = {}
+    out = set()
+    for m in re.finditer(r"^#+ (.+)$", md, re.M):
+        base = _slug(m.group(1))
+        n = seen.get(base, 0)
+        seen[base] = n + 1
+        out.add(base if n == 0 else f"{base}-{n}")
+    return out
+
+
+def _rms_last_eighth(res, name):
+    """RMS of a recorded error over the last eighth of the horizon, trapezoidal (NaN when not flown)."""
+    import numpy as np
+
+    T = float(res.meta["horizon_s"])
+    if res.t_end_s < T - 1e-9:
+        return math.nan
+    m = res.t >= T - T / 8
+    t, y = res.t[m], np.asarray(res[name])[m]
+    return float(np.sqrt(np.sum(0.5 * (y[1:] ** 2 + y[:-1] ** 2) * np.diff(t)) / (t[-1] - t[0])))
+
+
+def _expected_levels(fly, fault_free):
+    """The verdicts of the claims that follow from whole flights, by the rules the report states, from flights made
+    here (not the report's): per configuration, the PCA preset's Section V run, its Fig. 7 cases, and CUB on the
+    faulted and the unfaulted vehicle."""
+    from hfvlab.report import ZERO_ERROR_PARTLY, ZERO_ERROR_TARGET
+
+    out = {}
+    for conf, (sc, case1, case2, pca, cub) in {
+        "as printed": ("paper-v1", "paper-case1-v1", "paper-case2-v1", "pca", "cub"),
+        "reproduction": ("paper-repro-v1", "paper-repro-case1-v1", "paper-repro-case2-v1", "pca-repro", "cub-repro"),
+        "extension": ("paper-repro-v1", "paper-repro-case1-v1", "paper-repro-case2-v1", "pca-search", "cub-repro"),
+        "recommended": ("paper-repro-v1", "paper-repro-case1-v1", "paper-repro-case2-v1", "pca-guarded",
+                        "cub-repro"),
+    }.items():  # fmt: skip
+        p, c1, c2, u, u0 = fly(sc, pca), fly(case1, pca), fly(case2, pca), fly(sc, cub), fault_free(sc, cub)
+        inside = p.ok and min(min(v["lower"], v["upper"]) for v in p.margins.values()) > 0
+        n7 = int(c1.ok) + int(c2.ok)
+        ev, eh = _rms_last_eighth(p, "e_V"), _rms_last_eighth(p, "e_h")
+        tv, th = ZERO_ERROR_TARGET["V"], ZERO_ERROR_TARGET["h"]
+        zero = ("not reproduced" if not p.ok else "reproduced" if ev <= tv and eh <= th else "partly"
+                if ev <= ZERO_ERROR_PARTLY * tv and eh <= ZERO_ERROR_PARTLY * th else "not reproduced")  # fmt: skip
+        cubv = "not reproduced" if u.ok else "reproduced" if u0.ok and p.ok else "partly"
+        out[conf] = {"box": "reproduced" if inside else "not reproduced", "fig7": LEVELS[2 - n7], "zero": zero,
+                     "cub": cubv}  # fmt: skip
+    return out
+
+
+@pytest.mark.slow
+def test_reproduce_writes_every_artefact(tmp_path, capsys, monkeypatch):
+    """``hfvlab reproduce`` (shortened) writes every artefact, and what its report claims is what flights made here
+    show: the verdicts that follow from whole flights (constraints, Fig. 7, zero error, CUB) against the stated rules
+    applied to independent flights of each configuration; the sign-pattern verdict against the campaign rows counted
+    here; the direction-case table's cells against the campaign rows counted here, and the title-claim verdict
+    against that table; Table I (table1.csv and the report's table) against
+    independent flights of each preset, to 1e-9 (the report's 4 digits); the summary names the recommended preset,
+    which has its own verdict column; every link resolves; each caption and each claim is written once; the
+    per-campaign sections are in the appendix; a second call flies nothing."""
+    import json
+
+    import hfvlab.reproduction_report as rr
+    from hfvlab.cli import main
+    from hfvlab.control.presets import RECOMMENDED, preset
+    from hfvlab.metrics import METRIC_KEYS
+    from hfvlab.reproduce import CAMPAIGNS, Flying, _plan
+    from hfvlab.scenarios.registry import scenario
+    from hfvlab.scenarios.scenario import Faults
+    from hfvlab.sim.simulate import simulate
+
+    out = tmp_path / "r"
+    assert main(["reproduce", "--horizon", f"{HORIZON:g}", "--mc-samples", str(MC), "--out", str(out)]) == 0
     cap = capsys.readouterr()
-    assert "verdicts (as printed, reproduction, extension)" in cap.out and "| Zero-error tracking" in cap.out
-    # the progress output says which failures are expected before the bars count them
+    assert "verdicts (as printed, reproduction, extension" in cap.out and "| Zero-error tracking" in cap.out
     assert "campaigns, as printed: failed_runs counts" in cap.err and "compiling" not in cap.out
-    for name in (
-        "fig4",
-        "fig5",
-        "fig6",
-        "fig7",
-        "failures",
-        "fig4_as_printed",
-        "fig7_as_printed",
-        "fig5_extension",
-        "fig7_extension",
-        "directions_pareto",
-        "directions_windows",
-        "search_histories",
-    ):
+    for name in ("fig4", "fig5", "fig6", "fig7", "failures", "fig4_as_printed", "fig7_as_printed", "fig5_extension",
+                 "fig7_extension", "directions_pareto", "directions_windows", "search_histories"):  # fmt: skip
         assert (out / f"{name}.png").stat().st_size > 10_000 and (out / f"{name}.pdf").exists()
-    for name in ("table1.csv", "table1.md", "report.md", "report.html", "timings.json"):
+    for name in ("table1.csv", "table1.md", "report.md", "report.html", "report-appendix.md", "report-appendix.html",
+                 "timings.json"):  # fmt: skip
         assert (out / name).exists()
+    md, page = (out / "report.md").read_text(), (out / "report.html").read_text()
+    app_md, app_page = (out / "report-appendix.md").read_text(), (out / "report-appendix.html").read_text()
+
+    # ---- independent flights of every configuration at the same horizon
+    flown = {}
+
+    def fly(sid, name):
+        if (sid, name) not in flown:
+            flown[(sid, name)] = simulate(scenario(sid).with_simulation(horizon_s=HORIZON), preset(name))
+        return flown[(sid, name)]
+
+    def fault_free(sid, name):
+        sc = scenario(sid).with_simulation(horizon_s=HORIZON)
+        return simulate(sc.replace(faults=Faults(Phi_reversed=False, de_reversed=False, t_s=sc.faults.t_s)),
+                        preset(name))  # fmt: skip
+
+    # ---- the verdict table: one column per configuration, the recommended preset's among them
+    verdicts = _md_table(md, "claim")
+    head = verdicts[0]
+    confs = ["as printed", "reproduction", "extension", "recommended"]
+    assert head == ["claim", "as printed (`pca`)", "reproduction (`pca-repro`)", "extension (`pca-search`)",
+                    f"recommended (`{RECOMMENDED}`)"]  # fmt: skip
+    claims = {k: text for k, text in rr.CLAIMS}
+    table = {next(k for k, t in claims.items() if row[0] == t): dict(zip(confs, row[1:], strict=True))
+             for row in verdicts[1:]}  # fmt: skip
+    assert set(table) == set(claims) and all(v in LEVELS for row in table.values() for v in row.values())
+    expected = _expected_levels(fly, fault_free)
+    for conf in confs:
+        for key, level in expected[conf].items():
+            assert table[key][conf] == level, (key, conf, table[key][conf], level)
+    # configurations that differ at this horizon: a column written for another configuration would show
+    assert {table["box"]["as printed"], table["fig7"]["reproduction"]} == {"not reproduced", "partly"}
+
+    # ---- the direction-case table against the campaign rows counted here; the title claim against it
+    cases = _md_table(md, "case")
+    ctrls = cases[0][1:]
+    assert RECOMMENDED in ctrls and cases[-1][0] == "every case"
+    rows = {r[0]: dict(zip(ctrls, r[1:], strict=True)) for r in cases[1:-1]}
+
+    def campaign(pid):
+        return Flying(out / "campaigns", serial=True).fly(_plan(pid, HORIZON, MC)).load()
+
+    d = campaign("directions-v1")
+    checked = 0
+    for case, text in rows.items():
+        if case.startswith("4 fault patterns, "):
+            part = {"paper-repro-v1's draw": "draw 1", "no uncertainty": "nominal"}[case.split(", ")[1]]
+            omega = "+0.05" if "+0.05" in case else "-0.05"
+            sub = d[d["pattern"].str.contains(f"{part}, omega\\(0\\) = \\{omega}")]
+        elif case.startswith("manoeuvre suite"):
+            sub = campaign("manoeuvres-v1")
+            sub = sub[sub["feasible"].astype(bool)]
+        else:
+            continue
+        for c in ctrls:
+            g = sub[sub["controller"] == c]
+            n, k = len(g), int(g["ok"].astype(bool).sum())
+            assert n > 0 and text[c] == ("pass " if k == n else "FAIL ") + f"{k}/{n}", (case, c, text[c], k, n)
+            checked += 1
+    assert checked >= 5 * len(ctrls)
+    passed = {c: sum(r[c].startswith("pass ") for r in rows.values()) for c in ctrls}
+    for conf, name in (("reproduction", "pca-repro"), ("extension", "pca-search"), ("recommended", RECOMMENDED)):
+        want = "reproduced" if passed[name] == len(rows) else "partly" if passed[name] else "not reproduced"
+        assert table["directions"][conf] == want, (conf, passed[name])
+    assert cases[-1][1:] == [("yes" if passed[c] == len(rows) else f"no ({passed[c]}/{len(rows)} cases)")
+                             for c in ctrls]  # fmt: skip
+    for conf, pid, name in (("as printed", "signs-design-v1", "pca"), ("reproduction", "signs-design-repro-v1", "pca-repro"),
+                            ("extension", "signs-design-directions-v1", "pca-search"),
+                            ("recommended", "signs-design-directions-v1", RECOMMENDED)):  # fmt: skip
+        g = campaign(pid)
+        g = g[(g["controller"] == name) & g["feasible"].astype(bool)]  # patterns a perfect tracker can fly
+        flies = g.groupby("pattern")["ok"].agg(lambda x: bool(x.astype(bool).all()))
+        want = "reproduced" if len(flies) and flies.all() else "partly" if flies.any() else "not reproduced"
+        assert table["signs"][conf] == want, (conf, dict(flies))
+    full = campaign("signs-full-v1")
+    pca_ok = full[full["controller"] == "pca"]["ok"].astype(bool)
+    assert table["directions"]["as printed"] == ("reproduced" if pca_ok.all() else "partly" if pca_ok.any()
+                                                 else "not reproduced")  # fmt: skip
+
+    # ---- Table I against independent flights of each preset
     with (out / "table1.csv").open() as fh:
-        table = list(csv.DictReader(fh))
-    ours = [r for r in table if r["source"] == "hfvlab"]
+        ours = [r for r in csv.DictReader(fh) if r["source"] == "hfvlab"]
     assert {(r["configuration"], r["controller"]) for r in ours} == {
         ("as printed", "pca"), ("as printed", "ccb"), ("as printed", "cub"),
         ("reproduction", "pca-repro"), ("reproduction", "ccb-repro"), ("reproduction", "cub-repro"),
         ("extension", "pca-search"), ("extension, tracking mechanisms", "pca-track"),
         ("floor (known model, beyond the paper)", "floor-known")}  # fmt: skip
+    md_t1 = {(r[1], r[2]): r for r in _md_table(md, "source")[1:] if r[0] == "hfvlab"}
+    cols = _md_table(md, "source")[0]
     for r in ours:
-        for k in PAPER_TABLE_I["PCA"]:
-            assert math.isfinite(float(r[k])), (r["controller"], k)
-    page = (out / "report.html").read_text()
-    assert page.count("data:image/png;base64,") == len(list(out.glob("*.png")))  # every figure, embedded
-    assert not re.search(r"""(src|href)\s*=\s*["'](?!data:)""", page)  # nothing external
-    assert "http://" not in page and "https://" not in page
-    md = (out / "report.md").read_text()
-    for claim in ("Zero-error tracking", "Constraints never violated", "bounded", "CUB fails", "less control effort",
-                  "omega_i(0)", "The unknown directions found"):  # fmt: skip
-        assert claim in md
-    for section in (
-        "The unknown directions: every case",
-        "Is the adaptation the mechanism",
-        "Deviations from the printed design",
-        "Better tracking at the same safety",
-        "How a verdict is decided",
-        "The floor: what a controller that knows the vehicle reaches",
-    ):
-        assert section in md
-    # a second call reuses the cached runs
-    assert main(["reproduce", "--horizon", "20", "--mc-samples", "8", "--out", str(out), "--no-progress"]) == 0
-    import json
+        if r["controller"] == "floor-known":  # a plug-in: its row is checked by the floor's own tests
+            continue
+        sid = "paper-v1" if r["configuration"] == "as printed" else "paper-repro-v1"
+        res = fly(sid, r["controller"])
+        assert r["status"] == res.status.name and float(r["t_end_s"]) == pytest.approx(res.t_end_s, rel=1e-9)
+        shown = md_t1[(r["configuration"], r["controller"])]
+        for k in METRIC_KEYS:
+            assert float(r[k]) == pytest.approx(res.metrics[k], rel=1e-9), (r["controller"], k)
+            cell = shown[cols.index(k)]  # 4 significant digits, "-" for NaN
+            assert (math.isnan(res.metrics[k]) if cell == "-" else
+                    float(cell) == pytest.approx(res.metrics[k], rel=5.01e-4)), (r["controller"], k, cell)  # fmt: skip
 
+    # ---- the summary, the contents, the links, the captions, the appendix
+    heads = re.findall(r"^## (.+)$", md, re.M)
+    assert heads[:3] == ["Summary", "Contents", "Verdicts"]
+    summary = md.split("## Summary")[1].split("## Contents")[0]
+    assert f"**Which controller to fly: `{RECOMMENDED}`**" in summary and "paper-repro-v1" in summary
+    anchors, app_anchors = _md_anchors(md), _md_anchors(app_md)
+    links = re.findall(r"(?<!!)\[[^\]]*\]\(([^)\s]+)\)", md)  # not the figures' ![name](name.png)
+    assert len([t for t in links if t.startswith("#")]) >= len(heads) - 1  # the contents link every section
+    for target in links:
+        path, _, anchor = target.partition("#")
+        assert path in ("", "report-appendix.md") and (anchor in (anchors if not path else app_anchors) or not anchor), target
+    ids, app_ids = set(re.findall(r' id="([^"]+)"', page)), set(re.findall(r' id="([^"]+)"', app_page))
+    assert ids == anchors and app_ids == app_anchors
+    for target in re.findall(r'href="([^"]+)"', page):
+        path, _, anchor = target.partition("#")
+        assert path in ("", "report-appendix.html") and (anchor in (ids if not path else app_ids) or not anchor), target
+    assert not re.search(r"""src\s*=\s*["'](?!data:)""", page) and "http://" not in page and "https://" not in page
+    assert page.count("data:image/png;base64,") == len(list(out.glob("*.png")))  # every figure, embedded
+    for cap in re.findall(r"<figcaption>(.*?)</figcaption>", page):
+        assert page.count(cap) == 1
+    for text in claims.values():
+        assert md.count(text) == 1, text  # the evidence and the rules name a claim by its short name
+    for pid in (p for ids_ in CAMPAIGNS.values() for p in ids_):
+        assert f"### {pid} (" in app_md and f"### {pid} (" not in md
+    assert "## Every single run" in app_md and "[the report](report.md)" in app_md
+    for section in ("The unknown directions: every case", "Is the adaptation the mechanism",
+                    "Deviations from the printed design", "Better tracking at the same safety",
+                    "How a verdict is decided", "The floor: what a controller that knows the vehicle reaches"):  # fmt: skip
+        assert section in md
+
+    # ---- a second call reuses every run and campaign (its report is not written again here)
+    from hfvlab.reproduce import reproduce
+
+    monkeypatch.setattr(rr, "write_reproduction", lambda *a, **k: {})
+    reproduce(out, horizon=HORIZON, mc_samples=MC, progress=False, serial=True)  # (no cluster to start for it)
     t = json.loads((out / "timings.json").read_text())
     assert t["cached_runs"] == t["runs"]
 
@@ -386,3 +575,56 @@ def test_the_captions_speak_of_the_stretched_start_and_the_markers_only_when_dra
     assert _markers([res(400.0)]) == ""
     assert _markers([res(0.2, ok=False)]) == "; x marks the end of a run that ended"
     assert "o where a run that flew on first left a box" in _markers([res(400.0, ok=False, left=True)])
+
+
+def test_headings_have_github_anchors_and_the_contents_link_them_in_both_files(tmp_path):
+    """Each heading's anchor is GitHub's (a repeated heading numbered -1, -2), the HTML heading carries it as its id,
+    the contents list every heading of levels 2-3 after them, nested, and a link to a Markdown file of the folder
+    leads to its HTML twin; bullets under a bullet are nested in both files."""
+    from hfvlab.document import Document
+
+    doc = Document("Report: one")
+    doc.para("see [the verdicts](#verdicts) and [the appendix](report-appendix.md#every-campaign)")
+    doc.heading("Contents")
+    doc.contents(3, ["[Appendix](report-appendix.md)"])
+    doc.heading("Verdicts")
+    doc.heading("How a verdict is decided", 3)
+    doc.heading("Tracking: `pca-track` and its mechanisms (beyond the paper)")
+    doc.heading("Evidence", 3)
+    doc.heading("Evidence", 3)
+    doc.heading("deep", 4)
+    doc.bullets([("**Zero-error tracking**", ["as printed: **not reproduced**", "reproduction: partly"]), "plain"])
+    md_path, html_path = doc.write(tmp_path, "report")
+    md, page = md_path.read_text(), html_path.read_text()
+    assert doc.anchors() == ["report-one", "contents", "verdicts", "how-a-verdict-is-decided",
+                             "tracking-pca-track-and-its-mechanisms-beyond-the-paper", "evidence", "evidence-1", "deep"]
+    for a in doc.anchors():
+        assert page.count(f' id="{a}"') == 1
+    assert ("- [Verdicts](#verdicts)\n  - [How a verdict is decided](#how-a-verdict-is-decided)\n"
+            "- [Tracking: `pca-track` and its mechanisms (beyond the paper)]"
+            "(#tracking-pca-track-and-its-mechanisms-beyond-the-paper)\n  - [Evidence](#evidence)\n"
+            "  - [Evidence](#evidence-1)\n- [Appendix](report-appendix.md)\n") in md
+    assert "[Contents](#contents)" not in md and "(#deep)" not in md  # the contents list what follows, to level 3
+    assert '<a href="report-appendix.html#every-campaign">the appendix</a>' in page
+    assert '<a href="#verdicts">the verdicts</a>' in page and '<a href="report-appendix.html">Appendix</a>' in page
+    assert "- **Zero-error tracking**\n  - as printed: **not reproduced**\n  - reproduction: partly\n- plain" in md
+    assert ("<li><strong>Zero-error tracking</strong><ul><li>as printed: <strong>not reproduced</strong></li>"
+            "<li>reproduction: partly</li></ul></li><li>plain</li>") in page
+
+
+def test_controllers_lists_every_preset_once_marks_the_recommended_and_keeps_the_superseded_apart(capsys):
+    """One preset per line, each once; the recommended preset marked (and only it); the presets kept for the record
+    after their own heading, below every other preset."""
+    from hfvlab.cli import main
+    from hfvlab.control.presets import FOR_THE_RECORD, PRESETS, RECOMMENDED
+
+    assert main(["controllers"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    rows = [ln.split()[0] for ln in lines if ln.startswith("  ")]
+    assert sorted(rows) == sorted(PRESETS) and len(rows) == len(PRESETS)
+    marked = [ln.split()[0] for ln in lines if "[recommended]" in ln]
+    assert marked == [RECOMMENDED] and RECOMMENDED not in FOR_THE_RECORD
+    heading = lines.index("kept for the record (superseded settings):")
+    assert rows[-len(FOR_THE_RECORD):] == list(FOR_THE_RECORD)
+    assert all(ln.startswith("  ") for ln in lines[heading + 1 : heading + 1 + len(FOR_THE_RECORD)])
+    assert set(FOR_THE_RECORD) >= {n for n in PRESETS if re.search(r"-v\d+$", n)}

@@ -3,6 +3,11 @@
 Figures are saved as PNG files next to the Markdown and embedded as base64 in the HTML, which
 references no external resource (no scripts, styles or images from elsewhere). A figure's caption is written
 once, under it (its alternative text is a short name, not the caption again).
+
+Every heading has an anchor: the identifier GitHub gives it (:func:`slug`), written as the ``id`` of the HTML
+heading, so that a link ``[text](#anchor)`` in the text, and the table of contents (:meth:`Document.contents`),
+lead to the same heading in both files. A link to a Markdown file of the same folder (``[text](other.md#anchor)``)
+leads to its HTML twin in the HTML.
 """
 
 from __future__ import annotations
@@ -17,7 +22,7 @@ from typing import Any
 
 from .files import atomic_write, atomic_write_text
 
-__all__ = ["Document"]
+__all__ = ["Document", "slug"]
 
 _CSS = """
 body{font-family:-apple-system,Segoe UI,Helvetica,Arial,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;
@@ -31,11 +36,47 @@ img{max-width:100%}.verdict-reproduced{color:#1a7f37;font-weight:bold}.verdict-p
 """
 
 
+_LINK = re.compile(r"\[([^\]\n]+)\]\(([^()\s]+)\)")
+
+
+def _href(target: str) -> str:
+    """A link's target in the HTML: an anchor as written, a Markdown file of the same folder as its HTML twin."""
+    path, sep, anchor = target.partition("#")
+    if path.endswith(".md") and "/" not in path and ":" not in path:
+        path = path[: -len(".md")] + ".html"
+    return path + sep + anchor
+
+
 def _inline_html(text: str) -> str:
     out = html.escape(text)
     out = re.sub(r"`([^`]+)`", r"<code>\1</code>", out)
     out = re.sub(r"\*\*([^*]+)\*\*", r"<strong>\1</strong>", out)
-    return out
+    out = re.sub(r"(?<![\w*])\*(?=\S)([^*\n]+?)(?<=\S)\*(?![\w*])", r"<em>\1</em>", out)
+    return _LINK.sub(lambda m: f'<a href="{_href(m.group(2))}">{m.group(1)}</a>', out)  # both parts escaped above
+
+
+def slug(text: str) -> str:
+    """The anchor GitHub gives a heading: its text as rendered (inline code and bold marks dropped), lower case, every
+    character that is not a letter, digit, space, hyphen or underscore removed, each space a hyphen.
+
+    Parameters
+    ----------
+    text : str
+        The heading as written.
+
+    Returns
+    -------
+    str
+        The anchor, without ``#`` (a second heading of the same anchor gets ``-1``, a third ``-2``: :class:`Document`
+        numbers them).
+
+    Examples
+    --------
+    >>> slug("Tracking: the floor, `pca-track` and its mechanisms (beyond the paper)")
+    'tracking-the-floor-pca-track-and-its-mechanisms-beyond-the-paper'
+    """
+    plain = _LINK.sub(r"\1", text).replace("`", "").replace("**", "")
+    return re.sub(r"[^\w\- ]", "", plain.strip().lower()).replace(" ", "-")
 
 
 def _fmt(v: Any) -> str:
@@ -46,6 +87,24 @@ def _fmt(v: Any) -> str:
             return f"{v:.4g}"
         return f"{v:.3e}"
     return str(v)
+
+
+def _md_list(items: list[Any]) -> list[str]:
+    out = []
+    for item in items:
+        text, sub = item if isinstance(item, tuple) else (item, [])
+        out.append(f"- {text}")
+        out += [f"  - {t}" for t in sub]
+    return out
+
+
+def _html_list(items: list[Any]) -> str:
+    out = []
+    for item in items:
+        text, sub = item if isinstance(item, tuple) else (item, [])
+        inner = "<ul>" + "".join(f"<li>{_inline_html(t)}</li>" for t in sub) + "</ul>" if sub else ""
+        out.append(f"<li>{_inline_html(text)}{inner}</li>")
+    return "<ul>" + "".join(out) + "</ul>"
 
 
 @dataclass
@@ -81,19 +140,52 @@ class Document:
         Parameters
         ----------
         text : str
-            Paragraph text (inline ``code`` and **bold** are rendered in HTML).
+            Paragraph text (inline ``code``, **bold**, *italic* and ``[links](#anchor)`` are rendered in HTML).
         """
         self.blocks.append(("p", text))
 
-    def bullets(self, items: list[str]) -> None:
+    def bullets(self, items: list[Any]) -> None:
         """Add a bulleted list.
 
         Parameters
         ----------
-        items : list of str
-            One entry per bullet.
+        items : list of str or (str, list of str)
+            One entry per bullet; a pair is a bullet with a list of its own under it.
         """
         self.blocks.append(("ul", items))
+
+    def contents(self, levels: int = 3, extra: list[str] | None = None) -> None:
+        """Add a table of contents: a link to every heading of levels 2 to ``levels`` that follows it (nested by
+        level), and ``extra`` entries (Markdown links, say to another file) after them.
+
+        Parameters
+        ----------
+        levels : int
+            The deepest heading level listed.
+        extra : list of str, optional
+            Further entries, as written.
+        """
+        self.blocks.append(("toc", (levels, list(extra or []))))
+
+    def anchors(self) -> list[str]:
+        """The anchor of every heading, in order (the title's first), as :meth:`write` writes them.
+
+        Returns
+        -------
+        list of str
+        """
+        return [a for _, _, a in self._headings()]
+
+    def _headings(self) -> list[tuple[int, str, str]]:
+        """(level, text, anchor) of the title and every heading, anchors numbered as GitHub numbers repeats."""
+        seen: dict[str, int] = {}
+        out = []
+        for level, text in [(1, self.title)] + [v for k, v in self.blocks if k == "h"]:
+            base = slug(text)
+            n = seen.get(base, 0)
+            seen[base] = n + 1
+            out.append((level, text, base if n == 0 else f"{base}-{n}"))
+        return out
 
     def code(self, text: str) -> None:
         """Add a preformatted block.
@@ -166,6 +258,21 @@ class Document:
         """
         self.blocks.append(("img", (path, caption, b64, alt or Path(path).stem)))
 
+    @staticmethod
+    def _toc(heads: list[tuple[int, str, str]], levels: int, extra: list[str]) -> list[Any]:
+        """The entries of a table of contents over ``heads`` (nested: a level-3 heading under its level-2 one)."""
+        items: list[Any] = []
+        for level, text, anchor in heads:
+            if not 2 <= level <= levels:
+                continue
+            plain = _LINK.sub(r"\1", text)
+            entry = f"[{plain}](#{anchor})"
+            if level == 2 or not items:
+                items.append((entry, []))
+            else:
+                items[-1][1].append(entry)
+        return [(e, sub) if sub else e for e, sub in items] + extra
+
     # ---- writers ---------------------------------------------------------------------------------
     def write(self, out_dir: str | Path, stem: str = "report") -> tuple[Path, Path]:
         """Write ``stem.md`` (figures as PNG files beside it) and a self-contained ``stem.html``.
@@ -183,19 +290,23 @@ class Document:
         """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
+        heads = self._headings()
         md: list[str] = [f"# {self.title}", ""]
-        ht: list[str] = [f"<h1>{_inline_html(self.title)}</h1>"]
+        ht: list[str] = [f'<h1 id="{heads[0][2]}">{_inline_html(self.title)}</h1>']
+        n_head = 0
         for kind, val in self.blocks:
             if kind == "h":
-                level, text = val
+                n_head += 1
+                level, text, anchor = heads[n_head]
                 md += ["#" * level + " " + text, ""]
-                ht.append(f"<h{level}>{_inline_html(text)}</h{level}>")
+                ht.append(f'<h{level} id="{anchor}">{_inline_html(text)}</h{level}>')
             elif kind == "p":
                 md += [val, ""]
                 ht.append(f"<p>{_inline_html(val)}</p>")
-            elif kind == "ul":
-                md += [f"- {i}" for i in val] + [""]
-                ht.append("<ul>" + "".join(f"<li>{_inline_html(i)}</li>" for i in val) + "</ul>")
+            elif kind in ("ul", "toc"):
+                items = val if kind == "ul" else self._toc(heads[n_head + 1 :], *val)
+                md += _md_list(items) + [""]
+                ht.append(_html_list(items))
             elif kind == "pre":
                 md += ["```", val, "```", ""]
                 ht.append(f"<pre>{html.escape(val)}</pre>")

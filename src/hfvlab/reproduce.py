@@ -137,7 +137,8 @@ def reproduction_runs(horizon: float | None = None) -> list[RunSpec]:
     -------
     list of RunSpec
         The as-printed runs, the reproduction runs (``pca-repro``, ``ccb-repro``, ``cub-repro``) with their
-        undisturbed and dt/2 variants, the extension's runs (``pca-search``) and the seed-0 ablations.
+        undisturbed and dt/2 variants, the extension's runs (``pca-search``), the recommended preset's
+        (:data:`hfvlab.control.presets.RECOMMENDED`) and the seed-0 ablations.
     """
 
     def sc(sid: str) -> Scenario:
@@ -176,6 +177,14 @@ def reproduction_runs(horizon: float | None = None) -> list[RunSpec]:
     runs.append(RunSpec("extension/case2", EXTENSION, "case2", sc("paper-repro-case2-v1"), ext))
     runs.append(RunSpec("extension/pca-undisturbed", EXTENSION, "undisturbed", undisturbed, ext))
     runs.append(RunSpec("extension/without seed", EXTENSION, "ablation", sc("paper-v1"), ext))
+    # the recommended preset on the same runs: its column of the report's verdicts
+    from .control.presets import RECOMMENDED
+
+    rec = preset(RECOMMENDED)
+    runs.append(RunSpec("recommended/pca", EXTENSION, "main", sc("paper-repro-v1"), rec))
+    runs.append(RunSpec("recommended/case1", EXTENSION, "case1", sc("paper-repro-case1-v1"), rec))
+    runs.append(RunSpec("recommended/case2", EXTENSION, "case2", sc("paper-repro-case2-v1"), rec))
+    runs.append(RunSpec("recommended/pca-undisturbed", EXTENSION, "undisturbed", undisturbed, rec))
     # the tracking configuration and the known-model floor on Section V, for Fig. 4 and Table I
     from .campaigns.builtin import FLOOR, TRACKING
 

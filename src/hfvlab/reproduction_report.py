@@ -16,7 +16,10 @@ from .campaigns.report import summary_tables
 from .document import Document
 from .metrics import METRIC_KEYS
 from .report import (
+    NOT_REPRODUCED,
     PAPER_TABLE_I,
+    PARTLY,
+    REPRODUCED,
     VERDICT_RULES,
     RunSummary,
     Verdict,
@@ -94,7 +97,24 @@ CLAIMS = (
         "change (the title claim)",
     ),
 )
+SHORT = {"zero": "Zero-error tracking", "box": "Constraints never violated", "bounded": "Signals bounded",
+         "cub": "CUB fails where PCA flies", "effort": "Less effort than CCB", "fig7": "Fig. 7's omega_i(0) = ±0.05",
+         "signs": "Every sign pattern", "directions": "The title claim"}  # fmt: skip
+"""A short name of each claim of :data:`CLAIMS` (the verdict table writes the claim once, in full)."""
 CONFS = ("as printed", "reproduction", "extension")
+RECOMMENDED_CONF = "recommended"
+"""The column of the recommended preset (:data:`hfvlab.control.presets.RECOMMENDED`), judged by the same rules on
+the same runs (``recommended/...``) when they were flown."""
+APPENDIX = "report-appendix"
+"""The file stem of the appendix written beside ``report.md``: every campaign and every single run."""
+
+
+def _conf_head(conf: str) -> str:
+    """A verdict column's title: the configuration and the PCA preset it judges."""
+    from .control.presets import RECOMMENDED
+
+    who = {"as printed": "pca", "reproduction": "pca-repro", "extension": "pca-search", RECOMMENDED_CONF: RECOMMENDED}
+    return f"{conf} (`{who[conf]}`)"
 
 
 TITLE = ("Reproduction of Lv, De Schutter, Wang, Shen: fuzzy adaptive zero-error-constrained tracking control for HFVs "
@@ -126,6 +146,7 @@ class ReportContext:
     ctrls: list[str]  # the controllers of the direction campaigns
     cases: list[Any]  # their cases (directions_report.CaseRow)
     robustness: pd.DataFrame | None = None  # the committed robustness margins flown again (verify_study)
+    confs: tuple[str, ...] = CONFS  # the verdict columns: CONFS, and RECOMMENDED_CONF when its runs were flown
     paths: dict[str, Path] = field(default_factory=dict)
     figs: dict[str, tuple[None, str]] = field(default_factory=dict)
     verdicts: dict[str, dict[str, Verdict]] = field(default_factory=dict)
@@ -173,6 +194,8 @@ def _context(
               "repro": {f"{n}-repro": results[f"repro/{n}"] for n in ("pca", "ccb", "cub")}},
         ext=results["extension/pca"], suite=suite, ctrls=ctrls,
         cases=dr.case_table({k: frames[k] for k in DIRECTION_PLANS if k in frames}, ctrls), robustness=robustness,
+        confs=CONFS + ((RECOMMENDED_CONF,) if all(f"recommended/{k}" in results for k in ("pca", "case1", "case2"))
+                       else ()),
     )  # fmt: skip
 
 
@@ -214,7 +237,8 @@ def write_reproduction(
     -------
     dict of str to Path
         ``fig4`` ... ``failures``, ``directions_*`` (PNG paths), ``table1.csv``, ``table1.md``, ``report.md``,
-        ``report.html``.
+        ``report.html``, ``report-appendix.md``, ``report-appendix.html`` (every campaign and every single run,
+        linked from the report).
     """
     from .plotting.style import FigureSaver
 
@@ -228,10 +252,14 @@ def write_reproduction(
         doc = Document(TITLE)
         for section in SECTIONS:
             section(doc, ctx)
+        app = Document(f"Appendix: every campaign and every single run ({TITLE.split(':')[0]})")
+        for section in APPENDIX_SECTIONS:
+            section(app, ctx)
     finally:
         ctx.saver.wait()
         ctx.saver = None
     ctx.paths["report.md"], ctx.paths["report.html"] = doc.write(out, "report")
+    ctx.paths[f"{APPENDIX}.md"], ctx.paths[f"{APPENDIX}.html"] = app.write(out, APPENDIX)
     return ctx.paths
 
 
@@ -500,9 +528,12 @@ def _sign_success(ctx: ReportContext) -> dict[str, tuple[dict[str, dict[str, flo
             t = summary_tables(df, list(ctx.campaigns[pid][1].names)).get("success")
             feas = dict(df.drop_duplicates("sample").set_index("pattern")["feasible"]) if "feasible" in df else None
             signs[conf] = ({c: dict(t[c]) for c in t.columns} if t is not None else {}, feas)
-    if "directions" in signs and "reproduction" in signs:  # the extension against the same CCB as the reproduction
-        succ = {**signs["reproduction"][0], "pca-search": signs["directions"][0].get("pca-search", {})}
-        signs["extension"] = (succ, signs["directions"][1])
+    if "directions" in signs and "reproduction" in signs:  # the extensions against the same CCB as the reproduction
+        from .control.presets import RECOMMENDED
+
+        for conf, name in (("extension", "pca-search"), (RECOMMENDED_CONF, RECOMMENDED)):
+            succ = {**signs["reproduction"][0], name: signs["directions"][0].get(name, {})}
+            signs[conf] = (succ, signs["directions"][1])
     return signs
 
 
@@ -520,12 +551,17 @@ def _direction_cases(ctx: ReportContext, pref: str) -> list[Any]:
 
 
 def _verdicts(ctx: ReportContext) -> dict[str, dict[str, Verdict]]:
-    """The verdict on each claim of ``CLAIMS`` in each configuration of ``CONFS``."""
+    """The verdict on each claim of ``CLAIMS`` in each configuration of ``ctx.confs``."""
+    from .control.presets import RECOMMENDED
+
     S, frames = ctx.S, ctx.frames
     signs = _sign_success(ctx)
     verdicts: dict[str, dict[str, Verdict]] = {}
     for conf, pref, pca, ccb in (("as printed", "printed", "pca", "ccb"), ("reproduction", "repro", "pca-repro", "ccb-repro"),
-                                 ("extension", "extension", "pca-search", "ccb-repro")):  # fmt: skip
+                                 ("extension", "extension", "pca-search", "ccb-repro"),
+                                 (RECOMMENDED_CONF, "recommended", RECOMMENDED, "ccb-repro")):  # fmt: skip
+        if conf not in ctx.confs:
+            continue
         p = S[f"{pref}/pca"]
         c, u = (S["printed/ccb"], S["printed/cub"]) if pref == "printed" else (S["repro/ccb"], S["repro/cub"])
         full_id = "signs-full-v1" if pref == "printed" else "signs-full-repro-v1"
@@ -553,34 +589,93 @@ def _verdicts(ctx: ReportContext) -> dict[str, dict[str, Verdict]]:
 # ---- the sections of the report, in order (SECTIONS) ---------------------------------------------------------------
 
 
-def _section_intro(doc: Document, ctx: ReportContext) -> None:
-    """The shortened-run warning, if any, and the three configurations reported."""
+def _how_ended(res: SimulationResult) -> str:
+    """``OK`` over the horizon, or the status and the time a run ended (``CONSTRAINT_VIOLATED at 0.177 s``)."""
+    return f"{res.status.name} at {res.t_end_s:.3g} s" if not res.ok else f"flew {res.t_end_s:.3g} s"
+
+
+def _round(x: float) -> str:
+    """Four significant digits, without an exponent (15 500, 126.5)."""
+    return f"{float(f'{x:.4g}'):,.0f}".replace(",", " ") if abs(x) >= 1e4 else f"{x:.4g}"
+
+
+def _passed(ctx: ReportContext, name: str) -> tuple[int, list[str]]:
+    """How many cases of the title claim ``name`` passes, and the cases it fails."""
+    return (sum(bool(r.passed.get(name)) for r in ctx.cases),
+            [r.case for r in ctx.cases if not r.passed.get(name)])  # fmt: skip
+
+
+def _section_summary(doc: Document, ctx: ReportContext) -> None:
+    """What a reader takes in two minutes: what was reproduced, with which configurations, what was found, what to
+    fly; then the contents."""
+    from .control.presets import RECOMMENDED
+
     if ctx.horizon is not None:
         doc.para(f"**Shortened run**: every flight and campaign was cut to {ctx.horizon:g} s (`--horizon`); the "
                  "verdicts below speak of these shortened flights, not of the paper's 400 s.")  # fmt: skip
-    doc.para(
-        "Three configurations are reported (D24): **as printed** (scenario `paper-v1`, presets `pca`, `ccb`, `cub`, "
-        "exactly as Section V and docs/decisions.md state); **reproduction** (scenario `paper-repro-v1`, presets "
-        "`pca-repro`, `ccb-repro`, `cub-repro`): the paper's mechanism, nothing added, with gains chosen by "
-        "`hfvlab search` over every fault pattern and omega(0) at once; and the **extension** `pca-search`: the same "
-        "laws with a supervisory sign search and Nussbaum magnitudes normalised at omega(0) (extensions beyond the "
-        "paper, docs/controllers.md), tuned with the same search budget. CCB and CUB are stand-ins for the paper's "
-        "references [43] and [17], which are not available; `ccb-repro` and `cub-repro` are tuned with the same budget "
-        "and objective as PCA, each where its assumptions hold (Baselines, below); hfvlab 0.1's, which failed even "
-        "there, are kept as `ccb-repro-v1`, `cub-repro-v1`."
-    )
+    doc.heading("Summary")
+    rows = sum(len(f) for f in ctx.frames.values())
+    printed = ctx.main["printed"]
+    items = [
+        f"**What was reproduced**: the simulation study of the paper's Section V (Figs. 4-7, Table I) and eight of its "
+        f"claims, each judged by a stated rule ([Verdicts](#verdicts)); {len(ctx.specs)} single runs and "
+        f"{len(ctx.campaigns)} campaigns, whose tables hold {rows} flights (every fault pattern, initial Nussbaum "
+        "argument, manoeuvre and Monte Carlo draw).",
+        "**With which configurations**: *as printed*, scenario `paper-v1` with `pca`, `ccb`, `cub` (Section V's values "
+        "exactly); *reproduction*, scenario `paper-repro-v1` with `pca-repro` (the paper's mechanism, nothing added, "
+        "gains chosen by `hfvlab search`) and `ccb-repro`, `cub-repro` (stand-ins for the paper's baselines, tuned "
+        "with the same budget); *extension*, `pca-search` (the same laws with a supervisory sign search, beyond the "
+        f"paper); *recommended*, `{RECOMMENDED}` (`pca-search` with the sign search's growth test, the hold and the "
+        "command limit, set by hand).",
+        "**As printed, nothing flies**: " + ", ".join(f"`{n}` {_how_ended(r)}" for n, r in printed.items())
+        + " of the 400 s ([Largest differences](#largest-differences-from-the-paper)).",
+    ]  # fmt: skip
+    if ctx.cases:
+        counts = ", ".join(f"`{c}` {_passed(ctx, c)[0]}" for c in ctx.ctrls if c != "pca-repro-v1")
+        items.append(f"**The title claim** (one configuration flies every case with the directions unknown, no per-case "
+                     f"change): cases passed of {len(ctx.cases)}: {counts} "
+                     "([every case](#the-unknown-directions-every-case-one-configuration)).")  # fmt: skip
+    if RECOMMENDED_CONF in ctx.confs:
+        v = ctx.verdicts[RECOMMENDED_CONF]
+        order = [REPRODUCED, PARTLY, NOT_REPRODUCED]
+        levels = {lvl: [SHORT[k] for k, _ in CLAIMS if v[k].level == lvl] for lvl in order}
+        n, failed = _passed(ctx, RECOMMENDED)
+        others = max((_passed(ctx, c)[0] for c in ctx.ctrls if c != RECOMMENDED), default=0) if ctx.cases else 0
+        why = (f"it passes the most cases ({n} of {len(ctx.cases)}; fails: {'; '.join(failed) or 'none'})"
+               if ctx.cases and n >= others else f"it passes {n} of {len(ctx.cases)} cases")
+        items.append(f"**Which controller to fly: `{RECOMMENDED}`**: {why}. Its verdicts: "
+                     + "; ".join(f"*{lvl}*: {', '.join(ks)}" for lvl, ks in levels.items() if ks) + ".")  # fmt: skip
+    from .campaigns.builtin import TRACKING
+
+    rec, track = ctx.results.get("recommended/pca"), ctx.results.get(f"extension/{TRACKING}")
+    if rec is not None and rec.ok:
+        paper = PAPER_TABLE_I["PCA"]["IAE_h"]
+        text = (f"**Largest gap to the paper**: altitude tracking; on the paper's case `{RECOMMENDED}` has IAE_h "
+                f"{_round(rec.metrics['IAE_h'])} ft s against the paper's {paper:.4g} "
+                f"({rec.metrics['IAE_h'] / paper:.0f}x)")  # fmt: skip
+        if track is not None and track.ok:
+            text += (f"; `{TRACKING}` (tracking mechanisms beyond the paper) reaches {_round(track.metrics['IAE_h'])} "
+                     f"({track.metrics['IAE_h'] / paper:.1f}x) but passes {_passed(ctx, TRACKING)[0]} of "
+                     f"{len(ctx.cases)} cases")  # fmt: skip
+        items.append(text + ".")
+    items.append(f"**Where the rest is**: Table I in `table1.csv`; the figures under [Figures](#figures); every "
+                 f"campaign's table and every single run in [the appendix]({APPENDIX}.md).")
+    doc.bullets(items)
+    doc.heading("Contents")
+    doc.contents(3, [f"[Appendix: every campaign and every single run]({APPENDIX}.md)"])
 
 
 def _section_verdicts(doc: Document, ctx: ReportContext) -> None:
     """Verdicts: the claim x configuration table, the evidence of each, and how a verdict is decided."""
-    verdicts = ctx.verdicts
+    verdicts, confs = ctx.verdicts, ctx.confs
     doc.heading("Verdicts")
-    doc.table(["claim", *CONFS], [[text, *[verdicts[c][key].level for c in CONFS]] for key, text in CLAIMS])
-    if any((f["controller"] == "pca-guarded").any() for f in ctx.frames.values()):
-        g = verdict_directions({r.case: r.passed.get("pca-guarded", False) for r in ctx.cases},
-                               {r.case: r.text.get("pca-guarded", "") for r in ctx.cases}, "pca-guarded")  # fmt: skip
-        doc.para(f"The title claim with `pca-guarded` (`pca-search` with the sign search's growth test, its rate, the "
-                 f"hold and the command limit, further extensions set by hand; the same rule): **{g.level}**. {g.evidence}.")  # fmt: skip
+    doc.para("Three configurations are judged (D24), and the recommended preset by the same rules on the same runs. "
+             "CCB and CUB are stand-ins for the paper's references [43] and [17], which are not available; "
+             "`ccb-repro` and `cub-repro` are tuned with the same budget and objective as PCA, each where its "
+             "assumptions hold ([Baselines](#baselines-tuned-as-well-as-pca)); hfvlab 0.1's, which failed even there, "
+             "are kept as `ccb-repro-v1`, `cub-repro-v1`.")  # fmt: skip
+    doc.table(["claim", *[_conf_head(c) for c in confs]],
+              [[text, *[verdicts[c][key].level for c in confs]] for key, text in CLAIMS])  # fmt: skip
     from .campaigns.builtin import TRACKING
 
     track = ctx.results.get(f"extension/{TRACKING}")
@@ -589,16 +684,14 @@ def _section_verdicts(doc: Document, ctx: ReportContext) -> None:
                                {r.case: r.text.get(TRACKING, "") for r in ctx.cases}, TRACKING)  # fmt: skip
         z = verdict_zero_error(ctx.S[f"extension/{TRACKING}"])
         doc.para(f"With `{TRACKING}` (`pca-guarded` with the tracking mechanisms beyond the paper and searched gains; the "
-                 f"same rules): the title claim **{t.level}**. {t.evidence}. Zero-error tracking **{z.level}**: "
-                 f"{z.evidence}.")  # fmt: skip
+                 f"same rules): zero-error tracking **{z.level}** ({z.evidence}); the title claim **{t.level}** "
+                 f"({sum(r.passed.get(TRACKING, False) for r in ctx.cases)} of {len(ctx.cases)} cases; "
+                 "[every case](#the-unknown-directions-every-case-one-configuration)).")  # fmt: skip
     doc.heading("Evidence", 3)
-    items = []
-    for key, text in CLAIMS:
-        for conf in CONFS:
-            items.append(f"{text} - {conf}: **{verdicts[conf][key].level}**. {verdicts[conf][key].evidence}")
-    doc.bullets(items)
+    doc.bullets([(f"**{SHORT[key]}**", [f"{conf}: **{verdicts[conf][key].level}**. {verdicts[conf][key].evidence}"
+                                        for conf in confs]) for key, _ in CLAIMS])  # fmt: skip
     doc.heading("How a verdict is decided", 3)
-    doc.bullets([f"{text}: {VERDICT_RULES[key]}" for key, text in CLAIMS])
+    doc.bullets([f"{SHORT[key]}: {VERDICT_RULES[key]}" for key, _ in CLAIMS])
 
 
 def _section_directions(doc: Document, ctx: ReportContext) -> None:
@@ -1065,7 +1158,7 @@ def _section_robustness(doc: Document, ctx: ReportContext) -> None:
 
 
 def _section_what_ran(doc: Document, ctx: ReportContext) -> None:
-    """What ran: version, model, trim, timings, and the table of the single runs."""
+    """What ran: version, model, trim, timings, and where the tables of the single runs and campaigns are."""
     results, specs, timings = ctx.results, ctx.specs, ctx.timings
     doc.heading("What ran")
     first = results["printed/pca"].meta
@@ -1079,11 +1172,26 @@ def _section_what_ran(doc: Document, ctx: ReportContext) -> None:
         f"{timings['campaigns_s']:.1f} s ({int(timings.get('flights_copied', 0))} flights that two plans share flown "
         "once and copied)",
         *([str(timings["record_note"])] if timings.get("record_note") else []),
+        f"every single run, its scenario, controller and how it ended: [the appendix]({APPENDIX}.md#every-single-run); "
+        f"every campaign, what it flew and its success per pattern: [the appendix]({APPENDIX}.md#every-campaign)",
     ])  # fmt: skip
+
+
+def _appendix_intro(doc: Document, ctx: ReportContext) -> None:
+    """What the appendix holds, a link back to the report, and its contents."""
+    doc.para("The tables behind [the report](report.md) that a reader looks up rather than reads: every single run "
+             "of the reproduction and every campaign, in the order flown.")  # fmt: skip
+    doc.contents(2)
+
+
+def _appendix_runs(doc: Document, ctx: ReportContext) -> None:
+    """Every single run: its scenario, controller and how it ended."""
+    results = ctx.results
+    doc.heading("Every single run")
     doc.table(["run", "scenario", "controller", "status", "flown [s]", "wall [s]", "failure"],
               [[s.key, s.scenario.id, s.controller.name, results[s.key].status.name, results[s.key].t_end_s,
                 results[s.key].meta.get("wall_time_s", math.nan),
-                _msg(results[s.key])[:110]] for s in specs])  # fmt: skip
+                _msg(results[s.key])[:110]] for s in ctx.specs])  # fmt: skip
 
 
 def _section_table1(doc: Document, ctx: ReportContext) -> None:
@@ -1164,8 +1272,8 @@ def _campaign(doc: Document, pid: str, conf: str, plan: Any, store: Any, df: pd.
 
 
 def _section_campaigns(doc: Document, ctx: ReportContext) -> None:
-    """Every campaign flown, in the order flown."""
-    doc.heading("Campaigns")
+    """Every campaign flown, in the order flown (in the appendix)."""
+    doc.heading("Every campaign")
     for pid, (conf, plan, store) in ctx.campaigns.items():
         _campaign(doc, pid, conf, plan, store, ctx.frames[pid])
 
@@ -1176,11 +1284,13 @@ def _section_differences(doc: Document, ctx: ReportContext) -> None:
     doc.bullets(_differences(ctx.results, ctx.S))
 
 
-SECTIONS = (_section_intro, _section_verdicts, _section_directions, _section_ablation, _section_elevator,
-            _section_deviations, _section_pareto, _section_baselines, _section_floor, _section_tracking, _section_checks,
-            _section_robustness,
-            _section_what_ran,
-            _section_table1, _section_figures, _section_numerics, _section_campaigns, _section_differences)  # fmt: skip
+SECTIONS = (_section_summary, _section_verdicts, _section_table1, _section_differences, _section_directions,
+            _section_ablation, _section_elevator, _section_deviations, _section_pareto, _section_baselines,
+            _section_floor, _section_tracking, _section_checks, _section_robustness, _section_figures,
+            _section_numerics, _section_what_ran)  # fmt: skip
+"""The sections of ``report.md``, in order: the summary and the verdicts first, the measurements behind them after."""
+APPENDIX_SECTIONS = (_appendix_intro, _appendix_runs, _section_campaigns)
+"""The sections of the appendix (``report-appendix.md``)."""
 
 
 def _long_without(df: Any, base: str) -> str:
