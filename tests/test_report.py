@@ -28,12 +28,13 @@ EFFORT = {"MACA_Phi": 0.4, "MACA_Phi_rate": 0.01, "MACA_de_deg": 12.0, "MACA_de_
 
 
 def run(label="pca", status="OK", t_end=400.0, early=(1.0, 10.0), late=(0.01, 0.5), settle=None, margin=0.1,
-        metrics=None):  # fmt: skip
+        metrics=None, rates=None):  # fmt: skip
     return RunSummary(label=label, status=status, t_end_s=t_end, horizon_s=400.0,
                       failure="" if status == "OK" else f"{label} failed", worst_margin=margin,
                       tail_early={"V": early[0], "h": early[1]}, tail_late={"V": late[0], "h": late[1]},
                       settle=settle if settle is not None else {"omega": 0.0, "Psi": 0.01, "W": 0.0, "Ups": 0.0},
-                      peak_abs_omega=0.7, metrics=metrics or dict(EFFORT))  # fmt: skip
+                      peak_abs_omega=0.7, metrics=metrics or dict(EFFORT),
+                      rates=rates if rates is not None else {"MACA_Phi_rate_w": 0.01, "MACA_de_rate_deg_w": 0.1})  # fmt: skip
 
 
 def test_zero_error_verdicts():
@@ -72,24 +73,33 @@ def test_cub_effort_fig7_and_sign_verdicts():
     v = verdict_cub_fails(cub_fail, run(), cub_unfaulted=run("cub unfaulted", status="DIVERGED", t_end=3.2))
     assert v.level == PARTLY and "unfaulted vehicle too" in v.evidence
     assert verdict_cub_fails(cub_fail, run(), cub_unfaulted=run("cub unfaulted")).level == REPRODUCED
+    # on the paper's scenario: Table I's amplitudes, and the rates of the inputs' 0.1 s means in place of the rates
+    half = {"MACA_Phi_rate_w": 0.005, "MACA_de_rate_deg_w": 0.05}
     less = {k: v * 0.5 for k, v in EFFORT.items()}
-    assert verdict_effort(run(metrics=less), run("ccb")).level == REPRODUCED
+    assert verdict_effort(run(metrics=less, rates=half), run("ccb")).level == REPRODUCED
+    # Table I's own rates lower, the step-independent ones not: the rates are not counted as lower
+    assert verdict_effort(run(metrics=less), run("ccb")).level == PARTLY
     mixed = dict(less, MACA_Phi=1.0)
-    assert verdict_effort(run(metrics=mixed), run("ccb")).level == PARTLY
+    assert verdict_effort(run(metrics=mixed, rates=half), run("ccb")).level == PARTLY
     assert verdict_effort(run(), run("ccb", status="NUSSBAUM_OVERFLOW", t_end=1.5)).level == NOT_REPRODUCED
     more = {k: v * 2 for k, v in EFFORT.items()}
-    assert verdict_effort(run(metrics=more), run("ccb")).level == NOT_REPRODUCED
-    # no common flight on the paper's scenario: the suite's common flights decide, by their median ratios
+    assert verdict_effort(run(metrics=more, rates={k: 2 * v for k, v in half.items()}), run("ccb")).level == \
+        NOT_REPRODUCED
+    # no common flight on the paper's scenario: the suite's common flights decide, by their median ratios, the rates
+    # only where shown converged in the step
     ccb_fail = run("ccb", status="NUSSBAUM_OVERFLOW", t_end=1.5)
-    below = {"common": 6, "median": {k: 0.5 for k in EFFORT}}
+    conv = {"MACA_Phi_rate": 0.5, "MACA_de_rate_deg": 0.5}
+    below = {"common": 6, "median": {k: 0.5 for k in EFFORT}, "converged": conv}
     assert verdict_effort(run(), ccb_fail, below).level == REPRODUCED
-    assert verdict_effort(run(), ccb_fail, {"common": 6, "median": dict(below["median"], MACA_Phi=2.0)}).level == PARTLY
+    assert verdict_effort(run(), ccb_fail, dict(below, converged={})).level == PARTLY  # rates not shown converged
+    assert verdict_effort(run(), ccb_fail, dict(below, median=dict(below["median"], MACA_Phi=2.0))).level == PARTLY
     assert verdict_effort(run(), ccb_fail, {"common": 0, "median": {}}).level == NOT_REPRODUCED
-    # amplitudes at the trim (equal within 1 %, as in the paper's own Table I) and lower rates: less effort
+    # amplitudes at the trim (equal within 1 %, as in the paper's own Table I) and lower converged rates: partly
     trim = {"common": 13, "median": {"MACA_Phi": 1.00004, "MACA_Phi_rate": 0.39, "MACA_de_deg": 0.9999,
-                                     "MACA_de_rate_deg": 0.28}}  # fmt: skip
-    assert verdict_effort(run(), ccb_fail, trim).level == REPRODUCED
-    equal = {"common": 13, "median": {k: 1.005 for k in EFFORT}}
+                                     "MACA_de_rate_deg": 0.28},
+            "converged": {"MACA_Phi_rate": 0.39, "MACA_de_rate_deg": 0.28}}  # fmt: skip
+    assert verdict_effort(run(), ccb_fail, trim).level == PARTLY
+    equal = {"common": 13, "median": {k: 1.005 for k in EFFORT}, "converged": {k: 1.005 for k in conv}}
     assert verdict_effort(run(), ccb_fail, equal).level == NOT_REPRODUCED
     fail = run("case1", status="CONSTRAINT_VIOLATED", t_end=0.04)
     assert verdict_fig7(run("case1"), run("case2")).level == REPRODUCED
@@ -223,7 +233,7 @@ def test_reproduce_writes_every_artefact(tmp_path, capsys, monkeypatch):
     out = tmp_path / "r"
     assert main(["reproduce", "--horizon", f"{HORIZON:g}", "--mc-samples", str(MC), "--out", str(out)]) == 0
     cap = capsys.readouterr()
-    assert "verdicts (as printed, reproduction, extension" in cap.out and "| Zero-error tracking" in cap.out
+    assert "verdicts (as printed, reproduction, extension, recommended):" in cap.out and "| Zero-error tracking" in cap.out
     assert "campaigns, as printed: failed_runs counts" in cap.err and "compiling" not in cap.out
     for name in ("fig4", "fig5", "fig6", "fig7", "failures", "fig4_as_printed", "fig7_as_printed", "fig5_extension",
                  "fig7_extension", "directions_pareto", "directions_windows", "search_histories"):  # fmt: skip

@@ -810,7 +810,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     text = paths["report.md"].read_text()
     if "## Verdicts" in text:  # the verdicts, as the report gives them (its section "How a verdict is decided")
         table = text.split("## Verdicts", 1)[1].split("\n#", 1)[0].strip()
-        print("\nverdicts (as printed, reproduction, extension):\n" + table + "\n")
+        print("\nverdicts (as printed, reproduction, extension, recommended):\n" + table + "\n")
     print(f"open {paths['report.html']} (self-contained) or read {paths['report.md']}")
     return 0
 
