@@ -5,7 +5,7 @@ step-independent ones (:func:`hfvlab.metrics.rate_indices`), per flight.
 
 The flights: every (fault pattern, manoeuvre) of the manoeuvre suite that a PCA preset (``pca-repro``,
 ``pca-search``, from ``manoeuvres-v1``) and ``ccb-repro`` (from ``baselines-v1``) both flew to the horizon inside
-the boxes, as the committed tables of those campaigns record (:func:`hfvlab.baselines_report.effort_ratios`).
+the boxes, as the committed tables of those campaigns record (:func:`hfvlab.reproduction.baselines.effort_ratios`).
 Each is flown with the campaign's own scenario (its draw, pattern, manoeuvre and stop rule) at
 
 - ``auto``: DOPRI5 at tolerance 1e-9, the campaigns' integration (its indices must equal the committed row's);
@@ -45,9 +45,9 @@ TABLE_MACA = ("MACA_Phi", "MACA_de_deg", "MACA_Phi_rate", "MACA_de_rate_deg")
 
 def common_flights() -> list[tuple[str, str, int, str]]:
     """``(campaign, controller, sample, pattern)`` of every flight the effort verdict compares."""
-    from hfvlab import baselines_report as bl
     from hfvlab.campaigns.plan import load_plan
-    from hfvlab.reproduction_record import record_file
+    from hfvlab.reproduction import baselines as bl
+    from hfvlab.reproduction.record import record_file
 
     frames = {pid: pd.read_parquet(record_file(load_plan(pid))) for pid, _ in PAIRS}
     suite = pd.concat(frames.values(), ignore_index=True)
@@ -90,8 +90,8 @@ def spread(table: pd.DataFrame, key: str) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from hfvlab.baselines_report import RATES_TABLE
     from hfvlab.files import atomic_write
+    from hfvlab.reproduction.baselines import RATES_TABLE
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=RATES_TABLE)

@@ -85,7 +85,7 @@ def _rows():
 
 
 def test_price_rows_compare_only_whole_flights():
-    from hfvlab.baselines_report import price_rows
+    from hfvlab.reproduction.baselines import price_rows
 
     rows = {(r[0], r[1]): r for r in price_rows(_rows(), ["pca-repro"])}
     assert rows[("Phi+ de+", "pca-repro")][4] == "30 (3x)"  # IAE_h 30 against known-direction CUB's 10
@@ -93,13 +93,13 @@ def test_price_rows_compare_only_whole_flights():
 
 
 def test_uncovered_lists_what_pca_flies_and_known_direction_cub_does_not():
-    from hfvlab.baselines_report import uncovered
+    from hfvlab.reproduction.baselines import uncovered
 
     assert uncovered(_rows(), "pca-repro") == ["Phi+ de+ hold"]
 
 
 def test_effort_ratios_use_the_flights_both_flew():
-    from hfvlab.baselines_report import effort_ratios
+    from hfvlab.reproduction.baselines import effort_ratios
 
     r = effort_ratios(_rows(), "pca-repro", "ccb-repro")
     assert r["common"] == 1 and r["median"]["MACA_Phi"] == pytest.approx(0.5) and r["median"]["MACA_de_deg"] == 2.0

@@ -354,7 +354,7 @@ def test_campaign_list_counts_the_runs_the_committed_tables_hold(capsys):
     import re
 
     from hfvlab.campaigns.plan import load_plan
-    from hfvlab.reproduction_record import RECORD_DIR, record_file
+    from hfvlab.reproduction.record import RECORD_DIR, record_file
 
     assert main(["campaign", "list"]) == 0
     listed = {m[1]: (int(m[2]), int(m[3])) for m in re.finditer(r"^(\S+)\s+(\d+) samples\s+(\d+) runs", capsys.readouterr().out,

@@ -19,8 +19,8 @@ import pytest
 from hfvlab.campaigns.builtin import deviations, reverted
 from hfvlab.campaigns.plan import CampaignPlan, _apply, scenario_with
 from hfvlab.control.presets import preset
-from hfvlab.directions_report import ablation_table, choose_point, late_growth, split_case
 from hfvlab.errors import InputError
+from hfvlab.reproduction.directions import ablation_table, choose_point, late_growth, split_case
 from hfvlab.scenarios import scenario
 from hfvlab.sim.closed_loop import ReadableClosedLoop
 from hfvlab.sim.setup import build
@@ -305,7 +305,7 @@ def _mc_rows(controller, outcomes):
 
 
 def test_the_monte_carlo_case_counts_feasible_draws_per_pattern():
-    from hfvlab.directions_report import MC_REQUIRED, _monte_carlo_row
+    from hfvlab.reproduction.directions import MC_REQUIRED, _monte_carlo_row
 
     pats = ("Phi+ de+", "Phi+ de-", "Phi- de+", "Phi- de-")
     ok20 = [(k, True, True) for k in range(20)]
@@ -321,7 +321,7 @@ def test_the_monte_carlo_case_counts_feasible_draws_per_pattern():
     d = pd.DataFrame(_mc_rows("d", {pats[0]: ok20, pats[1]: ok20, pats[2]: ok20, pats[3]: one_short}))
     short = _monte_carlo_row(d, ["d"], "")
     assert not short.passed["d"] and short.text["d"] == "worst pattern 94.7 % (78/79)"
-    from hfvlab.directions_report import percent
+    from hfvlab.reproduction.directions import percent
 
     assert percent(189 / 199) == "94.9 %" and percent(0.96) == "96 %" and percent(0.95) == "95 %"
     three = df[~((df["controller"] == "a") & (df["pattern"] == pats[3]))]
@@ -329,7 +329,7 @@ def test_the_monte_carlo_case_counts_feasible_draws_per_pattern():
 
 
 def test_the_monte_carlo_pattern_table_aligns_its_columns():
-    from hfvlab.directions_report import monte_carlo_patterns
+    from hfvlab.reproduction.directions import monte_carlo_patterns
 
     a = pd.DataFrame(_mc_rows("a", {"P1": [(1, True, True), (2, True, False)], "P2": [(3, True, True)],
                                     "P3": [(4, False, False)]}))  # fmt: skip
@@ -497,8 +497,8 @@ def test_param_value_reads_every_kind_of_searched_key():
 
 def test_a_preset_outside_its_history_is_refused(tmp_path, monkeypatch):
     """verify_search compares a preset with its own row; a preset that is no row of the history is an error."""
-    from hfvlab import reproduce
     from hfvlab.control.presets import preset
+    from hfvlab.reproduction import reproduce
 
     monkeypatch.setattr(reproduce, "preset", lambda name: _apply(preset("pca-search"), {"gains.h.kappa": 0.2}, "test"))
     with pytest.raises(ValueError, match="none of the configurations"):
@@ -508,7 +508,7 @@ def test_a_preset_outside_its_history_is_refused(tmp_path, monkeypatch):
 @pytest.mark.slow
 def test_pca_repro_reproduces_its_search_history(tmp_path):
     """pca-repro's row of the committed history of the search that chose it, flown again (68 runs)."""
-    from hfvlab.reproduce import verify_search
+    from hfvlab.reproduction.reproduce import verify_search
 
     check = verify_search("pca-repro", tmp_path, serial=True)
     assert check.runs == 68 and check.rank == 1 and check.verified, check
@@ -518,7 +518,7 @@ def test_pca_repro_reproduces_its_search_history(tmp_path):
 @pytest.mark.parametrize(("name", "runs", "flown"), [("cub-known", 8, 8), ("ccb-repro", 12, 3)])
 def test_the_tuned_baselines_reproduce_their_search_histories(tmp_path, name, runs, flown):
     """The baselines' rank-1 rows of their committed histories, flown again."""
-    from hfvlab.reproduce import verify_search
+    from hfvlab.reproduction.reproduce import verify_search
 
     check = verify_search(name, tmp_path, serial=True)
     assert (check.runs, check.flown, check.rank) == (runs, flown, 1) and check.verified, check

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from hfvlab.metrics import RATE_WINDOW_S, rate_indices, window_means, windowed_rate
-from hfvlab.report import NOT_REPRODUCED, PARTLY, REPRODUCED, RunSummary, effort_rule, verdict_effort
+from hfvlab.reproduction.verdicts import NOT_REPRODUCED, PARTLY, REPRODUCED, RunSummary, effort_rule, verdict_effort
 
 
 def _tv(t: np.ndarray, u: np.ndarray) -> float:
@@ -129,9 +129,9 @@ def test_the_committed_rates_table_is_its_flights():
     import importlib.util
     from pathlib import Path
 
-    from hfvlab.baselines_report import load_rates
     from hfvlab.campaigns.plan import load_plan
-    from hfvlab.reproduction_record import record_file
+    from hfvlab.reproduction.baselines import load_rates
+    from hfvlab.reproduction.record import record_file
 
     path = Path(__file__).resolve().parents[1] / "benchmarks" / "effort_rates.py"
     spec = importlib.util.spec_from_file_location("effort_rates", path)
@@ -242,7 +242,7 @@ def _rates_table(rows: pd.DataFrame, wobble: dict[str, float], rk4: float = 0.0)
 
 
 def test_effort_ratios_keep_the_rates_converged_in_the_step():
-    from hfvlab.baselines_report import effort_ratios
+    from hfvlab.reproduction.baselines import effort_ratios
 
     rows = _suite_rows()
     r = effort_ratios(rows, "pca", "ccb", rates=_rates_table(rows, {}, rk4=0.4))
@@ -266,9 +266,9 @@ def test_effort_ratios_keep_the_rates_converged_in_the_step():
 def test_effort_verdict_on_the_committed_suite():
     """The committed campaigns and flights table: the amplitudes are equal within 1 % (the trim each manoeuvre
     needs), both rates are converged (within 0.5 %) on every flight both flew and lower for PCA: partly."""
-    from hfvlab import baselines_report as bl
     from hfvlab.campaigns.plan import load_plan
-    from hfvlab.reproduction_record import record_file
+    from hfvlab.reproduction import baselines as bl
+    from hfvlab.reproduction.record import record_file
 
     suite = pd.concat([pd.read_parquet(record_file(load_plan(p))) for p in ("manoeuvres-v1", "baselines-v1")],
                       ignore_index=True)  # fmt: skip

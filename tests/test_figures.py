@@ -19,7 +19,6 @@ import pytest
 from matplotlib.colors import to_rgba
 from matplotlib.text import Text
 
-from hfvlab.directions_report import plot_pareto, plot_windows
 from hfvlab.plotting.campaigns import plot_index_distributions
 from hfvlab.plotting.figures import (
     flips,
@@ -35,6 +34,7 @@ from hfvlab.plotting.figures import (
 from hfvlab.plotting.layout import data_segments, place_inset, place_legend
 from hfvlab.plotting.style import DEG, close, new_figure, save
 from hfvlab.plotting.work_precision import plot_work_precision
+from hfvlab.reproduction.directions import plot_pareto, plot_windows
 from hfvlab.sim.simulate import simulate
 
 PI = f"{Path(__file__).parent.parent / 'examples' / 'pi_baseline.py'}:PIBaseline"
@@ -226,7 +226,7 @@ def _windows_rows():
 
 
 def _pareto_points():
-    """Points of an altitude-gain sweep (the columns of directions_report.pareto_points): one preset that flies every
+    """Points of an altitude-gain sweep (the columns of hfvlab.reproduction.directions.pareto_points): one preset that flies every
     run at each scale, one that fails some."""
     rows = []
     for base, iae, margin, full in (("pca-search", 2e4, 0.005, True), ("pca-repro", 2e3, 0.025, False)):

@@ -25,7 +25,7 @@ def test_a_failed_write_leaves_the_previous_file_and_no_temporary(tmp_path):
 def test_report_figures_and_tables_go_through_the_atomic_writer(tmp_path, monkeypatch):
     import hfvlab.files as files
     from hfvlab.document import Document
-    from hfvlab.report import write_table1
+    from hfvlab.reproduction.verdicts import write_table1
 
     seen = []
     real = files.os.replace

@@ -448,7 +448,7 @@ REPRODUCE = ["--horizon", "0.05", "--mc-samples", "1", "--serial", "--no-progres
 
 def _cached_run(out: Path, k: int) -> None:
     """A run of the reproduction recorded before, in its cache folder (``reproduce`` loads it rather than flying)."""
-    from hfvlab.reproduce import _folder, reproduction_runs
+    from hfvlab.reproduction.reproduce import _folder, reproduction_runs
     from hfvlab.sim.simulate import simulate
 
     spec = reproduction_runs(0.05)[k]
@@ -469,7 +469,7 @@ def test_reproduce_on_a_full_disk_flies_nothing_and_keeps_its_cached_runs(tmp_pa
 
 def test_reproduce_when_the_disk_fills_up_later_leaves_no_half_run(tmp_path, capsys, limited):
     from hfvlab.files import PROBE_BYTES
-    from hfvlab.reproduce import reproduction_runs
+    from hfvlab.reproduction.reproduce import reproduction_runs
     from hfvlab.sim.simulate import simulate
 
     # the limit takes the first run's result.npz and the test write, not its result.json
@@ -491,7 +491,7 @@ def test_robustness_run_on_a_full_disk_flies_nothing_and_keeps_its_evaluations(t
     (out / "evals").mkdir(parents=True)
     (out / "evals" / "0123456789abcdef.parquet").write_bytes(b"an evaluation recorded before")
     before = _files(out)
-    flights = _no_flights(monkeypatch, "hfvlab.robustness", "_one")
+    flights = _no_flights(monkeypatch, "hfvlab.studies.robustness", "_one")
     with limited(0):
         _one_line(capsys, ["robustness", "run", "--out", str(out), "--serial", "--no-progress", "--controllers",
                            "pca-repro", "--axes", "delay"], str(out), "File too large", "before any work")  # fmt: skip

@@ -70,7 +70,7 @@ def world(tmp_path_factory):
     search = 'id = "tiny-search"\nscenario = "paper-repro-v1"\nsamples = 1\nhorizon_s = 1.0\n[search]\n' \
              'base = "pca-repro"\ninitial = 1\nrefine = 0\n[search.parameters."gains.Q.kappa"]\nlow = 1.0\n' \
              "high = 10.0\n"  # fmt: skip
-    from hfvlab.robustness import DATA_DIR
+    from hfvlab.studies.robustness import DATA_DIR
 
     shutil.copytree(DATA_DIR, root / "study")
     (root / "ex").mkdir()

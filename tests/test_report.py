@@ -8,7 +8,7 @@ import re
 
 import pytest
 
-from hfvlab.report import (
+from hfvlab.reproduction.verdicts import (
     NOT_REPRODUCED,
     PAPER_TABLE_I,
     PARTLY,
@@ -186,7 +186,7 @@ def _expected_levels(fly, fault_free):
     """The verdicts of the claims that follow from whole flights, by the rules the report states, from flights made
     here (not the report's): per configuration, the PCA preset's Section V run, its Fig. 7 cases, and CUB on the
     faulted and the unfaulted vehicle."""
-    from hfvlab.report import ZERO_ERROR_PARTLY, ZERO_ERROR_TARGET
+    from hfvlab.reproduction.verdicts import ZERO_ERROR_PARTLY, ZERO_ERROR_TARGET
 
     out = {}
     for conf, (sc, case1, case2, pca, cub) in {
@@ -221,11 +221,11 @@ def test_reproduce_writes_every_artefact(tmp_path, capsys, monkeypatch):
     per-campaign sections are in the appendix; a second call flies nothing."""
     import json
 
-    import hfvlab.reproduction_report as rr
+    import hfvlab.reproduction.report as rr
     from hfvlab.cli import main
     from hfvlab.control.presets import RECOMMENDED, preset
     from hfvlab.metrics import METRIC_KEYS
-    from hfvlab.reproduce import CAMPAIGNS, Flying, _plan
+    from hfvlab.reproduction.reproduce import CAMPAIGNS, Flying, _plan
     from hfvlab.scenarios.registry import scenario
     from hfvlab.scenarios.scenario import Faults
     from hfvlab.sim.simulate import simulate
@@ -374,7 +374,7 @@ def test_reproduce_writes_every_artefact(tmp_path, capsys, monkeypatch):
         assert section in md
 
     # ---- a second call reuses every run and campaign (its report is not written again here)
-    from hfvlab.reproduce import reproduce
+    from hfvlab.reproduction.reproduce import reproduce
 
     monkeypatch.setattr(rr, "write_reproduction", lambda *a, **k: {})
     reproduce(out, horizon=HORIZON, mc_samples=MC, progress=False, serial=True)  # (no cluster to start for it)
@@ -389,9 +389,9 @@ def test_a_committed_table_is_reverified_on_a_seeded_sample_and_refused_when_a_c
     the column named."""
     import pandas as pd
 
-    import hfvlab.reproduction_record as rr
-    from hfvlab.reproduce import Flying, _plan, _recheck
-    from hfvlab.reproduction_record import Recorded, check_sample, write_record
+    import hfvlab.reproduction.record as rr
+    from hfvlab.reproduction.record import Recorded, check_sample, write_record
+    from hfvlab.reproduction.reproduce import Flying, _plan, _recheck
 
     monkeypatch.setattr(rr, "RECORD_DIR", tmp_path / "record")
     plan = _plan("directions-v1", 1.0, None)
@@ -423,9 +423,9 @@ def test_a_committed_table_is_reverified_on_a_seeded_sample_and_refused_when_a_c
 
 def test_a_plan_without_a_committed_table_for_its_fingerprint_is_not_rechecked(tmp_path, monkeypatch):
     """A table written for the 1 s plan does not stand for the 2 s one: its fingerprint names another file."""
-    import hfvlab.reproduction_record as rr
-    from hfvlab.reproduce import Flying, _plan, _recheck
-    from hfvlab.reproduction_record import write_record
+    import hfvlab.reproduction.record as rr
+    from hfvlab.reproduction.record import write_record
+    from hfvlab.reproduction.reproduce import Flying, _plan, _recheck
 
     monkeypatch.setattr(rr, "RECORD_DIR", tmp_path / "record")
     short = _plan("directions-v1", 1.0, None)
@@ -444,7 +444,7 @@ def test_the_check_sample_covers_every_controller_and_spreads_its_strata(plan_id
     from collections import Counter
 
     from hfvlab.campaigns.plan import load_plan
-    from hfvlab.reproduction_record import CHECK_SHARE, check_sample, strata
+    from hfvlab.reproduction.record import CHECK_SHARE, check_sample, strata
 
     plan = load_plan(plan_id)
     names = [c.name for c in plan.controllers]
@@ -471,8 +471,8 @@ def test_every_plan_reproduce_flies_has_its_committed_table():
     run flies it whole), with one row per (sample, controller)."""
     import pandas as pd
 
-    from hfvlab.reproduce import CAMPAIGNS, SEARCHED, _plan, search_plan
-    from hfvlab.reproduction_record import record_file
+    from hfvlab.reproduction.record import record_file
+    from hfvlab.reproduction.reproduce import CAMPAIGNS, SEARCHED, _plan, search_plan
 
     plans = [_plan(pid, None, None) for ids in CAMPAIGNS.values() for pid in ids]
     for plan in plans + [search_plan(name)[0] for name in SEARCHED]:
@@ -487,8 +487,8 @@ def test_every_plan_reproduce_flies_has_its_committed_table():
 def test_a_committed_table_holds_for_the_code_on_its_check_sample(plan_id, tmp_path):
     """The committed table of a plan equals a new flight of its check sample, column by column: what reproduce
     reads for it is what the code flies."""
-    from hfvlab.reproduce import Flying, _plan, _recheck
-    from hfvlab.reproduction_record import Recorded
+    from hfvlab.reproduction.record import Recorded
+    from hfvlab.reproduction.reproduce import Flying, _plan, _recheck
 
     plan = _plan(plan_id, None, None)
     got = _recheck({plan_id: plan}, Flying(tmp_path, serial=True), None)[plan_id]
@@ -498,9 +498,9 @@ def test_a_committed_table_holds_for_the_code_on_its_check_sample(plan_id, tmp_p
 def test_an_unreadable_committed_table_is_said_and_its_plan_flown_whole(tmp_path, monkeypatch, capsys):
     """Garbage bytes in place of a committed table: one line naming the file, and no table stands for the plan (it is
     flown whole), never a traceback."""
-    import hfvlab.reproduction_record as rr
-    from hfvlab.reproduce import Flying, _plan, _recheck
-    from hfvlab.reproduction_record import record_file
+    import hfvlab.reproduction.record as rr
+    from hfvlab.reproduction.record import record_file
+    from hfvlab.reproduction.reproduce import Flying, _plan, _recheck
 
     monkeypatch.setattr(rr, "RECORD_DIR", tmp_path / "record")
     plan = _plan("directions-v1", 1.0, None)
@@ -520,7 +520,7 @@ def test_each_caption_is_written_once_in_the_report(tmp_path):
     from types import SimpleNamespace
 
     from hfvlab.document import Document
-    from hfvlab.reproduction_report import _section_figures
+    from hfvlab.reproduction.report import _section_figures
 
     caps = {"fig4": "Fig. 4: (b) Ṽ and (d) h̃ ... the first 2 s stretched (shaded)",
             "fig6": "Fig. 6: faded with a dashed edge, and † after its name, ours from a run that did not",
@@ -545,7 +545,7 @@ def test_the_fig6_caption_says_what_each_fill_draws():
     solid, only the paper's bars are hatched; the caption says exactly that and names how each run ended."""
     from hfvlab.plotting.figures import plot_indices
     from hfvlab.plotting.style import close
-    from hfvlab.reproduction_report import _fig6_caption
+    from hfvlab.reproduction.report import _fig6_caption
 
     ours = {"pca-repro": dict(PAPER_TABLE_I["PCA"]), "cub-repro": dict(PAPER_TABLE_I["CUB"], MACA_Phi_rate=0.0)}
     ended = {"cub-repro": "DIVERGED at 1.01 s"}
@@ -574,7 +574,7 @@ def test_the_captions_speak_of_the_stretched_start_and_the_markers_only_when_dra
 
     import numpy as np
 
-    from hfvlab.reproduction_report import _markers, _stretched
+    from hfvlab.reproduction.report import _markers, _stretched
 
     def res(t_end, ok=True, left=False):
         return SimpleNamespace(t=np.linspace(0.0, t_end, 5), t_end_s=t_end, ok=ok, meta={"horizon_s": 400.0},

@@ -19,7 +19,6 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hfvlab import robustness
 from hfvlab.campaigns.plan import CampaignPlan
 from hfvlab.campaigns.run import run_campaign
 from hfvlab.cli import main
@@ -31,6 +30,7 @@ from hfvlab.scenarios.scenario import ActuatorLimits, Faults, Uncertainty
 from hfvlab.sim import hardware
 from hfvlab.sim.setup import build
 from hfvlab.sim.simulate import simulate
+from hfvlab.studies import robustness
 
 
 class _Command(ControllerPlugin):

@@ -227,7 +227,7 @@ def test_out_is_checked_before_any_work(tmp_path, capsys, monkeypatch, argv):
     """A --out that names a file is one line and exit 2, before anything is flown (nothing is lost after a flight)."""
     import hfvlab.campaigns.run as run_mod
     import hfvlab.campaigns.search as search_mod
-    import hfvlab.reproduce as repro_mod
+    import hfvlab.reproduction.reproduce as repro_mod
     import hfvlab.sim.simulate as sim_mod
 
     def boom(*a, **k):

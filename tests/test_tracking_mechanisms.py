@@ -244,8 +244,7 @@ def test_the_iae_weight_adds_the_mean_iae_of_the_runs_that_flew_and_zero_changes
 def test_the_targets_are_judged_against_the_paper_or_twice_the_floor_where_the_floor_cannot_reach_the_paper():
     import pandas as pd
 
-    from hfvlab import tracking_report as tr
-
+    from hfvlab.reproduction import tracking as tr
     case = tr.PAPER_CASE
     floor = pd.DataFrame([{"controller": "floor-known", "pattern": case, "ok": True, "IAE_h": 5.0, "RMSE_h": 0.08,
                            "IAE_V": 1.6, "tail_rms_h": 1e-4}])  # fmt: skip

@@ -716,8 +716,8 @@ def _register_campaigns(sub: Any) -> None:
 def _cmd_robustness_run(args: argparse.Namespace) -> int:
     from .control.plugin import check_plugin
     from .control.presets import resolve_controller
-    from .robustness import AXES, CONTROLLERS, SCENARIO, check_axes, margins_table, run_study, verdict
     from .scenarios.registry import resolve_scenario
+    from .studies.robustness import AXES, CONTROLLERS, SCENARIO, check_axes, margins_table, run_study, verdict
 
     axes = check_axes(args.axes or list(AXES))  # before the output folder is made
     controllers = args.controllers or CONTROLLERS
@@ -741,7 +741,7 @@ def _cmd_robustness_show(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from .errors import InputError
-    from .robustness import DATA_DIR, load_study, margins_table, verdict
+    from .studies.robustness import DATA_DIR, load_study, margins_table, verdict
     from .validation import check_regular, shown_path
 
     folder = Path(DATA_DIR if args.dir is None else args.dir)
@@ -794,7 +794,7 @@ def _register_robustness(sub: Any) -> None:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from . import validation as v
     from .campaigns.plan import MAX_SAMPLES
-    from .reproduce import reproduce
+    from .reproduction.reproduce import reproduce
     from .scenarios.scenario import MAX_HORIZON_S
 
     if args.horizon is not None:  # checked before the folder is made (a flight refuses a horizon above its cap)

@@ -117,7 +117,7 @@ def feasibility_key(sc: Any) -> str:
 class FlightCache:
     """Flights and feasibility checks already made, by content address, for the campaigns of one process.
 
-    :func:`hfvlab.reproduce.reproduce` flies many plans that share flights (the manoeuvre suite at scale 1 of the
+    :func:`hfvlab.reproduction.reproduce.reproduce` flies many plans that share flights (the manoeuvre suite at scale 1 of the
     altitude sweep, the omega(0) grid's +-0.05 rows, the ablations' unchanged base rows) and draws (two plans on
     one root seed). The client keeps what each finished part holds and sends a chunk the rows it already knows;
     the worker copies them instead of flying (no shared filesystem needed). A row taken from the cache says so

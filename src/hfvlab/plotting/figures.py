@@ -650,7 +650,7 @@ def plot_indices(ours: Mapping[str, Mapping[str, float]], paper: Mapping[str, Ma
     ours : mapping of str to mapping of str to float
         Our indices per controller label (non-positive or non-finite values are not drawn).
     paper : mapping of str to mapping of str to float, optional
-        The paper's indices per controller (e.g. :data:`hfvlab.report.PAPER_TABLE_I`).
+        The paper's indices per controller (e.g. :data:`hfvlab.reproduction.verdicts.PAPER_TABLE_I`).
     axes : sequence of 10 matplotlib Axes, optional
         One per index (default: a new figure).
     title : str

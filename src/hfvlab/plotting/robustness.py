@@ -28,10 +28,10 @@ def plot_margins(margins: pd.DataFrame, axes: Mapping[str, Any], suite_size: int
     Parameters
     ----------
     margins : DataFrame
-        From :func:`hfvlab.robustness.run_study` or :func:`hfvlab.robustness.load_study`.
+        From :func:`hfvlab.studies.robustness.run_study` or :func:`hfvlab.studies.robustness.load_study`.
     axes : mapping of str to axis
         The study's axes by name, each with ``ladder``, ``label`` and ``harder_is_higher``
-        (:data:`hfvlab.robustness.AXES`).
+        (:data:`hfvlab.studies.robustness.AXES`).
     suite_size : int
         Runs in the manoeuvre suite (the labels say how many of them each controller flies).
 

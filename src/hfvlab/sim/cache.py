@@ -40,8 +40,7 @@ def source_fingerprint() -> str:
 _CODE_FP: list[str] = []
 
 
-PRESENTATION = ("cli.py", "reproduce.py", "reproduction_report.py", "report.py", "baselines_report.py",
-                "directions_report.py", "tracking_report.py", "document.py", "plotting", "campaigns/report.py")
+PRESENTATION = ("cli.py", "reproduction", "document.py", "plotting", "campaigns/report.py")
 """Modules that only present results (the command line, the report, the figures): a change to them changes no
 flight, so :func:`code_fingerprint` leaves them out and an edited report reuses the flights already made."""
 

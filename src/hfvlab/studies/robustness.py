@@ -36,11 +36,11 @@ from typing import Any
 
 import pandas as pd
 
-from . import __version__
-from .campaigns.builtin import MANOEUVRES
-from .campaigns.plan import CampaignPlan
-from .errors import InputError
-from .files import atomic_write, atomic_write_all, check_writable
+from .. import __version__
+from ..campaigns.builtin import MANOEUVRES
+from ..campaigns.plan import CampaignPlan
+from ..errors import InputError
+from ..files import atomic_write, atomic_write_all, check_writable
 
 __all__ = ["AXES", "CONTROLLERS", "KNOWN_SIGN", "PROPOSED", "UNIT_NOISE", "REFINE", "Axis", "Evaluator", "level_plan",
            "run_study", "check_axes", "margins_table", "verdict", "DATA_DIR", "load_study", "verify_study"]  # fmt: skip
@@ -58,7 +58,7 @@ of the order of a navigation-grade inertial system with air data; not from the p
 NOISE_BANDWIDTH_HZ = 20.0
 REFINE = 3
 """Bisection steps after the ladder (a margin to within a factor 2^(1/8) = 1.09 of a doubling ladder)."""
-DATA_DIR = Path(__file__).parent / "data" / "robustness"
+DATA_DIR = Path(__file__).parent.parent / "data" / "robustness"
 TOLERANCE = 1e-6
 """Integration tolerance of the study's flights (every controller and level alike): a noisy run is resolved
 to the noise's own scale, and a flight's verdict does not need more (on the noisy Section V climb with
@@ -157,7 +157,7 @@ RK4 at the paper's step (D8), which has no step budget, and that flight decides.
 
 
 def _one(plan: CampaignPlan, i: int) -> dict[str, Any]:
-    from .campaigns.run import sample_rows
+    from ..campaigns.run import sample_rows
 
     row = sample_rows(plan, i)[0]
     row["decided_by"] = "dopri5"
@@ -187,7 +187,7 @@ class Evaluator:
 
     def __init__(self, out: Path, serial: bool = False, scheduler: str | None = None,
                  n_workers: int | None = None) -> None:  # fmt: skip
-        from .campaigns.run import DaskExecutor
+        from ..campaigns.run import DaskExecutor
 
         self.cache = out / "evals"
         out.mkdir(parents=True, exist_ok=True)
@@ -281,7 +281,7 @@ def _step_record(controller: str, name: str, phase: str, levels: dict[str, float
 
 def _label(spec: str) -> str:
     """A controller's name (a plug-in spec's is its class's ``name``, e.g. ``pi-known``)."""
-    from .control.presets import resolve_controller
+    from ..control.presets import resolve_controller
 
     return resolve_controller(spec).name
 
@@ -408,7 +408,7 @@ def run_study(out: str | Path, *, controllers: Iterable[str] = CONTROLLERS, axes
     finally:
         ev.close(fast=interrupted)
     hist = pd.DataFrame(history)
-    from .sim.cache import code_fingerprint
+    from ..sim.cache import code_fingerprint
 
     # the evaluations cached under out/evals belong to this code: a change to the simulator needs a new folder
     study = json.dumps({**study_definition(), "package_version": __version__, "code": code_fingerprint()}, indent=1,

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .campaigns.search import margin_fraction
+from ..campaigns.search import margin_fraction
 
 __all__ = ["MC_REQUIRED", "percent", "split_case", "case_table", "late_growth", "ablation_table", "deviation_table",
            "pareto_points", "choose_point", "plot_pareto", "plot_windows", "CaseRow"]  # fmt: skip
@@ -394,8 +394,8 @@ def plot_pareto(points: pd.DataFrame, chosen: dict[str, str | None], paper_iae_h
     -------
     matplotlib.figure.Figure
     """
-    from .plotting.layout import label_points, place_legend
-    from .plotting.style import color, new_figure
+    from ..plotting.layout import label_points, place_legend
+    from ..plotting.style import color, new_figure
 
     fig, axes = new_figure(1, 2, width=10.0, height=3.8)
     notes = []
@@ -459,8 +459,8 @@ def plot_windows(df: pd.DataFrame, controllers: list[str]) -> Any:
     -------
     matplotlib.figure.Figure
     """
-    from .plotting.layout import place_legend
-    from .plotting.style import color, new_figure
+    from ..plotting.layout import place_legend
+    from ..plotting.style import color, new_figure
 
     fig, axes = new_figure(2, 2, width=9.0, height=2.6, sharex=True)
     for j, v in enumerate(("disturbed", "undisturbed")):

@@ -1,4 +1,4 @@
-"""Figures, Table I and the report of ``hfvlab reproduce`` (see :mod:`hfvlab.reproduce`)."""
+"""Figures, Table I and the report of ``hfvlab reproduce`` (see :mod:`hfvlab.reproduction.reproduce`)."""
 
 from __future__ import annotations
 
@@ -10,12 +10,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from . import __version__
-from . import baselines_report as bl
-from .campaigns.report import summary_tables
-from .document import Document
-from .metrics import METRIC_KEYS
-from .report import (
+from .. import __version__
+from ..campaigns.report import summary_tables
+from ..document import Document
+from ..metrics import METRIC_KEYS
+from ..sim.result import SimulationResult
+from . import baselines as bl
+from .verdicts import (
     NOT_REPRODUCED,
     PAPER_TABLE_I,
     PARTLY,
@@ -34,7 +35,6 @@ from .report import (
     verdict_zero_error,
     write_table1,
 )
-from .sim.result import SimulationResult
 
 __all__ = ["write_reproduction"]
 
@@ -45,9 +45,9 @@ DIRECTION_PLANS = ("directions-v1", "omega-grid-v1", "signs-design-directions-v1
 
 def _why(results: dict[str, SimulationResult]) -> dict[str, str]:
     """Measurements behind the deviations that no campaign row explains by itself."""
-    from .feasibility import check_feasibility
-    from .plant import Plant, design_gains, load_parameters, trim
-    from .scenarios.registry import scenario
+    from ..feasibility import check_feasibility
+    from ..plant import Plant, design_gains, load_parameters, trim
+    from ..scenarios.registry import scenario
 
     deg = 180.0 / math.pi
     printed = results["printed/pca"]
@@ -71,8 +71,8 @@ def _why(results: dict[str, SimulationResult]) -> dict[str, str]:
 
 def _magnitude_why() -> str:
     """|N_i(0.2)| against |N_i(0.05)| for the channels of pca-search: why the magnitudes are normalised."""
-    from .control.blocks.nussbaum import proposed
-    from .control.presets import preset
+    from ..control.blocks.nussbaum import proposed
+    from ..control.presets import preset
 
     order = preset("pca-search").nussbaum_order
     ratios = ", ".join(f"{abs(proposed(o, 0.2)) / abs(proposed(o, 0.05)):.2g}" for o in order)
@@ -111,7 +111,7 @@ APPENDIX = "report-appendix"
 
 def _conf_head(conf: str) -> str:
     """A verdict column's title: the configuration and the PCA preset it judges."""
-    from .control.presets import RECOMMENDED
+    from ..control.presets import RECOMMENDED
 
     who = {"as printed": "pca", "reproduction": "pca-repro", "extension": "pca-search", RECOMMENDED_CONF: RECOMMENDED}
     return f"{conf} (`{who[conf]}`)"
@@ -157,7 +157,7 @@ class ReportContext:
         """Save figure ``f`` as ``name`` (on the saver's processes when there is one) and close it; :attr:`figs` keeps
         its caption (the HTML embeds the PNG written, read when the report is written, rather than drawing the
         figure a third time)."""
-        from .plotting.style import close, save
+        from ..plotting.style import close, save
 
         self.figs[name] = (None, caption)
         self.paths[name] = self.out / f"{name}.png"
@@ -180,8 +180,8 @@ def _context(
     robustness: pd.DataFrame | None = None,
 ) -> ReportContext:
     """The :class:`ReportContext` of a reproduction: its campaigns loaded, its runs summarised."""
-    from . import directions_report as dr
-    from .campaigns.builtin import DIRECTION_CONTROLLERS
+    from ..campaigns.builtin import DIRECTION_CONTROLLERS
+    from . import directions as dr
 
     frames = {pid: store.load() for pid, (_, _, store) in campaigns.items()}
     ctrls = list(DIRECTION_CONTROLLERS)
@@ -217,7 +217,7 @@ def write_reproduction(
     out : Path
         Output folder.
     specs : list of RunSpec
-        The runs of :func:`hfvlab.reproduce.reproduction_runs`.
+        The runs of :func:`hfvlab.reproduction.reproduce.reproduction_runs`.
     results : dict of str to SimulationResult
         Result of every run, by ``RunSpec.key``.
     campaigns : dict
@@ -229,9 +229,9 @@ def write_reproduction(
     horizon : float, optional
         The shortened horizon [s], if any (the report says so).
     checks : list of SearchCheck, optional
-        The searched presets flown again on their search plans (:func:`hfvlab.reproduce.verify_search`).
+        The searched presets flown again on their search plans (:func:`hfvlab.reproduction.reproduce.verify_search`).
     robustness : DataFrame, optional
-        The committed robustness margins flown again (:func:`hfvlab.robustness.verify_study`).
+        The committed robustness margins flown again (:func:`hfvlab.studies.robustness.verify_study`).
 
     Returns
     -------
@@ -240,7 +240,7 @@ def write_reproduction(
         ``report.html``, ``report-appendix.md``, ``report-appendix.html`` (every campaign and every single run,
         linked from the report).
     """
-    from .plotting.style import FigureSaver
+    from ..plotting.style import FigureSaver
 
     ctx = _context(out, specs, results, campaigns, timings, cached, horizon, checks, robustness)
     ctx.saver = FigureSaver()  # the figures render on two processes while the next are drawn and the text built
@@ -280,7 +280,7 @@ def _longest(runs: Any) -> float:
 
 def _stretched(runs: Any) -> str:
     """The caption's word on a time axis whose first :data:`STRETCH_S` seconds are stretched (when they are)."""
-    from .plotting.layout import stretch_used
+    from ..plotting.layout import stretch_used
 
     if not stretch_used(_longest(runs), STRETCH_S):
         return ""
@@ -289,7 +289,7 @@ def _stretched(runs: Any) -> str:
 
 def _early_insets(runs: Any, zoom_s: float) -> bool:
     """Whether the figures draw their insets over the first ``zoom_s`` seconds (not when every run ends in them)."""
-    from .plotting.figures import zooms_useful as _zooms_useful
+    from ..plotting.figures import zooms_useful as _zooms_useful
 
     return _zooms_useful([float(r.t[-1]) for r in runs if r.t.size], zoom_s)
 
@@ -306,7 +306,7 @@ def _markers(runs: Any) -> str:
 
 def _flips(res: SimulationResult) -> bool:
     """Whether the sign search of ``res`` flipped an omega_i (drawn as a jump)."""
-    from .plotting.figures import flips
+    from ..plotting.figures import flips
 
     return res.layout.is_family and any(flips(res[f"omega{i}"]).size for i in range(1, 5))
 
@@ -326,8 +326,8 @@ def _fig4_caption(head: str, runs: dict[str, SimulationResult]) -> str:
 
 def _fig4(ctx: ReportContext) -> None:
     """Fig. 4, tracking: the reproduction with the extension, and as printed."""
-    from .campaigns.builtin import TRACKING
-    from .plotting.figures import plot_tracking
+    from ..campaigns.builtin import TRACKING
+    from ..plotting.figures import plot_tracking
 
     more = {k: ctx.results[f"extension/{k}"] for k in (TRACKING, "floor-known") if f"extension/{k}" in ctx.results}
     runs = {**ctx.main["repro"], "pca-search": ctx.ext, **more}
@@ -336,7 +336,7 @@ def _fig4(ctx: ReportContext) -> None:
                           + (f", {TRACKING} with the tracking mechanisms" if TRACKING in more else "")
                           + (" and the known-model floor floor-known" if "floor-known" in more else "") + ")", runs))  # fmt: skip
     if more:
-        from .plotting.figures import plot_tracking_log
+        from ..plotting.figures import plot_tracking_log
 
         log_runs = {**more, "pca-search": ctx.ext, "pca-repro": ctx.main["repro"]["pca-repro"]}
         paper = {"h": PAPER_TABLE_I["PCA"]["RMSE_h"], "V": PAPER_TABLE_I["PCA"]["RMSE_V"]}
@@ -369,7 +369,7 @@ def _fig5_caption(head: str, runs: dict[str, SimulationResult], adaptive: str) -
 
 def _fig5(ctx: ReportContext) -> None:
     """Fig. 5, states and adaptive estimates: the reproduction, the extension, as printed."""
-    from .plotting.figures import plot_states
+    from ..plotting.figures import plot_states
 
     for name, runs, adaptive, head in (
         ("fig5", ctx.main["repro"], "pca-repro", "Fig. 5 (reproduction configuration)"),
@@ -399,7 +399,7 @@ def _fig6_caption(ours: dict[str, dict[str, float]], ended: dict[str, str]) -> s
 
 def _fig6(ctx: ReportContext) -> None:
     """Fig. 6, the Table I indices of the six Section V runs against the paper's."""
-    from .plotting.figures import how_it_ended, plot_indices
+    from ..plotting.figures import how_it_ended, plot_indices
 
     main = ctx.main
     ours = {n: dict(r.metrics) for n, r in main["repro"].items()}
@@ -425,7 +425,7 @@ def _fig7_caption(head: str, case1: SimulationResult, case2: SimulationResult, l
 
 def _fig7(ctx: ReportContext) -> None:
     """Fig. 7, omega_i and N_i from omega_i(0) = -0.05 and +0.05: the reproduction, the extension, as printed."""
-    from .plotting.figures import plot_nussbaum_cases
+    from ..plotting.figures import plot_nussbaum_cases
 
     results = ctx.results
     for name, pref, title, head, log_time in (
@@ -442,7 +442,7 @@ def _fig7(ctx: ReportContext) -> None:
 
 def _fig_failures(ctx: ReportContext) -> None:
     """The failed runs of the paper's cases, each state normalised by its box (drawn only if a run failed)."""
-    from .plotting.figures import plot_failures
+    from ..plotting.figures import plot_failures
 
     results = ctx.results
     fails = {f"{k} on {results[k].meta['scenario_id']}": results[k] for k in
@@ -458,7 +458,7 @@ def _fig_failures(ctx: ReportContext) -> None:
 
 def _fig_inputs(ctx: ReportContext) -> None:
     """The inputs as commanded and as applied: the reverse faults of Section V made visible."""
-    from .plotting.figures import plot_inputs
+    from ..plotting.figures import plot_inputs
 
     runs = {**ctx.main["repro"], "pca-search": ctx.ext}
     rs = list(runs.values())
@@ -473,9 +473,9 @@ def _fig_inputs(ctx: ReportContext) -> None:
 
 def _fig_linear(ctx: ReportContext) -> None:
     """Poles and zeros of the vehicle at the Section V trim: why a wrong elevator sign leaves no time."""
-    from .linear import linearize
-    from .plant import load_parameters
-    from .plotting.linear import plot_pole_zero
+    from ..linear import linearize
+    from ..plant import load_parameters
+    from ..plotting.linear import plot_pole_zero
 
     first = ctx.results["printed/pca"].meta
     lin = linearize(load_parameters(first["parameter_set"]), 7700.0, 88000.0)
@@ -506,7 +506,7 @@ def _table1(ctx: ReportContext) -> None:
     ext = ctx.ext
     rows.append({"configuration": "extension", "controller": "pca-search", "status": ext.status.name,
                  "t_end_s": ext.t_end_s, "horizon_s": float(ext.meta["horizon_s"]), **ext.metrics})  # fmt: skip
-    from .campaigns.builtin import TRACKING
+    from ..campaigns.builtin import TRACKING
 
     for key, label in ((TRACKING, "extension, tracking mechanisms"), ("floor-known", "floor (known model, beyond the "
                                                                                      "paper)")):  # fmt: skip
@@ -529,7 +529,7 @@ def _sign_success(ctx: ReportContext) -> dict[str, tuple[dict[str, dict[str, flo
             feas = dict(df.drop_duplicates("sample").set_index("pattern")["feasible"]) if "feasible" in df else None
             signs[conf] = ({c: dict(t[c]) for c in t.columns} if t is not None else {}, feas)
     if "directions" in signs and "reproduction" in signs:  # the extensions against the same CCB as the reproduction
-        from .control.presets import RECOMMENDED
+        from ..control.presets import RECOMMENDED
 
         for conf, name in (("extension", "pca-search"), (RECOMMENDED_CONF, RECOMMENDED)):
             succ = {**signs["reproduction"][0], name: signs["directions"][0].get(name, {})}
@@ -539,7 +539,7 @@ def _sign_success(ctx: ReportContext) -> dict[str, tuple[dict[str, dict[str, flo
 
 def _direction_cases(ctx: ReportContext, pref: str) -> list[Any]:
     """The cases of the title claim: the direction campaigns, or for the printed design its four fault patterns."""
-    from . import directions_report as dr
+    from . import directions as dr
 
     if pref != "printed":
         return ctx.cases
@@ -552,7 +552,7 @@ def _direction_cases(ctx: ReportContext, pref: str) -> list[Any]:
 
 def _verdicts(ctx: ReportContext) -> dict[str, dict[str, Verdict]]:
     """The verdict on each claim of ``CLAIMS`` in each configuration of ``ctx.confs``."""
-    from .control.presets import RECOMMENDED
+    from ..control.presets import RECOMMENDED
 
     S, frames = ctx.S, ctx.frames
     signs = _sign_success(ctx)
@@ -608,7 +608,7 @@ def _passed(ctx: ReportContext, name: str) -> tuple[int, list[str]]:
 def _section_summary(doc: Document, ctx: ReportContext) -> None:
     """What a reader takes in two minutes: what was reproduced, with which configurations, what was found, what to
     fly; then the contents."""
-    from .control.presets import RECOMMENDED
+    from ..control.presets import RECOMMENDED
 
     if ctx.horizon is not None:
         doc.para(f"**Shortened run**: every flight and campaign was cut to {ctx.horizon:g} s (`--horizon`); the "
@@ -645,7 +645,7 @@ def _section_summary(doc: Document, ctx: ReportContext) -> None:
                if ctx.cases and n >= others else f"it passes {n} of {len(ctx.cases)} cases")
         items.append(f"**Which controller to fly: `{RECOMMENDED}`**: {why}. Its verdicts: "
                      + "; ".join(f"*{lvl}*: {', '.join(ks)}" for lvl, ks in levels.items() if ks) + ".")  # fmt: skip
-    from .campaigns.builtin import TRACKING
+    from ..campaigns.builtin import TRACKING
 
     rec, track = ctx.results.get("recommended/pca"), ctx.results.get(f"extension/{TRACKING}")
     if rec is not None and rec.ok:
@@ -676,7 +676,7 @@ def _section_verdicts(doc: Document, ctx: ReportContext) -> None:
              "are kept as `ccb-repro-v1`, `cub-repro-v1`.")  # fmt: skip
     doc.table(["claim", *[_conf_head(c) for c in confs]],
               [[text, *[verdicts[c][key].level for c in confs]] for key, text in CLAIMS])  # fmt: skip
-    from .campaigns.builtin import TRACKING
+    from ..campaigns.builtin import TRACKING
 
     track = ctx.results.get(f"extension/{TRACKING}")
     if track is not None and any((f["controller"] == TRACKING).any() for f in ctx.frames.values()):
@@ -696,8 +696,8 @@ def _section_verdicts(doc: Document, ctx: ReportContext) -> None:
 
 def _section_directions(doc: Document, ctx: ReportContext) -> None:
     """The unknown directions: every case of the direction campaigns per controller, and the 1000 s windows."""
-    from . import directions_report as dr
-    from .control.presets import preset
+    from ..control.presets import preset
+    from . import directions as dr
 
     ctrls, cases = ctx.ctrls, ctx.cases
     doc.heading("The unknown directions: every case, one configuration")
@@ -755,7 +755,7 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
 
 def _section_ablation(doc: Document, ctx: ReportContext) -> None:
     """Each adaptive part frozen or off (``ablation-directions-v2``): does it change what flies?"""
-    from . import directions_report as dr
+    from . import directions as dr
 
     if "ablation-directions-v2" not in ctx.frames:
         return
@@ -798,9 +798,9 @@ def _section_elevator(doc: Document, ctx: ReportContext) -> None:
 
 def _deviation_rows(ctx: ReportContext) -> list[list[Any]]:
     """One row per deviation from the printed design: its values, the runs flown without it, and why it is there."""
-    from . import directions_report as dr
-    from .campaigns.builtin import deviations
-    from .control.presets import preset
+    from ..campaigns.builtin import deviations
+    from ..control.presets import preset
+    from . import directions as dr
 
     frames, S = ctx.frames, ctx.S
     why = _why(ctx.results)
@@ -847,7 +847,7 @@ def _section_deviations(doc: Document, ctx: ReportContext) -> None:
 def _pareto_best(pts: Any, pdf: Any, pb: str) -> str | None:
     """The best point of ``pb`` that flies the whole suite, and what the next points up lose (``None``: no point
     flies it)."""
-    from . import directions_report as dr
+    from . import directions as dr
 
     p_b = pts[pts["base"] == pb]
     full = p_b[p_b["flown"] == p_b["runs"]]
@@ -873,9 +873,9 @@ def _pareto_best(pts: Any, pdf: Any, pb: str) -> str | None:
 
 def _section_pareto(doc: Document, ctx: ReportContext) -> None:
     """The altitude loop's gain scaled (``pareto-altitude-v1``): tracking against the smallest box margin."""
-    from . import directions_report as dr
-    from .feasibility import check_feasibility
-    from .scenarios.registry import scenario
+    from ..feasibility import check_feasibility
+    from ..scenarios.registry import scenario
+    from . import directions as dr
 
     if "pareto-altitude-v1" not in ctx.frames:
         return
@@ -920,8 +920,8 @@ def _section_pareto(doc: Document, ctx: ReportContext) -> None:
 
 def _section_baselines(doc: Document, ctx: ReportContext) -> None:
     """The baselines tuned as well as PCA, where each flies, and the price of unknown directions."""
-    from . import directions_report as dr
-    from .campaigns.builtin import BASELINES
+    from ..campaigns.builtin import BASELINES
+    from . import directions as dr
 
     suite = ctx.suite
     if "baselines-v1" not in ctx.frames or suite is None:
@@ -984,8 +984,8 @@ def _section_baselines(doc: Document, ctx: ReportContext) -> None:
 
 def _section_floor(doc: Document, ctx: ReportContext) -> None:
     """The known-model floor on the manoeuvre suite (``floor-v1``) against the adaptive presets (``manoeuvres-v1``)."""
-    from . import directions_report as dr
-    from .campaigns.builtin import MANOEUVRES
+    from ..campaigns.builtin import MANOEUVRES
+    from . import directions as dr
 
     fl, man = ctx.frames.get("floor-v1"), ctx.frames.get("manoeuvres-v1")
     if fl is None or man is None:
@@ -1036,8 +1036,8 @@ def _section_floor(doc: Document, ctx: ReportContext) -> None:
 
 def _section_tracking(doc: Document, ctx: ReportContext) -> None:
     """The tracking targets, the suite against the floor, and each tracking mechanism switched off (``tracking-v1``)."""
-    from . import tracking_report as tr
-    from .campaigns.search import margin_fraction
+    from ..campaigns.search import margin_fraction
+    from . import tracking as tr
 
     tracking, floor = ctx.frames.get("tracking-v1"), ctx.frames.get("floor-v1")
     if tracking is None or floor is None:
@@ -1103,10 +1103,10 @@ def _section_checks(doc: Document, ctx: ReportContext) -> None:
 
 def _section_robustness(doc: Document, ctx: ReportContext) -> None:
     """Margins to input delay, actuator bandwidth and sensor noise (the committed study, re-verified)."""
-    from . import robustness as rb
-    from .campaigns.builtin import MANOEUVRES
-    from .errors import InputError
-    from .plotting.robustness import plot_margins
+    from ..campaigns.builtin import MANOEUVRES
+    from ..errors import InputError
+    from ..plotting.robustness import plot_margins
+    from ..studies import robustness as rb
 
     try:
         hist, margins, definition = rb.load_study()
@@ -1295,7 +1295,7 @@ APPENDIX_SECTIONS = (_appendix_intro, _appendix_runs, _section_campaigns)
 
 def _long_without(df: Any, base: str) -> str:
     """The 1000 s flights of ``base`` with and without its sigma floor: flown per variant and how the others end."""
-    from .directions_report import split_case
+    from .directions import split_case
 
     variant = df["pattern"].map(lambda p: split_case(p)[1])
     out = []
@@ -1311,9 +1311,9 @@ def _long_without(df: Any, base: str) -> str:
 
 def _remark3_rows(suite: Any) -> list[list[Any]]:
     """Per fault pattern: the control directions as flown, and the suite flown by CCB and the PCA presets."""
-    from . import directions_report as dr
-    from .scenarios.registry import scenario
-    from .sim.setup import scenario_parts
+    from ..scenarios.registry import scenario
+    from ..sim.setup import scenario_parts
+    from . import directions as dr
 
     pat = suite["pattern"].map(lambda p: dr.split_case(p)[0])
     rows = []
@@ -1346,7 +1346,7 @@ def _unfaulted(df: Any, controller: str) -> RunSummary | None:
 def _grid_without(grid: Any, without: Any, base: str) -> str:
     """Runs of the all-equal omega(0) grid flown by ``base`` with (``omega-grid-v1``) and without its Nussbaum
     magnitudes (``omega-grid-magnitude-v1``)."""
-    from .directions_report import split_case
+    from .directions import split_case
 
     equal = grid[(grid["controller"] == base) & grid["pattern"].map(lambda p: split_case(p)[1].startswith("all"))]
     off = without[without["controller"] == f"{base} without nussbaum magnitude"]
@@ -1367,7 +1367,7 @@ def _value(cfg: Any, keys: tuple[str, ...]) -> str:
 
 def _zero_distance(i: int, w0: float) -> float:
     """Distance from w0 to the nearest sign change of N_i of (15) (to 1e-5; N_i(0) = 0, so at most |w0|)."""
-    from .control.blocks.nussbaum import proposed
+    from ..control.blocks.nussbaum import proposed
 
     d = np.arange(1, round(abs(w0) / 1e-5) + 1) * 1e-5  # a sign change farther than |w0| cannot be nearer than 0
     n = np.vectorize(lambda w: proposed(i, w))
@@ -1401,8 +1401,8 @@ def _msg(res: SimulationResult) -> str:
 
 
 def _differences(results: dict[str, SimulationResult], S: dict[str, RunSummary]) -> list[str]:
-    from .feasibility import check_feasibility
-    from .scenarios.registry import scenario
+    from ..feasibility import check_feasibility
+    from ..scenarios.registry import scenario
 
     peak0 = check_feasibility(scenario("paper-v1"), grid_dt=1.0).peak("alpha_deg")[1]
     p = results["printed/pca"]

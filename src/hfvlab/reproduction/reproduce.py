@@ -27,18 +27,18 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-from . import __version__
-from .control.config import ControllerConfig
-from .control.plugin import ControllerPlugin, load_plugin
-from .control.presets import preset
-from .errors import InputError
-from .files import atomic_write_text, check_writable
-from .plant.perturbations import Disturbance
-from .reproduction_record import CHECK_SHARE, Recorded, say, write_record
-from .scenarios.registry import scenario
-from .scenarios.scenario import Scenario
-from .sim.cache import code_fingerprint
-from .sim.result import SimulationResult
+from .. import __version__
+from ..control.config import ControllerConfig
+from ..control.plugin import ControllerPlugin, load_plugin
+from ..control.presets import preset
+from ..errors import InputError
+from ..files import atomic_write_text, check_writable
+from ..plant.perturbations import Disturbance
+from ..scenarios.registry import scenario
+from ..scenarios.scenario import Scenario
+from ..sim.cache import code_fingerprint
+from ..sim.result import SimulationResult
+from .record import CHECK_SHARE, Recorded, say, write_record
 
 __all__ = ["RunSpec", "reproduction_runs", "reproduce", "verify_search", "search_plan", "judge_search", "PRINTED", "REPRO", "EXTENSION", "DIRECTIONS"]
 
@@ -161,7 +161,7 @@ def reproduction_runs(horizon: float | None = None) -> list[RunSpec]:
     runs.append(RunSpec("ablation/without seed", REPRO, "ablation", sc("paper-v1"), preset("pca-repro")))
     # the paper's mechanism against the elevator's wrong sign: the Nussbaum adaptation gain gamma_4 swept over six
     # decades, with the elevator reversed (N_4(omega_4(0)) of the right sign) and not reversed (wrong sign)
-    from .scenarios.scenario import Faults
+    from ..scenarios.scenario import Faults
 
     base = sc("paper-repro-v1").with_simulation(horizon_s=min(horizon or ELEVATOR_HORIZON_S, ELEVATOR_HORIZON_S))
     for g4 in ELEVATOR_GAINS:
@@ -178,7 +178,7 @@ def reproduction_runs(horizon: float | None = None) -> list[RunSpec]:
     runs.append(RunSpec("extension/pca-undisturbed", EXTENSION, "undisturbed", undisturbed, ext))
     runs.append(RunSpec("extension/without seed", EXTENSION, "ablation", sc("paper-v1"), ext))
     # the recommended preset on the same runs: its column of the report's verdicts
-    from .control.presets import RECOMMENDED
+    from ..control.presets import RECOMMENDED
 
     rec = preset(RECOMMENDED)
     runs.append(RunSpec("recommended/pca", EXTENSION, "main", sc("paper-repro-v1"), rec))
@@ -186,7 +186,7 @@ def reproduction_runs(horizon: float | None = None) -> list[RunSpec]:
     runs.append(RunSpec("recommended/case2", EXTENSION, "case2", sc("paper-repro-case2-v1"), rec))
     runs.append(RunSpec("recommended/pca-undisturbed", EXTENSION, "undisturbed", undisturbed, rec))
     # the tracking configuration and the known-model floor on Section V, for Fig. 4 and Table I
-    from .campaigns.builtin import FLOOR, TRACKING
+    from ..campaigns.builtin import FLOOR, TRACKING
 
     runs.append(RunSpec(f"extension/{TRACKING}", EXTENSION, "tracking", sc("paper-repro-v1"), preset(TRACKING)))
     runs.append(RunSpec("extension/floor-known", EXTENSION, "floor", sc("paper-repro-v1"), load_plugin(FLOOR)))
@@ -211,7 +211,7 @@ def _load(spec: RunSpec, cache: Path) -> SimulationResult | None:
 def _fly_and_save(spec: RunSpec, cache: Path) -> str:
     """Fly ``spec`` and save its result under ``cache`` (a task of the embedded cluster: its workers share this
     machine's disk); returns the status."""
-    from .sim.simulate import simulate
+    from ..sim.simulate import simulate
 
     res = simulate(spec.scenario, spec.controller)
     res.save(_folder(spec, cache))
@@ -221,7 +221,7 @@ def _fly_and_save(spec: RunSpec, cache: Path) -> str:
 def _warm_plugins(controllers: list[Any]) -> None:
     """Compile (or load) the loops around plug-ins' steps: a 2 ms flight of ``paper-repro-v1`` each (a worker's
     task; the loops go to the disk cache, where the other worker loads them)."""
-    from .sim.simulate import simulate
+    from ..sim.simulate import simulate
 
     for c in controllers:
         simulate(scenario("paper-repro-v1"), c, horizon=2e-3)
@@ -229,15 +229,15 @@ def _warm_plugins(controllers: list[Any]) -> None:
 
 def _plugins(plans: dict[str, Any]) -> list[Any]:
     """One plug-in per step function among the plans' controllers and the robustness study's."""
-    from .control.plugin import ControllerPlugin
-    from .robustness import CONTROLLERS as STUDY_CONTROLLERS
+    from ..control.plugin import ControllerPlugin
+    from ..studies.robustness import CONTROLLERS as STUDY_CONTROLLERS
 
     found: dict[Any, Any] = {}
     for plan in plans.values():
         for c in plan.controllers:
             if isinstance(c.config, ControllerPlugin):
                 found.setdefault(type(c.config).step, c.config)
-    from .control.presets import resolve_controller
+    from ..control.presets import resolve_controller
 
     for spec in STUDY_CONTROLLERS:
         c = resolve_controller(spec)
@@ -264,7 +264,7 @@ def _individual_runs(specs: list[RunSpec], cache: Path, force: bool, results: di
         bar = tqdm(total=len(specs), initial=len(specs) - len(todo), unit="run", desc="reproduce: runs",
                    dynamic_ncols=True)  # fmt: skip
     if todo:
-        from .sim.simulate import ensure_compiled
+        from ..sim.simulate import ensure_compiled
 
         # the plug-ins' loops compile one after the other on a worker while this process compiles the family's
         # (three compilations at once on two cores would slow the family's, which everything else waits for)
@@ -300,7 +300,7 @@ def _individual_runs(specs: list[RunSpec], cache: Path, force: bool, results: di
 
 def _plan(plan_id: str, horizon: float | None, mc_samples: int | None) -> Any:
     """The plan ``plan_id``, shortened to ``horizon`` and (a Monte Carlo plan) cut to ``mc_samples``."""
-    from .campaigns.plan import CampaignPlan, load_plan
+    from ..campaigns.plan import CampaignPlan, load_plan
 
     plan = load_plan(plan_id)
     if horizon is not None or (mc_samples is not None and plan_id.startswith("mc-")):
@@ -339,7 +339,7 @@ class Flying:
 
     def fly(self, plan: Any) -> Any:
         """Fly (or resume) the whole plan; returns its store."""
-        from .campaigns.run import run_campaign
+        from ..campaigns.run import run_campaign
 
         tag = hashlib.sha256((plan.fingerprint() + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
         return run_campaign(plan, self.out / f"{plan.id}-{tag}",
@@ -349,12 +349,12 @@ class Flying:
 
 def _recheck(plans: dict[str, Any], how: Flying, client: Any) -> dict[str, Any]:
     """Re-verify the committed table of every plan that has one on its seeded sample (all samples at once, on the
-    embedded cluster's workers when there is one); returns plan id -> :class:`~hfvlab.reproduction_record.Recorded`
-    for the tables that hold and :class:`~hfvlab.reproduction_record.Record` for those that do not."""
+    embedded cluster's workers when there is one); returns plan id -> :class:`~hfvlab.reproduction.record.Recorded`
+    for the tables that hold and :class:`~hfvlab.reproduction.record.Record` for those that do not."""
     import pandas as pd
 
-    from .campaigns.run import sample_rows
-    from .reproduction_record import check_sample, record_file, verify_rows
+    from ..campaigns.run import sample_rows
+    from .record import check_sample, record_file, verify_rows
 
     committed: dict[str, pd.DataFrame] = {}
     for pid, p in plans.items():
@@ -415,7 +415,7 @@ def _recheck(plans: dict[str, Any], how: Flying, client: Any) -> dict[str, Any]:
                 bar.update(1)
     if bar is not None:
         bar.close()
-    from .files import atomic_write
+    from ..files import atomic_write
 
     for pid in todo:
         kept[pid].parent.mkdir(parents=True, exist_ok=True)
@@ -461,8 +461,8 @@ class SearchCheck:
 
 
 def _verify_robustness(out: Path, serial: bool, progress: bool, scheduler: str | None) -> Any:
-    """The committed robustness margins flown again (:func:`hfvlab.robustness.verify_study`), cached like a campaign."""
-    from .robustness import DATA_DIR, load_study, verify_study
+    """The committed robustness margins flown again (:func:`hfvlab.studies.robustness.verify_study`), cached like a campaign."""
+    from ..studies.robustness import DATA_DIR, load_study, verify_study
 
     if not (DATA_DIR / "margins.csv").exists():
         return None  # no study committed
@@ -502,9 +502,9 @@ def search_plan(name: str) -> tuple[Any, Any, dict[str, str]]:
     import csv as _csv
     from dataclasses import replace
 
-    from .campaigns.plan import ControllerEntry, load_plan
-    from .campaigns.search import param_value
-    from .control.presets import PRESET_DATA
+    from ..campaigns.plan import ControllerEntry, load_plan
+    from ..campaigns.search import param_value
+    from ..control.presets import PRESET_DATA
 
     folder = PRESET_DATA.parent / "searches" / name
     stage = max(folder.glob("stage-*[0-9].toml"), key=lambda p: int(p.stem.split("-")[1]))
@@ -538,7 +538,7 @@ def search_plan(name: str) -> tuple[Any, Any, dict[str, str]]:
 
 def judge_search(name: str, plan: Any, weight: Any, row: dict[str, str], rows: list[dict[str, Any]]) -> SearchCheck:
     """The :class:`SearchCheck` of preset ``name`` from the rows of its :func:`search_plan`."""
-    from .campaigns.search import objective
+    from ..campaigns.search import objective
 
     J, flown, _, _ = objective(rows, plan, *weight)
     return SearchCheck(name, row["stage"], int(row["rank"]), float(row["J"]), J, int(row["flown"]), flown,
@@ -569,7 +569,7 @@ def verify_search(name: str, out: Path, serial: bool = False, progress: bool = F
     -------
     SearchCheck
     """
-    from .campaigns.run import run_campaign
+    from ..campaigns.run import run_campaign
 
     plan, weight, row = search_plan(name)
     tag = hashlib.sha256((plan.fingerprint() + __version__ + code_fingerprint()).encode()).hexdigest()[:12]
@@ -606,7 +606,7 @@ def reproduce(
     progress : bool
         Show progress bars.
     full : bool
-        Fly every plan whole (instead of re-verifying its committed table, :mod:`hfvlab.reproduction_record`, on a
+        Fly every plan whole (instead of re-verifying its committed table, :mod:`hfvlab.reproduction.record`, on a
         seeded sample) and write the tables to ``out_dir/record`` (to commit as ``data/record``).
 
     Returns
@@ -638,7 +638,7 @@ def reproduce(
     results: dict[str, SimulationResult] = {}
     campaigns: dict[str, Any] = {}
     records: list[Any] = []  # the committed tables' re-verifications
-    from .campaigns.run import FlightCache
+    from ..campaigns.run import FlightCache
 
     flights = FlightCache()  # a flight or feasibility check two plans share is made once
     # one embedded cluster for the runs and every campaign: its workers import and load the compiled kernel once,
@@ -647,7 +647,7 @@ def reproduce(
         address = None
         client = None
         if not serial:
-            from .campaigns.run import DaskExecutor
+            from ..campaigns.run import DaskExecutor
 
             executor = stack.enter_context(DaskExecutor(None, None))
             assert executor.cluster is not None  # started here, no scheduler given
@@ -722,7 +722,7 @@ def reproduce(
         if progress:
             print(f"hfvlab: {timings['record_note']}", file=sys.stderr, flush=True)
     t2 = time.perf_counter()
-    from .reproduction_report import write_reproduction
+    from .report import write_reproduction
 
     paths = write_reproduction(out, specs, results, campaigns, timings, cached, horizon, checks, robust)
     timings["report_s"] = time.perf_counter() - t2

@@ -20,8 +20,8 @@ from typing import Any
 
 import pandas as pd
 
-from .campaigns.builtin import MANOEUVRES, TRACKING, TRACKING_ABLATIONS
-from .report import PAPER_TABLE_I
+from ..campaigns.builtin import MANOEUVRES, TRACKING, TRACKING_ABLATIONS
+from .verdicts import PAPER_TABLE_I
 
 __all__ = ["TARGETS", "SUITE_FACTOR", "Target", "targets", "suite_rows", "ablation_rows", "paper_rows", "PAPER_CASE", "UNITS"]
 
@@ -30,7 +30,7 @@ PAPER_CASE = "Phi- de- climb (Section V)"
 
 TARGETS: dict[str, float] = {"IAE_h": 36.4, "RMSE_h": 0.21, "IAE_V": 0.39, "tail_rms_h": 0.1}
 """Twice the paper's PCA row of Table I (IAE_h 18.19 ft s, RMSE_h 0.1049 ft, IAE_V 0.1958 ft), and the zero-error
-level of :data:`hfvlab.report.ZERO_ERROR_TARGET` for the RMS of h~ over the last 50 s [ft]."""
+level of :data:`hfvlab.reproduction.verdicts.ZERO_ERROR_TARGET` for the RMS of h~ over the last 50 s [ft]."""
 
 SUITE_FACTOR = 2.0
 """A manoeuvre-suite run tracks at the floor's level when its IAE_h is at most this times the floor's."""

@@ -28,7 +28,7 @@ import pandas as pd
 __all__ = ["RECORD_DIR", "CHECK_SHARE", "Record", "record_file", "strata", "check_sample", "verify_rows",
            "Recorded", "write_record", "say"]  # fmt: skip
 
-RECORD_DIR = Path(__file__).resolve().parent / "data" / "record"
+RECORD_DIR = Path(__file__).resolve().parent.parent / "data" / "record"
 CHECK_SHARE = 0.1
 """Share of a plan's rows (samples x controllers) flown again to re-verify its committed table (at least 2)."""
 _SKIP = ("wall_time_s", "cached", "package_version", "controller_index")
@@ -200,7 +200,7 @@ class Recorded:
 
 def write_record(plan: Any, rows: pd.DataFrame, folder: Path) -> Path:
     """Write the table of a whole plan flown (``hfvlab reproduce --full``) to ``folder``, atomically."""
-    from .files import atomic_write
+    from ..files import atomic_write
 
     folder.mkdir(parents=True, exist_ok=True)
     path = record_file(plan, folder)

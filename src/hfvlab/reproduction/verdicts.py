@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from .files import atomic_write, atomic_write_text
-from .metrics import METRIC_KEYS, RATE_WINDOW_S, rate_indices, tail_rms
+from ..files import atomic_write, atomic_write_text
+from ..metrics import METRIC_KEYS, RATE_WINDOW_S, rate_indices, tail_rms
 
 __all__ = [
     "PAPER_TABLE_I",
@@ -380,7 +380,7 @@ def verdict_effort(pca: RunSummary, ccb: RunSummary, common: Mapping[str, Any] |
     pca, ccb : RunSummary
         The two runs on the paper's scenario (compared when both fly the horizon).
     common : mapping, optional
-        Otherwise, :func:`hfvlab.baselines_report.effort_ratios` over other flights both flew to the horizon:
+        Otherwise, :func:`hfvlab.reproduction.baselines.effort_ratios` over other flights both flew to the horizon:
         ``common`` (their number), ``median`` (index -> median ratio PCA/CCB of Table I's indices), and
         ``converged`` (rate index -> median ratio over the flights where it is converged in the step), ``rated``
         (rate index -> the number of those flights), ``spread`` (rate index -> largest spread over integrations).
@@ -496,7 +496,7 @@ def verdict_directions(passed: Mapping[str, bool], text: Mapping[str, str], name
     ----------
     passed : mapping
         Case -> whether the configuration passes it (every run flew the horizon inside every box; the rules
-        of :mod:`hfvlab.directions_report`).
+        of :mod:`hfvlab.reproduction.directions`).
     text : mapping
         Case -> what it flew ("7/8").
     name : str

@@ -13,7 +13,7 @@ the report):
   index, the median ratio PCA/CCB over them; the amplitudes (``MACA_Phi``, ``MACA_de_deg``) from the campaigns'
   rows, the rates over the flights whose rate is converged in the step, i.e. the same flight at two
   accuracy-controlled integrations (the committed table :data:`RATES_TABLE`, ``benchmarks/effort_rates.py``) gives
-  it within :data:`RATE_AGREEMENT` (the verdict's rule: :func:`hfvlab.report.verdict_effort`).
+  it within :data:`RATE_AGREEMENT` (the verdict's rule: :func:`hfvlab.reproduction.verdicts.verdict_effort`).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from .directions_report import split_case
+from .directions import split_case
 
 __all__ = ["SEARCHED_PRESETS", "search_history", "budget_rows", "plot_search_histories", "where_flies",
            "uncovered", "price_rows", "effort_ratios", "PRICE_KEYS", "RATES_TABLE", "RATE_AGREEMENT", "CONVERGED_BY",
@@ -40,7 +40,7 @@ CLIMB = "climb (Section V)"
 
 
 def _folder(name: str) -> Path:
-    from .control.presets import PRESET_DATA
+    from ..control.presets import PRESET_DATA
 
     return PRESET_DATA.parent / "searches" / name
 
@@ -116,7 +116,7 @@ def plot_search_histories(names: tuple[str, ...] = SEARCHED_PRESETS) -> Any:
     -------
     matplotlib.figure.Figure
     """
-    from .plotting.style import color, new_figure
+    from ..plotting.style import color, new_figure
 
     fig, axes = new_figure(len(names), 1, width=9.0, height=2.7)
     for k, (ax, name) in enumerate(zip(np.ravel(axes), names, strict=True)):
@@ -246,7 +246,7 @@ def price_rows(df: pd.DataFrame, pcas: list[str], known: str = "cub-known",
     return rows
 
 
-RATES_TABLE = Path(__file__).resolve().parent / "data" / "effort" / "suite-rates-v1.csv"
+RATES_TABLE = Path(__file__).resolve().parent.parent / "data" / "effort" / "suite-rates-v1.csv"
 """The manoeuvre-suite flights of the effort verdict flown again at three integrations (``auto``, DOPRI5 at 1e-11,
 RK4 at 1e-3 s; ``benchmarks/effort_rates.py``): per flight (``flight_key``, as in the campaigns' rows) and
 integration, Table I's MACA indices and the rate indices of the inputs' 0.1 s means
@@ -356,7 +356,7 @@ def effort_ratios(df: pd.DataFrame, pca: str, ccb: str, rates: pd.DataFrame | st
 
 def history_csv(name: str, out: Path) -> Path:
     """Write ``name``'s search history (:func:`search_history`) as CSV next to the report's figures."""
-    from .files import atomic_write
+    from ..files import atomic_write
 
     path = out / f"search_history_{name}.csv"
     atomic_write(path, lambda tmp: search_history(name).to_csv(tmp, index=False, quoting=csv.QUOTE_MINIMAL))
