@@ -370,9 +370,12 @@ def test_csv_and_mat_keep_the_units_and_the_values(tmp_path, fmt):
         assert "V" in df.columns and "alpha" in df.columns  # by name; the units in metrics.json
         assert np.array_equal(df["alpha"].to_numpy(), ref["alpha"], equal_nan=True)  # 17 digits: the same doubles
     else:
-        m = loadmat(out / "timeseries.mat", squeeze_me=True)
-        assert m["units"]["V"].item() == "ft/s" and m["names"]["margin_Q_lower"].item() == "margin.Q.lower"
-        assert np.array_equal(m["alpha"], ref["alpha"], equal_nan=True)
+        m = loadmat(out / "timeseries.mat", simplify_cells=True)
+        assert sorted(k for k in m if not k.startswith("__")) == ["names", "run", "units"]  # one struct of columns
+        assert m["units"]["V"] == "ft/s" and m["names"]["margin_Q_lower"] == "margin.Q.lower"
+        raw = loadmat(out / "timeseries.mat")["run"][0, 0]["alpha"]
+        assert raw.shape == (ref.t.size, 1)  # a column vector, as MATLAB keeps time series
+        assert np.array_equal(raw.ravel(), ref["alpha"], equal_nan=True)
     # and the folder reads back: every state and signal the same doubles, the same status and metrics
     from hfvlab.sim.result import SimulationResult
 

@@ -497,7 +497,8 @@ def _register_sim(sub: Any) -> None:
     si.add_argument("--out", metavar="DIR", help="output folder (default hfvlab-runs/SCENARIO__CONTROLLER)")
     si.add_argument("--format", choices=("parquet", "csv", "mat"), default="parquet",
                     help="time series as Parquet (units in its schema metadata; loads back with SimulationResult.load), "
-                    "CSV (units in the header, 'V [ft/s]') or MATLAB .mat (a units struct); default parquet")  # fmt: skip
+                    "CSV (plain column names, the units in metrics.json) or MATLAB .mat (one struct 'run' of column "
+                    "vectors beside a 'units' struct); default parquet")  # fmt: skip
     si.add_argument("--dt", type=_finite, help="override the scenario's step [s]")
     si.add_argument("--horizon", type=_finite, help="override the scenario's horizon [s]")
     si.add_argument("--record-every", type=int, help="record every k-th step")

@@ -317,8 +317,9 @@ class SimulationResult:
         """Write ``timeseries.<fmt>`` and ``metrics.json`` into ``out_dir``, atomically as a pair; returns the folder.
 
         Every format keeps the units: Parquet in its schema metadata (key ``hfvlab.units``, a JSON object column ->
-        unit), CSV in its header (``V [ft/s]``), MAT in a ``units`` struct beside one variable per column (names
-        with ``.``, ``[``, ``]`` replaced by ``_``; ``names`` maps them back). ``metrics.json`` also holds the layout,
+        unit), CSV by plain column names (the units in ``metrics.json``), MAT as one struct ``run`` of column vectors (MATLAB's
+        habit: ``plot(run.t, run.h)``; field names with ``.``, ``[``, ``]`` replaced by ``_``) beside the structs
+        ``units`` and ``names`` (field -> column name). ``metrics.json`` also holds the layout,
         so that :meth:`load` reads a Parquet folder back, and the name and SHA-256 of its time series (key
         ``files``), so that :meth:`load` never pairs it with another run's.
 
@@ -382,9 +383,9 @@ class SimulationResult:
             from scipy.io import savemat
 
             key = {c: re.sub(r"[^A-Za-z0-9_]", "_", c) for c in df.columns}
-            data: dict[str, Any] = {key[c]: df[c].to_numpy() for c in df.columns}
-            data["units"] = {key[c]: units[c] for c in df.columns}
-            data["names"] = {key[c]: c for c in df.columns}
+            data: dict[str, Any] = {"run": {key[c]: df[c].to_numpy().reshape(-1, 1) for c in df.columns},
+                                    "units": {key[c]: units[c] for c in df.columns},
+                                    "names": {key[c]: c for c in df.columns}}  # fmt: skip
 
             def series(tmp: Path) -> None:
                 with tmp.open("wb") as fh:
@@ -518,7 +519,8 @@ class SimulationResult:
             from scipy.io import loadmat
 
             m = loadmat(data, simplify_cells=True)
-            df = pd.DataFrame({name: np.atleast_1d(m[key]) for key, name in m["names"].items()})
+            cols = m.get("run", m)  # one struct of column vectors (an earlier hfvlab wrote one variable per column)
+            df = pd.DataFrame({name: np.atleast_1d(cols[key]).ravel() for key, name in m["names"].items()})
         names = list(layout.names)
         sig = [f"sig.{n}" if n in names else n for n in SIGNAL_NAMES]  # as to_pandas names them
         return cls._from_record(doc, layout, df["t"].to_numpy(), df[names].to_numpy(), df[sig].to_numpy())
