@@ -1,10 +1,10 @@
 """The effort verdict's flights flown again at three integrations: the rate indices of Table I against the
 step-independent ones (:func:`hfvlab.metrics.rate_indices`), per flight.
 
-    python benchmarks/effort_rates.py [--out PATH] [--check]
+    python benchmarks/effort_rates.py [--out PATH] [--check] [--only NAME ...]
 
 The flights: every (fault pattern, manoeuvre) of the manoeuvre suite that a PCA preset (``pca-repro``,
-``pca-search``, from ``manoeuvres-v1``) and ``ccb-repro`` (from ``baselines-v1``) both flew to the horizon inside
+``pca-search``, ``pca-guarded``, from ``manoeuvres-v1``) and ``ccb-repro`` (from ``baselines-v1``) both flew to the horizon inside
 the boxes, as the committed tables of those campaigns record (:func:`hfvlab.reproduction.baselines.effort_ratios`).
 Each is flown with the campaign's own scenario (its draw, pattern, manoeuvre and stop rule) at
 
@@ -17,8 +17,9 @@ index is the total variation of the input over the accepted steps) and the rate 
 means (``MACA_Phi_rate_w``, ``MACA_de_rate_deg_w``) into the committed table
 ``src/hfvlab/data/effort/suite-rates-v1.csv`` (default ``--out``), which the effort verdict reads; it prints
 each index's largest relative spread over the integrations. ``--check`` writes nothing: it flies the table's
-flights again and fails when a value differs from the committed one by more than 1e-9 (relative). 117 flights:
-20 minutes on a 2-core machine shared with other work.
+flights again and fails when a value differs from the committed one by more than 1e-9 (relative). ``--only``
+flies the named controllers' flights and keeps the table's other rows (how ``pca-guarded``'s were added). 117
+flights: 20 minutes on a 2-core machine shared with other work.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ SETTINGS = {
     "rk4 1e-3": {"method": "rk4", "dt_s": 1e-3, "record_every": 10},
 }
 """The integrations each flight is flown with (``hfvlab.scenarios.Scenario.with_simulation`` changes)."""
-PAIRS = (("manoeuvres-v1", ("pca-repro", "pca-search")), ("baselines-v1", ("ccb-repro",)))
+PAIRS = (("manoeuvres-v1", ("pca-repro", "pca-search", "pca-guarded")), ("baselines-v1", ("ccb-repro",)))
 """The campaigns whose committed tables hold the flights, and the controllers taken from each."""
 TABLE_MACA = ("MACA_Phi", "MACA_de_deg", "MACA_Phi_rate", "MACA_de_rate_deg")
 
@@ -96,10 +97,18 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=RATES_TABLE)
     ap.add_argument("--check", action="store_true", help="fly the committed table's flights again and compare")
+    ap.add_argument("--only", nargs="+", metavar="NAME",
+                    help="fly only these controllers' flights; the table's other rows are kept as they are")
     a = ap.parse_args(argv)
     rows = []
+    kept = None
+    if a.only:
+        old = pd.read_csv(a.out)
+        kept = old[~old["controller"].isin(a.only)]
     t0 = time.perf_counter()
     for pid, name, sample, pattern in common_flights():
+        if kept is not None and name not in a.only:
+            continue
         for setting in SETTINGS:
             rows.append(fly(pid, name, sample, setting))
             r = rows[-1]
@@ -107,6 +116,8 @@ def main(argv: list[str] | None = None) -> int:
                   f"(w {r['MACA_Phi_rate_w']:.5g})  de' {r['MACA_de_rate_deg']:.5g} (w {r['MACA_de_rate_deg_w']:.5g})"
                   f"  [{time.perf_counter() - t0:.0f} s]", flush=True)  # fmt: skip
     table = pd.DataFrame(rows)
+    if kept is not None:
+        table = pd.concat([kept, table], ignore_index=True)
     keys = [*TABLE_MACA, "MACA_Phi_rate_w", "MACA_de_rate_deg_w"]
     for ctl, sub in table.groupby("controller", sort=False):
         print(f"{ctl}: largest spread over the integrations: "
