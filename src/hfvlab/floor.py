@@ -87,6 +87,23 @@ def lqi_gain(A: np.ndarray, B: np.ndarray, weights: dict[str, float]) -> tuple[n
 
 
 @njit(cache=True)
+def _plant_error(k, y, e_V, e_h, gamma_ff, alpha_ff, Q_ff, p, eta_at):
+    """The deviation of the plant's state k (V, h, gamma, alpha, Q, then the bending modes) that the gain feeds back:
+    the tracking errors, the attitude about the feed-forward, the modes about their trim (p[eta_at:])."""
+    if k == 0:
+        return e_V
+    if k == 1:
+        return e_h
+    if k == 2:
+        return y[2] - gamma_ff
+    if k == 3:
+        return y[3] - alpha_ff
+    if k == 4:
+        return y[4] - Q_ff
+    return y[k] - p[eta_at + k - 5]
+
+
+@njit(cache=True)
 def _step(t, xc, y, ref, p, xc_dot):
     """u = u_ff(t) - K e, e = [x - x_ff(t), int V~, int h~]; p = [t0, dt, n, r1, r4, K (2 x 13), eta_trim (6),
     alpha_ff, gamma_ff, Q_ff, Phi_ff, de_ff (n each)]."""
@@ -110,18 +127,8 @@ def _step(t, xc, y, ref, p, xc_dot):
     xc_dot[1] = e_h
     m = _NK // 2
     for k in range(m):
-        if k == 0:
-            e = e_V
-        elif k == 1:
-            e = e_h
-        elif k == 2:
-            e = y[2] - ff1  # gamma
-        elif k == 3:
-            e = y[3] - ff0  # alpha
-        elif k == 4:
-            e = y[4] - ff2  # Q
-        elif k < 5 + _NX_FLEX:
-            e = y[k] - p[_HEAD + _NK + k - 5]  # the bending modes about their trim
+        if k < 5 + _NX_FLEX:
+            e = _plant_error(k, y, e_V, e_h, ff1, ff0, ff2, p, _HEAD + _NK)
         else:
             e = xc[k - 5 - _NX_FLEX]  # the integrals
         Phi -= p[_HEAD + k] * e
@@ -327,18 +334,8 @@ def _step_hw(t, xc, y, ref, p, xc_dot):
     xc_dot[1] = e_h
     m = _NKH // 2
     for k in range(m):
-        if k == 0:
-            e = e_V
-        elif k == 1:
-            e = e_h
-        elif k == 2:
-            e = y[2] - gamma_ff
-        elif k == 3:
-            e = y[3] - alpha_ff
-        elif k == 4:
-            e = y[4] - Q_ff
-        elif k < 5 + _NX_FLEX:
-            e = y[k] - p[_HEADH + _NKH + k - 5]
+        if k < 5 + _NX_FLEX:
+            e = _plant_error(k, y, e_V, e_h, gamma_ff, alpha_ff, Q_ff, p, _HEADH + _NKH)
         elif k < 5 + _NX_FLEX + _NHW:
             j = k - 5 - _NX_FLEX  # z_Phi, z_de, a_Phi, a_de: about the input needed at t; the rates about 0
             ffj = 0.0 if j >= 4 else (Phi_ff if j % 2 == 0 else de_ff)
