@@ -305,7 +305,7 @@ def test_bisection_finds_a_known_threshold_and_respects_the_nominal_suite(tmp_pa
             self.flown = 0
             self.plans = []
 
-        def rows(self, plans):
+        def rows(self, plans, stop_at_failure=True):
             frames = []
             for plan in plans:
                 self.plans.append(plan)
@@ -378,3 +378,27 @@ def test_a_run_with_actuator_states_is_saved_and_read_back(tmp_path):
     back = SimulationResult.load(res.save(tmp_path / "run"))
     assert back.layout == res.layout and back.layout.n_act == 4
     assert np.array_equal(back["act.de_rate"], res["act.de_rate"])
+
+
+def test_the_nominal_evaluation_flies_every_run_and_a_level_stops_at_its_first_failure(tmp_path, monkeypatch):
+    """Which runs fly with the paper's hardware is the nominal evaluation's result: a failing run must not cut it
+    short (a level's evaluation may stop there, its verdict known). Real Evaluator, serial, the flights faked."""
+    flown = []
+
+    def one(plan, i):
+        flown.append(i)
+        return {"sample": i, "ok": i != 1, "failure_message": "" if i != 1 else "fake", "wall_time_s": 0.0}
+
+    monkeypatch.setattr(robustness, "_one", one)
+    plan = robustness.level_plan("cub-known", {}, ["hold", "V+300", "V+1000", "climb (Section V)"])
+    ev = robustness.Evaluator(tmp_path / "a", serial=True)
+    (full,) = ev.rows([plan], stop_at_failure=False)
+    assert list(full["sample"]) == [0, 1, 2, 3] and list(full["ok"]) == [True, False, True, True]
+    flown.clear()
+    level = robustness.level_plan("cub-known", {"delay": 5.0}, ["hold", "V+300", "V+1000", "climb (Section V)"])
+    (cut,) = ev.rows([level])
+    assert list(cut["sample"]) == [0, 1] and flown == [0, 1]
+    # a cut evaluation in the cache is not taken for a full one: the nominal flies the rest again
+    flown.clear()
+    (again,) = ev.rows([level], stop_at_failure=False)
+    assert list(again["sample"]) == [0, 1, 2, 3] and flown == [0, 1, 2, 3]

@@ -170,8 +170,9 @@ def _one(plan: CampaignPlan, i: int) -> dict[str, Any]:
 class Evaluator:
     """Flies evaluations (a controller on a set of runs at given levels), cached on disk by plan fingerprint.
 
-    An evaluation stops at its first failing run (the others are cancelled): its rows are then the runs
-    finished so far, the failing one among them.
+    An evaluation of a level stops at its first failing run (the others are cancelled): its rows are then
+    the runs finished so far, the failing one among them. The nominal evaluation (``stop_at_failure=False``)
+    flies every run: which runs fly with the paper's hardware is its result.
 
     Parameters
     ----------
@@ -196,14 +197,16 @@ class Evaluator:
         self.executor = None if serial else DaskExecutor(scheduler, n_workers)
         self.flown = 0
 
-    def rows(self, plans: list[CampaignPlan]) -> list[pd.DataFrame]:
-        """One frame of rows per plan (one row per run), from the cache or flown (all plans at once)."""
+    def rows(self, plans: list[CampaignPlan], stop_at_failure: bool = True) -> list[pd.DataFrame]:
+        """One frame of rows per plan (one row per run), from the cache or flown (all plans at once); with
+        ``stop_at_failure`` an evaluation ends at its first failing run."""
         out: list[pd.DataFrame | None] = []
         jobs = []
         for k, plan in enumerate(plans):
             path = self.cache / f"{plan.fingerprint()}.parquet"
-            if path.exists():
-                out.append(pd.read_parquet(path))
+            cached = pd.read_parquet(path) if path.exists() else None
+            if cached is not None and (stop_at_failure or len(cached) == plan.samples):
+                out.append(cached)
             else:
                 out.append(None)
                 jobs += [(k, i) for i in range(plan.samples)]
@@ -223,7 +226,7 @@ class Evaluator:
             got[k][i] = row
             # an evaluation ends with its first failing run (its verdict is known: the level fails) or with its
             # last run; it is written then, so an interruption loses at most the evaluations in flight
-            if not bool(row["ok"]) or len(got[k]) == plans[k].samples:
+            if (stop_at_failure and not bool(row["ok"])) or len(got[k]) == plans[k].samples:
                 write(k)
                 for f in futures_of[k]:
                     f.cancel()
@@ -338,7 +341,7 @@ def run_study(out: str | Path, *, controllers: Iterable[str] = CONTROLLERS, axes
         ctrls = list(controllers)
         labels = {c: _label(c) for c in ctrls}
         nominal_plans = [level_plan(c, {}, all_runs) for c in ctrls]
-        nominal = dict(zip(ctrls, ev.rows(nominal_plans), strict=True))
+        nominal = dict(zip(ctrls, ev.rows(nominal_plans, stop_at_failure=False), strict=True))
         suites = {}
         for c, plan in zip(ctrls, nominal_plans, strict=True):
             suites[c] = _runs(nominal[c], plan, flown=True)
