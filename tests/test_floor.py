@@ -111,8 +111,55 @@ def test_the_floor_told_the_hardware_flies_a_delay_and_slow_actuators_that_the_f
     assert float(np.sqrt(np.mean(tail**2))) < 0.1  # ft: the zero-error target's tail, met behind the hardware
     alone = simulate(both, load_plugin("hfvlab.floor:FloorKnown").with_options(weights=WEIGHTS_HARDWARE), **fly)
     assert not alone.ok and alone.failure.channel == "alpha" and alone.failure.time_s < 1.0
-    plain = simulate(sc, load_plugin("hfvlab.floor:FloorHardware"), horizon=20.0, method="auto")
+    # fixed steps, so both loops take the same ones (an adaptive step differs with the number of states)
+    plain = simulate(sc, load_plugin("hfvlab.floor:FloorHardware"), horizon=20.0, method="rk4", dt=1e-3)
     same = simulate(sc, load_plugin("hfvlab.floor:FloorKnown").with_options(weights=WEIGHTS_HARDWARE), horizon=20.0,
-                    method="auto")  # fmt: skip
-    assert plain.metrics["IAE_h"] == pytest.approx(same.metrics["IAE_h"], rel=1e-6)
+                    method="rk4", dt=1e-3)  # fmt: skip
+    assert plain.metrics["IAE_h"] == pytest.approx(same.metrics["IAE_h"], rel=1e-12)
     assert np.allclose(plain["de"], same["de"], rtol=0, atol=1e-9)
+
+
+def test_the_actuator_rate_is_weighted_at_the_loop_s_scale_not_like_a_position():
+    """400 rad/s actuators (zeta 0.7): with each rate's acceptable deviation its input's times RATE_SCALE the floor
+    told the hardware flies; weighted like a position (rate_scale 1) the gain drives the closed loop's actuator mode
+    to about -omega^2, and the explicit step gives up within a second (the ablation). The linear design says why: its
+    fastest closed-loop eigenvalue is omega^2 / rate_scale."""
+    import dataclasses
+
+    from hfvlab.floor import RATE_SCALE, WEIGHTS_HARDWARE, lqi_gain_hardware
+    from hfvlab.linear import linearize
+    from hfvlab.plant import load_parameters
+    from hfvlab.scenarios.registry import scenario
+
+    sc = scenario("paper-repro-v1")
+    fast = sc.replace(actuators=dataclasses.replace(sc.actuators, order=2, omega_rad_s=(400.0, 400.0),
+                                                    zeta=(0.7, 0.7))).with_simulation(horizon_s=3.0)  # fmt: skip
+    fly = {"method": "dopri5", "tolerance": 1e-6}
+    told = simulate(fast, load_plugin("hfvlab.floor:FloorHardware"), **fly)
+    assert told.ok and told.first_violation is None
+    tight = simulate(fast, load_plugin("hfvlab.floor:FloorHardware").with_options(rate_scale=1.0), **fly)
+    assert tight.status.name == "STEP_SIZE" and tight.t[-1] < 1.0
+    lin = linearize(load_parameters(sc.params), 7846.0, 85000.0)
+    fastest = {}
+    for scale in (RATE_SCALE, 1.0):
+        _, eig = lqi_gain_hardware(lin.A, lin.B, WEIGHTS_HARDWARE, 0.0, 2, (400.0, 400.0), (0.7, 0.7), 1.0, scale)
+        fastest[scale] = float(np.max(np.abs(eig)))
+    assert fastest[1.0] == pytest.approx(400.0**2, rel=0.05)
+    assert fastest[RATE_SCALE] == pytest.approx(400.0**2 / RATE_SCALE, rel=0.05)
+
+
+def test_the_floor_told_the_hardware_designs_for_the_measurement_delay_too():
+    """A measurement delay is, for the linear loop, one more input delay: a 40 ms input delay plus 10 ms of
+    measurement delay gets the gain of a 50 ms input delay (and the Pade model of 50 ms in the loop)."""
+    import dataclasses
+
+    from hfvlab.floor import _HEADH, _NKH
+    from hfvlab.scenarios.registry import scenario
+    from hfvlab.sim.setup import build
+
+    sc = scenario("paper-repro-v1").with_simulation(horizon_s=1.0)
+    a = sc.replace(actuators=dataclasses.replace(sc.actuators, delay_s=0.040),
+                   sensors=dataclasses.replace(sc.sensors, delay_s=0.010))  # fmt: skip
+    b = sc.replace(actuators=dataclasses.replace(sc.actuators, delay_s=0.050))
+    pa, pb = (build(s, load_plugin("hfvlab.floor:FloorHardware")).model.p for s in (a, b))
+    assert pa[5] == pytest.approx(0.050) and np.array_equal(pa[_HEADH : _HEADH + _NKH], pb[_HEADH : _HEADH + _NKH])

@@ -35,8 +35,9 @@ from .feasibility import check_feasibility
 from .linear import linearize
 from .plant import load_parameters
 from .plant.perturbations import Disturbance
+from .scenarios.scenario import Uncertainty
 
-__all__ = ["WEIGHTS", "WEIGHTS_HARDWARE", "FloorHardware", "FloorKnown", "hardware_model", "lqi_gain",
+__all__ = ["RATE_SCALE", "WEIGHTS", "WEIGHTS_HARDWARE", "FloorHardware", "FloorKnown", "hardware_model", "lqi_gain",
            "lqi_gain_hardware"]  # fmt: skip
 
 WEIGHTS: dict[str, float] = {"V": 0.1, "h": 0.1, "gamma": math.radians(0.01), "alpha": math.radians(0.03),
@@ -149,10 +150,12 @@ class FloorKnown(ControllerPlugin):
     smooth_s: float = 0.25
     feed_forward: bool = True
     knows_disturbance: bool = True
+    knows_draw: bool = True
 
     def options(self) -> dict[str, Any]:
         return {"weights": dict(self.weights), "grid_dt": self.grid_dt, "smooth_s": self.smooth_s,
-                "feed_forward": self.feed_forward, "knows_disturbance": self.knows_disturbance}  # fmt: skip
+                "feed_forward": self.feed_forward, "knows_disturbance": self.knows_disturbance,
+                "knows_draw": self.knows_draw}  # fmt: skip
 
     def parameters(self, setup: PluginSetup) -> np.ndarray:
         sc = setup.scenario
@@ -162,6 +165,8 @@ class FloorKnown(ControllerPlugin):
         if params.n_modes != 3:
             raise InputError(f"controller floor-known: flies the 3-mode vehicle; {sc.params!r} has {params.n_modes}")
         known = sc if self.knows_disturbance else sc.replace(disturbance=Disturbance(enabled=False))
+        if not self.knows_draw:  # the inversion of the nominal vehicle: the draw left to the integrators
+            known = known.replace(uncertainty=Uncertainty(enabled=False))
         rep = check_feasibility(known.with_simulation(horizon_s=sc.simulation.horizon_s), grid_dt=self.grid_dt)
         need = rep.needed
         d2r = math.pi / 180.0
@@ -191,10 +196,19 @@ class FloorKnown(ControllerPlugin):
 
 WEIGHTS_HARDWARE: dict[str, float] = {**WEIGHTS, "h": 1.0, "de": math.radians(0.1)}
 """Bryson weights of the floor told the hardware: :data:`WEIGHTS` with 1 ft on h (0.1) and 0.1 deg on the elevator
-(0.5). Of six sets tried on ``paper-repro-v1`` with no hardware, a 20 and a 52 ms input delay, 27 rad/s actuators
-(zeta 0.7) and both, the one that flies all five inside every box with the lowest largest IAE_h (31.5 ft s, with
-both); :data:`WEIGHTS` itself leaves the alpha box within 0.8 s on the last three (docs/controllers.md, "The floor
-told the hardware")."""
+(0.5); the actuators' rates weighted by :data:`RATE_SCALE`. Chosen on ``paper-repro-v1`` over eight cases (no
+hardware; a 20 and a 52 ms input delay; 27 rad/s actuators (zeta 0.7); both; both with unit sensor noise; a 40 ms
+input and 10 ms measurement delay with 30 rad/s actuators and unit noise; 400 rad/s actuators): of eight weight
+sets with the actuator's own frequency as the rate scale and two of them with 1, 3 and 10 1/s, the only one that
+flies all eight inside every box (docs/controllers.md, "The floor told the hardware")."""
+
+RATE_SCALE = 10.0
+"""[1/s] An actuator rate's acceptable deviation is its input's times this (a deviation at the loop's bandwidth, about
+1-10 rad/s, moves a position by w and its rate by up to about 10 w). The closed loop's actuator mode goes to about
+-omega^2 / RATE_SCALE: weighted like a position (1), 400 rad/s actuators give a mode of -160 000 1/s and the step
+gives up at 0.54 s (10: -16 000 1/s, flown); weighted by the actuator's own frequency the mode stays near -omega,
+but the loop passes more sensor noise (unit noise behind a 52 ms delay and 27 rad/s actuators: the alpha box at
+1.0 s). Chosen with :data:`WEIGHTS_HARDWARE`."""
 
 _NHW = 6  # the hardware model's states: the delay's Pade state, the actuator's position and rate, per input
 _NKH = 2 * (5 + _NX_FLEX + 2 + _NHW)
@@ -261,11 +275,12 @@ def hardware_model(A: np.ndarray, B: np.ndarray, delay_s: float, order: int, ome
 
 def lqi_gain_hardware(A: np.ndarray, B: np.ndarray, weights: dict[str, float], delay_s: float, order: int,
                       omega: tuple[float, float], zeta: tuple[float, float],
-                      hardware_weight: float) -> tuple[np.ndarray, np.ndarray]:
+                      hardware_weight: float, rate_scale: float | None = RATE_SCALE) -> tuple[np.ndarray, np.ndarray]:
     """:func:`lqi_gain` on the plant behind its delay and actuators (:func:`hardware_model`).
 
     The hardware's states cost ``hardware_weight`` times the input's weight (their deviation from the
-    feed-forward command); the gain's columns for the unused slots are zero.
+    feed-forward command), the actuator's rate that times ``rate_scale`` [1/s] (:data:`RATE_SCALE`; None: the
+    actuator's natural frequency); the gain's columns for the unused slots are zero.
 
     Returns
     -------
@@ -286,7 +301,11 @@ def lqi_gain_hardware(A: np.ndarray, B: np.ndarray, weights: dict[str, float], d
     Ba[:m] = Bh[keep]
     w = [weights["V"], weights["h"], weights["gamma"], weights["alpha"], weights["Q"]]
     w += [weights["eta"]] * (n - 5)
-    w += [hardware_weight * (weights["Phi"] if k % 2 == 0 else weights["de"]) for k in active]
+    # a slot's acceptable deviation: the input's for the delay's state and the position, the input's times
+    # rate_scale for the actuator's rate (None: the actuator's own frequency)
+    rate = omega if rate_scale is None else (rate_scale, rate_scale)
+    w += [hardware_weight * (weights["Phi"] if k % 2 == 0 else weights["de"]) * (rate[k % 2] if k >= 4 else 1.0)
+          for k in active]  # fmt: skip
     w += [weights["int_V"], weights["int_h"]]
     Qm = np.diag([1.0 / x**2 for x in w])
     Rm = np.diag([1.0 / weights["Phi"] ** 2, 1.0 / weights["de"] ** 2])
@@ -379,9 +398,10 @@ class FloorHardware(FloorKnown):
     step = staticmethod(_step_hw)
     weights: dict[str, float] = WEIGHTS_HARDWARE
     hardware_weight: float = 1.0
+    rate_scale: float | None = RATE_SCALE
 
     def options(self) -> dict[str, Any]:
-        return {**super().options(), "hardware_weight": self.hardware_weight}
+        return {**super().options(), "hardware_weight": self.hardware_weight, "rate_scale": self.rate_scale}
 
     def parameters(self, setup: PluginSetup) -> np.ndarray:
         last = getattr(self, "_last", None)
@@ -392,9 +412,12 @@ class FloorHardware(FloorKnown):
         act = sc.actuators
         params = load_parameters(sc.params)
         lin = linearize(params, float(setup.x0[0]), float(setup.x0[1]))
-        K, _ = lqi_gain_hardware(lin.A, lin.B, self.weights, act.delay_s, act.order, act.omega_rad_s, act.zeta,
-                                 self.hardware_weight)  # fmt: skip
-        head = [*p[:5], act.delay_s, act.order, *act.omega_rad_s, *act.zeta]
+        # the measurement delay is designed for as input delay: for the linear loop the two are one delay (the
+        # measured state is the plant's state of tau_m ago, driven by the command of tau_a + tau_m ago)
+        delay = act.delay_s + sc.sensors.delay_s
+        K, _ = lqi_gain_hardware(lin.A, lin.B, self.weights, delay, act.order, act.omega_rad_s, act.zeta,
+                                 self.hardware_weight, self.rate_scale)  # fmt: skip
+        head = [*p[:5], delay, act.order, *act.omega_rad_s, *act.zeta]
         out = np.concatenate([head, K.ravel(), p[_HEAD + _NK :]])
         object.__setattr__(self, "_last", (setup, out))
         return out
