@@ -40,6 +40,11 @@ def test_the_floor_reaches_the_papers_table_and_each_knowledge_matters():
     # without the inversion (trim feed-forward only) the climb is tracked by feedback alone
     res_f, _ = _fly(feed_forward=False)
     assert res_f.metrics["IAE_h"] > 100 * res.metrics["IAE_h"]
+    # the inversion of the nominal vehicle instead of the draw: the integrators take the ±20 % coefficients, at a
+    # price well below the disturbance's (9.9 against 180 ft s)
+    res_n, tail_n = _fly(knows_draw=False)
+    assert res_n.ok and res_n.first_violation is None
+    assert 1.3 * res.metrics["IAE_h"] < res_n.metrics["IAE_h"] < res_d.metrics["IAE_h"] / 5
 
 
 def test_the_floor_needs_the_scenario():
