@@ -371,6 +371,31 @@ def test_verdict_follows_its_rule(p, b, word):
     assert robustness.verdict(_margins(p, b))[0] == word
 
 
+@pytest.mark.parametrize(
+    ("p", "met"),
+    [
+        ({"delay": 52.0, "bandwidth": 26.0, "noise": 0.5}, True),  # half the delay and noise, twice the frequency
+        ({"delay": 51.0, "bandwidth": 26.0, "noise": 0.5}, False),
+        ({"delay": 52.0, "bandwidth": 27.0, "noise": 0.5}, False),  # needs actuators of at most 26 rad/s
+        ({"delay": 52.0, "bandwidth": 26.0, "noise": float("nan")}, False),  # no margin: fails at the easiest level
+    ],
+)
+def test_the_target_is_half_the_known_sign_margin_on_every_axis(p, met):
+    m = _margins(p, {"delay": 104.0, "bandwidth": 13.0, "noise": 1.0}).replace("pca-repro", robustness.RECOMMENDED)
+    assert robustness.target(m)[0] is met
+
+
+def test_the_committed_study_is_the_defined_one_and_has_the_recommended_configuration():
+    """The committed margins come from the study as defined now (its controllers, ladders, suite): a change of the
+    definition without flying it again would leave reproduce verifying another study."""
+    hist, margins, definition = robustness.load_study()
+    now = robustness.study_definition()
+    assert definition["hash"] == now["hash"] and definition["controllers"] == list(robustness.CONTROLLERS)
+    labels = {robustness._label(c) for c in robustness.CONTROLLERS}
+    assert set(margins["controller"]) == labels and robustness.RECOMMENDED in labels
+    assert len(margins) == len(labels) * len(robustness.AXES)
+
+
 def test_a_run_with_actuator_states_is_saved_and_read_back(tmp_path):
     from hfvlab.sim.result import SimulationResult
 

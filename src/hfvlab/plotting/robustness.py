@@ -12,7 +12,8 @@ from .style import new_figure
 
 __all__ = ["plot_margins"]
 
-_COLORS = {"pca-repro": "#d62728", "ccb-repro": "#ff7f0e", "cub-known": "#1f77b4", "pi-known": "#2ca02c"}
+_COLORS = {"pca-repro": "#d62728", "ccb-repro": "#ff7f0e", "cub-known": "#1f77b4", "pi-known": "#2ca02c",
+           "pca-search": "#9467bd", "pca-guarded": "#17becf"}  # fmt: skip
 _TITLES = {"delay": "input delay [ms]", "bandwidth": "actuator natural frequency [rad/s]\n(second order, zeta 0.7)",
            "noise": "sensor noise [x unit level]"}  # fmt: skip
 

@@ -1126,7 +1126,8 @@ def _section_robustness(doc: Document, ctx: ReportContext) -> None:
              f"first failing level, then {rb.REFINE} geometric bisection steps; the margin is the last level at which "
              "every run flown with the paper's hardware still flies inside every box (each axis assumed monotone). "
              f"`pi-known` is the known-sign cascaded PI plug-in (`hfvlab.control.pi`) told the directions as flown; "
-             "`cub-known` is known-direction CUB. Study `hfvlab robustness run` (committed in "
+             "`cub-known` is known-direction CUB; `pca-search` is the extension and `pca-guarded` the recommended "
+             "configuration. Study `hfvlab robustness run` (committed in "
              f"`src/hfvlab/data/robustness`, definition {definition.get('hash', '?')}), flights at tolerance "
              f"{rb.TOLERANCE:g}.")  # fmt: skip
     table = rb.margins_table(margins)
@@ -1143,11 +1144,18 @@ def _section_robustness(doc: Document, ctx: ReportContext) -> None:
         doc.table(["controller", "levels", "verdict", "first failure"],
                   [[r.controller, r.label, f"all {r.runs} fly" if r.passed else f"fails ({r.flown} flew before it)",
                     r.first_failure if isinstance(r.first_failure, str) else ""] for r in combos.itertuples()])  # fmt: skip
-    for base in (rb.KNOWN_SIGN, "cub-known"):
-        word, detail = rb.verdict(margins, baseline=base)
-        doc.para(f"**Verdict: `{rb.PROPOSED}` is {word} than `{base}`** ({detail}). Rule: per axis, margins within one "
-                 "bisection step are equal; more fragile if smaller on some axis and larger on none, more robust "
-                 "symmetrically, mixed otherwise.")  # fmt: skip
+    for who in (rb.PROPOSED, rb.RECOMMENDED):
+        for base in (rb.KNOWN_SIGN, "cub-known"):
+            if who not in set(margins["controller"]):
+                continue
+            word, detail = rb.verdict(margins, who, base)
+            doc.para(f"**Verdict: `{who}` is {word} than `{base}`** ({detail}). Rule: per axis, margins within one "
+                     "bisection step are equal; more fragile if smaller on some axis and larger on none, more robust "
+                     "symmetrically, mixed otherwise.")  # fmt: skip
+    if rb.RECOMMENDED in set(margins["controller"]):
+        met, detail = rb.target(margins)
+        doc.para(f"**Target for the recommended configuration: {'met' if met else 'not met'}** (at least half of "
+                 f"`{rb.KNOWN_SIGN}`'s margin on every axis: {detail}).")  # fmt: skip
     ver = ctx.robustness
     if ver is not None and not ver.empty:
         doc.para("Re-verified now: each margin flown again (every run must fly) and each first failure's failing run "

@@ -42,14 +42,18 @@ from ..campaigns.plan import CampaignPlan
 from ..errors import InputError
 from ..files import atomic_write, atomic_write_all, check_writable
 
-__all__ = ["AXES", "CONTROLLERS", "KNOWN_SIGN", "PROPOSED", "UNIT_NOISE", "REFINE", "Axis", "Evaluator", "level_plan",
-           "run_study", "check_axes", "margins_table", "verdict", "DATA_DIR", "load_study", "verify_study"]  # fmt: skip
+__all__ = ["AXES", "CONTROLLERS", "KNOWN_SIGN", "PROPOSED", "RECOMMENDED", "UNIT_NOISE", "REFINE", "Axis",
+           "Evaluator", "level_plan", "run_study", "check_axes", "margins_table", "verdict", "target", "DATA_DIR",
+           "load_study", "verify_study"]  # fmt: skip
 
 SCENARIO = "paper-repro-v1"
-CONTROLLERS = ("pca-repro", "ccb-repro", "cub-known", "hfvlab.control.pi:PIKnown")
+CONTROLLERS = ("pca-repro", "ccb-repro", "cub-known", "hfvlab.control.pi:PIKnown", "pca-search", "pca-guarded")
 """The compared controllers: the proposed design and the conventional-Nussbaum baseline as reproduced,
-known-direction CUB and the known-sign PI plug-in (told the directions as flown)."""
+known-direction CUB and the known-sign PI plug-in (told the directions as flown), and the extension
+(``pca-search``) and the recommended configuration (``pca-guarded``)."""
 PROPOSED = "pca-repro"
+RECOMMENDED = "pca-guarded"
+"""The recommended configuration (README), judged by :func:`verdict` and :func:`target` beside :data:`PROPOSED`."""
 KNOWN_SIGN = "pi-known"
 """The known-sign baseline of the verdict (and ``cub-known``, known-direction CUB, beside it)."""
 UNIT_NOISE = (1.0, 1.0, 0.01, 0.01, 0.01)
@@ -559,6 +563,35 @@ def verdict(margins: pd.DataFrame, proposed: str = PROPOSED, baseline: str = KNO
     else:
         w = "comparable"
     return w, "; ".join(parts)
+
+
+def target(margins: pd.DataFrame, controller: str = RECOMMENDED, baseline: str = KNOWN_SIGN,
+           fraction: float = 0.5) -> tuple[bool, str]:  # fmt: skip
+    """Whether ``controller`` carries at least ``fraction`` of ``baseline``'s margin on every axis (the stated target:
+    half of the known-sign PI's delay and noise, actuators at most twice as fast as its slowest).
+
+    Returns
+    -------
+    met : bool
+        True when every axis meets it (an axis without a margin does not).
+    detail : str
+        One clause per axis: the controller's margin against the required level.
+    """
+    met, parts = True, []
+    for axis in AXES:
+        p = margins[(margins["controller"] == controller) & (margins["axis"] == axis)]
+        b = margins[(margins["controller"] == baseline) & (margins["axis"] == axis)]
+        if p.empty or b.empty:
+            met = False
+            parts.append(f"{axis}: not in the study")
+            continue
+        need = float(b["margin"].iloc[0]) * (fraction if AXES[axis].harder_is_higher else 1.0 / fraction)
+        have = float(p["margin"].iloc[0])
+        ok = math.isfinite(have) and not AXES[axis].harder(need, have)
+        met &= ok
+        unit = {"delay": " ms", "bandwidth": " rad/s", "noise": "x"}[axis]
+        parts.append(f"{axis}: {_fmt(axis, p)} against {need:.3g}{unit} needed ({'met' if ok else 'not met'})")
+    return met, "; ".join(parts)
 
 
 def _fmt(axis: str, row: pd.DataFrame) -> str:
