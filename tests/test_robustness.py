@@ -193,6 +193,9 @@ def test_noise_is_seeded_and_of_the_given_size():
     assert a.shape == (5, 20003)
     assert np.allclose(a.std(axis=1) / sigma, 1.0, atol=0.03)
     assert np.allclose(a.mean(axis=1) / sigma, 0.0, atol=0.03)
+    # a shorter flight meets the first part of a longer one's noise, every state (a 50 s run is the start of a 400 s one)
+    short = hardware.noise_table(sigma, 20.0, 50.0, 7)
+    assert np.array_equal(short, a[:, : short.shape[1]])
 
 
 def _noisy_plan(seed: int | None) -> CampaignPlan:

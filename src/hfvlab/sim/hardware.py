@@ -128,10 +128,13 @@ def noise_table(sigma: np.ndarray, bandwidth_hz: float, horizon_s: float, seed: 
     Returns
     -------
     ndarray, shape (5, n)
+        Column k is the noise at k / (2 B); the table of a shorter horizon is the first columns of a longer one's.
     """
     n = int(math.ceil(horizon_s * 2.0 * bandwidth_hz)) + 3
     rng = np.random.default_rng(seed)
-    return np.ascontiguousarray(rng.standard_normal((5, n)) * np.asarray(sigma, dtype=float)[:, None])
+    # drawn sample by sample (the five states of one instant together), so that a shorter flight meets the first
+    # part of a longer one's noise
+    return np.ascontiguousarray((rng.standard_normal((n, 5)) * np.asarray(sigma, dtype=float)[None, :]).T)
 
 
 def pack(order: int, omega: tuple[float, float], zeta: tuple[float, float], rate: tuple[float, float],
