@@ -195,6 +195,7 @@ RULES: dict[str, tuple] = {
     "description": (_option({}, {"description": "another text"}), "metadata"),
     "nussbaum": (_option({}, {"nussbaum": "conventional"}), None),
     "barrier": (_option({}, {"barrier": "none"}), None),
+    "barrier_cap": (_option({}, {"barrier_cap": 4.0}), None),  # beta >= 4 inside the box: a cap of 4 binds everywhere
     "integral": (_option({}, {"integral": False}), None),
     "leakage": (_option({}, {"leakage": "constant"}), None),
     "leakage_a": (_option({}, {"leakage_a": 0.3}), None),

@@ -153,9 +153,11 @@ class FloorKnown(ControllerPlugin):
     knows_draw: bool = True
 
     def options(self) -> dict[str, Any]:
-        return {"weights": dict(self.weights), "grid_dt": self.grid_dt, "smooth_s": self.smooth_s,
-                "feed_forward": self.feed_forward, "knows_disturbance": self.knows_disturbance,
-                "knows_draw": self.knows_draw}  # fmt: skip
+        out = {"weights": dict(self.weights), "grid_dt": self.grid_dt, "smooth_s": self.smooth_s,
+               "feed_forward": self.feed_forward, "knows_disturbance": self.knows_disturbance}  # fmt: skip
+        if not self.knows_draw:  # named only when off: the committed flights of the floor keep their fingerprints
+            out["knows_draw"] = False
+        return out
 
     def parameters(self, setup: PluginSetup) -> np.ndarray:
         sc = setup.scenario
@@ -196,11 +198,14 @@ class FloorKnown(ControllerPlugin):
 
 WEIGHTS_HARDWARE: dict[str, float] = {**WEIGHTS, "h": 1.0, "de": math.radians(0.1)}
 """Bryson weights of the floor told the hardware: :data:`WEIGHTS` with 1 ft on h (0.1) and 0.1 deg on the elevator
-(0.5); the actuators' rates weighted by :data:`RATE_SCALE`. Chosen on ``paper-repro-v1`` over eight cases (no
-hardware; a 20 and a 52 ms input delay; 27 rad/s actuators (zeta 0.7); both; both with unit sensor noise; a 40 ms
-input and 10 ms measurement delay with 30 rad/s actuators and unit noise; 400 rad/s actuators): of eight weight
-sets with the actuator's own frequency as the rate scale and two of them with 1, 3 and 10 1/s, the only one that
-flies all eight inside every box (docs/controllers.md, "The floor told the hardware")."""
+(0.5); the actuators' rates weighted by :data:`RATE_SCALE`. Chosen on ``paper-repro-v1`` over sixteen cases: no
+hardware; a 20 and a 52 ms input delay; 27 rad/s actuators (zeta 0.7); both; 400 rad/s actuators; and with unit
+sensor noise (seeds 1-5 each) both, and a 40 ms input and 10 ms measurement delay with 30 rad/s actuators. Of eight
+weight sets with the actuator's own frequency as the rate scale and two of them with 1, 3 and 10 1/s, the rule:
+the most cases flown inside every box, ties by the lowest largest IAE_h without noise. This one and the same with
+a rate scale of 3 fly 15 of 16 (this one: 52 ms, 27 rad/s and noise seed 1 leave the alpha box at 1.03 s; the other
+does not fly the 400 rad/s actuators), this one with the lower largest IAE_h (22.1 against 23.8 ft s;
+docs/controllers.md, "The floor told the hardware")."""
 
 RATE_SCALE = 10.0
 """[1/s] An actuator rate's acceptable deviation is its input's times this (a deviation at the loop's bandwidth, about

@@ -43,7 +43,7 @@ __all__ = ["ChannelGains", "FilteredChannelGains", "Gains", "FuzzyConfig", "Cont
 NUSSBAUM_OPTIONS = ("proposed", "conventional", "none")
 BARRIER_OPTIONS = ("iblf", "none")
 LEAKAGE_OPTIONS = ("integrable", "constant", "integrable_floor")
-START_OPTIONS = ("as_printed", "bumpless")
+START_OPTIONS = ("as_printed", "bumpless", "bumpless_inputs")
 OBSERVER_INPUTS = ("gamma", "gamma_c", "gamma_cmd")
 GOVERNOR_MODES = ("toward",)
 CHANNELS = ("V", "h", "gamma", "alpha", "Q")
@@ -366,6 +366,7 @@ CONTROLLER_FIELDS: tuple[Field, ...] = (
     Field("description", kind="string", doc="one-line description"),
     Option("nussbaum", kind="choice", options=NUSSBAUM_OPTIONS, codes=tuple(NUSSBAUM_KINDS.items()), doc="Nussbaum functions N_i"),
     Option("barrier", kind="choice", options=BARRIER_OPTIONS, codes=(("iblf", 1.0), ("none", 0.0)), doc="asymmetric IBLFs or quadratic errors"),
+    Option("barrier_cap", "[4, inf)", allow_none=True, doc="largest barrier weight beta of a measured state (off: None)"),
     Option("integral", kind="boolean", doc="the integral terms l_x int x~"),
     Option("leakage", kind="choice", options=LEAKAGE_OPTIONS, codes=tuple(LEAKAGE_KINDS.items()), doc="the form of sigma(t)"),
     Option("leakage_a", "(0, inf)", "s^2", doc="a of c/(a + t^2)"),
@@ -434,6 +435,13 @@ class ControllerConfig:
         the nominal signs of the unfaulted model are assumed known (CUB).
     barrier : {"iblf", "none"}
         Asymmetric IBLFs (20), (28), (39), (44), (48), or quadratic errors (beta = 1).
+    barrier_cap : None or float
+        The barrier weight of (22), beta(x) = (hi - lo)^2 / ((hi - x)(x - lo)), at most this, in [4, inf) (an
+        extension; off: None, as printed: beta is +inf at a bound). The laws act on measured states: with sensor
+        noise the measured gamma or alpha reaches its bound while the true one is inside, and the law as printed is
+        undefined there (the state goes non-finite). Capped, a measurement at or past its bound gives a large,
+        finite weight; beta = B at a distance of about w / B from a bound (w the box width). Without noise and
+        inside the box below the cap nothing changes.
     integral : bool
         The integral terms l_x int x~ of the laws.
     leakage : {"integrable", "constant", "integrable_floor"}
@@ -554,6 +562,7 @@ class ControllerConfig:
     description: str = "Proposed controller (PCA), as printed in Section V"
     nussbaum: str = "proposed"
     barrier: str = "iblf"
+    barrier_cap: float | None = None
     integral: bool = True
     leakage: str = "integrable"
     leakage_a: float = 0.1

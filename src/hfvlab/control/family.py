@@ -262,10 +262,12 @@ def _slowdown_toward(cp: np.ndarray, k: int, v: float, target: float, band: floa
 # ---- the ingredients, one line each -------------------------------------------------------------------------
 @register_jitable(inline="always")
 def _barrier_weight(cp: np.ndarray, k: int, x: float) -> float:
-    """beta_x(x) of (22) with the box of channel k, or 1 without barrier."""
+    """beta_x(x) of (22) with the box of channel k, or 1 without barrier; at most ``barrier_cap`` when set."""
     if cp[CP.barrier] == 0.0:
         return 1.0
-    return beta(x, cp[CP.lo + k], cp[CP.hi + k])
+    b = beta(x, cp[CP.lo + k], cp[CP.hi + k])
+    cap = cp[CP.barrier_cap]
+    return min(b, cap) if cap > 0.0 else b
 
 
 @register_jitable(inline="always")

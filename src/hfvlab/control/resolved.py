@@ -212,7 +212,8 @@ def _commands(rc: ResolvedController, cp: np.ndarray, x_plant: np.ndarray, ref: 
     return sig[SG.cmd : SG.cmd + 3].copy()
 
 
-def initial_state(rc: ResolvedController, x_plant: np.ndarray, ref: np.ndarray) -> np.ndarray:
+def initial_state(rc: ResolvedController, x_plant: np.ndarray, ref: np.ndarray,
+                  u_pre: tuple[float, float] | None = None) -> np.ndarray:  # fmt: skip
     """The controller state at t = 0 (D18, D23), in the layout of :data:`hfvlab.control.family.STATE` + W^.
 
     Adaptive estimates start at zero and omega at ``rc.omega0``. With ``start = "as_printed"`` each
@@ -221,7 +222,10 @@ def initial_state(rc: ResolvedController, x_plant: np.ndarray, ref: np.ndarray) 
     gamma, alpha, Q and, with integral terms, the integrals of the h, gamma and alpha channels are set
     so that gamma_cmd(0) = gamma(0), alpha_cmd(0) = alpha(0) and Q_cmd(0) = Q(0); this uses only the
     controller's own N_i(omega_i(0)), no sign knowledge. Without integral terms only the filters start
-    at the states.
+    at the states. ``start = "bumpless_inputs"`` (an extension) is ``bumpless`` with the velocity and pitch
+    channels' integrals set too, so that the first commands are ``u_pre``, those flown before the run:
+    Phi_cmd(0) = N_1 (-kappa_V V~(0) - l_V I_V(0)) = Phi_pre and delta_e,cmd(0) = -N_4 l_Q I_Q(0) = delta_e,pre
+    (W^ = Psi^ = 0, Q~(0) = 0). The flight computer sent those commands; the law reads no direction from them.
 
     Parameters
     ----------
@@ -240,7 +244,8 @@ def initial_state(rc: ResolvedController, x_plant: np.ndarray, ref: np.ndarray) 
     ------
     InputError
         ``bumpless`` with integral terms but gains.h.l, gains.gamma.l or gains.alpha.l <= 0, or N_2 or N_3 zero
-        at omega(0).
+        at omega(0); ``bumpless_inputs`` without integral terms, with gains.V.l or gains.Q.l <= 0, or N_1 or
+        N_4 zero at omega(0).
     """
     cfg = rc.config
     g = cfg.gains
@@ -258,6 +263,9 @@ def initial_state(rc: ResolvedController, x_plant: np.ndarray, ref: np.ndarray) 
     xc[filt] = (gamma, alpha, Q)
     if not cfg.integral:
         # without integral terms only the filters can start bumpless (CCB, CUB with the D24 changes)
+        if cfg.start == "bumpless_inputs":
+            raise InputError("controller.start = 'bumpless_inputs' needs integral = true (the integrals carry the "
+                             "first commands)")  # fmt: skip
         return xc
     if min(g.h.l, g.gamma.l, g.alpha.l) <= 0.0:
         raise InputError(
@@ -277,4 +285,18 @@ def initial_state(rc: ResolvedController, x_plant: np.ndarray, ref: np.ndarray) 
     xc[CS.integral + 1] = (-g.h.kappa * e_h + ff - V * gamma) / g.h.l  # gamma_cmd(0) = gamma(0), W^ = Psi^ = d^ = 0
     xc[CS.integral + 2] = -(alpha / N2) / g.gamma.l  # gamma~(0) = 0, alpha_cmd(0) = N_2 alpha_d = alpha(0)
     xc[CS.integral + 3] = -(Q / N3) / g.alpha.l  # alpha~(0) = 0, Q_cmd(0) = N_3 Q_d = Q(0)
+    if cfg.start == "bumpless_inputs":
+        if u_pre is None:
+            raise ValueError("start = 'bumpless_inputs' needs the commands flown before the run (u_pre)")
+        if min(g.V.l, g.Q.l) <= 0.0:
+            raise InputError("controller.start = 'bumpless_inputs' needs gains.V.l, gains.Q.l > 0 to set the first "
+                             "throttle and elevator commands")  # fmt: skip
+        N1 = rc.nussbaum_scale[0] * nussbaum(kind, cfg.nussbaum_order[0], rc.omega0[0], rc.signs[0])
+        N4 = rc.nussbaum_scale[3] * nussbaum(kind, cfg.nussbaum_order[3], rc.omega0[3], rc.signs[3])
+        if abs(N1) < 1e-12 or abs(N4) < 1e-12:
+            raise InputError("controller.start = 'bumpless_inputs' needs N_1(omega_1(0)) and N_4(omega_4(0)) "
+                             "nonzero; choose omega0 away from a zero of N")  # fmt: skip
+        e_V = V - ref[0]
+        xc[CS.integral] = (-g.V.kappa * e_V - u_pre[0] / N1) / g.V.l  # Phi_cmd(0) = Phi_pre
+        xc[CS.integral + 4] = -(u_pre[1] / N4) / g.Q.l  # Q~(0) = 0: delta_e,cmd(0) = delta_e,pre
     return xc

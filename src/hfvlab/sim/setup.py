@@ -128,15 +128,22 @@ def _actuators(sc: Scenario) -> Actuators:
     )
 
 
+def pre_commands(sc: Scenario, tr: TrimResult) -> tuple[float, float]:
+    """The commands (Phi, delta_e [rad]) flown before the run: before it the vehicle flew at the trim, and these are
+    the commands that gave it (reversed where a fault acts from t = 0). The flight computer sent them, so a
+    controller taking over may start from them (``start = "bumpless_inputs"``)."""
+    f = sc.faults
+    return (-tr.Phi if f.Phi_reversed and f.t_s <= 0.0 else tr.Phi,
+            -tr.de_rad if f.de_reversed and f.t_s <= 0.0 else tr.de_rad)  # fmt: skip
+
+
 def _hardware(sc: Scenario, tr: TrimResult, x_plant: np.ndarray, nx: int) -> hardware.Hardware:
     """The actuator, delay and sensor arrays of scenario ``sc`` (all off in the paper's scenarios)."""
-    a, sen, f = sc.actuators, sc.sensors, sc.faults
+    a, sen = sc.actuators, sc.sensors
     sigma, bias = sen.internal()
     rate = (a.Phi_rate_per_s if a.Phi_rate_per_s is not None else math.inf,
             math.radians(a.de_rate_deg_s) if a.de_rate_deg_s is not None else math.inf)  # fmt: skip
-    # before the run the vehicle flew at the trim: the commands that gave it (reversed where a fault acts from t = 0)
-    pre = (-tr.Phi if f.Phi_reversed and f.t_s <= 0.0 else tr.Phi, -tr.de_rad if f.de_reversed and f.t_s <= 0.0
-           else tr.de_rad)  # fmt: skip
+    pre = pre_commands(sc, tr)
     return hardware.pack(a.order, a.omega_rad_s, a.zeta, rate, a.delay_s, sen.delay_s, bias, sigma, sen.bandwidth_hz,
                          sen.seed, sc.simulation.horizon_s, pre, x_plant[:5], nx)  # fmt: skip
 
@@ -353,7 +360,7 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
     else:
         rc = resolve(ctrl, parts.context)
         layout = ClosedLoopLayout.for_family(parts.params.n_modes, refs.V.order, refs.h.order, rc.n_rules, n_act)
-        xc0 = initial_state(rc, x_plant, ref0)
+        xc0 = initial_state(rc, x_plant, ref0, pre_commands(sc, tr))
         law = {"cp": pack_parameters(rc), "rules": np.ascontiguousarray(rc.rules), "ref": np.empty(6),
                "fin": np.empty(MAX_FUZZY_INPUTS), "phi": np.empty(rc.n_rules), "mem": np.zeros((4, SEARCH_MEMORY))}  # fmt: skip
         rhs = family_rhs
