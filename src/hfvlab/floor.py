@@ -53,6 +53,13 @@ _HEAD = 5  # t0, dt, n, r1, r4
 _NK = 2 * (5 + _NX_FLEX + 2)
 
 
+def _settled(K: np.ndarray) -> np.ndarray:
+    """``K`` to 10 significant digits: the Riccati solution differs in its last bits with the linear-algebra
+    library's threads and kernels (2e-15 relative between one and two threads here), and an adaptive step turns that
+    into differences of 1e-7 in a flight's indices; rounded, the same gain is flown everywhere."""
+    return np.array([float(f"{v:.9e}") for v in K.ravel()]).reshape(K.shape)
+
+
 def lqi_gain(A: np.ndarray, B: np.ndarray, weights: dict[str, float]) -> tuple[np.ndarray, np.ndarray]:
     """The LQR gain of (A, B) augmented with the integrals of its first two states (V, h).
 
@@ -184,7 +191,7 @@ class FloorKnown(ControllerPlugin):
             kernel = np.ones(2 * k + 1) / (2 * k + 1)
             ff = [np.convolve(np.pad(f, k, mode="edge"), kernel, mode="valid") for f in ff]
         lin = linearize(params, float(setup.x0[0]), float(setup.x0[1]))
-        K, _ = lqi_gain(lin.A, lin.B, self.weights)
+        K = _settled(lqi_gain(lin.A, lin.B, self.weights)[0])
         s = setup.true_signs if setup.true_signs is not None else setup.nominal_signs
         r1, r4 = s[0] * setup.nominal_signs[0], s[3] * setup.nominal_signs[3]
         head = [rep.t[0], rep.t[1] - rep.t[0], rep.t.size, r1, r4]
@@ -420,8 +427,8 @@ class FloorHardware(FloorKnown):
         # the measurement delay is designed for as input delay: for the linear loop the two are one delay (the
         # measured state is the plant's state of tau_m ago, driven by the command of tau_a + tau_m ago)
         delay = act.delay_s + sc.sensors.delay_s
-        K, _ = lqi_gain_hardware(lin.A, lin.B, self.weights, delay, act.order, act.omega_rad_s, act.zeta,
-                                 self.hardware_weight, self.rate_scale)  # fmt: skip
+        K = _settled(lqi_gain_hardware(lin.A, lin.B, self.weights, delay, act.order, act.omega_rad_s, act.zeta,
+                                       self.hardware_weight, self.rate_scale)[0])  # fmt: skip
         head = [*p[:5], delay, act.order, *act.omega_rad_s, *act.zeta]
         out = np.concatenate([head, K.ravel(), p[_HEAD + _NK :]])
         object.__setattr__(self, "_last", (setup, out))
