@@ -522,3 +522,33 @@ def test_the_tuned_baselines_reproduce_their_search_histories(tmp_path, name, ru
 
     check = verify_search(name, tmp_path, serial=True)
     assert (check.runs, check.flown, check.rank) == (runs, flown, 1) and check.verified, check
+
+
+def test_the_wilson_interval_against_its_closed_form_cases():
+    """Known values and properties: the interval of 458/464 quoted in docs/reproduction.md; 0/n starts at 0 and n/n
+    ends at 1; it holds the rate and narrows as n grows; at k/n = 1/2 it is symmetric about 1/2."""
+    from hfvlab.reproduction.directions import wilson
+
+    lo, hi = wilson(458, 464)
+    assert (round(100 * lo, 1), round(100 * hi, 1)) == (97.2, 99.4)
+    assert wilson(0, 30)[0] == 0.0 and wilson(30, 30)[1] == 1.0
+    assert wilson(30, 30)[0] == pytest.approx(30 / (30 + 1.959963984540054**2))  # the closed form at k = n
+    a, b = wilson(50, 100)
+    assert a == pytest.approx(1 - b) and a < 0.5 < b
+    assert wilson(90, 100)[1] - wilson(90, 100)[0] > wilson(900, 1000)[1] - wilson(900, 1000)[0]
+
+
+def test_the_chance_of_the_per_pattern_rule_against_a_simulation():
+    """chance_rule_holds against drawing the further sets: 200 000 sets of four patterns of 29, 25, 31 and 20 draws
+    (a pattern of 20 may lose one draw: 19/20 is 95 %; of 19 none)."""
+    from hfvlab.reproduction.directions import MC_REQUIRED, chance_rule_holds
+
+    sizes = [29, 25, 31, 20]
+    rng = np.random.default_rng(5)
+    for rate in (0.95, 0.987, 0.999):
+        losses = rng.binomial(sizes, 1.0 - rate, size=(200_000, len(sizes)))
+        passed = np.all((np.array(sizes) - losses) / np.array(sizes) >= MC_REQUIRED, axis=1).mean()
+        assert chance_rule_holds(rate, sizes) == pytest.approx(passed, abs=0.004)
+    assert chance_rule_holds(1.0, sizes) == 1.0
+    assert chance_rule_holds(0.99, [19]) == pytest.approx(0.99**19)  # no loss allowed
+    assert chance_rule_holds(0.99, [20]) == pytest.approx(0.99**20 + 20 * 0.01 * 0.99**19)  # one allowed

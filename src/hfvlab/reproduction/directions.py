@@ -26,7 +26,7 @@ import pandas as pd
 
 from ..campaigns.search import margin_fraction
 
-__all__ = ["MC_REQUIRED", "percent", "split_case", "case_table", "late_growth", "ablation_table", "deviation_table",
+__all__ = ["MC_REQUIRED", "percent", "wilson", "chance_rule_holds", "split_case", "case_table", "late_growth", "ablation_table", "deviation_table",
            "pareto_points", "choose_point", "plot_pareto", "plot_windows", "CaseRow"]  # fmt: skip
 
 MC_REQUIRED = 0.95
@@ -127,6 +127,58 @@ def _monte_carlo_row(mc: pd.DataFrame, controllers: list[str], what: str) -> Cas
     n_inf = int((~feas).sum() / max(1, len(flown)))
     return CaseRow(f"Monte Carlo{what}, Delta_i ~ U[-0.2, 0.2], 50 draws per fault pattern ({n_inf} infeasible for a "
                    f"perfect tracker, left out); >= {MC_REQUIRED:.0%} per pattern", passed, text)  # fmt: skip
+
+
+def wilson(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """The Wilson score interval of a success rate k/n (95 % with the default z).
+
+    Parameters
+    ----------
+    k, n : int
+        Successes and trials, 0 <= k <= n, n >= 1.
+    z : float
+        The normal quantile of the confidence level.
+
+    Returns
+    -------
+    (float, float)
+        The interval's bounds, in [0, 1].
+    """
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    # at k = 0 and k = n one bound is exactly 0 or 1 (centre and half-width cancel; in floating point, to an ulp)
+    return (0.0 if k == 0 else max(0.0, centre - half)), (1.0 if k == n else min(1.0, centre + half))
+
+
+def chance_rule_holds(rate: float, sizes: list[int], required: float = MC_REQUIRED) -> float:
+    """The chance that a further set passes the per-pattern rule: each pattern j of ``sizes[j]`` draws flown at
+    least ``required`` of its draws, every draw flown independently with probability ``rate``.
+
+    A pattern of n draws passes with at most floor((1 - required) n) losses (exactly: k/n >= required, as
+    :func:`percent` reads it), so the chance is the product over the patterns of P(Binomial(n, 1 - rate) <= that).
+
+    Parameters
+    ----------
+    rate : float
+        The per-draw success rate, in [0, 1] (e.g. the pooled rate over the held-out sets, or a bound of its
+        interval).
+    sizes : list of int
+        Draws per pattern of the further set.
+    required : float
+        The rule's share.
+
+    Returns
+    -------
+    float
+    """
+    from scipy.stats import binom
+
+    out = 1.0
+    for n in sizes:
+        allowed = max(losses for losses in range(n + 1) if (n - losses) / n >= required - 1e-12) if n else 0
+        out *= float(binom.cdf(allowed, n, 1.0 - rate))
+    return out
 
 
 def percent(share: float) -> str:
