@@ -14,6 +14,8 @@ import contextlib
 import json
 import os
 import resource
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -483,6 +485,51 @@ def test_reproduce_when_the_disk_fills_up_later_leaves_no_half_run(tmp_path, cap
         _one_line(capsys, ["reproduce", "--out", str(out), *REPRODUCE], str(out / "runs"), "result.json",
                   "File too large")  # fmt: skip
     assert _files(out) == before  # the cached run kept; no half-written run, no temporary
+
+
+def test_a_forced_reproduce_whose_disk_fills_up_later_keeps_the_runs_recorded_before(tmp_path, capsys, limited):
+    from hfvlab.reproduction.reproduce import reproduction_runs
+    from hfvlab.sim.simulate import simulate
+
+    spec = reproduction_runs(0.05)[0]
+    sizes = {p.name: p.stat().st_size for p in simulate(spec.scenario, spec.controller).save(tmp_path / "s").iterdir()}
+    out = tmp_path / "repro"
+    _cached_run(out, 1)
+    (out / "campaigns" / "some-plan").mkdir(parents=True)
+    (out / "campaigns" / "some-plan" / "plan.json").write_text("{}")
+    before = _files(out)
+    with limited(sizes["result.npz"]):  # the test write passes; the first run's result.json does not
+        _one_line(capsys, ["reproduce", "--out", str(out), "--force", *REPRODUCE], "result.json", "File too large")
+    assert _files(out) == before  # the old runs and campaigns back, nothing of the new computation, no temporary
+
+
+def test_what_a_killed_forced_reproduce_set_aside_is_put_back(tmp_path, capsys):
+    from hfvlab.reproduction.reproduce import _restore_set_aside, _set_aside
+
+    out = tmp_path / "repro"
+    _cached_run(out, 1)
+    before = _files(out)
+    child = subprocess.Popen([sys.executable, "-c", "pass"])
+    child.wait()  # a process id no process has now
+    with pytest.raises(KeyboardInterrupt), _set_aside(out, (out / "runs", out / "campaigns"), True):
+        assert not (out / "runs").exists()
+        (out / "runs").mkdir()
+        (out / "runs" / "half").write_text("half of a new computation")
+        raise KeyboardInterrupt
+    assert _files(out) == before  # an interrupt puts them back
+    with _set_aside(out, (out / "runs", out / "campaigns"), True):
+        (out / "runs").mkdir()
+        (out / "runs" / "half").write_text("half of a new computation")
+        (out / f".replaced.tmp-{os.getpid()}").rename(out / f".replaced.tmp-{child.pid}")  # as if killed here
+        (out / f".replaced.tmp-{os.getpid()}").mkdir()
+    assert _files(out) != before
+    (out / ".replaced.tmp-1").mkdir()  # a process that still runs (init): left alone
+    capsys.readouterr()
+    _restore_set_aside(out)
+    assert "restored" in capsys.readouterr().err
+    assert (out / ".replaced.tmp-1").is_dir()
+    (out / ".replaced.tmp-1").rmdir()
+    assert _files(out) == before
 
 
 def test_robustness_run_on_a_full_disk_flies_nothing_and_keeps_its_evaluations(tmp_path, capsys, monkeypatch,

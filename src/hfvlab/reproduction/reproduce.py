@@ -18,10 +18,11 @@ import contextlib
 import hashlib
 import json
 import math
+import os
 import shutil
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -578,6 +579,59 @@ def verify_search(name: str, out: Path, serial: bool = False, progress: bool = F
     return judge_search(name, plan, weight, row, store.load().to_dict("records"))
 
 
+_ASIDE = ".replaced.tmp-"
+
+
+@contextlib.contextmanager
+def _set_aside(out: Path, folders: Sequence[Path], active: bool) -> Iterator[None]:
+    """With ``--force``, move ``folders`` (the runs and campaigns recorded before) aside by a rename, and put them
+    back if the new computation fails or is interrupted (a disk that fills up half-way, a Ctrl-C): they are
+    removed only once it has finished."""
+    if not active:
+        yield
+        return
+    aside = out / f"{_ASIDE}{os.getpid()}"
+    aside.mkdir()
+    moved = [f for f in folders if f.exists()]
+    for f in moved:
+        f.rename(aside / f.name)
+    try:
+        yield
+    except BaseException:
+        for f in folders:
+            shutil.rmtree(f, ignore_errors=True)
+        for f in moved:
+            (aside / f.name).rename(f)
+        shutil.rmtree(aside, ignore_errors=True)
+        raise
+    shutil.rmtree(aside, ignore_errors=True)
+
+
+def _restore_set_aside(out: Path) -> None:
+    """Put back what a ``--force`` run that was killed (no chance to restore) had set aside in ``out``: its half
+    of a new computation is removed, as when it fails. A folder whose process still runs is left alone."""
+    for aside in out.glob(f"{_ASIDE}*"):
+        pid = aside.name[len(_ASIDE):]
+        if not pid.isdigit() or _alive(int(pid)):
+            continue
+        for kept in aside.iterdir():
+            shutil.rmtree(out / kept.name, ignore_errors=True)
+            kept.rename(out / kept.name)
+        shutil.rmtree(aside, ignore_errors=True)
+        say(f"{out}: restored the runs and campaigns that an interrupted `reproduce --force` had set aside")
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` exists (on this machine)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover - another user's process
+        return True
+    return True
+
+
 def reproduce(
     out_dir: str | Path = "hfvlab-results",
     *,
@@ -628,9 +682,14 @@ def reproduce(
     camp_dir = out / "campaigns"
     out.mkdir(parents=True, exist_ok=True)
     check_writable(out)  # a full disk is said before the first flight, whose result is the first file written
-    if force:  # (after the check: a disk that cannot take the new results keeps the old ones)
-        shutil.rmtree(cache, ignore_errors=True)
-        shutil.rmtree(camp_dir, ignore_errors=True)
+    _restore_set_aside(out)
+    with _set_aside(out, (cache, camp_dir), force):
+        return _reproduce(out, cache, camp_dir, force, horizon, mc_samples, serial, progress, full)
+
+
+def _reproduce(out: Path, cache: Path, camp_dir: Path, force: bool, horizon: float | None, mc_samples: int | None,
+               serial: bool, progress: bool, full: bool) -> dict[str, Path]:  # fmt: skip
+    """The body of :func:`reproduce`, once its arguments are checked and its folder found writable."""
     cache.mkdir(parents=True, exist_ok=True)
     timings: dict[str, Any] = {}
     t0 = time.perf_counter()
