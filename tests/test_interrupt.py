@@ -193,3 +193,30 @@ def test_ctrl_c_mid_flight_of_a_serial_run_ends_within_2_s(tmp_path):
     assert [line for line in err.splitlines() if line.strip() and not line.startswith(COMPILING)] == \
         ["hfvlab: interrupted"], err  # fmt: skip
     assert took < LIMIT_S, took
+
+
+_LOADING = """import os, signal, sys
+import hfvlab  # the package, first of the command's modules
+os.kill(os.getpid(), signal.SIGINT)  # a Ctrl-C while the others load
+import hfvlab.cli
+print("loaded")
+"""
+
+
+@pytest.mark.parametrize("name, launched", [("hfvlab", True), ("other-program", False)])
+def test_ctrl_c_while_the_command_loads_is_one_line(tmp_path, name, launched):
+    script = tmp_path / name
+    script.write_text(_LOADING)
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=60)
+    if launched:  # the command: one line, status 130
+        assert (done.returncode, done.stderr, done.stdout) == (130, "hfvlab: interrupted\n", "")
+    else:  # a program importing the package keeps Python's own handling (the traceback)
+        assert done.returncode != 130 and "KeyboardInterrupt" in done.stderr and "Traceback" in done.stderr
+
+
+def test_a_process_started_by_the_command_keeps_pythons_handler():
+    # a worker process started by spawn carries the parent's sys.argv, but its interpreter ran another command line
+    code = ("import signal, sys; sys.argv = ['/usr/bin/hfvlab']; import hfvlab; "
+            "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)")  # fmt: skip
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.stdout.strip() == "True", done.stderr

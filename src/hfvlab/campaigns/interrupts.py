@@ -11,6 +11,8 @@ import contextlib
 from collections.abc import Callable, Iterator
 from typing import Any
 
+from .. import _interrupted_at_launch
+
 __all__ = ["Interrupts", "INTERRUPTS"]
 
 
@@ -133,7 +135,7 @@ class Interrupts:
 
         outermost = not self._stack
         mine = (outermost and threading.current_thread() is threading.main_thread()
-                and signal.getsignal(signal.SIGINT) is signal.default_int_handler)  # fmt: skip
+                and signal.getsignal(signal.SIGINT) in (signal.default_int_handler, _interrupted_at_launch))  # fmt: skip
         if outermost:
             self.completed = self._stopping = False
             self.hits = self.late = 0
