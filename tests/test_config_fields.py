@@ -44,7 +44,7 @@ from hfvlab.control.config import (
     Gains,
     Option,
 )
-from hfvlab.control.family import PARAMS
+from hfvlab.control.family import PARAMS, SEARCH_MEMORY
 from hfvlab.control.presets import preset
 from hfvlab.control.resolved import pack_parameters
 from hfvlab.errors import InputError
@@ -238,6 +238,9 @@ for _i, _ch in enumerate(NUSSBAUM_CHANNEL):
     RULES[f"sign_search_hold_s[{_i}]"] = (_hold(_i), [(_ch, "hold", f"omega{_i + 1}")])
     RULES[f"nominal_signs[{_i}]"] = (_element("nominal_signs", _i, 0.0, {"nussbaum": "none", "nominal_signs": (1, 1, 1, -1)}),
                                      [(_ch, "sig", f"N{_i + 1}")])  # fmt: skip
+# the elevator probe: its amplitude, its length and its largest lag each move the doublet or the decision (at 0.245 s)
+for _j, _delta in enumerate((1.0, 0.05, -0.06)):
+    RULES[f"elevator_probe[{_j}]"] = (_element("elevator_probe", _j, _delta, {"elevator_probe": (2.0, 0.1, 0.12)}), None)
 for _j, (_ch, _cmd) in enumerate((("h", "gamma_cmd"), ("gamma", "alpha_cmd"), ("alpha", "Q_cmd"))):
     # the command limit: one virtual command held near the middle of its box, by the channel that makes it
     RULES[f"command_margin[{_j}]"] = (_element("command_margin", _j, 0.49, {"command_margin": (0.0, 0.0, 0.0)}),
@@ -287,7 +290,7 @@ def _all_fields() -> list[str]:
             "sign_search_hold_s",
         ):
             out += [f"{f.name}[{i}]" for i in range(4)]
-        elif f.name == "command_margin":
+        elif f.name in ("command_margin", "elevator_probe"):
             out += [f"{f.name}[{j}]" for j in range(3)]
         elif f.name in ("engaged_kappa", "engaged_l"):
             out += [f"{f.name}[{k}]" for k in range(5)]
@@ -411,7 +414,7 @@ def test_a_per_channel_field_acts_on_its_own_channel_only(field):
         for cfg in (base, changed):
             c = build("paper-repro-v1", cfg)
             i = int(direct[-1]) - 1
-            c.model.mem[i, :] = [0.995, 1.0, 0.985, 0.9998, 0.975, 0.9997, 3.0]  # newest first; 1.0 - 0.995 < 10 ms
+            c.model.mem[i, :SEARCH_MEMORY] = [0.995, 1.0, 0.985, 0.9998, 0.975, 0.9997, 3.0]  # newest first; 1.0 - 0.995 < 10 ms
             y = x.copy()
             c.jumps(1.0, y, c.model)
             moved.append({n for n, a, b in zip(c.layout.names, x, y, strict=True) if a != b})

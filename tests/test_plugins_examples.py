@@ -208,9 +208,9 @@ def test_the_third_held_out_set_is_mc_directions_v1s_recipe_on_a_seed_used_nowhe
 def test_every_example_is_covered():
     covered = {"pi_baseline.py", "compare_with_pca.py", "campaign_pi.toml", "my_vehicle.toml", "search_elevator.toml",
                "sweep.toml", "cascade_known.toml", "engaged_gains.toml", "heldout_engaged.toml", "heldout_engaged_v2.toml",
-               "floor_hardware.toml", "flyable_fresh_v3.toml", "heldout_v3.toml", "hardware_known.toml"}  # the last
-    # eight in tests/test_closed_loop_linear.py, tests/test_engaged_gains.py, tests/test_floor.py, above and
-    # tests/test_hardware_mechanisms.py
+               "floor_hardware.toml", "flyable_fresh_v3.toml", "heldout_v3.toml", "hardware_known.toml",
+               "probe.toml"}  # the last nine in tests/test_closed_loop_linear.py, tests/test_engaged_gains.py,
+    # tests/test_floor.py, above, tests/test_hardware_mechanisms.py and tests/test_elevator_probe.py
     present = {p.name for p in EXAMPLES.iterdir() if p.is_file() and p.suffix in (".py", ".toml")}
     assert present <= covered, f"examples without a test: {present - covered}"
 

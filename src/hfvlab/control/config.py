@@ -389,6 +389,10 @@ CONTROLLER_FIELDS: tuple[Field, ...] = (
           doc="least relative growth rate e'/e of the growth test (0: any growth; off: None)"),
     Option("sign_search_hold_s", "[0, inf)", "s", kind="vector", length=4, allow_none=True,
           doc="time a channel's search waits after another channel's flip (0: no wait; off: None)"),
+    Option("elevator_probe", "[0, 10]", kind="vector", length=3, allow_none=True,
+           labels=("elevator_probe[amplitude_deg]", "elevator_probe[length_s]", "elevator_probe[lag_s]"),
+           doc="the elevator's direction identified by a doublet at the start: amplitude [deg], length [s] and the lag "
+               "of Q's answer [s] (off: None)"),
     Option("command_margin", "[0, 0.5)", kind="vector", length=3, allow_none=True, flag="command_limit",
            labels=("command_margin[gamma]", "command_margin[alpha]", "command_margin[Q]"),
           doc="virtual commands gamma, alpha, Q kept this far inside their boxes, in box widths (off: None)"),
@@ -494,6 +498,16 @@ class ControllerConfig:
         and the other channels' errors answer the step whatever their directions: with a right direction too, an
         elevator the step saturates lets Q~ grow for a while. A wrong direction shows from the start, before any
         other channel has flipped, which the hold leaves alone.
+    elevator_probe : None or 3 floats
+        The elevator probe, an extension beyond the paper (off: None): [A, T, L], the amplitude A [deg] in (0, 10],
+        the length T [s] in (0, 10] of a doublet on the elevator (+A for T/2, then -A for T/2) on top of the command
+        flown before the run, which the elevator holds meanwhile, and the lag L [s] in [0, 10] with which the
+        measured Q answers (input and measurement delays, the actuator's lag). Until L + 5 T/4 the pitch channel's
+        law is not applied and its states stand still; then the sign of Q's answer, the coefficient of the doublet's
+        integral delayed by L in a least-squares fit of the measured Q that also takes out a constant and a
+        ramp (what the draw's imbalance does), sets the sign of N_4 (omega_4 -> -omega_4 where it disagrees), the
+        pitch integral is re-anchored so the elevator command goes on from where it was, and the law takes over.
+        The sign search then leaves channel 4 alone.
     command_margin : None or 3 floats
         The command limit, an extension beyond the paper (off: None): the virtual commands gamma_cmd (36),
         alpha_cmd (41) and Q_cmd (45) are clipped to their boxes shrunk by this fraction of the box width on each
@@ -581,6 +595,7 @@ class ControllerConfig:
     sign_search_accel_s: tuple[float, float, float, float] | None = None
     sign_search_rate_per_s: tuple[float, float, float, float] | None = None
     sign_search_hold_s: tuple[float, float, float, float] | None = None
+    elevator_probe: tuple[float, float, float] | None = None
     command_margin: tuple[float, float, float] | None = None
     feedforward: bool = False
     lag_compensation: bool = False
@@ -619,6 +634,15 @@ class ControllerConfig:
             if off:
                 raise InputError(f"controller.sign_search_rate_per_s[{off[0]}] > 0 is a rate of the growth test: it "
                                  f"needs sign_search_accel_s[{off[0]}] > 0 (accepted: 0 on a channel without the test)")  # fmt: skip
+        if self.elevator_probe is not None:
+            amplitude, length, _ = self.elevator_probe
+            if amplitude <= 0.0 or length <= 0.0:
+                raise InputError(f"controller.elevator_probe = {list(self.elevator_probe)}: accepted an amplitude in "
+                                 "(0, 10] deg, a length in (0, 10] s and a lag in [0, 10] s")  # fmt: skip
+            if self.nussbaum != "proposed" or not self.integral or self.gains.Q.l <= 0.0:
+                raise InputError("controller.elevator_probe sets the elevator's direction by a flip omega_4 -> -omega_4 "
+                                 "with the pitch integral re-anchored: it needs nussbaum = 'proposed', integral = true "
+                                 "and gains.Q.l > 0")  # fmt: skip
         if self.lag_compensation and not self.feedforward:
             raise InputError("controller.lag_compensation = true leads the reference's rate h_r' of the feed-forward: "
                              "it needs feedforward = true (or leave it out)")  # fmt: skip

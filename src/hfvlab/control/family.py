@@ -379,6 +379,167 @@ def _limited(cp: np.ndarray, j: int, cmd: float) -> float:
 SEARCH_MEMORY = 7
 """Length of one channel's row of the growth test's samples: ``[t0, e0, t1, e1, t2, e2, n]``."""
 
+PROBE_ROW = 4
+"""The row of the loop's memory (``model.mem``) that keeps the elevator probe's sums (:func:`probe_accumulate`)."""
+PROBE_LAGS = 9
+"""The lags the probe's fit tries, evenly from 0 to its largest lag L: a bank of templates of Q's answer."""
+# the probe's row: five sums shared by the lags (1, t, t^2, Q, t Q), four per lag (r, t r, r^2, r Q), then the last
+# (t, Q), how many points, whether it has decided, Q's answer c and the lag it was read at
+_P_SUMS = 0
+_P_LAG_SUMS = 5
+_P_T = _P_LAG_SUMS + 4 * PROBE_LAGS
+_P_Q, _P_N, _P_DONE, _P_ANSWER, _P_LAG = _P_T + 1, _P_T + 2, _P_T + 3, _P_T + 4, _P_T + 5
+LOOP_MEMORY = _P_LAG + 1
+"""Columns of the loop's memory: a growth-test row per channel (the first :data:`SEARCH_MEMORY`), then the probe's
+row (its least-squares sums, the last point, its decision)."""
+
+
+@register_jitable(inline="always")
+def _doublet(cp: np.ndarray, t: float) -> float:
+    """p(t) of the elevator probe: +1 over [0, T/2), -1 over [T/2, T), 0 after."""
+    T = cp[CP.elevator_probe + 1]
+    return 1.0 if t < 0.5 * T else (-1.0 if t < T else 0.0)
+
+
+@register_jitable(inline="always")
+def _answer_shape(cp: np.ndarray, t: float, lag: float) -> float:
+    """r(t) [s]: the doublet's integral delayed by ``lag``, the shape of Q's answer (min(u, T - u) for u = t - lag in
+    [0, T], else 0)."""
+    T = cp[CP.elevator_probe + 1]
+    u = t - lag
+    return min(u, T - u) if 0.0 <= u <= T else 0.0
+
+
+@register_jitable(inline="always")
+def _lag(cp: np.ndarray, j: int) -> float:
+    """The j-th lag of the bank [s]."""
+    return cp[CP.elevator_probe + 2] * j / (PROBE_LAGS - 1)
+
+
+@register_jitable(inline="always")
+def probe_end(cp: np.ndarray) -> float:
+    """The end of the probe's fit window, when it decides [s]: the largest lag plus 5/4 of the doublet's length."""
+    return cp[CP.elevator_probe + 2] + 1.25 * cp[CP.elevator_probe + 1]
+
+
+@register_jitable(inline="always")
+def probing(cp: np.ndarray, mem: np.ndarray) -> bool:
+    """Whether the elevator probe (an extension beyond the paper) is on and has not decided yet."""
+    return cp[CP.elevator_probe] > 0.0 and mem[PROBE_ROW, _P_DONE] == 0.0
+
+
+@register_jitable(inline="always")
+def probe_command(t: float, cp: np.ndarray, de_hold: float, co: int, xdot: np.ndarray) -> float:
+    """The elevator command while the probe runs: the command flown before the run, ``de_hold`` [rad], plus the
+    doublet A p(t). The pitch law's own states (omega_4, its integral, Psi^_Q, W^_Q) and the gamma and alpha integrals
+    (whose commands reach the plant through the pitch law) stand still meanwhile."""
+    n = int(cp[CP.rules])
+    xdot[co + CS.omega + 3] = 0.0
+    xdot[co + CS.integral + K_Q] = 0.0
+    xdot[co + CS.integral + K_ALPHA] = 0.0
+    xdot[co + CS.integral + K_GAMMA] = 0.0
+    xdot[co + CS.Psi + K_Q] = 0.0
+    for j in range(n):
+        xdot[co + W0 + K_Q * n + j] = 0.0
+    return de_hold + np.radians(cp[CP.elevator_probe]) * _doublet(cp, t)
+
+
+@register_jitable
+def probe_accumulate(t: float, Q: float, cp: np.ndarray, mem: np.ndarray) -> bool:
+    """Add the accepted step ending at (t, measured Q) to the probe's least-squares sums (midpoint rule over the
+    step, Q on the step's straight line); returns whether the fit window [0, :func:`probe_end`] is complete."""
+    m = mem[PROBE_ROW]
+    end = probe_end(cp)
+    if m[_P_N] > 0.0:
+        t0 = m[_P_T]
+        w = min(t, end) - t0
+        if w > 0.0:
+            tm = t0 + 0.5 * w
+            Qm = m[_P_Q] + (Q - m[_P_Q]) * (0.5 * w) / (t - t0)
+            m[_P_SUMS] += w
+            m[_P_SUMS + 1] += w * tm
+            m[_P_SUMS + 2] += w * tm * tm
+            m[_P_SUMS + 3] += w * Qm
+            m[_P_SUMS + 4] += w * tm * Qm
+            for j in range(PROBE_LAGS):
+                r = _answer_shape(cp, tm, _lag(cp, j))
+                k = _P_LAG_SUMS + 4 * j
+                m[k] += w * r
+                m[k + 1] += w * tm * r
+                m[k + 2] += w * r * r
+                m[k + 3] += w * r * Qm
+    m[_P_T], m[_P_Q] = t, Q
+    m[_P_N] += 1.0
+    return t >= end
+
+
+@register_jitable
+def _fit(m: np.ndarray, j: int) -> tuple[float, float, float]:
+    """(c, b, explained) of the least-squares fit Q ~ a + b t + c r_j(t) over the window, for the bank's lag j:
+    explained is the share of the squared Q the template adds to a constant and a ramp, c^2 r_perp.r_perp."""
+    S, St, Stt, SQ, StQ = m[_P_SUMS], m[_P_SUMS + 1], m[_P_SUMS + 2], m[_P_SUMS + 3], m[_P_SUMS + 4]
+    k = _P_LAG_SUMS + 4 * j
+    Sr, Str, Srr, SrQ = m[k], m[k + 1], m[k + 2], m[k + 3]
+    det = S * Stt - St * St
+    if det <= 0.0:
+        return 0.0, 0.0, 0.0
+    a_r = (Stt * Sr - St * Str) / det  # r's projection on 1 and t
+    b_r = (S * Str - St * Sr) / det
+    rr = Srr - a_r * Sr - b_r * Str
+    if rr <= 0.0:
+        return 0.0, 0.0, 0.0
+    c = (SrQ - a_r * SQ - b_r * StQ) / rr
+    SQ_c, StQ_c = SQ - c * Sr, StQ - c * Str  # the rest, Q - c r, on 1 and t
+    return c, (S * StQ_c - St * SQ_c) / det, c * c * rr
+
+
+@register_jitable
+def probe_answer(mem: np.ndarray) -> tuple[float, float, int]:
+    """Q's answer to the probe: (c, b, j) of the bank's lag j whose template explains most of the measured Q
+    (:func:`_fit`). c [rad/s per s of the doublet's integral] = M_de A, so its sign is the elevator's direction
+    (M_de = dQ'/d delta_e); b [rad/s^2], the ramp, is Q's rate under the held command, the draw's pitching-moment
+    imbalance. The constant and the ramp take out the state at the start and that imbalance."""
+    m = mem[PROBE_ROW]
+    best_c, best_b, best_j, best = 0.0, 0.0, 0, -1.0
+    for j in range(PROBE_LAGS):
+        c, b, explained = _fit(m, j)
+        if explained > best:
+            best_c, best_b, best_j, best = c, b, j, explained
+    return best_c, best_b, best_j
+
+
+@register_jitable
+def probe_decide(t: float, x: np.ndarray, co: int, cp: np.ndarray, mem: np.ndarray) -> None:
+    """The probe's decision: N_4 takes the sign of Q's answer (:func:`probe_answer`; omega_4 -> -omega_4 where it
+    disagrees, counted as a flip of channel 4 at t) and the probe ends. The caller re-anchors the pitch integral
+    (:func:`probe_reanchor`)."""
+    m = mem[PROBE_ROW]
+    c, _, j = probe_answer(mem)
+    m[_P_ANSWER] = c
+    m[_P_LAG] = _lag(cp, j)
+    m[_P_DONE] = 1.0
+    N4 = cp[CP.nussbaum_scale + 3] * nussbaum(int(cp[CP.nussbaum]), int(cp[CP.nussbaum_order + 3]), x[co + CS.omega + 3],
+                                              cp[CP.signs + 3])  # fmt: skip
+    if c * N4 < 0.0:
+        x[co + CS.omega + 3] = -x[co + CS.omega + 3]
+        x[co + CS.flips + 3] += 1.0
+        x[co + CS.flip_time + 3] = t
+
+
+@register_jitable
+def probe_reanchor(t: float, x: np.ndarray, co: int, cp: np.ndarray, mem: np.ndarray, de_hold: float, delta_d: float,
+                   N4: float) -> None:  # fmt: skip
+    """After the decision: the pitch integral moved so that the law's command N_4 delta_d (``delta_d`` and ``N4``
+    are the law's at (t, x) after the decision) is the elevator that cancels the imbalance the fit found,
+    de_hold - b / M_de with M_de = c / A (within 5 A of the held command ``de_hold``)."""
+    s = _engagement(cp, t, x, co)[0]
+    c, b, _ = probe_answer(mem)
+    target = de_hold
+    if c != 0.0:
+        A = np.radians(cp[CP.elevator_probe])
+        target = de_hold - min(max(b * A / c, -5.0 * A), 5.0 * A)
+    x[co + CS.integral + K_Q] += (delta_d - target / N4) / _l(cp, K_Q, s)
+
 
 @register_jitable
 def _accelerating(t: float, e: float, period: float, rate: float, m: np.ndarray) -> bool:
@@ -397,6 +558,15 @@ def _accelerating(t: float, e: float, period: float, rate: float, m: np.ndarray)
     s01 = (m[1] - m[3]) / (m[0] - m[2])
     s12 = (m[3] - m[5]) / (m[2] - m[4])
     return m[1] * s01 > rate * m[1] * m[1] and m[1] * (s01 - s12) > 0.0
+
+
+@register_jitable(inline="always")
+def _searched(cp: np.ndarray, i: int) -> bool:
+    """Whether the sign search watches channel i. With the elevator probe it keeps the throttle's channel only: the
+    elevator's direction is the probe's (:func:`probe_decide`), and gamma -> alpha, alpha -> Q are the kinematics'
+    (alpha' = Q - gamma', gamma' grows with lift), which no fault reverses and which a search misreads behind a
+    delay."""
+    return i == 0 or cp[CP.elevator_probe] <= 0.0
 
 
 # the state each Nussbaum channel's search watches: V (box row 0), gamma (2), alpha (3), Q (4)
@@ -444,8 +614,8 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
         The velocity reference [ft/s].
     cp : ndarray
         Controller parameters (:data:`PARAMS`).
-    mem : ndarray, shape (4, SEARCH_MEMORY)
-        The growth test's samples per channel, ``[t0, e0, t1, e1, t2, e2, n]`` (n samples kept); changed in place.
+    mem : ndarray, shape (5, LOOP_MEMORY)
+        The loop's memory (rows 0-3 read here): the growth test's samples per channel, ``[t0, e0, t1, e1, t2, e2, n]`` (n samples kept); changed in place.
         A time at or before the newest sample is the start of a new run: the samples restart.
 
     Returns
@@ -457,6 +627,8 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
         return False
     flipped = False
     for i in range(4):
+        if not _searched(cp, i):
+            continue
         r = _SEARCH_ROW[i]
         if i == 0:
             e = x[0] - V_r

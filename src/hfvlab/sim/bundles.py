@@ -92,8 +92,12 @@ class FamilyModel(NamedTuple):
         The law's parameter vector and fuzzy rule centres (:func:`hfvlab.control.resolved.pack_parameters`).
     ref, fin, phi : ndarray
         Scratch: the references, the fuzzy inputs, the fuzzy basis.
-    mem : ndarray, shape (4, SEARCH_MEMORY)
-        The sign search's growth-test samples (the loop's only memory outside its state).
+    mem : ndarray, shape (5, LOOP_MEMORY)
+        The sign search's growth-test samples and the elevator probe's sums (the loop's only memory outside its
+        state).
+    jx, jsig : ndarray
+        Scratch of the discrete events: a state derivative and the signals, for the law evaluated at the elevator
+        probe's decision.
     """
 
     P: np.ndarray
@@ -112,6 +116,8 @@ class FamilyModel(NamedTuple):
     fin: np.ndarray
     phi: np.ndarray
     mem: np.ndarray
+    jx: np.ndarray
+    jsig: np.ndarray
 
 
 class PluginModel(NamedTuple):

@@ -28,10 +28,19 @@ from numba import njit
 from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import register_jitable
 
-from ..control.family import family_law, sign_search
+from ..control.family import (
+    SG,
+    family_law,
+    probe_accumulate,
+    probe_command,
+    probe_decide,
+    probe_reanchor,
+    probing,
+    sign_search,
+)
 from ..plant.dynamics import rhs_into
 from ..reference import reference_rhs
-from .hardware import actuators, history_clear, history_push, measure
+from .hardware import actuators, history_clear, history_push, measure, pre_command
 from .integrate import integrate, no_jumps
 from .layout import FAMILY_SIGNALS, KL, LS, SIGNAL_NAMES, SIGNALS_SIZE
 
@@ -111,14 +120,28 @@ def family_rhs(t: float, x: np.ndarray, model: Any, xdot: np.ndarray, sig: np.nd
     _references(x, kl, RV, RH, xdot, ref)
     y = measure(t, x, hw, noise, hist, hptr, xm)  # x itself when no sensor option is on
     Phi_cmd, de_cmd = family_law(t, y, xdot, kl[KL.co], ref, cp, rules, sig, FAMILY_SIGNALS, fin, phi)
+    if probing(cp, model.mem):  # the elevator probe (an extension): the doublet on the held command
+        de_cmd = probe_command(t, cp, pre_command(hw, 1), kl[KL.co], xdot)
     _actuators_and_plant(t, x, Phi_cmd, de_cmd, model, ref, xdot, sig)
 
 
 @register_jitable
 def family_jumps(t: float, x: np.ndarray, model: Any) -> bool:
-    """The family's discrete events after an accepted step: the supervisory sign search, when it is on."""
-    kl = model.kl
-    return sign_search(t, x, kl[KL.co], x[kl[KL.rv]], model.cp, model.mem)
+    """The family's discrete events after an accepted step: the supervisory sign search and the elevator probe's
+    decision, when they are on."""
+    kl, cp, mem = model.kl, model.cp, model.mem
+    co = kl[KL.co]
+    changed = sign_search(t, x, co, x[kl[KL.rv]], cp, mem)
+    if probing(cp, mem):
+        y = measure(t, x, model.hw, model.noise, model.hist, model.hptr, model.xm)
+        if probe_accumulate(t, y[4], cp, mem):
+            probe_decide(t, x, co, cp, mem)
+            sig = model.jsig
+            family_rhs(t, x, model, model.jx, sig)  # the law's own command at (t, x), the probe over
+            hold = pre_command(model.hw, 1)
+            probe_reanchor(t, x, co, cp, mem, hold, sig[FAMILY_SIGNALS + SG.u_d + 3], sig[FAMILY_SIGNALS + SG.N + 3])
+            changed = True
+    return changed
 
 
 @register_jitable

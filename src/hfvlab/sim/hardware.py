@@ -263,6 +263,12 @@ def _noise_at(t: float, j: int, hw: np.ndarray, noise: np.ndarray) -> float:
     return noise[j, i] + s * (noise[j, i + 1] - noise[j, i])
 
 
+@register_jitable(inline="always")
+def pre_command(hw: np.ndarray, j: int) -> float:
+    """The command flown before the run on input j (0 Phi, 1 delta_e [rad]): the one that gave the trim."""
+    return hw[_H.u_pre + j]
+
+
 @register_jitable
 def measure(t: float, x: np.ndarray, hw: np.ndarray, noise: np.ndarray, hist: np.ndarray, hptr: np.ndarray,
             xm: np.ndarray) -> np.ndarray:  # fmt: skip

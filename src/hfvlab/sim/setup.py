@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import validation as v
 from ..control.config import ControllerConfig
-from ..control.family import MAX_FUZZY_INPUTS, SEARCH_MEMORY
+from ..control.family import LOOP_MEMORY, MAX_FUZZY_INPUTS
 from ..control.plugin import ControllerPlugin, PluginSetup
 from ..control.presets import resolve_controller
 from ..control.resolved import ControllerContext, ResolvedController, initial_state, pack_parameters, resolve
@@ -32,7 +32,7 @@ from . import hardware
 from .bundles import FamilyModel, PluginModel
 from .closed_loop import family_history, family_jumps, family_rhs, history, plugin_rhs
 from .integrate import no_jumps
-from .layout import ClosedLoopLayout
+from .layout import SIGNALS_SIZE, ClosedLoopLayout
 
 __all__ = ["ClosedLoop", "ScenarioParts", "build", "plant_for", "nominal_trim", "scenario_parts"]
 
@@ -362,7 +362,8 @@ def build(scenario: Scenario | str | Path, controller: ControllerConfig | Contro
         layout = ClosedLoopLayout.for_family(parts.params.n_modes, refs.V.order, refs.h.order, rc.n_rules, n_act)
         xc0 = initial_state(rc, x_plant, ref0, pre_commands(sc, tr))
         law = {"cp": pack_parameters(rc), "rules": np.ascontiguousarray(rc.rules), "ref": np.empty(6),
-               "fin": np.empty(MAX_FUZZY_INPUTS), "phi": np.empty(rc.n_rules), "mem": np.zeros((4, SEARCH_MEMORY))}  # fmt: skip
+               "fin": np.empty(MAX_FUZZY_INPUTS), "phi": np.empty(rc.n_rules), "mem": np.zeros((5, LOOP_MEMORY)),
+               "jx": np.empty(layout.size), "jsig": np.empty(SIGNALS_SIZE)}  # fmt: skip
         rhs = family_rhs
         jumps, hist = family_jumps, family_history
         resolved = rc
