@@ -205,11 +205,36 @@ def test_the_third_held_out_set_is_mc_directions_v1s_recipe_on_a_seed_used_nowhe
         assert a.scenario.replace(id=b.scenario.id) == b.scenario
 
 
+PROBE_SETS = ("heldout_probe_1.toml", "heldout_probe_2.toml", "heldout_probe_3.toml", "heldout_probe_hardware.toml")
+
+
+@pytest.mark.parametrize("name", PROBE_SETS)
+def test_the_probes_held_out_sets_are_mc_directions_v1s_recipe_on_seeds_used_nowhere_else(name):
+    """examples/heldout_probe_*.toml: held out for pca-probe only if each root seed is no other plan's and its draws
+    are mc-directions-v1's recipe (the hardware set: the same draws behind the combined hardware)."""
+    from hfvlab.campaigns.builtin import BUILTIN_PLANS
+    from hfvlab.campaigns.plan import load_plan
+
+    ours = load_plan(EXAMPLES / name)
+    seeds = {load_plan(p).root_seed for p in EXAMPLES.glob("*.toml") if p.name != name
+             and "root_seed" in p.read_text()} | {load_plan(k).root_seed for k in BUILTIN_PLANS}  # fmt: skip
+    assert ours.root_seed not in seeds
+    recipe = load_plan("mc-directions-v1").with_changes(root_seed=ours.root_seed)
+    for i in (0, 77, 199):
+        a, b = ours.sample(i), recipe.sample(i)
+        assert (a.pattern.split(" combined")[0], a.uncertainty_seed) == (b.pattern, b.uncertainty_seed)
+        if name.endswith("hardware.toml"):
+            assert a.scenario.actuators.delay_s == 0.040 and a.scenario.sensors.delay_s == 0.010
+            assert a.scenario.uncertainty == b.scenario.uncertainty and a.scenario.faults == b.scenario.faults
+        else:
+            assert a.scenario.replace(id=b.scenario.id) == b.scenario
+
+
 def test_every_example_is_covered():
     covered = {"pi_baseline.py", "compare_with_pca.py", "campaign_pi.toml", "my_vehicle.toml", "search_elevator.toml",
                "sweep.toml", "cascade_known.toml", "engaged_gains.toml", "heldout_engaged.toml", "heldout_engaged_v2.toml",
                "floor_hardware.toml", "flyable_fresh_v3.toml", "heldout_v3.toml", "hardware_known.toml",
-               "probe.toml"}  # the last nine in tests/test_closed_loop_linear.py, tests/test_engaged_gains.py,
+               "probe.toml", *PROBE_SETS}  # the last thirteen in tests/test_closed_loop_linear.py, tests/test_engaged_gains.py,
     # tests/test_floor.py, above, tests/test_hardware_mechanisms.py and tests/test_elevator_probe.py
     present = {p.name for p in EXAMPLES.iterdir() if p.is_file() and p.suffix in (".py", ".toml")}
     assert present <= covered, f"examples without a test: {present - covered}"
