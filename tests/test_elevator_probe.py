@@ -15,6 +15,7 @@ from hfvlab.campaigns.plan import scenario_with
 from hfvlab.control import family
 from hfvlab.control.presets import resolve_controller
 from hfvlab.errors import InputError
+from hfvlab.scenarios import Faults
 from hfvlab.scenarios.registry import scenario
 from hfvlab.sim.setup import build, pre_commands
 from hfvlab.sim.simulate import run
@@ -59,7 +60,7 @@ def test_the_fit_finds_a_planted_answer_its_ramp_and_its_lag(j_true):
     t, done = 0.0, False
     while not done:
         t += rng.uniform(2e-4, 1e-3)
-        done = family.probe_accumulate(t, Q(t), cp, mem)
+        done = family.probe_accumulate(t, Q(t), 0.03, cp, mem)
     assert t >= family.probe_end(cp)
     c_fit, b_fit, j = family.probe_answer(mem)
     assert j == j_true
@@ -76,7 +77,7 @@ def test_the_fit_agrees_with_numpy_least_squares_on_a_noisy_answer():
     Qs = 0.01 * ts - 0.03 * np.array([family._answer_shape(cp, t, 0.06) for t in ts]) + rng.normal(0, 2e-3, ts.size)
     mem = np.zeros((5, family.LOOP_MEMORY))
     for t, q in zip(ts, Qs, strict=True):
-        family.probe_accumulate(t, q, cp, mem)
+        family.probe_accumulate(t, q, 0.03, cp, mem)
     end = family.probe_end(cp)
     t0, t1 = ts[:-1], np.minimum(ts[1:], end)
     w = t1 - t0
@@ -121,6 +122,19 @@ def test_the_probe_finds_the_elevators_direction(kind, Phi_rev, de_rev):
     true = M_DE_SIGN * (-1.0 if de_rev else 1.0)  # the sign of dQ'/d delta_e,cmd through the fault
     assert np.sign(res["N4"][-1]) == true
     assert res["flips4"][-1] == (0.0 if np.sign(res["N4"][0]) == true else 1.0)
+    assert res["N3"][-1] > 0 and res["flips3"][-1] == 0.0  # alpha' = Q - gamma' on the full plant: g_3 = +1
+
+
+@pytest.mark.parametrize("pattern", [(1, 1, -1, 1), (-1, 1, -1, -1), (1, 1, 1, -1)])
+def test_on_the_design_model_the_probe_finds_the_alpha_channels_direction_too(pattern):
+    # the design model (13)-(14) flown as the plant with s_3 imposed on alpha' = s_3 Q - gamma' (D15): the slope of
+    # alpha against int Q has s_3's sign, N_3 takes it, and the flight goes on inside its boxes
+    s1, s2, s3, s4 = pattern
+    sc = scenario("paper-repro-v1").replace(model="design", design_signs=(1, s2, s3, 1),
+                                            faults=Faults(Phi_reversed=s1 < 0, de_reversed=s4 < 0))  # fmt: skip
+    res = run(build(sc.with_simulation(horizon_s=5.0, method="dopri5", tolerance=1e-6), _example()))
+    assert res.ok, res.failure
+    assert np.sign(res["N3"][-1]) == s3 and res["flips3"][-1] == (1.0 if s3 < 0 else 0.0)
 
 
 # ---- the example behind a real vehicle's hardware, directions unknown -----------------------------------------
@@ -152,12 +166,12 @@ def test_without_the_imbalance_correction_alpha_leaves_its_box(monkeypatch):
 
 
 def test_with_the_gamma_and_alpha_searches_kept_they_misfire_behind_the_delay(monkeypatch):
-    # the search watching gamma and alpha too (the elevator's channel still the probe's): alpha flips, and the
-    # vehicle leaves alpha's box
+    # the search watching gamma and alpha too (the elevator's channel still the probe's): alpha flips again and
+    # again, and the vehicle leaves a box
     kept = run(build(_case("noisy", True, False, 5.0), _example()), compiled=False)
     assert kept.ok and kept["flips3"][-1] == 0
     res = _flown_interpreted(monkeypatch, "_searched", lambda cp, i: i != 3, True, False)
-    assert res["flips3"][-1] > 0 and not res.ok and res.failure.channel == "alpha", res.failure
+    assert res["flips3"][-1] >= 2 and not res.ok, res.failure
 
 
 # ---- what it accepts ------------------------------------------------------------------------------------------

@@ -501,13 +501,14 @@ class ControllerConfig:
     elevator_probe : None or 3 floats
         The elevator probe, an extension beyond the paper (off: None): [A, T, L], the amplitude A [deg] in (0, 10],
         the length T [s] in (0, 10] of a doublet on the elevator (+A for T/2, then -A for T/2) on top of the command
-        flown before the run, which the elevator holds meanwhile, and the lag L [s] in [0, 10] with which the
-        measured Q answers (input and measurement delays, the actuator's lag). Until L + 5 T/4 the pitch channel's
-        law is not applied and its states stand still; then the sign of Q's answer, the coefficient of the doublet's
-        integral delayed by L in a least-squares fit of the measured Q that also takes out a constant and a
-        ramp (what the draw's imbalance does), sets the sign of N_4 (omega_4 -> -omega_4 where it disagrees), the
-        pitch integral is re-anchored so the elevator command goes on from where it was, and the law takes over.
-        The sign search then leaves channel 4 alone.
+        flown before the run, which the elevator holds meanwhile, and the largest lag L [s] in [0, 10] with which
+        the measured Q may answer (input and measurement delays, the actuator's lag). Until L + 5 T/4 the pitch
+        channel's law is not applied and its states stand still; then the sign of Q's answer, the coefficient of the
+        doublet's integral delayed by the lag in [0, L] that explains Q best in a least-squares fit of the measured Q
+        that also takes out a constant and a ramp (what the draw's imbalance does), sets the sign of N_4 (omega_4 -> -omega_4 where it disagrees), the
+        slope of alpha against the integral of Q sets that of N_3, the pitch integral is re-anchored so the elevator
+        command cancels the fitted imbalance, and the law takes over. The sign search then keeps the throttle's
+        channel only.
     command_margin : None or 3 floats
         The command limit, an extension beyond the paper (off: None): the virtual commands gamma_cmd (36),
         alpha_cmd (41) and Q_cmd (45) are clipped to their boxes shrunk by this fraction of the box width on each

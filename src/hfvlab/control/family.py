@@ -389,7 +389,10 @@ _P_SUMS = 0
 _P_LAG_SUMS = 5
 _P_T = _P_LAG_SUMS + 4 * PROBE_LAGS
 _P_Q, _P_N, _P_DONE, _P_ANSWER, _P_LAG = _P_T + 1, _P_T + 2, _P_T + 3, _P_T + 4, _P_T + 5
-LOOP_MEMORY = _P_LAG + 1
+# alpha's answer: the last alpha, the running integral of the measured Q, the sums of the fit alpha ~ a + g int Q
+# (int Q, (int Q)^2, alpha, alpha int Q) and its slope g
+_P_ALPHA, _P_IQ, _P_A_SUMS, _P_G = _P_LAG + 1, _P_LAG + 2, _P_LAG + 3, _P_LAG + 7
+LOOP_MEMORY = _P_G + 1
 """Columns of the loop's memory: a growth-test row per channel (the first :data:`SEARCH_MEMORY`), then the probe's
 row (its least-squares sums, the last point, its decision)."""
 
@@ -445,9 +448,10 @@ def probe_command(t: float, cp: np.ndarray, de_hold: float, co: int, xdot: np.nd
 
 
 @register_jitable
-def probe_accumulate(t: float, Q: float, cp: np.ndarray, mem: np.ndarray) -> bool:
-    """Add the accepted step ending at (t, measured Q) to the probe's least-squares sums (midpoint rule over the
-    step, Q on the step's straight line); returns whether the fit window [0, :func:`probe_end`] is complete."""
+def probe_accumulate(t: float, Q: float, alpha: float, cp: np.ndarray, mem: np.ndarray) -> bool:
+    """Add the accepted step ending at (t, measured Q and alpha) to the probe's least-squares sums (midpoint rule
+    over the step, Q and alpha on the step's straight lines); returns whether the fit window [0, :func:`probe_end`]
+    is complete."""
     m = mem[PROBE_ROW]
     end = probe_end(cp)
     if m[_P_N] > 0.0:
@@ -456,6 +460,13 @@ def probe_accumulate(t: float, Q: float, cp: np.ndarray, mem: np.ndarray) -> boo
         if w > 0.0:
             tm = t0 + 0.5 * w
             Qm = m[_P_Q] + (Q - m[_P_Q]) * (0.5 * w) / (t - t0)
+            am = m[_P_ALPHA] + (alpha - m[_P_ALPHA]) * (0.5 * w) / (t - t0)
+            IQm = m[_P_IQ] + 0.25 * w * (m[_P_Q] + Qm)  # int Q at tm
+            m[_P_IQ] += w * Qm
+            m[_P_A_SUMS] += w * IQm
+            m[_P_A_SUMS + 1] += w * IQm * IQm
+            m[_P_A_SUMS + 2] += w * am
+            m[_P_A_SUMS + 3] += w * am * IQm
             m[_P_SUMS] += w
             m[_P_SUMS + 1] += w * tm
             m[_P_SUMS + 2] += w * tm * tm
@@ -468,9 +479,20 @@ def probe_accumulate(t: float, Q: float, cp: np.ndarray, mem: np.ndarray) -> boo
                 m[k + 1] += w * tm * r
                 m[k + 2] += w * r * r
                 m[k + 3] += w * r * Qm
-    m[_P_T], m[_P_Q] = t, Q
+    m[_P_T], m[_P_Q], m[_P_ALPHA] = t, Q, alpha
     m[_P_N] += 1.0
     return t >= end
+
+
+@register_jitable
+def probe_alpha_answer(mem: np.ndarray) -> float:
+    """alpha's answer to the probe: the slope g of the least-squares fit alpha ~ a + g int_0^t Q over the window,
+    of the measured alpha and Q. alpha' = g_3 Q - gamma' (13)-(14), gamma' small over the window, so g estimates g_3
+    and its sign is the alpha channel's direction (+1 on the full plant, alpha' = Q - gamma')."""
+    m = mem[PROBE_ROW]
+    S, SI, SII, Sa, SaI = m[_P_SUMS], m[_P_A_SUMS], m[_P_A_SUMS + 1], m[_P_A_SUMS + 2], m[_P_A_SUMS + 3]
+    det = S * SII - SI * SI
+    return (S * SaI - SI * Sa) / det if det > 0.0 else 0.0
 
 
 @register_jitable
@@ -510,20 +532,23 @@ def probe_answer(mem: np.ndarray) -> tuple[float, float, int]:
 
 @register_jitable
 def probe_decide(t: float, x: np.ndarray, co: int, cp: np.ndarray, mem: np.ndarray) -> None:
-    """The probe's decision: N_4 takes the sign of Q's answer (:func:`probe_answer`; omega_4 -> -omega_4 where it
-    disagrees, counted as a flip of channel 4 at t) and the probe ends. The caller re-anchors the pitch integral
-    (:func:`probe_reanchor`)."""
+    """The probe's decision: N_4 takes the sign of Q's answer (:func:`probe_answer`) and N_3 that of alpha's
+    (:func:`probe_alpha_answer`), omega_i -> -omega_i where they disagree (:func:`_flip`, counted as the channel's
+    flip at t), and the probe ends. The caller re-anchors the pitch integral (:func:`probe_reanchor`)."""
     m = mem[PROBE_ROW]
     c, _, j = probe_answer(mem)
+    g = probe_alpha_answer(mem)
     m[_P_ANSWER] = c
     m[_P_LAG] = _lag(cp, j)
+    m[_P_G] = g
     m[_P_DONE] = 1.0
-    N4 = cp[CP.nussbaum_scale + 3] * nussbaum(int(cp[CP.nussbaum]), int(cp[CP.nussbaum_order + 3]), x[co + CS.omega + 3],
-                                              cp[CP.signs + 3])  # fmt: skip
+    kind = int(cp[CP.nussbaum])
+    N3 = cp[CP.nussbaum_scale + 2] * nussbaum(kind, int(cp[CP.nussbaum_order + 2]), x[co + CS.omega + 2], cp[CP.signs + 2])
+    if g * N3 < 0.0:  # a virtual command: it keeps its value, only its feedback's direction reverses
+        _flip(t, x, co, cp, 2, x[3] - x[co + CS.filt + 1])
+    N4 = cp[CP.nussbaum_scale + 3] * nussbaum(kind, int(cp[CP.nussbaum_order + 3]), x[co + CS.omega + 3], cp[CP.signs + 3])
     if c * N4 < 0.0:
-        x[co + CS.omega + 3] = -x[co + CS.omega + 3]
-        x[co + CS.flips + 3] += 1.0
-        x[co + CS.flip_time + 3] = t
+        _flip(t, x, co, cp, 3, x[4] - x[co + CS.filt + 2])
 
 
 @register_jitable
@@ -563,14 +588,47 @@ def _accelerating(t: float, e: float, period: float, rate: float, m: np.ndarray)
 @register_jitable(inline="always")
 def _searched(cp: np.ndarray, i: int) -> bool:
     """Whether the sign search watches channel i. With the elevator probe it keeps the throttle's channel only: the
-    elevator's direction is the probe's (:func:`probe_decide`), and gamma -> alpha, alpha -> Q are the kinematics'
-    (alpha' = Q - gamma', gamma' grows with lift), which no fault reverses and which a search misreads behind a
-    delay."""
+    elevator's and the alpha channel's directions are the probe's (:func:`probe_decide`), and gamma -> alpha is the
+    lift's (gamma' grows with alpha), which no fault reverses; a search of the attitude channels misreads a delay."""
     return i == 0 or cp[CP.elevator_probe] <= 0.0
 
 
 # the state each Nussbaum channel's search watches: V (box row 0), gamma (2), alpha (3), Q (4)
 _SEARCH_ROW = (0, 2, 3, 4)
+
+
+@register_jitable
+def _flip(t: float, x: np.ndarray, co: int, cp: np.ndarray, i: int, e: float) -> None:
+    """Flip channel i's direction, omega_i -> -omega_i, counted as its flip at t (``e`` its error): for the sign
+    search (:func:`sign_search`) and the elevator probe's decision (:func:`probe_decide`)."""
+    r = _SEARCH_ROW[i]
+    s_old = _engagement(cp, t, x, co)[0]  # the flip returns the gains to ``gains`` (s = 0)
+    if s_old > 0.0 and cp[CP.integral] != 0.0:
+        for k in range(5):  # the integral terms l I keep their values
+            if cp[CP.l + k] > 0.0:
+                x[co + CS.integral + k] *= _l(cp, k, s_old) / cp[CP.l + k]
+    x[co + CS.omega + i] = -x[co + CS.omega + i]
+    x[co + CS.flips + i] += 1.0
+    x[co + CS.flip_time + i] = t
+    if i == 1 or i == 2:
+        # A virtual command (gamma -> alpha_cmd, alpha -> Q_cmd) is anchored at t = 0 to the measured next
+        # state (the bumpless start): it keeps its value through the flip, and only the direction of its
+        # feedback reverses. With N -> -N that needs u_d -> -u_d: the fuzzy weights flip, and the integral
+        # takes what is left, I -> -I - 2 (kappa x~ + robust term)/l.
+        k = i + 1  # the channel's row: gamma 2, alpha 3
+        sigma = leakage(t, int(cp[CP.leakage]), cp[CP.leakage_a], cp[CP.leakage_c], cp[CP.leakage_constant],
+                        cp[CP.leakage_floor])  # fmt: skip
+        b = _barrier_weight(cp, k, x[r])
+        if s_old > 0.0:  # from kappa(s_old) to kappa: u_d -> -u_d needs the mean of the two
+            feedback = 0.5 * (_kappa(cp, k, s_old) + cp[CP.kappa + k]) * e + robust_term(b * e, x[co + CS.Psi + k], sigma)
+        else:
+            feedback = cp[CP.kappa + k] * e + robust_term(b * e, x[co + CS.Psi + k], sigma)
+        I = x[co + CS.integral + k]
+        if cp[CP.integral] != 0.0 and cp[CP.l + k] > 0.0:
+            x[co + CS.integral + k] = -I - 2.0 * feedback / cp[CP.l + k]
+        p = int(cp[CP.rules])
+        for l in range(p):
+            x[co + W0 + k * p + l] = -x[co + W0 + k * p + l]
 
 
 @register_jitable
@@ -644,35 +702,9 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
                     dwelt = False
         accel, rate = cp[CP.sign_search_accel_s + i], cp[CP.sign_search_rate_per_s + i]
         if abs(e) > level and dwelt and _accelerating(t, e, accel, rate, mem[i]):
-            s_old = _engagement(cp, t, x, co)[0]  # the flip returns the gains to ``gains`` (s = 0)
-            if s_old > 0.0 and cp[CP.integral] != 0.0:
-                for k in range(5):  # the integral terms l I keep their values
-                    if cp[CP.l + k] > 0.0:
-                        x[co + CS.integral + k] *= _l(cp, k, s_old) / cp[CP.l + k]
-            x[co + CS.omega + i] = -x[co + CS.omega + i]
-            x[co + CS.flips + i] += 1.0
-            x[co + CS.flip_time + i] = t
+            _flip(t, x, co, cp, i, e)
             mem[i, 6] = 0.0  # the growth test's samples restart with the new direction
             flipped = True
-            if i == 1 or i == 2:
-                # A virtual command (gamma -> alpha_cmd, alpha -> Q_cmd) is anchored at t = 0 to the measured next
-                # state (the bumpless start): it keeps its value through the flip, and only the direction of its
-                # feedback reverses. With N -> -N that needs u_d -> -u_d: the fuzzy weights flip, and the integral
-                # takes what is left, I -> -I - 2 (kappa x~ + robust term)/l.
-                k = i + 1  # the channel's row: gamma 2, alpha 3
-                sigma = leakage(t, int(cp[CP.leakage]), cp[CP.leakage_a], cp[CP.leakage_c], cp[CP.leakage_constant],
-                                cp[CP.leakage_floor])  # fmt: skip
-                b = _barrier_weight(cp, k, x[r])
-                if s_old > 0.0:  # from kappa(s_old) to kappa: u_d -> -u_d needs the mean of the two
-                    feedback = 0.5 * (_kappa(cp, k, s_old) + cp[CP.kappa + k]) * e + robust_term(b * e, x[co + CS.Psi + k], sigma)
-                else:
-                    feedback = cp[CP.kappa + k] * e + robust_term(b * e, x[co + CS.Psi + k], sigma)
-                I = x[co + CS.integral + k]
-                if cp[CP.integral] != 0.0 and cp[CP.l + k] > 0.0:
-                    x[co + CS.integral + k] = -I - 2.0 * feedback / cp[CP.l + k]
-                p = int(cp[CP.rules])
-                for l in range(p):
-                    x[co + W0 + k * p + l] = -x[co + W0 + k * p + l]
     return flipped
 
 

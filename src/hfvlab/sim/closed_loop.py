@@ -134,7 +134,7 @@ def family_jumps(t: float, x: np.ndarray, model: Any) -> bool:
     changed = sign_search(t, x, co, x[kl[KL.rv]], cp, mem)
     if probing(cp, mem):
         y = measure(t, x, model.hw, model.noise, model.hist, model.hptr, model.xm)
-        if probe_accumulate(t, y[4], cp, mem):
+        if probe_accumulate(t, y[4], y[3], cp, mem):
             probe_decide(t, x, co, cp, mem)
             sig = model.jsig
             family_rhs(t, x, model, model.jx, sig)  # the law's own command at (t, x), the probe over
