@@ -123,6 +123,7 @@ def test_the_probe_finds_the_elevators_direction(kind, Phi_rev, de_rev):
     assert np.sign(res["N4"][-1]) == true
     assert res["flips4"][-1] == (0.0 if np.sign(res["N4"][0]) == true else 1.0)
     assert res["N3"][-1] > 0 and res["flips3"][-1] == 0.0  # alpha' = Q - gamma' on the full plant: g_3 = +1
+    assert res["flips2"][-1] == 0.0  # gamma's search, kept, does not misfire
 
 
 @pytest.mark.parametrize("pattern", [(1, 1, -1, 1), (-1, 1, -1, -1), (1, 1, 1, -1)])
@@ -165,9 +166,9 @@ def test_without_the_imbalance_correction_alpha_leaves_its_box(monkeypatch):
     assert not res.ok and res.failure.channel == "alpha" and 2.0 < res.failure.time_s < 3.5, res.failure
 
 
-def test_with_the_gamma_and_alpha_searches_kept_they_misfire_behind_the_delay(monkeypatch):
-    # the search watching gamma and alpha too (the elevator's channel still the probe's): alpha flips again and
-    # again, and the vehicle leaves a box
+def test_with_the_alpha_search_kept_it_misfires_behind_the_delay(monkeypatch):
+    # the search watching alpha too (the elevator's channel still the probe's): alpha flips again and again, and the
+    # vehicle leaves a box
     kept = run(build(_case("noisy", True, False, 5.0), _example()), compiled=False)
     assert kept.ok and kept["flips3"][-1] == 0
     res = _flown_interpreted(monkeypatch, "_searched", lambda cp, i: i != 3, True, False)

@@ -507,8 +507,8 @@ class ControllerConfig:
         doublet's integral delayed by the lag in [0, L] that explains Q best in a least-squares fit of the measured Q
         that also takes out a constant and a ramp (what the draw's imbalance does), sets the sign of N_4 (omega_4 -> -omega_4 where it disagrees), the
         slope of alpha against the integral of Q sets that of N_3, the pitch integral is re-anchored so the elevator
-        command cancels the fitted imbalance, and the law takes over. The sign search then keeps the throttle's
-        channel only.
+        command cancels the fitted imbalance, and the law takes over. The sign search then keeps the throttle's and
+        the flight-path channel's.
     command_margin : None or 3 floats
         The command limit, an extension beyond the paper (off: None): the virtual commands gamma_cmd (36),
         alpha_cmd (41) and Q_cmd (45) are clipped to their boxes shrunk by this fraction of the box width on each

@@ -587,10 +587,10 @@ def _accelerating(t: float, e: float, period: float, rate: float, m: np.ndarray)
 
 @register_jitable(inline="always")
 def _searched(cp: np.ndarray, i: int) -> bool:
-    """Whether the sign search watches channel i. With the elevator probe it keeps the throttle's channel only: the
-    elevator's and the alpha channel's directions are the probe's (:func:`probe_decide`), and gamma -> alpha is the
-    lift's (gamma' grows with alpha), which no fault reverses; a search of the attitude channels misreads a delay."""
-    return i == 0 or cp[CP.elevator_probe] <= 0.0
+    """Whether the sign search watches channel i. With the elevator probe it keeps the throttle's and the flight-path
+    channel's (V, gamma): the alpha channel's and the elevator's directions are the probe's (:func:`probe_decide`),
+    whose search misreads a delay."""
+    return i <= 1 or cp[CP.elevator_probe] <= 0.0
 
 
 # the state each Nussbaum channel's search watches: V (box row 0), gamma (2), alpha (3), Q (4)
