@@ -416,3 +416,15 @@ def test_plot_draws_a_saved_run(tmp_path, capsys):
     assert main(["plot", str(pi), "--what", "adaptive", "--out", str(tmp_path / "fig2")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no omega_i, N_i or estimates" in err and not (tmp_path / "fig2").exists()
+
+
+def test_every_accepted_step_meets_its_error_tolerance():
+    # pca-guarded on the paper's case: the velocity loop's robust term makes the step stability-limited after
+    # 200 s, and thousands of steps are rejected. Every accepted step's error estimate is within its tolerance (an
+    # estimate in tolerances at most 1), and the largest comes close to it (the step is not chosen timidly).
+    res = simulate("paper-repro-v1", "pca-guarded", method="dopri5", tolerance=1e-6)
+    ig = res.meta["integration"]
+    assert ig["rejected"] > 1000, ig
+    assert 0.5 < ig["largest_error"] <= 1.0, ig
+    fixed = simulate("paper-repro-v1", "pca-guarded", method="rk4", horizon=1.0)
+    assert fixed.meta["integration"]["largest_error"] == 0.0

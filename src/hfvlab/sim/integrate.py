@@ -97,6 +97,7 @@ EVENTS = FlatLayout(
         ("rejected", 1, "-", (), "rejected steps"),
         ("nfev", 1, "-", (), "right-hand-side evaluations of the steps"),
         ("nfev_output", 1, "-", (), "right-hand-side evaluations for recorded signals and events"),
+        ("largest_error", 1, "-", (), "largest error estimate of an accepted step, in tolerances (0: a fixed step)"),
     ],
 )
 """The float vector the loop reports into."""
@@ -552,12 +553,14 @@ def integrate(rhs, jumps, history, flight, rec, ws) -> int:
 
 
 @register_jitable
-def _finish(ev: np.ndarray, status: int, fail: tuple, viol: tuple, counts: tuple) -> int:
-    """Report into ``ev``: the status, the failure (t, state), the first violation (t, state) and the counts (rows
-    recorded, steps, rejected, evaluations of the steps, evaluations for the output); returns the status."""
+def _finish(ev: np.ndarray, status: int, fail: tuple, viol: tuple, counts: tuple, largest: float) -> int:
+    """Report into ``ev``: the status, the failure (t, state), the first violation (t, state), the counts (rows
+    recorded, steps, rejected, evaluations of the steps, evaluations for the output) and the largest error estimate
+    of an accepted step (in tolerances); returns the status."""
     fail_t, fail_j = fail
     viol_t, viol_j = viol
     nrec, steps, rejected, nfev, nout = counts
+    ev[_E.largest_error] = largest
     if status == _OK and viol_j >= 0:
         status = _CONSTRAINT
     ev[_E.status] = status
@@ -656,7 +659,7 @@ def _rk4(rhs, jumps, history, flight, rec, ws):
             x[j] = xn[j]
         if not failed:
             jumps(t + dt, x, model)  # the controller's discrete events, at the step's end
-    return _finish(ev, status, (fail_t, fail_j), (viol_t, viol_j), (nrec, steps, 0, nfev, 0))
+    return _finish(ev, status, (fail_t, fail_j), (viol_t, viol_j), (nrec, steps, 0, nfev, 0), 0.0)
 
 
 @register_jitable
@@ -710,6 +713,7 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
     viol_j = -1
     steps = 0
     rejected = 0
+    largest = 0.0  # the largest error estimate of an accepted step
     h = min(opts[_O.dt], h_max)
     facold = 1e-4
     last_rejected = False
@@ -764,6 +768,7 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
             due[0] = True  # a rejected step refreshes the implicit method's Jacobian columns
             continue
         fac11 = err**expo1
+        largest = max(largest, err)
         # ---- accepted: dense output over [t, t_new]
         _dense_coefficients(method, h, x, xn, K, R)
         steps += 1
@@ -841,4 +846,4 @@ def _adaptive(rhs, jumps, history, flight, rec, ws):
         # the end of the horizon, or the last good state before a failure that was not located on the dense output
         _record(rec, nrec, t, x, sig)
         nrec += 1
-    return _finish(ev, status, (fail_t, fail_j), (viol_t, viol_j), (nrec, steps, rejected, nfev, nout))
+    return _finish(ev, status, (fail_t, fail_j), (viol_t, viol_j), (nrec, steps, rejected, nfev, nout), largest)

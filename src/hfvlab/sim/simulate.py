@@ -348,7 +348,7 @@ def result_from_run(cl: ClosedLoop, rec_t: np.ndarray, rec_x: np.ndarray, rec_si
     elif status != Status.OK:
         failure = violation
     method = {**method, "steps": int(E["steps"]), "rejected": int(E["rejected"]), "rhs_evaluations": int(E["nfev"]),
-              "output_evaluations": int(E["nfev_output"])}  # fmt: skip
+              "output_evaluations": int(E["nfev_output"]), "largest_error": float(E["largest_error"])}  # fmt: skip
     meta = {
         "scenario_id": cl.scenario.id,
         "scenario": cl.scenario.to_mapping(),
