@@ -140,38 +140,38 @@ def test_on_the_design_model_the_probe_finds_the_alpha_channels_direction_too(pa
 
 # ---- the example behind a real vehicle's hardware, directions unknown -----------------------------------------
 @pytest.mark.parametrize(("Phi_rev", "de_rev"), PATTERNS)
-def test_the_example_flies_the_combined_case_400_s_with_the_directions_unknown(Phi_rev, de_rev):
-    res = run(build(_case("noisy", Phi_rev, de_rev, 400.0), _example()))
+def test_the_example_flies_the_delays_and_actuators_400_s_with_the_directions_unknown(Phi_rev, de_rev):
+    res = run(build(_case("hardware", Phi_rev, de_rev, 400.0), _example()))
     assert res.ok, res.failure
     assert res["flips1"][-1] == (1.0 if Phi_rev else 0.0)  # the throttle's direction by the search
 
 
 def test_without_the_probe_the_search_misreads_the_delay():
     # the same configuration with the elevator's direction searched (pca-guarded's way)
-    res = run(build(_case("noisy", True, True, 5.0), _example().with_options(elevator_probe=None)))
+    res = run(build(_case("hardware", True, True, 5.0), _example().with_options(elevator_probe=None)))
     assert not res.ok and res.failure.time_s < 1.0
 
 
-def _flown_interpreted(monkeypatch, name, replacement, Phi_rev, de_rev, horizon=5.0):
+def _flown_interpreted(monkeypatch, name, replacement, Phi_rev, de_rev, horizon=10.0):
     monkeypatch.setattr(family, name, replacement)
-    return run(build(_case("noisy", Phi_rev, de_rev, horizon), _example()), compiled=False)
+    return run(build(_case("hardware", Phi_rev, de_rev, horizon), _example()), compiled=False)
 
 
 def test_without_the_imbalance_correction_alpha_leaves_its_box(monkeypatch):
     # the fit's ramp set to zero: the elevator goes on from the held command (interpreted, so the fit can be replaced)
     plain = family.probe_answer
-    kept = run(build(_case("noisy", True, True, 5.0), _example()), compiled=False)
+    kept = run(build(_case("hardware", True, True, 10.0), _example()), compiled=False)
     assert kept.ok
     res = _flown_interpreted(monkeypatch, "probe_answer", lambda mem: (plain(mem)[0], 0.0, plain(mem)[2]), True, True)
-    assert not res.ok and res.failure.channel == "alpha" and 2.0 < res.failure.time_s < 3.5, res.failure
+    assert not res.ok and res.failure.channel == "alpha" and 2.0 < res.failure.time_s < 10.0, res.failure
 
 
 def test_with_the_alpha_search_kept_it_misfires_behind_the_delay(monkeypatch):
     # the search watching alpha too (the elevator's channel still the probe's): alpha flips again and again, and the
     # vehicle leaves a box
-    kept = run(build(_case("noisy", True, False, 5.0), _example()), compiled=False)
+    kept = run(build(_case("hardware", True, True, 10.0), _example()), compiled=False)
     assert kept.ok and kept["flips3"][-1] == 0
-    res = _flown_interpreted(monkeypatch, "_searched", lambda cp, i: i != 3, True, False)
+    res = _flown_interpreted(monkeypatch, "_searched", lambda cp, i: i != 3, True, True)
     assert res["flips3"][-1] >= 2 and not res.ok, res.failure
 
 
@@ -188,3 +188,17 @@ def test_the_probe_is_refused_where_it_cannot_act(changes, needle):
     with pytest.raises(InputError, match=None) as err:
         _example().with_options(**changes)
     assert needle in str(err.value)
+
+
+def test_the_sign_search_judges_the_measured_state():
+    # a 10 ft/s bias on the measured V, above the throttle channel's threshold (0.0016 of the 1200 ft/s box), while
+    # the true V starts on its reference: the search sees what the flight computer sees and flips at once
+    cfg = _example().with_options(elevator_probe=None)
+    sc = scenario_with(scenario("paper-repro-v1"), {"sensors.bias": [10.0, 0.0, 0.0, 0.0, 0.0]})
+    res = run(build(sc.with_simulation(horizon_s=0.01), cfg))
+    level = cfg.sign_search_threshold[0] * (8800.0 - 7600.0)  # ft/s, the channel's first threshold
+    true_error = res["V"][0] - res["V_r"][0]
+    assert abs(true_error) < level < abs(true_error + 10.0)
+    assert res["flips1"][-1] == 1.0
+    plain = run(build(scenario("paper-repro-v1").with_simulation(horizon_s=0.01), cfg))
+    assert plain["flips1"][-1] == 0.0

@@ -101,7 +101,7 @@ def test_a_flip_after_engagement_keeps_the_flipped_channels_command_and_the_inte
 
     before = alpha_cmd(x)
     after_x = x.copy()
-    assert sign_search(t, after_x, co, ref[0], cp, mem)
+    assert sign_search(t, after_x, after_x, co, ref[0], cp, mem)
     assert after_x[co + CS.flips + 1] == 1.0 and after_x[co + CS.flips + 0] == 0.0
     assert _engagement(cp, t, after_x, co)[0] == 0.0  # back to the searching gains
     assert alpha_cmd(after_x) == pytest.approx(before, rel=1e-12)  # kept through gamma's flip (its feedback reversed)

@@ -531,7 +531,7 @@ def probe_answer(mem: np.ndarray) -> tuple[float, float, int]:
 
 
 @register_jitable
-def probe_decide(t: float, x: np.ndarray, co: int, cp: np.ndarray, mem: np.ndarray) -> None:
+def probe_decide(t: float, x: np.ndarray, y: np.ndarray, co: int, cp: np.ndarray, mem: np.ndarray) -> None:
     """The probe's decision: N_4 takes the sign of Q's answer (:func:`probe_answer`) and N_3 that of alpha's
     (:func:`probe_alpha_answer`), omega_i -> -omega_i where they disagree (:func:`_flip`, counted as the channel's
     flip at t), and the probe ends. The caller re-anchors the pitch integral (:func:`probe_reanchor`)."""
@@ -545,10 +545,10 @@ def probe_decide(t: float, x: np.ndarray, co: int, cp: np.ndarray, mem: np.ndarr
     kind = int(cp[CP.nussbaum])
     N3 = cp[CP.nussbaum_scale + 2] * nussbaum(kind, int(cp[CP.nussbaum_order + 2]), x[co + CS.omega + 2], cp[CP.signs + 2])
     if g * N3 < 0.0:  # a virtual command: it keeps its value, only its feedback's direction reverses
-        _flip(t, x, co, cp, 2, x[3] - x[co + CS.filt + 1])
+        _flip(t, x, co, cp, 2, y[3] - x[co + CS.filt + 1], y[3])
     N4 = cp[CP.nussbaum_scale + 3] * nussbaum(kind, int(cp[CP.nussbaum_order + 3]), x[co + CS.omega + 3], cp[CP.signs + 3])
     if c * N4 < 0.0:
-        _flip(t, x, co, cp, 3, x[4] - x[co + CS.filt + 2])
+        _flip(t, x, co, cp, 3, y[4] - x[co + CS.filt + 2], y[4])
 
 
 @register_jitable
@@ -598,10 +598,10 @@ _SEARCH_ROW = (0, 2, 3, 4)
 
 
 @register_jitable
-def _flip(t: float, x: np.ndarray, co: int, cp: np.ndarray, i: int, e: float) -> None:
-    """Flip channel i's direction, omega_i -> -omega_i, counted as its flip at t (``e`` its error): for the sign
-    search (:func:`sign_search`) and the elevator probe's decision (:func:`probe_decide`)."""
-    r = _SEARCH_ROW[i]
+def _flip(t: float, x: np.ndarray, co: int, cp: np.ndarray, i: int, e: float, y_r: float) -> None:
+    """Flip channel i's direction, omega_i -> -omega_i, counted as its flip at t (``e`` its measured error, ``y_r``
+    its measured state): for the sign search (:func:`sign_search`) and the elevator probe's decision
+    (:func:`probe_decide`)."""
     s_old = _engagement(cp, t, x, co)[0]  # the flip returns the gains to ``gains`` (s = 0)
     if s_old > 0.0 and cp[CP.integral] != 0.0:
         for k in range(5):  # the integral terms l I keep their values
@@ -618,7 +618,7 @@ def _flip(t: float, x: np.ndarray, co: int, cp: np.ndarray, i: int, e: float) ->
         k = i + 1  # the channel's row: gamma 2, alpha 3
         sigma = leakage(t, int(cp[CP.leakage]), cp[CP.leakage_a], cp[CP.leakage_c], cp[CP.leakage_constant],
                         cp[CP.leakage_floor])  # fmt: skip
-        b = _barrier_weight(cp, k, x[r])
+        b = _barrier_weight(cp, k, y_r)
         if s_old > 0.0:  # from kappa(s_old) to kappa: u_d -> -u_d needs the mean of the two
             feedback = 0.5 * (_kappa(cp, k, s_old) + cp[CP.kappa + k]) * e + robust_term(b * e, x[co + CS.Psi + k], sigma)
         else:
@@ -632,7 +632,7 @@ def _flip(t: float, x: np.ndarray, co: int, cp: np.ndarray, i: int, e: float) ->
 
 
 @register_jitable
-def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, mem: np.ndarray) -> bool:
+def sign_search(t: float, x: np.ndarray, y: np.ndarray, co: int, V_r: float, cp: np.ndarray, mem: np.ndarray) -> bool:
     """The supervisory sign search (an extension beyond the paper, off as printed): flip omega_i -> -omega_i.
 
     N_i of (15) is odd, so the flip reverses the sign of the channel's gain and keeps its magnitude; its
@@ -665,7 +665,11 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
     t : float
         Time [s].
     x : ndarray
-        Closed-loop state; V, gamma, alpha, Q at 0, 2, 3, 4, the controller state from ``co``; changed in place.
+        Closed-loop state, the controller state from ``co``; changed in place.
+    y : ndarray
+        The state as the controller measures it (:func:`hfvlab.sim.hardware.measure`; ``x`` itself without sensor
+        options): the errors the search judges are the measured V, gamma, alpha, Q (at 0, 2, 3, 4) against the
+        references and the filters' outputs, as the law's are.
     co : int
         Offset of the controller state.
     V_r : float
@@ -689,9 +693,9 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
             continue
         r = _SEARCH_ROW[i]
         if i == 0:
-            e = x[0] - V_r
+            e = y[0] - V_r
         else:
-            e = x[r] - x[co + CS.filt + i - 1]  # gamma - gamma_c, alpha - alpha_c, Q - Q_c
+            e = y[r] - x[co + CS.filt + i - 1]  # gamma - gamma_c, alpha - alpha_c, Q - Q_c (measured)
         grow = 1.0 + t / cp[CP.sign_search_growth_s + i]
         level = cp[CP.sign_search_threshold + i] * (cp[CP.hi + r] - cp[CP.lo + r]) * grow * 2.0 ** x[co + CS.flips + i]
         dwelt = x[co + CS.flips + i] == 0.0 or t - x[co + CS.flip_time + i] >= cp[CP.sign_search_dwell_s + i]
@@ -702,7 +706,7 @@ def sign_search(t: float, x: np.ndarray, co: int, V_r: float, cp: np.ndarray, me
                     dwelt = False
         accel, rate = cp[CP.sign_search_accel_s + i], cp[CP.sign_search_rate_per_s + i]
         if abs(e) > level and dwelt and _accelerating(t, e, accel, rate, mem[i]):
-            _flip(t, x, co, cp, i, e)
+            _flip(t, x, co, cp, i, e, y[r])
             mem[i, 6] = 0.0  # the growth test's samples restart with the new direction
             flipped = True
     return flipped

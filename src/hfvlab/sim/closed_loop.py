@@ -131,11 +131,12 @@ def family_jumps(t: float, x: np.ndarray, model: Any) -> bool:
     decision, when they are on."""
     kl, cp, mem = model.kl, model.cp, model.mem
     co = kl[KL.co]
-    changed = sign_search(t, x, co, x[kl[KL.rv]], cp, mem)
+    y = measure(t, x, model.hw, model.noise, model.hist, model.hptr, model.xm)  # what the flight computer sees
+    changed = sign_search(t, x, y, co, x[kl[KL.rv]], cp, mem)
     if probing(cp, mem):
-        y = measure(t, x, model.hw, model.noise, model.hist, model.hptr, model.xm)
+        y = measure(t, x, model.hw, model.noise, model.hist, model.hptr, model.xm)  # (the search may flip x)
         if probe_accumulate(t, y[4], y[3], cp, mem):
-            probe_decide(t, x, co, cp, mem)
+            probe_decide(t, x, y, co, cp, mem)
             sig = model.jsig
             family_rhs(t, x, model, model.jx, sig)  # the law's own command at (t, x), the probe over
             hold = pre_command(model.hw, 1)
