@@ -396,6 +396,8 @@ CONTROLLER_FIELDS: tuple[Field, ...] = (
     Option("command_margin", "[0, 0.5)", kind="vector", length=3, allow_none=True, flag="command_limit",
            labels=("command_margin[gamma]", "command_margin[alpha]", "command_margin[Q]"),
           doc="virtual commands gamma, alpha, Q kept this far inside their boxes, in box widths (off: None)"),
+    Option("anti_windup_s", "(0, 1e3]", "s", allow_none=True,
+           doc="back-calculation: a clipped command's integral unwinds its excess with this time constant (off: None)"),
     Option("feedforward", kind="boolean", doc="the altitude command (36) adds the reference's rate h_r'"),
     Option("lag_compensation", kind="boolean", doc="and tau_gamma h_r'', the gamma filter's lag (needs feedforward)"),
     Option("observer_bandwidth", "(0, 1e3]", "rad/s", allow_none=True,
@@ -516,6 +518,12 @@ class ControllerConfig:
         leaves its box takes the state with it; clipped, the command stays inside and the channel's own error takes
         up the difference. The channel's integral is left as it is (a switched anti-windup, the integral stopped
         while the command is clipped, makes the closed loop chatter on the clip).
+    anti_windup_s : None or float
+        Back-calculation anti-windup for the command limit, an extension beyond the paper (off: None): the time
+        constant T_t [s] in (0, 1e3]. While a virtual command is clipped, the integral of the channel that computes
+        it (h for gamma_cmd, gamma for alpha_cmd, alpha for Q_cmd) also integrates the command's excess over its
+        clip divided by l T_t, so the unclipped command returns to the clip with time constant T_t instead of
+        growing (Astrom and Hagglund's tracking anti-windup; the switched one chatters). Needs ``command_margin``.
     feedforward : bool
         The reference feed-forward, an extension beyond the paper (off as printed): the altitude command (36) adds
         the reference's rate, gamma_cmd = (... + h_r')/V. The paper leaves h_r' to the approximator W^_h^T phi_h
@@ -598,6 +606,7 @@ class ControllerConfig:
     sign_search_hold_s: tuple[float, float, float, float] | None = None
     elevator_probe: tuple[float, float, float] | None = None
     command_margin: tuple[float, float, float] | None = None
+    anti_windup_s: float | None = None
     feedforward: bool = False
     lag_compensation: bool = False
     observer_bandwidth: float | None = None
@@ -647,6 +656,9 @@ class ControllerConfig:
         if self.lag_compensation and not self.feedforward:
             raise InputError("controller.lag_compensation = true leads the reference's rate h_r' of the feed-forward: "
                              "it needs feedforward = true (or leave it out)")  # fmt: skip
+        if self.anti_windup_s is not None and (self.command_margin is None or not self.integral):
+            raise InputError("controller.anti_windup_s unwinds the integral behind a clipped command: it needs "
+                             "command_margin (the command limit) and integral = true (or leave it out)")  # fmt: skip
         engage = (self.engage_after_s, self.engaged_kappa, self.engaged_l)
         if any(e is not None for e in engage) and any(e is None for e in engage):
             raise InputError("controller.engage_after_s, engaged_kappa and engaged_l are one option: give all three "

@@ -365,6 +365,18 @@ def _integral_rate(cp: np.ndarray, k: int, e: float, x: np.ndarray, co: int, s: 
 
 
 @register_jitable(inline="always")
+def _unwound(cp: np.ndarray, k: int, excess: float, s: float) -> float:
+    """The back-calculation anti-windup's share of I_k': excess / (l_k T_t), the excess of channel k's own output
+    u_d over what its clipped command asks of it (0 when off or unclipped). As u_d holds -l_k I_k, the unclipped
+    command then returns to its clip as exp(-t / T_t) (Astrom and Hagglund, tracking anti-windup)."""
+    tt = cp[CP.anti_windup_s]
+    lk = _l(cp, k, s)
+    if tt <= 0.0 or excess == 0.0 or lk <= 0.0:
+        return 0.0
+    return excess / (lk * tt)
+
+
+@register_jitable(inline="always")
 def _limited(cp: np.ndarray, j: int, cmd: float) -> float:
     """Virtual command j (0 gamma_cmd, 1 alpha_cmd, 2 Q_cmd) clipped into its box shrunk by its margin (the command
     limit, an extension beyond the paper; the command itself when it is off)."""
@@ -796,9 +808,11 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     # the extensions: the reference's rate (and the gamma filter's lag) fed forward, the observed disturbance taken off
     ff = cp[CP.feedforward] * (h_r_dot + cp[CP.lag_compensation] * cp[CP.tau] * h_r_ddot)
     d_hat = x[co + CS.observer + 1] if cp[CP.observer_bandwidth] > 0.0 else 0.0
-    gamma_cmd = _limited(cp, 0, (_law(cp, K_H, e_h, b_h, x, co, Wphi, sigma, s) + ff - d_hat) / V)  # (36), command limit
+    gamma_raw = (_law(cp, K_H, e_h, b_h, x, co, Wphi, sigma, s) + ff - d_hat) / V  # (36)
+    gamma_cmd = _limited(cp, 0, gamma_raw)  # the command limit
     _adapt(cp, K_H, b_h * e_h, sigma, x, xdot, co, phi)  # (37)
-    xdot[co + CS.integral + 1] = _integral_rate(cp, K_H, e_h, x, co, s, s_dot)
+    xdot[co + CS.integral + 1] = (_integral_rate(cp, K_H, e_h, x, co, s, s_dot)
+                                  + _unwound(cp, K_H, V * (gamma_raw - gamma_cmd), s))  # fmt: skip
 
     # ---- Step 2, (39)-(43): filter (31), gamma -> alpha_cmd (41), adaptation (42) ---------------------------------
     gamma_c = x[co + CS.filt]
@@ -810,12 +824,13 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     Wphi = _fuzzy(cp, rules, K_GAMMA, 4, fin, x, co + W0 + 2 * p, phi)
     alpha_d = _law(cp, K_GAMMA, e_gamma, b_gamma, x, co, Wphi, sigma, s)  # (41)
     alpha_cmd = _limited(cp, 1, N2 * alpha_d)  # (41), the command limit
+    alpha_excess = (N2 * alpha_d - alpha_cmd) / N2 if alpha_cmd != N2 * alpha_d else 0.0  # in units of alpha_d
     xdot[om + 1] = _nussbaum_rate(cp, 1, b_gamma, e_gamma, alpha_d)  # (41)
     _adapt(cp, K_GAMMA, b_gamma * e_gamma, sigma, x, xdot, co, phi)  # (42)
     u = cp[CP.upsilon]
     xdot[co + CS.Ups] = u * abs(y_gamma) - sigma * u * x[co + CS.Ups]  # (42)
     xdot[co + CS.filt] = gamma_c_dot
-    xdot[co + CS.integral + 2] = _integral_rate(cp, K_GAMMA, e_gamma, x, co, s, s_dot)
+    xdot[co + CS.integral + 2] = _integral_rate(cp, K_GAMMA, e_gamma, x, co, s, s_dot) + _unwound(cp, K_GAMMA, alpha_excess, s)
     rate_in = cp[CP.observer_input]
     told = gamma if rate_in == 0.0 else (gamma_c if rate_in == 1.0 else gamma_cmd)
     _observer(cp, x, xdot, co, h, V * told, d_hat)
@@ -830,12 +845,13 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     Wphi = _fuzzy(cp, rules, K_ALPHA, 5, fin, x, co + W0 + 3 * p, phi)
     Q_d = _law(cp, K_ALPHA, e_alpha, b_alpha, x, co, Wphi, sigma, s)  # (45)
     Q_cmd = _limited(cp, 2, N3 * Q_d)  # (45), the command limit
+    Q_excess = (N3 * Q_d - Q_cmd) / N3 if Q_cmd != N3 * Q_d else 0.0
     xdot[om + 2] = _nussbaum_rate(cp, 2, b_alpha, e_alpha, Q_d)  # (45)
     _adapt(cp, K_ALPHA, b_alpha * e_alpha, sigma, x, xdot, co, phi)  # (46)
     u = cp[CP.upsilon + 1]
     xdot[co + CS.Ups + 1] = u * abs(y_alpha) - sigma * u * x[co + CS.Ups + 1]  # (46)
     xdot[co + CS.filt + 1] = alpha_c_dot
-    xdot[co + CS.integral + 3] = _integral_rate(cp, K_ALPHA, e_alpha, x, co, s, s_dot)
+    xdot[co + CS.integral + 3] = _integral_rate(cp, K_ALPHA, e_alpha, x, co, s, s_dot) + _unwound(cp, K_ALPHA, Q_excess, s)
 
     # ---- Step 4, (48)-(51): filter (33), Q -> delta_e (49), adaptation (50) ----------------------------------------
     Q_c = x[co + CS.filt + 2]
