@@ -245,6 +245,11 @@ for _j, (_ch, _cmd) in enumerate((("h", "gamma_cmd"), ("gamma", "alpha_cmd"), ("
     # the command limit: one virtual command held near the middle of its box, by the channel that makes it
     RULES[f"command_margin[{_j}]"] = (_element("command_margin", _j, 0.49, {"command_margin": (0.0, 0.0, 0.0)}),
                                       [(_ch, "sig", _cmd)])  # fmt: skip
+# the anti-windup: alpha's command held near the middle of its box from the start, its integral unwound faster
+RULES["anti_windup_s"] = (_option({"command_margin": (0.0, 0.49, 0.0), "anti_windup_s": 5.0}, {"anti_windup_s": 0.5}),
+                          None)  # fmt: skip
+
+
 def _engaged(T: float = 0.1, factor: float = 1.0) -> dict:
     """The engaged gains on from T (before any flip), at ``factor`` times ``gains``: factor 1 changes nothing."""
     g = _base().gains
