@@ -191,7 +191,7 @@ def state_units(n_rules: int) -> tuple[str, ...]:
     return STATE.units + ("-",) * (5 * n_rules)
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _observer(cp: np.ndarray, x: np.ndarray, xdot: np.ndarray, co: int, h: float, rate: float, d_hat: float) -> None:
     """The altitude channel's extended-state disturbance observer (an extension beyond the paper).
 
@@ -220,7 +220,7 @@ def _observer(cp: np.ndarray, x: np.ndarray, xdot: np.ndarray, co: int, h: float
         xdot[o + 2] = 0.0
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _governor(cp: np.ndarray, gamma: float, alpha: float, gamma_c: float, alpha_c: float) -> float:
     """The reference governor's factor lambda in [0, 1] (an extension beyond the paper; 1 when it is off).
 
@@ -242,7 +242,7 @@ def _governor(cp: np.ndarray, gamma: float, alpha: float, gamma_c: float, alpha_
     return min(_slowdown(cp, K_GAMMA, gamma, band), _slowdown(cp, K_ALPHA, alpha, band))
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _slowdown(cp: np.ndarray, k: int, v: float, band: float) -> float:
     """S(d / b) of :func:`_governor` for the state ``v`` of box row k."""
     lo, hi = cp[CP.lo + k], cp[CP.hi + k]
@@ -250,7 +250,7 @@ def _slowdown(cp: np.ndarray, k: int, v: float, band: float) -> float:
     return s * s * (3.0 - 2.0 * s)
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _slowdown_toward(cp: np.ndarray, k: int, v: float, target: float, band: float) -> float:
     """S(d / b) with d the distance of ``v`` to the bound on the side of ``target`` (box row k)."""
     lo, hi = cp[CP.lo + k], cp[CP.hi + k]
@@ -260,7 +260,7 @@ def _slowdown_toward(cp: np.ndarray, k: int, v: float, target: float, band: floa
 
 
 # ---- the ingredients, one line each -------------------------------------------------------------------------
-@register_jitable(inline="always")
+@register_jitable
 def _barrier_weight(cp: np.ndarray, k: int, x: float) -> float:
     """beta_x(x) of (22) with the box of channel k, or 1 without barrier; at most ``barrier_cap`` when set."""
     if cp[CP.barrier] == 0.0:
@@ -270,7 +270,7 @@ def _barrier_weight(cp: np.ndarray, k: int, x: float) -> float:
     return min(b, cap) if cap > 0.0 else b
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _fuzzy(cp: np.ndarray, rules: np.ndarray, k: int, m: int, inputs: np.ndarray, x: np.ndarray, w0: int,
            phi: np.ndarray) -> float:  # fmt: skip
     """W^_k^T phi_k(inputs[:m]) (17)-(18); the basis vector phi_k is left in ``phi[:p]``."""
@@ -284,7 +284,7 @@ def _fuzzy(cp: np.ndarray, rules: np.ndarray, k: int, m: int, inputs: np.ndarray
     return out
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _adapt(cp: np.ndarray, k: int, z: float, sigma: float, x: np.ndarray, xdot: np.ndarray, co: int,
            phi: np.ndarray) -> None:  # fmt: skip
     """W^_k' = Gamma z phi - sigma Gamma W^_k and Psi^_k' = rho |z| - sigma rho Psi^_k, z = beta x~ (26)."""
@@ -298,7 +298,7 @@ def _adapt(cp: np.ndarray, k: int, z: float, sigma: float, x: np.ndarray, xdot: 
     xdot[i] = r * abs(z) - sigma * r * x[i]
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _engagement(cp: np.ndarray, t: float, x: np.ndarray, co: int) -> tuple[float, float]:
     """s in [0, 1] of the engaged gains and its rate s' [1/s] (an extension beyond the paper; 0, 0 when off).
 
@@ -337,7 +337,7 @@ def _l(cp: np.ndarray, k: int, s: float) -> float:
     return cp[CP.l + k]
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _law(cp: np.ndarray, k: int, e: float, b: float, x: np.ndarray, co: int, wphi: float, sigma: float,
          s: float) -> float:  # fmt: skip
     """u_d of channel k: -kappa x~ - l int x~ - W^T phi - robust term (25), (36), (41), (45), (49); kappa and l
@@ -346,7 +346,7 @@ def _law(cp: np.ndarray, k: int, e: float, b: float, x: np.ndarray, co: int, wph
     return -_kappa(cp, k, s) * e - _l(cp, k, s) * integral - wphi - robust_term(b * e, x[co + CS.Psi + k], sigma)
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _nussbaum_rate(cp: np.ndarray, i: int, b: float, e: float, u_d: float) -> float:
     """omega_i' = gamma_i beta x~ u_d (25), (41), (45), (49); 0 when the directions are assumed known."""
     if cp[CP.nussbaum] == NUSSBAUM_NONE:
@@ -354,7 +354,7 @@ def _nussbaum_rate(cp: np.ndarray, i: int, b: float, e: float, u_d: float) -> fl
     return cp[CP.nussbaum_gain + i] * b * e * u_d
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _integral_rate(cp: np.ndarray, k: int, e: float, x: np.ndarray, co: int, s: float, s_dot: float) -> float:
     """I_k' = x~, and while the gains blend (s' > 0) I_k' = x~ - (l'/l) I_k: the term l I_k moves only by l x~."""
     if cp[CP.integral] == 0.0:
@@ -364,7 +364,7 @@ def _integral_rate(cp: np.ndarray, k: int, e: float, x: np.ndarray, co: int, s: 
     return e
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _unwound(cp: np.ndarray, k: int, excess: float, s: float) -> float:
     """The back-calculation anti-windup's share of I_k': excess / (l_k T_t), the excess of channel k's own output
     u_d over what its clipped command asks of it (0 when off or unclipped). As u_d holds -l_k I_k, the unclipped
@@ -376,7 +376,7 @@ def _unwound(cp: np.ndarray, k: int, excess: float, s: float) -> float:
     return excess / (lk * tt)
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _limited(cp: np.ndarray, j: int, cmd: float) -> float:
     """Virtual command j (0 gamma_cmd, 1 alpha_cmd, 2 Q_cmd) clipped into its box shrunk by its margin (the command
     limit, an extension beyond the paper; the command itself when it is off)."""
@@ -409,14 +409,14 @@ LOOP_MEMORY = _P_G + 1
 row (its least-squares sums, the last point, its decision)."""
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _doublet(cp: np.ndarray, t: float) -> float:
     """p(t) of the elevator probe: +1 over [0, T/2), -1 over [T/2, T), 0 after."""
     T = cp[CP.elevator_probe + 1]
     return 1.0 if t < 0.5 * T else (-1.0 if t < T else 0.0)
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _answer_shape(cp: np.ndarray, t: float, lag: float) -> float:
     """r(t) [s]: the doublet's integral delayed by ``lag``, the shape of Q's answer (min(u, T - u) for u = t - lag in
     [0, T], else 0)."""
@@ -425,25 +425,25 @@ def _answer_shape(cp: np.ndarray, t: float, lag: float) -> float:
     return min(u, T - u) if 0.0 <= u <= T else 0.0
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _lag(cp: np.ndarray, j: int) -> float:
     """The j-th lag of the bank [s]."""
     return cp[CP.elevator_probe + 2] * j / (PROBE_LAGS - 1)
 
 
-@register_jitable(inline="always")
+@register_jitable
 def probe_end(cp: np.ndarray) -> float:
     """The end of the probe's fit window, when it decides [s]: the largest lag plus 5/4 of the doublet's length."""
     return cp[CP.elevator_probe + 2] + 1.25 * cp[CP.elevator_probe + 1]
 
 
-@register_jitable(inline="always")
+@register_jitable
 def probing(cp: np.ndarray, mem: np.ndarray) -> bool:
     """Whether the elevator probe (an extension beyond the paper) is on and has not decided yet."""
     return cp[CP.elevator_probe] > 0.0 and mem[PROBE_ROW, _P_DONE] == 0.0
 
 
-@register_jitable(inline="always")
+@register_jitable
 def probe_command(t: float, cp: np.ndarray, de_hold: float, co: int, xdot: np.ndarray) -> float:
     """The elevator command while the probe runs: the command flown before the run, ``de_hold`` [rad], plus the
     doublet A p(t). The pitch law's own states (omega_4, its integral, Psi^_Q, W^_Q) and the gamma and alpha integrals
@@ -597,7 +597,7 @@ def _accelerating(t: float, e: float, period: float, rate: float, m: np.ndarray)
     return m[1] * s01 > rate * m[1] * m[1] and m[1] * (s01 - s12) > 0.0
 
 
-@register_jitable(inline="always")
+@register_jitable
 def _searched(cp: np.ndarray, i: int) -> bool:
     """Whether the sign search watches channel i. With the elevator probe it keeps the throttle's and the flight-path
     channel's (V, gamma): the alpha channel's and the elevator's directions are the probe's (:func:`probe_decide`),
@@ -724,7 +724,7 @@ def sign_search(t: float, x: np.ndarray, y: np.ndarray, co: int, V_r: float, cp:
     return flipped
 
 
-@register_jitable(inline="always")
+@register_jitable
 def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarray, cp: np.ndarray,
                rules: np.ndarray, sig: np.ndarray, so: int, fin: np.ndarray, phi: np.ndarray) -> tuple[float, float]:  # fmt: skip
     """The control and adaptation laws of Section III: commands, controller state derivative, signals.

@@ -47,9 +47,9 @@ from .layout import FAMILY_SIGNALS, KL, LS, SIGNAL_NAMES, SIGNALS_SIZE
 __all__ = ["family_rhs", "family_jumps", "family_history", "history", "plugin_rhs", "run_family", "plugin_runner",
            "ReadableClosedLoop", "JIT_OPTIONS"]  # fmt: skip
 
-# Inlining the law's small helpers (``inline="always"`` in hfvlab.control.family) trips one of Numba's internal
-# "pedantic" SSA checks (a variable reported out of scope); the generated code is correct (it is tested against the
-# same source interpreted), so the warning is not shown to users.
+# Inlining the law's smallest helpers (``inline="always"`` on kappa and l in hfvlab.control.family, the fuzzy basis)
+# can trip one of Numba's internal "pedantic" SSA checks (a variable reported out of scope); the generated code is
+# correct (it is tested against the same source interpreted), so the warning is not shown to users.
 warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
 
 JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "_nrt": False, "nogil": True}
