@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -67,3 +68,29 @@ def test_every_command_has_help_with_an_example(capsys):
     for argv in (["--help"], ["trim", "--help"], ["params", "show", "--help"], ["params", "check", "--help"]):
         assert main(argv) == 0
         assert "example:" in capsys.readouterr().out
+
+
+_FIRST_PROCESS = """
+from hfvlab.plant import load_parameters
+from hfvlab.plant.dynamics import derivatives
+from hfvlab.plant.trim import _newton
+from hfvlab.scenarios.registry import scenario
+from hfvlab.sim.cache import is_cached
+from hfvlab.sim.setup import nominal_trim, plant_for
+
+sc = scenario("paper-repro-v1")
+params = load_parameters(sc.params)
+nominal_trim(sc, params)  # the first trim compiles the plant's functions and caches them
+plant_for(sc, params)  # then the plant is built, which checks the cache's freshness
+print(is_cached(_newton), is_cached(derivatives))
+"""
+
+
+def test_the_first_process_keeps_the_plant_code_it_compiled(tmp_path):
+    """A process on an empty compile cache trims (compiling the plant's functions), then builds the plant: the
+    machine code it compiled stays on disk for the next process. (The freshness check ran after the first trim and,
+    finding no marker yet, deleted what that trim had just cached: the next process compiled it again, ~19 s.)"""
+    proc = subprocess.run([sys.executable, "-c", _FIRST_PROCESS], capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")})  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["True", "True"]

@@ -196,6 +196,11 @@ def nominal_trim(sc: Scenario, params: PlantParameters) -> TrimResult:
         No trim inside the actuator limits (the message names the scenario fields).
     """
     from ..plant.trim import TrimError
+    from .cache import ensure_plant_fresh
+
+    # before the first trim compiles the plant's functions: checked after it, a first run found no marker and
+    # deleted the machine code it had just cached, and the next process compiled it again (about 19 s)
+    ensure_plant_fresh()
 
     try:
         return trim(params, sc.initial.trim_V_ft_s, sc.initial.trim_h_ft, actuators=_actuators(sc))
