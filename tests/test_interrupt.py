@@ -220,3 +220,28 @@ def test_a_process_started_by_the_command_keeps_pythons_handler():
             "print(signal.getsignal(signal.SIGINT) is signal.default_int_handler)")  # fmt: skip
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.stdout.strip() == "True", done.stderr
+
+
+def test_a_ctrl_c_between_a_campaign_commands_result_line_and_its_end_is_counted_not_raised():
+    """The moment the subprocess test above can only hit by chance (under load): the campaign command's block, which
+    keeps a completed campaign, has ended, and the command's outermost block has not yet finished the process. A
+    Ctrl-C there is counted (before, it raised and the completed run ended 'interrupted', status 130)."""
+    import signal
+
+    from hfvlab.campaigns.interrupts import Interrupts
+
+    policy = Interrupts()
+    previous = signal.getsignal(signal.SIGINT)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with policy.held():  # the command (cli.main)
+            with policy.held(keep=True):  # campaign run's block
+                with policy.held():  # run_campaign's
+                    policy.complete()
+            signal.raise_signal(signal.SIGINT)  # after the result line, before the process finishes
+            assert policy.hits == 1 and policy.late == 1
+        assert not policy.quiet  # the command is over: the next one starts afresh
+        with policy.held(), pytest.raises(KeyboardInterrupt):  # and a Ctrl-C interrupts it
+            signal.raise_signal(signal.SIGINT)
+    finally:
+        signal.signal(signal.SIGINT, previous)

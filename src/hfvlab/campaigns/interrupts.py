@@ -122,8 +122,9 @@ class Interrupts:
         ----------
         keep : bool
             A campaign completed in an inner block (:func:`hfvlab.campaigns.run.run_campaign`) stays complete in
-            this one (a command that reports it after the run); otherwise the state of the block's start comes back
-            when an inner block ends.
+            this one (a command that reports it after the run), and after it until the outermost block ends (the
+            command's own return and finish); otherwise the state of the block's start comes back when an inner
+            block ends.
 
         Yields
         ------
@@ -145,8 +146,10 @@ class Interrupts:
         try:
             yield self
         finally:
-            completed, _ = self._stack.pop()
-            if not (self.completed and self._stack and self._stack[-1][1]):
+            completed, kept = self._stack.pop()
+            # a block that keeps a completed campaign is a command reporting it: complete until the command's
+            # outermost block ends (else a Ctrl-C between its result line and the process's finish interrupted it)
+            if not (self.completed and (kept or (self._stack and self._stack[-1][1]))):
                 self.completed = completed
             if mine and self._finished is None:
                 signal.signal(signal.SIGINT, self._previous)
