@@ -245,6 +245,22 @@ for _j, (_ch, _cmd) in enumerate((("h", "gamma_cmd"), ("gamma", "alpha_cmd"), ("
     # the command limit: one virtual command held near the middle of its box, by the channel that makes it
     RULES[f"command_margin[{_j}]"] = (_element("command_margin", _j, 0.49, {"command_margin": (0.0, 0.0, 0.0)}),
                                       [(_ch, "sig", _cmd)])  # fmt: skip
+
+
+def _stop_guard():
+    """The elevator's search flipping at every step with kappa_Q x 10 (its command beyond the 20 deg stops by
+    0.6 s), allowed on the stop (a window no flight outlasts), then not at all there."""
+
+    def make():
+        base = _base()
+        base = base.with_gains(Q={"kappa": 10.0 * base.gains.Q.kappa}).with_options(
+            sign_search=True, sign_search_threshold=TINY, sign_search_dwell_s=(0.0,) * 4, sign_search_stop_s=1e3)
+        return base, base.with_options(sign_search_stop_s=0.0)
+
+    return make
+
+
+RULES["sign_search_stop_s"] = (_stop_guard(), None)
 # the anti-windup: alpha's command held near the middle of its box from the start, its integral unwound faster
 RULES["anti_windup_s"] = (_option({"command_margin": (0.0, 0.49, 0.0), "anti_windup_s": 5.0}, {"anti_windup_s": 0.5}),
                           None)  # fmt: skip
@@ -318,7 +334,7 @@ def test_the_law_reads_the_options_from_their_rows():
     # every block of the law's parameters is a gain of a channel, a value resolved against the scenario, or the
     # block of an option row: an option given a hand-written block beside its row fails here
     gains = {"kappa", "l", "Gamma", "rho", "upsilon", "tau"}
-    resolved = {"nussbaum_scale", "signs", "lo", "hi", "fz_center", "fz_inv_half"}
+    resolved = {"nussbaum_scale", "signs", "lo", "hi", "de_stop", "fz_center", "fz_inv_half"}
     rows = {b.name: b.size for opt in OPTIONS.values() for b in opt.blocks()}
     assert len(rows) >= 28
     assert {b.name for b in PARAMS.blocks} == gains | resolved | set(rows)

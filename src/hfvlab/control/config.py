@@ -389,6 +389,8 @@ CONTROLLER_FIELDS: tuple[Field, ...] = (
           doc="least relative growth rate e'/e of the growth test (0: any growth; off: None)"),
     Option("sign_search_hold_s", "[0, inf)", "s", kind="vector", length=4, allow_none=True,
           doc="time a channel's search waits after another channel's flip (0: no wait; off: None)"),
+    Option("sign_search_stop_s", "[0, 1e3]", "s", allow_none=True, flag="stop_guard",
+           doc="the elevator's search waits while its command is beyond the elevator's stop and this long after (off: None)"),
     Option("elevator_probe", "[0, 10]", kind="vector", length=3, allow_none=True,
            labels=("elevator_probe[amplitude_deg]", "elevator_probe[length_s]", "elevator_probe[lag_s]"),
            doc="the elevator's direction identified by a doublet at the start: amplitude [deg], length [s] and the lag "
@@ -500,6 +502,13 @@ class ControllerConfig:
         and the other channels' errors answer the step whatever their directions: with a right direction too, an
         elevator the step saturates lets Q~ grow for a while. A wrong direction shows from the start, before any
         other channel has flipped, which the hold leaves alone.
+    sign_search_stop_s : None or float
+        The stop guard, a further extension (off: None): the elevator channel's search (Q~) does not judge while the
+        elevator's command lies beyond the elevator's stop (its travel on the nearer side, D10; a reverse fault swaps
+        the stops, so beyond it the elevator is on a stop whichever way it acts), nor for this long [s] in [0, 1e3]
+        after it comes back. On its stop the elevator no longer answers the law, so Q~ grows whatever its
+        direction: the growth says nothing of that direction. Without a stop in the scenario
+        (``actuators.saturate = false``) it does nothing.
     elevator_probe : None or 3 floats
         The elevator probe, an extension beyond the paper (off: None): [A, T, L], the amplitude A [deg] in (0, 10],
         the length T [s] in (0, 10] of a doublet on the elevator (+A for T/2, then -A for T/2) on top of the command
@@ -604,6 +613,7 @@ class ControllerConfig:
     sign_search_accel_s: tuple[float, float, float, float] | None = None
     sign_search_rate_per_s: tuple[float, float, float, float] | None = None
     sign_search_hold_s: tuple[float, float, float, float] | None = None
+    sign_search_stop_s: float | None = None
     elevator_probe: tuple[float, float, float] | None = None
     command_margin: tuple[float, float, float] | None = None
     anti_windup_s: float | None = None
@@ -636,6 +646,9 @@ class ControllerConfig:
                              "sign_search = true (or leave it out)")  # fmt: skip
         if self.sign_search_hold_s is not None and not self.sign_search:
             raise InputError("controller.sign_search_hold_s is a wait of the sign search: it needs sign_search = true "
+                             "(or leave it out)")  # fmt: skip
+        if self.sign_search_stop_s is not None and not self.sign_search:
+            raise InputError("controller.sign_search_stop_s is a wait of the sign search: it needs sign_search = true "
                              "(or leave it out)")  # fmt: skip
         if self.sign_search_rate_per_s is not None:
             periods = self.sign_search_accel_s or (0.0,) * 4

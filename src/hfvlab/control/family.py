@@ -78,6 +78,7 @@ PARAMS = FlatLayout(
         Block("signs", 4, "-", tuple(f"signs[{i}]" for i in range(1, 5)), "signs assumed without Nussbaum"),
         Block("lo", 5, _ERR_UNITS, tuple("lo" + c for c in _CH), "lower bounds of the boxes"),
         Block("hi", 5, _ERR_UNITS, tuple("hi" + c for c in _CH), "upper bounds of the boxes"),
+        Block("de_stop", 1, "rad", (), "the elevator's travel on either side, the nearer stop (0: none)"),
         *option_blocks(FUZZY_FIELDS),
         Block("fz_center", 5 * MAX_FUZZY_INPUTS, "input unit", (), "centre of each approximator's inputs"),
         Block("fz_inv_half", 5 * MAX_FUZZY_INPUTS, "1/input unit", (), "inverse half-width of the inputs"),
@@ -605,6 +606,37 @@ def _searched(cp: np.ndarray, i: int) -> bool:
     return i <= 1 or cp[CP.elevator_probe] <= 0.0
 
 
+# the elevator channel's memory row beyond its growth-test samples: the elevator command at the last accepted point
+# (kept by the loop's history), the time the command last reached the elevator's stop or came back from a stay on
+# it, and where it is: 0 inside (no stay on the stop judged), 1 on the stop, 2 back from a stay that judged it
+M_DE_CMD, _M_STOP_T, _M_STOP_STATE = 7, 8, 9
+
+
+@register_jitable
+def _stop_allows(t: float, cp: np.ndarray, m: np.ndarray) -> bool:
+    """The stop guard of :func:`sign_search`: whether the elevator channel's search may judge at t, from the elevator
+    command at the last accepted point (``m[M_DE_CMD]``) and the elevator's stop; keeps its times in ``m``.
+
+    With T = ``sign_search_stop_s``: on the stop, for T after the command reached it (a wrong direction, at the
+    elevator's full authority, takes Q out of its box within a few hundredths of a second); not after that (Q held
+    inside its box that long by the elevator on its stop: the direction is right, and Q~ grows because the elevator no
+    longer answers the law); back inside the stop after such a stay, once T has passed."""
+    stop = cp[CP.de_stop]
+    if stop <= 0.0:
+        return True
+    window = cp[CP.sign_search_stop_s]
+    if abs(m[M_DE_CMD]) >= stop:
+        if m[_M_STOP_STATE] != 1.0:
+            m[_M_STOP_STATE], m[_M_STOP_T] = 1.0, t
+        return t - m[_M_STOP_T] < window
+    if m[_M_STOP_STATE] == 1.0:
+        if t - m[_M_STOP_T] >= window:
+            m[_M_STOP_STATE], m[_M_STOP_T] = 2.0, t  # a stay that judged the direction right
+        else:
+            m[_M_STOP_STATE] = 0.0
+    return m[_M_STOP_STATE] != 2.0 or t - m[_M_STOP_T] >= window
+
+
 # the state each Nussbaum channel's search watches: V (box row 0), gamma (2), alpha (3), Q (4)
 _SEARCH_ROW = (0, 2, 3, 4)
 
@@ -717,6 +749,9 @@ def sign_search(t: float, x: np.ndarray, y: np.ndarray, co: int, V_r: float, cp:
                 if j != i and x[co + CS.flips + j] > 0.0 and t - x[co + CS.flip_time + j] < hold:
                     dwelt = False
         accel, rate = cp[CP.sign_search_accel_s + i], cp[CP.sign_search_rate_per_s + i]
+        if i == 3 and cp[CP.stop_guard] != 0.0 and not _stop_allows(t, cp, mem[3]):
+            mem[3, 6] = 0.0  # the growth test's samples restart when it judges again
+            continue
         if abs(e) > level and dwelt and _accelerating(t, e, accel, rate, mem[i]):
             _flip(t, x, co, cp, i, e, y[r])
             mem[i, 6] = 0.0  # the growth test's samples restart with the new direction

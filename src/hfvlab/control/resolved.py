@@ -41,6 +41,10 @@ class ControllerContext:
         s_1..s_4 of the plant as flown at the initial trim (uncertainty, design-model signs and reverse faults
         applied: :func:`hfvlab.plant.design_model.control_signs`), for ``nominal_signs = "true"``; None: not
         known (the nominal signs are used).
+    de_stop_rad : float
+        The elevator's travel on either side of zero, the nearer of its two stops [rad] (a reverse fault swaps
+        the stops, so a command beyond this is on a stop whichever way the elevator acts); 0: no stop (an
+        unsaturated actuator). Read by the sign search's stop guard only.
     """
 
     bounds: np.ndarray
@@ -49,6 +53,7 @@ class ControllerContext:
     nominal_signs: tuple[int, int, int, int] = (1, 1, 1, -1)
     omega0: tuple[float, float, float, float] | None = None
     true_signs: tuple[int, int, int, int] | None = None
+    de_stop_rad: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -73,6 +78,8 @@ class ResolvedController:
         :data:`~hfvlab.control.family.FUZZY_INPUTS` in order), in the inputs' units.
     rules : ndarray, shape (p, 6)
         Rule centres in normalised coordinates (channel k reads its first m_k columns).
+    de_stop : float
+        The elevator's travel on either side [rad] (:attr:`ControllerContext.de_stop_rad`; 0: no stop).
     """
 
     config: ControllerConfig
@@ -83,6 +90,7 @@ class ResolvedController:
     fz_half: np.ndarray
     rules: np.ndarray
     nussbaum_scale: np.ndarray
+    de_stop: float = 0.0
 
     @property
     def n_rules(self) -> int:
@@ -142,7 +150,8 @@ def resolve(config: ControllerConfig, ctx: ControllerContext) -> ResolvedControl
     if np.any(np.abs(omega0) >= config.omega_max):
         raise InputError(f"initial omega = {omega0.tolist()}: each |omega_i(0)| must be below omega_max")
     rules = rule_centers(config.fuzzy.layout, MAX_FUZZY_INPUTS, config.fuzzy.rules)
-    return ResolvedController(config, b, signs, omega0, center, hw, rules, _nussbaum_scale(config, omega0, signs))
+    return ResolvedController(config, b, signs, omega0, center, hw, rules, _nussbaum_scale(config, omega0, signs),
+                              float(ctx.de_stop_rad))  # fmt: skip
 
 
 def _nussbaum_scale(config: ControllerConfig, omega0: np.ndarray, signs: np.ndarray) -> np.ndarray:
@@ -194,6 +203,7 @@ def pack_parameters(rc: ResolvedController) -> np.ndarray:
             "signs": rc.signs,
             "lo": rc.bounds[:, 0],
             "hi": rc.bounds[:, 1],
+            "de_stop": rc.de_stop,
             "fz_center": rc.fz_center,
             "fz_inv_half": 1.0 / rc.fz_half,
         }

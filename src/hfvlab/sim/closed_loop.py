@@ -29,6 +29,7 @@ from numba.core.errors import NumbaIRAssumptionWarning
 from numba.extending import register_jitable
 
 from ..control.family import (
+    M_DE_CMD,
     SG,
     family_law,
     probe_accumulate,
@@ -159,12 +160,15 @@ def history(t: float, x: np.ndarray, sig: np.ndarray, model: Any, clear: bool) -
 @register_jitable
 def family_history(t: float, x: np.ndarray, sig: np.ndarray, model: Any, clear: bool) -> None:
     """:func:`history` of the family's loop; at the start of a run it also empties the sign search's growth-test
-    samples (``model.mem``, the loop's only memory outside its state), so every run starts alike."""
+    samples (``model.mem``, the loop's only memory outside its state), so every run starts alike. At each accepted
+    point it keeps the elevator command there, which the sign search's stop guard reads after the next step."""
+    mem = model.mem
     if clear:
-        mem = model.mem
         for i in range(mem.shape[0]):
             for j in range(mem.shape[1]):
                 mem[i, j] = 0.0
+    else:
+        mem[3, M_DE_CMD] = sig[LS.de_cmd]
     history(t, x, sig, model, clear)
 
 

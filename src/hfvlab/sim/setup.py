@@ -299,6 +299,7 @@ def scenario_parts(scenario: Scenario | str | Path) -> ScenarioParts:
         nominal_signs=nominal_signs,  # type: ignore[arg-type]
         omega0=sc.initial.omega,
         true_signs=tuple(int(s) for s in control_signs(plant, tr.x)),  # type: ignore[arg-type]
+        de_stop_rad=math.radians(min(-sc.actuators.de_deg[0], sc.actuators.de_deg[1])) if sc.actuators.saturate else 0.0,
     )
     return ScenarioParts(sc, params, tr, plant, x_plant, nominal_signs, ctx)  # type: ignore[arg-type]
 
