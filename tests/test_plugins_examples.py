@@ -220,8 +220,9 @@ def test_the_probe_anti_windup_and_stop_held_out_sets_are_mc_directions_v1s_reci
     from hfvlab.campaigns.plan import load_plan
 
     ours = load_plan(EXAMPLES / name)
+    # the reproduction flies the anti-windup's and the stop guard's sets as plans of the same id (tests/test_held_out.py)
     seeds = {load_plan(p).root_seed for p in EXAMPLES.glob("*.toml") if p.name != name
-             and "root_seed" in p.read_text()} | {load_plan(k).root_seed for k in BUILTIN_PLANS}  # fmt: skip
+             and "root_seed" in p.read_text()} | {load_plan(k).root_seed for k in BUILTIN_PLANS if k != ours.id}  # fmt: skip
     assert ours.root_seed not in seeds
     recipe = load_plan("mc-directions-v1").with_changes(root_seed=ours.root_seed)
     for i in (0, 77, 199):
@@ -238,10 +239,10 @@ def test_every_example_is_covered():
     covered = {"pi_baseline.py", "compare_with_pca.py", "campaign_pi.toml", "my_vehicle.toml", "search_elevator.toml",
                "sweep.toml", "cascade_known.toml", "engaged_gains.toml", "heldout_engaged.toml", "heldout_engaged_v2.toml",
                "floor_hardware.toml", "flyable_fresh_v3.toml", "heldout_v3.toml", "hardware_known.toml",
-               "probe.toml", *PROBE_SETS, "anti_windup.toml", *UNWOUND_SETS, "stop_guard.toml", *STOP_SETS}  # the last
-    # twenty-one in tests/test_closed_loop_linear.py, tests/test_engaged_gains.py, tests/test_floor.py, above,
-    # tests/test_hardware_mechanisms.py, tests/test_elevator_probe.py, tests/test_anti_windup.py and
-    # tests/test_stop_guard.py
+               "probe.toml", *PROBE_SETS, "anti_windup.toml", *UNWOUND_SETS, "stop_guard.toml", *STOP_SETS,
+               "guarded_tracking.toml"}  # the last twenty-two in tests/test_closed_loop_linear.py,
+    # tests/test_engaged_gains.py, tests/test_floor.py, above, tests/test_hardware_mechanisms.py, tests/test_elevator_probe.py, tests/test_anti_windup.py,
+    # tests/test_stop_guard.py and tests/test_guarded_tracking.py
     present = {p.name for p in EXAMPLES.iterdir() if p.is_file() and p.suffix in (".py", ".toml")}
     assert present <= covered, f"examples without a test: {present - covered}"
 

@@ -315,7 +315,9 @@ _GUARD_EXTENSIONS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("growth test", ("sign_search_accel_s", "sign_search_rate_per_s")),  # the rate is part of the test
     ("rate", ("sign_search_rate_per_s",)),
     ("hold", ("sign_search_hold_s",)),
-    ("command limit", ("command_margin",)),
+    ("command limit", ("command_margin", "anti_windup_s")),  # the anti-windup acts behind the limit only
+    ("anti-windup", ("anti_windup_s",)),
+    ("stop guard", ("sign_search_stop_s",)),
 )
 """The extensions a pca-guarded setting adds to pca-search, by label, with the options each one sets."""
 
@@ -332,8 +334,9 @@ def _without(guarded: str, parts: tuple[str, ...]) -> list[dict[str, Any]]:
         row: dict[str, Any] = {"name": f"{guarded} without the {part}", "base": "pca-search"}
         for _, opts in _GUARD_EXTENSIONS:
             for k in opts:
-                if k not in keys[part] and getattr(g, k) is not None:
-                    row[k] = list(getattr(g, k))
+                v = getattr(g, k)
+                if k not in keys[part] and v is not None:
+                    row[k] = list(v) if isinstance(v, tuple) else v
         rows.append(row)
     return rows
 
@@ -357,15 +360,51 @@ def _guard_ablation() -> dict[str, Any]:
 
 
 def _guard_ablation_v3() -> dict[str, Any]:
-    """pca-guarded's extensions taken out one at a time, on the draws where the hold matters (mc-directions-fresh-v2's,
-    which that plan flies with pca-search and pca-guarded-v2, i.e. without the hold)."""
+    """pca-guarded-v3's extensions taken out one at a time, on the draws where the hold matters
+    (mc-directions-fresh-v2's, which that plan flies with pca-search and pca-guarded-v2, i.e. without the hold); for the
+    record: pca-guarded's last two extensions are taken out on the draws held out for them (:data:`HELD_OUT`)."""
     t = _MC_FRESH_V2()
     t.update(id="mc-guard-ablation-v3",
-             controllers=["pca-guarded", *_without("pca-guarded", ("growth test", "rate", "command limit"))],
-             description="mc-directions-fresh-v2's draws (where the hold matters) with pca-guarded, and with its "
+             controllers=["pca-guarded-v3", *_without("pca-guarded-v3", ("growth test", "rate", "command limit"))],
+             description="mc-directions-fresh-v2's draws (where the hold matters) with pca-guarded-v3, and with its "
              "extensions taken out one at a time (each row is pca-search with the others; without the hold it is "
              "pca-guarded-v2, which mc-directions-fresh-v2 flies)")  # fmt: skip
     return t
+
+
+KNOWN_UNWOUND: dict[str, Any] = {"name": "pca-known-unwound", "base": "pca-known", "command_margin": [0.004] * 3,
+                                 "anti_windup_s": 1.0}  # fmt: skip
+"""pca-known (told the directions) with pca-guarded's command limit and anti-windup: a draw it flies 400 s inside
+every box is *flyable* (it flies every draw pca-known flies on the six held-out plans)."""
+
+
+def _held_out(which: str, k: int, root_seed: int, ablation: str, what: str) -> Callable[[], dict[str, Any]]:
+    """Monte Carlo as mc-directions-v1 on the draws of examples/heldout_<which>_<k>.toml (its root seed, used
+    nowhere else, committed before anything was flown on it): pca-guarded, the ablation of the extension the set
+    was drawn to judge (a preset, or ``"stop guard"``: pca-guarded without it) and :data:`KNOWN_UNWOUND` (the
+    flyable denominator)."""
+
+    def plan() -> dict[str, Any]:
+        t = _mc_directions()
+        abl: Any = ablation if ablation.startswith("pca-") else _without("pca-guarded", (ablation,))[0]
+        name = abl if isinstance(abl, str) else abl["name"]
+        t.update(id=f"heldout-{which}-{k}", root_seed=root_seed, controllers=["pca-guarded", abl, KNOWN_UNWOUND],
+                 description=f"Monte Carlo as mc-directions-v1 with a root seed used nowhere else, drawn after {what} "
+                 f"was set (examples/heldout_{which}_{k}.toml): 50 draws in each of the four fault patterns, "
+                 f"pca-guarded, {name} (the ablation) and pca-known-unwound (told the directions)")  # fmt: skip
+        return t
+
+    return plan
+
+
+HELD_OUT: dict[str, Callable[[], dict[str, Any]]] = {
+    **{f"heldout-unwound-{k}": _held_out("unwound", k, 20270200 + k, "pca-guarded-v3", "the anti-windup")
+       for k in (1, 2, 3)},
+    **{f"heldout-stop-{k}": _held_out("stop", k, 20270300 + k, "stop guard", "the stop guard") for k in (1, 2, 3)},
+}  # fmt: skip
+"""The Monte Carlo sets held out for pca-guarded's last two extensions (the anti-windup, then the stop guard), each
+drawn and committed (as ``examples/heldout_*.toml``) before anything was flown on it; every other extension of
+pca-guarded was set before all six."""
 
 
 def _mc_fresh(version: int, root_seed: int, guarded: str, which: str,
@@ -558,8 +597,9 @@ BUILTIN_PLANS: dict[str, Callable[[], dict[str, Any]]] = {
     # each drawn after its preset's values were chosen on the draws before it
     "mc-directions-fresh-v1": _mc_fresh(1, 20261220, "pca-guarded-v1", "another"),
     "mc-directions-fresh-v2": _MC_FRESH_V2,
-    "mc-directions-fresh-v3": _mc_fresh(3, 20261222, "pca-guarded", "a fourth", (TRACKING,)),
+    "mc-directions-fresh-v3": _mc_fresh(3, 20261222, "pca-guarded-v3", "a fourth", (TRACKING, "pca-guarded")),
     "deviations-v1": _deviations,
     "pareto-altitude-v1": _pareto,
     "baselines-v1": _baselines,
+    **HELD_OUT,
 }

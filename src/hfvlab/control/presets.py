@@ -18,15 +18,17 @@ docs/reproduction.md):
 - ``pca-search``: the same laws with the supervisory sign search (``sign_search``), an extension beyond the
   paper, tuned with the same search budget;
 - ``pca-guarded``: ``pca-search`` with the sign search's growth test (and its rate on the angle-of-attack
-  channel), the hold on the elevator's channel and the command limit, further extensions set by hand, not searched
-  (``data/presets/pca-guarded.toml`` says how and why);
-- ``pca-track``: ``pca-guarded`` with the tracking mechanisms beyond the paper (the reference feed-forward, the
+  channel), the hold and the stop guard on the elevator's channel, the command limit and its anti-windup, further
+  extensions set by hand, not searched (``data/presets/pca-guarded.toml`` says how and why);
+- ``pca-track``: ``pca-guarded-v3`` with the tracking mechanisms beyond the paper (the reference feed-forward, the
   altitude channel's disturbance observer, the reference governor), its gains and those mechanisms' values chosen
   by ``hfvlab search`` on the manoeuvre suite and the direction cases (``data/presets/pca-track.toml``);
 - ``pca-guarded-v1``: ``pca-guarded`` as first set (the growth test without its rate, a 1 % command margin, no
   hold), which fails its held-out Monte Carlo case, kept for the record;
 - ``pca-guarded-v2``: ``pca-guarded`` as second set (without the hold), which fails its held-out Monte Carlo case
   by one draw, kept for the record;
+- ``pca-guarded-v3``: ``pca-guarded`` as third set (without the anti-windup and the stop guard), whose pooled lower
+  bound over its later held-out draws is below 98 %, kept for the record;
 - ``pca-repro-v1``: the reproduction configuration of hfvlab 0.1 (seven deviations from the printed gains;
   it flies only when omega_4(0) happens to give the elevator its sign), kept for the record;
 - ``pca-known``: ``pca-search`` told the vehicle's signs as flown (no Nussbaum function: N_i = s_i times the same
@@ -146,7 +148,7 @@ PRESET_DATA = Path(__file__).resolve().parents[1] / "data" / "presets"
 """Presets kept as configuration files: those found by ``hfvlab search``, each naming the search that chose it
 (``data/searches``; ``hfvlab reproduce`` flies them, it does not search again: ``pca-track`` among them), and
 ``pca-guarded`` (with
-``pca-guarded-v1`` and ``pca-guarded-v2``, its first settings), a searched preset with options set by hand (its file says which and why)."""
+``pca-guarded-v1``, ``pca-guarded-v2`` and ``pca-guarded-v3``, its first settings), a searched preset with options set by hand (its file says which and why)."""
 
 
 def _from_data(name: str) -> Callable[[], ControllerConfig]:
@@ -181,6 +183,7 @@ PRESETS: dict[str, Callable[[], ControllerConfig]] = {
     "pca-track": _from_data("pca-track"),
     "pca-guarded-v1": _from_data("pca-guarded-v1"),
     "pca-guarded-v2": _from_data("pca-guarded-v2"),
+    "pca-guarded-v3": _from_data("pca-guarded-v3"),
     "pca-repro-v1": _repro(_pca, "pca-repro-v1", "PCA (the reproduction configuration of hfvlab 0.1)"),
     "pca-known": _pca_known,
     "cub-known": _from_data("cub-known"),
@@ -196,7 +199,7 @@ RECOMMENDED = "pca-guarded"
 title claim it passes the most (11 of the 12 cases of the committed tables, the held-out Monte Carlo draws among
 them; ``hfvlab reproduce``, docs/reproduction.md)."""
 
-FOR_THE_RECORD = ("pca-guarded-v1", "pca-guarded-v2", "pca-repro-v1", "ccb-repro-v1", "cub-repro-v1")
+FOR_THE_RECORD = ("pca-guarded-v1", "pca-guarded-v2", "pca-guarded-v3", "pca-repro-v1", "ccb-repro-v1", "cub-repro-v1")
 """Earlier settings, superseded and kept so that the results committed with them can be flown again."""
 
 GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
@@ -215,9 +218,9 @@ ROLES: dict[str, str] = {
     "cub": "no Nussbaum: the nominal directions assumed, no barrier (stand-in for the paper's [17])",
     "pca-repro": "the paper's mechanism and nothing else, gains chosen by hfvlab search",
     "pca-search": "pca-repro's laws with a supervisory sign search and normalised Nussbaum magnitudes, searched",
-    "pca-guarded": "pca-search with the sign search's growth test, the hold and the command limit, set by hand: "
-                   "the most direction cases passed",
-    "pca-track": "pca-guarded with feed-forward, an altitude observer and a reference governor, searched: the "
+    "pca-guarded": "pca-search with the sign search's growth test, the hold, the stop guard, the command limit and "
+                   "its anti-windup, set by hand: the most direction cases and held-out draws passed",
+    "pca-track": "pca-guarded-v3 with feed-forward, an altitude observer and a reference governor, searched: the "
                  "closest tracking, fewer direction cases",
     "pca-known": "pca-search told the directions as flown: what finding them costs (not for unknown directions)",
     "cub-known": "CUB told the directions as flown (known-direction control), searched with PCA's budget",
@@ -225,6 +228,7 @@ ROLES: dict[str, str] = {
     "ccb-repro": "CCB searched with PCA's budget on the unfaulted vehicle and the single reversals",
     "pca-guarded-v1": "pca-guarded as first set (no rate, a 1 % command margin, no hold): failed its held-out draws",
     "pca-guarded-v2": "pca-guarded as second set (no hold): failed its held-out draws by one draw",
+    "pca-guarded-v3": "pca-guarded as third set (no anti-windup, no stop guard): its held-out bound below 98 %",
     "pca-repro-v1": "hfvlab 0.1's reproduction configuration: its elevator direction came from omega_4(0)",
     "ccb-repro-v1": "hfvlab 0.1's CCB with pca-repro-v1's deviations: failed even where its assumptions hold",
     "cub-repro-v1": "hfvlab 0.1's CUB with pca-repro-v1's deviations: failed even where its assumptions hold",
@@ -240,7 +244,7 @@ def preset_names() -> tuple[str, ...]:
     -------
     tuple of str
         ``("pca", "ccb", "cub", "pca-repro", "pca-search", "pca-guarded", "pca-track", "pca-guarded-v1", "pca-guarded-v2",
-        "pca-repro-v1",
+        "pca-guarded-v3", "pca-repro-v1",
         "pca-known", "cub-known", "cub-repro", "ccb-repro", "ccb-repro-v1", "cub-repro-v1")``.
     """
     return tuple(PRESETS)

@@ -26,7 +26,7 @@ import pandas as pd
 
 from ..campaigns.search import margin_fraction
 
-__all__ = ["MC_REQUIRED", "percent", "wilson", "chance_rule_holds", "split_case", "case_table", "late_growth", "ablation_table", "deviation_table",
+__all__ = ["MC_REQUIRED", "HELD_OUT_TARGET", "HeldOut", "held_out", "percent", "wilson", "chance_rule_holds", "split_case", "case_table", "late_growth", "ablation_table", "deviation_table",
            "pareto_points", "choose_point", "plot_pareto", "plot_windows", "CaseRow"]  # fmt: skip
 
 MC_REQUIRED = 0.95
@@ -179,6 +179,102 @@ def chance_rule_holds(rate: float, sizes: list[int], required: float = MC_REQUIR
         allowed = max(losses for losses in range(n + 1) if (n - losses) / n >= required - 1e-12) if n else 0
         out *= float(binom.cdf(allowed, n, 1.0 - rate))
     return out
+
+
+HELD_OUT_TARGET = (0.99, 0.98)
+"""The title claim judged over every held-out draw a told controller flies: the pooled rate at least 0.99 and its
+Wilson 95 % lower bound at least 0.98 (about 600 draws are needed for that bound)."""
+
+
+@dataclass(frozen=True)
+class HeldOut:
+    """One configuration over the held-out Monte Carlo sets (:func:`held_out`).
+
+    Attributes
+    ----------
+    rows : list of list
+        Per set: its id, draws, then flown of all, of the flyable and of the feasible draws, the worst fault
+        pattern on flyable draws, whether the per-pattern rule holds there, the ablation's flyable count.
+    pooled : dict of str to (int, int)
+        ``"all"``, ``"flyable"``, ``"feasible"`` -> (flown, draws) over every set.
+    left_box : (int, int, int)
+        Runs that left a box, those of them on flyable draws, and runs, over every set (every Monte Carlo run of the
+        configuration).
+    pattern_sizes : list of int
+        Flyable draws per fault pattern per set (the sizes :func:`chance_rule_holds` is given).
+    """
+
+    rows: list[list[Any]]
+    pooled: dict[str, tuple[int, int]]
+    left_box: tuple[int, int, int]
+    pattern_sizes: list[int]
+
+    def target_met(self) -> bool:
+        """Whether the pooled rate on flyable draws and its lower bound meet :data:`HELD_OUT_TARGET`."""
+        k, n = self.pooled["flyable"]
+        return n > 0 and k / n >= HELD_OUT_TARGET[0] and wilson(k, n)[0] >= HELD_OUT_TARGET[1]
+
+    def chance(self) -> tuple[float, float, float]:
+        """The chance that a further set of four patterns of the mean size passes the per-pattern rule on flyable
+        draws, at the pooled rate and at its interval's bounds."""
+        k, n = self.pooled["flyable"]
+        size = int(round(float(np.mean(self.pattern_sizes)))) if self.pattern_sizes else 0
+        lo, hi = wilson(k, n)
+        return tuple(chance_rule_holds(r, [size] * 4) for r in (k / n, lo, hi))  # type: ignore[return-value]
+
+
+def held_out(frames: dict[str, pd.DataFrame], controller: str, known: str) -> HeldOut:
+    """A configuration's rates over held-out Monte Carlo sets, on three denominators.
+
+    A draw is *flyable* when ``known`` (a controller told the directions) flies it 400 s inside every box, and
+    *feasible* when a perfect tracker stays inside every box. Per set, the per-pattern rule (at least
+    :data:`MC_REQUIRED` of the flyable draws in each fault pattern); the set's other controller (neither
+    ``controller`` nor ``known``) is its ablation.
+
+    Parameters
+    ----------
+    frames : dict of str to DataFrame
+        Plan id -> campaign rows of each held-out set.
+    controller, known : str
+        The configuration judged and the told controller that defines *flyable*.
+
+    Returns
+    -------
+    HeldOut
+    """
+    rows: list[list[Any]] = []
+    tot = {"all": [0, 0], "flyable": [0, 0], "feasible": [0, 0]}
+    left, left_fly, runs = 0, 0, 0
+    sizes: list[int] = []
+    for pid, df in frames.items():
+        ok = df.assign(ok=df["ok"].astype(bool)).pivot_table(index="sample", columns="controller", values="ok",
+                                                              aggfunc="first").astype(bool)  # fmt: skip
+        feas = df.groupby("sample")["feasible"].first().astype(bool).reindex(ok.index)
+        pat = df.groupby("sample")["pattern"].first().reindex(ok.index)
+        fly, me = ok[known], ok[controller]
+        worst, worst_pat, rule = 1.0, "", True
+        for p in sorted(pat.unique()):
+            m = fly & (pat == p)
+            sizes.append(int(m.sum()))
+            share = float(me[m].mean()) if m.any() else 1.0
+            rule = rule and share >= MC_REQUIRED
+            if share < worst or not worst_pat:
+                worst, worst_pat = share, f"{p} {int(me[m].sum())}/{int(m.sum())}"
+        others = [c for c in ok.columns if c not in (controller, known)]
+        abl = f"{others[0]}: {int(ok[others[0]][fly].sum())}/{int(fly.sum())}" if others else "-"
+        counts = {"all": (int(me.sum()), len(me)), "flyable": (int(me[fly].sum()), int(fly.sum())),
+                  "feasible": (int(me[feas].sum()), int(feas.sum()))}  # fmt: skip
+        for key, (k, n) in counts.items():
+            tot[key][0] += k
+            tot[key][1] += n
+        mine = df[df["controller"] == controller]
+        out = mine[mine["status"] == "CONSTRAINT_VIOLATED"]["sample"]
+        left += len(out)
+        left_fly += int(fly.reindex(out).fillna(False).astype(bool).sum())
+        runs += len(mine)
+        rows.append([pid, len(me), *(f"{k}/{n}" for k, n in counts.values()), f"{worst_pat} ({percent(worst)})",
+                     "yes" if rule else "no", abl])  # fmt: skip
+    return HeldOut(rows, {k: (v[0], v[1]) for k, v in tot.items()}, (left, left_fly, runs), sizes)
 
 
 def percent(share: float) -> str:

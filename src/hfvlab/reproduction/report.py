@@ -608,7 +608,7 @@ def _passed(ctx: ReportContext, name: str) -> tuple[int, list[str]]:
 def _section_summary(doc: Document, ctx: ReportContext) -> None:
     """What a reader takes in two minutes: what was reproduced, with which configurations, what was found, what to
     fly; then the contents."""
-    from ..control.presets import RECOMMENDED
+    from ..control.presets import RECOMMENDED, preset
 
     if ctx.horizon is not None:
         doc.para(f"**Shortened run**: every flight and campaign was cut to {ctx.horizon:g} s (`--horizon`); the "
@@ -625,8 +625,7 @@ def _section_summary(doc: Document, ctx: ReportContext) -> None:
         "exactly); *reproduction*, scenario `paper-repro-v1` with `pca-repro` (the paper's mechanism, nothing added, "
         "gains chosen by `hfvlab search`) and `ccb-repro`, `cub-repro` (stand-ins for the paper's baselines, tuned "
         "with the same budget); *extension*, `pca-search` (the same laws with a supervisory sign search, beyond the "
-        f"paper); *recommended*, `{RECOMMENDED}` (`pca-search` with the sign search's growth test, the hold and the "
-        "command limit, set by hand).",
+        f"paper); *recommended*, `{RECOMMENDED}` ({preset(RECOMMENDED).description}).",
         "**As printed, nothing flies**: " + ", ".join(f"`{n}` {_how_ended(r)}" for n, r in printed.items())
         + " of the 400 s ([Largest differences](#largest-differences-from-the-paper)).",
     ]  # fmt: skip
@@ -683,7 +682,7 @@ def _section_verdicts(doc: Document, ctx: ReportContext) -> None:
         t = verdict_directions({r.case: r.passed.get(TRACKING, False) for r in ctx.cases},
                                {r.case: r.text.get(TRACKING, "") for r in ctx.cases}, TRACKING)  # fmt: skip
         z = verdict_zero_error(ctx.S[f"extension/{TRACKING}"])
-        doc.para(f"With `{TRACKING}` (`pca-guarded` with the tracking mechanisms beyond the paper and searched gains; the "
+        doc.para(f"With `{TRACKING}` (`pca-guarded-v3` with the tracking mechanisms beyond the paper and searched gains; the "
                  f"same rules): zero-error tracking **{z.level}** ({z.evidence}); the title claim **{t.level}** "
                  f"({sum(r.passed.get(TRACKING, False) for r in ctx.cases)} of {len(ctx.cases)} cases; "
                  "[every case](#the-unknown-directions-every-case-one-configuration)).")  # fmt: skip
@@ -715,13 +714,14 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
     if "mc-guard-ablation-v3" in ctx.frames and "mc-directions-fresh-v2" in ctx.frames:
         mc = [ctx.frames["mc-directions-fresh-v2"], ctx.frames["mc-guard-ablation-v3"]]
         names = ["pca-search", *[c for c in ctx.frames["mc-guard-ablation-v3"]["controller"].unique()
-                                 if c != "pca-guarded"], "pca-guarded-v2", "pca-guarded"]  # fmt: skip
+                                 if c != "pca-guarded-v3"], "pca-guarded-v2", "pca-guarded-v3"]  # fmt: skip
         pats, rows = dr.monte_carlo_patterns(mc, names)
-        g = preset("pca-guarded")
+        g = preset("pca-guarded-v3")
         margin = ", ".join(f"{100 * m:g} %" for m in g.command_margin or ())
         rate = ", ".join(f"{r:g}" for r in g.sign_search_rate_per_s or ())
         hold = ", ".join(f"{h:g}" for h in g.sign_search_hold_s or ())
-        doc.para("`pca-guarded` is `pca-search` with further extensions set by hand: the sign search's growth "
+        doc.para("`pca-guarded` is `pca-search` with further extensions set by hand, in four settings; the third, "
+                 "`pca-guarded-v3`, has the sign search's growth "
                  "test (a gamma or alpha channel flips only while its error grows ever faster), its rate (the "
                  f"relative growth e'/e of at least [{rate}] 1/s per channel V, gamma, alpha, Q), the hold (a channel's "
                  f"search waits [{hold}] s after another channel's flip) and the command limit (the virtual commands "
@@ -729,28 +729,73 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
                  "chosen after looking at the draws of mc-directions-v1, mc-directions-fresh-v1 and "
                  "mc-directions-fresh-v2 that pca-search, `pca-guarded-v1` (the first setting: no rate, a 1 % margin, "
                  "no hold) and `pca-guarded-v2` (the second: no hold) lose, and each setting before failed the draws "
-                 "held out for it (docs/reproduction.md), so those cases are not held out for `pca-guarded`; the "
-                 "draws of mc-directions-fresh-v3 are (a fourth root seed, drawn after the choice). Each extension "
-                 "taken out alone, on mc-directions-fresh-v2's feasible draws, where the hold matters "
-                 "(`mc-guard-ablation-v3`; `pca-guarded-v2` is `pca-guarded` without the hold; what the other "
+                 "held out for it (docs/reproduction.md), so those cases are not held out for `pca-guarded-v3`; the "
+                 "draws of mc-directions-fresh-v3 are (a fourth root seed, drawn after the choice). The fourth, "
+                 "`pca-guarded`, adds the anti-windup behind the command limit and the stop guard on the elevator's "
+                 "search, each judged on three held-out sets ([held-out draws](#the-directions-on-held-out-draws)). "
+                 "Each extension of `pca-guarded-v3` taken out alone, on mc-directions-fresh-v2's feasible draws, where "
+                 "the hold matters (`mc-guard-ablation-v3`; `pca-guarded-v2` is `pca-guarded-v3` without the hold; what "
+                 "the other "
                  "extensions do on mc-directions-v1's draws: `hfvlab campaign run mc-guard-ablation-v2`, "
                  "docs/reproduction.md):")  # fmt: skip
         doc.table(["controller", *pats, "worst pattern", "draws lost"],
                   [[f"{r[0]} (without the hold)" if r[0] == "pca-guarded-v2" else r[0], *r[1:]] for r in rows])
         lost = {r[0]: r[-1] for r in rows}
-        full = lost.get("pca-guarded")
-        label = {n: "pca-guarded-v2 = without the hold" if n == "pca-guarded-v2" else n.removeprefix("pca-guarded ")
+        full = lost.get("pca-guarded-v3")
+        label = {n: "pca-guarded-v2 = without the hold" if n == "pca-guarded-v2" else n.removeprefix("pca-guarded-v3 ")
                  for n in lost}  # fmt: skip
         words = [f"{label[n]}: " + ("**inert** on these draws (the same draws lost)" if lost[n] == full else f"lost {lost[n]}")
-                 for n in lost if n not in ("pca-search", "pca-guarded")]  # fmt: skip
+                 for n in lost if n not in ("pca-search", "pca-guarded-v3")]  # fmt: skip
         if full is not None and words:
-            doc.para(f"Taken out alone, against `pca-guarded` (lost: {full}): " + "; ".join(words) + ".")
+            doc.para(f"Taken out alone, against `pca-guarded-v3` (lost: {full}): " + "; ".join(words) + ".")
     if "long-horizon-v1" in ctx.frames:
         ctx.fig("directions_windows", dr.plot_windows(ctx.frames["long-horizon-v1"], ctrls),
                 "1000 s flights: RMS of h̃ and Ṽ per 50 s window, with and without the disturbances, one line per "
                 "fault pattern that flew (every other controller dashed); a rising tail is late growth. pca-guarded's "
                 "lines lie on pca-search's: on these flights none of its extensions acts (equal window RMS)")  # fmt: skip
         doc.image("directions_windows.png", *ctx.figs["directions_windows"])
+
+
+def _section_held_out(doc: Document, ctx: ReportContext) -> None:
+    """The directions judged on draws no one had seen: the held-out Monte Carlo sets, pooled, on three denominators."""
+    from ..campaigns.builtin import HELD_OUT, KNOWN_UNWOUND
+    from ..control.presets import RECOMMENDED
+    from . import directions as dr
+
+    frames = {pid: ctx.frames[pid] for pid in HELD_OUT if pid in ctx.frames}
+    if not frames:
+        return
+    known = KNOWN_UNWOUND["name"]
+    h = dr.held_out(frames, RECOMMENDED, known)
+    doc.heading("The directions on held-out draws", 3)
+    doc.para(f"{len(frames)} Monte Carlo sets of mc-directions-v1's recipe (Delta_i ~ U[-0.2, 0.2], 50 draws in each "
+             "fault pattern), each drawn with a root seed used nowhere else and committed (`examples/heldout_*.toml`) "
+             f"before anything was flown on it, after every value of `{RECOMMENDED}` but the extension it was drawn "
+             "to judge had been set, and nothing chosen on it afterwards. A draw is *flyable* when "
+             f"`{known}` (`pca-known`, told the directions, with `{RECOMMENDED}`'s command limit and anti-windup) flies "
+             "it 400 s inside every box, *feasible* when a perfect tracker stays inside every box. The rule of the "
+             f"title claim: over every held-out flyable draw, the rate at least {dr.HELD_OUT_TARGET[0]:.0%} and its "
+             f"Wilson 95 % lower bound at least {dr.HELD_OUT_TARGET[1]:.0%}; per set, at least "
+             f"{dr.MC_REQUIRED:.0%} of the flyable draws in each fault pattern. The ablation is the set's other "
+             "controller: the configuration without the extension the set judges.")  # fmt: skip
+    doc.table(["set", "draws", "flown", "flyable flown", "feasible flown", "worst pattern (flyable)",
+               "per-pattern rule", "ablation, flyable flown"], h.rows)  # fmt: skip
+    cells = []
+    for key in ("all", "flyable", "feasible"):
+        k, n = h.pooled[key]
+        lo, hi = dr.wilson(k, n)
+        cells.append(f"{key}: {k}/{n} = {100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]")
+    at, lo_c, hi_c = h.chance()
+    left, left_fly, runs = h.left_box
+    sets_ok = sum(r[6] == "yes" for r in h.rows)
+    doc.para(f"**Pooled, `{RECOMMENDED}`** (Wilson 95 % intervals): " + "; ".join(cells) + ". The title claim's "
+             f"pooled rule: **{'met' if h.target_met() else 'not met'}**; the per-pattern rule holds on {sets_ok} of "
+             f"{len(h.rows)} sets. The chance that a further set (four patterns of "
+             f"{round(float(np.mean(h.pattern_sizes)))} flyable draws) passes the per-pattern rule: {100 * at:.0f} % "
+             f"at the pooled rate, {100 * lo_c:.0f}-{100 * hi_c:.0f} % over its interval "
+             "(`hfvlab.reproduction.directions.chance_rule_holds`). Constraints, over every Monte Carlo run of these "
+             f"sets: {left} of {runs} runs left a box (a run ends there; every other run flew 400 s inside every "
+             f"box), {left_fly} of them on flyable draws.")  # fmt: skip
 
 
 def _section_ablation(doc: Document, ctx: ReportContext) -> None:
@@ -1048,7 +1093,7 @@ def _section_tracking(doc: Document, ctx: ReportContext) -> None:
         return margin_fraction(row, plan)
 
     doc.heading(f"Tracking: the floor, `{tr.TRACKING}` and its mechanisms (beyond the paper)")
-    doc.para(f"`{tr.TRACKING}` is `pca-guarded` with three mechanisms beyond the paper, each a named option "
+    doc.para(f"`{tr.TRACKING}` is `pca-guarded-v3` with three mechanisms beyond the paper, each a named option "
              "(docs/controllers.md, \"Beyond the paper: tracking mechanisms\"): the reference feed-forward, the "
              "altitude channel's disturbance observer and the reference governor, with gains chosen by `hfvlab "
              "search` (`data/searches/pca-track`). On the paper's case (the Section V climb with both actuators "
@@ -1293,7 +1338,7 @@ def _section_differences(doc: Document, ctx: ReportContext) -> None:
 
 
 SECTIONS = (_section_summary, _section_verdicts, _section_table1, _section_differences, _section_directions,
-            _section_ablation, _section_elevator, _section_deviations, _section_pareto, _section_baselines,
+            _section_held_out, _section_ablation, _section_elevator, _section_deviations, _section_pareto, _section_baselines,
             _section_floor, _section_tracking, _section_checks, _section_robustness, _section_figures,
             _section_numerics, _section_what_ran)  # fmt: skip
 """The sections of ``report.md``, in order: the summary and the verdicts first, the measurements behind them after."""

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
+from ..campaigns.builtin import HELD_OUT
 from ..control.config import ControllerConfig
 from ..control.plugin import ControllerPlugin, load_plugin
 from ..control.presets import preset
@@ -67,6 +68,7 @@ CAMPAIGNS = {
         "deviations-v1",
         "pareto-altitude-v1",
         "baselines-v1",
+        *HELD_OUT,
     ),
 }
 """Plan ids by group: the as-printed and reproduction configurations (PCA, CCB, CUB), and the cases every
