@@ -19,7 +19,7 @@ from hfvlab.sim.simulate import prepare, simulate
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 # draw 157 of heldout-engaged-v2 (both actuators as built, the throttle reversed): feasible for a perfect tracker;
-# pca-guarded holds alpha_cmd at its clip 1.0048 deg from about 40 s and leaves the alpha box at 95.9 s
+# pca-guarded-v3 (the third setting, without the anti-windup) holds alpha_cmd at its clip 1.0048 deg from about 40 s and leaves the alpha box at 95.9 s
 WINDUP_DRAW = (EXAMPLES / "heldout_engaged_v2.toml", 157)
 
 
@@ -31,7 +31,7 @@ def _draw():
 @pytest.fixture(scope="module")
 def flights():
     sc = _draw()
-    return simulate(sc, preset("pca-guarded")), simulate(sc, load_controller_config(EXAMPLES / "anti_windup.toml"))
+    return simulate(sc, preset("pca-guarded-v3")), simulate(sc, load_controller_config(EXAMPLES / "anti_windup.toml"))
 
 
 def _excess(res) -> np.ndarray:
@@ -42,8 +42,8 @@ def _excess(res) -> np.ndarray:
 def test_the_example_is_pca_guarded_with_the_anti_windup_alone():
     unwound = load_controller_config(EXAMPLES / "anti_windup.toml")
     assert unwound.anti_windup_s == 1.0
-    assert unwound.with_options(anti_windup_s=None, name="pca-guarded",
-                                description=preset("pca-guarded").description) == preset("pca-guarded")  # fmt: skip
+    assert unwound.with_options(anti_windup_s=None, name="pca-guarded-v3",
+                                description=preset("pca-guarded-v3").description) == preset("pca-guarded-v3")  # fmt: skip
 
 
 def test_without_it_the_clipped_alpha_command_winds_up_and_the_release_leaves_the_box(flights):
@@ -75,7 +75,7 @@ def test_the_integral_rate_gains_the_excess_over_l_tt_and_nothing_else_changes(f
     ex = _excess(guarded)
     k = int(np.flatnonzero((guarded.t > 60.0) & (np.abs(ex) > 0.0))[0])
     t, x = float(guarded.t[k]), np.asarray(guarded.states[k], dtype=float)
-    base = preset("pca-guarded")
+    base = preset("pca-guarded-v3")
     off, on = prepare(sc, base), prepare(sc, base.with_options(anti_windup_s=tt))
     out = []
     for cl in (off, on):
@@ -94,11 +94,11 @@ def test_the_integral_rate_gains_the_excess_over_l_tt_and_nothing_else_changes(f
 @pytest.mark.parametrize("value", [0.0, -1.0, 1e4, float("nan")])
 def test_an_anti_windup_time_out_of_range_is_refused_in_one_line(value):
     with pytest.raises(InputError, match=r"anti_windup_s = .* accepted \(0, 1000\] s"):
-        preset("pca-guarded").with_options(anti_windup_s=value)
+        preset("pca-guarded-v3").with_options(anti_windup_s=value)
 
 
 def test_the_anti_windup_needs_the_command_limit_and_the_integral():
     with pytest.raises(InputError, match="anti_windup_s .*needs command_margin"):
         preset("pca-repro").with_options(anti_windup_s=1.0)
     with pytest.raises(InputError, match="anti_windup_s .*integral = true"):
-        preset("pca-guarded").with_options(anti_windup_s=1.0, integral=False)
+        preset("pca-guarded-v3").with_options(anti_windup_s=1.0, integral=False)

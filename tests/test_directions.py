@@ -164,7 +164,7 @@ def test_the_rate_keeps_a_right_angle_of_attack_direction_through_the_inner_chan
     from hfvlab.campaigns.plan import load_plan
 
     s = load_plan("mc-directions-v1").sample(117).scenario.with_simulation(horizon_s=30.0)
-    guarded = preset("pca-guarded")
+    guarded = preset("pca-guarded-v3")  # the setting that added it; the fourth keeps it
     assert guarded.sign_search_rate_per_s is not None and guarded.sign_search_rate_per_s[2] > 0.0
     plain = run(build(s, guarded.with_options(sign_search_rate_per_s=None)))
     on = run(build(s, guarded))
@@ -184,7 +184,7 @@ def test_the_hold_keeps_a_right_elevator_direction_through_the_throttle_s_turn()
 
     s = load_plan("mc-directions-fresh-v2").sample(147).scenario
     s = s.with_simulation(horizon_s=1.0)
-    guarded = preset("pca-guarded")
+    guarded = preset("pca-guarded-v3")  # the setting that added it; the fourth keeps it
     assert guarded.sign_search_hold_s == (0.0, 0.0, 0.0, 0.5)
     v2 = preset("pca-guarded-v2")  # the second setting is this one without the hold
     assert guarded.with_options(sign_search_hold_s=None, name=v2.name, description=v2.description) == v2
@@ -261,7 +261,7 @@ def test_the_command_limit_keeps_the_commanded_alpha_inside():
     from hfvlab.campaigns.plan import load_plan
 
     s = load_plan("mc-directions-v1").sample(89).scenario.with_simulation(horizon_s=60.0)
-    guarded = preset("pca-guarded")
+    guarded = preset("pca-guarded-v3")  # the setting that added it; the fourth keeps it
     off = run(build(s, guarded.with_options(command_margin=None)))
     on = run(build(s, guarded))
     assert not off.ok and off.failure.channel == "alpha" and 45.0 < off.t_end_s < 50.0

@@ -150,7 +150,7 @@ def _gamma_cmd(cfg: ControllerConfig, ref: np.ndarray) -> float:
 
 
 def test_the_feed_forward_adds_h_r_dot_over_V_and_the_lag_compensation_tau_h_r_ddot_over_V():
-    base = preset("pca-guarded").with_options(command_margin=None)  # no clip: the commands as computed
+    base = preset("pca-guarded").with_options(command_margin=None, anti_windup_s=None)  # no clip: the commands as computed
     ref = np.array([7700.0, 0.0, 0.0, 88000.0, 3.0, 0.4])
     g0 = _gamma_cmd(base, ref)
     g1 = _gamma_cmd(base.with_options(feedforward=True), ref)

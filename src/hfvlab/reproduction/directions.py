@@ -124,7 +124,7 @@ def _monte_carlo_row(mc: pd.DataFrame, controllers: list[str], what: str) -> Cas
         worst = float(rates.min()) if len(rates) else 0.0
         passed[c] = len(rates) == 4 and worst >= MC_REQUIRED
         text[c] = f"worst pattern {percent(worst)} ({int(x['ok'].astype(bool).sum())}/{len(x)})"
-    n_inf = int((~feas).sum() / max(1, len(flown)))
+    n_inf = int(mc.loc[~feas, "sample"].nunique()) if "sample" in mc else int((~feas).sum() / max(1, len(flown)))
     return CaseRow(f"Monte Carlo{what}, Delta_i ~ U[-0.2, 0.2], 50 draws per fault pattern ({n_inf} infeasible for a "
                    f"perfect tracker, left out); >= {MC_REQUIRED:.0%} per pattern", passed, text)  # fmt: skip
 
@@ -377,7 +377,7 @@ def case_table(stores: dict[str, pd.DataFrame], controllers: list[str]) -> list[
                                            f"({n_feas} of {len(m) // max(1, len(controllers))} feasible for a perfect "
                                            "tracker)"))  # fmt: skip
     for pid, what in (("mc-directions-v1", ""), ("mc-directions-fresh-v3", ", fresh draws (another root seed, "
-                                                                         "drawn after pca-guarded was set)")):  # fmt: skip
+                                                                         "drawn after pca-guarded-v3 was set)")):  # fmt: skip
         mc = stores.get(pid)
         if mc is not None:
             rows.append(_monte_carlo_row(mc, controllers, what))

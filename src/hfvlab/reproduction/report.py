@@ -756,6 +756,14 @@ def _section_directions(doc: Document, ctx: ReportContext) -> None:
         doc.image("directions_windows.png", *ctx.figs["directions_windows"])
 
 
+def _pct(share: float) -> str:
+    """A share in per cent with one decimal, two above 99 % (99.86 %, not 99.9 %), and 100 % only when it is 1."""
+    if share >= 1.0:
+        return "100 %"
+    digits = 2 if share >= 0.99 else 1
+    return f"{min(100 * share, 100 - 10.0**-digits):.{digits}f} %"
+
+
 def _section_held_out(doc: Document, ctx: ReportContext) -> None:
     """The directions judged on draws no one had seen: the held-out Monte Carlo sets, pooled, on three denominators."""
     from ..campaigns.builtin import HELD_OUT, KNOWN_UNWOUND
@@ -784,15 +792,15 @@ def _section_held_out(doc: Document, ctx: ReportContext) -> None:
     for key in ("all", "flyable", "feasible"):
         k, n = h.pooled[key]
         lo, hi = dr.wilson(k, n)
-        cells.append(f"{key}: {k}/{n} = {100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]")
+        cells.append(f"{key}: {k}/{n} = {_pct(k / n)} [{_pct(lo)}, {_pct(hi)}]")
     at, lo_c, hi_c = h.chance()
     left, left_fly, runs = h.left_box
     sets_ok = sum(r[6] == "yes" for r in h.rows)
     doc.para(f"**Pooled, `{RECOMMENDED}`** (Wilson 95 % intervals): " + "; ".join(cells) + ". The title claim's "
              f"pooled rule: **{'met' if h.target_met() else 'not met'}**; the per-pattern rule holds on {sets_ok} of "
              f"{len(h.rows)} sets. The chance that a further set (four patterns of "
-             f"{round(float(np.mean(h.pattern_sizes)))} flyable draws) passes the per-pattern rule: {100 * at:.0f} % "
-             f"at the pooled rate, {100 * lo_c:.0f}-{100 * hi_c:.0f} % over its interval "
+             f"{round(float(np.mean(h.pattern_sizes)))} flyable draws) passes the per-pattern rule: {_pct(at)} "
+             f"at the pooled rate, {_pct(lo_c)} to {_pct(hi_c)} over its interval "
              "(`hfvlab.reproduction.directions.chance_rule_holds`). Constraints, over every Monte Carlo run of these "
              f"sets: {left} of {runs} runs left a box (a run ends there; every other run flew 400 s inside every "
              f"box), {left_fly} of them on flyable draws.")  # fmt: skip
