@@ -437,11 +437,14 @@ _GROUPS: tuple[tuple[str, tuple[str, ...]], ...] = (
     ("upsilon", tuple(f"gains.{c}.upsilon" for c in ("gamma", "alpha", "Q"))),
     ("nussbaum_gain", ("nussbaum_gain",)),
     ("nussbaum_order", ("nussbaum_order",)),
-    ("sign_search", ("sign_search", "sign_search_accel_s", "sign_search_rate_per_s", "sign_search_hold_s")),
+    ("sign_search", ("sign_search", "sign_search_accel_s", "sign_search_rate_per_s", "sign_search_hold_s",
+                     "sign_search_stop_s")),
     ("growth test", ("sign_search_accel_s", "sign_search_rate_per_s")),  # the rate is part of the test
     ("growth rate", ("sign_search_rate_per_s",)),
     ("hold", ("sign_search_hold_s",)),
-    ("command limit", ("command_margin",)),
+    ("stop guard", ("sign_search_stop_s",)),
+    ("command limit", ("command_margin", "anti_windup_s")),  # the anti-windup acts behind the limit only
+    ("anti-windup", ("anti_windup_s",)),
     ("nussbaum magnitude", ("nussbaum_magnitude",)),
     ("sigma floor", ("leakage", "leakage_floor")),
 )

@@ -778,8 +778,9 @@ def _section_held_out(doc: Document, ctx: ReportContext) -> None:
     doc.heading("The directions on held-out draws", 3)
     doc.para(f"{len(frames)} Monte Carlo sets of mc-directions-v1's recipe (Delta_i ~ U[-0.2, 0.2], 50 draws in each "
              "fault pattern), each drawn with a root seed used nowhere else and committed (`examples/heldout_*.toml`) "
-             f"before anything was flown on it, after every value of `{RECOMMENDED}` but the extension it was drawn "
-             "to judge had been set, and nothing chosen on it afterwards. A draw is *flyable* when "
+             "before anything was flown on it, once the extension it was drawn to judge had its value; no value of "
+             f"`{RECOMMENDED}` was chosen on any of them (the later extension's was set on other draws). A draw is "
+             "*flyable* when "
              f"`{known}` (`pca-known`, told the directions, with `{RECOMMENDED}`'s command limit and anti-windup) flies "
              "it 400 s inside every box, *feasible* when a perfect tracker stays inside every box. The rule of the "
              f"title claim: over every held-out flyable draw, the rate at least {dr.HELD_OUT_TARGET[0]:.0%} and its "
