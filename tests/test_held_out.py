@@ -71,3 +71,20 @@ def test_the_reproductions_held_out_plans_fly_the_committed_examples_draws(which
         assert a.scenario.replace(id=b.scenario.id) == b.scenario
     names = [c.name for c in ours.controllers]
     assert names[0] == "pca-guarded" and names[2] == "pca-known-unwound"
+
+
+def test_the_committed_held_out_tables_give_what_the_docs_and_readme_say():
+    """The pooled numbers quoted in README.md and docs/reproduction.md are those of the committed tables."""
+    from hfvlab.campaigns.builtin import HELD_OUT, KNOWN_UNWOUND
+    from hfvlab.campaigns.plan import load_plan
+    from hfvlab.reproduction.record import record_file
+
+    frames = {pid: pd.read_parquet(record_file(load_plan(pid))) for pid in HELD_OUT}
+    h = held_out(frames, "pca-guarded", KNOWN_UNWOUND["name"])
+    k, n = h.pooled["flyable"]
+    assert (k, n) == (711, 712) and h.target_met()
+    assert h.pooled["feasible"] == (472, 481) and h.pooled["all"] == (725, 1200)
+    assert all(r[6] == "yes" for r in h.rows)
+    root = Path(__file__).resolve().parents[1]
+    assert "711 of 712 flyable draws" in (root / "docs" / "reproduction.md").read_text()
+    assert "711 of\n  the 712 draws" in (root / "README.md").read_text()

@@ -605,6 +605,25 @@ def _passed(ctx: ReportContext, name: str) -> tuple[int, list[str]]:
             [r.case for r in ctx.cases if not r.passed.get(name)])  # fmt: skip
 
 
+def _held_out_summary(ctx: ReportContext) -> str:
+    """", and on N held-out sets it flies k of n flyable draws (rate [interval])" when the held-out plans were flown."""
+    from ..campaigns.builtin import HELD_OUT, KNOWN_UNWOUND
+    from ..control.presets import RECOMMENDED
+    from . import directions as dr
+
+    frames = {pid: ctx.frames[pid] for pid in HELD_OUT if pid in ctx.frames}
+    if not frames:
+        return ""
+    h = dr.held_out(frames, RECOMMENDED, KNOWN_UNWOUND["name"])
+    k, n = h.pooled["flyable"]
+    if n == 0:
+        return ""
+    lo, hi = dr.wilson(k, n)
+    return (f", and on {len(frames)} held-out Monte Carlo sets it flies {k} of the {n} draws a controller told the "
+            f"directions flies ({_pct(k / n)}, 95 % interval {_pct(lo)}-{_pct(hi)}; "
+            "[held-out draws](#the-directions-on-held-out-draws))")
+
+
 def _section_summary(doc: Document, ctx: ReportContext) -> None:
     """What a reader takes in two minutes: what was reproduced, with which configurations, what was found, what to
     fly; then the contents."""
@@ -642,7 +661,8 @@ def _section_summary(doc: Document, ctx: ReportContext) -> None:
         others = max((_passed(ctx, c)[0] for c in ctx.ctrls if c != RECOMMENDED), default=0) if ctx.cases else 0
         why = (f"it passes the most cases ({n} of {len(ctx.cases)}; fails: {'; '.join(failed) or 'none'})"
                if ctx.cases and n >= others else f"it passes {n} of {len(ctx.cases)} cases")
-        items.append(f"**Which controller to fly: `{RECOMMENDED}`**: {why}. Its verdicts: "
+        held = _held_out_summary(ctx)
+        items.append(f"**Which controller to fly: `{RECOMMENDED}`**: {why}{held}. Its verdicts: "
                      + "; ".join(f"*{lvl}*: {', '.join(ks)}" for lvl, ks in levels.items() if ks) + ".")  # fmt: skip
     from ..campaigns.builtin import TRACKING
 
