@@ -9,7 +9,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from hfvlab.reproduction.directions import HELD_OUT_TARGET, chance_rule_holds, held_out, wilson
+from hfvlab.reproduction.directions import HELD_OUT_TARGET, box_exits, chance_rule_holds, held_out, wilson
 
 PATTERNS = ("Phi+ de+", "Phi+ de-", "Phi- de+", "Phi- de-")
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -42,6 +42,23 @@ def test_counts_rule_and_constraints_on_a_known_set():
     # runs that left a box: 0-4 of set a (draw 7 ended otherwise); of them only 4 is flyable
     assert h.left_box == (5, 1, 80)
     assert h.pattern_sizes == [9, 9, 9, 9, 10, 10, 10, 10]
+
+
+def test_box_exits_count_every_run_on_a_covered_draw():
+    """Covered = feasible, or flown by the told controller where it was flown; a run ended by the integrator left no
+    box; a set without the judged controller is not counted."""
+    # set a: draws 0-7 infeasible, 0-3 not flown by the told controller: covered are 4-39 (36 runs); of the judged
+    # controller's box exits 0-4, only 4 is covered (7 ended by the integrator)
+    a = _set(40, lost={0, 1, 2, 3, 4, 7}, unflyable={0, 1, 2, 3}, infeasible=set(range(8)), ablation_lost={4, 5, 6})
+    # set c: no told controller; infeasible 0-9 (not covered), the judged one leaves a box on 5 and 12: only 12 counts
+    c = _set(20, lost={5, 12}, unflyable=set(), infeasible=set(range(10)), ablation_lost=set())
+    c = c[c["controller"] != "told"]
+    other = c.assign(controller="someone else")
+    assert box_exits({"a": a, "c": c, "other": other}, "me", "told") == (2, 36 + 10, 60, ["a", "c"])
+    # the infeasible draws a told controller flies are covered: set a with draws 4-7 feasible changes nothing (4-7
+    # were covered already), with 0-3 flown by the told controller adds them (and their exits)
+    a2 = _set(40, lost={0, 1, 2, 3, 4, 7}, unflyable=set(), infeasible=set(range(8)), ablation_lost=set())
+    assert box_exits({"a": a2}, "me", "told")[:2] == (5, 40)
 
 
 def test_the_pooled_target_is_the_rate_and_its_lower_bound():
@@ -88,3 +105,23 @@ def test_the_committed_held_out_tables_give_what_the_docs_and_readme_say():
     root = Path(__file__).resolve().parents[1]
     assert "711 of 712 flyable draws" in (root / "docs" / "reproduction.md").read_text()
     assert "711 of\n  the 712 draws" in (root / "README.md").read_text()
+
+
+def test_the_committed_monte_carlo_tables_give_the_constraint_counts_the_docs_and_readme_say():
+    """"Constraints never violated" over every committed Monte Carlo run on a covered draw: the counts quoted in
+    README.md and docs/reproduction.md, and the verdict each gets by the stated rule."""
+    from hfvlab.campaigns.builtin import BUILTIN_PLANS, KNOWN_UNWOUND
+    from hfvlab.campaigns.plan import load_plan
+    from hfvlab.reproduction.record import record_file
+    from hfvlab.reproduction.reproduce import CAMPAIGNS
+    from hfvlab.reproduction.verdicts import CONSTRAINTS_PARTLY
+
+    plans = {pid: load_plan(pid) for ids in CAMPAIGNS.values() for pid in ids if pid in BUILTIN_PLANS}
+    frames = {pid: pd.read_parquet(record_file(p)) for pid, p in plans.items() if p.uncertainty == "uniform"}
+    got = {c: box_exits(frames, c, KNOWN_UNWOUND["name"])[:2] for c in ("pca-repro", "pca-search", "pca-guarded")}
+    assert got == {"pca-repro": (79, 159), "pca-search": (26, 256), "pca-guarded": (11, 886)}
+    assert [wilson(n - k, n)[0] >= CONSTRAINTS_PARTLY for k, n in got.values()] == [False, False, True]
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    assert "(79 of 159 runs left a box) | not reproduced (26 of 256) | partly (**11 of 886**)" in readme
+    assert "`pca-guarded` **11 of 886**" in (root / "docs" / "reproduction.md").read_text()

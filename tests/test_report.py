@@ -8,7 +8,9 @@ import re
 
 import pytest
 
+from hfvlab.reproduction.directions import wilson
 from hfvlab.reproduction.verdicts import (
+    CONSTRAINTS_PARTLY,
     NOT_REPRODUCED,
     PAPER_TABLE_I,
     PARTLY,
@@ -54,10 +56,26 @@ def test_zero_error_verdicts():
     assert v.level == NOT_REPRODUCED and "without the disturbances (undisturbed)" in v.evidence
 
 
-def test_constraint_and_boundedness_verdicts():
-    assert verdict_constraints(run()).level == REPRODUCED
-    assert verdict_constraints(run(status="CONSTRAINT_VIOLATED", t_end=3.0)).level == NOT_REPRODUCED
-    assert verdict_constraints(run(margin=-0.01)).level == NOT_REPRODUCED
+def test_constraint_verdicts_judge_every_monte_carlo_run():
+    """Never is judged over the paper's flight and the covered Monte Carlo runs: none out, reproduced; the share
+    inside with its Wilson lower bound at 95 %, partly; one flight alone cannot show never."""
+    assert verdict_constraints(run(), (0, 100)).level == REPRODUCED
+    assert verdict_constraints(run(status="CONSTRAINT_VIOLATED", t_end=3.0), (0, 100)).level == NOT_REPRODUCED
+    assert verdict_constraints(run(margin=-0.01), (0, 100)).level == NOT_REPRODUCED
+    assert verdict_constraints(run()).level == PARTLY
+    assert verdict_constraints(run(), (0, 0)).level == PARTLY
+    # 1 of 712 out: 99.86 %, lower bound 99.2 %: partly; 11 of 886: lower bound 97.8 %: partly
+    v = verdict_constraints(run(), (1, 712), "heldout-a, heldout-b")
+    assert v.level == PARTLY and "712 Monte Carlo runs" in v.evidence and "(heldout-a, heldout-b)" in v.evidence
+    assert verdict_constraints(run(), (11, 886)).level == PARTLY
+    # the boundary of the rule, found independently: the largest k out of 200 whose share inside keeps the bound
+    k = max(j for j in range(200) if wilson(200 - j, 200)[0] >= CONSTRAINTS_PARTLY)
+    assert verdict_constraints(run(), (k, 200)).level == PARTLY
+    assert verdict_constraints(run(), (k + 1, 200)).level == NOT_REPRODUCED
+    assert verdict_constraints(run(), (79, 159)).level == NOT_REPRODUCED
+
+
+def test_boundedness_verdicts():
     assert verdict_bounded(run()).level == REPRODUCED
     v = verdict_bounded(run(settle={"omega": 0.0, "Psi": 0.4, "W": 0.0, "Ups": 0.2}))
     assert v.level == PARTLY and "Psi 40%" in v.evidence and "Ups 20%" in v.evidence
@@ -204,8 +222,7 @@ def _expected_levels(fly, fault_free):
         zero = ("not reproduced" if not p.ok else "reproduced" if ev <= tv and eh <= th else "partly"
                 if ev <= ZERO_ERROR_PARTLY * tv and eh <= ZERO_ERROR_PARTLY * th else "not reproduced")  # fmt: skip
         cubv = "not reproduced" if u.ok else "reproduced" if u0.ok and p.ok else "partly"
-        out[conf] = {"box": "reproduced" if inside else "not reproduced", "fig7": LEVELS[2 - n7], "zero": zero,
-                     "cub": cubv}  # fmt: skip
+        out[conf] = {"inside": inside, "fig7": LEVELS[2 - n7], "zero": zero, "cub": cubv}
     return out
 
 
@@ -270,7 +287,8 @@ def test_reproduce_writes_every_artefact(tmp_path, capsys, monkeypatch):
     expected = _expected_levels(fly, fault_free)
     for conf in confs:
         for key, level in expected[conf].items():
-            assert table[key][conf] == level, (key, conf, table[key][conf], level)
+            if key != "inside":
+                assert table[key][conf] == level, (key, conf, table[key][conf], level)
     # configurations that differ at this horizon: a column written for another configuration would show
     assert {table["box"]["as printed"], table["fig7"]["reproduction"]} == {"not reproduced", "partly"}
 
@@ -282,6 +300,27 @@ def test_reproduce_writes_every_artefact(tmp_path, capsys, monkeypatch):
 
     def campaign(pid):
         return Flying(out / "campaigns", serial=True).fly(_plan(pid, HORIZON, MC)).load()
+
+    # ---- constraints never violated: the flight, and every Monte Carlo run counted here on a covered draw (feasible,
+    # or flown inside every box by the told controller where it was flown)
+    from hfvlab.campaigns.builtin import KNOWN_UNWOUND
+
+    mc = [pid for pids in CAMPAIGNS.values() for pid in pids if _plan(pid, HORIZON, MC).uncertainty == "uniform"]
+    assert {"mc-uncertainty-v1", "mc-directions-v1", "heldout-stop-1"} <= set(mc)
+    for conf, name in (("as printed", "pca"), ("reproduction", "pca-repro"), ("extension", "pca-search"),
+                       ("recommended", RECOMMENDED)):  # fmt: skip
+        left = covered = 0
+        for pid in mc:
+            rows_ = campaign(pid).to_dict("records")
+            told = {r["sample"] for r in rows_ if r["controller"] == KNOWN_UNWOUND["name"] and bool(r["ok"])}
+            for r in rows_:
+                if r["controller"] == name and (bool(r["feasible"]) or r["sample"] in told):
+                    covered += 1
+                    left += r["status"] == "CONSTRAINT_VIOLATED"
+        want = ("not reproduced" if not expected[conf]["inside"] else "partly" if covered == 0 else
+                "reproduced" if left == 0 else "partly" if wilson(covered - left, covered)[0] >= 0.95 else
+                "not reproduced")  # fmt: skip
+        assert table["box"][conf] == want, (conf, covered, left, table["box"][conf])
 
     d = campaign("directions-v1")
     checked = 0

@@ -26,7 +26,7 @@ import pandas as pd
 
 from ..campaigns.search import margin_fraction
 
-__all__ = ["MC_REQUIRED", "HELD_OUT_TARGET", "HeldOut", "held_out", "percent", "wilson", "chance_rule_holds", "split_case", "case_table", "late_growth", "ablation_table", "deviation_table",
+__all__ = ["MC_REQUIRED", "HELD_OUT_TARGET", "HeldOut", "held_out", "box_exits", "percent", "wilson", "chance_rule_holds", "split_case", "case_table", "late_growth", "ablation_table", "deviation_table",
            "pareto_points", "choose_point", "plot_pareto", "plot_windows", "CaseRow"]  # fmt: skip
 
 MC_REQUIRED = 0.95
@@ -275,6 +275,44 @@ def held_out(frames: dict[str, pd.DataFrame], controller: str, known: str) -> He
         rows.append([pid, len(me), *(f"{k}/{n}" for k, n in counts.values()), f"{worst_pat} ({percent(worst)})",
                      "yes" if rule else "no", abl])  # fmt: skip
     return HeldOut(rows, {k: (v[0], v[1]) for k, v in tot.items()}, (left, left_fly, runs), sizes)
+
+
+def box_exits(frames: dict[str, pd.DataFrame], controller: str, known: str) -> tuple[int, int, int, list[str]]:
+    """Every Monte Carlo run of a configuration, counted on the draws "constraints never violated" speaks of.
+
+    A draw is *covered* when a perfect tracker stays inside every box on it (``feasible``) or, in a set where the
+    told controller ``known`` was flown, when that controller flies it 400 s inside every box (*flyable*). A run
+    counts as leaving a box when it ended ``CONSTRAINT_VIOLATED``; a run that ended otherwise (a step-size or
+    Nussbaum failure) left no box while it flew, and is judged by the boundedness claim instead.
+
+    Parameters
+    ----------
+    frames : dict of str to DataFrame
+        Plan id -> campaign rows of each Monte Carlo set (with ``feasible`` per draw).
+    controller, known : str
+        The configuration judged and the told controller that defines *flyable* where it was flown.
+
+    Returns
+    -------
+    (int, int, int, list of str)
+        Covered runs that left a box, covered runs, all runs of ``controller``, and the sets it was flown in.
+    """
+    left, covered, runs, where = 0, 0, 0, []
+    for pid, df in frames.items():
+        mine = df[df["controller"] == controller]
+        if mine.empty:
+            continue
+        cover = df.groupby("sample")["feasible"].first().astype(bool)
+        told = df[df["controller"] == known]
+        if not told.empty:
+            cover = cover | told.set_index("sample")["ok"].astype(bool).reindex(cover.index, fill_value=False)
+        on = cover.reindex(mine["sample"]).to_numpy(dtype=bool)
+        out = (mine["status"] == "CONSTRAINT_VIOLATED").to_numpy(dtype=bool)
+        left += int((out & on).sum())
+        covered += int(on.sum())
+        runs += len(mine)
+        where.append(pid)
+    return left, covered, runs, where
 
 
 def percent(share: float) -> str:

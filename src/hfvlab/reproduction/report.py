@@ -550,6 +550,18 @@ def _direction_cases(ctx: ReportContext, pref: str) -> list[Any]:
     return [dr.CaseRow("4 fault patterns of paper-v1", {"pca": bool(ok.all())}, {"pca": f"{int(ok.sum())}/{len(ok)}"})]
 
 
+def _box_exits(ctx: ReportContext, controller: str) -> tuple[tuple[int, int], str]:
+    """Covered Monte Carlo runs of ``controller`` that left a box and covered runs, over every Monte Carlo campaign
+    flown (its plan draws the uncertainty), and the sets counted (:func:`hfvlab.reproduction.directions.box_exits`)."""
+    from ..campaigns.builtin import KNOWN_UNWOUND
+    from . import directions as dr
+
+    frames = {pid: ctx.frames[pid] for pid, (_, plan, _) in ctx.campaigns.items()
+              if plan.uncertainty not in ("none", "scenario") and plan.feasibility and pid in ctx.frames}  # fmt: skip
+    left, covered, _, where = dr.box_exits(frames, controller, KNOWN_UNWOUND["name"])
+    return (left, covered), ", ".join(where)
+
+
 def _verdicts(ctx: ReportContext) -> dict[str, dict[str, Verdict]]:
     """The verdict on each claim of ``CLAIMS`` in each configuration of ``ctx.confs``."""
     from ..control.presets import RECOMMENDED
@@ -574,7 +586,7 @@ def _verdicts(ctx: ReportContext) -> dict[str, dict[str, Verdict]]:
         succ, feas = signs.get(conf, ({}, None))
         verdicts[conf] = {
             "zero": verdict_zero_error(p, S.get(f"{pref}/pca-undisturbed")),
-            "box": verdict_constraints(p),
+            "box": verdict_constraints(p, *_box_exits(ctx, pca)),
             "bounded": verdict_bounded(p),
             "cub": verdict_cub_fails(u, p, u0),
             "effort": verdict_effort(p, c, common),

@@ -306,11 +306,12 @@ def _plan(plan_id: str, horizon: float | None, mc_samples: int | None) -> Any:
     from ..campaigns.plan import CampaignPlan, load_plan
 
     plan = load_plan(plan_id)
-    if horizon is not None or (mc_samples is not None and plan_id.startswith("mc-")):
+    monte_carlo = mc_samples is not None and plan.uncertainty not in ("none", "scenario")  # it draws the coefficients
+    if horizon is not None or monte_carlo:
         m = plan.resolved_mapping()
         if horizon is not None:
             m["horizon_s"] = horizon
-        if mc_samples is not None and plan_id.startswith("mc-"):
+        if monte_carlo:
             m["samples"] = mc_samples
         plan = CampaignPlan.from_resolved(m)
     return plan

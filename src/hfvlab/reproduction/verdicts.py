@@ -19,6 +19,7 @@ import numpy as np
 
 from ..files import atomic_write, atomic_write_text
 from ..metrics import METRIC_KEYS, RATE_WINDOW_S, rate_indices, tail_rms
+from .directions import wilson
 
 __all__ = [
     "PAPER_TABLE_I",
@@ -28,6 +29,7 @@ __all__ = [
     "verdict_zero_error",
     "ZERO_ERROR_TARGET",
     "verdict_constraints",
+    "CONSTRAINTS_PARTLY",
     "verdict_bounded",
     "verdict_cub_fails",
     "verdict_effort",
@@ -244,23 +246,49 @@ def verdict_zero_error(run: RunSummary, undisturbed: RunSummary | None = None) -
     return Verdict(NOT_REPRODUCED, txt)
 
 
-def verdict_constraints(run: RunSummary) -> Verdict:
-    """Claim: the full-state constraints are never violated (Theorem 1 (3)).
+CONSTRAINTS_PARTLY = 0.95
+"""*partly* for "constraints never violated": the Wilson 95 % lower bound of the share of covered Monte Carlo runs
+that stay inside every box at least this (the per-pattern share the title claim asks of the directions)."""
+
+
+def verdict_constraints(run: RunSummary, monte_carlo: tuple[int, int] | None = None, where: str = "") -> Verdict:
+    """Claim: the full-state constraints are never violated (Theorem 1 (3)), over every Monte Carlo run.
+
+    A claim of *never* is judged over many flights: the paper's flight and every Monte Carlo run of the configuration
+    on a draw the claim covers (:func:`hfvlab.reproduction.directions.box_exits`: a perfect tracker, or a controller
+    told the directions, stays inside every box there). reproduced: the paper's flight stays inside every box and no
+    covered Monte Carlo run leaves one. partly: the paper's flight stays inside, and the runs that leave a box are
+    few: the share that stays inside has a Wilson 95 % lower bound of at least :data:`CONSTRAINTS_PARTLY`; or no
+    Monte Carlo run covers the configuration (one flight cannot show *never*). not reproduced: otherwise, or the
+    paper's flight leaves a box.
 
     Parameters
     ----------
     run : RunSummary
-        The run.
+        The run on the paper's scenario.
+    monte_carlo : (int, int), optional
+        Covered Monte Carlo runs that left a box, and covered Monte Carlo runs.
+    where : str
+        The Monte Carlo sets counted (quoted in the evidence).
 
     Returns
     -------
     Verdict
-        reproduced when the status is OK and the worst box margin is positive.
     """
-    if run.status == "OK" and run.worst_margin > 0:
-        return Verdict(REPRODUCED, f"{run.label} stayed inside every box over {run.t_end_s:.4g} s; closest "
-                                   f"approach {run.worst_margin:.3g} of a box width")  # fmt: skip
-    return Verdict(NOT_REPRODUCED, f"{run.label}: {run.failure or run.status}")
+    if not (run.status == "OK" and run.worst_margin > 0):
+        return Verdict(NOT_REPRODUCED, f"{run.label}: {run.failure or run.status}")
+    txt = (f"{run.label} stayed inside every box over {run.t_end_s:.4g} s; closest approach {run.worst_margin:.3g} of "
+           "a box width")  # fmt: skip
+    if monte_carlo is None or monte_carlo[1] == 0:
+        return Verdict(PARTLY, txt + "; no Monte Carlo run of it on a draw the claim covers: one flight cannot show "
+                                     "'never'")  # fmt: skip
+    left, n = monte_carlo
+    lower = wilson(n - left, n)[0]
+    txt += (f"; over its {n} Monte Carlo runs on covered draws{f' ({where})' if where else ''}, {left} left a box "
+            f"(inside: {100 * (n - left) / n:.2f} %, 95 % lower bound {100 * lower:.2f} %)")  # fmt: skip
+    if left == 0:
+        return Verdict(REPRODUCED, txt)
+    return Verdict(PARTLY if lower >= CONSTRAINTS_PARTLY else NOT_REPRODUCED, txt)
 
 
 def verdict_bounded(run: RunSummary, settle_tol: float = 0.05) -> Verdict:
@@ -522,7 +550,10 @@ VERDICT_RULES: dict[str, str] = {
     "zero": "judged on the run with the scenario's disturbances: reproduced: it flew and the RMS of V~ and h~ over "
     "the last eighth of the horizon ([350, 400] s) are at most 0.0059 ft/s and 0.1 ft (the paper's Table I RMSE of "
     "PCA); partly: it flew and both are within 10x that; not reproduced: otherwise, or it did not fly",
-    "box": "reproduced: the run ended OK with a positive closest approach to every bound; otherwise not reproduced",
+    "box": "over the paper's flight and every Monte Carlo run on a draw a perfect tracker or a controller told the "
+           "directions flies inside every box: reproduced when none leaves a box; partly when the paper's flight stays "
+           "inside and the share of those runs inside has a 95 % lower bound of at least 95 % (or no Monte Carlo run "
+           "covers the configuration); otherwise not reproduced",
     "bounded": "reproduced: the run flew and every adaptive group (omega, Psi^, ||W^||, Upsilon^) changed by at most "
     "5 % of its peak over the last quarter; partly: it flew with some group still moving; not reproduced: "
     "it did not fly",
