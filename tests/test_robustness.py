@@ -430,3 +430,48 @@ def test_the_nominal_evaluation_flies_every_run_and_a_level_stops_at_its_first_f
     flown.clear()
     (again,) = ev.rows([level], stop_at_failure=False)
     assert list(again["sample"]) == [0, 1, 2, 3] and flown == [0, 1, 2, 3]
+
+
+def test_the_quick_verification_flies_each_margins_bracket_on_one_manoeuvre():
+    """Without --full each margin is checked from both sides on the same flight: at the margin the manoeuvre that fails
+    at the first failure, at the first failure that run; --full flies the margin's whole suite."""
+    hist, margins, _ = robustness.load_study()
+    quick, qmeta = robustness.verification_plans(hist, margins, full=False)
+    whole, wmeta = robustness.verification_plans(hist, margins, full=True)
+    assert [(r["controller"], r["axis"], k) for r, k in qmeta] == [(r["controller"], r["axis"], k) for r, k in wmeta]
+    failing = {(r["controller"], r["axis"]): p for p, (r, k) in zip(quick, qmeta, strict=True) if k == "failure"}
+    n_margins = 0
+    for p, q, (r, kind) in zip(quick, whole, qmeta, strict=True):
+        suite = str(r["suite"]).split(";")
+        if kind == "failure":
+            assert p.samples == 1 and p.resolved_mapping() == q.resolved_mapping()
+            continue
+        n_margins += 1
+        assert p.samples == 1 and q.samples == len(suite)
+        assert p.sample(0).pattern in suite
+        if (r["controller"], r["axis"]) in failing:  # the same manoeuvre as the failing run, at the margin's level
+            fail = failing[(r["controller"], r["axis"])].sample(0)
+            assert p.sample(0).pattern == fail.pattern
+            assert p.sample(0).scenario.references == fail.scenario.references
+            assert p.sample(0).scenario.replace(id="x") != fail.scenario.replace(id="x")
+    assert n_margins == sum(math.isfinite(float(m)) for m in margins["margin"])
+
+
+@pytest.mark.slow
+def test_the_bracket_verifies_a_committed_margin_and_refuses_one_set_past_its_failure(tmp_path):
+    """pi-known's delay margin (cheap flights): its bracket re-flies as committed; the same study with the margin moved
+    to the first failure's level fails its verification (the manoeuvre that fails there is flown at the margin)."""
+    import shutil
+
+    study = tmp_path / "study"
+    shutil.copytree(robustness.DATA_DIR, study)
+    margins = pd.read_csv(study / "margins.csv")
+    one = margins[(margins["controller"] == "pi-known") & (margins["axis"] == "delay")]
+    one.to_csv(study / "margins.csv", index=False)
+    got = robustness.verify_study(study, tmp_path / "a", serial=True, progress=False, full=False)
+    assert got.to_dict("records") == [{"controller": "pi-known", "axis": "delay", "margin flies": "1/1",
+                                       "failure fails": "yes", "verified": True}]  # fmt: skip
+    moved = one.assign(margin=one["first_failure"])
+    moved.to_csv(study / "margins.csv", index=False)
+    bad = robustness.verify_study(study, tmp_path / "b", serial=True, progress=False, full=False)
+    assert bad["margin flies"].tolist() == ["0/1"] and not bool(bad["verified"].iloc[0])

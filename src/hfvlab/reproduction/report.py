@@ -1244,8 +1244,11 @@ def _section_robustness(doc: Document, ctx: ReportContext) -> None:
                  f"`{rb.KNOWN_SIGN}`'s margin on every axis: {detail}).")  # fmt: skip
     ver = ctx.robustness
     if ver is not None and not ver.empty:
-        doc.para("Re-verified now: each margin flown again (every run must fly) and each first failure's failing run "
-                 "flown again (it must fail).")  # fmt: skip
+        bracket = all(str(t).endswith("/1") for t in ver["margin flies"] if t)
+        at = ("the manoeuvre that fails at the first failure (with none recorded, a seeded one of its runs): it must "
+              "fly; `hfvlab reproduce --full` flies every run there" if bracket else "every run: each must fly")
+        doc.para(f"Re-verified now, each margin's bracket flown again: at the margin {at}; at the first failure, the "
+                 "recorded failing run: it must fail.")  # fmt: skip
         doc.table(["controller", "axis", "margin flies", "failure fails", "verified"],
                   [[r["controller"], r["axis"], r["margin flies"] or "no margin (fails at the easiest level)",
                     r["failure fails"], "yes" if r["verified"] else "NO"] for _, r in ver.iterrows()])  # fmt: skip

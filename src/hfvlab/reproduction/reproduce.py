@@ -464,8 +464,9 @@ class SearchCheck:
         return self.flown == self.recorded_flown and abs(self.J - self.recorded_J) <= 1e-6 * max(1.0, abs(self.J))
 
 
-def _verify_robustness(out: Path, serial: bool, progress: bool, scheduler: str | None) -> Any:
-    """The committed robustness margins flown again (:func:`hfvlab.studies.robustness.verify_study`), cached like a campaign."""
+def _verify_robustness(out: Path, serial: bool, progress: bool, scheduler: str | None, full: bool) -> Any:
+    """The committed robustness margins flown again (:func:`hfvlab.studies.robustness.verify_study`: each margin's
+    bracket, every run of each margin with ``full``), cached like a campaign."""
     from ..studies.robustness import DATA_DIR, load_study, verify_study
 
     if not (DATA_DIR / "margins.csv").exists():
@@ -474,7 +475,7 @@ def _verify_robustness(out: Path, serial: bool, progress: bool, scheduler: str |
     study = b"".join((DATA_DIR / n).read_bytes() for n in ("study.json", "margins.csv", "history.csv"))
     tag = hashlib.sha256(study + (__version__ + code_fingerprint()).encode()).hexdigest()[:12]
     return verify_study(DATA_DIR, out / f"robustness-verify-{tag}", serial=serial, scheduler=scheduler,
-                        progress=progress)  # fmt: skip
+                        progress=progress, full=full)  # fmt: skip
 
 
 def search_plan(name: str) -> tuple[Any, Any, dict[str, str]]:
@@ -727,7 +728,7 @@ def _reproduce(out: Path, cache: Path, camp_dir: Path, force: bool, horizon: flo
         from concurrent.futures import ThreadPoolExecutor
 
         side = stack.enter_context(ThreadPoolExecutor(1, thread_name_prefix="hfvlab-robustness"))
-        robust_f = (side.submit(_verify_robustness, camp_dir, serial, progress, address)
+        robust_f = (side.submit(_verify_robustness, camp_dir, serial, progress, address, full)
                     if horizon is None and client is not None else None)  # fmt: skip
         checked = {} if full else _recheck(tables, how, client)
         for conf, plan_ids in CAMPAIGNS.items():
@@ -768,7 +769,7 @@ def _reproduce(out: Path, cache: Path, camp_dir: Path, force: bool, horizon: flo
         if robust_f is not None:
             robust = robust_f.result()
         else:
-            robust = _verify_robustness(camp_dir, serial, progress, address) if horizon is None else None
+            robust = _verify_robustness(camp_dir, serial, progress, address, full) if horizon is None else None
     timings["campaigns_s"] = time.perf_counter() - t1
     timings["flights_copied"] = flights.hits
     if records:

@@ -44,7 +44,7 @@ from ..files import atomic_write, atomic_write_all, check_writable
 
 __all__ = ["AXES", "CONTROLLERS", "KNOWN_SIGN", "PROPOSED", "RECOMMENDED", "UNIT_NOISE", "REFINE", "Axis",
            "Evaluator", "level_plan", "run_study", "check_axes", "margins_table", "verdict", "target", "DATA_DIR",
-           "load_study", "verify_study"]  # fmt: skip
+           "load_study", "verification_plans", "verify_study"]  # fmt: skip
 
 SCENARIO = "paper-repro-v1"
 CONTROLLERS = ("pca-repro", "ccb-repro", "cub-known", "hfvlab.control.pi:PIKnown", "pca-search", "pca-guarded")
@@ -602,9 +602,59 @@ def _fmt(axis: str, row: pd.DataFrame) -> str:
     return f"{m:.3g}{unit}"
 
 
+def verification_plans(hist: pd.DataFrame, margins: pd.DataFrame, full: bool = True) -> tuple[list[CampaignPlan],
+                                                                                               list[tuple[Any, str]]]:
+    """The flights that re-verify a study (:func:`verify_study`): per margin, a plan at the margin (``"margin"``: every
+    run of its suite with ``full``, else the bracket's manoeuvre alone) and one at the first failure with the recorded
+    failing run (``"failure"``).
+
+    Parameters
+    ----------
+    hist, margins : DataFrame
+        The study's history and margins (:func:`load_study`).
+    full : bool
+        Every run at the margin, or the manoeuvre that fails at the first failure (with none recorded, one drawn with
+        a seed of the controller and the axis).
+
+    Returns
+    -------
+    (list of CampaignPlan, list of (row, str))
+        The plans, and for each the margins row it checks and its kind.
+    """
+    import hashlib
+
+    plans: list[CampaignPlan] = []
+    meta: list[tuple[Any, str]] = []
+    for _, r in margins.iterrows():
+        suite = [s for s in str(r["suite"]).split(";") if s] if isinstance(r["suite"], str) else []
+        if not suite:
+            continue
+        m, f = float(r["margin"]), float(r["first_failure"])
+        failing: list[str] = []
+        if math.isfinite(f):
+            rec = hist[(hist["controller"] == r["controller"]) & (hist["levels"] == json.dumps({r["axis"]: f}))]
+            failing = [s for s in str(rec["failed_runs"].iloc[0]).split(";") if s][:1] if len(rec) else []
+        if math.isfinite(m):
+            at = suite
+            if not full:
+                digest = hashlib.sha256(f"{r['controller']} {r['axis']}".encode()).digest()
+                at = [failing[0]] if failing and failing[0] in suite else [suite[digest[0] % len(suite)]]
+            plans.append(level_plan(r["spec"], {r["axis"]: m}, at))
+            meta.append((r, "margin"))
+        if failing:
+            plans.append(level_plan(r["spec"], {r["axis"]: f}, failing))
+            meta.append((r, "failure"))
+    return plans, meta
+
+
 def verify_study(folder: str | Path = DATA_DIR, out: str | Path | None = None, *, serial: bool = False,
-                 scheduler: str | None = None, progress: bool = True) -> pd.DataFrame:  # fmt: skip
-    """Fly each margin again (every run must fly) and each first failure's recorded failing run (it must fail).
+                 scheduler: str | None = None, progress: bool = True, full: bool = True) -> pd.DataFrame:  # fmt: skip
+    """Fly each margin's bracket again: at the margin its runs must fly, at the first failure the recorded failing
+    run must fail.
+
+    ``full`` flies every run of the suite at the margin; otherwise only the bracket's own manoeuvre there: the one
+    that fails at the first failure (or, with no failure recorded, one drawn with a seed of the controller and the
+    axis), so that each margin is still checked from both sides on the same flight.
 
     Parameters
     ----------
@@ -614,6 +664,8 @@ def verify_study(folder: str | Path = DATA_DIR, out: str | Path | None = None, *
         Cache folder of the flights (default: a temporary folder).
     serial, scheduler, progress
         Where to fly; progress lines on stderr.
+    full : bool
+        Every run of each margin (True) or its bracket's manoeuvre alone.
 
     Returns
     -------
@@ -624,26 +676,13 @@ def verify_study(folder: str | Path = DATA_DIR, out: str | Path | None = None, *
     import tempfile
 
     hist, margins, _ = load_study(folder)
-    plans, meta = [], []
-    for _, r in margins.iterrows():
-        suite = [s for s in str(r["suite"]).split(";") if s] if isinstance(r["suite"], str) else []
-        if not suite:
-            continue
-        m, f = float(r["margin"]), float(r["first_failure"])
-        if math.isfinite(m):
-            plans.append(level_plan(r["spec"], {r["axis"]: m}, suite))
-            meta.append((r, "margin"))
-        if math.isfinite(f):
-            rec = hist[(hist["controller"] == r["controller"]) & (hist["levels"] == json.dumps({r["axis"]: f}))]
-            failing = [s for s in str(rec["failed_runs"].iloc[0]).split(";") if s][:1] if len(rec) else []
-            if failing:
-                plans.append(level_plan(r["spec"], {r["axis"]: f}, failing))
-                meta.append((r, "failure"))
+    plans, meta = verification_plans(hist, margins, full)
     tmp = tempfile.TemporaryDirectory() if out is None else None
     ev = Evaluator(Path(out) if out is not None else Path(tmp.name), serial, scheduler)  # type: ignore[union-attr]
     try:
         if progress:
-            print(f"hfvlab robustness: verifying {len(margins)} margins ({sum(p.samples for p in plans)} runs)",
+            how = "" if full else ": each one's bracket, at the margin on the manoeuvre that fails beyond it"
+            print(f"hfvlab robustness: verifying {len(margins)} margins ({sum(p.samples for p in plans)} runs{how})",
                   file=sys.stderr, flush=True)  # fmt: skip
         frames = ev.rows(plans)
     finally:
