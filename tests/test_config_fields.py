@@ -217,6 +217,8 @@ RULES: dict[str, tuple] = {
     "governor_band": (_option({}, {"governor_band": 0.3}), None),
     "governor_rate_per_s": (_option({"governor_band": 0.3}, {"governor_rate_per_s": 2.0}), None),
     "governor_mode": (_option({"governor_band": 0.3}, {"governor_mode": "toward"}), None),  # h_g follows V gamma
+    # alpha's command held near the middle of its box, below what the climb asks: the climbing reference slowed
+    "governor_clip_deg": (_option({"command_margin": (0.0, 0.49, 0.0)}, {"governor_clip_deg": 0.01}), None),
     "fuzzy.rules": (_fuzzy(rules=5), None),
     "fuzzy.width": (_fuzzy(width=0.6), None),
     "fuzzy.layout": (_fuzzy(layout="diagonal"), None),

@@ -208,12 +208,13 @@ def test_the_third_held_out_set_is_mc_directions_v1s_recipe_on_a_seed_used_nowhe
 PROBE_SETS = ("heldout_probe_1.toml", "heldout_probe_2.toml", "heldout_probe_3.toml", "heldout_probe_hardware.toml")
 UNWOUND_SETS = ("heldout_unwound_1.toml", "heldout_unwound_2.toml", "heldout_unwound_3.toml")
 STOP_SETS = ("heldout_stop_1.toml", "heldout_stop_2.toml", "heldout_stop_3.toml")
+CLIP_SETS = ("heldout_clip_1.toml", "heldout_clip_2.toml", "heldout_clip_3.toml")
 
 
-@pytest.mark.parametrize("name", PROBE_SETS + UNWOUND_SETS + STOP_SETS)
+@pytest.mark.parametrize("name", PROBE_SETS + UNWOUND_SETS + STOP_SETS + CLIP_SETS)
 def test_the_probe_anti_windup_and_stop_held_out_sets_are_mc_directions_v1s_recipe_on_seeds_used_nowhere_else(name):
-    """examples/heldout_probe_*.toml, heldout_unwound_*.toml and heldout_stop_*.toml: held out for pca-probe, pca-unwound
-    and pca-stop only if each
+    """examples/heldout_probe_*.toml, heldout_unwound_*.toml, heldout_stop_*.toml and heldout_clip_*.toml: held out for
+    pca-probe, pca-unwound, pca-stop and pca-guarded-track-clip only if each
     root seed is no other plan's and its draws are mc-directions-v1's recipe (the hardware set: the same draws behind
     the combined hardware)."""
     from hfvlab.campaigns.builtin import BUILTIN_PLANS
@@ -240,9 +241,9 @@ def test_every_example_is_covered():
                "sweep.toml", "cascade_known.toml", "engaged_gains.toml", "heldout_engaged.toml", "heldout_engaged_v2.toml",
                "floor_hardware.toml", "flyable_fresh_v3.toml", "heldout_v3.toml", "hardware_known.toml",
                "probe.toml", *PROBE_SETS, "anti_windup.toml", *UNWOUND_SETS, "stop_guard.toml", *STOP_SETS,
-               "guarded_tracking.toml"}  # the last twenty-two in tests/test_closed_loop_linear.py,
+               "guarded_tracking.toml", "guarded_tracking_clip.toml", *CLIP_SETS}  # the last twenty-six in tests/test_closed_loop_linear.py,
     # tests/test_engaged_gains.py, tests/test_floor.py, above, tests/test_hardware_mechanisms.py, tests/test_elevator_probe.py, tests/test_anti_windup.py,
-    # tests/test_stop_guard.py and tests/test_guarded_tracking.py
+    # tests/test_stop_guard.py, tests/test_guarded_tracking.py and tests/test_clip_governor.py
     present = {p.name for p in EXAMPLES.iterdir() if p.is_file() and p.suffix in (".py", ".toml")}
     assert present <= covered, f"examples without a test: {present - covered}"
 

@@ -412,6 +412,9 @@ CONTROLLER_FIELDS: tuple[Field, ...] = (
     Option("governor_rate_per_s", "[0, 10]", "1/s", doc="rate at which the governed altitude reference catches up"),
     Option("governor_mode", kind="choice", options=GOVERNOR_MODES, allow_none=True,
           doc='"toward": slowed only near the bound the loop pushes toward (absent: near either bound)'),
+    Option("governor_clip_deg", "(0, 10]", "deg", allow_none=True,
+           doc="the reference also slowed while alpha's clipped command holds the vehicle back, fully from this excess "
+               "(off: None)"),
     Option("engage_after_s", "(0, 1e3]", "s", allow_none=True,
            doc="the engaged gains blend in this long after the last flip, over as long again (off: None)"),
     Option("engaged_kappa", "[0, inf)", kind="vector", length=5, allow_none=True,
@@ -565,6 +568,15 @@ class ControllerConfig:
         slowed, follows the vehicle's rate V gamma by (1 - lambda) instead of stopping. Without it the governor slows a
         climb near alpha's lower bound, and a stopped h_g below a climbing vehicle commands a descent
         (docs/controllers.md).
+    governor_clip_deg : None or float
+        The governor carries alpha's command limit up to the altitude reference, an extension beyond the paper (off:
+        None): while alpha_cmd is clipped, lambda is also at most 1 - S(e / b), e the excess of alpha's command over
+        its clip with the reference as the rest of the governor has it, S(s) = s^2 (3 - 2 s), so the reference stops
+        from e = b [deg] in (0, 10] (:func:`hfvlab.control.family._clip_factor`; the law is then evaluated again with
+        the slowed reference). Only where the clip holds the vehicle back from the reference's motion (alpha held
+        below what the climb asks, or above what the descent asks). A vehicle whose alpha cannot follow cannot follow
+        the climb either: the reference waits for it instead of the altitude loop asking gamma for the lag; it
+        catches up at ``governor_rate_per_s`` after. With or without ``governor_band``; needs ``command_margin``.
     engage_after_s : None or float
         Engaged gains, an extension beyond the paper (off: None): T in (0, 1e3] s. The gains kappa and l of the five
         channels blend from ``gains`` to ``engaged_kappa`` and ``engaged_l`` between T and 2 T after the last flip of
@@ -625,6 +637,7 @@ class ControllerConfig:
     governor_band: float | None = None
     governor_rate_per_s: float = 0.1
     governor_mode: str | None = None
+    governor_clip_deg: float | None = None
     engage_after_s: float | None = None
     engaged_kappa: tuple[float, float, float, float, float] | None = None
     engaged_l: tuple[float, float, float, float, float] | None = None
@@ -672,6 +685,9 @@ class ControllerConfig:
         if self.anti_windup_s is not None and (self.command_margin is None or not self.integral):
             raise InputError("controller.anti_windup_s unwinds the integral behind a clipped command: it needs "
                              "command_margin (the command limit) and integral = true (or leave it out)")  # fmt: skip
+        if self.governor_clip_deg is not None and self.command_margin is None:
+            raise InputError("controller.governor_clip_deg slows the reference while alpha's command is clipped: it "
+                             "needs command_margin (the command limit) (or leave it out)")  # fmt: skip
         engage = (self.engage_after_s, self.engaged_kappa, self.engaged_l)
         if any(e is not None for e in engage) and any(e is None for e in engage):
             raise InputError("controller.engage_after_s, engaged_kappa and engaged_l are one option: give all three "

@@ -244,6 +244,20 @@ def _governor(cp: np.ndarray, gamma: float, alpha: float, gamma_c: float, alpha_
 
 
 @register_jitable
+def _clip_factor(cp: np.ndarray, excess: float, h_r_dot: float) -> float:
+    """The governor's factor for alpha's clipped command (``governor_clip_deg`` = b; 1 when it is off):
+    1 - S(|e| / b), e the excess of alpha's command over its clip [rad], S(s) = s^2 (3 - 2 s) on [0, 1]: 1 while
+    unclipped, 0 from b beyond the clip, continuous in e. Only where the clip holds the vehicle back from the
+    reference's motion: alpha held below what it asks (e > 0) while the reference climbs (h_r' > 0), or above it
+    (e < 0) while it descends; a vehicle ahead of its reference is not slowed further."""
+    b = cp[CP.governor_clip_deg]
+    if b <= 0.0 or excess * h_r_dot <= 0.0:
+        return 1.0
+    s = min(abs(excess) / np.radians(b), 1.0)
+    return 1.0 - s * s * (3.0 - 2.0 * s)
+
+
+@register_jitable
 def _slowdown(cp: np.ndarray, k: int, v: float, band: float) -> float:
     """S(d / b) of :func:`_governor` for the state ``v`` of box row k."""
     lo, hi = cp[CP.lo + k], cp[CP.hi + k]
@@ -829,37 +843,45 @@ def family_law(t: float, x: np.ndarray, xdot: np.ndarray, co: int, ref: np.ndarr
     # ---- B. Altitude channel, step 1, (28)-(38): h -> gamma_cmd ---------------------------------------------
     # the reference governor (an extension): h_r, h_r', h_r'' as governed
     lam = _governor(cp, gamma, alpha, x[co + CS.filt], x[co + CS.filt + 1])
-    if cp[CP.governor_band] > 0.0:
-        h_g = x[co + CS.governed]
-        h_r_dot = lam * (h_r_dot + cp[CP.governor_rate_per_s] * (h_r - h_g))
-        if cp[CP.governor_mode] != 0.0:
-            h_r_dot += (1.0 - lam) * V * gamma  # slowed, h_g follows the vehicle instead of stopping
-        h_r, h_r_ddot = h_g, lam * h_r_ddot
-    xdot[co + CS.governed] = h_r_dot if cp[CP.governor_band] > 0.0 else 0.0
-    e_h = h - h_r
-    b_h = _barrier_weight(cp, K_H, h)
-    fin[0], fin[1], fin[2] = h, h_r, h_r_dot  # x_h of (34)
-    Wphi = _fuzzy(cp, rules, K_H, 3, fin, x, co + W0 + p, phi)
-    # the extensions: the reference's rate (and the gamma filter's lag) fed forward, the observed disturbance taken off
-    ff = cp[CP.feedforward] * (h_r_dot + cp[CP.lag_compensation] * cp[CP.tau] * h_r_ddot)
-    d_hat = x[co + CS.observer + 1] if cp[CP.observer_bandwidth] > 0.0 else 0.0
-    gamma_raw = (_law(cp, K_H, e_h, b_h, x, co, Wphi, sigma, s) + ff - d_hat) / V  # (36)
-    gamma_cmd = _limited(cp, 0, gamma_raw)  # the command limit
-    _adapt(cp, K_H, b_h * e_h, sigma, x, xdot, co, phi)  # (37)
-    xdot[co + CS.integral + 1] = (_integral_rate(cp, K_H, e_h, x, co, s, s_dot)
-                                  + _unwound(cp, K_H, V * (gamma_raw - gamma_cmd), s))  # fmt: skip
+    governed = cp[CP.governor_band] > 0.0 or cp[CP.governor_clip_deg] > 0.0
+    # with governor_clip_deg, a second pass when alpha's command comes out clipped: the reference slowed by its excess
+    for _ in range(2):
+        h_r, h_r_dot, h_r_ddot = ref[3], ref[4], ref[5]
+        if governed:
+            h_g = x[co + CS.governed]
+            h_r_dot = lam * (h_r_dot + cp[CP.governor_rate_per_s] * (h_r - h_g))
+            if cp[CP.governor_mode] != 0.0:
+                h_r_dot += (1.0 - lam) * V * gamma  # slowed, h_g follows the vehicle instead of stopping
+            h_r, h_r_ddot = h_g, lam * h_r_ddot
+        xdot[co + CS.governed] = h_r_dot if governed else 0.0
+        e_h = h - h_r
+        b_h = _barrier_weight(cp, K_H, h)
+        fin[0], fin[1], fin[2] = h, h_r, h_r_dot  # x_h of (34)
+        Wphi = _fuzzy(cp, rules, K_H, 3, fin, x, co + W0 + p, phi)
+        # the extensions: the reference's rate (and the gamma filter's lag) fed forward, the observed disturbance off
+        ff = cp[CP.feedforward] * (h_r_dot + cp[CP.lag_compensation] * cp[CP.tau] * h_r_ddot)
+        d_hat = x[co + CS.observer + 1] if cp[CP.observer_bandwidth] > 0.0 else 0.0
+        gamma_raw = (_law(cp, K_H, e_h, b_h, x, co, Wphi, sigma, s) + ff - d_hat) / V  # (36)
+        gamma_cmd = _limited(cp, 0, gamma_raw)  # the command limit
+        _adapt(cp, K_H, b_h * e_h, sigma, x, xdot, co, phi)  # (37)
+        xdot[co + CS.integral + 1] = (_integral_rate(cp, K_H, e_h, x, co, s, s_dot)
+                                      + _unwound(cp, K_H, V * (gamma_raw - gamma_cmd), s))  # fmt: skip
 
-    # ---- Step 2, (39)-(43): filter (31), gamma -> alpha_cmd (41), adaptation (42) ---------------------------------
-    gamma_c = x[co + CS.filt]
-    y_gamma = gamma_c - gamma_cmd  # (30)
-    gamma_c_dot = dsc_rate(gamma_c, gamma_cmd, cp[CP.tau], x[co + CS.Ups], sigma)  # (31)
-    e_gamma = gamma - gamma_c  # (30)
-    b_gamma = _barrier_weight(cp, K_GAMMA, gamma)
-    fin[0], fin[1], fin[2], fin[3] = h, gamma, gamma_c, gamma_c_dot  # x_gamma of (41)
-    Wphi = _fuzzy(cp, rules, K_GAMMA, 4, fin, x, co + W0 + 2 * p, phi)
-    alpha_d = _law(cp, K_GAMMA, e_gamma, b_gamma, x, co, Wphi, sigma, s)  # (41)
-    alpha_cmd = _limited(cp, 1, N2 * alpha_d)  # (41), the command limit
-    alpha_excess = (N2 * alpha_d - alpha_cmd) / N2 if alpha_cmd != N2 * alpha_d else 0.0  # in units of alpha_d
+        # ---- Step 2, (39)-(43): filter (31), gamma -> alpha_cmd (41), adaptation (42) -----------------------------
+        gamma_c = x[co + CS.filt]
+        y_gamma = gamma_c - gamma_cmd  # (30)
+        gamma_c_dot = dsc_rate(gamma_c, gamma_cmd, cp[CP.tau], x[co + CS.Ups], sigma)  # (31)
+        e_gamma = gamma - gamma_c  # (30)
+        b_gamma = _barrier_weight(cp, K_GAMMA, gamma)
+        fin[0], fin[1], fin[2], fin[3] = h, gamma, gamma_c, gamma_c_dot  # x_gamma of (41)
+        Wphi = _fuzzy(cp, rules, K_GAMMA, 4, fin, x, co + W0 + 2 * p, phi)
+        alpha_d = _law(cp, K_GAMMA, e_gamma, b_gamma, x, co, Wphi, sigma, s)  # (41)
+        alpha_cmd = _limited(cp, 1, N2 * alpha_d)  # (41), the command limit
+        alpha_excess = (N2 * alpha_d - alpha_cmd) / N2 if alpha_cmd != N2 * alpha_d else 0.0  # in units of alpha_d
+        lam_clip = _clip_factor(cp, N2 * alpha_d - alpha_cmd, ref[4])
+        if lam_clip >= lam:
+            break
+        lam = lam_clip
     xdot[om + 1] = _nussbaum_rate(cp, 1, b_gamma, e_gamma, alpha_d)  # (41)
     _adapt(cp, K_GAMMA, b_gamma * e_gamma, sigma, x, xdot, co, phi)  # (42)
     u = cp[CP.upsilon]
