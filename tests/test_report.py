@@ -476,20 +476,21 @@ def test_a_plan_without_a_committed_table_for_its_fingerprint_is_not_rechecked(t
 @pytest.mark.parametrize("plan_id", ["mc-directions-fresh-v3", "omega-grid-v1", "manoeuvres-v1", "directions-v1",
                                      "pareto-altitude-v1", "signs-design-v1", "long-horizon-v1", "floor-v1"])
 def test_the_check_sample_covers_every_controller_and_spreads_its_strata(plan_id):
-    """k = max(2, ceil(10 % of the rows)) distinct (sample, controller) rows, in range, a function of the plan alone;
+    """k = min(40, max(2, ceil(10 % of the rows))) distinct (sample, controller) rows, in range, a function of the plan
+    alone;
     every controller is checked before any twice, and each controller's rows are spread over the (pattern, variant)
     strata: no stratum is checked more than once more than another of the same controller."""
     import math
     from collections import Counter
 
     from hfvlab.campaigns.plan import load_plan
-    from hfvlab.reproduction.record import CHECK_SHARE, check_sample, strata
+    from hfvlab.reproduction.record import CHECK_MAX, CHECK_SHARE, check_sample, strata
 
     plan = load_plan(plan_id)
     names = [c.name for c in plan.controllers]
     got = check_sample(plan)
     rows = plan.samples * len(names)
-    k = min(rows, max(2, math.ceil(CHECK_SHARE * rows)))
+    k = min(rows, CHECK_MAX, max(2, math.ceil(CHECK_SHARE * rows)))
     assert len(set(got)) == len(got) == k and all(0 <= i < plan.samples and c in names for i, c in got)
     assert got == check_sample(load_plan(plan_id))
     per_controller = Counter(c for _, c in got)

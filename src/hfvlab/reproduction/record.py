@@ -3,12 +3,14 @@
 Every plan ``hfvlab reproduce`` flies has its table (every controller's row of every sample) committed under
 ``data/record`` as one Parquet file, named by the plan's id and fingerprint (its resolved scenario, controllers,
 samples and horizon), written by ``hfvlab reproduce --full``. Without ``--full``, ``reproduce`` flies a stratified
-sample of each plan's rows again (:func:`check_sample`: :data:`CHECK_SHARE` of them, at least 2, every controller
+sample of each plan's rows again (:func:`check_sample`: :data:`CHECK_SHARE` of them, at least 2 and at most
+:data:`CHECK_MAX`, every controller
 before any twice, spread over its sign patterns and variants, drawn from a seed of the plan's id) and compares
 every column of every row with the committed one (floats to 1e-9, relative). When all agree, the report reads the
 committed table and says so; when a row differs (the code changed what the plan flies) or the plan has no
 committed table for its fingerprint (a changed plan, a shortened horizon), the whole plan is flown and
-``reproduce`` says which. So a cold ``reproduce`` re-flies a tenth of the campaigns' flights; a change that moves
+``reproduce`` says which. So a cold ``reproduce`` re-flies a tenth of a small plan's flights and 40 of a large one's; a
+change that moves
 a controller's flights (its law, the plant, the integrator) shows on its checked rows, one that moves only rows
 outside the sample does not. ``--full`` flies everything and writes the tables to commit.
 """
@@ -25,12 +27,17 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-__all__ = ["RECORD_DIR", "CHECK_SHARE", "Record", "record_file", "strata", "check_sample", "verify_rows",
+__all__ = ["RECORD_DIR", "CHECK_SHARE", "CHECK_MAX", "Record", "record_file", "strata", "check_sample", "verify_rows",
            "Recorded", "write_record", "say"]  # fmt: skip
 
 RECORD_DIR = Path(__file__).resolve().parent.parent / "data" / "record"
 CHECK_SHARE = 0.1
 """Share of a plan's rows (samples x controllers) flown again to re-verify its committed table (at least 2)."""
+CHECK_MAX = 40
+"""The most rows of one plan flown again: a large Monte Carlo plan (800-1 000 rows) is checked on 40, stratified like
+the rest (every controller 8-20 times, spread over its fault patterns). A change that moves a controller's flights
+moves nearly all of them and shows on any 40; one that moves a twentieth of a plan's rows shows with a chance of 87 %
+on 40 rows (99.4 % on 100), and ``--full`` flies them all."""
 _SKIP = ("wall_time_s", "cached", "package_version", "controller_index")
 """Columns a re-flown row may differ in (the time it took, whether it was copied, the version label, its position
 among the controllers of the plan flown)."""
@@ -51,7 +58,7 @@ def strata(plan: Any) -> int:
 def check_sample(plan: Any) -> list[tuple[int, str]]:
     """The rows flown again to re-verify the table of ``plan``: a seeded draw, stratified by controller and stratum.
 
-    ``k = max(2, ceil(CHECK_SHARE * rows))`` rows (all when fewer), ``rows`` = samples x controllers, taken in
+    ``k = min(CHECK_MAX, max(2, ceil(CHECK_SHARE * rows)))`` rows (all when fewer), ``rows`` = samples x controllers, taken in
     rounds: each round gives every controller one row, in the next stratum of its own seeded order of the
     plan's strata (a sample of that stratum, in a seeded order too), so every controller is checked before any
     twice and each controller's strata are spread evenly. The seed is a function of the plan's id alone. Rows
@@ -68,7 +75,7 @@ def check_sample(plan: Any) -> list[tuple[int, str]]:
     """
     n = plan.samples
     names = [c.name for c in plan.controllers]
-    k = min(n * len(names), max(2, math.ceil(CHECK_SHARE * n * len(names))))
+    k = min(n * len(names), CHECK_MAX, max(2, math.ceil(CHECK_SHARE * n * len(names))))
     seed = int.from_bytes(hashlib.sha256(plan.id.encode()).digest()[:8], "little")
     rng = np.random.default_rng(seed)
     m = min(strata(plan), n)

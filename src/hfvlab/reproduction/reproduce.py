@@ -40,7 +40,7 @@ from ..scenarios.registry import scenario
 from ..scenarios.scenario import Scenario
 from ..sim.cache import code_fingerprint
 from ..sim.result import SimulationResult
-from .record import CHECK_SHARE, Recorded, say, write_record
+from .record import CHECK_MAX, CHECK_SHARE, Recorded, say, write_record
 
 __all__ = ["RunSpec", "reproduction_runs", "reproduce", "verify_search", "search_plan", "judge_search", "PRINTED", "REPRO", "EXTENSION", "DIRECTIONS"]
 
@@ -399,7 +399,8 @@ def _recheck(plans: dict[str, Any], how: Flying, client: Any) -> dict[str, Any]:
 
         print(f"hfvlab: re-verifying the committed tables of {len(todo)} plans (data/record) by flying {len(jobs)} of "
               f"their {sum(len(committed[pid]) for pid in todo)} rows again (a seeded, stratified "
-              f"{100 * CHECK_SHARE:g} %); a table that differs is flown whole", file=sys.stderr, flush=True)  # fmt: skip
+              f"{100 * CHECK_SHARE:g} %, at most {CHECK_MAX} per plan); a table that differs is flown whole",
+              file=sys.stderr, flush=True)  # fmt: skip
         bar = tqdm(total=len(jobs), unit="flight", desc="reproduce: re-verify", dynamic_ncols=True)
     if client is None:
         for pid, i, c in jobs:
@@ -779,7 +780,7 @@ def _reproduce(out: Path, cache: Path, camp_dir: Path, force: bool, horizon: flo
             f"{len(ok)} of {len(tables)} plans (the searches' checks among them) read from their committed "
             f"tables (data/record): "
             f"{sum(r.total for r in ok)} rows, re-verified this run by flying {sum(r.rows for r in ok)} of them again (a "
-            f"seeded, stratified {100 * CHECK_SHARE:g} %; every column equal to 1e-9)"
+            f"seeded, stratified {100 * CHECK_SHARE:g} %, at most {CHECK_MAX} per plan; every column equal to 1e-9)"
             + (f"; in {', '.join(bad)} a row differed and the whole plan was flown" if bad else "")
             + " (`hfvlab reproduce --full` flies every plan whole)")  # fmt: skip
         if progress:
