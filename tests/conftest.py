@@ -88,3 +88,15 @@ def seed1_scenario():
     from hfvlab.scenarios import scenario
 
     return scenario("paper-repro-v1")
+
+
+def pytest_configure(config):
+    """Under pytest-xdist, the controlling process compiles the family's closed loop once, before the workers start:
+    on an empty compile cache (a fresh clone) the workers and the processes they start (Dask workers, subprocesses)
+    then load it from the disk cache instead of each compiling it. Tests of the compilation itself use caches of
+    their own (tests/test_cli_plant.py, tests/test_plugins_examples.py)."""
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return
+    from hfvlab.sim.simulate import simulate
+
+    simulate("paper-repro-v1", "pca-repro-v1", horizon=0.01)
