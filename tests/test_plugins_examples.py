@@ -281,41 +281,7 @@ class Hold(ControllerPlugin):
         return p[1] - p[0] * xc[0], p[2] * SCALE
 '''
 
-_FLY = '''
-import sys, time
-from hfvlab.sim.simulate import simulate
-r = simulate("paper-nominal-v1", sys.argv[1], horizon=0.3)
-print(repr(float(r["de"][-1])), r.meta["wall_time_s"])
-'''
-
-
-def test_a_plugin_loop_compiles_once_per_plugin_source_not_once_per_process(tmp_path):
-    """The loop around a compiled plug-in step is cached on disk (hfvlab.sim.plugin_cache): a second process loads
-    it without compiling and flies the same bits; an edited plug-in file is a new loop, never the stale one."""
-    import os
-    import subprocess
-    import sys
-
-    env = {**os.environ, "HFVLAB_CACHE_DIR": str(tmp_path / "cache")}
-    plug = tmp_path / "plug.py"
-
-    def fly(scale: str) -> tuple[str, str]:
-        plug.write_text(_PLUG.replace("SCALE", scale))
-        proc = subprocess.run([sys.executable, "-c", _FLY, f"{plug}:Hold"], capture_output=True, text=True, env=env,
-                              timeout=600, check=True)  # fmt: skip
-        return proc.stdout.split()[0], proc.stderr
-
-    de1, err1 = fly("1.0")
-    assert re.search(r"compiling the closed loop around the plug-in step \S*Hold\.step ", err1)
-    de2, err2 = fly("1.0")
-    assert "compiling" not in err2 and de2 == de1  # loaded from the disk cache, bit for bit
-    de3, err3 = fly("0.5")
-    assert "compiling the closed loop around the plug-in step" in err3
-    assert float(de3) == pytest.approx(0.5 * float(de1), rel=1e-12)  # the edited step, not the cached loop
-    assert len(list((tmp_path / "cache" / "plugins").glob("hfvlab_loop_*.py"))) == 2
-
-
-_FLY_ALL = """
+_FLY = """
 import sys
 from hfvlab.sim.simulate import simulate
 for spec in sys.argv[1:]:
@@ -324,8 +290,10 @@ for spec in sys.argv[1:]:
 """
 
 
-def test_a_plugin_loop_compiled_here_and_another_loaded_from_the_cache_fly_apart(tmp_path):
-    """A process that compiles one plug-in's loop and then loads another's from the disk cache (compiled by a process
+def test_a_plugin_loop_is_compiled_once_per_plugin_source_and_loops_compiled_and_loaded_in_one_process_fly_apart(tmp_path):
+    """The loop around a compiled plug-in step is cached on disk (hfvlab.sim.plugin_cache): a second process loads
+    it without compiling and flies the same bits; an edited plug-in file is a new loop, never the stale one. A
+    process that compiles one plug-in's loop and then loads another's from the disk cache (compiled by a process
     with the same compile history, so the same internal counters) flies each exactly as a process of its own does:
     the loops' right-hand sides are named after their steps, so neither links to the other's (before, such a
     process flew the cached loop with the other's right-hand side, then corrupted its heap)."""
@@ -334,17 +302,28 @@ def test_a_plugin_loop_compiled_here_and_another_loaded_from_the_cache_fly_apart
     import sys
 
     env = {**os.environ, "HFVLAB_CACHE_DIR": str(tmp_path / "cache")}
-    specs = []
-    for name, scale in (("plug_a", "1.0"), ("plug_b", "0.5")):
-        (tmp_path / f"{name}.py").write_text(_PLUG.replace("SCALE", scale))
-        specs.append(f"{tmp_path / name}.py:Hold")
+    announced = re.compile(r"compiling the closed loop around the plug-in step \S*Hold\.step ")
+    a, b = (tmp_path / "plug_a.py", tmp_path / "plug_b.py")
+    a.write_text(_PLUG.replace("SCALE", "1.0"))
+    b.write_text(_PLUG.replace("SCALE", "0.5"))
+    spec_a, spec_b = f"{a}:Hold", f"{b}:Hold"
 
-    def fly(*which: str) -> list[str]:
-        proc = subprocess.run([sys.executable, "-c", _FLY_ALL, *which], capture_output=True, text=True, env=env,
+    def fly(*specs: str) -> tuple[list[str], int]:
+        """The last (de, Phi) of each flight, and how many loops the process compiled."""
+        proc = subprocess.run([sys.executable, "-c", _FLY, *specs], capture_output=True, text=True, env=env,
                               timeout=600, check=True)  # fmt: skip
-        return proc.stdout.split("\n")[: len(which)]
+        return proc.stdout.split("\n")[: len(specs)], len(announced.findall(proc.stderr))
 
-    b_alone = fly(specs[1])[0]  # b's loop compiled and cached by a process of its own
-    both = fly(*specs)  # a's compiled here (the same counters as b's were), then b's loaded from the cache
-    a_alone = fly(specs[0])[0]  # a's loaded from the cache
-    assert both == [a_alone, b_alone]
+    b_alone, compiled = fly(spec_b)  # b's loop compiled and cached by a process of its own
+    assert compiled == 1
+    assert fly(spec_b) == (b_alone, 0)  # loaded from the disk cache, bit for bit
+    both, compiled = fly(spec_a, spec_b)  # a's compiled here (the same counters as b's were), then b's loaded
+    assert compiled == 1
+    a_alone, compiled = fly(spec_a)  # a's loaded from the cache
+    assert compiled == 0 and both == [a_alone[0], b_alone[0]]
+    de_a, de_b = (float(line.split()[0]) for line in (a_alone[0], b_alone[0]))
+    assert de_b == pytest.approx(0.5 * de_a, rel=1e-12)
+    b.write_text(_PLUG.replace("SCALE", "1.0"))  # b edited: a new loop, never the stale one
+    edited, compiled = fly(spec_b)
+    assert compiled == 1 and edited == a_alone  # the edited step (now a's), not b's cached loop
+    assert len(list((tmp_path / "cache" / "plugins").glob("hfvlab_loop_*.py"))) == 3
