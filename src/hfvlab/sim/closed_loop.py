@@ -6,7 +6,7 @@ actuator chain (input delay, reverse faults, saturation (D10, D11), actuator dyn
 (1)-(12); the sensors, delays and actuator dynamics (:mod:`hfvlab.sim.hardware`) are off in the paper's
 scenarios. :func:`plugin_rhs` makes the same
 composition around a plug-in's ``step``. Both are plain Python that Numba compiles: the simulator runs
-them compiled (:func:`run_family`, :func:`plugin_runner`) and, for checking and reading, interpreted
+them compiled (:func:`run_family`, :func:`plugin_runner`: one entry per method) and, for checking and reading, interpreted
 (:class:`ReadableClosedLoop`, ``simulate(..., compiled=False)``) - the same source either way.
 
 The arrays they read are built by :mod:`hfvlab.sim.setup` into named bundles read by name
@@ -42,7 +42,7 @@ from ..control.family import (
 from ..plant.dynamics import rhs_into
 from ..reference import reference_rhs
 from .hardware import actuators, history_clear, history_push, measure, pre_command
-from .integrate import integrate, no_jumps
+from .integrate import DRIVERS, integrate, no_jumps
 from .layout import FAMILY_SIGNALS, KL, LS, SIGNAL_NAMES, SIGNALS_SIZE
 
 __all__ = ["family_rhs", "family_jumps", "family_history", "history", "plugin_rhs", "run_family", "plugin_runner",
@@ -216,12 +216,16 @@ def plugin_rhs(step: Any) -> Any:
     return register_jitable(rhs)
 
 
-def plugin_runner(step: Any) -> Any:
-    """The loop compiled around a compiled plug-in ``step`` (not cached on disk: it belongs to the user's module)."""
+def plugin_runner(step: Any) -> dict[str, Any]:
+    """The loops compiled around a compiled plug-in ``step``, by method, each compiled the first time it is flown
+    (not cached on disk: it belongs to the user's module)."""
     rhs = plugin_rhs(step)
+    return {name: _plugin_entry(driver, rhs) for name, driver in DRIVERS.items()}
 
+
+def _plugin_entry(driver: Any, rhs: Any) -> Any:
     def run(flight, rec, ws):
-        return integrate(rhs, no_jumps, history, flight, rec, ws)
+        return driver(rhs, no_jumps, history, flight, rec, ws)
 
     return njit(error_model="numpy", nogil=True)(run)
 

@@ -52,7 +52,8 @@ from .bundles import Workspace
 from .layout import LS
 from .result import STATUS
 
-__all__ = ["METHODS", "OPTIONS", "EVENTS", "integrate", "no_jumps", "workspace", "record_capacity"]
+__all__ = ["METHODS", "DRIVERS", "OPTIONS", "EVENTS", "integrate", "rk4", "dopri5", "bs3", "rosw", "no_jumps", "workspace",
+           "record_capacity"]
 
 METHODS = {"rk4": 0, "dopri5": 1, "bs3": 2, "rosw": 3}
 _RK4, _DOPRI5, _BS3, _ROSW = METHODS["rk4"], METHODS["dopri5"], METHODS["bs3"], METHODS["rosw"]
@@ -497,6 +498,31 @@ def _try_rosw(rhs, flight, t, h, t_new, ws):  # fmt: skip
 
 
 @register_jitable
+def _step_dopri5(rhs, flight, t, h, t_new, ws):  # fmt: skip
+    """:func:`_try_dopri5` and its 6 new evaluations (the shape :func:`_adaptive_with` calls)."""
+    err, stage_box = _try_dopri5(rhs, flight, t, h, t_new, ws)
+    return err, stage_box, 6
+
+
+@register_jitable
+def _step_bs3(rhs, flight, t, h, t_new, ws):  # fmt: skip
+    """:func:`_try_bs3` and its 3 new evaluations."""
+    err, stage_box = _try_bs3(rhs, flight, t, h, t_new, ws)
+    return err, stage_box, 3
+
+
+@register_jitable
+def _step_any(rhs, flight, t, h, t_new, ws):  # fmt: skip
+    """The step of the pair ``opts.method`` names (one driver for the three pairs: :func:`integrate`)."""
+    method = int(flight.opts[_O.method])
+    if method == _DOPRI5:
+        return _step_dopri5(rhs, flight, t, h, t_new, ws)
+    if method == _BS3:
+        return _step_bs3(rhs, flight, t, h, t_new, ws)
+    return _try_rosw(rhs, flight, t, h, t_new, ws)
+
+
+@register_jitable
 def _dense_coefficients(method: int, h: float, x: np.ndarray, xn: np.ndarray, K: np.ndarray, R: np.ndarray) -> None:
     """The interpolant of the last step in the form of :func:`_dense`: cubic Hermite (every method), plus
     DOPRI5's 4th-order correction (Hairer's CONTD5)."""
@@ -549,7 +575,7 @@ def integrate(rhs, jumps, history, flight, rec, ws) -> int:
     """
     if int(flight.opts[_O.method]) == _RK4:
         return _rk4(rhs, jumps, history, flight, rec, ws)
-    return _adaptive(rhs, jumps, history, flight, rec, ws)
+    return _adaptive_any(rhs, jumps, history, flight, rec, ws)
 
 
 @register_jitable
@@ -662,188 +688,205 @@ def _rk4(rhs, jumps, history, flight, rec, ws):
     return _finish(ev, status, (fail_t, fail_j), (viol_t, viol_j), (nrec, steps, 0, nfev, 0), 0.0)
 
 
-@register_jitable
-def _adaptive(rhs, jumps, history, flight, rec, ws):
-    """An embedded pair (DOPRI5, BS3 or ROSW) with error control per state, PI step control, breakpoints, dense
-    output and events."""
-    model, x0, opts = flight.model, flight.x0, flight.opts
-    xmax, box, env = flight.xmax, flight.box, flight.env
-    rec_t, acc, ev = rec.t, rec.acc, rec.ev
-    x, xn, xs, K, R, sig, sig_n, sig_s, due = ws.x, ws.xn, ws.xs, ws.K, ws.R, ws.sig, ws.sig_n, ws.sig_s, ws.jac_due
-    nx = x0.shape[0]
-    t0 = opts[_O.t0]
-    t_end = opts[_O.t_end]
-    h_max = opts[_O.h_max]
-    h_min = opts[_O.h_min]
-    event_tol = opts[_O.event_tol]
-    safe = opts[_O.safety]
-    beta = opts[_O.pi_beta]
-    max_steps = int(opts[_O.max_steps])
-    record_dt = opts[_O.record_dt]
-    stop = opts[_O.stop_on_violation] != 0.0
-    method = int(opts[_O.method])
-    order = 4 if method == _DOPRI5 else 2  # of the error estimate
-    last = 3 if method == _BS3 else 6  # the stage that is the next step's first (FSAL)
-    jac_every = int(opts[_O.jac_every])
-    jac_age = 0
-    due[0] = True  # the implicit method's Jacobian columns are due
-    max_rate = opts[_O.max_step_rate]
-    stiff_window = opts[_O.stiff_window]
-    expo1 = 1.0 / (order + 1) - 0.75 * beta
-    facc1 = 5.0  # 1/fac1: the step shrinks at most 5x ...
-    facc2 = 0.1  # 1/fac2: ... and grows at most 10x
-    t_eps = 1e-12 * max(1.0, abs(t_end))
+def _adaptive_with(try_step: Any) -> Any:
+    """The accuracy-controlled driver around the step ``try_step`` (:func:`_step_dopri5`, :func:`_step_bs3`,
+    :func:`_try_rosw`, or :func:`_step_any` for all three), which returns the error estimate, the first state outside
+    the box in a stage and the evaluations made: a driver per pair for the loops that are compiled per method
+    (:data:`DRIVERS`)."""
 
-    for j in range(nx):
-        x[j] = x0[j]
-    t = t0
-    history(t, x, sig, model, True)  # forget an earlier run's history before the first evaluation
-    rhs(t, x, model, K[0], sig)
-    history(t, x, sig, model, False)
-    nfev = 1
-    nout = 0
-    accumulate(acc, True, t, sig[LS.e_V], sig[LS.e_h], sig[LS.Phi], sig[LS.de], x, box)
-    _record(rec, 0, t, x, sig)
-    nrec = 1
-    j_rec = 1  # the next record is at t0 + j_rec record_dt
-    status = _OK
-    fail_t = math.nan
-    fail_j = -1
-    viol_t = math.nan
-    viol_j = -1
-    steps = 0
-    rejected = 0
-    largest = 0.0  # the largest error estimate of an accepted step
-    h = min(opts[_O.dt], h_max)
-    facold = 1e-4
-    last_rejected = False
-    located = False  # the failure's state was recorded from the dense output
-    recent = 0.0  # steps over the last ~stiff_window seconds of flight (exponentially weighted)
-    while t_end - t > t_eps:
-        if steps + rejected >= max_steps or recent > max_rate * stiff_window:
-            status, fail_t, fail_j = _STEP, t, -1  # too stiff for an explicit method, or out of budget
-            break
-        # the step ends on the horizon or on a breakpoint when it would cross one
-        t_stop = t_end
-        for b in range(2):
-            tb = opts[_O.breaks + b]
-            if t + t_eps < tb < t_stop:
-                t_stop = tb
-        hit = t + h >= t_stop - t_eps
-        if hit:
-            h = t_stop - t
-        t_new = t_stop if hit else t + h
-        if method == _DOPRI5:
-            err, stage_box = _try_dopri5(rhs, flight, t, h, t_new, ws)
-            nfev += 6
-        elif method == _BS3:
-            err, stage_box = _try_bs3(rhs, flight, t, h, t_new, ws)
-            nfev += 3
-        else:
-            err, stage_box, nf = _try_rosw(rhs, flight, t, h, t_new, ws)
-            nfev += nf
-        if not (err <= 1.0):  # rejected (NaN: a stage left the domain of the right-hand side, or overflowed)
-            if stop and stage_box >= 0 and not math.isfinite(err) and h <= event_tol:
-                # the laws are undefined outside the box (a barrier controller): the crossing is bracketed
-                status, fail_t, fail_j = _CONSTRAINT, t + h, stage_box
-                break
-            if h <= h_min:
-                # the step cannot be made small enough: a state reaching its bound under a barrier controller
-                # (whose closed loop is singular there), a non-finite value, or a step-size failure
-                c = _nearest_bound(x, box, 1e-3) if stop else -1
-                st, ch = _check(xn, xmax, box, env)
-                if c >= 0:
-                    status, fail_t, fail_j = _CONSTRAINT, t + h, c
-                elif st == _NONFINITE and not math.isfinite(err):
-                    status, fail_t, fail_j = _NONFINITE, t + h, ch
-                else:
-                    status, fail_t, fail_j = _STEP, t, -1
-                break
-            if math.isfinite(err):
-                h = h / min(facc1, err**expo1 / safe)
-            else:
-                h *= 0.25
-            rejected += 1
-            last_rejected = True
-            due[0] = True  # a rejected step refreshes the implicit method's Jacobian columns
-            continue
-        fac11 = err**expo1
-        largest = max(largest, err)
-        # ---- accepted: dense output over [t, t_new]
-        _dense_coefficients(method, h, x, xn, K, R)
-        steps += 1
-        recent = recent * math.exp(-h / stiff_window) + 1.0
-        # ---- events inside the step: the earliest crossing of a limit, located on the dense output
-        s_end = 1.0
-        end_status = _OK
-        rel = event_tol / h
-        st, ch = _check(xn, xmax, box, env)
-        if st == _NONFINITE:  # (a finite error estimate rules this out; kept as a guard)
-            status, fail_t, fail_j = _NONFINITE, t_new, ch
-            break
-        if st != _OK:
-            s1, st1, j1 = _earliest(R, xn, flight, True, rel)
-            if st1 == _CONSTRAINT and not stop:
-                if viol_j < 0:
-                    viol_t, viol_j = t + s1 * h, j1
-                s1, st1, j1 = _earliest(R, xn, flight, False, rel)  # only these end the run now
-            if st1 != _OK:
-                s_end, end_status, fail_j = s1, st1, j1
-        t_fail = t + s_end * h if end_status != _OK else t_new
-        # ---- records on the grid inside (t, t_fail]
-        while True:
-            tr = t0 + j_rec * record_dt
-            if tr > t_fail + t_eps or nrec >= rec_t.shape[0] - 2:
-                break
-            if abs(tr - t_new) <= t_eps and end_status == _OK:
-                _record(rec, nrec, t_new, xn, sig_n)
-            else:
-                _dense(R, (tr - t) / h, xs)
-                rhs(tr, xs, model, K[5], sig_s)
-                nout += 1
-                _record(rec, nrec, tr, xs, sig_s)
-            nrec += 1
-            j_rec += 1
-        if end_status != _OK:
-            # the state at the failure, on the dense output, is the last record
-            _dense(R, s_end, xs)
-            rhs(t_fail, xs, model, K[5], sig_s)
-            nout += 1
-            accumulate(acc, False, t_fail, sig_s[LS.e_V], sig_s[LS.e_h], sig_s[LS.Phi], sig_s[LS.de], xs, box)
-            if nrec == 0 or rec_t[nrec - 1] < t_fail - t_eps:
-                _record(rec, nrec, t_fail, xs, sig_s)
-                nrec += 1
-            status, fail_t = end_status, t_fail
-            located = True
-            break
-        accumulate(acc, False, t_new, sig_n[LS.e_V], sig_n[LS.e_h], sig_n[LS.Phi], sig_n[LS.de], xn, box)
-        # ---- advance (first same as last: K[6] is the next step's K[0])
-        t = t_new
+    def adaptive(rhs, jumps, history, flight, rec, ws):  # fmt: skip
+        """An embedded pair (``try_step``: DOPRI5, BS3 or ROSW; ``opts.method`` says which, for its order and its dense
+        output) with error control per state, PI step control, breakpoints, dense output and events."""
+        model, x0, opts = flight.model, flight.x0, flight.opts
+        xmax, box, env = flight.xmax, flight.box, flight.env
+        rec_t, acc, ev = rec.t, rec.acc, rec.ev
+        x, xn, xs, K, R, sig, sig_n, sig_s, due = ws.x, ws.xn, ws.xs, ws.K, ws.R, ws.sig, ws.sig_n, ws.sig_s, ws.jac_due
+        nx = x0.shape[0]
+        t0 = opts[_O.t0]
+        t_end = opts[_O.t_end]
+        h_max = opts[_O.h_max]
+        h_min = opts[_O.h_min]
+        event_tol = opts[_O.event_tol]
+        safe = opts[_O.safety]
+        beta = opts[_O.pi_beta]
+        max_steps = int(opts[_O.max_steps])
+        record_dt = opts[_O.record_dt]
+        stop = opts[_O.stop_on_violation] != 0.0
+        method = int(opts[_O.method])
+        order = 4 if method == _DOPRI5 else 2  # of the error estimate
+        last = 3 if method == _BS3 else 6  # the stage that is the next step's first (FSAL)
+        jac_every = int(opts[_O.jac_every])
+        jac_age = 0
+        due[0] = True  # the implicit method's Jacobian columns are due
+        max_rate = opts[_O.max_step_rate]
+        stiff_window = opts[_O.stiff_window]
+        expo1 = 1.0 / (order + 1) - 0.75 * beta
+        facc1 = 5.0  # 1/fac1: the step shrinks at most 5x ...
+        facc2 = 0.1  # 1/fac2: ... and grows at most 10x
+        t_eps = 1e-12 * max(1.0, abs(t_end))
+
         for j in range(nx):
-            x[j] = xn[j]
-            K[0, j] = K[last, j]
-        for j in range(sig.shape[0]):
-            sig[j] = sig_n[j]
-        jac_age += 1
-        if jac_age >= jac_every:
-            due[0] = True
-            jac_age = 0
-        if jumps(t, x, model):  # a discrete event of the controller: the derivative there is new
-            rhs(t, x, model, K[0], sig)
-            nfev += 1
-            due[0] = True
+            x[j] = x0[j]
+        t = t0
+        history(t, x, sig, model, True)  # forget an earlier run's history before the first evaluation
+        rhs(t, x, model, K[0], sig)
         history(t, x, sig, model, False)
-        # ---- the next step: PI control (Hairer's DOPRI5, Lund stabilisation)
-        fac = fac11 / facold**beta
-        fac = max(facc2, min(facc1, fac / safe))
-        h_new = h / fac
-        if last_rejected:
-            h_new = min(h_new, h)
-        facold = max(err, 1e-4)
+        nfev = 1
+        nout = 0
+        accumulate(acc, True, t, sig[LS.e_V], sig[LS.e_h], sig[LS.Phi], sig[LS.de], x, box)
+        _record(rec, 0, t, x, sig)
+        nrec = 1
+        j_rec = 1  # the next record is at t0 + j_rec record_dt
+        status = _OK
+        fail_t = math.nan
+        fail_j = -1
+        viol_t = math.nan
+        viol_j = -1
+        steps = 0
+        rejected = 0
+        largest = 0.0  # the largest error estimate of an accepted step
+        h = min(opts[_O.dt], h_max)
+        facold = 1e-4
         last_rejected = False
-        h = min(h_new, h_max)
-    if not located and (nrec == 0 or rec_t[nrec - 1] < t - t_eps):
-        # the end of the horizon, or the last good state before a failure that was not located on the dense output
-        _record(rec, nrec, t, x, sig)
-        nrec += 1
-    return _finish(ev, status, (fail_t, fail_j), (viol_t, viol_j), (nrec, steps, rejected, nfev, nout), largest)
+        located = False  # the failure's state was recorded from the dense output
+        recent = 0.0  # steps over the last ~stiff_window seconds of flight (exponentially weighted)
+        while t_end - t > t_eps:
+            if steps + rejected >= max_steps or recent > max_rate * stiff_window:
+                status, fail_t, fail_j = _STEP, t, -1  # too stiff for an explicit method, or out of budget
+                break
+            # the step ends on the horizon or on a breakpoint when it would cross one
+            t_stop = t_end
+            for b in range(2):
+                tb = opts[_O.breaks + b]
+                if t + t_eps < tb < t_stop:
+                    t_stop = tb
+            hit = t + h >= t_stop - t_eps
+            if hit:
+                h = t_stop - t
+            t_new = t_stop if hit else t + h
+            err, stage_box, nf = try_step(rhs, flight, t, h, t_new, ws)
+            nfev += nf
+            if not (err <= 1.0):  # rejected (NaN: a stage left the domain of the right-hand side, or overflowed)
+                if stop and stage_box >= 0 and not math.isfinite(err) and h <= event_tol:
+                    # the laws are undefined outside the box (a barrier controller): the crossing is bracketed
+                    status, fail_t, fail_j = _CONSTRAINT, t + h, stage_box
+                    break
+                if h <= h_min:
+                    # the step cannot be made small enough: a state reaching its bound under a barrier controller
+                    # (whose closed loop is singular there), a non-finite value, or a step-size failure
+                    c = _nearest_bound(x, box, 1e-3) if stop else -1
+                    st, ch = _check(xn, xmax, box, env)
+                    if c >= 0:
+                        status, fail_t, fail_j = _CONSTRAINT, t + h, c
+                    elif st == _NONFINITE and not math.isfinite(err):
+                        status, fail_t, fail_j = _NONFINITE, t + h, ch
+                    else:
+                        status, fail_t, fail_j = _STEP, t, -1
+                    break
+                if math.isfinite(err):
+                    h = h / min(facc1, err**expo1 / safe)
+                else:
+                    h *= 0.25
+                rejected += 1
+                last_rejected = True
+                due[0] = True  # a rejected step refreshes the implicit method's Jacobian columns
+                continue
+            fac11 = err**expo1
+            largest = max(largest, err)
+            # ---- accepted: dense output over [t, t_new]
+            _dense_coefficients(method, h, x, xn, K, R)
+            steps += 1
+            recent = recent * math.exp(-h / stiff_window) + 1.0
+            # ---- events inside the step: the earliest crossing of a limit, located on the dense output
+            s_end = 1.0
+            end_status = _OK
+            rel = event_tol / h
+            st, ch = _check(xn, xmax, box, env)
+            if st == _NONFINITE:  # (a finite error estimate rules this out; kept as a guard)
+                status, fail_t, fail_j = _NONFINITE, t_new, ch
+                break
+            if st != _OK:
+                s1, st1, j1 = _earliest(R, xn, flight, True, rel)
+                if st1 == _CONSTRAINT and not stop:
+                    if viol_j < 0:
+                        viol_t, viol_j = t + s1 * h, j1
+                    s1, st1, j1 = _earliest(R, xn, flight, False, rel)  # only these end the run now
+                if st1 != _OK:
+                    s_end, end_status, fail_j = s1, st1, j1
+            t_fail = t + s_end * h if end_status != _OK else t_new
+            # ---- records on the grid inside (t, t_fail]
+            while True:
+                tr = t0 + j_rec * record_dt
+                if tr > t_fail + t_eps or nrec >= rec_t.shape[0] - 2:
+                    break
+                if abs(tr - t_new) <= t_eps and end_status == _OK:
+                    _record(rec, nrec, t_new, xn, sig_n)
+                else:
+                    _dense(R, (tr - t) / h, xs)
+                    rhs(tr, xs, model, K[5], sig_s)
+                    nout += 1
+                    _record(rec, nrec, tr, xs, sig_s)
+                nrec += 1
+                j_rec += 1
+            if end_status != _OK:
+                # the state at the failure, on the dense output, is the last record
+                _dense(R, s_end, xs)
+                rhs(t_fail, xs, model, K[5], sig_s)
+                nout += 1
+                accumulate(acc, False, t_fail, sig_s[LS.e_V], sig_s[LS.e_h], sig_s[LS.Phi], sig_s[LS.de], xs, box)
+                if nrec == 0 or rec_t[nrec - 1] < t_fail - t_eps:
+                    _record(rec, nrec, t_fail, xs, sig_s)
+                    nrec += 1
+                status, fail_t = end_status, t_fail
+                located = True
+                break
+            accumulate(acc, False, t_new, sig_n[LS.e_V], sig_n[LS.e_h], sig_n[LS.Phi], sig_n[LS.de], xn, box)
+            # ---- advance (first same as last: K[6] is the next step's K[0])
+            t = t_new
+            for j in range(nx):
+                x[j] = xn[j]
+                K[0, j] = K[last, j]
+            for j in range(sig.shape[0]):
+                sig[j] = sig_n[j]
+            jac_age += 1
+            if jac_age >= jac_every:
+                due[0] = True
+                jac_age = 0
+            if jumps(t, x, model):  # a discrete event of the controller: the derivative there is new
+                rhs(t, x, model, K[0], sig)
+                nfev += 1
+                due[0] = True
+            history(t, x, sig, model, False)
+            # ---- the next step: PI control (Hairer's DOPRI5, Lund stabilisation)
+            fac = fac11 / facold**beta
+            fac = max(facc2, min(facc1, fac / safe))
+            h_new = h / fac
+            if last_rejected:
+                h_new = min(h_new, h)
+            facold = max(err, 1e-4)
+            last_rejected = False
+            h = min(h_new, h_max)
+        if not located and (nrec == 0 or rec_t[nrec - 1] < t - t_eps):
+            # the end of the horizon, or the last good state before a failure that was not located on the dense output
+            _record(rec, nrec, t, x, sig)
+            nrec += 1
+        return _finish(ev, status, (fail_t, fail_j), (viol_t, viol_j), (nrec, steps, rejected, nfev, nout), largest)
+
+    adaptive.__name__ = adaptive.__qualname__ = f"adaptive_{try_step.__name__.split('_')[-1]}"
+    return register_jitable(adaptive)
+
+
+_adaptive_any = _adaptive_with(_step_any)
+rk4 = _rk4
+"""Fixed-step RK4 (:func:`integrate` with ``method`` rk4), a loop of its own."""
+dopri5 = _adaptive_with(_step_dopri5)
+"""The DOPRI5 driver (:func:`integrate` with ``method`` dopri5, which ``auto`` is)."""
+bs3 = _adaptive_with(_step_bs3)
+"""The BS3 driver."""
+rosw = _adaptive_with(_try_rosw)
+"""The ROS34PW2 driver."""
+DRIVERS = {"rk4": rk4, "dopri5": dopri5, "bs3": bs3, "rosw": rosw}
+"""One loop per method, by name (:data:`METHODS`): a plug-in's compiled loop has one entry per method, compiled the
+first time it is flown (the adaptive driver is most of a plug-in loop's compilation, and a plug-in flown at the
+paper's fixed step does not need it). The family's loop is one entry, :func:`integrate` (it flies every method in the
+reproduction; one entry per method would optimise the whole law once per entry)."""

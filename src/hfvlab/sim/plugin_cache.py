@@ -2,10 +2,11 @@
 
 Numba caches a compiled function on disk by its file, name and bytecode. The loop made around a user's step by
 :func:`hfvlab.sim.closed_loop.plugin_runner` is a closure, whose cache key changes in every process (its closure
-is pickled with the step object), so each new process compiled it again (about half a minute). Here the loop
+is pickled with the step object), so each new process compiled it again. Here the loop
 around a plug-in's step is written as a small module of its own, named by a hash of the step's source file and
 name, of the sources the loop is compiled from and of the Numba version, and compiled with ``cache=True``: a
-later process imports the same module and loads the machine code. An edited plug-in file gets a new module (a
+later process imports the same module and loads the machine code. The module holds one loop per integration method,
+each compiled the first time it is flown (a plug-in flown with ``auto`` compiles DOPRI5's alone). An edited plug-in file gets a new module (a
 stale loop is never loaded); a step defined where its source cannot be read is compiled in memory, as before.
 
 The modules live in ``$HFVLAB_CACHE_DIR/plugins`` (default ``~/.cache/hfvlab/plugins``); deleting the folder is
@@ -22,7 +23,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["cache_dir", "plugin_loop", "STEPS"]
+__all__ = ["cache_dir", "plugin_loop", "is_compiled", "STEPS"]
 
 STEPS: dict[str, Any] = {}
 """The step functions of the loops being imported, by key (the generated modules read their step from here)."""
@@ -32,15 +33,33 @@ _TEMPLATE = '''"""The compiled loop around the plug-in step {qualname} of {path}
 from numba import njit
 
 from hfvlab.sim.closed_loop import history, plugin_rhs
-from hfvlab.sim.integrate import integrate, no_jumps
+from hfvlab.sim.integrate import bs3, dopri5, no_jumps, rk4, rosw
 from hfvlab.sim.plugin_cache import STEPS
 
 rhs = plugin_rhs(STEPS[{key!r}])
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run(flight, rec, ws):
-    return integrate(rhs, no_jumps, history, flight, rec, ws)
+def run_rk4(flight, rec, ws):
+    return rk4(rhs, no_jumps, history, flight, rec, ws)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_dopri5(flight, rec, ws):
+    return dopri5(rhs, no_jumps, history, flight, rec, ws)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_bs3(flight, rec, ws):
+    return bs3(rhs, no_jumps, history, flight, rec, ws)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_rosw(flight, rec, ws):
+    return rosw(rhs, no_jumps, history, flight, rec, ws)
+
+
+RUN = {{"rk4": run_rk4, "dopri5": run_dopri5, "bs3": run_bs3, "rosw": run_rosw}}
 '''
 
 
@@ -71,7 +90,7 @@ def _key(step: Any) -> tuple[str, Path] | None:
     return h.hexdigest()[:20], path
 
 
-def plugin_loop(step: Any) -> tuple[Any, bool]:
+def plugin_loop(step: Any) -> tuple[dict[str, Any] | None, str]:
     """The compiled loop around ``step``, from its module in :func:`cache_dir` (written the first time).
 
     Parameters
@@ -81,15 +100,15 @@ def plugin_loop(step: Any) -> tuple[Any, bool]:
 
     Returns
     -------
-    run : numba dispatcher, or None
-        The loop, compiled with ``cache=True``; None when the step's source cannot be read or the cache folder
-        cannot be written (the caller compiles in memory).
-    cached : bool
-        Whether its machine code is on disk already (no compilation is due).
+    runs : dict of str to numba dispatcher, or None
+        The loop by method, each compiled with ``cache=True`` the first time it is flown; None when the step's source
+        cannot be read or the cache folder cannot be written (the caller compiles in memory).
+    module : str
+        The name of the loop's module (for :func:`is_compiled`).
     """
     found = _key(step)
     if found is None:
-        return None, False
+        return None, ""
     key, path = found
     name = f"hfvlab_loop_{key}"
     module = sys.modules.get(name)
@@ -103,17 +122,21 @@ def plugin_loop(step: Any) -> tuple[Any, bool]:
                 tmp.write_text(_TEMPLATE.format(qualname=step.py_func.__qualname__, path=path, key=key))
                 os.replace(tmp, file)
         except OSError:
-            return None, False
+            return None, ""
         STEPS[key] = step
         spec = importlib.util.spec_from_file_location(name, file)
         if spec is None or spec.loader is None:  # pragma: no cover - a file just written
-            return None, False
+            return None, ""
         module = importlib.util.module_from_spec(spec)
         sys.modules[name] = module
         spec.loader.exec_module(module)
-    run = module.run
+    return module.RUN, name
+
+
+def is_compiled(run: Any, module: str) -> bool:
+    """Whether the machine code of the loop ``run`` (an entry of :func:`plugin_loop`'s module ``module``) is on
+    disk already (no compilation is due)."""
     try:
-        cached = any(Path(run._cache._cache_path).glob(f"{name}.run-*.nbi"))
+        return any(Path(run._cache._cache_path).glob(f"{module}.{run.__name__}-*.nbi"))
     except Exception:  # noqa: BLE001 - Numba internals moved: say it compiles
-        cached = False
-    return run, cached
+        return False

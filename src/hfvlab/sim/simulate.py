@@ -117,7 +117,7 @@ def _family_ready(model: Any, x0: np.ndarray, xmax: np.ndarray, box: np.ndarray,
     if not cache.is_cached(run_family):
         print("hfvlab: compiling the closed loop (once per installation and source change; about a minute on a "
               "2-core machine)", file=sys.stderr, flush=True)  # fmt: skip
-    _warm_up(run_family, model, x0, xmax, box, env)
+    _warm_up(run_family, "rk4", model, x0, xmax, box, env)
     _fresh = True
 
 
@@ -131,11 +131,11 @@ def ensure_compiled() -> None:
     _family_ready(cl.model, cl.x0, cl.xmax, cl.BOX, cl.ENV)
 
 
-def _warm_up(entry: Any, model: Any, x0: np.ndarray, xmax: np.ndarray, box: np.ndarray,
+def _warm_up(entry: Any, method: str, model: Any, x0: np.ndarray, xmax: np.ndarray, box: np.ndarray,
              env: np.ndarray) -> None:  # fmt: skip
-    """Compile (or load) a compiled loop with a two-step flight into scratch buffers."""
+    """Compile (or load) the compiled loop ``entry`` of ``method`` with a two-step flight into scratch buffers."""
     nx = x0.size
-    opts = OPTIONS.pack({"method": METHODS["rk4"], "t0": 0.0, "t_end": 2e-3, "dt": 1e-3, "record_every": 1,
+    opts = OPTIONS.pack({"method": METHODS[method], "t0": 0.0, "t_end": 2e-3, "dt": 1e-3, "record_every": 1,
                          "record_dt": 1e-3, "rtol": 0.0, "h_max": 1e-3, "h_min": 1e-12, "event_tol": 1e-5,
                          "safety": 0.9, "pi_beta": 0.04, "max_steps": 100, "max_step_rate": 1e9,
                          "stiff_window": 1.0, "stop_on_violation": 1.0, "jac_every": 1.0, "jac_delta": 1e-10,
@@ -260,9 +260,9 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
             with np.errstate(all="ignore"):  # IEEE results, as in the compiled loop
                 integrate(cl.rhs, cl.jumps, cl.history, flight, rec, ws)
         elif cl.is_plugin:
-            runner = _plugin_runner(cl.config.step)  # type: ignore[union-attr]
+            runner = _plugin_runner(cl.config.step, method["method"])  # type: ignore[union-attr]
             if not runner.signatures:  # compile before timing
-                _warm_up(runner, cl.model, cl.x0, cl.xmax, cl.BOX, cl.ENV)
+                _warm_up(runner, method["method"], cl.model, cl.x0, cl.xmax, cl.BOX, cl.ENV)
             wall = time.perf_counter()
             runner(flight, rec, ws)
         else:
@@ -281,27 +281,32 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
     return result_from_run(cl, rec.t, rec.x, rec.sig, rec.acc, rec.ev, method, wall, compiled_step)
 
 
-PLUGIN_COMPILE_S = 35
-"""What compiling the loop around a plug-in's step takes on a 2-core machine [s] (quoted when it happens)."""
+PLUGIN_COMPILE_S = {"rk4": 5, "dopri5": 20, "bs3": 20, "rosw": 20}
+"""What compiling the loop around a plug-in's step takes on a 2-core machine [s], by method (quoted when it happens;
+measured 3-4 s for RK4 and 14-15 s for DOPRI5, a first plug-in in a process some 7 s more)."""
 
 
-def _plugin_runner(step: Any) -> Any:
-    """The compiled loop around a plug-in's step: loaded from its module's disk cache, or compiled (announced) once
-    per plug-in source (:mod:`hfvlab.sim.plugin_cache`); in memory, once per process, where its source is not a
-    readable file."""
-    runner = _plugin_runners.get(step)
-    if runner is None:
+def _plugin_runner(step: Any, method: str) -> Any:
+    """The compiled loop around a plug-in's step for ``method``: loaded from its module's disk cache, or compiled
+    (announced) once per plug-in source and method (:mod:`hfvlab.sim.plugin_cache`); in memory, once per process,
+    where its source is not a readable file."""
+    found = _plugin_runners.get(step)
+    if found is None:
         from .plugin_cache import plugin_loop
 
-        runner, cached = plugin_loop(step)
-        if runner is None:
-            runner = plugin_runner(step)
-        if not cached:
+        runs, module = plugin_loop(step)
+        found = _plugin_runners[step] = (runs, module) if runs is not None else (plugin_runner(step), "")
+    runs, module = found
+    runner = runs[method]
+    if not runner.signatures:
+        from .plugin_cache import is_compiled
+
+        if not (module and is_compiled(runner, module)):
             f = getattr(step, "py_func", step)
             name = f"{getattr(f, '__module__', '')}.{getattr(f, '__qualname__', 'step')}".lstrip(".")
-            print(f"hfvlab: compiling the closed loop around the plug-in step {name} (once per plug-in source; "
-                  f"about {PLUGIN_COMPILE_S} s on a 2-core machine)", file=sys.stderr, flush=True)  # fmt: skip
-        _plugin_runners[step] = runner
+            print(f"hfvlab: compiling the closed loop around the plug-in step {name} for {method} (once per plug-in "
+                  f"source and method; about {PLUGIN_COMPILE_S[method]} s on a 2-core machine)", file=sys.stderr,
+                  flush=True)  # fmt: skip
     return runner
 
 
