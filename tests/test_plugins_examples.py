@@ -296,7 +296,8 @@ def test_a_plugin_loop_is_compiled_once_per_plugin_source_and_loops_compiled_and
     process that compiles one plug-in's loop and then loads another's from the disk cache (compiled by a process
     with the same compile history, so the same internal counters) flies each exactly as a process of its own does:
     the loops' right-hand sides are named after their steps, so neither links to the other's (before, such a
-    process flew the cached loop with the other's right-hand side, then corrupted its heap)."""
+    process flew the cached loop with the other's right-hand side, then corrupted its heap). Only the loop of the
+    method flown is compiled."""
     import os
     import subprocess
     import sys
@@ -316,6 +317,8 @@ def test_a_plugin_loop_is_compiled_once_per_plugin_source_and_loops_compiled_and
 
     b_alone, compiled = fly(spec_b)  # b's loop compiled and cached by a process of its own
     assert compiled == 1
+    entries = {p.name.split(".")[1].split("-")[0] for p in (tmp_path / "cache" / "plugins").rglob("*.nbi")}
+    assert entries == {"run_rk4"}  # the method flown (the scenario's RK4) alone, not the adaptive driver
     assert fly(spec_b) == (b_alone, 0)  # loaded from the disk cache, bit for bit
     both, compiled = fly(spec_a, spec_b)  # a's compiled here (the same counters as b's were), then b's loaded
     assert compiled == 1
