@@ -317,7 +317,10 @@ def test_a_plugin_loop_is_compiled_once_per_plugin_source_and_loops_compiled_and
 
     b_alone, compiled = fly(spec_b)  # b's loop compiled and cached by a process of its own
     assert compiled == 1
-    entries = {p.name.split(".")[1].split("-")[0] for p in (tmp_path / "cache" / "plugins").rglob("*.nbi")}
+    plugins = tmp_path / "cache" / "plugins"
+    modules = {p.stem for p in plugins.glob("hfvlab_loop_*.py")}  # Numba's cache: beside them or in NUMBA_CACHE_DIR
+    roots = [plugins] + ([Path(os.environ["NUMBA_CACHE_DIR"])] if os.environ.get("NUMBA_CACHE_DIR") else [])
+    entries = {f.name.split(".")[1].split("-")[0] for r in roots for f in r.rglob("*.nbi") if f.name.split(".")[0] in modules}
     assert entries == {"run_rk4"}  # the method flown (the scenario's RK4) alone, not the adaptive driver
     assert fly(spec_b) == (b_alone, 0)  # loaded from the disk cache, bit for bit
     both, compiled = fly(spec_a, spec_b)  # a's compiled here (the same counters as b's were), then b's loaded

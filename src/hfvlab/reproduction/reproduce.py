@@ -222,12 +222,14 @@ def _fly_and_save(spec: RunSpec, cache: Path) -> str:
 
 
 def _warm_plugins(controllers: list[Any]) -> None:
-    """Compile (or load) the loops around plug-ins' steps: a 2 ms flight of ``paper-repro-v1`` each (a worker's
-    task; the loops go to the disk cache, where the other worker loads them)."""
+    """Compile (or load) the loops around plug-ins' steps for the methods the campaigns fly (``auto``, and RK4,
+    which decides a flight the robustness study's accuracy-controlled step gives up): a 2 ms flight of
+    ``paper-repro-v1`` each (a worker's task; the loops go to the disk cache, where the other worker loads them)."""
     from ..sim.simulate import simulate
 
     for c in controllers:
-        simulate(scenario("paper-repro-v1"), c, horizon=2e-3)
+        for method in ("auto", "rk4"):
+            simulate(scenario("paper-repro-v1"), c, horizon=2e-3, method=method)
 
 
 def _plugins(plans: dict[str, Any]) -> list[Any]:
