@@ -47,11 +47,12 @@ def test_interpreted_and_compiled_plugins_agree():
         compiled = True
         step = staticmethod(njit(HoldTrim.step))
 
-    a = simulate("paper-nominal-v1", HoldTrim(), horizon=2.0)
-    b = simulate("paper-nominal-v1", Compiled(), horizon=2.0)
-    assert a.status == b.status and a.t.size == b.t.size
-    np.testing.assert_allclose(a.states, b.states, rtol=1e-12, atol=1e-12)
-    assert a["ctrl.int_V"][-1] != 0.0  # the plug-in's state moved
+    for method in ("rk4", "auto"):  # the interpreted loop dispatches on the method; the compiled one has an entry each
+        a = simulate("paper-nominal-v1", HoldTrim(), horizon=2.0, method=method)
+        b = simulate("paper-nominal-v1", Compiled(), horizon=2.0, method=method)
+        assert a.status == b.status and a.t.size == b.t.size and a.meta["integration"] == b.meta["integration"]
+        np.testing.assert_allclose(a.states, b.states, rtol=1e-12, atol=1e-12)
+        assert a["ctrl.int_V"][-1] != 0.0  # the plug-in's state moved
 
 
 def test_plugin_flight_obeys_the_actuator_chain_and_metrics():
