@@ -281,9 +281,9 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
     return result_from_run(cl, rec.t, rec.x, rec.sig, rec.acc, rec.ev, method, wall, compiled_step)
 
 
-PLUGIN_COMPILE_S = {"rk4": 5, "dopri5": 20, "bs3": 20, "rosw": 20}
+PLUGIN_COMPILE_S = {"rk4": 6, "dopri5": 15, "bs3": 15, "rosw": 15}
 """What compiling the loop around a plug-in's step takes on a 2-core machine [s], by method (quoted when it happens;
-measured 3-4 s for RK4 and 14-15 s for DOPRI5, a first plug-in in a process some 7 s more)."""
+``benchmarks/bench_plugin_compile.py``: RK4 6.3 s, DOPRI5 10.7 s, 3-7 s more for a process's first plug-in)."""
 
 
 def _plugin_runner(step: Any, method: str) -> Any:
