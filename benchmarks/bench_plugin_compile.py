@@ -3,8 +3,8 @@
     python benchmarks/bench_plugin_compile.py [--repeats N] [--json FILE]
 
 Each measurement is a new process with the family's and the plant's machine code already on disk and an empty
-plug-in cache (``HFVLAB_CACHE_DIR`` in a temporary folder), flying a trivial compiled step 0.3 s of
-``paper-nominal-v1``; the step is compiled first (a flight at RK4), then the loop timed:
+plug-in cache (``HFVLAB_CACHE_DIR`` in a temporary folder), with a copy of ``examples/pi_baseline.py`` (a compiled
+step, its own compilation included alike); the loop around its step is timed:
 
 - ``every method``: the loop as one entry over :func:`hfvlab.sim.integrate.integrate`, which dispatches on the
   method at run time, so it holds RK4 and the accuracy-controlled driver with its three pairs (what every plug-in
@@ -26,33 +26,11 @@ import sys
 import tempfile
 from pathlib import Path
 
-_STEP = '''
-import numpy as np
-from numba import njit
-from hfvlab.control.plugin import ControllerPlugin
-
-
-class Hold(ControllerPlugin):
-    name = "hold"
-    state_names = ("int_V",)
-    compiled = True
-
-    def parameters(self, setup):
-        return np.array([0.05, setup.trim_Phi, setup.trim_de_rad])
-
-    def initial_state(self, setup):
-        return np.zeros(1)
-
-    @staticmethod
-    @njit
-    def step(t, xc, y, ref, p, xc_dot):
-        xc_dot[0] = y[0] - ref[0]
-        return p[1] - p[0] * xc[0], p[2] * SCALE
-'''
+EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "pi_baseline.py"
+"""The plug-in compiled: the PI example (a copy per measurement, each with its own source hash)."""
 
 _CHILD = """
 import sys, time
-import numpy as np
 from numba import njit
 from hfvlab.control.plugin import load_plugin
 from hfvlab.scenarios.registry import scenario
@@ -63,7 +41,6 @@ from hfvlab.sim.integrate import integrate, no_jumps
 which, spec = sys.argv[1], sys.argv[2]
 plugin = load_plugin(spec)
 sc = scenario("paper-nominal-v1")
-plugin.step(0.0, np.zeros(1), np.ones(5), np.ones(6), np.ones(3), np.zeros(1))  # the step compiled apart
 cl = S.prepare(sc, plugin, horizon=0.3)
 t0 = time.perf_counter()
 if which == "every method":
@@ -82,10 +59,11 @@ print(time.perf_counter() - t0)
 
 
 def _once(which: str, folder: Path, k: int) -> float:
-    step = folder / f"step_{which.replace(' ', '_')}_{k}.py"
-    step.write_text(_STEP.replace("SCALE", f"{1.0 + k:.1f}"))  # a new source each time: nothing loaded from a cache
-    env = {**os.environ, "HFVLAB_CACHE_DIR": str(folder / f"cache_{k}_{which.replace(' ', '_')}")}
-    out = subprocess.run([sys.executable, "-c", _CHILD, which, f"{step}:Hold"], env=env, capture_output=True,
+    tag = f"{which.replace(' ', '_')}_{k}"
+    step = folder / f"pi_{tag}.py"
+    step.write_text(EXAMPLE.read_text() + f"\n# copy {tag}\n")  # a new source each time: nothing loaded from a cache
+    env = {**os.environ, "HFVLAB_CACHE_DIR": str(folder / f"cache_{tag}")}
+    out = subprocess.run([sys.executable, "-c", _CHILD, which, f"{step}:PIBaseline"], env=env, capture_output=True,
                          text=True, check=True)  # fmt: skip
     return float(out.stdout.split()[-1])
 

@@ -283,7 +283,7 @@ def run(cl: ClosedLoop, *, compiled: bool = True) -> SimulationResult:
 
 PLUGIN_COMPILE_S = {"rk4": 6, "dopri5": 15, "bs3": 15, "rosw": 15}
 """What compiling the loop around a plug-in's step takes on a 2-core machine [s], by method (quoted when it happens;
-``benchmarks/bench_plugin_compile.py``: RK4 6.3 s, DOPRI5 10.7 s, 3-7 s more for a process's first plug-in)."""
+``benchmarks/bench_plugin_compile.py`` with the PI example: RK4 6.7 s, DOPRI5 10.8 s)."""
 
 
 def _plugin_runner(step: Any, method: str) -> Any:
