@@ -88,29 +88,3 @@ def seed1_scenario():
     from hfvlab.scenarios import scenario
 
     return scenario("paper-repro-v1")
-
-
-_WARM_PLUGINS = """
-from hfvlab.sim.simulate import simulate
-for spec in ("hfvlab.control.pi:PIKnown", "hfvlab.floor:FloorKnown", "hfvlab.floor:FloorHardware"):
-    for method in ("rk4", "auto"):
-        simulate("paper-repro-v1", spec, horizon=2e-3, method=method)
-"""
-
-
-def pytest_configure(config):
-    """Under pytest-xdist, the controlling process compiles the family's closed loop once, before the workers start,
-    and meanwhile, in a process of its own on the other core, the loops of the plug-ins most tests fly: on an empty
-    compile cache (a fresh clone) the workers and the processes they start (Dask workers, subprocesses) then load
-    them from the disk cache instead of each compiling them. Tests of the compilation itself use caches of their
-    own (tests/test_cli_plant.py, tests/test_plugins_examples.py)."""
-    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
-        return
-    import subprocess
-    import sys
-
-    from hfvlab.sim.simulate import simulate
-
-    plugins = subprocess.Popen([sys.executable, "-c", _WARM_PLUGINS], stdout=subprocess.DEVNULL)
-    simulate("paper-repro-v1", "pca-repro-v1", horizon=0.01)
-    plugins.wait()
